@@ -1,0 +1,4 @@
+"""``python -m tslip_opt`` runs the CLI."""
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,95 @@
+"""Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import yaml
+
+from .errors import SpecError, TslipError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _cmd_check(args) -> int:
+    from .spec import load_problem
+
+    problem = load_problem(args.file)
+    print(yaml.safe_dump(problem.resolved(), sort_keys=False), end="")
+    print(f"# ok: {args.file} is valid (digest {problem.digest()})", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_schema(args) -> int:
+    from .spec import Problem
+
+    print(json.dumps(Problem.model_json_schema(by_alias=True), indent=2))
+    return EXIT_OK
+
+
+def _cmd_simulate(args) -> int:
+    import numpy as np
+
+    from . import conventions as cv
+    from .guess import touchdown_state
+    from .model import parameter_vector
+    from .simulate import VPTorque, simulate_step
+    from .spec import load_problem
+
+    problem = load_problem(args.file)
+    P = parameter_vector(problem)
+    X0 = touchdown_state(problem)
+    step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
+    print(f"status            {step.status} {step.message}".rstrip())
+    print(f"touch-down        leg {problem.gait.touchdown_angle_deg:.2f} deg, "
+          f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s")
+    if step.ok:
+        step_time = step.t_touchdown
+        print(f"take-off          {step.takeoff_condition} at {step.t_takeoff:.4f} s "
+              f"(midstance {step.t_midstance:.4f} s)")
+        print(f"duty factor       {step.t_takeoff / step_time:.4f}")
+        print(f"step              {step.step_length:.4f} m in {step_time:.4f} s "
+              f"-> {step.step_length / step_time:.4f} m/s")
+        gap = step.next_td_state - X0
+        print(f"next TD - this TD {np.array2string(gap, precision=4)} (x, y, phi, vx, vy, omega)")
+    return EXIT_OK if step.ok else EXIT_FAILED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
+                                     if __doc__ else None)
+    parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
+    p.add_argument("file")
+    p.set_defaults(run=_cmd_check)
+    p = sub.add_parser("schema", help="print the JSON Schema of problem files")
+    p.set_defaults(run=_cmd_schema)
+    p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
+    p.add_argument("file")
+    p.set_defaults(run=_cmd_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except SpecError as exc:
+        print(f"tslip-opt: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except TslipError as exc:
+        print(f"tslip-opt: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("tslip-opt: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as exc:  # noqa: BLE001 - the CLI shows one line, --traceback shows all
+        if args.traceback:
+            raise
+        print(f"tslip-opt: internal error: {type(exc).__name__}: {exc} (rerun with --traceback)",
+              file=sys.stderr)
+        return EXIT_FAILED

@@ -1,0 +1,21 @@
+"""Exception hierarchy: the CLI maps each to an exit code and one line of text."""
+
+
+class TslipError(Exception):
+    """Base error of tslip-opt."""
+
+    exit_code = 1
+
+
+class SpecError(TslipError, ValueError):
+    """A problem or sweep file is invalid: the message names the key path, value and what is allowed."""
+
+    exit_code = 2
+
+
+class SolveError(TslipError, RuntimeError):
+    """The optimisation could not run or did not produce a gait."""
+
+
+class VerificationError(TslipError, RuntimeError):
+    """A solution could not be re-simulated or loaded for verification."""

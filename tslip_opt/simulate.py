@@ -1,0 +1,279 @@
+"""Reference simulator: one TSLIP step with scipy ``solve_ivp`` and event detection (SPEC sections 1-2).
+
+Written independently of the CasADi model (plain numpy) so that it can certify NLP solutions.
+One step is TD -> midstance -> take-off -> TD; the foot is at the origin during stance and the
+next touch-down state is returned in the next foot's frame (x relative to the new foot).
+Take-off is the first instant one of the guards ``l0 - l``, ``vy`` (after midstance) and
+``GRF_y`` reaches zero; events are located by ``solve_ivp`` and double roots hidden inside one
+integrator step are caught by a dense-output scan with root refinement.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from .model import GUARD_NAMES, PARAM_NAMES
+
+RTOL, ATOL = 1e-11, 1e-12
+SCAN_POINTS = 400  # dense-output samples per stance phase for hidden guard crossings
+
+
+def _params(P) -> dict:
+    return dict(zip(PARAM_NAMES, np.asarray(P, dtype=float)))
+
+
+def _cross(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def leg_state(X, p):
+    """Hip position and velocity, leg length, unit leg vector, length rate, leg angular rate."""
+    x, y, phi, vx, vy, om = X
+    r = p["hip_to_com"]
+    hip = np.array([x - r * np.cos(phi), y - r * np.sin(phi)])
+    hip_vel = np.array([vx + r * np.sin(phi) * om, vy - r * np.cos(phi) * om])
+    length = np.hypot(*hip)
+    e = hip / length
+    return hip, hip_vel, length, e, e @ hip_vel, _cross(e, hip_vel) / length
+
+
+def axial_forces(X, p, damper):
+    """(spring, damper) force along the leg in N."""
+    _, _, length, _, ldot, _ = leg_state(X, p)
+    dl = p["leg_rest_length"] - length
+    spring = p["leg_stiffness"] * dl
+    damp = -p["damping"] * (dl * ldot if damper == "bilinear" else ldot)
+    return spring, damp
+
+
+def vp_position(X, p, frame):
+    """Virtual point in the stance frame (m)."""
+    beta = p["vp_beta"] + (X[2] - p["pitch_nominal"] if frame == "body" else 0.0)
+    return np.array([X[0] + p["vp_radius"] * np.cos(beta), X[1] + p["vp_radius"] * np.sin(beta)])
+
+
+@dataclass(frozen=True)
+class VPTorque:
+    """Hip torque that focuses the GRF on the virtual point (exact VP mode)."""
+
+    frame: str
+    damper: str = "bilinear"
+
+    def __call__(self, t, X, p):
+        _, _, length, e, _, _ = leg_state(X, p)
+        w = vp_position(X, p, self.frame)
+        spring, damp = axial_forces(X, p, self.damper)
+        # tangential force tau/l along n must cancel the moment of the axial force about the VP
+        return -length * (spring + damp) * _cross(w, e) / (w @ e)
+
+    def grf_guard(self, X, p):
+        """GRF_y without its simple root at l = l0 (GRF = F_a w / (w.e) for a focused GRF)."""
+        _, _, length, e, ldot, _ = leg_state(X, p)
+        w = vp_position(X, p, self.frame)
+        if self.damper == "bilinear":
+            factor = p["leg_stiffness"] - p["damping"] * ldot
+        else:
+            factor = sum(axial_forces(X, p, self.damper))
+        return factor * w[1] / (w @ e)
+
+
+@dataclass(frozen=True)
+class ProfileTorque:
+    """A given hip torque profile: piecewise linear in the time since touch-down (s -> N m)."""
+
+    times: tuple
+    values: tuple
+    damper: str = "bilinear"
+
+    def __call__(self, t, X, p):
+        return float(np.interp(t, self.times, self.values))
+
+    def grf_guard(self, X, p):
+        return grf(X, self(0.0, X, p), p, self.damper)[1]
+
+
+def zero_torque(damper="bilinear") -> ProfileTorque:
+    """A passive hip (no torque)."""
+    return ProfileTorque((0.0, 1.0), (0.0, 0.0), damper)
+
+
+def grf(X, tau, p, damper):
+    """Ground reaction force (N) from the leg axial force and hip torque."""
+    _, _, length, e, _, _ = leg_state(X, p)
+    spring, damp = axial_forces(X, p, damper)
+    n = np.array([-e[1], e[0]])
+    return (spring + damp) * e + tau / length * n
+
+
+def stance_rhs(t, X, p, law):
+    """State derivative in stance for a torque law ``law(t, X, p)``."""
+    tau = law(t, X, p)
+    force = grf(X, tau, p, law.damper)
+    moment = _cross(-X[:2], force)
+    return np.array([X[3], X[4], X[5], force[0] / p["mass"],
+                     force[1] / p["mass"] - p["gravity"], moment / p["inertia"]])
+
+
+def _guard_values(t, X, p, law):
+    """(l0 - l, vy, GRF guard) at one state."""
+    length = leg_state(X, p)[2]
+    if isinstance(law, ProfileTorque):
+        g3 = grf(X, law(t, X, p), p, law.damper)[1]
+    else:
+        g3 = law.grf_guard(X, p)
+    return np.array([p["leg_rest_length"] - length, X[4], g3])
+
+
+def flight_state(X, t, p):
+    """Ballistic flight: CoM parabola and constant pitch rate (analytic)."""
+    x, y, phi, vx, vy, om = X
+    g = p["gravity"]
+    return np.array([x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx, vy - g * t, om])
+
+
+def foot_height(X, p):
+    """Height of the foot with the leg held at the touch-down angle (m)."""
+    return X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+
+
+@dataclass
+class Step:
+    """One simulated step; times in s since touch-down; ``status`` says how it ended."""
+
+    status: str  # "ok" or a failure word
+    message: str
+    td_state: np.ndarray
+    params: dict
+    law: Callable
+    t_midstance: float = np.nan
+    t_takeoff: float = np.nan
+    t_touchdown: float = np.nan
+    takeoff_condition: str | None = None
+    next_td_state: np.ndarray | None = None  # in the next foot's frame
+    step_length: float = np.nan
+    flight_clearance_min: float = np.nan  # lowest foot height strictly inside flight (m)
+    segments: list = field(default_factory=list)  # dense stance solutions (OdeSolution)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def state(self, t):
+        """State at times ``t`` (array) over the step, dense (stance) and analytic (flight)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((len(t), 6))
+        for i, ti in enumerate(t):
+            if ti <= self.t_takeoff:
+                seg = self.segments[0] if ti <= self.t_midstance else self.segments[1]
+                out[i] = seg(ti)
+            else:
+                out[i] = flight_state(self.segments[1](self.t_takeoff), ti - self.t_takeoff, self.params)
+        return out
+
+
+def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
+    """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over."""
+    ts = np.linspace(t0, t1, SCAN_POINTS)
+    values = np.array([guard_fn(t, sol(t)) for t in ts])
+    best = None
+    for j in active:
+        neg = np.nonzero(values[1:-1, j] < 0)[0]
+        if neg.size:
+            k = neg[0] + 1
+            root = brentq(lambda t: guard_fn(t, sol(t))[j], ts[k - 1], ts[k], xtol=1e-14)
+            if best is None or root < best[0]:
+                best = (root, j)
+    return best
+
+
+def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
+    """Simulate one step from the touch-down state ``td_state`` (foot at the origin)."""
+    p = _params(P)
+    X0 = np.asarray(td_state, dtype=float)
+    step = Step("ok", "", X0, p, law)
+
+    def guards(t, X):
+        return _guard_values(t, X, p, law)
+
+    def event(j, direction):
+        def fn(t, X):
+            return guards(t, X)[j]
+        fn.terminal, fn.direction = True, direction
+        return fn
+
+    rhs = lambda t, X: stance_rhs(t, X, p, law)  # noqa: E731
+    comp = solve_ivp(rhs, (0.0, t_max), X0, method="DOP853", rtol=RTOL, atol=ATOL,
+                     dense_output=True, events=[event(1, 1), event(0, -1), event(2, -1)])
+    step.segments.append(comp.sol)
+    if comp.status != 1:
+        return _fail(step, "no_midstance", "stance never reached midstance (vy = 0)")
+    hit = [k for k in range(3) if comp.t_events[k].size]
+    if hit != [0]:
+        t_hit = comp.t[-1]
+        return _fail(step, "early_takeoff",
+                     f"a take-off guard reached zero before midstance at t = {t_hit:.6f} s")
+    t_ms = float(comp.t_events[0][0])
+    hidden = _first_hidden_crossing(comp.sol, 0.0, t_ms, guards, (0, 2))
+    if hidden is not None:
+        return _fail(step, "early_takeoff",
+                     f"guard {GUARD_NAMES[hidden[1]]} crossed zero before midstance at {hidden[0]:.6f} s")
+    step.t_midstance = t_ms
+    X_ms = comp.sol(t_ms)
+
+    dec = solve_ivp(rhs, (t_ms, t_ms + t_max), X_ms, method="DOP853", rtol=RTOL, atol=ATOL,
+                    dense_output=True, events=[event(0, -1), event(1, -1), event(2, -1)])
+    step.segments.append(dec.sol)
+    if dec.status != 1:
+        return _fail(step, "no_takeoff", "no take-off guard reached zero in decompression")
+    fired = [(float(dec.t_events[j][0]), j) for j in range(3) if dec.t_events[j].size]
+    t_to, j_to = min(fired)
+    hidden = _first_hidden_crossing(dec.sol, t_ms, t_to, guards, (0, 1, 2))
+    if hidden is not None and hidden[0] < t_to:
+        t_to, j_to = hidden
+    step.t_takeoff, step.takeoff_condition = t_to, GUARD_NAMES[j_to]
+    X_to = dec.sol(t_to)
+    return _flight(step, X_to, p)
+
+
+def _flight(step: Step, X_to, p) -> Step:
+    """Find touch-down: first downward zero of the foot height after take-off (analytic flight)."""
+    h = lambda t: foot_height(flight_state(X_to, t, p), p)  # noqa: E731
+    g = p["gravity"]
+    # upper bound: the CoM term alone (hip term bounded by r_HC) is below the ground offset
+    c = X_to[1] + p["hip_to_com"] - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+    disc = X_to[4] ** 2 + 2 * g * c
+    if disc < 0:
+        return _fail(step, "no_touchdown", "foot can never reach the ground")
+    t_up = (X_to[4] + np.sqrt(disc)) / g + 1e-9
+    ts = np.linspace(0.0, t_up, 2001)
+    hs = np.array([h(t) for t in ts])
+    down = np.nonzero((hs[:-1] > 0) & (hs[1:] <= 0))[0]
+    if not down.size:
+        return _fail(step, "no_touchdown", "the foot does not come down to the ground in flight")
+    k = down[0]
+    t_fl = brentq(h, ts[k], ts[k + 1], xtol=1e-14)
+    inside = hs[1:k + 1]
+    step.flight_clearance_min = float(inside.min()) if inside.size else float("nan")
+    X_td = flight_state(X_to, t_fl, p)
+    foot_x = X_td[0] - p["hip_to_com"] * np.cos(X_td[2]) - p["leg_rest_length"] * np.cos(p["touchdown_alpha"])
+    step.t_touchdown = step.t_takeoff + t_fl
+    step.step_length = float(foot_x)
+    step.next_td_state = X_td - np.array([foot_x, 0, 0, 0, 0, 0])
+    return step
+
+
+def _fail(step: Step, status: str, message: str) -> Step:
+    step.status, step.message = status, message
+    return step
+
+
+def return_map(td_state, P, law) -> np.ndarray:
+    """Touch-down state -> next touch-down state (next foot's frame); raises if the step fails."""
+    step = simulate_step(td_state, P, law)
+    if not step.ok:
+        raise RuntimeError(f"step failed: {step.status}: {step.message}")
+    return step.next_td_state

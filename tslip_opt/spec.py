@@ -1,0 +1,388 @@
+"""Problem files: YAML -> validated, frozen, fully resolved problem objects.
+
+Units (SI unless the name says otherwise): mass kg, inertia kg m^2, leg_stiffness N/m,
+lengths m, damping N s/m^2 (bilinear damper) or N s/m (linear), speed m/s, gravity m/s^2,
+angles in the paper's degrees (see ``conventions``). Defaults are filled in here, so that
+``tslip-opt check`` shows the whole problem that will be solved.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import SpecError
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # Drama & Badri-Sproewitz, table 1: an 80 kg ostrich with a pronograde trunk.
+    "ostrich": dict(mass=80.0, inertia=10.0, leg_stiffness=9000.0, leg_rest_length=1.0,
+                    hip_to_com=0.2, trunk_angle_deg=100.0, damper="bilinear", gravity=9.81),
+}
+
+#: Objective names (implemented by the registry in ``transcription``).
+OBJECTIVES = ("positive_hip_work", "absolute_hip_work", "hip_cot_net", "hip_torque_squared",
+              "damper_work", "peak_hip_torque", "target_least_squares")
+#: Design parameters that ``free`` may release to the optimiser.
+DESIGN_PARAMETERS = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
+TAKEOFF_STRATEGIES = ("auto", "mpcc", "leg_length", "apex", "grf")
+
+# Numbers are strict: "4" (a string) or true (a bool) is a wrong type, not silently converted.
+def _num(**limits):
+    """A strict, finite float within ``limits`` (pydantic ``Field`` keywords)."""
+    return Annotated[float, Field(allow_inf_nan=False, strict=True, **limits)]
+
+
+def _int(**limits):
+    """A strict integer within ``limits``."""
+    return Annotated[int, Field(strict=True, **limits)]
+
+
+Positive = _num(gt=0)
+NonNegative = _num(ge=0)
+Finite = _num()
+Fraction = _num(gt=0, lt=1)
+
+
+class Frozen(BaseModel):
+    """Base of every spec object: unknown keys rejected, immutable, NaN/inf rejected."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
+                              allow_inf_nan=False)
+
+
+class ModelSpec(Frozen):
+    """Morphology and passive leg; a preset fills what is not given."""
+
+    preset: Literal["ostrich"] | None = "ostrich"
+    mass: Positive = Field(description="trunk mass, kg")
+    inertia: Positive = Field(description="trunk pitch inertia about the CoM, kg m^2")
+    leg_stiffness: Positive = Field(description="leg spring stiffness, N/m")
+    leg_rest_length: Positive = Field(description="leg rest length, m")
+    hip_to_com: NonNegative = Field(description="hip to CoM distance along the trunk axis, m")
+    trunk_angle_deg: _num(ge=-90, le=180) = Field(
+        description="nominal trunk angle, deg from the upward vertical towards the running direction")
+    damper: Literal["bilinear", "linear"] = "bilinear"
+    damping: NonNegative | None = Field(
+        None, description="leg damping, N s/m^2 (bilinear) or N s/m (linear); default from speed")
+    gravity: Positive = 9.81
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_preset(cls, data):
+        if isinstance(data, dict):
+            preset = data.get("preset", "ostrich")
+            if preset in PRESETS:
+                data = {**PRESETS[preset], **data}
+        return data
+
+    @model_validator(mode="after")
+    def _check_geometry(self):
+        if self.hip_to_com >= self.leg_rest_length:
+            raise ValueError(f"hip_to_com ({self.hip_to_com} m) must be smaller than "
+                             f"leg_rest_length ({self.leg_rest_length} m)")
+        return self
+
+
+class DutyFactor(Frozen):
+    """Duty factor (stance time / step time): an equality ``target`` or a ``min``/``max`` range."""
+
+    target: Fraction | None = None
+    min: Fraction | None = None
+    max: Fraction | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        if self.target is not None and (self.min is not None or self.max is not None):
+            raise ValueError("give either `target` or `min`/`max`, not both")
+        if self.target is None and self.min is None and self.max is None:
+            raise ValueError("give `target` or `min`/`max`")
+        if self.min is not None and self.max is not None and self.min >= self.max:
+            raise ValueError(f"`min` ({self.min}) must be below `max` ({self.max})")
+        return self
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(lower, upper) bounds of the duty factor."""
+        if self.target is not None:
+            return (self.target, self.target)
+        return (self.min if self.min is not None else 0.01, self.max if self.max is not None else 0.99)
+
+
+class GaitSpec(Frozen):
+    """Target gait: speed, duty factor, touch-down angle and optional trunk-angle target."""
+
+    speed: _num(gt=0, le=30) = Field(description="average speed, m/s")
+    duty_factor: DutyFactor | None = DutyFactor(target=0.5)
+    touchdown_angle_deg: _num(gt=5, lt=90) | None = Field(
+        None, description="leg angle at touch-down, deg (fixed, or the initial guess when free); "
+                          "default from the paper's speed trend")
+    trunk_angle_deg: _num(ge=-90, le=180) | None = Field(
+        None, description="optional target on the mean trunk angle over the step, deg")
+
+
+class VPSpec(Frozen):
+    """Virtual point: radius (m, > 0 above the CoM), frame, angle and how focus is imposed."""
+
+    radius: _num(ge=-2, le=2) = 0.0
+    frame: Literal["body", "world"] = "body"
+    angle_deg: _num(gt=-90, lt=90) = 0.0
+    mode: Literal["exact", "constraint", "relaxed", "free"] = "exact"
+    tolerance: _num(gt=0, lt=1) = Field(
+        0.01, description="relaxed mode: bound on |sin| of the angle between GRF and foot->VP")
+
+
+class Bounds(Frozen):
+    """Closed interval for a freed design parameter (units of that parameter)."""
+
+    min: Finite
+    max: Finite
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.min >= self.max:
+            raise ValueError(f"`min` ({self.min}) must be below `max` ({self.max})")
+        return self
+
+
+class FreeSpec(Frozen):
+    """Design parameters the optimiser may change, with bounds; absent ones stay fixed."""
+
+    damping: Bounds | None = None
+    touchdown_angle_deg: Bounds | None = None
+    vp_radius: Bounds | None = None
+    vp_angle_deg: Bounds | None = None
+    leg_stiffness: Bounds | None = None
+
+
+DEFAULT_FREE = {"damping": {"min": 0.0, "max": 20000.0},
+                "touchdown_angle_deg": {"min": 20.0, "max": 85.0}}
+
+
+class Targets(Frozen):
+    """Targets of the least-squares objective (each optional)."""
+
+    duty_factor: Fraction | None = None
+    touchdown_angle_deg: _num(gt=5, lt=90) | None = None
+    mean_trunk_angle_deg: _num(ge=-90, le=180) | None = None
+    peak_vertical_grf_bw: Positive | None = None
+
+
+class ObjectiveTerm(Frozen):
+    """One weighted objective term from the registry."""
+
+    name: Literal[OBJECTIVES]  # type: ignore[valid-type]
+    weight: _num(gt=0) = 1.0
+    targets: Targets | None = None
+
+    @model_validator(mode="after")
+    def _targets_only_for_lsq(self):
+        if (self.name == "target_least_squares") != (self.targets is not None):
+            raise ValueError("`targets` is required by target_least_squares and only by it")
+        return self
+
+
+class Nodes(Frozen):
+    """Shooting intervals per stance phase and clearance samples in flight."""
+
+    compression: _int(ge=2, le=500) = 20
+    decompression: _int(ge=2, le=500) = 20
+    flight: _int(ge=1, le=200) = 5
+
+
+class TranscriptionSpec(Frozen):
+    """Multiple-shooting discretisation."""
+
+    nodes: Nodes = Nodes()
+    integrator: Literal["rk4", "rk2", "euler"] = "rk4"
+    substeps: _int(ge=1, le=50) = 3
+
+
+class SolverSpec(Frozen):
+    """IPOPT settings and the take-off strategy."""
+
+    tolerance: _num(gt=0, lt=1) = 1e-10
+    max_iterations: _int(ge=1, le=100000) = 1000
+    max_wall_time_s: _num(gt=0) = 300.0
+    takeoff: Literal[TAKEOFF_STRATEGIES] = "auto"  # type: ignore[valid-type]
+    print_level: _int(ge=0, le=12) = 0
+    ipopt: dict[str, float | int | str] = Field(default_factory=dict)
+
+
+class InitialGuessSpec(Frozen):
+    """Where the first iterate comes from: a previous solution file, or the built-in guess."""
+
+    model_config = ConfigDict(populate_by_name=True)
+    from_: str | None = Field(None, alias="from", description="path to a solution.json")
+
+
+class OutputSpec(Frozen):
+    """Where results are written."""
+
+    directory: str | None = Field(None, description="default: results/<problem file stem>")
+
+
+class Problem(Frozen):
+    """A complete, resolved gait problem."""
+
+    model: ModelSpec = ModelSpec()
+    gait: GaitSpec
+    vp: VPSpec = VPSpec()
+    free: FreeSpec = FreeSpec(**DEFAULT_FREE)
+    objective: tuple[ObjectiveTerm, ...] = (ObjectiveTerm(name="positive_hip_work"),)
+    transcription: TranscriptionSpec = TranscriptionSpec()
+    solver: SolverSpec = SolverSpec()
+    initial_guess: InitialGuessSpec = InitialGuessSpec()
+    output: OutputSpec = OutputSpec()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _speed_defaults(cls, data):
+        """Fill touch-down angle and damping from the paper's speed trends when not given."""
+        if not isinstance(data, dict) or not isinstance(data.get("gait"), dict):
+            return data
+        speed = data["gait"].get("speed")
+        if not isinstance(speed, (int, float)) or isinstance(speed, bool) or not math.isfinite(speed):
+            return data
+        frac = min(max((speed - 4.0) / 6.0, 0.0), 1.0)
+        gait = dict(data["gait"])
+        gait.setdefault("touchdown_angle_deg", round(60.0 - 20.0 * frac, 3))
+        data = {**data, "gait": gait}
+        model = data.get("model", {})
+        if isinstance(model, dict) and model.get("damping") is None:
+            damping = 2400.0 - 1200.0 * frac if model.get("damper", "bilinear") == "bilinear" else 600.0
+            data["model"] = {**model, "damping": round(damping, 3)}
+        return data
+
+    @model_validator(mode="after")
+    def _free_values_inside_bounds(self):
+        for name in DESIGN_PARAMETERS:
+            b = getattr(self.free, name)
+            value = self.design_value(name)
+            if b is not None and not (b.min <= value <= b.max):
+                raise ValueError(f"`free.{name}` = [{b.min}, {b.max}] does not contain the "
+                                 f"initial value {value} (set it, or widen the bounds)")
+        return self
+
+    def design_value(self, name: str) -> float:
+        """Current (fixed or initial) value of a design parameter."""
+        return {"damping": self.model.damping, "touchdown_angle_deg": self.gait.touchdown_angle_deg,
+                "vp_radius": self.vp.radius, "vp_angle_deg": self.vp.angle_deg,
+                "leg_stiffness": self.model.leg_stiffness}[name]
+
+    def resolved(self) -> dict:
+        """The fully resolved problem as plain data (what ``check`` prints)."""
+        return self.model_dump(mode="json", by_alias=True)
+
+    def digest(self) -> str:
+        """Stable hash of the resolved problem (sweeps skip cases with an identical hash)."""
+        text = json.dumps(self.resolved(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# --- loading -----------------------------------------------------------------------------------
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate mapping keys instead of keeping the last one."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                line = key_node.start_mark.line + 1
+                raise SpecError(f"duplicate key `{key}` at line {line}")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Read a YAML file strictly (UTF-8, no duplicate keys); errors are one-line ``SpecError``s."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read file ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - SafeLoader subclass
+    except SpecError as exc:
+        raise SpecError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SpecError(f"{path}: invalid YAML: {where}{problem}") from None
+
+
+def _allowed_keys(model_cls, loc) -> list[str]:
+    """Field names allowed at the mapping that contains ``loc`` (for unknown-key messages)."""
+    cls = model_cls
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = cls.model_fields.get(part)
+        if field is None:
+            return []
+        ann = field.annotation
+        candidates = [ann, *getattr(ann, "__args__", ())]
+        for sub in [*candidates, *[a for c in candidates for a in getattr(c, "__args__", ())]]:
+            if isinstance(sub, type) and issubclass(sub, BaseModel):
+                cls = sub
+                break
+        else:
+            return []
+    return [f.alias or name for name, f in cls.model_fields.items()]
+
+
+_UNION_TAGS = {"float", "int", "str", "bool"}  # pydantic's names of union members in error paths
+
+
+def format_validation_error(exc: ValidationError, model_cls, source: str) -> str:
+    """One line: the key path, the bad value and what is allowed (first error only)."""
+    err = exc.errors()[0]
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and (
+        "[" in p or p.startswith("function-") or p in _UNION_TAGS)))
+    path = ".".join(str(p) for p in loc)
+    value = err.get("input")
+    if not path:  # a whole-problem check: its message names the keys itself
+        return f"{source}: {err['msg'].removeprefix('Value error, ')}"
+    if err["type"] == "extra_forbidden":
+        allowed = ", ".join(_allowed_keys(model_cls, loc))
+        return f"{source}: `{path}`: unknown key; allowed here: {allowed}"
+    if err["type"] == "missing":
+        return f"{source}: `{path}`: required key is missing"
+    msg = err["msg"].removeprefix("Value error, ")
+    shown = json.dumps(value) if isinstance(value, (int, float, str, bool)) or value is None else type(value).__name__
+    return f"{source}: `{path}` = {shown}: {msg}"
+
+
+def parse_problem(data: Any, source: str = "problem") -> Problem:
+    """Validate plain data (from YAML) into a ``Problem``; raises a one-line ``SpecError``."""
+    if not isinstance(data, dict):
+        raise SpecError(f"{source}: the file must be a mapping of sections "
+                        f"(model, gait, vp, free, objective, ...), got {type(data).__name__}")
+    try:
+        return Problem.model_validate(data)
+    except ValidationError as exc:
+        raise SpecError(format_validation_error(exc, Problem, source)) from None
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Load and validate a problem YAML file."""
+    return parse_problem(read_yaml(path), str(path))
+
+
+def output_directory(problem: Problem, source: str | Path | None) -> Path:
+    """Where a solve writes: ``output.directory`` or ``results/<problem file stem>``."""
+    if problem.output.directory:
+        return Path(problem.output.directory)
+    stem = Path(source).stem if source else "problem"
+    return Path("results") / stem
