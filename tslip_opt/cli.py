@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -56,6 +57,40 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if step.ok else EXIT_FAILED
 
 
+def _summary_lines(d: dict) -> list[str]:
+    """Short human summary of a solution.json dict."""
+    v, g, s = d["verification"], d["gait"], d["solver"]
+    lines = [f"status            {d['status']}: {d['message']}"]
+    lines.append(f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
+                 f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s")
+    lines.append(f"take-off          {d['takeoff_condition']}")
+    lines.append(f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
+                 f"{d['touchdown']['trunk_angle_deg']:.3f} deg")
+    lines.append(f"damping           {d['model']['damping']:.2f} "
+                 f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}")
+    lines.append(f"objective         {s['objective']:.6g}   hip net work {d['hip_net_work_J']:.3f} J")
+    lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
+                 f"{s['build_time_s']:.3f} s build, IPOPT {s['ipopt_status']}")
+    if v:
+        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "
+                     f"{v['periodicity_residual']:.2e}")
+    return lines
+
+
+def _cmd_solve(args) -> int:
+    from .api import solve
+    from .solution import write_solution
+    from .spec import load_problem, output_directory
+
+    problem = load_problem(args.file)
+    directory = Path(args.output) if args.output else output_directory(problem, args.file)
+    solution = solve(problem, args.file)
+    write_solution(directory, solution)
+    print("\n".join(_summary_lines(solution.to_dict())))
+    print(f"written           {directory}/solution.json")
+    return EXIT_OK if solution.success else EXIT_FAILED
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
                                      if __doc__ else None)
@@ -66,6 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_check)
     p = sub.add_parser("schema", help="print the JSON Schema of problem files")
     p.set_defaults(run=_cmd_schema)
+    p = sub.add_parser("solve", help="find the periodic gait, certify it and write the results")
+    p.add_argument("file")
+    p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
+    p.set_defaults(run=_cmd_solve)
     p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
     p.add_argument("file")
     p.set_defaults(run=_cmd_simulate)

@@ -1,0 +1,170 @@
+"""The periodic-gait NLP end to end: solve, certify, convergence, warm start, honest failure."""
+import json
+
+import numpy as np
+import pytest
+
+from tslip_opt.api import solve
+from tslip_opt.cli import main
+from tslip_opt.solution import iterate_from_file, write_solution
+from tslip_opt.spec import OBJECTIVES, parse_problem
+from tslip_opt.transcription import OBJECTIVE_REGISTRY, Layout
+
+REQUIRED_KEYS = {
+    "status": None, "message": None,
+    "model": {"mass", "inertia", "leg_stiffness", "leg_rest_length", "hip_to_com",
+              "trunk_angle_nominal_deg", "damper", "damping", "gravity"},
+    "vp": {"radius", "frame", "angle_deg", "mode"},
+    "touchdown": {"leg_angle_deg", "x", "y", "trunk_angle_deg", "vx", "vy", "trunk_rate_deg_s"},
+    "phases": {"compression_s", "decompression_s", "flight_s"},
+    "takeoff_condition": None,
+    "gait": {"speed", "step_length", "step_time", "duty_factor"},
+    "solver": {"iterations", "solve_time_s", "build_time_s", "ipopt_status", "objective"},
+    "verification": {"periodicity_residual", "passed", "phase_errors_s", "same_takeoff_guard",
+                     "guard_minima", "vp_focus_residual"},
+}
+
+
+def problem(speed, radius, frame, **extra):
+    data = {"gait": {"speed": speed, "duty_factor": {"target": 0.5}},
+            "vp": {"radius": radius, "frame": frame}}
+    for section, values in extra.items():
+        data[section] = {**data.get(section, {}), **values}
+    return parse_problem(data)
+
+
+PAPER_CASES = {"vpa_4": (4.0, 0.4, "body"), "vpa_10": (10.0, 0.4, "body"), "vpb_6": (6.0, -0.4, "world")}
+
+
+@pytest.fixture(scope="module")
+def solved():
+    return {name: solve(problem(*args)) for name, args in PAPER_CASES.items()}
+
+
+@pytest.mark.parametrize("name", PAPER_CASES)
+def test_paper_cases_are_certified_with_duty_target(solved, name):
+    sol = solved[name]
+    assert sol.status == "success", sol.message
+    v = sol.verification
+    assert v["passed"] and v["periodicity_residual"] <= 1e-6 and v["same_takeoff_guard"]
+    assert all(abs(e) <= 1e-5 for e in v["phase_errors_s"].values())
+    assert v["vp_focus_residual"] < 1e-6
+    d = sol.to_dict()
+    assert d["gait"]["duty_factor"] == pytest.approx(0.5, abs=1e-6)
+    assert d["takeoff_condition"] in ("leg_length", "apex", "grf")
+    # the simulated step also has the target speed
+    step_time = sum(v["simulated_phases_s"].values())
+    assert d["gait"]["step_length"] / step_time == pytest.approx(PAPER_CASES[name][0], rel=1e-5)
+
+
+def test_solution_json_has_the_documented_keys(solved, tmp_path):
+    write_solution(tmp_path, solved["vpb_6"])
+    data = json.loads((tmp_path / "solution.json").read_text())
+    for key, sub in REQUIRED_KEYS.items():
+        assert key in data
+        if sub:
+            assert sub <= set(data[key]), (key, sub - set(data[key]))
+    assert data["vp"] == {"radius": -0.4, "frame": "world", "angle_deg": pytest.approx(0.0), "mode": "exact"}
+    traj = np.load(tmp_path / "trajectory.npz")
+    assert traj["state"].shape[1] == 6 and len(traj["t"]) == len(traj["hip_torque"])
+
+
+def test_vpa_hip_torque_is_negative_in_stance(solved):
+    """Holding the pronograde trunk needs hip extension: tau_H < 0 (paper convention) for a VPA."""
+    traj = solved["vpa_4"].trajectory
+    axial = traj["spring_force"] + traj["damper_force"]
+    loaded = (traj["phase"] < 2) & (axial > 0.05 * axial.max())  # torque scales with the leg force
+    assert loaded.sum() > 100
+    assert np.all(traj["hip_torque"][loaded] < 0)
+
+
+def test_certificate_residual_falls_with_node_count(solved):
+    base = solved["vpa_4"]
+    residuals = []
+    for n in (10, 20, 40):
+        pr = problem(4.0, 0.4, "body", transcription={"nodes": {"compression": n, "decompression": n},
+                                                      "substeps": 1})
+        sol = solve(pr, start=base.raw.iterate)
+        assert sol.raw.converged
+        residuals.append(sol.verification["periodicity_residual"])
+    assert residuals[0] > residuals[1] > residuals[2]
+    assert residuals[0] / residuals[2] > 30  # about 4th order: 2^4 per doubling
+
+
+def test_constraint_mode_converges_to_exact_gait(solved):
+    base = solved["vpa_4"]
+    ref = np.r_[base.raw.iterate.D[:2], base.raw.iterate.T]
+    errors = []
+    for n in (10, 20, 40):
+        pr = problem(4.0, 0.4, "body", vp={"mode": "constraint"},
+                     transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1})
+        exact = problem(4.0, 0.4, "body",
+                        transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1})
+        sol, ref_n = solve(pr, start=base.raw.iterate), solve(exact, start=base.raw.iterate)
+        assert sol.raw.converged and ref_n.raw.converged
+        focus_error = sol.verification["vp_focus_residual"]
+        gait = np.r_[sol.raw.iterate.D[:2], sol.raw.iterate.T]
+        errors.append((focus_error, np.max(np.abs(gait - ref) / np.abs(ref))))
+    focus, gait_err = zip(*errors)
+    assert focus[0] > focus[1] > focus[2]
+    assert gait_err[0] > gait_err[2] and gait_err[2] < 1e-3
+
+
+def test_impossible_problem_fails_honestly(tmp_path, capsys):
+    path = tmp_path / "impossible.yaml"
+    path.write_text("gait: {speed: 10.0, duty_factor: {target: 0.95}}\nvp: {radius: 0.4}\n"
+                    "solver: {max_iterations: 150}\n")
+    assert main(["solve", str(path), "-o", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    data = json.loads((tmp_path / "out" / "solution.json").read_text())
+    assert data["status"] != "success"
+    assert data["solver"]["largest_violations"], "violated constraints must be named"
+    label = data["solver"]["largest_violations"][0]["constraint"]
+    assert "node" in label or "(" in label
+    assert data["status"] in out
+
+
+def test_warm_start_from_file_needs_fewer_iterations(solved, tmp_path):
+    write_solution(tmp_path / "vpa", solved["vpa_4"])
+    pr = parse_problem({"gait": {"speed": 4.2, "duty_factor": {"target": 0.5}},
+                        "vp": {"radius": 0.4, "frame": "body"},
+                        "initial_guess": {"from": str(tmp_path / "vpa" / "solution.json")}})
+    warm = solve(pr)
+    cold = solve(pr.model_copy(update={"initial_guess": pr.initial_guess.model_copy(update={"from_": None})}))
+    assert warm.success and cold.success
+    assert warm.raw.iterations < cold.raw.iterations
+    np.testing.assert_allclose(warm.raw.iterate.D, cold.raw.iterate.D, rtol=1e-6)
+
+
+def test_corrupt_warm_start_file_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "solution.json"
+    bad.write_text("{not json")
+    path = tmp_path / "p.yaml"
+    path.write_text(f"gait: {{speed: 4.0}}\ninitial_guess: {{from: {bad}}}\n")
+    assert main(["solve", str(path), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "not a valid solution.json" in err and err.count("\n") == 1
+
+
+def test_layout_pack_unpack_round_trip():
+    lay = Layout(n_stance=7, n_u=7, n_lam=3, n_peak=1)
+    rng = np.random.default_rng(0)
+    parts = dict(X=rng.normal(size=(7, 6)), T=rng.normal(size=3), D=rng.normal(size=5),
+                 U=rng.normal(size=7), lam=rng.normal(size=3), peak=rng.normal(size=1))
+    w = lay.pack(**parts)
+    assert w.size == lay.size
+    back = lay.unpack(w)
+    for name, value in parts.items():
+        np.testing.assert_array_equal(back[name], value)
+
+
+def test_objective_names_match_registry():
+    assert set(OBJECTIVE_REGISTRY) == set(OBJECTIVES)
+
+
+def test_iterate_round_trips_through_file(solved, tmp_path):
+    write_solution(tmp_path, solved["vpa_10"])
+    it = iterate_from_file(tmp_path / "solution.json")
+    ref = solved["vpa_10"].raw.iterate
+    np.testing.assert_array_equal(it.X, ref.X)
+    assert it.takeoff == ref.takeoff and it.nc == ref.nc

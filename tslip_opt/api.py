@@ -1,0 +1,82 @@
+"""The facade: ``solve(problem)`` runs the take-off strategies, certifies every converged result
+and returns the best certified gait, or an honest failure saying what went wrong."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import solve as sv
+from .errors import SpecError
+from .solution import Solution, iterate_from_file
+from .verify import certify, sample_trajectory, torque_law
+
+
+def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
+    """The first iterate: ``initial_guess.from`` (relative to the working directory or the
+    problem file) or the built-in guess."""
+    path = problem.initial_guess.from_
+    if path is None:
+        return sv.default_iterate(problem)
+    candidates = [Path(path)] + ([Path(source).parent / path] if source else [])
+    for candidate in candidates:
+        if candidate.exists():
+            return iterate_from_file(candidate)
+    raise SpecError(f"`initial_guess.from` = {path!r}: no such file")
+
+
+def _failure_message(raw: sv.RawSolve, problem) -> str:
+    """IPOPT failure in physical terms: the largest violated constraints and a hint."""
+    worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:3])
+    msg = f"IPOPT did not converge ({raw.ipopt_status})"
+    if worst:
+        msg += f"; largest violations: {worst}"
+    duty = problem.gait.duty_factor
+    if duty is not None and any(label.startswith("duty_factor") for label, _ in raw.violations[:3]):
+        lo, hi = duty.bounds
+        want = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
+        msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
+                f"(closest found {raw.duty_factor:.3f})")
+    return msg
+
+
+def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None) -> Solution:
+    """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
+    converged and the re-simulation certificate passed."""
+    start = start if start is not None else initial_iterate(problem, source)
+    deadline = time.perf_counter() + problem.solver.max_wall_time_s
+    strategies = sv.candidate_strategies(problem, start)
+    quick = set(strategies[:2]) if problem.solver.takeoff == "auto" else set(strategies)
+    certified, rejected, failed, attempts = [], [], [], []
+    for strategy in strategies:
+        if time.perf_counter() >= deadline:
+            break
+        raw = sv.run_strategy(problem, strategy, start, deadline)
+        if not raw.converged:
+            failed.append(raw)
+            attempts.append((strategy, raw.ipopt_status, False))
+            continue
+        sol = Solution(problem, raw)
+        cert, step = certify(sol)
+        attempts.append((strategy, raw.ipopt_status, cert.passed))
+        sol = sol.with_status("success" if cert.passed else "not_certified",
+                              "certified" if cert.passed else "; ".join(cert.failures),
+                              cert.to_dict(), trajectory=sample_trajectory(step, torque_law(sol)))
+        (certified if cert.passed else rejected).append(sol)
+        if cert.passed and strategy in quick:
+            break
+    attempts = tuple(attempts)
+    if certified:
+        best = min(certified, key=lambda s: s.raw.objective)
+        return best.with_status("success", f"certified; take-off by {best.raw.iterate.takeoff}",
+                                attempts=attempts)
+    if rejected:
+        best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
+        return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",
+                                attempts=attempts)
+    best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
+    status = ("timeout" if best.ipopt_status == "Maximum_WallTime_Exceeded" else
+              "invalid_evaluation" if best.ipopt_status in ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
+              else "not_converged")
+    return Solution(problem, best).with_status(status, _failure_message(best, problem), attempts=attempts)

@@ -1,0 +1,193 @@
+"""Solutions: the optimised gait in physical terms, its JSON form and atomic file I/O.
+
+``solution.json`` uses SI units and the paper's degrees (see README); hip torque is the torque
+of the trunk on the leg, counter-clockwise positive. The ``nlp`` section keeps the node
+trajectory so that a later solve can warm-start from the file.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import conventions as cv
+from .errors import SpecError
+from .model import PARAM_INDEX, parameter_vector
+from .solve import Iterate, RawSolve
+from .transcription import DESIGN_NAMES
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved (or failed) gait: the problem, the NLP result and, once verified, its certificate."""
+
+    problem: Any  # spec.Problem
+    raw: RawSolve
+    status: str = "unverified"
+    message: str = ""
+    verification: dict = field(default_factory=dict)
+    attempts: tuple = ()  # (strategy, ipopt status, certified?) of every strategy tried
+    trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
+
+    @property
+    def params(self) -> np.ndarray:
+        """Model parameter vector with the optimised design values."""
+        P = parameter_vector(self.problem)
+        P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = self.raw.iterate.D
+        return P
+
+    @property
+    def touchdown_state(self) -> np.ndarray:
+        return self.raw.iterate.X[0]
+
+    @property
+    def phases(self) -> np.ndarray:
+        """(compression, decompression, flight) durations in s."""
+        return self.raw.iterate.T
+
+    @property
+    def node_times(self) -> np.ndarray:
+        """Time since touch-down of every stance node (s)."""
+        it = self.raw.iterate
+        nd = len(it.X) - 1 - it.nc
+        return np.r_[np.linspace(0, it.T[0], it.nc + 1), it.T[0] + np.linspace(0, it.T[1], nd + 1)[1:]]
+
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+    def with_status(self, status: str, message: str, verification: dict | None = None,
+                    attempts: tuple | None = None, trajectory: dict | None = None) -> "Solution":
+        return replace(self, status=status, message=message,
+                       verification=self.verification if verification is None else verification,
+                       attempts=self.attempts if attempts is None else attempts,
+                       trajectory=self.trajectory if trajectory is None else trajectory)
+
+    def to_dict(self) -> dict:
+        """The JSON form (see module docstring)."""
+        pr, raw, it = self.problem, self.raw, self.raw.iterate
+        P = self.params
+        X0 = it.X[0]
+        step_time = float(np.sum(it.T))
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "status": self.status,
+            "message": self.message,
+            "model": {"mass": pr.model.mass, "inertia": pr.model.inertia,
+                      "leg_stiffness": float(P[PARAM_INDEX["leg_stiffness"]]),
+                      "leg_rest_length": pr.model.leg_rest_length, "hip_to_com": pr.model.hip_to_com,
+                      "trunk_angle_nominal_deg": pr.model.trunk_angle_deg, "damper": pr.model.damper,
+                      "damping": float(P[PARAM_INDEX["damping"]]), "gravity": pr.model.gravity},
+            "vp": {"radius": float(P[PARAM_INDEX["vp_radius"]]), "frame": pr.vp.frame,
+                   "angle_deg": float(cv.beta_to_vp_deg(P[PARAM_INDEX["vp_beta"]])), "mode": pr.vp.mode},
+            "touchdown": {"leg_angle_deg": float(cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]])),
+                          "x": float(X0[0]), "y": float(X0[1]),
+                          "trunk_angle_deg": float(cv.pitch_to_trunk_deg(X0[2])),
+                          "vx": float(X0[3]), "vy": float(X0[4]),
+                          "trunk_rate_deg_s": float(cv.pitch_rate_to_trunk_rate_deg(X0[5]))},
+            "phases": {"compression_s": float(it.T[0]), "decompression_s": float(it.T[1]),
+                       "flight_s": float(it.T[2])},
+            "takeoff_condition": it.takeoff,
+            "hip_net_work_J": float(raw.quadratures[2]) if raw.quadratures else None,
+            "gait": {"speed": pr.gait.speed, "step_length": pr.gait.speed * step_time,
+                     "step_time": step_time, "duty_factor": float((it.T[0] + it.T[1]) / step_time)},
+            "solver": {"iterations": raw.iterations, "solve_time_s": raw.solve_time_s,
+                       "build_time_s": raw.build_time_s, "ipopt_status": raw.ipopt_status,
+                       "converged": raw.converged, "objective": raw.objective,
+                       "takeoff_strategy": raw.key.takeoff, "history": [list(h) for h in raw.history],
+                       "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
+                       "attempts": [list(a) for a in self.attempts]},
+            "verification": self.verification,
+            "problem": pr.resolved(),
+            "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
+                    "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff},
+        }
+
+
+def write_solution(directory: str | Path, solution: Solution) -> Path:
+    """Write ``solution.json`` and, when there is one, ``trajectory.npz`` atomically into ``directory``."""
+    directory = Path(directory)
+    write_json(directory / "solution.json", solution.to_dict())
+    if solution.trajectory:
+        import io
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **solution.trajectory)
+        atomic_write(directory / "trajectory.npz", buffer.getvalue())
+    return directory
+
+
+def atomic_write(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file and rename: never a truncated file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.fchmod(fd, 0o666 & ~umask)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: str | Path, obj: dict) -> None:
+    """Atomically write a JSON document (NaN written as null)."""
+    text = json.dumps(_jsonable(obj), indent=2, allow_nan=False)
+    atomic_write(path, text.encode())
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    return obj
+
+
+def read_solution_json(path: str | Path) -> dict:
+    """Read a solution.json; a missing, corrupt or foreign file is a one-line ``SpecError``."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read solution file ({exc.strerror})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SpecError(f"{path}: not a valid solution.json ({exc})") from None
+    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION or "nlp" not in data:
+        raise SpecError(f"{path}: not a tslip-opt solution.json (schema_version {SCHEMA_VERSION})")
+    return data
+
+
+def iterate_from_file(path: str | Path) -> Iterate:
+    """Warm-start iterate stored in a solution.json."""
+    nlp = read_solution_json(path)["nlp"]
+    try:
+        X = np.asarray(nlp["X"], dtype=float)
+        it = Iterate(X=X, T=np.asarray(nlp["T"], dtype=float), D=np.asarray(nlp["D"], dtype=float),
+                     nc=int(nlp["nc"]), U=None if nlp.get("U") is None else np.asarray(nlp["U"], dtype=float),
+                     takeoff=nlp.get("takeoff"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpecError(f"{path}: corrupt `nlp` section ({exc})") from None
+    if X.ndim != 2 or X.shape[1] != 6 or not 1 <= it.nc < len(X) - 1 or it.T.shape != (3,) or it.D.shape != (5,):
+        raise SpecError(f"{path}: corrupt `nlp` section (unexpected shapes)")
+    return it

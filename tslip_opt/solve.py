@@ -1,0 +1,290 @@
+"""Solve transcribed gait NLPs with IPOPT: parameters and bounds per case, cached solvers,
+warm starts, the MPCC homotopy for the take-off guard and fixed-guard polishing."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import conventions as cv
+from .guess import stance_profile
+from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
+from .transcription import (DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp)
+
+MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
+
+
+@dataclass(frozen=True)
+class Iterate:
+    """A point of the decision space in physical units (see ``transcription`` layout)."""
+
+    X: np.ndarray  # (n_stance, 6) node states; node ``nc`` is midstance
+    T: np.ndarray  # phase durations (s)
+    D: np.ndarray  # design values, internal units (DESIGN_NAMES)
+    nc: int  # compression intervals
+    U: np.ndarray | None = None  # hip torque at nodes (N m), non-exact modes
+    takeoff: str | None = None  # take-off guard of the gait this came from, if known
+
+    def resampled(self, nc: int, nd: int) -> "Iterate":
+        """The same trajectory on other node counts (linear in phase-normalised time)."""
+        nd0 = len(self.X) - 1 - self.nc
+
+        def remap(values):
+            values = np.asarray(values, dtype=float).reshape(len(self.X), -1)
+            comp, dec = values[:self.nc + 1], values[self.nc:]
+            out = [np.column_stack([np.interp(np.linspace(0, 1, n + 1), np.linspace(0, 1, n0 + 1), part[:, j])
+                                    for j in range(part.shape[1])])
+                   for part, n0, n in ((comp, self.nc, nc), (dec, nd0, nd))]
+            return np.vstack([out[0], out[1][1:]])
+
+        U = None if self.U is None else remap(self.U).ravel()
+        return replace(self, X=remap(self.X), U=U, nc=nc)
+
+
+@dataclass(frozen=True)
+class RawSolve:
+    """One IPOPT run: solution in physical units and what IPOPT said."""
+
+    key: Key
+    iterate: Iterate
+    objective: float
+    converged: bool
+    ipopt_status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    violations: tuple  # ((label, amount), ...) largest first, scaled units
+    lam: tuple | None = None  # MPCC multipliers
+    takeoff_guards: tuple = ()  # scaled guard values at take-off
+    quadratures: tuple = ()
+    duty_factor: float = math.nan
+    history: tuple = ()  # ((step name, ipopt status, iterations), ...)
+
+
+def neutral_pitch(problem) -> bool:
+    """Is the touch-down pitch a neutral direction (GRF focused on a point fixed above the CoM)?"""
+    vp = problem.vp
+    return vp.mode != "free" and (vp.frame == "world" or (vp.radius == 0 and problem.free.vp_radius is None))
+
+
+def key_for(problem, takeoff: str) -> Key:
+    """The NLP structure of a problem with a given take-off strategy (guard name or "mpcc")."""
+    tr = problem.transcription
+    return Key(structure=structure_of(problem), vp_mode=problem.vp.mode, nc=tr.nodes.compression,
+               nd=tr.nodes.decompression, flight_samples=tr.nodes.flight, integrator=tr.integrator,
+               substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
+               trunk_target=problem.gait.trunk_angle_deg is not None,
+               objectives=tuple(term.name for term in problem.objective),
+               duty=problem.gait.duty_factor is not None)
+
+
+def design_vector(problem) -> np.ndarray:
+    """Design values of a problem in internal units (DESIGN_NAMES order)."""
+    P = parameter_vector(problem)
+    return np.array([P[PARAM_INDEX[name]] for name in DESIGN_NAMES])
+
+
+def _design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the design block: free ones from ``free``, fixed ones at their value."""
+    value = design_vector(problem)
+    lo, hi = value.copy(), value.copy()
+    to_internal = {"damping": lambda v: v, "touchdown_angle_deg": cv.leg_deg_to_alpha,
+                   "vp_radius": lambda v: v, "vp_angle_deg": cv.vp_deg_to_beta,
+                   "leg_stiffness": lambda v: v}
+    for i, name in enumerate(DESIGN_SPEC_NAMES):
+        b = getattr(problem.free, name)
+        if b is not None:
+            a, c = to_internal[name](b.min), to_internal[name](b.max)
+            lo[i], hi[i] = min(a, c), max(a, c)
+    return lo, hi
+
+
+def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
+    """The numeric NLP parameter vector of a problem."""
+    sl = nlp.param_slices
+    p = np.zeros(nlp.n_params)
+    P = parameter_vector(problem)
+    p[sl["speed"]] = problem.gait.speed
+    target = problem.gait.trunk_angle_deg
+    p[sl["anchor_pitch"]] = cv.trunk_deg_to_pitch(target) if target is not None else P[PARAM_INDEX["pitch_nominal"]]
+    p[sl["mpcc_epsilon"]] = epsilon
+    p[sl["w_objectives"]] = [term.weight for term in problem.objective]
+    targets = np.full(len(TARGET_NAMES), np.nan)
+    for term in problem.objective:
+        if term.targets is not None:
+            for i, name in enumerate(TARGET_NAMES):
+                v = getattr(term.targets, name)
+                if v is not None:
+                    targets[i] = v
+    p[sl["targets"]] = targets
+    p[sl["model"]] = P
+    return p
+
+
+def _bounds(problem, nlp: NLP):
+    """Scaled variable bounds and constraint bounds of a problem."""
+    lay, key = nlp.layout, nlp.key
+    sl = lay.slices
+    P = parameter_vector(problem)
+    l0, v = P[PARAM_INDEX["leg_rest_length"]], problem.gait.speed
+    pitch0 = P[PARAM_INDEX["pitch_nominal"]]
+    mgl0 = P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * l0
+    lbx, ubx = np.empty(lay.size), np.empty(lay.size)
+    x_lo = np.array([-2 * l0, 0.2 * l0, pitch0 - np.pi / 2, 0.0, -10.0, -30.0])
+    x_hi = np.array([2 * l0, 3 * l0, pitch0 + np.pi / 2, 4 * v + 5, 10.0, 30.0])
+    lbx[sl["X"]], ubx[sl["X"]] = np.tile(x_lo, lay.n_stance), np.tile(x_hi, lay.n_stance)
+    lbx[sl["T"]], ubx[sl["T"]] = [0.005, 0.005, 0.0], [2.0, 2.0, 3.0]
+    lbx[sl["D"]], ubx[sl["D"]] = _design_bounds(problem)
+    lbx[sl["U"]], ubx[sl["U"]] = -5 * mgl0, 5 * mgl0
+    lbx[sl["lam"]], ubx[sl["lam"]] = 0.0, 1.0
+    lbx[sl["peak"]], ubx[sl["peak"]] = 0.0, np.inf
+    named = {"duty_min": problem.gait.duty_factor.bounds[0] if key.duty else 0,
+             "duty_max": problem.gait.duty_factor.bounds[1] if key.duty else 1,
+             "vp_tolerance": problem.vp.tolerance, "-vp_tolerance": -problem.vp.tolerance}
+    n_g = nlp.blocks[-1].stop
+    lbg, ubg = np.empty(n_g), np.empty(n_g)
+    for b in nlp.blocks:
+        lbg[b.start:b.stop] = named[b.lower] if isinstance(b.lower, str) else b.lower
+        ubg[b.start:b.stop] = named[b.upper] if isinstance(b.upper, str) else b.upper
+    return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
+
+
+def _ipopt_options(problem, max_wall_time_s: float) -> dict:
+    s = problem.solver
+    opts = {"tol": s.tolerance, "max_iter": s.max_iterations, "print_level": s.print_level,
+            "sb": "yes", "linear_solver": "mumps", "max_wall_time": max(max_wall_time_s, 1e-3),
+            "constr_viol_tol": s.tolerance, "acceptable_iter": 0}
+    opts.update(s.ipopt)
+    return opts
+
+
+@lru_cache(maxsize=64)
+def _solver(key: Key, option_items: tuple) -> ca.Function:
+    """IPOPT solver of one structure (built once, reused for every case with that structure)."""
+    nlp = build_nlp(key)
+    return ca.nlpsol("tslip", "ipopt", nlp.problem,
+                     {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False})
+
+
+def default_iterate(problem) -> Iterate:
+    """The built-in first iterate: synthetic stance, problem's design values, VP torque guess."""
+    nodes = problem.transcription.nodes
+    X, T = stance_profile(problem, nodes.compression, nodes.decompression)
+    U = None
+    if problem.vp.mode != "exact":
+        model = build_model(structure_of(problem))
+        P = parameter_vector(problem)
+        U = np.array([float(model.vp_torque(x, P)) for x in X]) if problem.vp.mode != "free" else np.zeros(len(X))
+    return Iterate(X=X, T=T, D=design_vector(problem), nc=nodes.compression, U=U)
+
+
+def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
+    lay = nlp.layout
+    if it.nc != nlp.key.nc or len(it.X) != lay.n_stance:
+        it = it.resampled(nlp.key.nc, nlp.key.nd)
+    D = np.clip(it.D, *_design_bounds(problem))
+    U = ()
+    if lay.n_u:
+        if it.U is not None:
+            U = it.U
+        else:
+            model = build_model(nlp.key.structure)
+            P = parameter_vector(problem)
+            P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = D
+            U = [float(model.vp_torque(x, P)) for x in it.X]
+    lam = np.full(lay.n_lam, 1 / 3)
+    peak = np.full(lay.n_peak, np.max(np.abs(U)) if len(U) else 300.0)
+    return lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale
+
+
+def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
+    """Largest constraint violations by physical label."""
+    excess = np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
+    order = np.argsort(-excess)[:top]
+    return tuple((nlp.row_label(int(i)), float(excess[i])) for i in order if excess[i] > 0)
+
+
+def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
+              max_wall_time_s: float | None = None) -> RawSolve:
+    """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``."""
+    key = key_for(problem, takeoff)
+    nlp = build_nlp(key)
+    wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
+    opts = _ipopt_options(problem, wall)
+    solver = _solver(key, tuple(sorted(opts.items())))
+    lbx, ubx, lbg, ubg = _bounds(problem, nlp)
+    x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
+    p = nlp_parameters(problem, nlp, epsilon)
+    t0 = time.perf_counter()
+    with np.errstate(all="ignore"):
+        res = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    elapsed = time.perf_counter() - t0
+    stats = solver.stats()
+    w = np.asarray(res["x"]).ravel() * nlp.scale
+    g = np.asarray(res["g"]).ravel()
+    parts = nlp.layout.unpack(w)
+    out = nlp.outputs(w / nlp.scale, p)
+    guards = tuple(np.asarray(out[5]).ravel())
+    guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
+    it = Iterate(X=parts["X"], T=parts["T"], D=parts["D"], nc=key.nc,
+                 U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
+    status = stats.get("return_status", "unknown")
+    finite = np.all(np.isfinite(w)) and np.all(np.isfinite(g))
+    return RawSolve(key=key, iterate=it, objective=float(res["f"]),
+                    converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
+                    ipopt_status=status if finite else "nan_or_inf_in_evaluation",
+                    iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
+                    build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
+                    lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
+                    quadratures=tuple(np.asarray(out[1]).ravel()), duty_factor=float(out[2]))
+
+
+def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
+    """Scholtes homotopy eps -> 0 on the take-off complementarity, then a fixed-guard polish
+    with the guard whose multiplier won (exact complementarity, smooth NLP)."""
+    steps, it = [], start
+    for eps in MPCC_EPSILONS:
+        steps.append((f"mpcc eps={eps:g}", solve_nlp(problem, "mpcc", it, eps, _left(deadline))))
+        if not steps[-1][1].converged:
+            break
+        it = steps[-1][1].iterate
+    last = steps[-1][1]
+    if last.converged:
+        guard = GUARD_NAMES[int(np.argmax(last.lam))]
+        steps.append((f"polish {guard}", solve_nlp(problem, guard, last.iterate, 0.0, _left(deadline))))
+    return _combined(steps)
+
+
+def _left(deadline: float) -> float:
+    return max(deadline - time.perf_counter(), 1e-3)
+
+
+def _combined(steps) -> RawSolve:
+    """The last of a sequence of solves, with the sequence's iterations, time and history."""
+    last = steps[-1][1]
+    return replace(last, iterations=sum(r.iterations for _, r in steps),
+                   solve_time_s=sum(r.solve_time_s for _, r in steps),
+                   history=tuple((name, r.ipopt_status, r.iterations) for name, r in steps))
+
+
+def candidate_strategies(problem, start: Iterate) -> list[str]:
+    """Take-off strategies to try in order: the known guard first, then MPCC, then each guard."""
+    choice = problem.solver.takeoff
+    if choice != "auto":
+        return [choice]
+    order = [start.takeoff] if start.takeoff in GUARD_NAMES else []
+    order.append("mpcc")
+    order += [g for g in GUARD_NAMES if g not in order]
+    return order
+
+
+def run_strategy(problem, strategy: str, start: Iterate, deadline: float) -> RawSolve:
+    """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish)."""
+    if strategy == "mpcc":
+        return solve_mpcc(problem, start, deadline)
+    return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline)))])
+

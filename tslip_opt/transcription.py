@@ -1,0 +1,411 @@
+"""Multiple-shooting transcription of the periodic TSLIP gait (SPEC section 3).
+
+One step = compression (TD -> midstance, ``Nc`` shooting intervals), decompression
+(midstance -> take-off, ``Nd`` intervals) and an analytic ballistic flight. Phase durations
+are free. The NLP structure depends only on ``Key``; speed, duty-factor bounds, design values
+and bounds, objective weights and targets enter as parameters or bounds, so one build serves
+every case of a sweep.
+
+Decision vector (scaled; physical = scale * scaled), blocks in this order (``Layout``):
+``X`` (Nc + Nd + 1 stance nodes x 6 states; node Nc is midstance, the last node take-off),
+``T`` (compression, decompression, flight durations in s), ``D`` (design: damping,
+touch-down leg angle alpha, VP radius, VP direction beta, leg stiffness; internal units),
+``U`` (hip torque at the stance nodes, non-exact VP modes only), ``lam`` (take-off guard
+multipliers, MPCC only), ``peak`` (epigraph of the peak hip torque, when that objective is used).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import conventions as cv
+from .model import (GUARD_NAMES, NP, NX, PARAM_INDEX, PARAM_NAMES, STATE_NAMES, Structure,
+                    build_model, touchdown_position)
+
+DESIGN_NAMES = ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness")
+DESIGN_SPEC_NAMES = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
+PHASES = ("compression", "decompression", "flight")
+INTEGRATORS = ("rk4", "rk2", "euler")
+MIN_DECOMPRESSION_RATIO = 0.2  # decompression lasts at least this fraction of compression (arms the apex guard)
+VP_MARGIN = 0.05  # cos of the angle between foot->VP and the leg stays above this (VP torque singular at 0)
+
+# NLP parameter vector layout (numbers that change between cases without a rebuild)
+NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "model")
+
+
+@dataclass(frozen=True)
+class Key:
+    """Everything that changes the NLP graph; cases with equal keys share one build."""
+
+    structure: Structure
+    vp_mode: str
+    nc: int
+    nd: int
+    flight_samples: int
+    integrator: str
+    substeps: int
+    takeoff: str  # a guard name (that guard ends stance, others stay >= 0) or "mpcc"
+    neutral_pitch: bool  # pitch is a neutral direction (world-frame VP): drop the pitch-rate row
+    trunk_target: bool  # mean trunk angle constrained (replaces the TD pitch anchor when neutral)
+    objectives: tuple  # objective names, in order of their weights
+    duty: bool  # duty factor constrained
+
+    @property
+    def n_stance(self) -> int:
+        return self.nc + self.nd + 1
+
+
+@dataclass(frozen=True)
+class Block:
+    """A labelled constraint block: rows ``start:stop`` of g, one row per ``(node, component)``."""
+
+    name: str
+    phase: str
+    nodes: tuple
+    components: tuple
+    start: int
+    stop: int
+    lower: float | str  # a number, or the name of a bound filled in per case
+    upper: float | str
+
+    def label(self, row: int) -> str:
+        """Physical label of one row: name, phase, node and component."""
+        i = row - self.start
+        node = self.nodes[i // len(self.components)]
+        comp = self.components[i % len(self.components)]
+        where = f"{self.phase} node {node}" if node is not None else self.phase
+        return f"{self.name}{f'[{comp}]' if comp else ''} ({where})"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Sizes and offsets of the decision-vector blocks (see module docstring)."""
+
+    n_stance: int
+    n_u: int
+    n_lam: int
+    n_peak: int
+
+    @property
+    def slices(self) -> dict:
+        sizes = {"X": self.n_stance * NX, "T": 3, "D": len(DESIGN_NAMES), "U": self.n_u,
+                 "lam": self.n_lam, "peak": self.n_peak}
+        out, start = {}, 0
+        for name, size in sizes.items():
+            out[name] = slice(start, start + size)
+            start += size
+        return out
+
+    @property
+    def size(self) -> int:
+        return list(self.slices.values())[-1].stop
+
+    def unpack(self, w) -> dict:
+        """Split a (physical) decision vector into named blocks; X as (n_stance, 6)."""
+        w = np.asarray(w, dtype=float).ravel()
+        parts = {name: w[s] for name, s in self.slices.items()}
+        parts["X"] = parts["X"].reshape(self.n_stance, NX)
+        return parts
+
+    def pack(self, X, T, D, U=(), lam=(), peak=()) -> np.ndarray:
+        """Inverse of ``unpack``."""
+        return np.concatenate([np.asarray(X, float).ravel(), np.asarray(T, float).ravel(),
+                               np.asarray(D, float).ravel(), np.asarray(U, float).ravel(),
+                               np.asarray(lam, float).ravel(), np.asarray(peak, float).ravel()])
+
+
+@dataclass(frozen=True)
+class NLP:
+    """A built transcription: the CasADi problem, its layout, scaling and labelled blocks."""
+
+    key: Key
+    layout: Layout
+    problem: dict  # {"x", "p", "f", "g"} MX expressions in scaled variables
+    scale: np.ndarray  # physical = scale * scaled
+    blocks: tuple
+    n_params: int
+    param_slices: dict
+    outputs: ca.Function  # (w_phys, p) -> dict of derived quantities (objective terms etc.)
+    build_time_s: float = 0.0
+    extras: dict = field(default_factory=dict)
+
+    def row_label(self, row: int) -> str:
+        for block in self.blocks:
+            if block.start <= row < block.stop:
+                return block.label(row)
+        raise IndexError(row)
+
+
+def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
+    """Characteristic magnitudes of the state (m, m, rad, m/s, m/s, rad/s)."""
+    v0 = np.sqrt(g * l0)
+    return np.array([l0, l0, 1.0, max(speed_ref, v0), v0, np.sqrt(g / l0)])
+
+
+def _integrand_step(model, integrator: str, substeps: int, exact: bool):
+    """One shooting interval: (X, u0, u1, h, P) -> (X_end, quadratures) by the chosen integrator.
+
+    Quadratures: hip positive work (smoothed), hip absolute work (smoothed), hip net work,
+    damper work, integral of hip torque squared.
+    """
+    X, u0, u1, h, P = (ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"),
+                       ca.SX.sym("h"), ca.SX.sym("P", NP))
+    Q0 = ca.SX.zeros(5)
+    # smoothing of |P_hip| and its positive part: 1e-3 of m g sqrt(g l0) (W)
+    delta = 1e-3 * P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * ca.sqrt(
+        P[PARAM_INDEX["gravity"]] * P[PARAM_INDEX["leg_rest_length"]])
+
+    def torque(Xs, s):
+        return model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
+
+    def f(Xs, s):
+        tau = torque(Xs, s)
+        power = model.powers(Xs, tau, P)
+        p_hip = power[2]
+        q = ca.vertcat((p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2, ca.sqrt(p_hip**2 + delta**2),
+                       p_hip, power[1], tau**2)
+        return model.stance_rhs(Xs, tau, P), q
+
+    dt = h / substeps
+    Xk, Qk = X, Q0
+    for i in range(substeps):
+        s0, s1 = i / substeps, (i + 1) / substeps
+        sm = (s0 + s1) / 2
+        if integrator == "rk4":
+            k1, q1 = f(Xk, s0)
+            k2, q2 = f(Xk + dt / 2 * k1, sm)
+            k3, q3 = f(Xk + dt / 2 * k2, sm)
+            k4, q4 = f(Xk + dt * k3, s1)
+            Xk = Xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            Qk = Qk + dt / 6 * (q1 + 2 * q2 + 2 * q3 + q4)
+        elif integrator == "rk2":
+            k1, q1 = f(Xk, s0)
+            k2, q2 = f(Xk + dt / 2 * k1, sm)
+            Xk, Qk = Xk + dt * k2, Qk + dt * q2
+        else:
+            k1, q1 = f(Xk, s0)
+            Xk, Qk = Xk + dt * k1, Qk + dt * q1
+    return ca.Function("interval", [X, u0, u1, h, P], [Xk, Qk])
+
+
+@dataclass(frozen=True)
+class ObjectiveDef:
+    """A registered objective: what it measures and how it is computed from ``terms``."""
+
+    description: str
+    compute: object  # callable(terms: dict) -> MX scalar (dimensionless)
+
+
+OBJECTIVE_REGISTRY: dict[str, ObjectiveDef] = {
+    "positive_hip_work": ObjectiveDef("positive hip work per distance / (m g)",
+                                      lambda t: t["hip_positive"] / t["mgL"]),
+    "absolute_hip_work": ObjectiveDef("absolute hip work per distance / (m g)",
+                                      lambda t: t["hip_absolute"] / t["mgL"]),
+    "hip_cot_net": ObjectiveDef("net hip work / (m g step length)",
+                                lambda t: t["hip_net"] / t["mgL"]),
+    "hip_torque_squared": ObjectiveDef("time integral of the hip torque squared / ((m g l0)^2 step time)",
+                                       lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"])),
+    "damper_work": ObjectiveDef("work dissipated by the damper per distance / (m g)",
+                                lambda t: -t["damper_net"] / t["mgL"]),
+    "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)", lambda t: t["peak"] / t["mgl0"]),
+    "target_least_squares": ObjectiveDef(
+        "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
+        "mean trunk angle, peak vertical GRF)", lambda t: t["target_lsq"]),
+}
+
+TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg", "peak_vertical_grf_bw")
+TARGET_SCALES = (0.05, 5.0, 5.0, 0.5)  # deviations of this size cost 1
+
+
+def _flight_clearance_fractions(n: int) -> np.ndarray:
+    return np.arange(1, n + 1) / (n + 1)
+
+
+@lru_cache(maxsize=64)
+def build_nlp(key: Key) -> NLP:
+    """Build the NLP of one structure (cached: each structure is built once per process)."""
+    import time
+
+    t0 = time.perf_counter()
+    model = build_model(key.structure)
+    exact = key.vp_mode == "exact"
+    n_s = key.n_stance
+    layout = Layout(n_stance=n_s, n_u=0 if exact else n_s, n_lam=3 if key.takeoff == "mpcc" else 0,
+                    n_peak=1 if "peak_hip_torque" in key.objectives else 0)
+    n_obj, n_tgt = len(key.objectives), len(TARGET_NAMES)
+    param_sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": n_obj,
+                   "targets": n_tgt, "model": NP}
+    param_slices, start = {}, 0
+    for name in NLP_PARAMS:
+        param_slices[name] = slice(start, start + param_sizes[name])
+        start += param_sizes[name]
+    p = ca.MX.sym("p", start)
+    w = ca.MX.sym("w", layout.size)
+    # scaling uses nominal magnitudes (not the case's numbers) so the graph is case-independent
+    sc = nominal_scale(layout)
+    wp = w * ca.DM(sc)
+    sl = layout.slices
+    X = ca.reshape(wp[sl["X"]], NX, n_s)  # column k = node k
+    Tc, Td, Tf = wp[sl["T"]][0], wp[sl["T"]][1], wp[sl["T"]][2]
+    D = wp[sl["D"]]
+    U = wp[sl["U"]] if not exact else None
+    lam = wp[sl["lam"]] if key.takeoff == "mpcc" else None
+    peak = wp[sl["peak"]] if layout.n_peak else None
+
+    P0 = p[param_slices["model"]]
+    P = ca.vertcat(*[D[DESIGN_NAMES.index(name)] if name in DESIGN_NAMES else P0[i]
+                     for i, name in enumerate(PARAM_NAMES)])
+    speed = p[param_slices["speed"]]
+    mass, l0, g = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
+    mg = mass * g
+    v0 = ca.sqrt(g * l0)
+    xs = ca.DM(state_scale(1.0, 9.81, 5.0))
+
+    blocks, g_rows = [], []
+
+    def add(name, phase, nodes, components, expr, lower, upper):
+        start_row = sum(int(r.numel()) for r in g_rows)
+        expr = ca.vec(expr)
+        g_rows.append(expr)
+        blocks.append(Block(name, phase, tuple(nodes), tuple(components), start_row,
+                            start_row + int(expr.numel()), lower, upper))
+
+    # --- shooting: continuity over compression and decompression --------------------------
+    interval = _integrand_step(model, key.integrator, key.substeps, exact)
+    h = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1)).T
+    u0 = U[:-1].T if not exact else ca.MX.zeros(1, n_s - 1)
+    u1 = U[1:].T if not exact else ca.MX.zeros(1, n_s - 1)
+    X_end, Q = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(P, 1, n_s - 1))
+    gaps = (X_end - X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
+    add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
+    add("continuity", "decompression", range(key.nc, n_s - 1), STATE_NAMES, gaps[:, key.nc:], 0, 0)
+    quad = ca.sum2(Q)
+
+    # --- touch-down --------------------------------------------------------------------------
+    X_td = X[:, 0]
+    add("touchdown_geometry", "compression", [0], ("x", "y"),
+        (X_td[0:2] - touchdown_position(X_td[2], P)) / l0, 0, 0)
+    foot_vy = X_td[4] - P[PARAM_INDEX["hip_to_com"]] * ca.cos(X_td[2]) * X_td[5]
+    add("descending_at_touchdown", "compression", [0], ("",), foot_vy / v0, -ca.inf, 0)
+
+    # --- stance: torques, guards, midstance ----------------------------------------------------
+    taus = [model.vp_torque(X[:, k], P) if exact else U[k] for k in range(n_s)]
+    guard = []
+    for k in range(n_s):
+        gk = model.guards(X[:, k], taus[k], P)
+        g3 = model.grf_guard_factor(X[:, k], P) / P[PARAM_INDEX["leg_stiffness"]] if exact else gk[2] / mg
+        guard.append(ca.vertcat(gk[0] / l0, gk[1] / v0, g3))
+    guard = ca.horzcat(*guard)
+    add("compression_descending", "compression", range(1, key.nc), ("vy",),
+        guard[1, 1:key.nc], -ca.inf, 0)
+    add("midstance", "compression", [key.nc], ("vy",), guard[1, key.nc], 0, 0)
+    add("guard_leg_length", "stance", range(1, n_s - 1), ("",), guard[0, 1:n_s - 1], 0, ca.inf)
+    add("guard_grf", "stance", range(0, n_s - 1), ("",), guard[2, 0:n_s - 1], 0, ca.inf)
+    add("guard_apex", "decompression", range(key.nc + 1, n_s - 1), ("",),
+        guard[1, key.nc + 1:n_s - 1], 0, ca.inf)
+    add("decompression_min_duration", "decompression", [None], ("",),
+        (Td - MIN_DECOMPRESSION_RATIO * Tc) / 0.1, 0, ca.inf)
+    g_to = guard[:, n_s - 1]
+    if key.takeoff == "mpcc":
+        add("takeoff_guards", "decompression", [n_s - 1], GUARD_NAMES, g_to, 0, ca.inf)
+        add("takeoff_multipliers_sum", "decompression", [n_s - 1], ("",), ca.sum1(lam) - 1, 0, 0)
+        add("takeoff_complementarity", "decompression", [n_s - 1], GUARD_NAMES,
+            lam * g_to - p[param_slices["mpcc_epsilon"]], -ca.inf, 0)
+    else:
+        j = GUARD_NAMES.index(key.takeoff)
+        add(f"takeoff_{key.takeoff}", "decompression", [n_s - 1], ("",), g_to[j], 0, 0)
+        others = [i for i in range(3) if i != j]
+        add("takeoff_other_guards", "decompression", [n_s - 1], tuple(GUARD_NAMES[i] for i in others),
+            g_to[others], 0, ca.inf)
+    if exact:
+        margin = []
+        for k in range(n_s):
+            wv = model.vp_point(X[:, k], P)
+            e = model.kinematics(X[:, k], P)[0]
+            margin.append(ca.dot(wv, e) / (ca.norm_2(wv) * ca.norm_2(e)))
+        add("vp_singularity_margin", "stance", range(n_s), ("",), ca.horzcat(*margin), VP_MARGIN, ca.inf)
+    else:
+        focus = []
+        for k in range(n_s):
+            force = model.grf(X[:, k], U[k], P)[0]
+            wv = model.vp_point(X[:, k], P)
+            focus.append((wv[0] * force[1] - wv[1] * force[0]) / (ca.norm_2(wv) * (ca.norm_2(force) + 0.1 * mg)))
+        focus = ca.horzcat(*focus)
+        if key.vp_mode == "constraint":
+            add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
+        elif key.vp_mode == "relaxed":
+            add("vp_focus", "stance", range(n_s), ("",), focus, "-vp_tolerance", "vp_tolerance")
+
+    # --- flight and periodicity ------------------------------------------------------------
+    X_to = X[:, n_s - 1]
+    X_next = model.flight(X_to, Tf, P)
+    step_time = Tc + Td + Tf
+    clearance = [model.foot_height(model.flight(X_to, s * Tf, P), P) / l0
+                 for s in _flight_clearance_fractions(key.flight_samples)]
+    add("foot_clearance", "flight", range(1, key.flight_samples + 1), ("",), ca.vertcat(*clearance), 0, ca.inf)
+    period = (X_next - X_td) / xs
+    add("average_speed", "flight", [None], ("",), (X_next[0] - X_td[0] - speed * step_time) / l0, 0, 0)
+    # with a world-frame VP, J omega + m r_VP vx is conserved over the step, so the pitch-rate row
+    # repeats the vx row and the TD pitch is free: drop the row and anchor the pitch instead
+    rows = [1, 2, 3, 4] if key.neutral_pitch else [1, 2, 3, 4, 5]
+    add("periodicity", "flight", [None], tuple(STATE_NAMES[i] for i in rows), period[rows], 0, 0)
+
+    # mean trunk pitch over the step (trapezoid in stance, exact in flight)
+    hs = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1))
+    phi = X[2, :].T
+    mean_pitch = (ca.dot(hs, (phi[:-1] + phi[1:]) / 2) + Tf * (X_to[2] + X_to[5] * Tf / 2)) / step_time
+    if key.neutral_pitch and not key.trunk_target:
+        add("pitch_anchor", "compression", [0], ("phi",), X_td[2] - p[param_slices["anchor_pitch"]], 0, 0)
+    elif key.trunk_target:
+        add("mean_trunk_angle", "stance", [None], ("",), mean_pitch - p[param_slices["anchor_pitch"]], 0, 0)
+    duty = (Tc + Td) / step_time
+    if key.duty:
+        add("duty_factor", "stance", [None], ("",), duty, "duty_min", "duty_max")
+
+    # --- objective ------------------------------------------------------------------------------
+    forces = [model.grf(X[:, k], taus[k], P)[0] for k in range(n_s)]
+    grf_y = ca.vertcat(*[f[1] for f in forces]) / mg
+    sharp = 50.0
+    peak_grf = ca.log(ca.sum1(ca.exp(sharp * (grf_y - ca.mmax(grf_y))))) / sharp + ca.mmax(grf_y)
+    if peak is not None:
+        tau_vec = ca.vertcat(*taus)
+        add("peak_hip_torque_epigraph", "stance", range(n_s), ("",),
+            ca.vertcat(peak - tau_vec, peak + tau_vec) / (mg * l0), 0, ca.inf)
+    targets = p[param_slices["targets"]]
+    measured = ca.vertcat(duty, cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]),
+                          cv.pitch_to_trunk_deg(mean_pitch), peak_grf)
+    # a target is active when its value is finite; inactive entries are passed as NaN -> 0 weight
+    active = targets == targets
+    dev = ca.if_else(active, (measured - ca.if_else(active, targets, 0)) / ca.DM(TARGET_SCALES), 0)
+    step_length = speed * step_time
+    terms = dict(hip_positive=quad[0], hip_absolute=quad[1], hip_net=quad[2], damper_net=quad[3],
+                 torque_squared=quad[4], mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
+                 peak=peak if peak is not None else ca.mmax(ca.fabs(ca.vertcat(*taus))),
+                 target_lsq=ca.sumsqr(dev))
+    weights = p[param_slices["w_objectives"]]
+    values = [OBJECTIVE_REGISTRY[name].compute(terms) for name in key.objectives]
+    f = sum(weights[i] * v for i, v in enumerate(values)) if values else ca.MX(0)
+    g_all = ca.vertcat(*g_rows)
+    outputs = ca.Function("outputs", [w, p], [ca.vertcat(*values) if values else ca.MX.zeros(0),
+                                              quad, duty, mean_pitch, peak_grf, g_to, ca.horzcat(*taus)],
+                          ["w", "p"], ["objectives", "quadratures", "duty", "mean_pitch", "peak_grf",
+                                       "takeoff_guards", "torques"])
+    return NLP(key=key, layout=layout, problem={"x": w, "p": p, "f": f, "g": g_all}, scale=sc,
+               blocks=tuple(blocks), n_params=start, param_slices=param_slices, outputs=outputs,
+               build_time_s=time.perf_counter() - t0)
+
+
+def nominal_scale(layout: Layout) -> np.ndarray:
+    """Scale of every decision variable (physical = scale * scaled), fixed per structure."""
+    parts = {
+        "X": np.tile(state_scale(1.0, 9.81, 5.0), layout.n_stance),
+        "T": np.full(3, 0.1),
+        "D": np.array([1000.0, 1.0, 0.1, 1.0, 1000.0]),
+        "U": np.full(layout.n_u, 100.0),
+        "lam": np.ones(layout.n_lam),
+        "peak": np.full(layout.n_peak, 100.0),
+    }
+    return np.concatenate([parts[name] for name in layout.slices])

@@ -1,0 +1,139 @@
+"""Verification certificate (SPEC section 4): re-simulate the optimised gait with the
+independent event-detecting simulator, from the optimised touch-down state, and compare."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .model import PARAM_INDEX
+from .simulate import ProfileTorque, Step, VPTorque, axial_forces, leg_state, simulate_step, vp_position
+from .simulate import grf as sim_grf
+from .transcription import state_scale
+
+PERIODICITY_TOL = 1e-6  # max |state error| after one step, in characteristic units
+PHASE_TOL_S = 1e-5  # max phase duration error, s
+GUARD_TOL = 1e-9  # guards may not dip below -GUARD_TOL (scaled) on the dense stance
+FOCUS_TOL = 1e-6  # exact mode: |sin| of the angle between the GRF and foot->VP
+DENSE_POINTS = 400  # per stance phase
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What the re-simulation found; ``failures`` says, in physical terms, what did not hold."""
+
+    passed: bool
+    failures: tuple
+    periodicity_residual: float
+    state_error: tuple  # next TD - TD, per state, in characteristic units
+    phase_errors_s: dict
+    takeoff_condition_nlp: str | None
+    takeoff_condition_simulated: str | None
+    same_takeoff_guard: bool
+    guard_minima: dict  # scaled guard minima on the dense stance (apex: decompression only)
+    vp_focus_residual: float  # max |sin| of the GRF-to-VP angle on the dense stance
+    flight_clearance_min_m: float
+    simulated_phases_s: dict
+    simulation_status: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def torque_law(solution):
+    """The hip-torque law the NLP used: the exact VP torque or the optimised node profile."""
+    pr = solution.problem
+    if pr.vp.mode == "exact":
+        return VPTorque(pr.vp.frame, pr.model.damper)
+    return ProfileTorque(tuple(solution.node_times), tuple(np.asarray(solution.raw.iterate.U)), pr.model.damper)
+
+
+def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
+    """Dense times over the simulated stance (both phases, including the event times)."""
+    return np.unique(np.r_[np.linspace(0, step.t_midstance, n), np.linspace(step.t_midstance, step.t_takeoff, n)])
+
+
+def certify(solution) -> tuple[Certificate, Step]:
+    """Re-simulate ``solution`` and check periodicity, phases, take-off guard, guards, VP focus."""
+    P = solution.params
+    law = torque_law(solution)
+    X0 = solution.touchdown_state
+    step = simulate_step(X0, P, law)
+    l0, g = P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
+    scale = state_scale(l0, g, solution.problem.gait.speed)
+    T = solution.phases
+    nlp_guard = solution.raw.iterate.takeoff
+    failures = []
+    if not step.ok:
+        failures.append(f"re-simulation failed: {step.message}")
+        return Certificate(False, tuple(failures), np.inf, (), {}, nlp_guard, step.takeoff_condition,
+                           False, {}, np.nan, np.nan, {}, step.status), step
+    err = (step.next_td_state - X0) / scale
+    residual = float(np.max(np.abs(err)))
+    sim_phases = {"compression_s": step.t_midstance, "decompression_s": step.t_takeoff - step.t_midstance,
+                  "flight_s": step.t_touchdown - step.t_takeoff}
+    phase_err = {k: float(v - T[i]) for i, (k, v) in enumerate(sim_phases.items())}
+    if residual > PERIODICITY_TOL:
+        worst = ("x", "y", "pitch", "vx", "vy", "pitch rate")[int(np.argmax(np.abs(err)))]
+        failures.append(f"not periodic: state after one step differs by {residual:.2e} "
+                        f"(> {PERIODICITY_TOL:g}, worst: {worst})")
+    for name, e in phase_err.items():
+        if abs(e) > PHASE_TOL_S:
+            failures.append(f"{name.removesuffix('_s')} lasts {sim_phases[name]:.6f} s in simulation, "
+                            f"{sim_phases[name] - e:.6f} s in the NLP")
+    same = step.takeoff_condition == nlp_guard
+    if not same:
+        failures.append(f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP")
+
+    p = step.params
+    mg = p["mass"] * p["gravity"]
+    ts = dense_stance(step)
+    states = step.state(ts)
+    legs = np.array([(l0 - leg_state(x, p)[2]) / l0 for x in states])
+    decomp = ts > step.t_midstance
+    # the profile law depends on time: evaluate it at each sample's own time
+    grfs = np.array([sim_grf(x, law(t, x, p), p, law.damper) for t, x in zip(ts, states)])
+    # the exact-VP GRF guard without its root shared with the leg-length guard, as in the NLP
+    grf_guard = (np.array([law.grf_guard(x, p) for x in states]) / p["leg_stiffness"]
+                 if isinstance(law, VPTorque) else grfs[:, 1] / mg)
+    minima = {"leg_length": float(legs[1:].min()),
+              "apex": float((states[decomp, 4] / np.sqrt(g * l0)).min()),
+              "grf": float(grf_guard.min())}
+    for name, value in minima.items():
+        if value < -GUARD_TOL:
+            failures.append(f"guard {name} goes negative in stance (min {value:.2e})")
+    focus = 0.0
+    if solution.problem.vp.mode != "free":
+        w = np.array([vp_position(x, p, solution.problem.vp.frame) for x in states])
+        cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
+        big = np.linalg.norm(grfs, axis=1) > 1e-3 * mg  # the direction is undefined at zero force
+        sines = np.abs(cross[big]) / (np.linalg.norm(w[big], axis=1) * np.linalg.norm(grfs[big], axis=1))
+        focus = float(sines.max()) if sines.size else 0.0
+        if solution.problem.vp.mode == "exact" and focus > FOCUS_TOL:
+            failures.append(f"GRF misses the VP by sin = {focus:.2e}")
+    if step.flight_clearance_min < -1e-9:
+        failures.append(f"foot below ground in flight ({step.flight_clearance_min:.2e} m)")
+    cert = Certificate(not failures, tuple(failures), residual, tuple(float(e) for e in err), phase_err,
+                       nlp_guard, step.takeoff_condition, same, minima, focus,
+                       float(step.flight_clearance_min), sim_phases, step.status)
+    return cert, step
+
+
+
+def sample_trajectory(step: Step, law, flight_points: int = 100) -> dict:
+    """Dense arrays of a simulated step: time (s), phase (0 compression, 1 decompression,
+    2 flight), state, hip torque (N m), GRF (N), spring and damper forces (N), leg length (m)."""
+    if not step.ok:
+        return {}
+    p = step.params
+    ts = np.r_[dense_stance(step), np.linspace(step.t_takeoff, step.t_touchdown, flight_points + 1)[1:]]
+    states = step.state(ts)
+    phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
+    stance = phase < 2
+    tau = np.array([law(t, x, p) if s else 0.0 for t, x, s in zip(ts, states, stance)])
+    forces = np.array([sim_grf(x, u, p, law.damper) if s else np.zeros(2)
+                       for x, u, s in zip(states, tau, stance)])
+    axial = np.array([axial_forces(x, p, law.damper) if s else (0.0, 0.0) for x, s in zip(states, stance)])
+    length = np.array([leg_state(x, p)[2] if s else p["leg_rest_length"] for x, s in zip(states, stance)])
+    return {"t": ts, "phase": phase, "state": states, "hip_torque": tau, "grf": forces,
+            "spring_force": axial[:, 0], "damper_force": axial[:, 1], "leg_length": length}
