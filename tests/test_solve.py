@@ -168,3 +168,30 @@ def test_iterate_round_trips_through_file(solved, tmp_path):
     ref = solved["vpa_10"].raw.iterate
     np.testing.assert_array_equal(it.X, ref.X)
     assert it.takeoff == ref.takeoff and it.nc == ref.nc
+
+
+def test_freedom_lets_the_objective_improve(solved):
+    """With a duty range instead of a target the optimiser has freedom: the objective can only
+    improve on the zero-freedom gait, and the duty factor stays in its range."""
+    base = solved["vpa_4"]
+    pr = parse_problem({"gait": {"speed": 4.0, "duty_factor": {"min": 0.45, "max": 0.55}},
+                        "vp": {"radius": 0.4}, "objective": [{"name": "positive_hip_work"}]})
+    sol = solve(pr, start=base.raw.iterate)
+    assert sol.success, sol.message
+    assert 0.45 - 1e-8 <= sol.raw.duty_factor <= 0.55 + 1e-8
+    assert sol.raw.objective < base.raw.objective
+
+
+def test_least_squares_target_is_hit_when_free(solved):
+    pr = parse_problem({"gait": {"speed": 4.0, "duty_factor": None}, "vp": {"radius": 0.4},
+                        "objective": [{"name": "target_least_squares", "targets": {"duty_factor": 0.47}}]})
+    sol = solve(pr, start=solved["vpa_4"].raw.iterate)
+    assert sol.success, sol.message
+    assert sol.raw.duty_factor == pytest.approx(0.47, abs=1e-4)
+
+
+def test_relaxed_mode_reports_its_focus_residual(solved):
+    pr = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4, "mode": "relaxed", "tolerance": 0.02}})
+    sol = solve(pr, start=solved["vpa_4"].raw.iterate)
+    assert sol.success, sol.message
+    assert 0 < sol.verification["vp_focus_residual"] < 0.05

@@ -40,6 +40,7 @@ PARAM_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
 FRAMES = ("body", "world")
 DAMPERS = ("bilinear", "linear")
 GUARD_NAMES = ("leg_length", "apex", "grf")
+FOCUS_FORCE_FLOOR = 0.1  # body weights added to |GRF| in the VP focus residual
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,7 @@ class Model:
     energies: ca.Function  # (X, P) -> (kinetic_x, kinetic_y, kinetic_angular, potential, spring) J
     kinematics: ca.Function  # (X, P) -> (hip, length, length_rate, leg_alpha, leg_rate)
     foot_height: ca.Function  # (X, P) -> flight foot height with the leg at the touch-down angle
-    focus_residual: ca.Function  # (X, tau, P) -> (p_VP - p_F) x GRF / (|p_VP - p_F| |GRF|)
+    focus_residual: ca.Function  # (X, tau, P) -> (p_VP - p_F) x GRF / (|p_VP - p_F| (|GRF| + 0.1 m g))
 
 
 @lru_cache(maxsize=None)
@@ -163,7 +164,9 @@ def build_model(structure: Structure = Structure()) -> Model:
                           p["leg_stiffness"] * (p["leg_rest_length"] - k["length"])**2 / 2)
     powers = ca.vertcat(spring * k["length_rate"], damper * k["length_rate"],
                         tau * (k["leg_rate"] - X[5]))
-    focus = _cross(w, force) / (ca.norm_2(w) * ca.norm_2(force) + 1e-12)
+    # sin of the angle between foot->VP and the GRF, the force regularised by FOCUS_FORCE_FLOOR m g
+    # so that the undefined direction of a vanishing force (touch-down, take-off) does not count
+    focus = _cross(w, force) / (ca.norm_2(w) * (ca.norm_2(force) + FOCUS_FORCE_FLOOR * p["mass"] * p["gravity"]))
     leg_alpha = ca.atan2(kin_e[1], kin_e[0])
     return Model(
         structure=structure,

@@ -71,13 +71,19 @@ def neutral_pitch(problem) -> bool:
     return vp.mode != "free" and (vp.frame == "world" or (vp.radius == 0 and problem.free.vp_radius is None))
 
 
+def trunk_target(problem) -> bool:
+    """Is the mean trunk angle constrained? When asked for, and always without a VP (``free``
+    mode), where the posture would otherwise drift to whatever needs least hip work."""
+    return problem.gait.trunk_angle_deg is not None or problem.vp.mode == "free"
+
+
 def key_for(problem, takeoff: str) -> Key:
     """The NLP structure of a problem with a given take-off strategy (guard name or "mpcc")."""
     tr = problem.transcription
     return Key(structure=structure_of(problem), vp_mode=problem.vp.mode, nc=tr.nodes.compression,
                nd=tr.nodes.decompression, flight_samples=tr.nodes.flight, integrator=tr.integrator,
                substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
-               trunk_target=problem.gait.trunk_angle_deg is not None,
+               trunk_target=trunk_target(problem),
                objectives=tuple(term.name for term in problem.objective),
                duty=problem.gait.duty_factor is not None)
 
@@ -113,14 +119,14 @@ def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
     p[sl["anchor_pitch"]] = cv.trunk_deg_to_pitch(target) if target is not None else P[PARAM_INDEX["pitch_nominal"]]
     p[sl["mpcc_epsilon"]] = epsilon
     p[sl["w_objectives"]] = [term.weight for term in problem.objective]
-    targets = np.full(len(TARGET_NAMES), np.nan)
+    targets, mask = np.zeros(len(TARGET_NAMES)), np.zeros(len(TARGET_NAMES))
     for term in problem.objective:
         if term.targets is not None:
             for i, name in enumerate(TARGET_NAMES):
                 v = getattr(term.targets, name)
                 if v is not None:
-                    targets[i] = v
-    p[sl["targets"]] = targets
+                    targets[i], mask[i] = v, 1.0
+    p[sl["targets"]], p[sl["target_mask"]] = targets, mask
     p[sl["model"]] = P
     return p
 
@@ -147,9 +153,16 @@ def _bounds(problem, nlp: NLP):
              "vp_tolerance": problem.vp.tolerance, "-vp_tolerance": -problem.vp.tolerance}
     n_g = nlp.blocks[-1].stop
     lbg, ubg = np.empty(n_g), np.empty(n_g)
+    def rows(bound, block):
+        if isinstance(bound, str):
+            return named[bound]
+        if isinstance(bound, tuple):  # one value per component, repeated over the nodes
+            return np.tile(bound, len(block.nodes))
+        return bound
+
     for b in nlp.blocks:
-        lbg[b.start:b.stop] = named[b.lower] if isinstance(b.lower, str) else b.lower
-        ubg[b.start:b.stop] = named[b.upper] if isinstance(b.upper, str) else b.upper
+        lbg[b.start:b.stop] = rows(b.lower, b)
+        ubg[b.start:b.stop] = rows(b.upper, b)
     return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
 
 

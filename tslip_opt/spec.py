@@ -133,7 +133,8 @@ class VPSpec(Frozen):
     angle_deg: _num(gt=-90, lt=90) = 0.0
     mode: Literal["exact", "constraint", "relaxed", "free"] = "exact"
     tolerance: _num(gt=0, lt=1) = Field(
-        0.01, description="relaxed mode: bound on |sin| of the angle between GRF and foot->VP")
+        0.01, description="relaxed mode: bound on |sin| of the angle between foot->VP and the "
+                          "GRF (the force regularised by 0.1 m g)")
 
 
 class Bounds(Frozen):

@@ -28,12 +28,15 @@ from .model import (GUARD_NAMES, NP, NX, PARAM_INDEX, PARAM_NAMES, STATE_NAMES, 
 DESIGN_NAMES = ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness")
 DESIGN_SPEC_NAMES = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
 PHASES = ("compression", "decompression", "flight")
-INTEGRATORS = ("rk4", "rk2", "euler")
 MIN_DECOMPRESSION_RATIO = 0.2  # decompression lasts at least this fraction of compression (arms the apex guard)
+# with a free torque the optimum can graze GRF_y = 0 for a while, which a re-simulation reads as
+# take-off: keep GRF_y above this fraction of body weight inside the stance (non-exact modes)
+GRF_MARGIN = 1e-3
+TORQUE_SMOOTHING = 1e-2  # weight of the torque-jump penalty (non-exact VP modes)
 VP_MARGIN = 0.05  # cos of the angle between foot->VP and the leg stays above this (VP torque singular at 0)
 
 # NLP parameter vector layout (numbers that change between cases without a rebuild)
-NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "model")
+NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "target_mask", "model")
 
 
 @dataclass(frozen=True)
@@ -68,8 +71,8 @@ class Block:
     components: tuple
     start: int
     stop: int
-    lower: float | str  # a number, or the name of a bound filled in per case
-    upper: float | str
+    lower: float | str | tuple  # a number, one per component, or the name of a per-case bound
+    upper: float | str | tuple
 
     def label(self, row: int) -> str:
         """Physical label of one row: name, phase, node and component."""
@@ -145,50 +148,56 @@ def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
     return np.array([l0, l0, 1.0, max(speed_ref, v0), v0, np.sqrt(g / l0)])
 
 
-def _integrand_step(model, integrator: str, substeps: int, exact: bool):
-    """One shooting interval: (X, u0, u1, h, P) -> (X_end, quadratures) by the chosen integrator.
+def _euler(f, z, s, ds, dt):
+    return z + dt * f(z, s)
 
+
+def _midpoint(f, z, s, ds, dt):
+    return z + dt * f(z + dt / 2 * f(z, s), s + ds / 2)
+
+
+def _rk4(f, z, s, ds, dt):
+    k1 = f(z, s)
+    k2 = f(z + dt / 2 * k1, s + ds / 2)
+    k3 = f(z + dt / 2 * k2, s + ds / 2)
+    k4 = f(z + dt * k3, s + ds)
+    return z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+#: One explicit step ``(f, z, s, ds, dt) -> z_next`` of dz/dt = f(z, s), s = fraction of the interval.
+INTEGRATORS = {"rk4": _rk4, "rk2": _midpoint, "euler": _euler}
+
+
+def _interval_function(model, integrator: str, substeps: int, exact: bool) -> ca.Function:
+    """One shooting interval: (X, u0, u1, h, P) -> (X_end, quadratures, interior substep states).
+
+    The hip torque is the exact VP torque, or linear in time between the node values u0, u1.
     Quadratures: hip positive work (smoothed), hip absolute work (smoothed), hip net work,
     damper work, integral of hip torque squared.
     """
     X, u0, u1, h, P = (ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"),
                        ca.SX.sym("h"), ca.SX.sym("P", NP))
-    Q0 = ca.SX.zeros(5)
     # smoothing of |P_hip| and its positive part: 1e-3 of m g sqrt(g l0) (W)
     delta = 1e-3 * P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * ca.sqrt(
         P[PARAM_INDEX["gravity"]] * P[PARAM_INDEX["leg_rest_length"]])
 
-    def torque(Xs, s):
-        return model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
-
-    def f(Xs, s):
-        tau = torque(Xs, s)
+    def f(z, s):
+        Xs = z[:NX]
+        tau = model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
         power = model.powers(Xs, tau, P)
         p_hip = power[2]
         q = ca.vertcat((p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2, ca.sqrt(p_hip**2 + delta**2),
                        p_hip, power[1], tau**2)
-        return model.stance_rhs(Xs, tau, P), q
+        return ca.vertcat(model.stance_rhs(Xs, tau, P), q)
 
-    dt = h / substeps
-    Xk, Qk = X, Q0
+    step = INTEGRATORS[integrator]
+    z, interior = ca.vertcat(X, ca.SX.zeros(5)), []
     for i in range(substeps):
-        s0, s1 = i / substeps, (i + 1) / substeps
-        sm = (s0 + s1) / 2
-        if integrator == "rk4":
-            k1, q1 = f(Xk, s0)
-            k2, q2 = f(Xk + dt / 2 * k1, sm)
-            k3, q3 = f(Xk + dt / 2 * k2, sm)
-            k4, q4 = f(Xk + dt * k3, s1)
-            Xk = Xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            Qk = Qk + dt / 6 * (q1 + 2 * q2 + 2 * q3 + q4)
-        elif integrator == "rk2":
-            k1, q1 = f(Xk, s0)
-            k2, q2 = f(Xk + dt / 2 * k1, sm)
-            Xk, Qk = Xk + dt * k2, Qk + dt * q2
-        else:
-            k1, q1 = f(Xk, s0)
-            Xk, Qk = Xk + dt * k1, Qk + dt * q1
-    return ca.Function("interval", [X, u0, u1, h, P], [Xk, Qk])
+        z = step(f, z, i / substeps, 1 / substeps, h / substeps)
+        if i < substeps - 1:
+            interior.append(z[:NX])
+    inner = ca.horzcat(*interior) if interior else ca.SX.zeros(NX, 0)
+    return ca.Function("interval", [X, u0, u1, h, P], [z[:NX], z[NX:], inner])
 
 
 @dataclass(frozen=True)
@@ -237,7 +246,7 @@ def build_nlp(key: Key) -> NLP:
                     n_peak=1 if "peak_hip_torque" in key.objectives else 0)
     n_obj, n_tgt = len(key.objectives), len(TARGET_NAMES)
     param_sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": n_obj,
-                   "targets": n_tgt, "model": NP}
+                   "targets": n_tgt, "target_mask": n_tgt, "model": NP}
     param_slices, start = {}, 0
     for name in NLP_PARAMS:
         param_slices[name] = slice(start, start + param_sizes[name])
@@ -270,15 +279,18 @@ def build_nlp(key: Key) -> NLP:
         start_row = sum(int(r.numel()) for r in g_rows)
         expr = ca.vec(expr)
         g_rows.append(expr)
-        blocks.append(Block(name, phase, tuple(nodes), tuple(components), start_row,
-                            start_row + int(expr.numel()), lower, upper))
+        block = Block(name, phase, tuple(nodes), tuple(components), start_row,
+                      start_row + int(expr.numel()), lower, upper)
+        if len(block.nodes) * len(block.components) != block.stop - block.start:
+            raise AssertionError(f"block {name}: labels do not cover its {block.stop - block.start} rows")
+        blocks.append(block)
 
     # --- shooting: continuity over compression and decompression --------------------------
-    interval = _integrand_step(model, key.integrator, key.substeps, exact)
+    interval = _interval_function(model, key.integrator, key.substeps, exact)
     h = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1)).T
     u0 = U[:-1].T if not exact else ca.MX.zeros(1, n_s - 1)
     u1 = U[1:].T if not exact else ca.MX.zeros(1, n_s - 1)
-    X_end, Q = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(P, 1, n_s - 1))
+    X_end, Q, X_inner = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(P, 1, n_s - 1))
     gaps = (X_end - X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
     add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
     add("continuity", "decompression", range(key.nc, n_s - 1), STATE_NAMES, gaps[:, key.nc:], 0, 0)
@@ -303,11 +315,25 @@ def build_nlp(key: Key) -> NLP:
         guard[1, 1:key.nc], -ca.inf, 0)
     add("midstance", "compression", [key.nc], ("vy",), guard[1, key.nc], 0, 0)
     add("guard_leg_length", "stance", range(1, n_s - 1), ("",), guard[0, 1:n_s - 1], 0, ca.inf)
-    add("guard_grf", "stance", range(0, n_s - 1), ("",), guard[2, 0:n_s - 1], 0, ca.inf)
+    grf_floor = 0.0 if exact else GRF_MARGIN
+    add("guard_grf", "stance", [0], ("",), guard[2, 0], 0, ca.inf)
+    add("guard_grf", "stance", range(1, n_s - 1), ("",), guard[2, 1:n_s - 1], grf_floor, ca.inf)
     add("guard_apex", "decompression", range(key.nc + 1, n_s - 1), ("",),
         guard[1, key.nc + 1:n_s - 1], 0, ca.inf)
     add("decompression_min_duration", "decompression", [None], ("",),
         (Td - MIN_DECOMPRESSION_RATIO * Tc) / 0.1, 0, ca.inf)
+    if not exact and key.substeps > 1:
+        # a free torque can make GRF_y dip between nodes: hold the guards at every substep too
+        S = key.substeps
+        inner_rows = []
+        for k in range(n_s - 1):
+            for i in range(1, S):
+                Xi = X_inner[:, k * (S - 1) + i - 1]
+                tau_i = U[k] + (U[k + 1] - U[k]) * i / S
+                gi = model.guards(Xi, tau_i, P)
+                inner_rows.append(ca.vertcat(gi[0] / l0, gi[2] / mg))
+        add("guards_between_nodes", "stance", [k for k in range(n_s - 1) for _ in range(1, S)],
+            ("leg_length", "grf"), ca.horzcat(*inner_rows), (0.0, GRF_MARGIN), ca.inf)
     g_to = guard[:, n_s - 1]
     if key.takeoff == "mpcc":
         add("takeoff_guards", "decompression", [n_s - 1], GUARD_NAMES, g_to, 0, ca.inf)
@@ -328,12 +354,7 @@ def build_nlp(key: Key) -> NLP:
             margin.append(ca.dot(wv, e) / (ca.norm_2(wv) * ca.norm_2(e)))
         add("vp_singularity_margin", "stance", range(n_s), ("",), ca.horzcat(*margin), VP_MARGIN, ca.inf)
     else:
-        focus = []
-        for k in range(n_s):
-            force = model.grf(X[:, k], U[k], P)[0]
-            wv = model.vp_point(X[:, k], P)
-            focus.append((wv[0] * force[1] - wv[1] * force[0]) / (ca.norm_2(wv) * (ca.norm_2(force) + 0.1 * mg)))
-        focus = ca.horzcat(*focus)
+        focus = ca.horzcat(*[model.focus_residual(X[:, k], U[k], P) for k in range(n_s)])
         if key.vp_mode == "constraint":
             add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
         elif key.vp_mode == "relaxed":
@@ -372,14 +393,12 @@ def build_nlp(key: Key) -> NLP:
     peak_grf = ca.log(ca.sum1(ca.exp(sharp * (grf_y - ca.mmax(grf_y))))) / sharp + ca.mmax(grf_y)
     if peak is not None:
         tau_vec = ca.vertcat(*taus)
-        add("peak_hip_torque_epigraph", "stance", range(n_s), ("",),
-            ca.vertcat(peak - tau_vec, peak + tau_vec) / (mg * l0), 0, ca.inf)
+        add("peak_hip_torque_epigraph", "stance", range(n_s), ("above", "below"),
+            ca.vertcat(peak - tau_vec.T, peak + tau_vec.T) / (mg * l0), 0, ca.inf)
     targets = p[param_slices["targets"]]
     measured = ca.vertcat(duty, cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]),
                           cv.pitch_to_trunk_deg(mean_pitch), peak_grf)
-    # a target is active when its value is finite; inactive entries are passed as NaN -> 0 weight
-    active = targets == targets
-    dev = ca.if_else(active, (measured - ca.if_else(active, targets, 0)) / ca.DM(TARGET_SCALES), 0)
+    dev = p[param_slices["target_mask"]] * (measured - targets) / ca.DM(TARGET_SCALES)
     step_length = speed * step_time
     terms = dict(hip_positive=quad[0], hip_absolute=quad[1], hip_net=quad[2], damper_net=quad[3],
                  torque_squared=quad[4], mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
@@ -388,6 +407,10 @@ def build_nlp(key: Key) -> NLP:
     weights = p[param_slices["w_objectives"]]
     values = [OBJECTIVE_REGISTRY[name].compute(terms) for name in key.objectives]
     f = sum(weights[i] * v for i, v in enumerate(values)) if values else ca.MX(0)
+    if not exact:
+        # a small penalty on torque jumps between nodes keeps the free-torque optimum smooth
+        # (otherwise bang-bang, grazing GRF_y = 0), so that it can be re-simulated and certified
+        f = f + TORQUE_SMOOTHING * ca.sumsqr(ca.diff(U) / (mg * l0)) * n_s
     g_all = ca.vertcat(*g_rows)
     outputs = ca.Function("outputs", [w, p], [ca.vertcat(*values) if values else ca.MX.zeros(0),
                                               quad, duty, mean_pitch, peak_grf, g_to, ca.horzcat(*taus)],

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .model import PARAM_INDEX
+from .model import FOCUS_FORCE_FLOOR, PARAM_INDEX
 from .simulate import ProfileTorque, Step, VPTorque, axial_forces, leg_state, simulate_step, vp_position
 from .simulate import grf as sim_grf
 from .transcription import state_scale
@@ -31,7 +31,7 @@ class Certificate:
     takeoff_condition_simulated: str | None
     same_takeoff_guard: bool
     guard_minima: dict  # scaled guard minima on the dense stance (apex: decompression only)
-    vp_focus_residual: float  # max |sin| of the GRF-to-VP angle on the dense stance
+    vp_focus_residual: float  # max |sin| of the GRF-to-VP angle on the dense stance (see model)
     flight_clearance_min_m: float
     simulated_phases_s: dict
     simulation_status: str
@@ -106,9 +106,8 @@ def certify(solution) -> tuple[Certificate, Step]:
     if solution.problem.vp.mode != "free":
         w = np.array([vp_position(x, p, solution.problem.vp.frame) for x in states])
         cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
-        big = np.linalg.norm(grfs, axis=1) > 1e-3 * mg  # the direction is undefined at zero force
-        sines = np.abs(cross[big]) / (np.linalg.norm(w[big], axis=1) * np.linalg.norm(grfs[big], axis=1))
-        focus = float(sines.max()) if sines.size else 0.0
+        sines = np.abs(cross) / (np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg))
+        focus = float(sines.max())
         if solution.problem.vp.mode == "exact" and focus > FOCUS_TOL:
             failures.append(f"GRF misses the VP by sin = {focus:.2e}")
     if step.flight_clearance_min < -1e-9:
