@@ -30,3 +30,22 @@ def random_stance_state(rng, P):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def problem(speed, radius, frame, **extra):
+    """An ostrich problem with duty 0.5 and the given VP, plus section overrides."""
+    data = {"gait": {"speed": speed, "duty_factor": {"target": 0.5}},
+            "vp": {"radius": radius, "frame": frame}}
+    for section, values in extra.items():
+        data[section] = {**data.get(section, {}), **values}
+    return parse_problem(data)
+
+
+PAPER_CASES = {"vpa_4": (4.0, 0.4, "body"), "vpa_10": (10.0, 0.4, "body"), "vpb_6": (6.0, -0.4, "world")}
+
+
+@pytest.fixture(scope="session")
+def solved():
+    """The issue's reference gaits, solved once per test session."""
+    from tslip_opt.api import solve
+    return {name: solve(problem(*args)) for name, args in PAPER_CASES.items()}

@@ -10,6 +10,8 @@ from tslip_opt.solution import iterate_from_file, write_solution
 from tslip_opt.spec import OBJECTIVES, parse_problem
 from tslip_opt.transcription import OBJECTIVE_REGISTRY, Layout
 
+from .conftest import PAPER_CASES, problem
+
 REQUIRED_KEYS = {
     "status": None, "message": None,
     "model": {"mass", "inertia", "leg_stiffness", "leg_rest_length", "hip_to_com",
@@ -23,22 +25,6 @@ REQUIRED_KEYS = {
     "verification": {"periodicity_residual", "passed", "phase_errors_s", "same_takeoff_guard",
                      "guard_minima", "vp_focus_residual"},
 }
-
-
-def problem(speed, radius, frame, **extra):
-    data = {"gait": {"speed": speed, "duty_factor": {"target": 0.5}},
-            "vp": {"radius": radius, "frame": frame}}
-    for section, values in extra.items():
-        data[section] = {**data.get(section, {}), **values}
-    return parse_problem(data)
-
-
-PAPER_CASES = {"vpa_4": (4.0, 0.4, "body"), "vpa_10": (10.0, 0.4, "body"), "vpb_6": (6.0, -0.4, "world")}
-
-
-@pytest.fixture(scope="module")
-def solved():
-    return {name: solve(problem(*args)) for name, args in PAPER_CASES.items()}
 
 
 @pytest.mark.parametrize("name", PAPER_CASES)

@@ -10,6 +10,7 @@ import numpy as np
 from . import solve as sv
 from .errors import SpecError
 from .solution import Solution, iterate_from_file
+from .analysis import analyze
 from .verify import certify, sample_trajectory, torque_law
 
 
@@ -60,9 +61,11 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         sol = Solution(problem, raw)
         cert, step = certify(sol)
         attempts.append((strategy, raw.ipopt_status, cert.passed))
+        law = torque_law(sol)
         sol = sol.with_status("success" if cert.passed else "not_certified",
                               "certified" if cert.passed else "; ".join(cert.failures),
-                              cert.to_dict(), trajectory=sample_trajectory(step, torque_law(sol)))
+                              verification=cert.to_dict(), trajectory=sample_trajectory(step, law),
+                              analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
         (certified if cert.passed else rejected).append(sol)
         if cert.passed and strategy in quick:
             break

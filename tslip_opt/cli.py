@@ -91,6 +91,21 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _cmd_show(args) -> int:
+    from .solution import load
+    from .tables import solution_tables
+
+    saved = load(args.directory)
+    if args.json:
+        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport", "metrics")
+        print(json.dumps({k: saved.data.get(k) for k in keys}, indent=2))
+        return EXIT_OK
+    print("\n".join(_summary_lines(saved.data)))
+    print()
+    print(solution_tables(saved.data) or "(no analysis: the gait was not re-simulated)")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
                                      if __doc__ else None)
@@ -105,6 +120,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
+    p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
+    p.add_argument("directory", help="result directory (or its solution.json)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(run=_cmd_show)
     p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
     p.add_argument("file")
     p.set_defaults(run=_cmd_simulate)

@@ -20,6 +20,7 @@ from .model import GUARD_NAMES, PARAM_NAMES
 
 RTOL, ATOL = 1e-11, 1e-12
 SCAN_POINTS = 400  # dense-output samples per stance phase for hidden guard crossings
+TIE_TOL = 1e-7  # scaled guard values this close to zero at take-off count as active
 
 
 def _params(P) -> dict:
@@ -27,7 +28,12 @@ def _params(P) -> dict:
 
 
 def _cross(a, b):
+    """2-D cross product; vectors along the first axis, so arrays of states broadcast."""
     return a[0] * b[1] - a[1] * b[0]
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1]
 
 
 def leg_state(X, p):
@@ -38,7 +44,7 @@ def leg_state(X, p):
     hip_vel = np.array([vx + r * np.sin(phi) * om, vy - r * np.cos(phi) * om])
     length = np.hypot(*hip)
     e = hip / length
-    return hip, hip_vel, length, e, e @ hip_vel, _cross(e, hip_vel) / length
+    return hip, hip_vel, length, e, _dot(e, hip_vel), _cross(e, hip_vel) / length
 
 
 def axial_forces(X, p, damper):
@@ -68,7 +74,7 @@ class VPTorque:
         w = vp_position(X, p, self.frame)
         spring, damp = axial_forces(X, p, self.damper)
         # tangential force tau/l along n must cancel the moment of the axial force about the VP
-        return -length * (spring + damp) * _cross(w, e) / (w @ e)
+        return -length * (spring + damp) * _cross(w, e) / _dot(w, e)
 
     def grf_guard(self, X, p):
         """GRF_y without its simple root at l = l0 (GRF = F_a w / (w.e) for a focused GRF)."""
@@ -78,7 +84,7 @@ class VPTorque:
             factor = p["leg_stiffness"] - p["damping"] * ldot
         else:
             factor = sum(axial_forces(X, p, self.damper))
-        return factor * w[1] / (w @ e)
+        return factor * w[1] / _dot(w, e)
 
 
 @dataclass(frozen=True)
@@ -90,10 +96,7 @@ class ProfileTorque:
     damper: str = "bilinear"
 
     def __call__(self, t, X, p):
-        return float(np.interp(t, self.times, self.values))
-
-    def grf_guard(self, X, p):
-        return grf(X, self(0.0, X, p), p, self.damper)[1]
+        return np.interp(t, self.times, self.values)
 
 
 def zero_torque(damper="bilinear") -> ProfileTorque:
@@ -128,11 +131,19 @@ def _guard_values(t, X, p, law):
     return np.array([p["leg_rest_length"] - length, X[4], g3])
 
 
+def _guard_scales(p, law):
+    """Characteristic sizes of the guards (m, m/s, and N/m or N)."""
+    l0, g = p["leg_rest_length"], p["gravity"]
+    grf_scale = p["leg_stiffness"] if isinstance(law, VPTorque) else p["mass"] * g
+    return np.array([l0, np.sqrt(g * l0), grf_scale])
+
+
 def flight_state(X, t, p):
     """Ballistic flight: CoM parabola and constant pitch rate (analytic)."""
     x, y, phi, vx, vy, om = X
     g = p["gravity"]
-    return np.array([x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx, vy - g * t, om])
+    return np.array(np.broadcast_arrays(x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx,
+                                        vy - g * t, om))
 
 
 def foot_height(X, p):
@@ -153,6 +164,7 @@ class Step:
     t_takeoff: float = np.nan
     t_touchdown: float = np.nan
     takeoff_condition: str | None = None
+    takeoff_active: tuple = ()  # every guard that is zero at take-off (ties: several at once)
     next_td_state: np.ndarray | None = None  # in the next foot's frame
     step_length: float = np.nan
     flight_clearance_min: float = np.nan  # lowest foot height strictly inside flight (m)
@@ -163,22 +175,24 @@ class Step:
         return self.status == "ok"
 
     def state(self, t):
-        """State at times ``t`` (array) over the step, dense (stance) and analytic (flight)."""
+        """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty((len(t), 6))
-        for i, ti in enumerate(t):
-            if ti <= self.t_takeoff:
-                seg = self.segments[0] if ti <= self.t_midstance else self.segments[1]
-                out[i] = seg(ti)
-            else:
-                out[i] = flight_state(self.segments[1](self.t_takeoff), ti - self.t_takeoff, self.params)
+        comp, dec, fl = t <= self.t_midstance, (t > self.t_midstance) & (t <= self.t_takeoff), t > self.t_takeoff
+        if comp.any():
+            out[comp] = self.segments[0](t[comp]).T
+        if dec.any():
+            out[dec] = self.segments[1](t[dec]).T
+        if fl.any():
+            X_to = self.segments[1](self.t_takeoff)
+            out[fl] = flight_state(X_to[:, None], t[fl] - self.t_takeoff, self.params).T
         return out
 
 
 def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
     """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over."""
     ts = np.linspace(t0, t1, SCAN_POINTS)
-    values = np.array([guard_fn(t, sol(t)) for t in ts])
+    values = guard_fn(ts, sol(ts)).T  # (SCAN_POINTS, 3), all samples at once
     best = None
     for j in active:
         neg = np.nonzero(values[1:-1, j] < 0)[0]
@@ -236,6 +250,10 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
         t_to, j_to = hidden
     step.t_takeoff, step.takeoff_condition = t_to, GUARD_NAMES[j_to]
     X_to = dec.sol(t_to)
+    # guards that vanish together (e.g. GRF_y and l0 - l when the hip torque ends at zero)
+    # are reported as a tie; which one the root finder met first is then meaningless
+    g_to = _guard_values(t_to, X_to, p, law) / _guard_scales(p, law)
+    step.takeoff_active = tuple(GUARD_NAMES[j] for j in range(3) if abs(g_to[j]) <= TIE_TOL)
     return _flight(step, X_to, p)
 
 

@@ -22,6 +22,7 @@ from .solve import Iterate, RawSolve
 from .transcription import DESIGN_NAMES
 
 SCHEMA_VERSION = 1
+ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics")
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class Solution:
     verification: dict = field(default_factory=dict)
     attempts: tuple = ()  # (strategy, ipopt status, certified?) of every strategy tried
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
+    analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
 
     @property
     def params(self) -> np.ndarray:
@@ -63,12 +65,9 @@ class Solution:
     def success(self) -> bool:
         return self.status == "success"
 
-    def with_status(self, status: str, message: str, verification: dict | None = None,
-                    attempts: tuple | None = None, trajectory: dict | None = None) -> "Solution":
-        return replace(self, status=status, message=message,
-                       verification=self.verification if verification is None else verification,
-                       attempts=self.attempts if attempts is None else attempts,
-                       trajectory=self.trajectory if trajectory is None else trajectory)
+    def with_status(self, status: str, message: str, **changes) -> "Solution":
+        """A copy with a new status and message (and any other fields given)."""
+        return replace(self, status=status, message=message, **changes)
 
     def to_dict(self) -> dict:
         """The JSON form (see module docstring)."""
@@ -105,6 +104,7 @@ class Solution:
                        "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
                        "attempts": [list(a) for a in self.attempts]},
             "verification": self.verification,
+            **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "problem": pr.resolved(),
             "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
                     "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff},
@@ -191,3 +191,48 @@ def iterate_from_file(path: str | Path) -> Iterate:
     if X.ndim != 2 or X.shape[1] != 6 or not 1 <= it.nc < len(X) - 1 or it.T.shape != (3,) or it.D.shape != (5,):
         raise SpecError(f"{path}: corrupt `nlp` section (unexpected shapes)")
     return it
+
+
+@dataclass(frozen=True)
+class SavedSolution:
+    """A solution read back from its directory: the JSON document and the dense trajectory."""
+
+    directory: Path
+    data: dict
+    trajectory: dict
+
+    @property
+    def status(self) -> str:
+        return self.data["status"]
+
+    @property
+    def work(self) -> dict:
+        return self.data.get("work", {})
+
+    @property
+    def energy(self) -> dict:
+        return self.data.get("energy", {})
+
+    @property
+    def cost_of_transport(self) -> dict:
+        return self.data.get("cost_of_transport", {})
+
+    @property
+    def metrics(self) -> dict:
+        return self.data.get("metrics", {})
+
+
+def load(directory: str | Path) -> SavedSolution:
+    """Load ``solution.json`` (and ``trajectory.npz`` when present) from a result directory."""
+    directory = Path(directory)
+    path = directory / "solution.json" if directory.is_dir() else directory
+    data = read_solution_json(path)
+    npz = path.parent / "trajectory.npz"
+    trajectory = {}
+    if npz.exists():
+        try:
+            with np.load(npz) as f:
+                trajectory = {k: f[k] for k in f.files}
+        except (OSError, ValueError) as exc:
+            raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
+    return SavedSolution(path.parent, data, trajectory)

@@ -29,6 +29,7 @@ class Certificate:
     phase_errors_s: dict
     takeoff_condition_nlp: str | None
     takeoff_condition_simulated: str | None
+    takeoff_active_simulated: tuple  # all guards at zero at the simulated take-off (ties)
     same_takeoff_guard: bool
     guard_minima: dict  # scaled guard minima on the dense stance (apex: decompression only)
     vp_focus_residual: float  # max |sin| of the GRF-to-VP angle on the dense stance (see model)
@@ -67,7 +68,7 @@ def certify(solution) -> tuple[Certificate, Step]:
     if not step.ok:
         failures.append(f"re-simulation failed: {step.message}")
         return Certificate(False, tuple(failures), np.inf, (), {}, nlp_guard, step.takeoff_condition,
-                           False, {}, np.nan, np.nan, {}, step.status), step
+                           step.takeoff_active, False, {}, np.nan, np.nan, {}, step.status), step
     err = (step.next_td_state - X0) / scale
     residual = float(np.max(np.abs(err)))
     sim_phases = {"compression_s": step.t_midstance, "decompression_s": step.t_takeoff - step.t_midstance,
@@ -81,7 +82,7 @@ def certify(solution) -> tuple[Certificate, Step]:
         if abs(e) > PHASE_TOL_S:
             failures.append(f"{name.removesuffix('_s')} lasts {sim_phases[name]:.6f} s in simulation, "
                             f"{sim_phases[name] - e:.6f} s in the NLP")
-    same = step.takeoff_condition == nlp_guard
+    same = step.takeoff_condition == nlp_guard or nlp_guard in step.takeoff_active
     if not same:
         failures.append(f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP")
 
@@ -89,13 +90,12 @@ def certify(solution) -> tuple[Certificate, Step]:
     mg = p["mass"] * p["gravity"]
     ts = dense_stance(step)
     states = step.state(ts)
-    legs = np.array([(l0 - leg_state(x, p)[2]) / l0 for x in states])
+    S = states.T  # (6, n): the simulator's functions broadcast over samples
+    legs = (l0 - leg_state(S, p)[2]) / l0
     decomp = ts > step.t_midstance
-    # the profile law depends on time: evaluate it at each sample's own time
-    grfs = np.array([sim_grf(x, law(t, x, p), p, law.damper) for t, x in zip(ts, states)])
+    grfs = sim_grf(S, law(ts, S, p), p, law.damper).T
     # the exact-VP GRF guard without its root shared with the leg-length guard, as in the NLP
-    grf_guard = (np.array([law.grf_guard(x, p) for x in states]) / p["leg_stiffness"]
-                 if isinstance(law, VPTorque) else grfs[:, 1] / mg)
+    grf_guard = law.grf_guard(S, p) / p["leg_stiffness"] if isinstance(law, VPTorque) else grfs[:, 1] / mg
     minima = {"leg_length": float(legs[1:].min()),
               "apex": float((states[decomp, 4] / np.sqrt(g * l0)).min()),
               "grf": float(grf_guard.min())}
@@ -104,7 +104,7 @@ def certify(solution) -> tuple[Certificate, Step]:
             failures.append(f"guard {name} goes negative in stance (min {value:.2e})")
     focus = 0.0
     if solution.problem.vp.mode != "free":
-        w = np.array([vp_position(x, p, solution.problem.vp.frame) for x in states])
+        w = vp_position(S, p, solution.problem.vp.frame).T
         cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
         sines = np.abs(cross) / (np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg))
         focus = float(sines.max())
@@ -113,7 +113,7 @@ def certify(solution) -> tuple[Certificate, Step]:
     if step.flight_clearance_min < -1e-9:
         failures.append(f"foot below ground in flight ({step.flight_clearance_min:.2e} m)")
     cert = Certificate(not failures, tuple(failures), residual, tuple(float(e) for e in err), phase_err,
-                       nlp_guard, step.takeoff_condition, same, minima, focus,
+                       nlp_guard, step.takeoff_condition, step.takeoff_active, same, minima, focus,
                        float(step.flight_clearance_min), sim_phases, step.status)
     return cert, step
 
@@ -129,10 +129,10 @@ def sample_trajectory(step: Step, law, flight_points: int = 100) -> dict:
     states = step.state(ts)
     phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
     stance = phase < 2
-    tau = np.array([law(t, x, p) if s else 0.0 for t, x, s in zip(ts, states, stance)])
-    forces = np.array([sim_grf(x, u, p, law.damper) if s else np.zeros(2)
-                       for x, u, s in zip(states, tau, stance)])
-    axial = np.array([axial_forces(x, p, law.damper) if s else (0.0, 0.0) for x, s in zip(states, stance)])
-    length = np.array([leg_state(x, p)[2] if s else p["leg_rest_length"] for x, s in zip(states, stance)])
+    S = states.T
+    tau = np.where(stance, law(ts, S, p), 0.0)
+    forces = np.where(stance, sim_grf(S, tau, p, law.damper), 0.0).T
+    spring, damper = (np.where(stance, f, 0.0) for f in axial_forces(S, p, law.damper))
+    length = np.where(stance, leg_state(S, p)[2], p["leg_rest_length"])
     return {"t": ts, "phase": phase, "state": states, "hip_torque": tau, "grf": forces,
-            "spring_force": axial[:, 0], "damper_force": axial[:, 1], "leg_length": length}
+            "spring_force": spring, "damper_force": damper, "leg_length": length}

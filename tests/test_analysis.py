@@ -1,0 +1,130 @@
+"""Work, energy and metrics: balance, consistency, independent recomputation, analytic cases."""
+import json
+
+import numpy as np
+import pytest
+
+from tslip_opt import simulate as sim
+from tslip_opt.analysis import analyze, grf_profile_metrics, work_breakdown
+from tslip_opt.cli import main
+from tslip_opt.model import PARAM_INDEX, touchdown_position
+from tslip_opt.solution import load, write_solution
+from tslip_opt.verify import certify, torque_law
+
+from .conftest import PAPER_CASES, params
+
+ELEMENTS = ("spring", "damper", "leg", "hip")
+
+
+@pytest.mark.parametrize("name", PAPER_CASES)
+def test_energy_balance_and_part_sums(solved, name):
+    work = solved[name].analysis["work"]
+    assert abs(work["balance_residual"]) <= 1e-6 * work["hip"]["positive"]
+    for element in ELEMENTS:
+        w = work[element]
+        assert w["positive"] >= 0 >= w["negative"]
+        assert w["positive"] + w["negative"] == pytest.approx(w["net"], rel=1e-12, abs=1e-12)
+    assert work["damper"]["positive"] <= 1e-9  # a damper never gives energy back
+    assert work["leg"]["net"] == pytest.approx(work["spring"]["net"] + work["damper"]["net"], rel=1e-9)
+    # the spring's net work is minus the energy still stored at take-off, lost with the massless leg
+    assert work["spring"]["net"] == pytest.approx(-work["spring_energy_lost_at_takeoff"], abs=1e-6)
+
+
+@pytest.mark.parametrize("name", PAPER_CASES)
+def test_hip_positive_work_matches_independent_integral(solved, name):
+    """Hip power from finite differences of the leg angle, integrated by a fine trapezoid rule."""
+    sol = solved[name]
+    _, step = certify(sol)
+    law = torque_law(sol)
+    p = step.params
+    t = np.linspace(0, step.t_takeoff, 200001)
+    X = step.state(t)
+    hip = X[:, :2] - p["hip_to_com"] * np.column_stack([np.cos(X[:, 2]), np.sin(X[:, 2])])
+    leg_angle = np.unwrap(np.arctan2(hip[:, 1], hip[:, 0]))
+    power = law(t, X.T, p) * (np.gradient(leg_angle, t) - X[:, 5])
+    positive = np.trapezoid(np.maximum(power, 0), t)
+    negative = np.trapezoid(np.minimum(power, 0), t)
+    work = sol.analysis["work"]["hip"]
+    assert work["positive"] == pytest.approx(positive, rel=1e-5)
+    assert work["negative"] == pytest.approx(negative, rel=1e-4, abs=1e-3 * work["positive"])
+
+
+@pytest.mark.parametrize("name", PAPER_CASES)
+def test_cost_of_transport_ordering(solved, name):
+    cot = solved[name].analysis["cost_of_transport"]
+    assert cot["absolute"] >= cot["positive"] >= cot["net"] > 0
+
+
+def _conservative_step(td_deg, vx, vy, omega):
+    P = params(damping=0.0)
+    P[PARAM_INDEX["touchdown_alpha"]] = np.pi - np.deg2rad(td_deg)
+    pitch = P[PARAM_INDEX["pitch_nominal"]]
+    X0 = np.r_[np.asarray(touchdown_position(pitch, P)).ravel(), pitch, vx, vy, omega]
+    return sim.simulate_step(X0, P, sim.zero_torque()), P
+
+
+def test_conservative_stance_spring_work():
+    # take-off at rest length: the spring gives back all it stored
+    step, _ = _conservative_step(60.0, 4.0, -1.2, 0.0)
+    assert step.takeoff_condition in ("leg_length", "grf") and "leg_length" in step.takeoff_active
+    work = work_breakdown(step, sim.zero_torque())
+    assert work["spring"]["net"] == pytest.approx(0, abs=1e-7 * work["spring"]["positive"])
+    assert work["hip"]["net"] == 0 and work["damper"]["net"] == 0
+    # take-off at the CoM apex with the leg still compressed: the stored energy is lost
+    step, P = _conservative_step(64.35494356031457, 1.5583161224314392, -0.3412163686513816,
+                                 -0.3632034545233549)
+    assert step.takeoff_condition == "apex"
+    work = work_breakdown(step, sim.zero_torque())
+    p = step.params
+    l_to = sim.leg_state(step.state(step.t_takeoff)[0], p)[2]
+    lost = p["leg_stiffness"] * (p["leg_rest_length"] - l_to) ** 2 / 2
+    assert lost > 1.0
+    assert work["spring_energy_lost_at_takeoff"] == pytest.approx(lost, rel=1e-12)
+    assert work["spring"]["net"] == pytest.approx(-lost, rel=1e-6)
+
+
+def test_grf_phase_and_skew_on_a_synthetic_profile():
+    T = 0.2
+    t = np.linspace(0, T, 2001)
+    fy = 1000 * (t / T) ** 2 * (1 - t / T) ** 3  # peak at 2/5 of the stance: left-skewed
+    fx = -300 * np.sin(2 * np.pi * t / T)  # braking first, peak braking at 1/4
+    m = grf_profile_metrics(t, fx, fy, T, body_weight=100.0)
+    peak = 1000 * 0.4**2 * 0.6**3
+    assert m["peak_vertical_grf_phase"] == pytest.approx(0.4, abs=1e-4)
+    assert m["peak_vertical_grf_bw"] == pytest.approx(peak / 100, rel=1e-6)
+    assert m["vertical_grf_skew"] == "left"
+    assert m["peak_braking_grf_bw"] == pytest.approx(-3.0, rel=1e-6)
+    assert m["braking_impulse_Ns"] == pytest.approx(-300 * T / np.pi, rel=1e-5)
+    assert m["propulsive_impulse_Ns"] == pytest.approx(300 * T / np.pi, rel=1e-5)
+    mirrored = grf_profile_metrics(t, -fx[::-1], fy[::-1], T, body_weight=100.0)
+    assert mirrored["vertical_grf_skew"] == "right"
+    assert mirrored["peak_vertical_grf_phase"] == pytest.approx(0.6, abs=1e-4)
+
+
+def test_paper_qualitative_pitch_directions(solved):
+    assert solved["vpa_4"].analysis["metrics"]["pitch_direction_stance"] == "up"
+    assert solved["vpb_6"].analysis["metrics"]["pitch_direction_stance"] == "down"
+    assert solved["vpa_4"].analysis["metrics"]["vp_region"] == "VPA"
+    assert solved["vpb_6"].analysis["metrics"]["vp_region"] in ("VPB", "VPBL")
+
+
+def test_show_and_python_api(solved, tmp_path, capsys):
+    write_solution(tmp_path, solved["vpa_10"])
+    saved = load(tmp_path)
+    assert saved.status == "success"
+    assert set(saved.work) >= {"spring", "damper", "leg", "hip", "balance_residual"}
+    assert saved.metrics["duty_factor"] == pytest.approx(0.5, abs=1e-6)
+    assert saved.trajectory["state"].shape[1] == 6
+    assert main(["show", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Work per step" in out and "Gait metrics" in out
+    assert main(["show", str(tmp_path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["metrics"]["takeoff_condition"] == data["takeoff_condition"]
+
+
+def test_analysis_is_reproducible_from_the_solution(solved):
+    sol = solved["vpb_6"]
+    _, step = certify(sol)
+    again = analyze(step, torque_law(sol), "world")
+    assert again["work"]["hip"]["net"] == pytest.approx(sol.analysis["work"]["hip"]["net"], rel=1e-12)

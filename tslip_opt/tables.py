@@ -1,0 +1,52 @@
+"""Plain-text tables of a solution's analysis (``tslip-opt show``, Markdown reports)."""
+from __future__ import annotations
+
+WORK_ROWS = ("spring", "damper", "leg", "hip")
+ENERGY_ROWS = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential", "total_com", "spring")
+
+
+def _table(title: str, header: list[str], rows: list[list], markdown: bool = False) -> str:
+    cells = [header] + [[_fmt(c) for c in row] for row in rows]
+    widths = [max(len(str(r[i])) for r in cells) for i in range(len(header))]
+    if markdown:
+        lines = [f"**{title}**", "", "| " + " | ".join(header) + " |",
+                 "|" + "|".join("---" for _ in header) + "|"]
+        lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in cells[1:]]
+        return "\n".join(lines)
+    lines = [title, "  ".join(str(h).ljust(w) for h, w in zip(header, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
+              for row in cells[1:]]
+    return "\n".join(lines)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.3e}"
+    return str(value)
+
+
+def solution_tables(data: dict, markdown: bool = False) -> str:
+    """Work, energy, cost of transport and metrics tables of a solution.json dict."""
+    parts = []
+    work = data.get("work") or {}
+    if work:
+        parts.append(_table("Work per step (J, on the body)", ["element", "positive", "negative", "net"],
+                            [[k, work[k]["positive"], work[k]["negative"], work[k]["net"]] for k in WORK_ROWS],
+                            markdown))
+        parts.append(_table("Energy balance (J)", ["quantity", "value"],
+                            [["spring energy lost at take-off", work["spring_energy_lost_at_takeoff"]],
+                             ["hip + damper + spring net (residual)", work["balance_residual"]]], markdown))
+    energy = data.get("energy") or {}
+    if energy:
+        parts.append(_table("CoM energies over the step (J)", ["energy", "min", "max", "mean", "fluctuation"],
+                            [[k] + [energy[k][c] for c in ("min", "max", "mean", "fluctuation")]
+                             for k in ENERGY_ROWS], markdown))
+    cot = data.get("cost_of_transport") or {}
+    if cot:
+        parts.append(_table("Hip cost of transport (W / (m g L))", ["kind", "value"],
+                            [[k, v] for k, v in cot.items()], markdown))
+    metrics = data.get("metrics") or {}
+    if metrics:
+        parts.append(_table("Gait metrics", ["metric", "value"], [[k, v] for k, v in metrics.items()], markdown))
+    return "\n\n".join(parts)
