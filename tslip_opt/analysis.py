@@ -195,13 +195,29 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
     return out
 
 
-def analyze(step: Step, law, frame: str) -> dict:
-    """``work``, ``energy``, ``cost_of_transport`` and ``metrics`` of a simulated step."""
-    work = work_breakdown(step, law)
+def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
+    """The registered objectives (see ``transcription.OBJECTIVE_REGISTRY``) evaluated on the
+    re-simulated step, without smoothing, so that designs can be ranked by any of them."""
     p = step.params
-    mgL = p["mass"] * p["gravity"] * step.step_length
+    mg, l0 = p["mass"] * p["gravity"], p["leg_rest_length"]
+    mgL = mg * step.step_length
+    torque_sq = _gauss(lambda t: law(t, step.state(t).T, p) ** 2, 0.0, step.t_midstance) + _gauss(
+        lambda t: law(t, step.state(t).T, p) ** 2, step.t_midstance, step.t_takeoff)
     hip = work["hip"]
-    cot = {"net": hip["net"] / mgL, "positive": hip["positive"] / mgL,
-           "absolute": (hip["positive"] - hip["negative"]) / mgL}
+    return {"positive_hip_work": hip["positive"] / mgL,
+            "absolute_hip_work": (hip["positive"] - hip["negative"]) / mgL,
+            "hip_cot_net": hip["net"] / mgL,
+            "hip_torque_squared": torque_sq / ((mg * l0) ** 2 * step.t_touchdown),
+            "damper_work": -work["damper"]["net"] / mgL,
+            "peak_hip_torque": metrics["peak_hip_torque_abs_Nm"] / (mg * l0)}
+
+
+def analyze(step: Step, law, frame: str) -> dict:
+    """``work``, ``energy``, ``cost_of_transport``, ``metrics`` and ``objectives`` of a step."""
+    work = work_breakdown(step, law)
+    metrics = gait_metrics(step, law, frame)
+    objectives = objective_values(step, law, work, metrics)
+    cot = {"net": objectives["hip_cot_net"], "positive": objectives["positive_hip_work"],
+           "absolute": objectives["absolute_hip_work"]}
     return {"work": work, "energy": energy_stats(step, law), "cost_of_transport": cot,
-            "metrics": gait_metrics(step, law, frame)}
+            "metrics": metrics, "objectives": objectives}

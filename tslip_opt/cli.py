@@ -106,6 +106,41 @@ def _cmd_show(args) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args) -> int:
+    import os
+
+    from .sweep import load_sweep, run_sweep, summary_rows
+
+    sweep = load_sweep(args.file)
+    directory = Path(args.output) if args.output else sweep.output_directory()
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    if jobs < 1:
+        raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
+    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet)
+    rows = summary_rows(sweep, directory)
+    ok = sum(r["status"] == "success" for r in rows)
+    print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
+    for r in rows:
+        if r["status"] != "success":
+            print(f"  {r['case_id']}: {r['status']}: {r.get('message') or ''}")
+    return EXIT_OK if ok == len(rows) else EXIT_FAILED
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, format_comparison
+
+    table = compare(args.paths, args.objective, args.by, maximize=args.maximize)
+    print(format_comparison(table, args.objective, args.by))
+    target = Path(args.output) if args.output else None
+    if target is None:
+        first = Path(args.paths[0])
+        target = (first if first.is_dir() else first.parent) / f"compare_{args.objective}.csv"
+    from .compare import write_comparison
+    write_comparison(target, table)
+    print(f"written {target}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
                                      if __doc__ else None)
@@ -120,6 +155,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
+    p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
+    p.add_argument("file")
+    p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")
+    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--dask", help="Dask scheduler address, or local:N for a local cluster of N workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_sweep)
+    p = sub.add_parser("compare", help="rank the certified designs of sweeps or solutions by an objective")
+    p.add_argument("paths", nargs="+", help="sweep directories and/or solution directories")
+    p.add_argument("--objective", required=True,
+                   help="a registered objective (e.g. positive_hip_work) or any summary column")
+    p.add_argument("--by", default=None, help="group by this column (e.g. gait.speed)")
+    p.add_argument("--maximize", action="store_true", help="larger is better")
+    p.add_argument("-o", "--output", help="CSV file to write (default: DIR/compare_<objective>.csv)")
+    p.set_defaults(run=_cmd_compare)
     p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -142,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     except TslipError as exc:
         print(f"tslip-opt: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
+        sys.stderr.close()
+        return EXIT_OK
     except KeyboardInterrupt:
         print("tslip-opt: interrupted", file=sys.stderr)
         return EXIT_FAILED

@@ -22,7 +22,7 @@ from .solve import Iterate, RawSolve
 from .transcription import DESIGN_NAMES
 
 SCHEMA_VERSION = 1
-ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics")
+ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,7 @@ class Solution:
             "verification": self.verification,
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "problem": pr.resolved(),
+            "problem_digest": pr.digest(),
             "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
                     "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff},
         }

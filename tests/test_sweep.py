@@ -1,0 +1,195 @@
+"""Sweeps: expansion, continuation, summaries, resume after a kill, failures, parallel engines, compare."""
+import csv
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tslip_opt.cli import main
+from tslip_opt.compare import compare
+from tslip_opt.sweep import chains, load_sweep, neighbours, snake_order
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = """
+base: {base}
+grid:
+  product:
+    gait.speed: [4.0, 6.0]
+    vp.radius: [-0.2, 0.2, 0.4]
+overrides:
+  - when: {{vp.radius: {{max: 0.0}}}}
+    set: {{vp.frame: world}}
+"""
+DOCUMENTED_COLUMNS = {"case_id", "grid.gait.speed", "grid.vp.radius", "status", "takeoff_condition",
+                      "solver.iterations", "solver.solve_time_s", "metrics.duty_factor",
+                      "metrics.peak_vertical_grf_bw", "work.hip.positive", "work.damper.net",
+                      "energy.total_com.fluctuation", "cost_of_transport.positive",
+                      "objectives.positive_hip_work"}
+
+
+def small_sweep(tmp_path, extra=""):
+    path = tmp_path / "sweep.yaml"
+    path.write_text(SMALL.format(base=ROOT / "problems" / "ostrich_vpa.yaml") + extra)
+    return path
+
+
+def read_csv(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    path = small_sweep(tmp)
+    assert main(["sweep", str(path), "-o", str(tmp / "out"), "--jobs", "1", "--quiet"]) == 0
+    return path, tmp / "out"
+
+
+def test_expansion_overrides_and_order(tmp_path):
+    sweep = load_sweep(small_sweep(tmp_path))
+    assert len(sweep.cases) == 6
+    frames = {c.case_id: c.problem.vp.frame for c in sweep.cases}
+    assert frames["speed=4_radius=-0.2"] == "world" and frames["speed=6_radius=0.4"] == "body"
+    order = snake_order(sweep.cases)
+    for a, b in zip(order, order[1:]):
+        assert b in neighbours(a, sweep.cases)  # continuation always steps to a neighbour
+    assert sum(len(c) for c in chains(sweep.cases, 4)) == 6
+
+
+def test_small_sweep_completes_with_documented_summary(serial_run):
+    _, out = serial_run
+    rows = read_csv(out / "summary.csv")
+    assert len(rows) == 6 and all(r["status"] == "success" for r in rows)
+    assert DOCUMENTED_COLUMNS <= set(rows[0])
+    assert json.loads((out / "summary.json").read_text())["cases"][0]["case_id"] == rows[0]["case_id"]
+    for r in rows:
+        assert (out / "cases" / r["case_id"] / "solution.json").exists()
+        assert float(r["metrics.duty_factor"]) == pytest.approx(0.5, abs=1e-6)
+
+
+def test_rerun_skips_certified_cases(serial_run, capsys):
+    path, out = serial_run
+    before = {p: p.stat().st_mtime_ns for p in out.glob("cases/*/solution.json")}
+    t0 = time.perf_counter()
+    assert main(["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]) == 0
+    assert time.perf_counter() - t0 < 5
+    assert before == {p: p.stat().st_mtime_ns for p in out.glob("cases/*/solution.json")}
+
+
+def test_resume_after_kill(tmp_path):
+    path = small_sweep(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(out.glob("cases/*/solution.json"))) < 2:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("cases/*/solution.json")}
+    assert 2 <= len(finished) < 6, "the kill should land in the middle of the sweep"
+    for p in finished:  # atomic writes: every finished file is complete JSON
+        json.loads(p.read_text())
+    rerun = subprocess.run(cmd, capture_output=True, text=True)
+    assert rerun.returncode == 0, rerun.stderr
+    for p, digest in finished.items():
+        data = json.loads(p.read_text())
+        if data["status"] == "success":
+            assert hashlib.sha256(p.read_bytes()).hexdigest() == digest  # not solved again
+    assert all(r["status"] == "success" for r in read_csv(out / "summary.csv"))
+    assert not (out / ".sweep.lock").exists()
+
+
+def test_impossible_case_is_recorded_and_the_rest_finish(tmp_path):
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"""
+base:
+  gait: {{speed: 10.0}}
+  vp: {{radius: 0.4}}
+  solver: {{max_iterations: 60}}
+grid:
+  product:
+    gait.duty_factor.target: [0.5, 0.95]
+""")
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]) == 1
+    rows = {r["case_id"]: r for r in read_csv(out / "summary.csv")}
+    assert rows["target=0.5"]["status"] == "success"
+    assert rows["target=0.95"]["status"] not in ("success", "not_run")
+    assert rows["target=0.95"]["message"]
+
+
+def _designs(out):
+    return {r["case_id"]: (float(r["damping"]), float(r["touchdown_angle_deg"]))
+            for r in read_csv(out / "summary.csv") if r["status"] == "success"}
+
+
+def test_jobs_and_dask_give_the_same_gaits(serial_run, tmp_path):
+    path, serial_out = serial_run
+    reference = _designs(serial_out)
+    for flag in (["--jobs", "2"], ["--dask", "local:2"]):
+        out = tmp_path / flag[0].strip("-")
+        assert main(["sweep", str(path), "-o", str(out), "--quiet", *flag]) == 0
+        got = _designs(out)
+        assert got.keys() == reference.keys()
+        for case, (damping, angle) in got.items():
+            assert damping == pytest.approx(reference[case][0], rel=1e-6)
+            assert angle == pytest.approx(reference[case][1], rel=1e-6)
+
+
+def test_compare_picks_the_best_design(serial_run, tmp_path, capsys):
+    _, out = serial_run
+    table = compare([out], "positive_hip_work", by="gait.speed")
+    rows = read_csv(out / "summary.csv")
+    for speed, ranked in table["groups"].items():
+        group = [r for r in rows if float(r["gait.speed"]) == speed]
+        best = min(group, key=lambda r: float(r["objectives.positive_hip_work"]))
+        assert ranked[0]["case_id"] == best["case_id"]
+    # the paper's rule R1 at 4 m/s: a small VPB needs less hip work than a VPA
+    four = [r["case_id"] for r in table["groups"][4.0]]
+    assert four.index("speed=4_radius=-0.2") < four.index("speed=4_radius=0.4")
+    assert main(["compare", str(out), "--objective", "peak_vertical_grf_bw", "--by", "gait.speed",
+                 "-o", str(tmp_path / "c.csv")]) == 0
+    assert "winner" in capsys.readouterr().out and (tmp_path / "c.csv").exists()
+    assert main(["compare", str(out), "--objective", "nonsense"]) == 2
+
+
+def test_concurrent_sweeps_are_refused(serial_run, capsys):
+    path, out = serial_run
+    (out / ".sweep.lock").write_text(str(os.getppid()))  # a live process holds the lock
+    try:
+        assert main(["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]) == 2
+        assert "another sweep" in capsys.readouterr().err
+    finally:
+        (out / ".sweep.lock").unlink()
+
+
+@pytest.mark.parametrize("text,key", [
+    ("grid: {product: {gait.speed: []}}\nbase: {gait: {speed: 4}}\n", "gait.speed"),
+    ("grid: {product: {gait.sped: [4]}}\nbase: {gait: {speed: 4}}\n", "sped"),
+    ("grid: {product: {vp.radius: [0.1, bad]}}\nbase: {gait: {speed: 4}}\n", "vp.radius"),
+    ("grid: {zip: {gait.speed: [4, 5], vp.radius: [0.1]}}\nbase: {gait: {speed: 4}}\n", "zip"),
+    ("base: {gait: {speed: 4}}\n", "grid"),
+])
+def test_bad_sweep_files(tmp_path, capsys, text, key):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert key in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_shipped_paper_sweep_is_valid():
+    sweep = load_sweep(ROOT / "problems" / "paper_sweep.yaml")
+    assert len(sweep.cases) == 28
+    for case in sweep.cases:
+        assert case.problem.vp.frame == ("body" if case.problem.vp.radius > 0 else "world")
+        assert case.problem.gait.duty_factor.target == 0.5

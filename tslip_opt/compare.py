@@ -1,0 +1,96 @@
+"""Rank certified designs by an objective, per group (``tslip-opt compare``)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .errors import SpecError
+from .solution import atomic_write, read_solution_json
+from .spec import OBJECTIVES
+from .sweep import rows_to_csv, solution_row
+
+
+def load_rows(paths) -> list[dict]:
+    """Rows of sweep directories (summary.json) and solution directories, tagged by source."""
+    rows = []
+    for path in map(Path, paths):
+        summary = path / "summary.json"
+        if summary.exists():
+            try:
+                cases = json.loads(summary.read_text())["cases"]
+            except (OSError, ValueError, KeyError, TypeError):
+                raise SpecError(f"{summary}: not a tslip-opt sweep summary") from None
+            rows += [{"source": str(path), **row} for row in cases]
+        elif (path / "solution.json").exists() or path.suffix == ".json":
+            data = read_solution_json(path / "solution.json" if path.is_dir() else path)
+            rows.append({"source": str(path), "case_id": path.name, **solution_row(data)})
+        else:
+            raise SpecError(f"{path}: neither a sweep directory (summary.json) nor a solution")
+    return rows
+
+
+def objective_column(rows: list[dict], objective: str) -> str:
+    """The column that measures ``objective``: a registered objective or any (suffix of a) column."""
+    if objective in OBJECTIVES:
+        if objective == "target_least_squares":
+            raise SpecError("`--objective target_least_squares` depends on each problem's targets; "
+                            "rank by a metric column instead")
+        return f"objectives.{objective}"
+    columns = {k for row in rows for k in row}
+    if objective in columns:
+        return objective
+    matches = sorted(c for c in columns if c.endswith("." + objective))
+    if len(matches) == 1:
+        return matches[0]
+    hint = f"; did you mean one of {', '.join(matches)}" if matches else ""
+    raise SpecError(f"`--objective` = {objective!r}: not a registered objective ({', '.join(OBJECTIVES)}) "
+                    f"nor a summary column{hint}")
+
+
+def compare(paths, objective: str, by: str | None = None, maximize: bool = False) -> dict:
+    """{group value: rows sorted best first} over the certified rows."""
+    rows = load_rows(paths)
+    column = objective_column(rows, objective)
+    if by is not None and not any(by in row for row in rows):
+        raise SpecError(f"`--by` = {by!r}: no such column")
+    groups: dict = {}
+    for row in rows:
+        if row.get("status") != "success" or not isinstance(row.get(column), (int, float)):
+            continue
+        groups.setdefault(row.get(by) if by else "all", []).append({**row, "objective": row[column]})
+    for key in groups:
+        groups[key].sort(key=lambda r: r["objective"], reverse=maximize)
+    def order(item):
+        key = item[0]
+        return (0, key, "") if isinstance(key, (int, float)) else (1, 0, str(key))
+
+    return {"column": column, "groups": dict(sorted(groups.items(), key=order)),
+            "failed": [r for r in rows if r.get("status") != "success"]}
+
+
+def format_comparison(table: dict, objective: str, by: str | None) -> str:
+    """Ranking table per group with the winner, and the best optimised design next to the grid's."""
+    lines = []
+    for group, rows in table["groups"].items():
+        lines.append(f"{by or 'all'} = {group}")
+        lines.append(f"  {'rank':>4}  {'case':<28} {'design':<9} {'vp.radius':>9} {'frame':<6} {objective:>14}")
+        for i, r in enumerate(rows, 1):
+            radius = r.get("vp.radius")
+            lines.append(f"  {i:>4}  {str(r.get('case_id'))[:28]:<28} {r.get('design', ''):<9} "
+                         f"{radius if radius is None else f'{radius:.3f}':>9} {str(r.get('vp.frame')):<6} "
+                         f"{r['objective']:>14.6g}")
+        grid = [r for r in rows if r.get("design") != "optimised"]
+        optimised = [r for r in rows if r.get("design") == "optimised"]
+        if grid:
+            lines.append(f"  winner (grid): {grid[0].get('case_id')} with {grid[0]['objective']:.6g}")
+        if optimised:
+            lines.append(f"  optimised design: {optimised[0].get('case_id')} at r_VP = "
+                         f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}")
+    if table["failed"]:
+        lines.append(f"not ranked (not certified): {', '.join(str(r.get('case_id')) for r in table['failed'])}")
+    return "\n".join(lines)
+
+
+def write_comparison(path: str | Path, table: dict) -> None:
+    rows = [{"group": g, "rank": i, **r} for g, rs in table["groups"].items() for i, r in enumerate(rs, 1)]
+    atomic_write(path, rows_to_csv(rows).encode())

@@ -1,0 +1,532 @@
+"""Sweeps: a base problem and a grid over any problem keys, solved with continuation
+(each case warm-starts from a solved neighbour), resumable, locally parallel or on Dask.
+
+Sweep file::
+
+    base: ostrich_vpa.yaml           # a problem file (relative to the sweep file) or a mapping
+    grid:
+      product: {gait.speed: [4, 6], vp.radius: [-0.4, 0.4]}   # every combination
+      zip: {}                        # lists of equal length, varied together (one grid axis)
+    overrides:                       # per-case changes, applied in order where `when` matches
+      - when: {vp.radius: {max: -0.001}}      # a value, or {min: .., max: ..}
+        set: {vp.frame: world}
+    output: {directory: results/my_sweep}
+
+Results: ``DIR/cases/<case-id>/solution.json`` (+ ``trajectory.npz``), ``DIR/summary.csv``
+and ``DIR/summary.json``, one row per case.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import json
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from itertools import product as iproduct
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field, ValidationError, field_validator
+
+from .errors import SpecError, TslipError
+from .spec import Frozen, Problem, format_validation_error, parse_problem, read_yaml
+
+MAX_CASES = 5000
+LOCK_NAME = ".sweep.lock"
+
+
+class GridSpec(Frozen):
+    """Grid axes: each ``product`` key is an axis; all ``zip`` keys together form one axis."""
+
+    product: dict[str, list[Any]] = Field(default_factory=dict)
+    zip: dict[str, list[Any]] = Field(default_factory=dict)
+
+    @field_validator("product", "zip")
+    @classmethod
+    def _non_empty_lists(cls, value):
+        for key, values in value.items():
+            if not values:
+                raise ValueError(f"grid key `{key}` has an empty list of values")
+        return value
+
+
+class Override(Frozen):
+    """Set some keys for the cases whose values match ``when`` (value or {min, max})."""
+
+    when: dict[str, Any]
+    set: dict[str, Any]
+
+
+class SweepOutput(Frozen):
+    directory: str | None = None
+
+
+class SweepSpec(Frozen):
+    """A sweep: base problem, grid, per-case overrides, output directory."""
+
+    base: str | dict[str, Any]
+    grid: GridSpec
+    overrides: tuple[Override, ...] = ()
+    output: SweepOutput = SweepOutput()
+
+
+@dataclass(frozen=True)
+class Case:
+    """One grid point: its id, grid index (per axis), grid values (dotted key -> value), problem."""
+
+    case_id: str
+    index: tuple
+    values: dict
+    problem: Problem
+
+    @property
+    def digest(self) -> str:
+        return self.problem.digest()
+
+
+@dataclass(frozen=True)
+class Sweep:
+    spec: SweepSpec
+    cases: tuple
+    axes: tuple  # ((key, ...), ...) per axis
+    source: str
+
+    def output_directory(self) -> Path:
+        if self.spec.output.directory:
+            return Path(self.spec.output.directory)
+        return Path("results") / Path(self.source).stem
+
+
+def _set_path(data: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        child = node.get(k)
+        if child is None:
+            child = node[k] = {}
+        if not isinstance(child, dict):
+            raise SpecError(f"`{dotted}`: `{k}` is not a section")
+        node = child
+    node[keys[-1]] = value
+
+
+def _matches(condition, value) -> bool:
+    if isinstance(condition, dict) and set(condition) <= {"min", "max"}:
+        return ((condition.get("min") is None or value >= condition["min"]) and
+                (condition.get("max") is None or value <= condition["max"]))
+    return value == condition
+
+
+def _case_id(values: dict) -> str:
+    parts = []
+    for key, value in values.items():
+        short = key.split(".")[-1]
+        text = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+        parts.append(f"{short}={text}")
+    return re.sub(r"[^A-Za-z0-9=._+-]", "-", "_".join(parts)) or "case"
+
+
+def _lookup(data: dict, dotted: str):
+    node = data
+    for k in dotted.split("."):
+        if not isinstance(node, dict) or k not in node:
+            return None
+        node = node[k]
+    return node
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep file and every case's problem; one-line ``SpecError`` on bad input."""
+    path = Path(path)
+    raw = read_yaml(path)
+    if not isinstance(raw, dict):
+        raise SpecError(f"{path}: a sweep file is a mapping with `base` and `grid`")
+    try:
+        spec = SweepSpec.model_validate(raw)
+    except ValidationError as exc:
+        raise SpecError(format_validation_error(exc, SweepSpec, str(path))) from None
+    if isinstance(spec.base, str):
+        base_path = Path(spec.base) if Path(spec.base).is_absolute() else path.parent / spec.base
+        base = read_yaml(base_path)
+        if not isinstance(base, dict):
+            raise SpecError(f"{base_path}: the base problem must be a mapping")
+    else:
+        base = dict(spec.base)
+    axes = [(key,) for key in spec.grid.product]
+    values = [[(v,) for v in spec.grid.product[key]] for key in spec.grid.product]
+    if spec.grid.zip:
+        lengths = {len(v) for v in spec.grid.zip.values()}
+        if len(lengths) != 1:
+            raise SpecError(f"{path}: `grid.zip` lists must have equal lengths, got {sorted(lengths)}")
+        axes.append(tuple(spec.grid.zip))
+        values.append(list(zip(*spec.grid.zip.values())))
+    if not axes:
+        raise SpecError(f"{path}: `grid` needs at least one key under `product` or `zip`")
+    n_cases = 1
+    for v in values:
+        n_cases *= len(v)
+    if n_cases > MAX_CASES:
+        raise SpecError(f"{path}: `grid` has {n_cases} cases; at most {MAX_CASES} are allowed")
+    cases, seen = [], set()
+    for index in iproduct(*[range(len(v)) for v in values]):
+        case_values = {}
+        for axis, i in enumerate(index):
+            case_values.update(zip(axes[axis], values[axis][i]))
+        data = copy.deepcopy(base)
+        for key, value in case_values.items():
+            _set_path(data, key, value)
+        for ov in spec.overrides:
+            if all(_matches(cond, _lookup(data, key)) for key, cond in ov.when.items()):
+                for key, value in ov.set.items():
+                    _set_path(data, key, value)
+        case_id = _case_id(case_values)
+        if case_id in seen:
+            raise SpecError(f"{path}: two grid points share the id {case_id!r}")
+        seen.add(case_id)
+        problem = parse_problem(data, f"{path} (case {case_id})")
+        cases.append(Case(case_id, tuple(index), case_values, problem))
+    return Sweep(spec, tuple(cases), tuple(axes), str(path))
+
+
+def snake_order(cases) -> list:
+    """Cases in boustrophedon order over the grid: consecutive cases are grid neighbours."""
+    def key(case):
+        out, flip = [], False
+        for i in case.index:
+            out.append(-i if flip else i)
+            flip = (i % 2 == 1) != flip
+        return tuple(out)
+    return sorted(cases, key=key)
+
+
+def neighbours(case, cases) -> list:
+    """Cases one grid step away from ``case`` (along one axis)."""
+    return [c for c in cases if sum(abs(a - b) for a, b in zip(c.index, case.index)) == 1]
+
+
+def chains(cases, n: int) -> list[list]:
+    """Split the snake order into ``n`` contiguous continuation chains."""
+    order = snake_order(cases)
+    n = max(1, min(n, len(order)))
+    size, extra = divmod(len(order), n)
+    out, start = [], 0
+    for i in range(n):
+        stop = start + size + (1 if i < extra else 0)
+        out.append(order[start:stop])
+        start = stop
+    return out
+
+
+# --- running ------------------------------------------------------------------------------------
+
+def case_dir(directory: Path, case: Case) -> Path:
+    return Path(directory) / "cases" / case.case_id
+
+
+def _certified_iterate(directory: Path, case: Case):
+    """The warm-start iterate of an already certified case with the identical problem, else None."""
+    from .solution import iterate_from_file
+    path = case_dir(directory, case) / "solution.json"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("status") != "success" or data.get("problem_digest") != case.digest:
+        return None
+    try:
+        return iterate_from_file(path)
+    except SpecError:
+        return None
+
+
+def solve_case(case: Case, directory: Path, starts: list) -> dict:
+    """Solve one case from each start in turn until certified; write its result. Never raises."""
+    from .api import solve
+    from .solution import write_json, write_solution
+    out = case_dir(directory, case)
+    t0 = time.perf_counter()
+    last = None
+    try:
+        for label, start in starts:
+            sol = solve(case.problem, start=start)
+            last = (label, sol)
+            if sol.success:
+                break
+        label, sol = last
+        write_solution(out, sol)
+        (out / "error.json").unlink(missing_ok=True)
+        return {"case_id": case.case_id, "status": sol.status, "start": label,
+                "wall_time_s": time.perf_counter() - t0}
+    except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
+        write_json(out / "error.json", {"status": "error", "message": f"{type(exc).__name__}: {exc}",
+                                        "problem_digest": case.digest})
+        return {"case_id": case.case_id, "status": "error", "start": None,
+                "wall_time_s": time.perf_counter() - t0}
+
+
+def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list[dict]:
+    """Solve a continuation chain in order; each case starts from the previous solved case, then
+    from other solved neighbours (on disk too), then from the built-in guess."""
+    from .solve import default_iterate
+    directory = Path(directory)
+    results, solved = [], {}
+    previous = None
+    for case in chain:
+        cached = _certified_iterate(directory, case)
+        if cached is not None:
+            solved[case.case_id] = cached
+            result = {"case_id": case.case_id, "status": "success", "start": "resumed", "wall_time_s": 0.0}
+        else:
+            starts = []
+            if previous is not None and previous in solved:
+                starts.append((f"neighbour {previous}", solved[previous]))
+            for nb in neighbours(case, all_cases):
+                it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
+                if it is not None and nb.case_id != previous:
+                    starts.append((f"neighbour {nb.case_id}", it))
+            starts.append(("default guess", default_iterate(case.problem)))
+            result = solve_case(case, directory, starts)
+            if result["status"] == "success":
+                it = _certified_iterate(directory, case)
+                if it is not None:
+                    solved[case.case_id] = it
+        previous = case.case_id
+        results.append(result)
+        if events is not None:
+            events.put(result)
+    return results
+
+
+@dataclass
+class SweepLock:
+    """A lock file so that two sweeps never write into the same directory at once."""
+
+    directory: Path
+    path: Path = field(init=False)
+
+    def __post_init__(self):
+        self.path = Path(self.directory) / LOCK_NAME
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pid = self._owner()
+                if pid is not None and _alive(pid):
+                    raise SpecError(f"{self.directory}: another sweep (pid {pid}) is writing here; "
+                                    f"wait for it or use another output directory") from None
+                self.path.unlink(missing_ok=True)  # stale lock of a killed sweep
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(str(os.getpid()))
+            return self
+        raise SpecError(f"{self.directory}: cannot take the sweep lock {self.path}")
+
+    def _owner(self):
+        try:
+            return int(self.path.read_text().strip())
+        except (OSError, ValueError):
+            return None
+
+    def __exit__(self, *exc):
+        if self._owner() == os.getpid():
+            self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = None,
+              progress: bool = True) -> list[dict]:
+    """Solve every case (skipping certified identical ones) and write the summaries."""
+    directory = Path(directory)
+    cases = list(sweep.cases)
+    with SweepLock(directory):
+        try:
+            if dask:
+                results = _run_dask(sweep, directory, jobs, dask, progress)
+            elif jobs > 1 and len(cases) > 1:
+                results = _run_processes(sweep, directory, jobs, progress)
+            else:
+                results = _run_serial(sweep, directory, progress)
+        finally:
+            write_summary(sweep, directory)
+    return results
+
+
+def _progress_bar(total: int, enabled: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, disable=not enabled, unit="case", dynamic_ncols=True)
+
+
+def _advance(bar, result, counts):
+    counts[result["status"] == "success"] += 1
+    bar.set_postfix_str(f"{result['case_id']}: {result['status']} | certified {counts[True]}, "
+                        f"failed {counts[False]}")
+    bar.update(1)
+
+
+def _run_serial(sweep, directory, progress):
+    class _Events:
+        def __init__(self, bar):
+            self.bar, self.counts = bar, {True: 0, False: 0}
+
+        def put(self, result):
+            _advance(self.bar, result, self.counts)
+
+    with _progress_bar(len(sweep.cases), progress) as bar:
+        return run_chain(snake_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar))
+
+
+def _run_processes(sweep, directory, jobs, progress):
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")  # CasADi and IPOPT are not fork-safe with threads running
+    with ctx.Manager() as manager:
+        events = manager.Queue()
+        counts = {True: 0, False: 0}
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool, \
+                _progress_bar(len(sweep.cases), progress) as bar:
+            futures = [pool.submit(run_chain, chain, list(sweep.cases), str(directory), events)
+                       for chain in chains(sweep.cases, jobs)]
+            done = 0
+            while done < len(sweep.cases):
+                if all(f.done() for f in futures) and events.empty():
+                    break
+                try:
+                    result = events.get(timeout=0.2)
+                except Exception:  # noqa: BLE001 - queue.Empty through the manager proxy
+                    continue
+                done += 1
+                _advance(bar, result, counts)
+            results = []
+            for f in futures:
+                results += f.result()
+    return results
+
+
+def _run_dask(sweep, directory, jobs, address, progress):
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise TslipError("`--dask` needs the optional Dask extra: pip install 'tslip-opt[dask]'") from None
+    cluster = None
+    if address.startswith("local:"):
+        try:
+            n = int(address.split(":", 1)[1])
+        except ValueError:
+            raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+        client, jobs = Client(cluster), n
+    else:
+        client = Client(address)
+        jobs = max(jobs, len(client.scheduler_info().get("workers", {})) or 1)
+    try:
+        counts = {True: 0, False: 0}
+        with _progress_bar(len(sweep.cases), progress) as bar:
+            futures = [client.submit(run_chain, chain, list(sweep.cases), str(Path(directory).resolve()),
+                                     None, pure=False) for chain in chains(sweep.cases, jobs)]
+            results = []
+            for future in as_completed(futures):
+                for result in future.result():
+                    _advance(bar, result, counts)
+                    results.append(result)
+        return results
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --- summaries -------------------------------------------------------------------------------------
+
+SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives")
+
+
+def flatten(data: dict, prefix: str = "") -> dict:
+    """Nested dict -> {"a.b.c": scalar}; lists are skipped."""
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        elif not isinstance(value, list):
+            out[name] = value
+    return out
+
+
+def solution_row(data: dict) -> dict:
+    """One summary row of a solution.json document (design, status, all scalar results)."""
+    problem = data.get("problem", {})
+    row = {"status": data.get("status"), "message": data.get("message"),
+           "takeoff_condition": data.get("takeoff_condition"),
+           "gait.speed": _lookup(problem, "gait.speed"), "vp.radius": _lookup(data, "vp.radius"),
+           "vp.frame": _lookup(problem, "vp.frame"), "vp.angle_deg": _lookup(data, "vp.angle_deg"),
+           "vp.mode": _lookup(problem, "vp.mode"),
+           "design": "optimised" if (_lookup(problem, "free.vp_radius") or _lookup(problem, "free.vp_angle_deg"))
+           else "grid",
+           "damping": _lookup(data, "model.damping"), "touchdown_angle_deg": _lookup(data, "touchdown.leg_angle_deg"),
+           "duty_factor": _lookup(data, "gait.duty_factor"),
+           "solver.iterations": _lookup(data, "solver.iterations"),
+           "solver.solve_time_s": _lookup(data, "solver.solve_time_s"),
+           "verification.periodicity_residual": _lookup(data, "verification.periodicity_residual")}
+    for section in SUMMARY_SECTIONS:
+        row.update(flatten(data.get(section) or {}, section + "."))
+    return row
+
+
+def summary_rows(sweep: Sweep, directory: Path) -> list[dict]:
+    """One row per case, from the files on disk (so interrupted and resumed sweeps agree)."""
+    rows = []
+    for case in sweep.cases:
+        base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
+        folder = case_dir(directory, case)
+        data = None
+        for name in ("solution.json", "error.json"):
+            try:
+                data = json.loads((folder / name).read_text())
+                break
+            except (OSError, ValueError):
+                continue
+        if data is None:
+            rows.append({**base, "status": "not_run"})
+        elif data.get("problem_digest") != case.digest:
+            rows.append({**base, "status": "stale", "message": "result of a different problem"})
+        elif "nlp" not in data:
+            rows.append({**base, "status": data.get("status"), "message": data.get("message")})
+        else:
+            rows.append({**base, **solution_row(data)})
+    return rows
+
+
+def rows_to_csv(rows: list[dict]) -> str:
+    columns = []
+    for row in rows:
+        columns += [k for k in row if k not in columns]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def write_summary(sweep: Sweep, directory: Path) -> list[dict]:
+    from .solution import atomic_write, write_json
+    rows = summary_rows(sweep, directory)
+    atomic_write(Path(directory) / "summary.csv", rows_to_csv(rows).encode())
+    write_json(Path(directory) / "summary.json", {"sweep": sweep.source, "cases": rows})
+    return rows
