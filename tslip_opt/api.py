@@ -64,7 +64,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         law = torque_law(sol)
         sol = sol.with_status("success" if cert.passed else "not_certified",
                               "certified" if cert.passed else "; ".join(cert.failures),
-                              verification=cert.to_dict(), trajectory=sample_trajectory(step, law),
+                              verification=cert.to_dict(),
+                              trajectory=sample_trajectory(step, law, problem.vp.frame),
                               analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
         (certified if cert.passed else rejected).append(sol)
         if cert.passed and strategy in quick:

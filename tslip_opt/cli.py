@@ -141,6 +141,18 @@ def _cmd_compare(args) -> int:
     return EXIT_OK
 
 
+def _cmd_report(args) -> int:
+    from .report import is_sweep, report_solution, report_sweep
+
+    if is_sweep(args.directory):
+        manifest = report_sweep(args.directory, args.output, args.objective, progress=not args.quiet)
+    else:
+        manifest = report_solution(args.directory, args.output)
+    print(f"report: {manifest['html']} ({len(manifest['figures'])} figures; Markdown twin "
+          f"{manifest['markdown']})")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
                                      if __doc__ else None)
@@ -170,6 +182,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--maximize", action="store_true", help="larger is better")
     p.add_argument("-o", "--output", help="CSV file to write (default: DIR/compare_<objective>.csv)")
     p.set_defaults(run=_cmd_compare)
+    p = sub.add_parser("report", help="HTML + Markdown report with figures of a solution or a sweep")
+    p.add_argument("directory", help="a solution directory or a sweep directory")
+    p.add_argument("-o", "--output", help="HTML file to write (default: DIR/report/report.html)")
+    p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_report)
     p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import conventions as cv
 from .model import FOCUS_FORCE_FLOOR, PARAM_INDEX
 from .simulate import ProfileTorque, Step, VPTorque, axial_forces, leg_state, simulate_step, vp_position
 from .simulate import grf as sim_grf
@@ -119,9 +120,11 @@ def certify(solution) -> tuple[Certificate, Step]:
 
 
 
-def sample_trajectory(step: Step, law, flight_points: int = 100) -> dict:
-    """Dense arrays of a simulated step: time (s), phase (0 compression, 1 decompression,
-    2 flight), state, hip torque (N m), GRF (N), spring and damper forces (N), leg length (m)."""
+def sample_trajectory(step: Step, law, frame: str, flight_points: int = 100) -> dict:
+    """Dense arrays of a simulated step (SI units, angles in the paper's degrees): time, phase
+    (0 compression, 1 decompression, 2 flight), state, hip and VP positions, leg vector (foot ->
+    hip; in flight the leg held at the touch-down angle), hip torque, GRF and its spring, damper
+    and hip parts, leg length, and the spring, damper and hip powers into the body."""
     if not step.ok:
         return {}
     p = step.params
@@ -130,9 +133,22 @@ def sample_trajectory(step: Step, law, flight_points: int = 100) -> dict:
     phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
     stance = phase < 2
     S = states.T
+    hip, _, length, e, ldot, leg_rate = leg_state(S, p)
+    alpha_td = p["touchdown_alpha"]
+    leg = np.where(stance, hip, p["leg_rest_length"] * np.array([[np.cos(alpha_td)], [np.sin(alpha_td)]]))
     tau = np.where(stance, law(ts, S, p), 0.0)
-    forces = np.where(stance, sim_grf(S, tau, p, law.damper), 0.0).T
     spring, damper = (np.where(stance, f, 0.0) for f in axial_forces(S, p, law.damper))
-    length = np.where(stance, leg_state(S, p)[2], p["leg_rest_length"])
-    return {"t": ts, "phase": phase, "state": states, "hip_torque": tau, "grf": forces,
-            "spring_force": spring, "damper_force": damper, "leg_length": length}
+    n = np.array([-e[1], e[0]])
+    hip_part = np.where(stance, tau / length * n, 0.0)
+    zero = np.zeros_like(ts)
+    return {"t": ts, "phase": phase, "state": states, "trunk_angle_deg": cv.pitch_to_trunk_deg(S[2]),
+            "trunk_rate_deg_s": cv.pitch_rate_to_trunk_rate_deg(S[5]),
+            "hip": hip.T, "vp": vp_position(S, p, frame).T, "leg": leg.T,
+            "hip_torque": tau, "grf": (spring * e + damper * e + hip_part).T,
+            "grf_spring": (spring * e).T, "grf_damper": (damper * e).T, "grf_hip": hip_part.T,
+            "spring_force": spring, "damper_force": damper,
+            "leg_length": np.where(stance, length, p["leg_rest_length"]),
+            "leg_angle_deg": cv.alpha_to_leg_deg(np.arctan2(leg[1], leg[0])),
+            "spring_power": np.where(stance, spring * ldot, zero),
+            "damper_power": np.where(stance, damper * ldot, zero),
+            "hip_power": np.where(stance, tau * (leg_rate - S[5]), zero)}

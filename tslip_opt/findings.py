@@ -1,0 +1,247 @@
+"""The paper's qualitative claims (SPEC section 6, design rules R1-R5) checked against a sweep's
+own certified data. Each check returns a verdict (agree / disagree / not covered) and the numbers."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+AGREE, DISAGREE, NOT_COVERED = "agree", "disagree", "not covered"
+
+
+@dataclass(frozen=True)
+class Claim:
+    key: str
+    text: str
+    check: Callable  # rows -> (verdict, evidence)
+
+
+def _num(row, col):
+    v = row.get(col)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return np.nan
+
+
+def _certified(rows):
+    return [r for r in rows if r.get("status") == "success"]
+
+
+def _is_vpa(r):
+    return _num(r, "vp.radius") > 0
+
+
+def _is_vpb(r):
+    return _num(r, "vp.radius") < 0
+
+
+def _speeds(rows):
+    return sorted({_num(r, "gait.speed") for r in rows})
+
+
+def _at(rows, speed):
+    return [r for r in rows if _num(r, "gait.speed") == speed]
+
+
+def _pitch_direction(rows):
+    vpa, vpb = [r for r in rows if _is_vpa(r)], [r for r in rows if _is_vpb(r)]
+    if not vpa or not vpb:
+        return NOT_COVERED, "needs certified VPA and VPB gaits"
+    up = sum(r.get("metrics.pitch_direction_stance") == "up" for r in vpa)
+    down = sum(r.get("metrics.pitch_direction_stance") == "down" for r in vpb)
+    verdict = AGREE if up == len(vpa) and down == len(vpb) else DISAGREE
+    return verdict, f"VPA pitching up {up}/{len(vpa)}; VPB pitching down {down}/{len(vpb)}"
+
+
+def _monotone(pairs):
+    pairs = sorted(pairs)
+    ys = [y for _, y in pairs]
+    return all(b >= a for a, b in zip(ys, ys[1:]))
+
+
+def _excursion_radius(rows):
+    groups, bad = 0, []
+    for speed in _speeds(rows):
+        for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb)):
+            pts = [(abs(_num(r, "vp.radius")), _num(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)]
+            if len(pts) >= 2:
+                groups += 1
+                if not _monotone(pts):
+                    bad.append(f"{side} at {speed:g} m/s")
+    if not groups:
+        return NOT_COVERED, "needs two or more radii on one side at one speed"
+    return (AGREE if not bad else DISAGREE), (f"monotone in {groups - len(bad)}/{groups} groups"
+                                              + (f"; not in {', '.join(bad)}" if bad else ""))
+
+
+def _excursion_speed(rows):
+    groups, bad = 0, []
+    for radius in sorted({_num(r, "vp.radius") for r in rows}):
+        if radius == 0:
+            continue
+        pts = [(_num(r, "gait.speed"), _num(r, "metrics.trunk_excursion_deg")) for r in rows if _num(r, "vp.radius") == radius]
+        if len(pts) >= 2:
+            groups += 1
+            if not _monotone(pts):
+                bad.append(f"r = {radius:g} m")
+    if not groups:
+        return NOT_COVERED, "needs two or more speeds at one radius"
+    return (AGREE if not bad else DISAGREE), (f"rising with speed in {groups - len(bad)}/{groups} radii"
+                                              + (f"; not at {', '.join(bad)}" if bad else ""))
+
+
+def _left_skew(rows):
+    if not rows:
+        return NOT_COVERED, "no certified gait"
+    phases = [_num(r, "metrics.peak_vertical_grf_phase") for r in rows]
+    left = sum(p < 0.5 for p in phases)
+    return (AGREE if left == len(rows) else DISAGREE), (
+        f"peak in the first half of stance in {left}/{len(rows)} gaits (phase {min(phases):.2f}-{max(phases):.2f})")
+
+
+def _peak_grf(rows):
+    speeds = _speeds(rows)
+    if len(speeds) < 2:
+        return NOT_COVERED, "needs two or more speeds"
+    peaks = [_num(r, "metrics.peak_vertical_grf_bw") for r in rows]
+    means = [np.mean([_num(r, "metrics.peak_vertical_grf_bw") for r in _at(rows, s)]) for s in speeds]
+    in_range = all(2 <= p <= 5 for p in peaks)
+    rising = all(b > a for a, b in zip(means, means[1:]))
+    return (AGREE if in_range and rising else DISAGREE), (
+        f"{min(peaks):.2f}-{max(peaks):.2f} BW; mean per speed " + ", ".join(f"{m:.2f}" for m in means))
+
+
+def _early_takeoff(rows):
+    if not rows:
+        return NOT_COVERED, "no certified gait"
+    lengths = [_num(r, "metrics.leg_length_takeoff") for r in rows]
+    inside = sum(0.92 <= v <= 0.96 for v in lengths)
+    return (AGREE if inside == len(rows) else DISAGREE), (
+        f"take-off leg length {min(lengths):.3f}-{max(lengths):.3f} l0; 4-8 % shorter in {inside}/{len(rows)}")
+
+
+def _hip_balances_leg(rows):
+    if not rows:
+        return NOT_COVERED, "no certified gait"
+    ok = sum(_num(r, "work.hip.net") > 0 and abs(_num(r, "work.hip.net") + _num(r, "work.leg.net"))
+             <= 1e-6 * _num(r, "work.hip.positive") + 1e-9 for r in rows)
+    return (AGREE if ok == len(rows) else DISAGREE), f"hip net work > 0 and = -(leg net work) in {ok}/{len(rows)}"
+
+
+def _spring_loses(rows):
+    if not rows:
+        return NOT_COVERED, "no certified gait"
+    lost = [_num(r, "work.spring_energy_lost_at_takeoff") for r in rows]
+    n = sum(v > 1e-6 for v in lost)
+    return (AGREE if n == len(rows) else DISAGREE), (
+        f"spring energy lost at take-off {min(lost):.3g}-{max(lost):.3g} J; > 0 in {n}/{len(rows)}")
+
+
+def _best_side(rows, speeds, column, want, pick_a=_is_vpa, pick_b=_is_vpb, label=("VPA", "VPB")):
+    """Compare the best (lowest) ``column`` of two designs at each speed; ``want`` is the label expected to win."""
+    covered, wins, notes = 0, 0, []
+    for s in speeds:
+        a = [_num(r, column) for r in _at(rows, s) if pick_a(r)]
+        b = [_num(r, column) for r in _at(rows, s) if pick_b(r)]
+        if not a or not b:
+            continue
+        covered += 1
+        winner = label[0] if min(a) < min(b) else label[1]
+        wins += winner == want
+        notes.append(f"{s:g} m/s: {label[0]} {min(a):.4g} vs {label[1]} {min(b):.4g}")
+    if not covered:
+        return NOT_COVERED, "needs both designs at " + "/".join(f"{s:g}" for s in speeds) + " m/s"
+    return (AGREE if wins == covered else DISAGREE), "; ".join(notes)
+
+
+def _r1(rows):
+    small_vpb = lambda r: _is_vpb(r) and abs(_num(r, "vp.radius")) < 0.3  # noqa: E731
+    return _best_side(rows, [4.0, 6.0], "objectives.positive_hip_work", "VPB<30cm",
+                      pick_a=_is_vpa, pick_b=small_vpb, label=("VPA", "VPB<30cm"))
+
+
+def _leg_abs(r):
+    return _num(r, "work.leg.positive") - _num(r, "work.leg.negative")
+
+
+def _r2(rows):
+    covered, agree, notes = 0, 0, []
+    for s in (4.0, 6.0):
+        here = _at(rows, s)
+        vpbl = [r for r in here if r.get("metrics.vp_region") == "VPBL"]
+        other = [r for r in here if r.get("metrics.vp_region") != "VPBL"]
+        if not vpbl or not other:
+            continue
+        covered += 1
+        less_leg = min(map(_leg_abs, vpbl)) < min(map(_leg_abs, other))
+        more_torque = max(_num(r, "metrics.peak_hip_torque_abs_Nm") for r in vpbl) > max(
+            _num(r, "metrics.peak_hip_torque_abs_Nm") for r in other)
+        agree += less_leg and more_torque
+        notes.append(f"{s:g} m/s: leg work VPBL {min(map(_leg_abs, vpbl)):.4g} vs {min(map(_leg_abs, other)):.4g} J")
+    if not covered:
+        return NOT_COVERED, "needs VPBL and other gaits at 4 or 6 m/s"
+    return (AGREE if agree == covered else DISAGREE), "; ".join(notes)
+
+
+def _r3(rows):
+    hip = _best_side(rows, [8.0, 10.0], "objectives.positive_hip_work", "VPA")
+    leg_rows = [{**r, "_leg_abs": _leg_abs(r)} for r in rows]
+    leg = _best_side(leg_rows, [8.0, 10.0], "_leg_abs", "VPA")
+    if NOT_COVERED in (hip[0], leg[0]):
+        return NOT_COVERED, hip[1]
+    return (AGREE if hip[0] == leg[0] == AGREE else DISAGREE), f"hip: {hip[1]} | leg: {leg[1]}"
+
+
+def _mean_fluct(rows, column, want):
+    covered, wins, notes = 0, 0, []
+    for s in _speeds(rows):
+        a = [_num(r, column) for r in _at(rows, s) if _is_vpa(r)]
+        b = [_num(r, column) for r in _at(rows, s) if _is_vpb(r)]
+        if a and b:
+            covered += 1
+            wins += (np.mean(a) < np.mean(b)) == (want == "VPA")
+            notes.append(f"{s:g} m/s: VPA {np.mean(a):.4g} vs VPB {np.mean(b):.4g} J")
+    if not covered:
+        return NOT_COVERED, "needs VPA and VPB gaits at one speed"
+    return (AGREE if wins == covered else DISAGREE), "; ".join(notes)
+
+
+def _r4(rows):
+    lin = _mean_fluct(rows, "energy.kinetic_linear.fluctuation", "VPA")
+    tot = _mean_fluct(rows, "energy.total_com.fluctuation", "VPA")
+    if NOT_COVERED in (lin[0], tot[0]):
+        return NOT_COVERED, lin[1]
+    return (AGREE if lin[0] == tot[0] == AGREE else DISAGREE), f"linear kinetic: {lin[1]} | total: {tot[1]}"
+
+
+def _r5(rows):
+    return _mean_fluct(rows, "energy.potential.fluctuation", "VPB")
+
+
+CLAIMS = (
+    Claim("pitch_direction", "VPA pitches the trunk up during stance, VPB down", _pitch_direction),
+    Claim("excursion_radius", "trunk excursion grows with |r_VP|", _excursion_radius),
+    Claim("excursion_speed", "trunk excursion grows with speed", _excursion_speed),
+    Claim("grf_left_skew", "vertical GRF is left-skewed", _left_skew),
+    Claim("peak_grf", "peak vertical GRF is 2-5 BW and rises with speed", _peak_grf),
+    Claim("early_takeoff", "early take-off: leg 4-8 % shorter at take-off than at touch-down", _early_takeoff),
+    Claim("hip_balances_leg", "the hip does net positive work equal to the leg's dissipation", _hip_balances_leg),
+    Claim("spring_loses", "the spring loses a little energy (stored energy left at take-off)", _spring_loses),
+    Claim("R1", "R1: at 4-6 m/s a VPB with r < 30 cm needs less hip work than a VPA", _r1),
+    Claim("R2", "R2: at 4-6 m/s a VPBL lowers leg work at the cost of peak hip torque", _r2),
+    Claim("R3", "R3: at 8-10 m/s a VPA lowers hip and leg work", _r3),
+    Claim("R4", "R4: VPA lowers linear-kinetic and total CoM energy fluctuations", _r4),
+    Claim("R5", "R5: VPB lowers potential-energy fluctuations", _r5),
+)
+
+
+def findings(rows: list[dict]) -> list[dict]:
+    """One row per claim: the claim, what the certified data show, and the verdict."""
+    data = _certified(rows)
+    out = []
+    for claim in CLAIMS:
+        verdict, evidence = claim.check(data)
+        out.append({"claim": claim.key, "text": claim.text, "verdict": verdict, "evidence": evidence})
+    return out

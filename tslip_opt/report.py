@@ -1,0 +1,525 @@
+"""Reports: figures (matplotlib, headless), a self-contained HTML page and a Markdown twin,
+for one solution or for a whole sweep (with the findings table of ``findings``)."""
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .findings import findings
+from .solution import SavedSolution, atomic_write, load
+from .tables import solution_tables
+
+VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"
+PHASE_NAMES = ("compression", "decompression", "flight")
+
+
+def _plt():
+    """pyplot on the headless Agg backend (imported only when a report is made)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9,
+                         "axes.spines.top": False, "axes.spines.right": False,
+                         "figure.constrained_layout.use": True, "axes.formatter.useoffset": False})
+    return plt
+
+
+def radius_color(radius: float) -> str:
+    """VPA blue, VPB red (as in the paper), darker with |r_VP|; grey at the CoM."""
+    import matplotlib.colors as mc
+    if radius == 0 or radius is None or not np.isfinite(radius):
+        return NEUTRAL
+    base = np.array(mc.to_rgb(VPA_BLUE if radius > 0 else VPB_RED))
+    light = 0.55 * (1 - min(abs(radius) / 0.6, 1.0))
+    return mc.to_hex(base + (1 - base) * light)
+
+
+class Figures:
+    """Collects figures: saves each PNG and records what was plotted (points per series)."""
+
+    def __init__(self, directory: Path):
+        self.directory, self.items = Path(directory), []
+
+    def add(self, name: str, title: str, fig, series: dict) -> None:
+        path = self.directory / f"{name}.png"
+        import io
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", bbox_inches="tight")
+        _plt().close(fig)
+        atomic_write(path, buffer.getvalue())
+        self.items.append({"name": name, "title": title, "file": path.name,
+                           "series": {k: int(v) for k, v in series.items()}})
+
+
+def _line(ax, x, y, series, label, **kw):
+    ax.plot(x, y, label=label, **kw)
+    series[f"{ax.get_title() or ax.get_ylabel()}: {label}"] = int(np.count_nonzero(np.isfinite(y)))
+
+
+def _min_span(ax, fraction: float = 0.05):
+    """Widen a y axis whose data barely vary (a duty factor held at 0.5) so noise is not magnified."""
+    lo, hi = ax.get_ylim()
+    mid, span = (lo + hi) / 2, max(abs(lo), abs(hi), 1e-12) * fraction
+    if hi - lo < span:
+        ax.set_ylim(mid - span, mid + span)
+
+
+def _shade_stance(ax, t, phase):
+    stance_end = t[phase < 2].max()
+    ax.axvspan(0, stance_end, color="0.9", zorder=0, label="_stance")
+
+
+# --- one solution ---------------------------------------------------------------------------------
+
+def solution_figures(saved: SavedSolution, figs: Figures) -> None:
+    plt = _plt()
+    tr, data = saved.trajectory, saved.data
+    t, phase, X = tr["t"], tr["phase"], tr["state"]
+    st = phase < 2
+    bw = data["model"]["mass"] * data["model"]["gravity"]
+    color = radius_color(data["vp"]["radius"])
+
+    # stick figures of the step
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    series = {}
+    picks = np.unique(np.r_[np.linspace(0, st.sum() - 1, 6).astype(int), np.linspace(st.sum(), len(t) - 1, 3).astype(int)])
+    foot_next = data["gait"]["step_length"]
+    for k in picks:
+        com, hip = X[k, :2], tr["hip"][k]
+        stance = phase[k] < 2
+        foot = np.zeros(2) if stance else hip - tr["leg"][k]
+        axis = (com - hip) / max(np.linalg.norm(com - hip), 1e-9)
+        front = com + 0.35 * axis
+        ax.plot([hip[0], front[0]], [hip[1], front[1]], color="k", lw=3, solid_capstyle="round")
+        ax.plot([foot[0], hip[0]], [foot[1], hip[1]], color="0.35" if stance else "0.7", lw=1.5)
+        ax.plot(*com, "o", color="k", ms=4)
+        ax.plot(*tr["vp"][k], "*", color=color, ms=8)
+        if stance:
+            f = tr["grf"][k] / bw * 0.08
+            ax.annotate("", xy=foot + f, xytext=foot, arrowprops=dict(arrowstyle="->", color=color))
+    series["snapshots"] = len(picks)
+    ax.axhline(0, color="0.3", lw=0.8)
+    ax.plot([0, foot_next], [0, 0], "^", color="0.3")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Step: trunk (black), leg, VP (star), GRF (arrows, 0.08 m per BW)")
+    figs.add("stick_figures", "Stick figures of the step", fig, series)
+
+    # GRF with its parts
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    ts = t[st] / t[st].max()
+    for i, (ax, comp) in enumerate(zip(axes, ("vertical", "horizontal"))):
+        ax.set_title(f"{comp} GRF")
+        _line(ax, ts, tr["grf"][st, 1 - i] / bw, series, "total", color=color, lw=2)
+        _line(ax, ts, tr["grf_spring"][st, 1 - i] / bw, series, "spring", color="0.3", ls="--")
+        _line(ax, ts, tr["grf_damper"][st, 1 - i] / bw, series, "damper", color="tab:orange", ls=":")
+        _line(ax, ts, tr["grf_hip"][st, 1 - i] / bw, series, "hip", color="tab:green", ls="-.")
+        ax.set_xlabel("stance (fraction)")
+        ax.set_ylabel("GRF (BW)")
+    axes[0].legend()
+    figs.add("grf", "Ground reaction force over stance", fig, series)
+
+    # trunk pitch and rate
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    for ax, key, label in ((axes[0], "trunk_angle_deg", "trunk angle (deg)"),
+                           (axes[1], "trunk_rate_deg_s", "trunk angle rate (deg/s)")):
+        _shade_stance(ax, t, phase)
+        ax.set_ylabel(label)
+        _line(ax, t, tr[key], series, key, color=color)
+        ax.set_xlabel("time since touch-down (s), stance shaded")
+    figs.add("trunk", "Trunk pitch over the step", fig, series)
+
+    # leg length and force
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    axes[0].set_title("leg length")
+    _line(axes[0], t[st], tr["leg_length"][st], series, "leg length", color=color)
+    axes[0].set_ylabel("leg length (m)")
+    axes[1].set_title("leg force")
+    _line(axes[1], t[st], tr["spring_force"][st], series, "spring", color="0.3", ls="--")
+    _line(axes[1], t[st], tr["damper_force"][st], series, "damper", color="tab:orange", ls=":")
+    _line(axes[1], t[st], tr["spring_force"][st] + tr["damper_force"][st], series, "axial total", color=color)
+    axes[1].set_ylabel("force along the leg (N)")
+    axes[1].legend()
+    for ax in axes:
+        ax.set_xlabel("time since touch-down (s)")
+    figs.add("leg", "Leg length and leg force", fig, series)
+
+    # hip torque and power
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    axes[0].set_title("hip torque (trunk on leg, CCW +)")
+    _line(axes[0], t[st], tr["hip_torque"][st], series, "torque", color=color)
+    axes[0].set_ylabel("hip torque (N m)")
+    axes[1].set_title("power into the body")
+    _line(axes[1], t[st], tr["hip_power"][st], series, "hip", color="tab:green")
+    _line(axes[1], t[st], tr["spring_power"][st], series, "spring", color="0.3", ls="--")
+    _line(axes[1], t[st], tr["damper_power"][st], series, "damper", color="tab:orange", ls=":")
+    axes[1].set_ylabel("power (W)")
+    axes[1].legend()
+    for ax in axes:
+        ax.set_xlabel("time since touch-down (s)")
+    figs.add("hip", "Hip torque and power", fig, series)
+
+    # CoM energies
+    fig, ax = plt.subplots(figsize=(9, 3.4))
+    series = {}
+    m, J, g = data["model"]["mass"], data["model"]["inertia"], data["model"]["gravity"]
+    k, l0 = data["model"]["leg_stiffness"], data["model"]["leg_rest_length"]
+    energies = {"kinetic x": m * X[:, 3] ** 2 / 2, "kinetic y": m * X[:, 4] ** 2 / 2,
+                "kinetic angular": J * np.deg2rad(tr["trunk_rate_deg_s"]) ** 2 / 2,
+                "potential": m * g * X[:, 1],
+                "spring": np.where(st, k * (l0 - tr["leg_length"]) ** 2 / 2, 0.0)}
+    energies["total CoM"] = energies["kinetic x"] + energies["kinetic y"] + energies["kinetic angular"] + energies["potential"]
+    _shade_stance(ax, t, phase)
+    for name, values in energies.items():
+        _line(ax, t, values - (values.mean() if name in ("potential", "total CoM", "kinetic x") else 0), series, name)
+    ax.set_xlabel("time since touch-down (s), stance shaded")
+    ax.set_ylabel("energy (J; kinetic x, potential, total about their mean)")
+    ax.legend(ncol=3, fontsize=7)
+    figs.add("energies", "CoM energies over the step", fig, series)
+
+    # work breakdown
+    work = data.get("work") or {}
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    series = {}
+    elements = ["spring", "damper", "leg", "hip"]
+    x = np.arange(len(elements))
+    for i, (part, c) in enumerate((("positive", "tab:green"), ("negative", "tab:red"), ("net", "0.3"))):
+        values = [work.get(e, {}).get(part, np.nan) for e in elements]
+        ax.bar(x + (i - 1) * 0.25, values, 0.25, label=part, color=c)
+        series[f"work {part}"] = int(np.count_nonzero(np.isfinite(values)))
+    ax.set_xticks(x, elements)
+    ax.set_ylabel("work per step (J)")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.legend()
+    figs.add("work", "Work breakdown per step", fig, series)
+    _animation(saved, figs.directory / "step.gif", color)
+
+
+def _animation(saved: SavedSolution, path: Path, color: str, frames: int = 40) -> None:
+    """Animated GIF of the step (trunk, leg, VP, GRF)."""
+    plt = _plt()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    tr = saved.trajectory
+    X, phase = tr["state"], tr["phase"]
+    bw = saved.data["model"]["mass"] * saved.data["model"]["gravity"]
+    fig, ax = plt.subplots(figsize=(6, 2.6))
+    ax.set_xlim(X[:, 0].min() - 0.8, X[:, 0].max() + 0.8)
+    ax.set_ylim(-0.05, X[:, 1].max() + 0.5)
+    ax.set_aspect("equal")
+    ax.axhline(0, color="0.3", lw=0.8)
+    trunk, = ax.plot([], [], color="k", lw=3)
+    leg, = ax.plot([], [], color="0.4", lw=1.5)
+    vp, = ax.plot([], [], "*", color=color, ms=8)
+    force, = ax.plot([], [], color=color, lw=1.5)
+    idx = np.linspace(0, len(X) - 1, frames).astype(int)
+
+    def draw(i):
+        k = idx[i]
+        com, hip = X[k, :2], tr["hip"][k]
+        foot = np.zeros(2) if phase[k] < 2 else hip - tr["leg"][k]
+        axis = (com - hip) / max(np.linalg.norm(com - hip), 1e-9)
+        trunk.set_data([hip[0], com[0] + 0.35 * axis[0]], [hip[1], com[1] + 0.35 * axis[1]])
+        leg.set_data([foot[0], hip[0]], [foot[1], hip[1]])
+        vp.set_data([tr["vp"][k][0]], [tr["vp"][k][1]])
+        f = foot + tr["grf"][k] / bw * 0.08
+        force.set_data([foot[0], f[0]], [foot[1], f[1]])
+        return trunk, leg, vp, force
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=True)
+    tmp = path.with_suffix(".tmp.gif")
+    anim.save(tmp, writer=PillowWriter(fps=15))
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def _summary_table(data: dict) -> list[tuple]:
+    v = data.get("verification") or {}
+    g, s = data["gait"], data["solver"]
+    rows = [("status", data["status"]), ("message", data["message"]),
+            ("certificate", "passed" if v.get("passed") else "failed"),
+            ("periodicity residual", v.get("periodicity_residual")),
+            ("take-off condition", data.get("takeoff_condition")),
+            ("speed (m/s)", g["speed"]), ("duty factor", g["duty_factor"]),
+            ("step length (m)", g["step_length"]), ("step time (s)", g["step_time"]),
+            ("touch-down leg angle (deg)", data["touchdown"]["leg_angle_deg"]),
+            ("damping", data["model"]["damping"]),
+            ("VP", f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}"),
+            ("IPOPT", f"{s['ipopt_status']}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
+            ("objective", s["objective"])]
+    return rows
+
+
+# --- a sweep ------------------------------------------------------------------------------------------
+
+def _f(row, key):
+    try:
+        return float(row.get(key))
+    except (TypeError, ValueError):
+        return np.nan
+
+
+def sweep_figures(directory: Path, rows: list[dict], figs: Figures, objective: str) -> None:
+    plt = _plt()
+    ok = [r for r in rows if r.get("status") == "success"]
+    failed = [r for r in rows if r.get("status") != "success"]
+    speeds = sorted({_f(r, "grid.gait.speed") if "grid.gait.speed" in r else _f(r, "gait.speed") for r in rows})
+    radii = sorted({_f(r, "vp.radius") for r in rows if np.isfinite(_f(r, "vp.radius"))}
+                   | {_f(r, "grid.vp.radius") for r in rows if np.isfinite(_f(r, "grid.vp.radius"))})
+
+    def speed_of(r):
+        return _f(r, "gait.speed") if np.isfinite(_f(r, "gait.speed")) else _f(r, "grid.gait.speed")
+
+    def radius_of(r):
+        return _f(r, "vp.radius") if np.isfinite(_f(r, "vp.radius")) else _f(r, "grid.vp.radius")
+
+    def vs_speed(ax, key, scale=1.0, series=None, label_fmt="r = {:+.1f} m"):
+        for radius in radii:
+            pts = sorted((speed_of(r), _f(r, key) * scale) for r in ok if radius_of(r) == radius)
+            if pts:
+                x, y = zip(*pts)
+                _line(ax, x, y, series, label_fmt.format(radius), color=radius_color(radius), marker="o")
+        _min_span(ax)
+        for r in failed:
+            ax.plot(speed_of(r), ax.get_ylim()[0], "x", color="0.5")
+        ax.set_xlabel("speed (m/s)")
+
+    def vs_radius(ax, key, series, scale=1.0):
+        for speed in speeds:
+            pts = sorted((radius_of(r), _f(r, key) * scale) for r in ok if speed_of(r) == speed)
+            if pts:
+                x, y = zip(*pts)
+                _line(ax, x, y, series, f"{speed:g} m/s", marker="o")
+        _min_span(ax)
+        for r in failed:
+            ax.plot(radius_of(r), ax.get_ylim()[0], "x", color="0.5")
+        ax.set_xlabel("VP radius (m)")
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    axes[0].set_ylabel("duty factor")
+    vs_speed(axes[0], "metrics.duty_factor", series=series)
+    axes[1].set_ylabel("peak vertical GRF (BW)")
+    vs_speed(axes[1], "metrics.peak_vertical_grf_bw", series=series)
+    axes[1].legend(fontsize=7)
+    figs.add("duty_and_peak_grf", "Duty factor and peak vertical GRF vs speed (x: not certified)", fig, series)
+
+    # GRF profiles per speed for +-40 cm (closest radii present)
+    fig, axes = plt.subplots(1, max(len(speeds), 1), figsize=(2.6 * max(len(speeds), 1), 3), sharey=True, squeeze=False)
+    series = {}
+    for ax, speed in zip(axes[0], speeds):
+        ax.set_title(f"{speed:g} m/s")
+        for target in (-0.4, 0.4):
+            cands = [r for r in ok if speed_of(r) == speed and np.sign(radius_of(r)) == np.sign(target)]
+            if not cands:
+                continue
+            r = min(cands, key=lambda r: abs(radius_of(r) - target))
+            tr = _trajectory(directory, r)
+            if tr is None:
+                continue
+            st = tr["phase"] < 2
+            _line(ax, tr["t"][st] / tr["t"][st].max(), tr["grf"][st, 1] / _body_weight(directory, r),
+                  series, f"r = {radius_of(r):+.2f} m", color=radius_color(radius_of(r)))
+        ax.set_xlabel("stance (fraction)")
+    axes[0][0].set_ylabel("vertical GRF (BW)")
+    axes[0][-1].legend(fontsize=7)
+    figs.add("grf_profiles", "Vertical GRF profiles per speed, VP +-40 cm", fig, series)
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    series = {}
+    axes[0].set_ylabel("peak |GRF| vertical (BW)")
+    vs_speed(axes[0], "metrics.peak_vertical_grf_bw", series=series)
+    axes[1].set_ylabel("peak vertical GRF phase (stance fraction)")
+    vs_speed(axes[1], "metrics.peak_vertical_grf_phase", series=series)
+    figs.add("peak_grf_phase", "Peak GRF magnitude and phase vs speed", fig, series)
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    series = {}
+    speed_mid = speeds[len(speeds) // 2] if speeds else None
+    for r in ok:
+        if speed_of(r) != speed_mid:
+            continue
+        tr = _trajectory(directory, r)
+        if tr is not None:
+            _line(axes[0], tr["t"] / tr["t"].max(), tr["trunk_angle_deg"], series,
+                  f"r = {radius_of(r):+.1f}", color=radius_color(radius_of(r)))
+    axes[0].set_title(f"trunk angle over the step, {speed_mid:g} m/s" if speed_mid else "trunk angle")
+    axes[0].set_xlabel("step (fraction)")
+    axes[0].set_ylabel("trunk angle (deg)")
+    axes[1].set_ylabel("trunk excursion in stance (deg)")
+    vs_radius(axes[1], "metrics.trunk_excursion_deg", series)
+    axes[2].set_ylabel("mean pitch rate in stance (deg/s)")
+    vs_radius(axes[2], "metrics.mean_pitch_rate_stance_deg_s", series)
+    axes[1].legend(fontsize=7)
+    figs.add("trunk_pitch", "Trunk pitch: over the step, excursion and mean rate vs VP radius", fig, series)
+
+    fig, axes = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
+    series = {}
+    for i, element in enumerate(("leg", "hip")):
+        for j, part in enumerate(("positive", "negative", "net")):
+            ax = axes[i][j]
+            ax.set_title(f"{element} work, {part}")
+            vs_radius(ax, f"work.{element}.{part}", series)
+            ax.set_ylabel("work per step (J)")
+    axes[0][0].legend(fontsize=7)
+    figs.add("work_vs_radius", "Leg and hip work vs VP radius per speed", fig, series)
+
+    fig, axes = plt.subplots(1, 4, figsize=(12, 3.2))
+    series = {}
+    for ax, name in zip(axes, ("kinetic_linear", "kinetic_angular", "potential", "total_com")):
+        ax.set_title(name.replace("_", " "))
+        vs_speed(ax, f"energy.{name}.fluctuation", series=series)
+        ax.set_ylabel("fluctuation (J)")
+    axes[-1].legend(fontsize=6)
+    figs.add("energy_fluctuations", "CoM energy fluctuations vs speed per design", fig, series)
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    series = {}
+    for ax, kind in zip(axes, ("net", "positive", "absolute")):
+        ax.set_title(f"hip CoT, {kind}")
+        vs_radius(ax, f"cost_of_transport.{kind}", series)
+        ax.set_ylabel("cost of transport (-)")
+    axes[0].legend(fontsize=7)
+    figs.add("cost_of_transport", "Cost of transport vs VP radius and speed", fig, series)
+
+
+def _solution_path(directory: Path, row: dict) -> Path:
+    return Path(directory) / "cases" / str(row["case_id"])
+
+
+def _trajectory(directory: Path, row: dict):
+    """A case's dense trajectory, or None when it has none (or one from an older version)."""
+    path = _solution_path(directory, row) / "trajectory.npz"
+    if not path.exists():
+        return None
+    with np.load(path) as f:
+        data = {k: f[k] for k in f.files}
+    return data if {"trunk_angle_deg", "grf", "phase", "t"} <= set(data) else None
+
+
+def _body_weight(directory: Path, row: dict) -> float:
+    data = json.loads((_solution_path(directory, row) / "solution.json").read_text())
+    return data["model"]["mass"] * data["model"]["gravity"]
+
+
+# --- pages ---------------------------------------------------------------------------------------------
+
+def _html_table(header, rows) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _md_table(header, rows) -> str:
+    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_fmt(c).replace("|", "/") for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return "" if value is None else str(value)
+
+
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+         "table{border-collapse:collapse;margin:1em 0;font-size:12px}td,th{border:1px solid #ccc;padding:3px 6px}"
+         "th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:1em;font-size:11px;overflow:auto}"
+         ".agree{color:#1a7f37}.disagree{color:#b2182b}")
+
+
+def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dict:
+    """blocks: ("table", heading, header, rows) | ("pre", heading, text) | ("figures",)."""
+    out_dir = out_html.parent
+    h, md = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+             f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"], [f"# {title}", ""]
+    for block in blocks:
+        if block[0] == "table":
+            _, heading, header, rows = block
+            h.append(f"<h2>{html.escape(heading)}</h2>{_html_table(header, rows)}")
+            md += [f"## {heading}", "", _md_table(header, rows), ""]
+        elif block[0] == "pre":
+            _, heading, text = block
+            h.append(f"<h2>{html.escape(heading)}</h2><pre>{html.escape(text)}</pre>")
+            md += [f"## {heading}", "", "```", text, "```", ""]
+        elif block[0] == "figures":
+            for item in figs.items:
+                data = base64.b64encode((figs.directory / item["file"]).read_bytes()).decode()
+                h.append(f"<h2>{html.escape(item['title'])}</h2><img alt='{item['name']}' "
+                         f"src='data:image/png;base64,{data}'>")
+                md += [f"## {item['title']}", "", f"![{item['name']}]({item['file']})", ""]
+            gif = figs.directory / "step.gif"
+            if gif.exists():
+                data = base64.b64encode(gif.read_bytes()).decode()
+                h.append(f"<h2>Animation of the step</h2><img alt='step' src='data:image/gif;base64,{data}'>")
+                md += ["## Animation of the step", "", "![step](step.gif)", ""]
+    h.append("</body></html>")
+    atomic_write(out_html, "\n".join(h).encode())
+    atomic_write(out_html.with_suffix(".md"), "\n".join(md).encode())
+    manifest = {"html": str(out_html), "markdown": str(out_html.with_suffix(".md")), "figures": figs.items}
+    atomic_write(out_dir / "figures.json", json.dumps(manifest, indent=2).encode())
+    return manifest
+
+
+def is_sweep(directory: str | Path) -> bool:
+    return (Path(directory) / "summary.json").exists()
+
+
+def report_solution(directory: str | Path, out_html: str | Path | None = None) -> dict:
+    """Report of one solution directory: figures, HTML page, Markdown twin; returns the manifest."""
+    saved = load(directory)
+    out_html = Path(out_html) if out_html else Path(saved.directory) / "report" / "report.html"
+    figs = Figures(out_html.parent)
+    if saved.trajectory:
+        solution_figures(saved, figs)
+    data = saved.data
+    v = data.get("verification") or {}
+    blocks = [("table", "Summary", ["quantity", "value"], _summary_table(data)),
+              ("figures",),
+              ("pre", "Work, energy and gait metrics", solution_tables(data) or "(not re-simulated)"),
+              ("table", "Certificate", ["check", "value"],
+               [(k, json.dumps(val) if isinstance(val, (dict, list)) else val) for k, val in v.items()]),
+              ("table", "Solver", ["item", "value"],
+               [(k, json.dumps(val) if isinstance(val, (dict, list)) else val) for k, val in data["solver"].items()])]
+    title = f"tslip-opt gait: {data['gait']['speed']:g} m/s, r_VP = {data['vp']['radius']:+.3f} m ({data['status']})"
+    return _write_pages(out_html, title, blocks, figs)
+
+
+def report_sweep(directory: str | Path, out_html: str | Path | None = None,
+                 objective: str = "positive_hip_work", progress: bool = False) -> dict:
+    """Report of a sweep directory: the paper's figure set, ranking, findings table, failures."""
+    from tqdm import tqdm
+
+    from .compare import compare
+    directory = Path(directory)
+    rows = json.loads((directory / "summary.json").read_text())["cases"]
+    out_html = Path(out_html) if out_html else directory / "report" / "report.html"
+    figs = Figures(out_html.parent)
+    with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
+        sweep_figures(directory, rows, figs, objective)
+        bar.update(1)
+        ranking = compare([directory], objective, by="gait.speed")
+        rank_rows = [(g, i, r["case_id"], r.get("vp.radius"), r.get("vp.frame"), r["objective"])
+                     for g, rs in ranking["groups"].items() for i, r in enumerate(rs, 1)]
+        bar.update(1)
+        found = findings(rows)
+        bar.update(1)
+    status_rows = [(r["case_id"], r.get("status"), r.get("takeoff_condition"), r.get("message")) for r in rows]
+    blocks = [("table", "Findings: the paper's claims against this sweep's certified gaits",
+               ["claim", "verdict", "what the data show"], [(f["text"], f["verdict"], f["evidence"]) for f in found]),
+              ("table", "Cases", ["case", "status", "take-off", "message"], status_rows),
+              ("figures",),
+              ("table", f"Ranking by {objective} per speed", ["speed", "rank", "case", "vp.radius", "frame", objective],
+               rank_rows)]
+    ok = sum(r.get("status") == "success" for r in rows)
+    manifest = _write_pages(out_html, f"tslip-opt sweep: {ok} of {len(rows)} cases certified", blocks, figs)
+    manifest["findings"] = found
+    return manifest
