@@ -42,11 +42,14 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
     return msg
 
 
-def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None) -> Solution:
+def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
+          deadline: float | None = None) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
-    converged and the re-simulation certificate passed."""
+    converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
+    seconds) defaults to now + ``solver.max_wall_time_s``."""
     start = start if start is not None else initial_iterate(problem, source)
-    deadline = time.perf_counter() + problem.solver.max_wall_time_s
+    if deadline is None:
+        deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start)
     quick = set(strategies[:2]) if problem.solver.takeoff == "auto" else set(strategies)
     certified, rejected, failed, attempts = [], [], [], []
@@ -80,7 +83,11 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",
                                 attempts=attempts)
     best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
-    status = ("timeout" if best.ipopt_status == "Maximum_WallTime_Exceeded" else
+    timed_out = time.perf_counter() >= deadline or any(r.ipopt_status == "Maximum_WallTime_Exceeded" for r in failed)
+    status = ("timeout" if timed_out else
               "invalid_evaluation" if best.ipopt_status in ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
               else "not_converged")
-    return Solution(problem, best).with_status(status, _failure_message(best, problem), attempts=attempts)
+    message = _failure_message(best, problem)
+    if timed_out:
+        message = f"wall-time limit solver.max_wall_time_s = {problem.solver.max_wall_time_s:g} s reached; " + message
+    return Solution(problem, best).with_status(status, message, attempts=attempts)

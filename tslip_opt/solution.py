@@ -22,6 +22,9 @@ from .solve import Iterate, RawSolve
 from .transcription import DESIGN_NAMES
 
 SCHEMA_VERSION = 1
+REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
+                     "phases": dict, "gait": dict, "solver": dict, "verification": dict, "problem": dict,
+                     "nlp": dict}
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 
 
@@ -174,8 +177,11 @@ def read_solution_json(path: str | Path) -> dict:
         raise SpecError(f"{path}: cannot read solution file ({exc.strerror})") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise SpecError(f"{path}: not a valid solution.json ({exc})") from None
-    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION or "nlp" not in data:
+    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
         raise SpecError(f"{path}: not a tslip-opt solution.json (schema_version {SCHEMA_VERSION})")
+    missing = [k for k, kind in REQUIRED_SECTIONS.items() if not isinstance(data.get(k), kind)]
+    if missing:
+        raise SpecError(f"{path}: corrupt solution.json (missing or malformed: {', '.join(missing)})")
     return data
 
 

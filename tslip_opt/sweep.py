@@ -115,6 +115,8 @@ def _set_path(data: dict, dotted: str, value) -> None:
 
 def _matches(condition, value) -> bool:
     if isinstance(condition, dict) and set(condition) <= {"min", "max"}:
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            return False  # a non-number never matches a range; validation names it later
         return ((condition.get("min") is None or value >= condition["min"]) and
                 (condition.get("max") is None or value <= condition["max"]))
     return value == condition
@@ -248,12 +250,13 @@ def solve_case(case: Case, directory: Path, starts: list) -> dict:
     from .solution import write_json, write_solution
     out = case_dir(directory, case)
     t0 = time.perf_counter()
+    deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
     last = None
     try:
         for label, start in starts:
-            sol = solve(case.problem, start=start)
+            sol = solve(case.problem, start=start, deadline=deadline)
             last = (label, sol)
-            if sol.success:
+            if sol.success or time.perf_counter() >= deadline:
                 break
         label, sol = last
         write_solution(out, sol)
@@ -261,6 +264,7 @@ def solve_case(case: Case, directory: Path, starts: list) -> dict:
         return {"case_id": case.case_id, "status": sol.status, "start": label,
                 "wall_time_s": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
+        (out / "solution.json").unlink(missing_ok=True)
         write_json(out / "error.json", {"status": "error", "message": f"{type(exc).__name__}: {exc}",
                                         "problem_digest": case.digest})
         return {"case_id": case.case_id, "status": "error", "start": None,
@@ -354,6 +358,7 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
     directory = Path(directory)
     cases = list(sweep.cases)
     with SweepLock(directory):
+        _remove_partial_writes(directory)
         try:
             if dask:
                 results = _run_dask(sweep, directory, jobs, dask, progress)
@@ -364,6 +369,13 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
         finally:
             write_summary(sweep, directory)
     return results
+
+
+def _remove_partial_writes(directory: Path) -> None:
+    """Delete temporary files left by a killed sweep (the real files are written by rename)."""
+    for tmp in Path(directory).glob("cases/*/.*"):
+        if tmp.is_file() and any(tmp.name.startswith(f".{n}.") for n in ("solution.json", "trajectory.npz", "error.json")):
+            tmp.unlink(missing_ok=True)
 
 
 def _progress_bar(total: int, enabled: bool):
