@@ -1,10 +1,13 @@
 """Shared fixtures: random valid stance states and parameter vectors."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from tslip_opt.model import PARAM_INDEX, Structure, parameter_vector
 from tslip_opt.spec import parse_problem
 
+ROOT = Path(__file__).resolve().parents[1]
 STRUCTURES = [Structure(f, d) for f in ("body", "world") for d in ("bilinear", "linear")]
 
 

@@ -190,6 +190,8 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
                 "touchdown_leg_angle_deg": float(cv.alpha_to_leg_deg(p["touchdown_alpha"])),
                 "takeoff_leg_angle_deg": float(cv.alpha_to_leg_deg(alpha_to)),
                 "peak_hip_torque_Nm": float(tau[k_tau]), "peak_hip_torque_abs_Nm": float(abs(tau[k_tau])),
+                "damper_force_touchdown_N": float(axial_forces(S[:, 0], p, law.damper)[1]),
+                "damper_force_takeoff_N": float(axial_forces(S[:, -1], p, law.damper)[1]),
                 "vp_region": vp_region(p["vp_radius"], step.td_state, p, frame),
                 "takeoff_condition": step.takeoff_condition})
     return out
@@ -209,6 +211,7 @@ def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
             "hip_cot_net": hip["net"] / mgL,
             "hip_torque_squared": torque_sq / ((mg * l0) ** 2 * step.t_touchdown),
             "damper_work": -work["damper"]["net"] / mgL,
+            "absolute_leg_work": (work["leg"]["positive"] - work["leg"]["negative"]) / mgL,
             "peak_hip_torque": metrics["peak_hip_torque_abs_Nm"] / (mg * l0)}
 
 

@@ -11,6 +11,7 @@ from . import solve as sv
 from .errors import SpecError
 from .solution import Solution, iterate_from_file
 from .analysis import analyze
+from .stability import stability
 from .verify import certify, sample_trajectory, torque_law
 
 
@@ -40,6 +41,14 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
         msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
                 f"(closest found {raw.duty_factor:.3f})")
     return msg
+
+
+def _stability(solution: Solution) -> dict:
+    """Floquet analysis of a certified gait; a perturbed step that fails is reported, not raised."""
+    try:
+        return stability(solution, torque_law(solution))
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        return {"error": f"stability analysis failed: {exc}"}
 
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
@@ -77,7 +86,7 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     if certified:
         best = min(certified, key=lambda s: s.raw.objective)
         return best.with_status("success", f"certified; take-off by {best.raw.iterate.takeoff}",
-                                attempts=attempts)
+                                attempts=attempts, stability=_stability(best))
     if rejected:
         best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
         return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",

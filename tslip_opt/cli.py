@@ -74,6 +74,10 @@ def _summary_lines(d: dict) -> list[str]:
     if v:
         lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "
                      f"{v['periodicity_residual']:.2e}")
+    st = d.get("stability") or {}
+    if "spectral_radius" in st:
+        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} "
+                     f"(spectral radius {st['spectral_radius']:.4g} of the return map at touch-down)")
     return lines
 
 
@@ -97,7 +101,8 @@ def _cmd_show(args) -> int:
 
     saved = load(args.directory)
     if args.json:
-        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport", "metrics")
+        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",
+                "metrics", "objectives", "stability")
         print(json.dumps({k: saved.data.get(k) for k in keys}, indent=2))
         return EXIT_OK
     print("\n".join(_summary_lines(saved.data)))

@@ -245,3 +245,31 @@ def findings(rows: list[dict]) -> list[dict]:
         verdict, evidence = claim.check(data)
         out.append({"claim": claim.key, "text": claim.text, "verdict": verdict, "evidence": evidence})
     return out
+
+
+# --- optimal VP designs (free vp.radius) against the rules --------------------------------------
+
+RULES_FOR_OPTIMA = (
+    # (rule, speeds, objective, expectation text, test on (radius, region))
+    ("R1", (4.0, 6.0), "positive_hip_work", "VPB with |r| < 30 cm",
+     lambda r, region: r < 0 and abs(r) < 0.3),
+    ("R2", (4.0, 6.0), "absolute_leg_work", "VPBL", lambda r, region: region == "VPBL"),
+    ("R3", (8.0, 10.0), "positive_hip_work", "VPA", lambda r, region: r > 0),
+    ("R3", (8.0, 10.0), "absolute_leg_work", "VPA", lambda r, region: r > 0),
+)
+
+
+def optimum_rules(rows: list[dict]) -> list[dict]:
+    """For each certified optimised design (free VP radius): the rule about its speed and
+    objective, what the rule expects and whether the optimum agrees."""
+    out = []
+    for r in _certified(rows):
+        if r.get("design") != "optimised":
+            continue
+        speed, radius, region = _num(r, "gait.speed"), _num(r, "vp.radius"), r.get("metrics.vp_region")
+        for rule, speeds, objective, expect, test in RULES_FOR_OPTIMA:
+            if speed in speeds and r.get("objective") == objective:
+                out.append({"rule": rule, "speed": speed, "objective": objective, "optimal_radius": radius,
+                            "region": region, "rule_expects": expect,
+                            "verdict": AGREE if test(radius, region) else DISAGREE})
+    return out

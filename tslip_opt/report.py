@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .findings import findings
+from .findings import findings, optimum_rules
 from .solution import SavedSolution, atomic_write, load
 from .tables import solution_tables
 
@@ -255,6 +255,10 @@ def _summary_table(data: dict) -> list[tuple]:
             ("VP", f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}"),
             ("IPOPT", f"{s['ipopt_status']}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
             ("objective", s["objective"])]
+    st = data.get("stability") or {}
+    if "spectral_radius" in st:
+        rows.append(("orbital stability", f"{'stable' if st['stable'] else 'unstable'}, spectral radius "
+                                          f"{st['spectral_radius']:.4g} ({st['method']})"))
     return rows
 
 
@@ -380,6 +384,24 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures, objective: s
         ax.set_ylabel("fluctuation (J)")
     axes[-1].legend(fontsize=6)
     figs.add("energy_fluctuations", "CoM energy fluctuations vs speed per design", fig, series)
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    series = {}
+    pts = [(speed_of(r), radius_of(r), _f(r, "stability.spectral_radius")) for r in ok
+           if np.isfinite(_f(r, "stability.spectral_radius"))]
+    if pts:
+        x, y, c = map(np.array, zip(*pts))
+        sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120, edgecolors="k")
+        ax.scatter(x[c < 1], y[c < 1], marker="o", facecolors="none", edgecolors="lime", s=260, lw=2,
+                   label="stable")
+        fig.colorbar(sc, ax=ax, label="log10 spectral radius")
+        series["spectral radius"] = len(pts)
+    for r in failed:
+        ax.plot(speed_of(r), radius_of(r), "x", color="0.4", ms=9)
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("VP radius (m)")
+    ax.set_title("orbital stability (x: not certified)")
+    figs.add("stability_map", "Stability map over speed and VP radius", fig, series)
 
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
     series = {}
@@ -513,8 +535,12 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
         found = findings(rows)
         bar.update(1)
     status_rows = [(r["case_id"], r.get("status"), r.get("takeoff_condition"), r.get("message")) for r in rows]
+    optima = optimum_rules(rows)
     blocks = [("table", "Findings: the paper's claims against this sweep's certified gaits",
                ["claim", "verdict", "what the data show"], [(f["text"], f["verdict"], f["evidence"]) for f in found]),
+              ("table", "Optimal VP designs against the paper's rules R1-R3",
+               ["rule", "speed (m/s)", "objective", "optimal r_VP (m)", "region", "rule expects", "verdict"],
+               [tuple(o.values()) for o in optima]),
               ("table", "Cases", ["case", "status", "take-off", "message"], status_rows),
               ("figures",),
               ("table", f"Ranking by {objective} per speed", ["speed", "rank", "case", "vp.radius", "frame", objective],

@@ -40,6 +40,7 @@ class Solution:
     attempts: tuple = ()  # (strategy, ipopt status, certified?) of every strategy tried
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
+    stability: dict = field(default_factory=dict)  # Floquet multipliers (see stability)
 
     @property
     def params(self) -> np.ndarray:
@@ -108,6 +109,7 @@ class Solution:
                        "attempts": [list(a) for a in self.attempts]},
             "verification": self.verification,
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
+            "stability": self.stability,
             "problem": pr.resolved(),
             "problem_digest": pr.digest(),
             "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
@@ -227,6 +229,10 @@ class SavedSolution:
     @property
     def metrics(self) -> dict:
         return self.data.get("metrics", {})
+
+    @property
+    def stability(self) -> dict:
+        return self.data.get("stability", {})
 
 
 def load(directory: str | Path) -> SavedSolution:

@@ -22,11 +22,17 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Drama & Badri-Sproewitz, table 1: an 80 kg ostrich with a pronograde trunk.
     "ostrich": dict(mass=80.0, inertia=10.0, leg_stiffness=9000.0, leg_rest_length=1.0,
                     hip_to_com=0.2, trunk_angle_deg=100.0, damper="bilinear", gravity=9.81),
+    # An upright human runner with the usual TSLIP values (Maus et al. 2010, J. Theor. Biol.;
+    # Sharbafi et al. 2013, Bioinspir. Biomim.; Drama & Badri-Sproewitz 2019/2020): 80 kg,
+    # trunk inertia about 5 kg m^2 about the CoM, hip 0.1 m below the CoM, leg 1 m, and a leg
+    # stiffness of about 20 kN/m (Blickhan 1989, J. Biomech.); trunk leaning 5 deg forward.
+    "human": dict(mass=80.0, inertia=5.0, leg_stiffness=20000.0, leg_rest_length=1.0,
+                  hip_to_com=0.1, trunk_angle_deg=5.0, damper="bilinear", gravity=9.81),
 }
 
 #: Objective names (implemented by the registry in ``transcription``).
 OBJECTIVES = ("positive_hip_work", "absolute_hip_work", "hip_cot_net", "hip_torque_squared",
-              "damper_work", "peak_hip_torque", "target_least_squares")
+              "damper_work", "absolute_leg_work", "peak_hip_torque", "target_least_squares")
 #: Design parameters that ``free`` may release to the optimiser.
 DESIGN_PARAMETERS = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
 TAKEOFF_STRATEGIES = ("auto", "mpcc", "leg_length", "apex", "grf")
@@ -58,7 +64,7 @@ class Frozen(BaseModel):
 class ModelSpec(Frozen):
     """Morphology and passive leg; a preset fills what is not given."""
 
-    preset: Literal["ostrich"] | None = "ostrich"
+    preset: Literal["ostrich", "human"] | None = "ostrich"
     mass: Positive = Field(description="trunk mass, kg")
     inertia: Positive = Field(description="trunk pitch inertia about the CoM, kg m^2")
     leg_stiffness: Positive = Field(description="leg spring stiffness, N/m")

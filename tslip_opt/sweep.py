@@ -122,11 +122,20 @@ def _matches(condition, value) -> bool:
     return value == condition
 
 
+def _value_text(value) -> str:
+    """Short text of a grid value for case ids (objective lists by their names)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{value:g}"
+    if isinstance(value, list) and all(isinstance(v, dict) and "name" in v for v in value):
+        return "+".join(str(v["name"]) for v in value)
+    return str(value)
+
+
 def _case_id(values: dict) -> str:
     parts = []
     for key, value in values.items():
         short = key.split(".")[-1]
-        text = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+        text = _value_text(value)
         parts.append(f"{short}={text}")
     return re.sub(r"[^A-Za-z0-9=._+-]", "-", "_".join(parts)) or "case"
 
@@ -466,7 +475,7 @@ def _run_dask(sweep, directory, jobs, address, progress):
 
 # --- summaries -------------------------------------------------------------------------------------
 
-SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives")
+SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability")
 
 
 def flatten(data: dict, prefix: str = "") -> dict:
@@ -489,6 +498,7 @@ def solution_row(data: dict) -> dict:
            "gait.speed": _lookup(problem, "gait.speed"), "vp.radius": _lookup(data, "vp.radius"),
            "vp.frame": _lookup(problem, "vp.frame"), "vp.angle_deg": _lookup(data, "vp.angle_deg"),
            "vp.mode": _lookup(problem, "vp.mode"),
+           "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
            "design": "optimised" if (_lookup(problem, "free.vp_radius") or _lookup(problem, "free.vp_angle_deg"))
            else "grid",
            "damping": _lookup(data, "model.damping"), "touchdown_angle_deg": _lookup(data, "touchdown.leg_angle_deg"),

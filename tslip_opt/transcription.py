@@ -148,6 +148,9 @@ def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
     return np.array([l0, l0, 1.0, max(speed_ref, v0), v0, np.sqrt(g / l0)])
 
 
+N_QUADRATURES = 6
+
+
 def _euler(f, z, s, ds, dt):
     return z + dt * f(z, s)
 
@@ -172,8 +175,8 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool) -> ca
     """One shooting interval: (X, u0, u1, h, P) -> (X_end, quadratures, interior substep states).
 
     The hip torque is the exact VP torque, or linear in time between the node values u0, u1.
-    Quadratures: hip positive work (smoothed), hip absolute work (smoothed), hip net work,
-    damper work, integral of hip torque squared.
+    Quadratures (``N_QUADRATURES``): hip positive work (smoothed), hip absolute work (smoothed),
+    hip net work, damper work, integral of hip torque squared, leg absolute work (smoothed).
     """
     X, u0, u1, h, P = (ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"),
                        ca.SX.sym("h"), ca.SX.sym("P", NP))
@@ -186,12 +189,13 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool) -> ca
         tau = model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
         power = model.powers(Xs, tau, P)
         p_hip = power[2]
+        p_leg = power[0] + power[1]
         q = ca.vertcat((p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2, ca.sqrt(p_hip**2 + delta**2),
-                       p_hip, power[1], tau**2)
+                       p_hip, power[1], tau**2, ca.sqrt(p_leg**2 + delta**2))
         return ca.vertcat(model.stance_rhs(Xs, tau, P), q)
 
     step = INTEGRATORS[integrator]
-    z, interior = ca.vertcat(X, ca.SX.zeros(5)), []
+    z, interior = ca.vertcat(X, ca.SX.zeros(N_QUADRATURES)), []
     for i in range(substeps):
         z = step(f, z, i / substeps, 1 / substeps, h / substeps)
         if i < substeps - 1:
@@ -219,6 +223,8 @@ OBJECTIVE_REGISTRY: dict[str, ObjectiveDef] = {
                                        lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"])),
     "damper_work": ObjectiveDef("work dissipated by the damper per distance / (m g)",
                                 lambda t: -t["damper_net"] / t["mgL"]),
+    "absolute_leg_work": ObjectiveDef("absolute work of the leg (spring + damper) per distance / (m g)",
+                                      lambda t: t["leg_absolute"] / t["mgL"]),
     "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)", lambda t: t["peak"] / t["mgl0"]),
     "target_least_squares": ObjectiveDef(
         "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
@@ -401,7 +407,7 @@ def build_nlp(key: Key) -> NLP:
     dev = p[param_slices["target_mask"]] * (measured - targets) / ca.DM(TARGET_SCALES)
     step_length = speed * step_time
     terms = dict(hip_positive=quad[0], hip_absolute=quad[1], hip_net=quad[2], damper_net=quad[3],
-                 torque_squared=quad[4], mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
+                 torque_squared=quad[4], leg_absolute=quad[5], mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
                  peak=peak if peak is not None else ca.mmax(ca.fabs(ca.vertcat(*taus))),
                  target_lsq=ca.sumsqr(dev))
     weights = p[param_slices["w_objectives"]]

@@ -1,0 +1,88 @@
+"""Orbital stability: neutral multipliers of a conservative SLIP, sensitivities vs finite differences."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tslip_opt import simulate as sim
+from tslip_opt.model import PARAM_INDEX
+from tslip_opt.stability import SECTION, floquet, jacobian_fd
+
+from .conftest import params
+
+
+def test_pure_conservative_slip_has_neutral_multipliers():
+    """r_HC = 0, no damping, no torque: energy is conserved (one multiplier 1) and the pitch is
+    decoupled (a Jordan block at 1), so three multipliers are 1."""
+    P = params(hip_to_com=0.0, damping=0.0, radius=0.0, frame="world")
+    p = sim._params(P)
+    law = sim.VPTorque("world")
+    X_ms = np.array([0.0, 0.8, 0.0, 5.0, 0.0, 0.0])
+    event = lambda t, X: np.hypot(X[0], X[1]) - 1.0  # noqa: E731
+    event.terminal = True
+    back = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0, -1), X_ms, events=event,
+                     method="DOP853", rtol=1e-12, atol=1e-12)
+    X_td = back.y_events[0][0]
+    P[PARAM_INDEX["touchdown_alpha"]] = np.arctan2(X_td[1], X_td[0])
+    jac, change = jacobian_fd(X_td[list(SECTION)], P, law, rel_step=1e-5)
+    assert change < 1e-4
+    mult = np.linalg.eigvals(jac)
+    near_one = np.sort(np.abs(mult - 1))
+    assert near_one[2] < 1e-3, mult  # energy, pitch, pitch rate
+    assert floquet(jac, 3)["spectral_radius"] < 10
+
+
+@pytest.mark.parametrize("name", ["vpa_4", "vpb_6"])
+def test_sensitivities_agree_with_finite_differences(solved, name):
+    st = solved[name].stability
+    assert st["method"] == "finite differences and CasADi sensitivities"
+    assert st["sensitivity_fd_difference"] < 1e-4
+    assert st["fd_step_change"] < 1e-4
+    assert abs(st["sensitivity_spectral_radius"] - st["spectral_radius"]) < 1e-4
+    assert isinstance(st["stable"], bool)
+
+
+def test_world_frame_vp_has_the_conserved_quantity_multiplier(solved):
+    st = solved["vpb_6"].stability
+    (re, im), = st["excluded_neutral"]
+    assert abs(re - 1) < 1e-6 and abs(im) < 1e-9
+
+
+def test_human_preset_solves_at_4_mps():
+    from tslip_opt.api import solve
+    from tslip_opt.spec import load_problem
+
+    from .conftest import ROOT
+    sol = solve(load_problem(ROOT / "problems" / "human_vpa.yaml"))
+    assert sol.success, sol.message
+    assert sol.problem.model.preset == "human" and sol.problem.model.trunk_angle_deg == 5.0
+    assert sol.to_dict()["gait"]["speed"] == 4.0
+
+
+def test_linear_damper_pulls_at_touchdown_bilinear_does_not(solved):
+    from tslip_opt.api import solve
+    from tslip_opt.spec import load_problem
+
+    from .conftest import ROOT
+    linear = solve(load_problem(ROOT / "problems" / "ostrich_linear_damper.yaml"))
+    assert linear.success, linear.message
+    assert abs(linear.analysis["metrics"]["damper_force_touchdown_N"]) > 100
+    assert abs(solved["vpa_4"].analysis["metrics"]["damper_force_touchdown_N"]) < 1e-6
+
+
+def test_optimal_vp_is_no_worse_than_the_grid(solved):
+    """Freeing the VP radius: the certified optimum beats every grid design at that speed."""
+    from tslip_opt.api import solve
+
+    from .conftest import problem
+    grid = [solve(problem(4.0, r, "world" if r < 0 else "body"), start=solved["vpa_4"].raw.iterate)
+            for r in (-0.4, -0.2, 0.2, 0.4)]
+    assert all(g.success for g in grid)
+    best = min(grid, key=lambda g: g.analysis["objectives"]["positive_hip_work"])
+    free = problem(4.0, best.problem.vp.radius, "world",
+                   free={"damping": {"min": 0, "max": 20000}, "touchdown_angle_deg": {"min": 20, "max": 85},
+                         "vp_radius": {"min": -0.6, "max": 0.0}})
+    opt = solve(free, start=best.raw.iterate)
+    assert opt.success, opt.message
+    value = opt.analysis["objectives"]["positive_hip_work"]
+    assert all(value <= g.analysis["objectives"]["positive_hip_work"] + 1e-9 for g in grid)
+    assert opt.to_dict()["vp"]["radius"] != best.problem.vp.radius

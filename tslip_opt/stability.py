@@ -1,0 +1,130 @@
+"""Orbital stability of a gait: Floquet multipliers of the step-to-step return map on the
+Poincare section at touch-down, from finite differences of the reference simulator (with a
+step-size convergence check) and, for the exact VP mode, from CasADi sensitivities of the
+RK4-discretised map with the event times as implicit functions.
+
+Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
+from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
+shift is excluded by construction. With a world-frame VP, ``J omega + m r_VP vx`` is conserved
+over the step and the pitch is a neutral direction: one multiplier is exactly 1 and is
+excluded from the spectral radius.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
+from .simulate import simulate_step
+
+SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
+SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
+RK4_STEPS = 400  # per stance phase for the CasADi map
+
+
+def _td_state(z, P):
+    pos = np.asarray(touchdown_position(z[0], P), dtype=float).ravel()
+    return np.r_[pos, z]
+
+
+def return_map(z, P, law) -> np.ndarray:
+    """Section coordinates at the next touch-down from those at this one (simulator)."""
+    step = simulate_step(_td_state(z, P), P, law)
+    if not step.ok:
+        raise RuntimeError(step.message)
+    return step.next_td_state[list(SECTION)]
+
+
+def jacobian_fd(z, P, law, rel_step: float = 1e-6):
+    """Central-difference Jacobian of the return map and its change when the step is quartered."""
+    def jac(h):
+        cols = []
+        for i in range(4):
+            dz = np.zeros(4)
+            dz[i] = h * SECTION_SCALE[i]
+            cols.append((return_map(z + dz, P, law) - return_map(z - dz, P, law)) / (2 * dz[i]))
+        return np.column_stack(cols)
+
+    coarse, fine = jac(4 * rel_step), jac(rel_step)
+    return fine, float(np.max(np.abs(fine - coarse)) / max(np.max(np.abs(fine)), 1e-12))
+
+
+def _rk4(f, X, T, n):
+    h = T / n
+    for _ in range(n):
+        k1 = f(X)
+        k2 = f(X + h / 2 * k1)
+        k3 = f(X + h / 2 * k2)
+        k4 = f(X + h * k3)
+        X = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return X
+
+
+def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = RK4_STEPS):
+    """Jacobian of the discretised return map by the implicit function theorem: event times
+    T = (compression, decompression, flight) solve G(z, T) = 0 (midstance, take-off guard,
+    touch-down); dP/dz = P_z - P_T G_T^-1 G_z. Returns (Jacobian, event residual norm)."""
+    model = build_model(structure)
+    zs, Ts = ca.MX.sym("z", 4), ca.MX.sym("T", 3)
+    Pd = ca.DM(P)
+    Xs = ca.MX.sym("X", NX)
+    rhs = ca.Function("rhs", [Xs], [model.stance_rhs(Xs, model.vp_torque(Xs, Pd), Pd)])
+    Xi = ca.MX.sym("Xi", NX)
+    hi = ca.MX.sym("h")
+    one = ca.Function("rk4", [Xi, hi], [_rk4(rhs, Xi, hi, 1)])
+    many = one.fold(steps)
+
+    def integrate(X, T):
+        return many(X, T / steps)
+
+    X0 = ca.vertcat(touchdown_position(zs[0], Pd), zs)
+    X_ms = integrate(X0, Ts[0])
+    X_to = integrate(X_ms, Ts[1])
+    X_td = model.flight(X_to, Ts[2], Pd)
+    j = GUARD_NAMES.index(guard)
+    g_to = model.grf_guard_factor(X_to, Pd) if j == 2 else model.guards(X_to, 0, Pd)[j]
+    G = ca.vertcat(X_ms[4], g_to, model.foot_height(X_td, Pd))
+    out = X_td[list(SECTION)]
+    fG = ca.Function("G", [zs, Ts], [G, ca.jacobian(G, Ts), ca.jacobian(G, zs), out,
+                                     ca.jacobian(out, Ts), ca.jacobian(out, zs)])
+    T = np.asarray(T, dtype=float).copy()
+    for _ in range(20):  # Newton on the event times of the discretised map
+        g, g_T = (np.asarray(v) for v in fG(z, T)[:2])
+        dT = np.linalg.solve(g_T, -g.ravel())
+        T += dT
+        if np.max(np.abs(dT)) < 1e-14:
+            break
+    g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T))
+    return o_z - o_T @ np.linalg.solve(g_T, g_z), float(np.max(np.abs(g)))
+
+
+def floquet(jac: np.ndarray, neutral: int) -> dict:
+    """Multipliers, the ones excluded as neutral (closest to 1), spectral radius and verdict."""
+    mult = np.linalg.eigvals(jac)
+    order = np.argsort(np.abs(mult - 1.0))
+    excluded = order[:neutral]
+    rest = np.delete(mult, excluded)
+    radius = float(np.max(np.abs(rest))) if rest.size else 0.0
+    return {"multipliers": [[float(m.real), float(m.imag)] for m in mult],
+            "excluded_neutral": [[float(mult[i].real), float(mult[i].imag)] for i in excluded],
+            "spectral_radius": radius, "stable": bool(radius < 1.0)}
+
+
+def stability(solution, law) -> dict:
+    """Floquet analysis of a certified solution (see module docstring)."""
+    P = solution.params
+    z = solution.touchdown_state[list(SECTION)]
+    neutral = 1 if solution.problem.vp.frame == "world" or P[PARAM_INDEX["vp_radius"]] == 0 else 0
+    jac_fd, fd_change = jacobian_fd(z, P, law)
+    out = {"section": ["pitch", "vx", "vy", "pitch_rate"], "method": "finite differences",
+           "jacobian": jac_fd.tolist(), "fd_step_change": fd_change, **floquet(jac_fd, neutral)}
+    if solution.problem.vp.mode == "exact":
+        jac_s, residual = jacobian_sensitivity(z, solution.phases, P, structure_of(solution.problem),
+                                               solution.raw.iterate.takeoff)
+        out.update({"method": "finite differences and CasADi sensitivities",
+                    "jacobian_sensitivity": jac_s.tolist(),
+                    "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
+                    "sensitivity_event_residual": residual,
+                    "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"]})
+    return out
+
