@@ -36,7 +36,6 @@ def test_sensitivities_agree_with_finite_differences(solved, name):
     st = solved[name].stability
     assert st["method"] == "finite differences and CasADi sensitivities"
     assert st["sensitivity_fd_difference"] < 1e-4
-    assert st["fd_step_change"] < 1e-4
     assert abs(st["sensitivity_spectral_radius"] - st["spectral_radius"]) < 1e-4
     assert isinstance(st["stable"], bool)
 

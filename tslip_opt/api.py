@@ -92,7 +92,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",
                                 attempts=attempts)
     best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
-    timed_out = time.perf_counter() >= deadline or any(r.ipopt_status == "Maximum_WallTime_Exceeded" for r in failed)
+    timed_out = time.perf_counter() >= deadline or any(
+        r.ipopt_status in ("Maximum_WallTime_Exceeded", "User_Requested_Stop") for r in failed)
     status = ("timeout" if timed_out else
               "invalid_evaluation" if best.ipopt_status in ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
               else "not_converged")

@@ -166,21 +166,54 @@ def _bounds(problem, nlp: NLP):
     return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
 
 
-def _ipopt_options(problem, max_wall_time_s: float) -> dict:
+def _ipopt_options(problem) -> dict:
     s = problem.solver
     opts = {"tol": s.tolerance, "max_iter": s.max_iterations, "print_level": s.print_level,
-            "sb": "yes", "linear_solver": "mumps", "max_wall_time": max(max_wall_time_s, 1e-3),
+            "sb": "yes", "linear_solver": "mumps", "max_wall_time": s.max_wall_time_s,
             "constr_viol_tol": s.tolerance, "acceptable_iter": 0}
     opts.update(s.ipopt)
     return opts
 
 
+class _Deadline(ca.Callback):
+    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter s) passes,
+    so one cached solver serves calls with different time budgets."""
+
+    def __init__(self, nlp: NLP):
+        ca.Callback.__init__(self)
+        self.deadline = float("inf")
+        nx, ng, np_ = nlp.layout.size, int(nlp.problem["g"].numel()), nlp.n_params
+        self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
+        self.construct("deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() > self.deadline else 0]
+
+
 @lru_cache(maxsize=64)
-def _solver(key: Key, option_items: tuple) -> ca.Function:
+def _solver(key: Key, option_items: tuple) -> tuple[ca.Function, _Deadline]:
     """IPOPT solver of one structure (built once, reused for every case with that structure)."""
     nlp = build_nlp(key)
-    return ca.nlpsol("tslip", "ipopt", nlp.problem,
-                     {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False})
+    deadline = _Deadline(nlp)
+    solver = ca.nlpsol("tslip", "ipopt", nlp.problem,
+                       {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
+                        "iteration_callback": deadline})
+    return solver, deadline
 
 
 def default_iterate(problem) -> Iterate:
@@ -227,8 +260,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     key = key_for(problem, takeoff)
     nlp = build_nlp(key)
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    opts = _ipopt_options(problem, wall)
-    solver = _solver(key, tuple(sorted(opts.items())))
+    solver, deadline = _solver(key, tuple(sorted(_ipopt_options(problem).items())))
+    deadline.deadline = time.perf_counter() + wall
     lbx, ubx, lbg, ubg = _bounds(problem, nlp)
     x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
     p = nlp_parameters(problem, nlp, epsilon)

@@ -11,6 +11,8 @@ excluded from the spectral radius.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import casadi as ca
 import numpy as np
 
@@ -19,7 +21,7 @@ from .simulate import simulate_step
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
-RK4_STEPS = 400  # per stance phase for the CasADi map
+RK4_STEPS = 200  # per stance phase for the CasADi map
 
 
 def _td_state(z, P):
@@ -35,8 +37,9 @@ def return_map(z, P, law) -> np.ndarray:
     return step.next_td_state[list(SECTION)]
 
 
-def jacobian_fd(z, P, law, rel_step: float = 1e-6):
-    """Central-difference Jacobian of the return map and its change when the step is quartered."""
+def jacobian_fd(z, P, law, rel_step: float = 1e-6, check: bool = True):
+    """Central-difference Jacobian of the return map and, with ``check``, its relative change
+    when the step is quartered (NaN without the check)."""
     def jac(h):
         cols = []
         for i in range(4):
@@ -45,7 +48,10 @@ def jacobian_fd(z, P, law, rel_step: float = 1e-6):
             cols.append((return_map(z + dz, P, law) - return_map(z - dz, P, law)) / (2 * dz[i]))
         return np.column_stack(cols)
 
-    coarse, fine = jac(4 * rel_step), jac(rel_step)
+    fine = jac(rel_step)
+    if not check:
+        return fine, float("nan")
+    coarse = jac(4 * rel_step)
     return fine, float(np.max(np.abs(fine - coarse)) / max(np.max(np.abs(fine)), 1e-12))
 
 
@@ -60,41 +66,43 @@ def _rk4(f, X, T, n):
     return X
 
 
+@lru_cache(maxsize=32)
+def _event_map(structure, guard: str, steps: int) -> ca.Function:
+    """(z, T, P) -> (G, G_T, G_z, out, out_T, out_z) of the RK4-discretised return map, built once
+    per structure: G are the event conditions (midstance, take-off guard, touch-down) at the
+    event times T, ``out`` the section coordinates at the next touch-down."""
+    model = build_model(structure)
+    zs, Ts, Ps = ca.MX.sym("z", 4), ca.MX.sym("T", 3), ca.MX.sym("P", len(PARAM_INDEX))
+    Xs = ca.MX.sym("X", NX)
+    hs = ca.MX.sym("h")
+    rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
+    one = ca.Function("rk4", [Xs, hs, Ps], [_rk4(rhs, Xs, hs, 1)])
+    many = one.fold(steps)
+    X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
+    X_ms = many(X0, Ts[0] / steps, ca.repmat(Ps, 1, steps))
+    X_to = many(X_ms, Ts[1] / steps, ca.repmat(Ps, 1, steps))
+    X_td = model.flight(X_to, Ts[2], Ps)
+    j = GUARD_NAMES.index(guard)
+    g_to = model.grf_guard_factor(X_to, Ps) if j == 2 else model.guards(X_to, 0, Ps)[j]
+    G = ca.vertcat(X_ms[4], g_to, model.foot_height(X_td, Ps))
+    out = X_td[list(SECTION)]
+    return ca.Function("event_map", [zs, Ts, Ps], [G, ca.jacobian(G, Ts), ca.jacobian(G, zs), out,
+                                                   ca.jacobian(out, Ts), ca.jacobian(out, zs)])
+
+
 def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = RK4_STEPS):
     """Jacobian of the discretised return map by the implicit function theorem: event times
     T = (compression, decompression, flight) solve G(z, T) = 0 (midstance, take-off guard,
     touch-down); dP/dz = P_z - P_T G_T^-1 G_z. Returns (Jacobian, event residual norm)."""
-    model = build_model(structure)
-    zs, Ts = ca.MX.sym("z", 4), ca.MX.sym("T", 3)
-    Pd = ca.DM(P)
-    Xs = ca.MX.sym("X", NX)
-    rhs = ca.Function("rhs", [Xs], [model.stance_rhs(Xs, model.vp_torque(Xs, Pd), Pd)])
-    Xi = ca.MX.sym("Xi", NX)
-    hi = ca.MX.sym("h")
-    one = ca.Function("rk4", [Xi, hi], [_rk4(rhs, Xi, hi, 1)])
-    many = one.fold(steps)
-
-    def integrate(X, T):
-        return many(X, T / steps)
-
-    X0 = ca.vertcat(touchdown_position(zs[0], Pd), zs)
-    X_ms = integrate(X0, Ts[0])
-    X_to = integrate(X_ms, Ts[1])
-    X_td = model.flight(X_to, Ts[2], Pd)
-    j = GUARD_NAMES.index(guard)
-    g_to = model.grf_guard_factor(X_to, Pd) if j == 2 else model.guards(X_to, 0, Pd)[j]
-    G = ca.vertcat(X_ms[4], g_to, model.foot_height(X_td, Pd))
-    out = X_td[list(SECTION)]
-    fG = ca.Function("G", [zs, Ts], [G, ca.jacobian(G, Ts), ca.jacobian(G, zs), out,
-                                     ca.jacobian(out, Ts), ca.jacobian(out, zs)])
+    fG = _event_map(structure, guard, steps)
     T = np.asarray(T, dtype=float).copy()
     for _ in range(20):  # Newton on the event times of the discretised map
-        g, g_T = (np.asarray(v) for v in fG(z, T)[:2])
+        g, g_T = (np.asarray(v) for v in fG(z, T, P)[:2])
         dT = np.linalg.solve(g_T, -g.ravel())
         T += dT
         if np.max(np.abs(dT)) < 1e-14:
             break
-    g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T))
+    g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T, P))
     return o_z - o_T @ np.linalg.solve(g_T, g_z), float(np.max(np.abs(g)))
 
 
@@ -115,10 +123,13 @@ def stability(solution, law) -> dict:
     P = solution.params
     z = solution.touchdown_state[list(SECTION)]
     neutral = 1 if solution.problem.vp.frame == "world" or P[PARAM_INDEX["vp_radius"]] == 0 else 0
-    jac_fd, fd_change = jacobian_fd(z, P, law)
+    exact = solution.problem.vp.mode == "exact"
+    # in exact mode the independent sensitivities check the finite differences; otherwise a
+    # second step size does
+    jac_fd, fd_change = jacobian_fd(z, P, law, check=not exact)
     out = {"section": ["pitch", "vx", "vy", "pitch_rate"], "method": "finite differences",
            "jacobian": jac_fd.tolist(), "fd_step_change": fd_change, **floquet(jac_fd, neutral)}
-    if solution.problem.vp.mode == "exact":
+    if exact:
         jac_s, residual = jacobian_sensitivity(z, solution.phases, P, structure_of(solution.problem),
                                                solution.raw.iterate.takeoff)
         out.update({"method": "finite differences and CasADi sensitivities",
