@@ -52,3 +52,20 @@ def solved():
     """The issue's reference gaits, solved once per test session."""
     from tslip_opt.api import solve
     return {name: solve(problem(*args)) for name, args in PAPER_CASES.items()}
+
+
+def symmetric_slip_touchdown(P, law, midstance_height=0.8, speed=5.0):
+    """Touch-down state of a pure-SLIP stance through a vertical-leg midstance (found by
+    integrating backwards from midstance); sets the touch-down angle in ``P`` to match."""
+    from scipy.integrate import solve_ivp
+
+    from tslip_opt import simulate as sim
+    p = sim._params(P)
+    X_ms = np.array([0.0, midstance_height, 0.0, speed, 0.0, 0.0])
+    leg_at_rest = lambda t, X: np.hypot(X[0], X[1]) - p["leg_rest_length"]  # noqa: E731
+    leg_at_rest.terminal = True
+    back = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0, -1), X_ms, events=leg_at_rest,
+                     method="DOP853", rtol=1e-12, atol=1e-12)
+    X_td = back.y_events[0][0]
+    P[PARAM_INDEX["touchdown_alpha"]] = np.arctan2(X_td[1], X_td[0])
+    return X_td, -back.t_events[0][0]

@@ -6,7 +6,7 @@ import pytest
 from tslip_opt import simulate as sim
 from tslip_opt.model import PARAM_INDEX, Structure, build_model
 
-from .conftest import STRUCTURES, params, random_stance_state
+from .conftest import STRUCTURES, params, random_stance_state, symmetric_slip_touchdown
 
 
 @pytest.mark.parametrize("structure", STRUCTURES, ids=str)
@@ -134,20 +134,12 @@ def test_ballistic_flight_matches_parabola():
 
 def test_pure_slip_stance_is_symmetric():
     """r_HC = 0, no damping, no torque: a stance through a vertical-leg midstance is mirror-symmetric."""
-    from scipy.integrate import solve_ivp
     P = params(hip_to_com=0.0, damping=0.0)
-    p = sim._params(P)
     law = sim.zero_torque()
-    X_ms = np.array([0.0, 0.8, 0.0, 5.0, 0.0, 0.0])  # leg vertical, lowest point
-    leg_at_rest = lambda t, X: np.hypot(X[0], X[1]) - 1.0  # noqa: E731
-    leg_at_rest.terminal = True
-    back = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0, -1), X_ms, events=leg_at_rest,
-                     method="DOP853", rtol=1e-12, atol=1e-12)
-    X_td = back.y_events[0][0]
-    P[PARAM_INDEX["touchdown_alpha"]] = np.arctan2(X_td[1], X_td[0])
+    X_td, t_midstance = symmetric_slip_touchdown(P, law)
     step = sim.simulate_step(X_td, P, law)
     assert step.ok and step.takeoff_condition == "leg_length"
-    assert step.t_midstance == pytest.approx(-back.t_events[0][0], rel=1e-8)
+    assert step.t_midstance == pytest.approx(t_midstance, rel=1e-8)
     assert step.t_takeoff == pytest.approx(2 * step.t_midstance, rel=1e-8)
     X_to = step.state(step.t_takeoff)[0]
     mirror = np.array([-1, 1, 1, 1, -1, 1])

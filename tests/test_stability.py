@@ -1,28 +1,19 @@
 """Orbital stability: neutral multipliers of a conservative SLIP, sensitivities vs finite differences."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from tslip_opt import simulate as sim
-from tslip_opt.model import PARAM_INDEX
 from tslip_opt.stability import SECTION, floquet, jacobian_fd
 
-from .conftest import params
+from .conftest import params, symmetric_slip_touchdown
 
 
 def test_pure_conservative_slip_has_neutral_multipliers():
     """r_HC = 0, no damping, no torque: energy is conserved (one multiplier 1) and the pitch is
     decoupled (a Jordan block at 1), so three multipliers are 1."""
     P = params(hip_to_com=0.0, damping=0.0, radius=0.0, frame="world")
-    p = sim._params(P)
     law = sim.VPTorque("world")
-    X_ms = np.array([0.0, 0.8, 0.0, 5.0, 0.0, 0.0])
-    event = lambda t, X: np.hypot(X[0], X[1]) - 1.0  # noqa: E731
-    event.terminal = True
-    back = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0, -1), X_ms, events=event,
-                     method="DOP853", rtol=1e-12, atol=1e-12)
-    X_td = back.y_events[0][0]
-    P[PARAM_INDEX["touchdown_alpha"]] = np.arctan2(X_td[1], X_td[0])
+    X_td, _ = symmetric_slip_touchdown(P, law)
     jac, change = jacobian_fd(X_td[list(SECTION)], P, law, rel_step=1e-5)
     assert change < 1e-4
     mult = np.linalg.eigvals(jac)

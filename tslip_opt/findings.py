@@ -61,35 +61,28 @@ def _monotone(pairs):
     return all(b >= a for a, b in zip(ys, ys[1:]))
 
 
-def _excursion_radius(rows):
-    groups, bad = 0, []
-    for speed in _speeds(rows):
-        for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb)):
-            pts = [(abs(_num(r, "vp.radius")), _num(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)]
-            if len(pts) >= 2:
-                groups += 1
-                if not _monotone(pts):
-                    bad.append(f"{side} at {speed:g} m/s")
+def _monotone_groups(groups, rising: str, missing: str):
+    """Verdict on 'y rises with x' over groups of (label, [(x, y), ...]) with two or more points."""
+    groups = [(label, pts) for label, pts in groups if len(pts) >= 2]
     if not groups:
-        return NOT_COVERED, "needs two or more radii on one side at one speed"
-    return (AGREE if not bad else DISAGREE), (f"monotone in {groups - len(bad)}/{groups} groups"
-                                              + (f"; not in {', '.join(bad)}" if bad else ""))
+        return NOT_COVERED, missing
+    bad = [label for label, pts in groups if not _monotone(pts)]
+    return (AGREE if not bad else DISAGREE), (f"{rising} in {len(groups) - len(bad)}/{len(groups)} groups"
+                                              + (f"; not for {', '.join(bad)}" if bad else ""))
+
+
+def _excursion_radius(rows):
+    groups = [(f"{side} at {speed:g} m/s",
+               [(abs(_num(r, "vp.radius")), _num(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)])
+              for speed in _speeds(rows) for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb))]
+    return _monotone_groups(groups, "rising with |r_VP|", "needs two or more radii on one side at one speed")
 
 
 def _excursion_speed(rows):
-    groups, bad = 0, []
-    for radius in sorted({_num(r, "vp.radius") for r in rows}):
-        if radius == 0:
-            continue
-        pts = [(_num(r, "gait.speed"), _num(r, "metrics.trunk_excursion_deg")) for r in rows if _num(r, "vp.radius") == radius]
-        if len(pts) >= 2:
-            groups += 1
-            if not _monotone(pts):
-                bad.append(f"r = {radius:g} m")
-    if not groups:
-        return NOT_COVERED, "needs two or more speeds at one radius"
-    return (AGREE if not bad else DISAGREE), (f"rising with speed in {groups - len(bad)}/{groups} radii"
-                                              + (f"; not at {', '.join(bad)}" if bad else ""))
+    radii = sorted({_num(r, "vp.radius") for r in rows} - {0.0})
+    groups = [(f"r = {radius:g} m", [(_num(r, "gait.speed"), _num(r, "metrics.trunk_excursion_deg"))
+                                     for r in rows if _num(r, "vp.radius") == radius]) for radius in radii]
+    return _monotone_groups(groups, "rising with speed", "needs two or more speeds at one radius")
 
 
 def _left_skew(rows):

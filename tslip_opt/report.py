@@ -136,37 +136,32 @@ def solution_figures(saved: SavedSolution, figs: Figures) -> None:
         ax.set_xlabel("time since touch-down (s), stance shaded")
     figs.add("trunk", "Trunk pitch over the step", fig, series)
 
-    # leg length and force
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
-    axes[0].set_title("leg length")
-    _line(axes[0], t[st], tr["leg_length"][st], series, "leg length", color=color)
-    axes[0].set_ylabel("leg length (m)")
-    axes[1].set_title("leg force")
-    _line(axes[1], t[st], tr["spring_force"][st], series, "spring", color="0.3", ls="--")
-    _line(axes[1], t[st], tr["damper_force"][st], series, "damper", color="tab:orange", ls=":")
-    _line(axes[1], t[st], tr["spring_force"][st] + tr["damper_force"][st], series, "axial total", color=color)
-    axes[1].set_ylabel("force along the leg (N)")
-    axes[1].legend()
-    for ax in axes:
-        ax.set_xlabel("time since touch-down (s)")
-    figs.add("leg", "Leg length and leg force", fig, series)
+    def stance_panels(name, title, panels):
+        """A two-panel stance figure; panels: (title, y label, [(key or array, label, style)])."""
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+        series = {}
+        for ax, (panel_title, ylabel, lines) in zip(axes, panels):
+            ax.set_title(panel_title)
+            for values, label, style in lines:
+                y = tr[values] if isinstance(values, str) else values
+                _line(ax, t[st], y[st], series, label, **style)
+            ax.set_ylabel(ylabel)
+            ax.set_xlabel("time since touch-down (s)")
+            if len(lines) > 1:
+                ax.legend()
+        figs.add(name, title, fig, series)
 
-    # hip torque and power
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
-    axes[0].set_title("hip torque (trunk on leg, CCW +)")
-    _line(axes[0], t[st], tr["hip_torque"][st], series, "torque", color=color)
-    axes[0].set_ylabel("hip torque (N m)")
-    axes[1].set_title("power into the body")
-    _line(axes[1], t[st], tr["hip_power"][st], series, "hip", color="tab:green")
-    _line(axes[1], t[st], tr["spring_power"][st], series, "spring", color="0.3", ls="--")
-    _line(axes[1], t[st], tr["damper_power"][st], series, "damper", color="tab:orange", ls=":")
-    axes[1].set_ylabel("power (W)")
-    axes[1].legend()
-    for ax in axes:
-        ax.set_xlabel("time since touch-down (s)")
-    figs.add("hip", "Hip torque and power", fig, series)
+    spring_style, damper_style = dict(color="0.3", ls="--"), dict(color="tab:orange", ls=":")
+    stance_panels("leg", "Leg length and leg force", [
+        ("leg length", "leg length (m)", [("leg_length", "leg length", dict(color=color))]),
+        ("leg force", "force along the leg (N)", [
+            ("spring_force", "spring", spring_style), ("damper_force", "damper", damper_style),
+            (tr["spring_force"] + tr["damper_force"], "axial total", dict(color=color))])])
+    stance_panels("hip", "Hip torque and power", [
+        ("hip torque (trunk on leg, CCW +)", "hip torque (N m)", [("hip_torque", "torque", dict(color=color))]),
+        ("power into the body", "power (W)", [
+            ("hip_power", "hip", dict(color="tab:green")), ("spring_power", "spring", spring_style),
+            ("damper_power", "damper", damper_style)])])
 
     # CoM energies
     fig, ax = plt.subplots(figsize=(9, 3.4))

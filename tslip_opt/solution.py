@@ -214,25 +214,15 @@ class SavedSolution:
     def status(self) -> str:
         return self.data["status"]
 
-    @property
-    def work(self) -> dict:
-        return self.data.get("work", {})
+    def section(self, name: str) -> dict:
+        """A section of the solution (``work``, ``energy``, ``metrics``, ...); {} when absent."""
+        return self.data.get(name) or {}
 
-    @property
-    def energy(self) -> dict:
-        return self.data.get("energy", {})
-
-    @property
-    def cost_of_transport(self) -> dict:
-        return self.data.get("cost_of_transport", {})
-
-    @property
-    def metrics(self) -> dict:
-        return self.data.get("metrics", {})
-
-    @property
-    def stability(self) -> dict:
-        return self.data.get("stability", {})
+    work = property(lambda self: self.section("work"), doc="Work per element (J per step).")
+    energy = property(lambda self: self.section("energy"), doc="CoM energy statistics (J).")
+    cost_of_transport = property(lambda self: self.section("cost_of_transport"), doc="Hip CoT (-).")
+    metrics = property(lambda self: self.section("metrics"), doc="Scalar gait metrics.")
+    stability = property(lambda self: self.section("stability"), doc="Floquet analysis.")
 
 
 def load(directory: str | Path) -> SavedSolution:

@@ -1,0 +1,295 @@
+"""Benchmark: tslip-opt's multiple-shooting NLP against the classic TSLIP approach (a fixed point
+of the simulator's return map found by scipy least_squares), on the paper's grid, in ONE process.
+
+    python benchmarks/run.py            # the paper grid: 4 speeds x 7 VP radii (takes minutes)
+    python benchmarks/run.py --quick    # 2 speeds x 2 radii, a smoke test (no time assertions)
+
+Writes benchmarks/results/latest.json and latest.md. Every gait of both methods is certified
+by the same re-simulation (tslip_opt.verify tolerances).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tslip_opt import __version__  # noqa: E402
+from tslip_opt import solve as sv  # noqa: E402
+from tslip_opt.api import solve  # noqa: E402
+from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
+from tslip_opt.simulate import VPTorque, simulate_step  # noqa: E402
+from tslip_opt.solution import Solution, iterate_from_file, read_solution_json  # noqa: E402
+from tslip_opt.sweep import load_sweep, run_chain, snake_order  # noqa: E402
+from tslip_opt.transcription import build_nlp, state_scale  # noqa: E402
+from tslip_opt.verify import PERIODICITY_TOL, certify  # noqa: E402
+
+QUICK_SPEEDS, QUICK_RADII = (4.0, 10.0), (-0.4, 0.4)
+
+
+def machine() -> dict:
+    import casadi
+    import scipy
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(), "python": platform.python_version(), "casadi": casadi.__version__,
+            "numpy": np.__version__, "scipy": scipy.__version__, "tslip_opt": __version__,
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
+
+
+def grid_cases(quick: bool):
+    sweep = load_sweep(ROOT / "problems" / "paper_sweep.yaml")
+    cases = [c for c in sweep.cases
+             if not quick or (c.problem.gait.speed in QUICK_SPEEDS and c.problem.vp.radius in QUICK_RADII)]
+    return sweep, cases
+
+
+def sweep_file(cases, directory: Path) -> Path:
+    """A sweep file with exactly these cases (zip axis), for the CLI runs."""
+    speeds = [c.problem.gait.speed for c in cases]
+    radii = [c.problem.vp.radius for c in cases]
+    text = (f"base: {ROOT / 'problems' / 'ostrich_vpa.yaml'}\n"
+            f"grid:\n  zip:\n    gait.speed: {speeds}\n    vp.radius: {radii}\n"
+            "overrides:\n  - when: {vp.radius: {max: 0.0}}\n    set: {vp.frame: world}\n")
+    path = directory / "bench_sweep.yaml"
+    path.write_text(text)
+    return path
+
+
+def build_times(problem) -> dict:
+    """Cold and cached NLP + solver build of one structure."""
+    key = sv.key_for(problem, "leg_length")
+    opts = tuple(sorted(sv._ipopt_options(problem).items()))
+    build_nlp.cache_clear()
+    sv._solver.cache_clear()
+    t0 = time.perf_counter()
+    sv._solver(key, opts)
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sv._solver(key, opts)
+    return {"cold_s": cold, "cached_s": time.perf_counter() - t0}
+
+
+def tslip_opt_sweep(cases, directory: Path) -> dict:
+    """The cases solved in-process with continuation (files, analysis and stability included)."""
+    if directory.exists():
+        shutil.rmtree(directory)
+    t0 = time.perf_counter()
+    stamps = []
+
+    class Clock:
+        def put(self, result):
+            stamps.append(time.perf_counter() - t0)
+
+    results = run_chain(snake_order(cases), list(cases), str(directory), Clock())
+    total = time.perf_counter() - t0
+    solve_times, iterations, certified = [], [], 0
+    for case in cases:
+        path = directory / "cases" / case.case_id / "solution.json"
+        data = read_solution_json(path)
+        solve_times.append(data["solver"]["solve_time_s"])
+        iterations.append(data["solver"]["iterations"])
+        certified += data["status"] == "success"
+    return {"total_s": total, "certified": certified, "cases": len(cases), "solve_s_median":
+            statistics.median(solve_times), "solve_s_max": max(solve_times),
+            "iterations_median": statistics.median(iterations), "iterations_max": max(iterations),
+            "cumulative_s": stamps, "results": [r["status"] for r in results]}
+
+
+def certification_times(cases, directory: Path) -> list[float]:
+    """Time of the certificate alone for each certified gait (warm solve from its own file)."""
+    times = []
+    for case in cases:
+        path = directory / "cases" / case.case_id / "solution.json"
+        if read_solution_json(path)["status"] != "success":
+            continue
+        start = iterate_from_file(path)
+        sol = Solution(case.problem, sv.solve_nlp(case.problem, start.takeoff, start))
+        t0 = time.perf_counter()
+        cert, _ = certify(sol)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def cli_sweep(path: Path, out: Path, jobs: int) -> float:
+    if out.exists():
+        shutil.rmtree(out)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs",
+                    str(jobs), "--quiet"], check=False, capture_output=True)
+    return time.perf_counter() - t0
+
+
+# --- the classic approach: fixed point of the return map ----------------------------------------
+
+def baseline_case(problem, start: sv.Iterate, u_start=None) -> dict:
+    """Fixed point of the simulator's return map over (TD pitch, vx, vy, pitch rate, damping,
+    touch-down angle) with residuals periodicity, average speed and duty factor, by
+    least_squares from the same initial guess as tslip-opt (or ``u_start``, the previous
+    certified case: the same continuation tslip-opt's sweep uses); certified like tslip-opt's gaits."""
+    P0 = parameter_vector(problem)
+    world = problem.vp.frame == "world" or problem.vp.radius == 0
+    law = VPTorque(problem.vp.frame, problem.model.damper)
+    l0, g, v = P0[PARAM_INDEX["leg_rest_length"]], P0[PARAM_INDEX["gravity"]], problem.gait.speed
+    scale = state_scale(l0, g, v)
+    duty = problem.gait.duty_factor.target
+    pitch0 = P0[PARAM_INDEX["pitch_nominal"]]
+    X0 = start.X[0]
+
+    def unpack(u):
+        P = P0.copy()
+        P[PARAM_INDEX["damping"]] = u[4] * 1000
+        P[PARAM_INDEX["touchdown_alpha"]] = u[5]
+        pitch = pitch0 if world else u[0]
+        td = np.r_[np.asarray(touchdown_position(pitch, P)).ravel(), pitch, u[1:4]]
+        return td, P
+
+    def residual(u):
+        td, P = unpack(u)
+        step = simulate_step(td, P, law)
+        if not step.ok:
+            return np.full(6 if not world else 5, 10.0)
+        err = ((step.next_td_state - td) / scale)[2:]
+        rows = list(err[1:4]) if world else list(err)
+        rows += [step.step_length / step.t_touchdown / v - 1, step.t_takeoff / step.t_touchdown - duty]
+        return np.array(rows)
+
+    u0 = np.r_[X0[2], X0[3:6], start.D[0] / 1000, start.D[1]] if u_start is None else u_start
+    t0 = time.perf_counter()
+    res = least_squares(residual, u0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+    elapsed = time.perf_counter() - t0
+    td, P = unpack(res.x)
+    step = simulate_step(td, P, law)
+    ok = step.ok and np.max(np.abs((step.next_td_state - td) / scale)) <= PERIODICITY_TOL and \
+        abs(step.t_takeoff / step.t_touchdown - duty) <= 1e-6 and abs(step.step_length / step.t_touchdown / v - 1) <= 1e-6
+    return {"time_s": elapsed, "certified": bool(ok), "nfev": int(res.nfev), "u": res.x.tolist()}
+
+
+def baseline_sweep(cases) -> list[dict]:
+    """The baseline over the cases in tslip-opt's continuation order: each case starts from the
+    previous certified one, else from the built-in guess."""
+    out, previous = [], None
+    for case in snake_order(cases):
+        r = baseline_case(case.problem, sv.default_iterate(case.problem),
+                          None if previous is None else np.asarray(previous))
+        if not r["certified"] and previous is not None:  # retry from the built-in guess, as tslip-opt does
+            retry = baseline_case(case.problem, sv.default_iterate(case.problem))
+            retry["time_s"] += r["time_s"]
+            r = retry
+        previous = r["u"] if r["certified"] else previous
+        out.append({"case_id": case.case_id, **r})
+    return out
+
+
+def scaling(problem) -> list[dict]:
+    """Solve time, iterations and certificate residual vs RK4 steps per stance phase."""
+    rows = []
+    for nodes in (10, 20, 40):
+        for substeps in (1, 2, 3):
+            pr = problem.model_copy(update={"transcription": problem.transcription.model_copy(update={
+                "nodes": problem.transcription.nodes.model_copy(update={"compression": nodes, "decompression": nodes}),
+                "substeps": substeps})})
+            t0 = time.perf_counter()
+            sol = solve(pr)
+            rows.append({"nodes": nodes, "substeps": substeps, "rk4_steps_per_phase": nodes * substeps,
+                         "wall_s": time.perf_counter() - t0, "solve_s": sol.raw.solve_time_s,
+                         "iterations": sol.raw.iterations, "status": sol.status,
+                         "certificate_residual": sol.verification.get("periodicity_residual")})
+    return rows
+
+
+def markdown(report: dict) -> str:
+    t, b = report["tslip_opt"], report["baseline"]
+    lines = [f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {t['in_process_cached']['cases']} cases)",
+             "", f"Machine: {report['machine']['processor']}, {report['machine']['cpus']} cores, "
+             f"{report['machine']['platform']}, Python {report['machine']['python']}, CasADi "
+             f"{report['machine']['casadi']}; {report['machine']['date']}", "",
+             "| quantity | tslip-opt | classic (least_squares on the return map) |", "|---|---|---|"]
+    cached = t["in_process_cached"]
+    lines += [
+        f"| certified gaits | {cached['certified']} / {cached['cases']} | {b['certified']} / {b['cases']} |",
+        f"| NLP + solver build, cold / cached | {t['build']['cold_s']:.3f} s / {t['build']['cached_s'] * 1e3:.3f} ms | - |",
+        f"| solve per case, median / max | {cached['solve_s_median']:.3f} s / {cached['solve_s_max']:.3f} s | "
+        f"{b['time_s_median']:.3f} s / {b['time_s_max']:.3f} s |",
+        f"| IPOPT iterations, median / max | {cached['iterations_median']} / {cached['iterations_max']} | "
+        f"{b['nfev_median']} simulations (median) |",
+        f"| certificate per gait, median | {1e3 * t['certify_s_median']:.1f} ms | same certificate |",
+        f"| whole sweep in-process, cold build | {t['in_process_cold']['total_s']:.2f} s | {b['total_s']:.2f} s |",
+        f"| whole sweep in-process, cached build | {cached['total_s']:.2f} s | - |",
+        f"| whole sweep, fresh CLI process, --jobs 1 / 2 | {t['cli_jobs1_s']:.2f} s / {t['cli_jobs2_s']:.2f} s | - |",
+        f"| time per certified gait | {report['per_certified_s']['tslip_opt']:.3f} s | "
+        f"{report['per_certified_s']['baseline']:.3f} s |",
+        f"| ratio (classic / tslip-opt, per certified gait) | {report['ratio']:.2f}x | |", "",
+        "Scaling with RK4 steps per stance phase (4 m/s, VPA +0.4 m, cold start):", "",
+        "| nodes | substeps | RK4 steps/phase | wall (s) | IPOPT solve (s) | iterations | residual | status |",
+        "|---|---|---|---|---|---|---|---|"]
+    for r in report["scaling"]:
+        res = r["certificate_residual"]
+        lines.append(f"| {r['nodes']} | {r['substeps']} | {r['rk4_steps_per_phase']} | {r['wall_s']:.2f} | "
+                     f"{r['solve_s']:.3f} | {r['iterations']} | {res if res is None else f'{res:.1e}'} | {r['status']} |")
+    cum = cached["cumulative_s"]
+    lines += ["", "Sweep time vs number of cases (in-process, cached build): " +
+              ", ".join(f"{k} cases {cum[k - 1]:.2f} s" for k in sorted({1, len(cum) // 2 or 1, len(cum)}))]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="2 speeds x 2 radii, for a smoke test")
+    ap.add_argument("--no-cli", action="store_true", help="skip the fresh-process CLI runs")
+    ap.add_argument("--no-scaling", action="store_true", help="skip the node-count scaling study")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latest.json"))
+    args = ap.parse_args(argv)
+    _, cases = grid_cases(args.quick)
+    work = Path(tempfile.mkdtemp(prefix="tslip-bench-"))
+    report = {"quick": args.quick, "machine": machine()}
+    try:
+        build = build_times(cases[0].problem)
+        cold = tslip_opt_sweep(cases, work / "cold")  # builds every structure on the way
+        cached = tslip_opt_sweep(cases, work / "cached")  # same process: builds are cached
+        cert = certification_times(cases, work / "cached")
+        t = {"build": build, "in_process_cold": cold, "in_process_cached": cached,
+             "certify_s_median": statistics.median(cert) if cert else float("nan"),
+             "certify_s_max": max(cert) if cert else float("nan")}
+        if not args.no_cli:
+            path = sweep_file(cases, work)
+            t["cli_jobs1_s"] = cli_sweep(path, work / "cli1", 1)
+            t["cli_jobs2_s"] = cli_sweep(path, work / "cli2", 2)
+        else:
+            t["cli_jobs1_s"] = t["cli_jobs2_s"] = float("nan")
+        base = baseline_sweep(cases)
+        b = {"cases": len(base), "certified": sum(r["certified"] for r in base),
+             "total_s": sum(r["time_s"] for r in base),
+             "time_s_median": statistics.median(r["time_s"] for r in base),
+             "time_s_max": max(r["time_s"] for r in base),
+             "nfev_median": statistics.median(r["nfev"] for r in base), "per_case": base}
+        report.update(tslip_opt=t, baseline=b)
+        per_t = cached["total_s"] / max(cached["certified"], 1)
+        per_b = b["total_s"] / b["certified"] if b["certified"] else float("inf")
+        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b}
+        report["ratio"] = per_b / per_t
+        report["scaling"] = [] if args.no_scaling else scaling(cases[0].problem)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2, default=float))
+    out.with_suffix(".md").write_text(markdown(report))
+    print(markdown(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
