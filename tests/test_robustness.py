@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("ostrich_*.yaml"))
 POSITIVE = ["model.mass", "model.inertia", "model.leg_stiffness", "model.leg_rest_length",
             "model.gravity", "gait.speed", "solver.tolerance", "solver.max_wall_time_s"]
-SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def resolved(path):
@@ -226,3 +226,18 @@ grid:
         if f in written:
             assert f.stat().st_mtime_ns == written[f]
     assert not [p for p in out.glob("cases/*/.*")]  # no partial writes left behind
+
+
+def test_nan_in_the_model_evaluation_is_reported():
+    from dataclasses import replace
+
+    import numpy as np
+
+    from tslip_opt import solve as sv
+    problem = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4}})
+    start = sv.default_iterate(problem)
+    X = start.X.copy()
+    X[5, 1] = np.nan
+    sol = solve(problem, start=replace(start, X=X, takeoff="leg_length"), thorough=False)
+    assert sol.status == "invalid_evaluation"
+    assert "NaN" in sol.message

@@ -52,14 +52,17 @@ def _stability(solution: Solution) -> dict:
 
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
-          deadline: float | None = None) -> Solution:
+          deadline: float | None = None, thorough: bool = True) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
     converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
-    seconds) defaults to now + ``solver.max_wall_time_s``."""
+    seconds) defaults to now + ``solver.max_wall_time_s``. Without ``thorough`` only the quick
+    strategies are tried (the start's guard, the MPCC), not every guard in turn."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start)
+    if not thorough:
+        strategies = strategies[:2]
     quick = set(strategies[:2]) if problem.solver.takeoff == "auto" else set(strategies)
     certified, rejected, failed, attempts = [], [], [], []
     for strategy in strategies:
@@ -98,6 +101,9 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
               "invalid_evaluation" if best.ipopt_status in ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
               else "not_converged")
     message = _failure_message(best, problem)
+    if status == "invalid_evaluation":
+        message = ("the model evaluated to NaN or inf (IPOPT status "
+                   f"{best.ipopt_status}); check the initial guess and the physical parameters")
     if timed_out:
         message = f"wall-time limit solver.max_wall_time_s = {problem.solver.max_wall_time_s:g} s reached; " + message
     return Solution(problem, best).with_status(status, message, attempts=attempts)

@@ -262,8 +262,9 @@ def solve_case(case: Case, directory: Path, starts: list) -> dict:
     deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
     last = None
     try:
-        for label, start in starts:
-            sol = solve(case.problem, start=start, deadline=deadline)
+        for i, (label, start) in enumerate(starts):
+            # neighbours get the quick strategies; the last start (the built-in guess) all of them
+            sol = solve(case.problem, start=start, deadline=deadline, thorough=i == len(starts) - 1)
             last = (label, sol)
             if sol.success or time.perf_counter() >= deadline:
                 break

@@ -1,0 +1,22 @@
+"""Smoke test of the benchmark script (quick mode): it runs, certifies, and writes its results.
+No timing is asserted: CI machines differ."""
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_quick_benchmark_runs(tmp_path):
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import run
+    finally:
+        sys.path.pop(0)
+    out = tmp_path / "latest.json"
+    assert run.main(["--quick", "--no-cli", "--no-scaling", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    cached = report["tslip_opt"]["in_process_cached"]
+    assert cached["certified"] == cached["cases"] == 4
+    assert report["baseline"]["cases"] == 4 and "ratio" in report
+    assert "| certified gaits |" in out.with_suffix(".md").read_text()
