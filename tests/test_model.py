@@ -157,3 +157,20 @@ def test_linear_damper_dissipates_at_touchdown_bilinear_does_not():
         X = np.r_[np.asarray(touchdown_position(pitch, P)).ravel(), pitch, 4.0, -1.0, 0.0]
         damper_force = float(model.grf(X, 0.0, P)[2])
         assert (abs(damper_force) < 1e-9) == zero
+
+
+def test_guard_already_negative_at_the_scan_start_is_a_crossing_there():
+    from tslip_opt.simulate import _first_hidden_crossing
+
+    def sol(t):
+        t = np.asarray(t, dtype=float)
+        return np.array([t * 0 + 1.0])
+
+    def guards(t, X):  # guard 0 starts (and stays) slightly negative, guard 1 dips mid-way
+        t = np.asarray(t, dtype=float)
+        return np.array([t * 0 - 1e-16, (t - 0.5) ** 2 - 0.01, t * 0 + 1.0])
+
+    root, j = _first_hidden_crossing(sol, 0.0, 1.0, guards, (0, 1, 2))
+    assert j == 0 and root == pytest.approx(0.0, abs=1e-2)
+    root, j = _first_hidden_crossing(sol, 0.0, 1.0, guards, (1, 2))
+    assert j == 1 and root == pytest.approx(0.4, abs=1e-9)

@@ -198,7 +198,11 @@ def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
         neg = np.nonzero(values[1:-1, j] < 0)[0]
         if neg.size:
             k = neg[0] + 1
-            root = brentq(lambda t: guard_fn(t, sol(t))[j], ts[k - 1], ts[k], xtol=1e-14)
+            fn = lambda t: guard_fn(t, sol(t))[j]  # noqa: E731
+            if values[k - 1, j] > 0:
+                root = brentq(fn, ts[k - 1], ts[k], xtol=1e-14)
+            else:  # already non-positive at the previous sample (the phase start): cross there
+                root = ts[k - 1]
             if best is None or root < best[0]:
                 best = (root, j)
     return best
