@@ -34,16 +34,22 @@ def _cmd_simulate(args) -> int:
 
     from . import conventions as cv
     from .guess import touchdown_state
-    from .model import parameter_vector
+    from .model import PARAM_INDEX, parameter_vector
     from .simulate import VPTorque, simulate_step
     from .spec import load_problem
 
     problem = load_problem(args.file)
     P = parameter_vector(problem)
     X0 = touchdown_state(problem)
+    if problem.initial_guess.from_:  # the touch-down state and design of a previous solution
+        from .api import initial_iterate
+        from .transcription import DESIGN_NAMES
+        start = initial_iterate(problem, args.file)
+        X0 = start.X[0]
+        P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = start.D
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
     print(f"status            {step.status} {step.message}".rstrip())
-    print(f"touch-down        leg {problem.gait.touchdown_angle_deg:.2f} deg, "
+    print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]):.2f} deg, "
           f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s")
     if step.ok:
         step_time = step.t_touchdown
@@ -159,8 +165,9 @@ def _cmd_report(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tslip-opt", description=__doc__.splitlines()[0]
-                                     if __doc__ else None)
+    parser = argparse.ArgumentParser(
+        prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
+        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input.")
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
