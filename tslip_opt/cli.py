@@ -49,7 +49,7 @@ def _cmd_simulate(args) -> int:
         P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = start.D
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
     print(f"status            {step.status} {step.message}".rstrip())
-    print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]):.2f} deg, "
+    print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX['touchdown_alpha']]):.2f} deg, "
           f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s")
     if step.ok:
         step_time = step.t_touchdown
