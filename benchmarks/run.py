@@ -33,7 +33,7 @@ from tslip_opt.api import solve  # noqa: E402
 from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
 from tslip_opt.simulate import VPTorque, simulate_step  # noqa: E402
 from tslip_opt.solution import Solution, iterate_from_file, read_solution_json  # noqa: E402
-from tslip_opt.sweep import load_sweep, run_chain, snake_order  # noqa: E402
+from tslip_opt.sweep import load_sweep, run_chain, continuation_order  # noqa: E402
 from tslip_opt.transcription import build_nlp, state_scale  # noqa: E402
 from tslip_opt.verify import PERIODICITY_TOL, certify  # noqa: E402
 
@@ -93,7 +93,7 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
         def put(self, result):
             stamps.append(time.perf_counter() - t0)
 
-    results = run_chain(snake_order(cases), list(cases), str(directory), Clock())
+    results = run_chain(continuation_order(cases), list(cases), str(directory), Clock())
     total = time.perf_counter() - t0
     solve_times, iterations, certified = [], [], 0
     for case in cases:
@@ -179,9 +179,9 @@ def baseline_case(problem, start: sv.Iterate, u_start=None) -> dict:
 
 def baseline_sweep(cases) -> list[dict]:
     """The baseline over the cases in tslip-opt's continuation order: each case starts from the
-    previous certified one, else from the built-in guess."""
+    last certified one (a grid neighbour or close to one), else from the built-in guess."""
     out, previous = [], None
-    for case in snake_order(cases):
+    for case in continuation_order(cases):
         r = baseline_case(case.problem, sv.default_iterate(case.problem),
                           None if previous is None else np.asarray(previous))
         if not r["certified"] and previous is not None:  # retry from the built-in guess, as tslip-opt does
@@ -280,7 +280,8 @@ def main(argv=None) -> int:
         per_b = b["total_s"] / b["certified"] if b["certified"] else float("inf")
         report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b}
         report["ratio"] = per_b / per_t
-        report["scaling"] = [] if args.no_scaling else scaling(cases[0].problem)
+        reference = next(c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4)
+        report["scaling"] = [] if args.no_scaling else scaling(reference.problem)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     out = Path(args.out)

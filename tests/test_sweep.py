@@ -13,7 +13,7 @@ import pytest
 
 from tslip_opt.cli import main
 from tslip_opt.compare import compare
-from tslip_opt.sweep import chains, load_sweep, neighbours, snake_order
+from tslip_opt.sweep import chains, continuation_order, load_sweep, neighbours
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
@@ -57,9 +57,10 @@ def test_expansion_overrides_and_order(tmp_path):
     assert len(sweep.cases) == 6
     frames = {c.case_id: c.problem.vp.frame for c in sweep.cases}
     assert frames["speed=4_radius=-0.2"] == "world" and frames["speed=6_radius=0.4"] == "body"
-    order = snake_order(sweep.cases)
-    for a, b in zip(order, order[1:]):
-        assert b in neighbours(a, sweep.cases)  # continuation always steps to a neighbour
+    order = continuation_order(sweep.cases)
+    assert len(order) == 6 and len({c.case_id for c in order}) == 6
+    for k, case in enumerate(order[1:], 1):  # every case can warm-start from an earlier neighbour
+        assert any(nb in order[:k] for nb in neighbours(case, sweep.cases))
     assert sum(len(c) for c in chains(sweep.cases, 4)) == 6
 
 

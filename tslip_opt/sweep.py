@@ -202,15 +202,22 @@ def load_sweep(path: str | Path) -> Sweep:
     return Sweep(spec, tuple(cases), tuple(axes), str(path))
 
 
-def snake_order(cases) -> list:
-    """Cases in boustrophedon order over the grid: consecutive cases are grid neighbours."""
-    def key(case):
-        out, flip = [], False
-        for i in case.index:
-            out.append(-i if flip else i)
-            flip = (i % 2 == 1) != flip
-        return tuple(out)
-    return sorted(cases, key=key)
+def continuation_order(cases) -> list:
+    """Breadth-first order over the grid from its centre: every case after the first has a grid
+    neighbour earlier in the order, to warm-start from; the centre is the likeliest to exist."""
+    if not cases:
+        return []
+    dims = [max(c.index[a] for c in cases) for a in range(len(cases[0].index))]
+    centre = min(cases, key=lambda c: sum((i - d / 2) ** 2 for i, d in zip(c.index, dims)))
+    order, seen, queue = [], {centre.case_id}, [centre]
+    while queue:
+        case = queue.pop(0)
+        order.append(case)
+        for nb in neighbours(case, cases):
+            if nb.case_id not in seen:
+                seen.add(nb.case_id)
+                queue.append(nb)
+    return order + [c for c in cases if c.case_id not in seen]
 
 
 def neighbours(case, cases) -> list:
@@ -219,8 +226,8 @@ def neighbours(case, cases) -> list:
 
 
 def chains(cases, n: int) -> list[list]:
-    """Split the snake order into ``n`` contiguous continuation chains."""
-    order = snake_order(cases)
+    """Split the continuation order into ``n`` contiguous chains (one per worker)."""
+    order = continuation_order(cases)
     n = max(1, min(n, len(order)))
     size, extra = divmod(len(order), n)
     out, start = [], 0
@@ -282,12 +289,11 @@ def solve_case(case: Case, directory: Path, starts: list) -> dict:
 
 
 def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list[dict]:
-    """Solve a continuation chain in order; each case starts from the previous solved case, then
-    from other solved neighbours (on disk too), then from the built-in guess."""
+    """Solve a continuation chain in order; each case starts from its solved grid neighbours
+    (this chain's, or on disk from other workers and earlier runs), then from the built-in guess."""
     from .solve import default_iterate
     directory = Path(directory)
     results, solved = [], {}
-    previous = None
     for case in chain:
         cached = _certified_iterate(directory, case)
         if cached is not None:
@@ -295,11 +301,9 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list
             result = {"case_id": case.case_id, "status": "success", "start": "resumed", "wall_time_s": 0.0}
         else:
             starts = []
-            if previous is not None and previous in solved:
-                starts.append((f"neighbour {previous}", solved[previous]))
             for nb in neighbours(case, all_cases):
                 it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
-                if it is not None and nb.case_id != previous:
+                if it is not None:
                     starts.append((f"neighbour {nb.case_id}", it))
             starts.append(("default guess", default_iterate(case.problem)))
             result = solve_case(case, directory, starts)
@@ -307,7 +311,6 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list
                 it = _certified_iterate(directory, case)
                 if it is not None:
                     solved[case.case_id] = it
-        previous = case.case_id
         results.append(result)
         if events is not None:
             events.put(result)
@@ -409,7 +412,7 @@ def _run_serial(sweep, directory, progress):
             _advance(self.bar, result, self.counts)
 
     with _progress_bar(len(sweep.cases), progress) as bar:
-        return run_chain(snake_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar))
+        return run_chain(continuation_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar))
 
 
 def _run_processes(sweep, directory, jobs, progress):
