@@ -13,7 +13,7 @@ from PIL import Image
 
 from tslip_opt.cli import main
 from tslip_opt.findings import CLAIMS, findings
-from tslip_opt.report import report_solution, report_sweep
+from tslip_opt.report import report_solution
 from tslip_opt.solution import write_solution
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from tslip_opt.cli import main
-from tslip_opt.spec import OBJECTIVES, Problem, load_problem, parse_problem
+from tslip_opt.spec import Problem, load_problem, parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = "gait: {speed: 4.0}\n"

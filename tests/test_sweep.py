@@ -110,11 +110,11 @@ def test_resume_after_kill(tmp_path):
 
 def test_impossible_case_is_recorded_and_the_rest_finish(tmp_path):
     path = tmp_path / "sweep.yaml"
-    path.write_text(f"""
+    path.write_text("""
 base:
-  gait: {{speed: 10.0}}
-  vp: {{radius: 0.4}}
-  solver: {{max_iterations: 60}}
+  gait: {speed: 10.0}
+  vp: {radius: 0.4}
+  solver: {max_iterations: 60}
 grid:
   product:
     gait.duty_factor.target: [0.5, 0.95]
