@@ -76,3 +76,15 @@ def test_optimal_vp_is_no_worse_than_the_grid(solved):
     value = opt.analysis["objectives"]["positive_hip_work"]
     assert all(value <= g.analysis["objectives"]["positive_hip_work"] + 1e-9 for g in grid)
     assert opt.to_dict()["vp"]["radius"] != best.problem.vp.radius
+
+
+def test_vpb_minus_60_cm_exists_with_high_damping():
+    """The paper did not find VPB -60 cm gaits; they exist, beyond the paper grid's damping bound."""
+    from tslip_opt.api import solve
+
+    from .conftest import problem
+    pr = problem(8.0, -0.6, "world", free={"damping": {"min": 0, "max": 200000},
+                                           "touchdown_angle_deg": {"min": 20, "max": 85}})
+    sol = solve(pr)
+    assert sol.success, sol.message
+    assert sol.to_dict()["model"]["damping"] > 20000
