@@ -43,10 +43,9 @@ def _cmd_simulate(args) -> int:
     X0 = touchdown_state(problem)
     if problem.initial_guess.from_:  # the touch-down state and design of a previous solution
         from .api import initial_iterate
-        from .transcription import DESIGN_NAMES
+        from .solve import design_params
         start = initial_iterate(problem, args.file)
-        X0 = start.X[0]
-        P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = start.D
+        X0, P = start.X[0], design_params(problem, start.D)
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
     print(f"status            {step.status} {step.message}".rstrip())
     print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX['touchdown_alpha']]):.2f} deg, "

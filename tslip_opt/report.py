@@ -14,7 +14,6 @@ from .solution import SavedSolution, atomic_write, load
 from .tables import solution_tables
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"
-PHASE_NAMES = ("compression", "decompression", "flight")
 
 
 def _plt():

@@ -17,9 +17,8 @@ import numpy as np
 
 from . import conventions as cv
 from .errors import SpecError
-from .model import PARAM_INDEX, parameter_vector
-from .solve import Iterate, RawSolve
-from .transcription import DESIGN_NAMES
+from .model import PARAM_INDEX
+from .solve import Iterate, RawSolve, design_params
 
 SCHEMA_VERSION = 1
 REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
@@ -45,9 +44,7 @@ class Solution:
     @property
     def params(self) -> np.ndarray:
         """Model parameter vector with the optimised design values."""
-        P = parameter_vector(self.problem)
-        P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = self.raw.iterate.D
-        return P
+        return design_params(self.problem, self.raw.iterate.D)
 
     @property
     def touchdown_state(self) -> np.ndarray:

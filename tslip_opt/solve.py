@@ -94,6 +94,21 @@ def design_vector(problem) -> np.ndarray:
     return np.array([P[PARAM_INDEX[name]] for name in DESIGN_NAMES])
 
 
+def design_params(problem, D) -> np.ndarray:
+    """Model parameter vector of a problem with the design values ``D`` (internal units)."""
+    P = parameter_vector(problem)
+    P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = D
+    return P
+
+
+def vp_torque_guess(problem, X, D) -> np.ndarray:
+    """Hip torque at the states ``X`` that focuses the GRF on the VP (N m): the first guess of
+    the torque controls of the non-exact modes."""
+    model = build_model(structure_of(problem))
+    P = design_params(problem, D)
+    return np.array([float(model.vp_torque(x, P)) for x in X])
+
+
 def _design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the design block: free ones from ``free``, fixed ones at their value."""
     value = design_vector(problem)
@@ -220,12 +235,11 @@ def default_iterate(problem) -> Iterate:
     """The built-in first iterate: synthetic stance, problem's design values, VP torque guess."""
     nodes = problem.transcription.nodes
     X, T = stance_profile(problem, nodes.compression, nodes.decompression)
+    D = design_vector(problem)
     U = None
     if problem.vp.mode != "exact":
-        model = build_model(structure_of(problem))
-        P = parameter_vector(problem)
-        U = np.array([float(model.vp_torque(x, P)) for x in X]) if problem.vp.mode != "free" else np.zeros(len(X))
-    return Iterate(X=X, T=T, D=design_vector(problem), nc=nodes.compression, U=U)
+        U = vp_torque_guess(problem, X, D) if problem.vp.mode != "free" else np.zeros(len(X))
+    return Iterate(X=X, T=T, D=D, nc=nodes.compression, U=U)
 
 
 def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
@@ -235,13 +249,7 @@ def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
     D = np.clip(it.D, *_design_bounds(problem))
     U = ()
     if lay.n_u:
-        if it.U is not None:
-            U = it.U
-        else:
-            model = build_model(nlp.key.structure)
-            P = parameter_vector(problem)
-            P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = D
-            U = [float(model.vp_torque(x, P)) for x in it.X]
+        U = it.U if it.U is not None else vp_torque_guess(problem, it.X, D)
     lam = np.full(lay.n_lam, 1 / 3)
     peak = np.full(lay.n_peak, np.max(np.abs(U)) if len(U) else 300.0)
     return lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale
@@ -273,7 +281,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     w = np.asarray(res["x"]).ravel() * nlp.scale
     g = np.asarray(res["g"]).ravel()
     parts = nlp.layout.unpack(w)
-    out = nlp.outputs(w / nlp.scale, p)
+    out = nlp.outputs(res["x"], p)
     guards = tuple(np.asarray(out[5]).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
     it = Iterate(X=parts["X"], T=parts["T"], D=parts["D"], nc=key.nc,

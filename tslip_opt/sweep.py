@@ -260,8 +260,9 @@ def _certified_iterate(directory: Path, case: Case):
         return None
 
 
-def solve_case(case: Case, directory: Path, starts: list) -> dict:
-    """Solve one case from each start in turn until certified; write its result. Never raises."""
+def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]:
+    """Solve one case from each start in turn until certified; write its result. Never raises.
+    Returns the result record and the certified iterate (None when not certified)."""
     from .api import solve
     from .solution import write_json, write_solution
     out = case_dir(directory, case)
@@ -278,14 +279,14 @@ def solve_case(case: Case, directory: Path, starts: list) -> dict:
         label, sol = last
         write_solution(out, sol)
         (out / "error.json").unlink(missing_ok=True)
-        return {"case_id": case.case_id, "status": sol.status, "start": label,
-                "wall_time_s": time.perf_counter() - t0}
+        return ({"case_id": case.case_id, "status": sol.status, "start": label,
+                 "wall_time_s": time.perf_counter() - t0}, sol.raw.iterate if sol.success else None)
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
         (out / "solution.json").unlink(missing_ok=True)
         write_json(out / "error.json", {"status": "error", "message": f"{type(exc).__name__}: {exc}",
                                         "problem_digest": case.digest})
-        return {"case_id": case.case_id, "status": "error", "start": None,
-                "wall_time_s": time.perf_counter() - t0}
+        return ({"case_id": case.case_id, "status": "error", "start": None,
+                 "wall_time_s": time.perf_counter() - t0}, None)
 
 
 def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list[dict]:
@@ -306,11 +307,9 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list
                 if it is not None:
                     starts.append((f"neighbour {nb.case_id}", it))
             starts.append(("default guess", default_iterate(case.problem)))
-            result = solve_case(case, directory, starts)
-            if result["status"] == "success":
-                it = _certified_iterate(directory, case)
-                if it is not None:
-                    solved[case.case_id] = it
+            result, it = solve_case(case, directory, starts)
+            if it is not None:
+                solved[case.case_id] = it
         results.append(result)
         if events is not None:
             events.put(result)

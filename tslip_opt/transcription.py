@@ -15,7 +15,7 @@ multipliers, MPCC only), ``peak`` (epigraph of the peak hip torque, when that ob
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -27,7 +27,6 @@ from .model import (GUARD_NAMES, NP, NX, PARAM_INDEX, PARAM_NAMES, STATE_NAMES, 
 
 DESIGN_NAMES = ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness")
 DESIGN_SPEC_NAMES = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
-PHASES = ("compression", "decompression", "flight")
 MIN_DECOMPRESSION_RATIO = 0.2  # decompression lasts at least this fraction of compression (arms the apex guard)
 # with a free torque the optimum can graze GRF_y = 0 for a while, which a re-simulation reads as
 # take-off: keep GRF_y above this fraction of body weight inside the stance (non-exact modes)
@@ -133,7 +132,6 @@ class NLP:
     param_slices: dict
     outputs: ca.Function  # (w_phys, p) -> dict of derived quantities (objective terms etc.)
     build_time_s: float = 0.0
-    extras: dict = field(default_factory=dict)
 
     def row_label(self, row: int) -> str:
         for block in self.blocks:
@@ -146,6 +144,10 @@ def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
     """Characteristic magnitudes of the state (m, m, rad, m/s, m/s, rad/s)."""
     v0 = np.sqrt(g * l0)
     return np.array([l0, l0, 1.0, max(speed_ref, v0), v0, np.sqrt(g / l0)])
+
+
+# the NLP is scaled by nominal magnitudes (not the case's numbers) so its graph is case-independent
+NOMINAL_STATE_SCALE = state_scale(1.0, 9.81, 5.0)
 
 
 N_QUADRATURES = 6
@@ -277,7 +279,7 @@ def build_nlp(key: Key) -> NLP:
     mass, l0, g = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
     mg = mass * g
     v0 = ca.sqrt(g * l0)
-    xs = ca.DM(state_scale(1.0, 9.81, 5.0))
+    xs = ca.DM(NOMINAL_STATE_SCALE)
 
     blocks, g_rows = [], []
 
@@ -430,7 +432,7 @@ def build_nlp(key: Key) -> NLP:
 def nominal_scale(layout: Layout) -> np.ndarray:
     """Scale of every decision variable (physical = scale * scaled), fixed per structure."""
     parts = {
-        "X": np.tile(state_scale(1.0, 9.81, 5.0), layout.n_stance),
+        "X": np.tile(NOMINAL_STATE_SCALE, layout.n_stance),
         "T": np.full(3, 0.1),
         "D": np.array([1000.0, 1.0, 0.1, 1.0, 1000.0]),
         "U": np.full(layout.n_u, 100.0),
