@@ -64,17 +64,19 @@ def test_vpa_hip_torque_is_negative_in_stance(solved):
     assert np.all(traj["hip_torque"][loaded] < 0)
 
 
-def test_certificate_residual_falls_with_node_count(solved):
+@pytest.mark.parametrize("integrator, nodes, min_ratio", [("rk4", (10, 20, 40), 30), ("rk8", (3, 4, 6), 60)])
+def test_certificate_residual_falls_with_node_count(solved, integrator, nodes, min_ratio):
     base = solved["vpa_4"]
     residuals = []
-    for n in (10, 20, 40):
+    for n in nodes:
         pr = problem(4.0, 0.4, "body", transcription={"nodes": {"compression": n, "decompression": n},
-                                                      "substeps": 1})
+                                                      "substeps": 1, "integrator": integrator})
         sol = solve(pr, start=base.raw.iterate)
         assert sol.raw.converged
         residuals.append(sol.verification["periodicity_residual"])
     assert residuals[0] > residuals[1] > residuals[2]
-    assert residuals[0] / residuals[2] > 30  # about 4th order: 2^4 per doubling
+    # rk4 is 4th order (2^4 = 16 per doubling); rk8 8th order (a doubling from 3 nodes: 2^8 = 256)
+    assert residuals[0] / residuals[2] > min_ratio
 
 
 def test_constraint_mode_converges_to_exact_gait(solved):

@@ -1,6 +1,7 @@
 """Structure of the transcription: labelled blocks cover every constraint row exactly once."""
 import itertools
 
+import numpy as np
 import pytest
 
 from tslip_opt.model import Structure
@@ -23,5 +24,19 @@ def test_blocks_tile_the_constraint_vector(mode, takeoff, frame):
     assert nlp.problem["x"].numel() == nlp.layout.size == len(nlp.scale)
 
 
-def test_integrator_registry():
-    assert set(INTEGRATORS) == {"rk4", "rk2", "euler"}
+@pytest.mark.parametrize("name", sorted(INTEGRATORS))
+def test_integrator_orders(name):
+    """Each tableau is consistent and shows its order on dz/dt = z (global error ~ h^order)."""
+    method = INTEGRATORS[name]
+    np.testing.assert_allclose(sum(method.b), 1.0, atol=1e-14)
+    np.testing.assert_allclose([sum(row) for row in method.a], method.c, atol=1e-14)
+
+    def error(n):
+        z = 1.0
+        for _ in range(n):
+            z = method.step(lambda z, s: z, z, 0.0, 1.0 / n, 1.0 / n)
+        return abs(z - np.e)
+
+    n = 2 if method.order > 4 else 8
+    observed = np.log2(error(n) / error(2 * n))
+    assert abs(observed - method.order) < 0.6

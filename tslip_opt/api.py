@@ -55,15 +55,12 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
           deadline: float | None = None, thorough: bool = True) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
     converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
-    seconds) defaults to now + ``solver.max_wall_time_s``. Without ``thorough`` only the quick
-    strategies are tried (the start's guard, the MPCC), not every guard in turn."""
+    seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
+    ``candidate_strategies`` order until one certifies; without ``thorough`` the MPCC is skipped."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
-    strategies = sv.candidate_strategies(problem, start)
-    if not thorough:
-        strategies = strategies[:2]
-    quick = set(strategies[:2]) if problem.solver.takeoff == "auto" else set(strategies)
+    strategies = sv.candidate_strategies(problem, start, thorough)
     certified, rejected, failed, attempts = [], [], [], []
     for strategy in strategies:
         if time.perf_counter() >= deadline:
@@ -71,11 +68,11 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         raw = sv.run_strategy(problem, strategy, start, deadline)
         if not raw.converged:
             failed.append(raw)
-            attempts.append((strategy, raw.ipopt_status, False))
+            attempts.append((strategy, raw.ipopt_status, False, raw.iterations, round(raw.solve_time_s, 4)))
             continue
         sol = Solution(problem, raw)
         cert, step = certify(sol)
-        attempts.append((strategy, raw.ipopt_status, cert.passed))
+        attempts.append((strategy, raw.ipopt_status, cert.passed, raw.iterations, round(raw.solve_time_s, 4)))
         law = torque_law(sol)
         sol = sol.with_status("success" if cert.passed else "not_certified",
                               "certified" if cert.passed else "; ".join(cert.failures),
@@ -83,7 +80,7 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
                               trajectory=sample_trajectory(step, law, problem.vp.frame),
                               analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
         (certified if cert.passed else rejected).append(sol)
-        if cert.passed and strategy in quick:
+        if cert.passed:
             break
     attempts = tuple(attempts)
     if certified:

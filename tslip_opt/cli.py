@@ -73,7 +73,9 @@ def _summary_lines(d: dict) -> list[str]:
                  f"{d['touchdown']['trunk_angle_deg']:.3f} deg")
     lines.append(f"damping           {d['model']['damping']:.2f} "
                  f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}")
-    lines.append(f"objective         {s['objective']:.6g}   hip net work {d['hip_net_work_J']:.3f} J")
+    hip = d.get("work", {}).get("hip")
+    lines.append(f"objective         {s['objective']:.6g}"
+                 + (f"   hip net work {hip['net']:.3f} J" if hip else ""))
     lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
                  f"{s['build_time_s']:.3f} s build, IPOPT {s['ipopt_status']}")
     if v:

@@ -166,7 +166,10 @@ def build_model(structure: Structure = Structure()) -> Model:
                         tau * (k["leg_rate"] - X[5]))
     # sin of the angle between foot->VP and the GRF, the force regularised by FOCUS_FORCE_FLOOR m g
     # so that the undefined direction of a vanishing force (touch-down, take-off) does not count
-    focus = _cross(w, force) / (ca.norm_2(w) * (ca.norm_2(force) + FOCUS_FORCE_FLOOR * p["mass"] * p["gravity"]))
+    # (|GRF| is smoothed by 1e-9 m g: its derivative is undefined at the zero force of touch-down)
+    mg = p["mass"] * p["gravity"]
+    focus = _cross(w, force) / (ca.norm_2(w) * (ca.sqrt(ca.sumsqr(force) + (1e-9 * mg) ** 2)
+                                                + FOCUS_FORCE_FLOOR * mg))
     leg_alpha = ca.atan2(kin_e[1], kin_e[0])
     return Model(
         structure=structure,

@@ -9,6 +9,7 @@ integrator step are caught by a dense-output scan with root refinement.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -27,6 +28,16 @@ def _params(P) -> dict:
     return dict(zip(PARAM_NAMES, np.asarray(P, dtype=float)))
 
 
+def _lib(x):
+    """``math`` for one state (plain floats: fast inside the ODE solver), numpy for arrays of states."""
+    return math if isinstance(x, float) else np
+
+
+def _pair(a, b):
+    """A 2-D vector: a tuple of floats for one state, an array (2, n) for arrays of states."""
+    return (a, b) if isinstance(a, float) else np.array([a, b])
+
+
 def _cross(a, b):
     """2-D cross product; vectors along the first axis, so arrays of states broadcast."""
     return a[0] * b[1] - a[1] * b[0]
@@ -39,17 +50,19 @@ def _dot(a, b):
 def leg_state(X, p):
     """Hip position and velocity, leg length, unit leg vector, length rate, leg angular rate."""
     x, y, phi, vx, vy, om = X
-    r = p["hip_to_com"]
-    hip = np.array([x - r * np.cos(phi), y - r * np.sin(phi)])
-    hip_vel = np.array([vx + r * np.sin(phi) * om, vy - r * np.cos(phi) * om])
-    length = np.hypot(*hip)
-    e = hip / length
+    m, r = _lib(phi), p["hip_to_com"]
+    c, s = m.cos(phi), m.sin(phi)
+    hip = _pair(x - r * c, y - r * s)
+    hip_vel = _pair(vx + r * s * om, vy - r * c * om)
+    length = m.hypot(hip[0], hip[1])
+    e = _pair(hip[0] / length, hip[1] / length)
     return hip, hip_vel, length, e, _dot(e, hip_vel), _cross(e, hip_vel) / length
 
 
-def axial_forces(X, p, damper):
-    """(spring, damper) force along the leg in N."""
-    _, _, length, _, ldot, _ = leg_state(X, p)
+def axial_forces(X, p, damper, length=None, ldot=None):
+    """(spring, damper) force along the leg in N (``length``, ``ldot``: if already known)."""
+    if length is None:
+        _, _, length, _, ldot, _ = leg_state(X, p)
     dl = p["leg_rest_length"] - length
     spring = p["leg_stiffness"] * dl
     damp = -p["damping"] * (dl * ldot if damper == "bilinear" else ldot)
@@ -59,7 +72,8 @@ def axial_forces(X, p, damper):
 def vp_position(X, p, frame):
     """Virtual point in the stance frame (m)."""
     beta = p["vp_beta"] + (X[2] - p["pitch_nominal"] if frame == "body" else 0.0)
-    return np.array([X[0] + p["vp_radius"] * np.cos(beta), X[1] + p["vp_radius"] * np.sin(beta)])
+    m = _lib(beta)
+    return _pair(X[0] + p["vp_radius"] * m.cos(beta), X[1] + p["vp_radius"] * m.sin(beta))
 
 
 @dataclass(frozen=True)
@@ -70,9 +84,9 @@ class VPTorque:
     damper: str = "bilinear"
 
     def __call__(self, t, X, p):
-        _, _, length, e, _, _ = leg_state(X, p)
+        _, _, length, e, ldot, _ = leg_state(X, p)
         w = vp_position(X, p, self.frame)
-        spring, damp = axial_forces(X, p, self.damper)
+        spring, damp = axial_forces(X, p, self.damper, length, ldot)
         # tangential force tau/l along n must cancel the moment of the axial force about the VP
         return -length * (spring + damp) * _cross(w, e) / _dot(w, e)
 
@@ -83,7 +97,7 @@ class VPTorque:
         if self.damper == "bilinear":
             factor = p["leg_stiffness"] - p["damping"] * ldot
         else:
-            factor = sum(axial_forces(X, p, self.damper))
+            factor = sum(axial_forces(X, p, self.damper, length, ldot))
         return factor * w[1] / _dot(w, e)
 
 
@@ -106,23 +120,25 @@ def zero_torque(damper="bilinear") -> ProfileTorque:
 
 def grf(X, tau, p, damper):
     """Ground reaction force (N) from the leg axial force and hip torque."""
-    _, _, length, e, _, _ = leg_state(X, p)
-    spring, damp = axial_forces(X, p, damper)
-    n = np.array([-e[1], e[0]])
-    return (spring + damp) * e + tau / length * n
+    _, _, length, e, ldot, _ = leg_state(X, p)
+    axial = sum(axial_forces(X, p, damper, length, ldot))
+    tangential = tau / length
+    return _pair(axial * e[0] - tangential * e[1], axial * e[1] + tangential * e[0])
 
 
 def stance_rhs(t, X, p, law):
     """State derivative in stance for a torque law ``law(t, X, p)``."""
-    tau = law(t, X, p)
+    X = X.tolist()  # one state: plain floats are several times faster than numpy scalars
+    tau = float(law(t, X, p))
     force = grf(X, tau, p, law.damper)
-    moment = _cross(-X[:2], force)
+    moment = _cross(force, X)  # (-r) x F, r = foot -> CoM
     return np.array([X[3], X[4], X[5], force[0] / p["mass"],
                      force[1] / p["mass"] - p["gravity"], moment / p["inertia"]])
 
 
 def _guard_values(t, X, p, law):
     """(l0 - l, vy, GRF guard) at one state."""
+    X = X.tolist() if X.ndim == 1 else X
     length = leg_state(X, p)[2]
     if isinstance(law, ProfileTorque):
         g3 = grf(X, law(t, X, p), p, law.damper)[1]
@@ -272,7 +288,7 @@ def _flight(step: Step, X_to, p) -> Step:
         return _fail(step, "no_touchdown", "foot can never reach the ground")
     t_up = (X_to[4] + np.sqrt(disc)) / g + 1e-9
     ts = np.linspace(0.0, t_up, 2001)
-    hs = np.array([h(t) for t in ts])
+    hs = h(ts)
     down = np.nonzero((hs[:-1] > 0) & (hs[1:] <= 0))[0]
     if not down.size:
         return _fail(step, "no_touchdown", "the foot does not come down to the ground in flight")

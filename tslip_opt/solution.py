@@ -36,7 +36,7 @@ class Solution:
     status: str = "unverified"
     message: str = ""
     verification: dict = field(default_factory=dict)
-    attempts: tuple = ()  # (strategy, ipopt status, certified?) of every strategy tried
+    attempts: tuple = ()  # (strategy, ipopt status, certified?, iterations, IPOPT s) of every strategy tried
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
     stability: dict = field(default_factory=dict)  # Floquet multipliers (see stability)
@@ -95,7 +95,6 @@ class Solution:
             "phases": {"compression_s": float(it.T[0]), "decompression_s": float(it.T[1]),
                        "flight_s": float(it.T[2])},
             "takeoff_condition": it.takeoff,
-            "hip_net_work_J": float(raw.quadratures[2]) if raw.quadratures else None,
             "gait": {"speed": pr.gait.speed, "step_length": pr.gait.speed * step_time,
                      "step_time": step_time, "duty_factor": float((it.T[0] + it.T[1]) / step_time)},
             "solver": {"iterations": raw.iterations, "solve_time_s": raw.solve_time_s,

@@ -60,7 +60,6 @@ class RawSolve:
     violations: tuple  # ((label, amount), ...) largest first, scaled units
     lam: tuple | None = None  # MPCC multipliers
     takeoff_guards: tuple = ()  # scaled guard values at take-off
-    quadratures: tuple = ()
     duty_factor: float = math.nan
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
 
@@ -294,7 +293,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
                     iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                     build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    quadratures=tuple(np.asarray(out[1]).ravel()), duty_factor=float(out[2]))
+                    duty_factor=float(out[2]))
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
@@ -325,15 +324,18 @@ def _combined(steps) -> RawSolve:
                    history=tuple((name, r.ipopt_status, r.iterations) for name, r in steps))
 
 
-def candidate_strategies(problem, start: Iterate) -> list[str]:
-    """Take-off strategies to try in order: the known guard first, then MPCC, then each guard."""
+def candidate_strategies(problem, start: Iterate, thorough: bool = True) -> list[str]:
+    """Take-off strategies to try in order. From a start whose take-off guard is known (a solved
+    neighbour): that guard, then the other guards, each fixed (a smooth NLP, a few iterations),
+    then, if ``thorough``, the MPCC homotopy as the last resort. From a start without one: the
+    MPCC (it picks the guard), then each guard."""
     choice = problem.solver.takeoff
     if choice != "auto":
         return [choice]
-    order = [start.takeoff] if start.takeoff in GUARD_NAMES else []
-    order.append("mpcc")
-    order += [g for g in GUARD_NAMES if g not in order]
-    return order
+    if start.takeoff in GUARD_NAMES:
+        order = [start.takeoff] + [g for g in GUARD_NAMES if g != start.takeoff]
+        return order + ["mpcc"] if thorough else order
+    return ["mpcc", *GUARD_NAMES]
 
 
 def run_strategy(problem, strategy: str, start: Iterate, deadline: float) -> RawSolve:

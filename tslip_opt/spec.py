@@ -196,8 +196,8 @@ class ObjectiveTerm(Frozen):
 class Nodes(Frozen):
     """Shooting intervals per stance phase and clearance samples in flight."""
 
-    compression: _int(ge=2, le=500) = 20
-    decompression: _int(ge=2, le=500) = 20
+    compression: _int(ge=2, le=500) = 6
+    decompression: _int(ge=2, le=500) = 6
     flight: _int(ge=1, le=200) = 5
 
 
@@ -205,8 +205,8 @@ class TranscriptionSpec(Frozen):
     """Multiple-shooting discretisation."""
 
     nodes: Nodes = Nodes()
-    integrator: Literal["rk4", "rk2", "euler"] = "rk4"
-    substeps: _int(ge=1, le=50) = 3
+    integrator: Literal["rk8", "rk4", "rk2", "euler"] = "rk8"  # rk8: Dormand-Prince 8th order
+    substeps: _int(ge=1, le=50) = 1
 
 
 class SolverSpec(Frozen):

@@ -150,38 +150,58 @@ def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
 NOMINAL_STATE_SCALE = state_scale(1.0, 9.81, 5.0)
 
 
-N_QUADRATURES = 6
+#: Stance integrals the objectives may need (each computed only when an objective uses it).
+QUADRATURE_NAMES = ("hip_positive", "hip_absolute", "hip_net", "damper_net", "torque_squared", "leg_absolute")
 
 
-def _euler(f, z, s, ds, dt):
-    return z + dt * f(z, s)
+@dataclass(frozen=True)
+class Tableau:
+    """An explicit Runge-Kutta method: stage matrix ``a``, weights ``b``, nodes ``c``."""
+
+    a: tuple
+    b: tuple
+    c: tuple
+    order: int
+
+    def step(self, f, z, s, ds, dt):
+        """One step of dz/dt = f(z, s) from s (fraction of the interval) to s + ds."""
+        k = []
+        for i, ci in enumerate(self.c):
+            zi = z + dt * sum((aij * kj for aij, kj in zip(self.a[i], k) if aij != 0), 0 * z)
+            k.append(f(zi, s + ci * ds))
+        return z + dt * sum((bi * ki for bi, ki in zip(self.b, k) if bi != 0), 0 * z)
 
 
-def _midpoint(f, z, s, ds, dt):
-    return z + dt * f(z + dt / 2 * f(z, s), s + ds / 2)
+def _dop853() -> Tableau:
+    """Dormand & Prince's 8th-order method (the 12 stages of scipy's DOP853, without its error
+    estimators): one step does what ~20 RK4 steps do on a stance phase."""
+    from scipy.integrate import DOP853
+    n = DOP853.n_stages
+    return Tableau(tuple(tuple(float(v) for v in row[:n]) for row in DOP853.A[:n]),
+                   tuple(float(v) for v in DOP853.B), tuple(float(v) for v in DOP853.C[:n]), 8)
 
 
-def _rk4(f, z, s, ds, dt):
-    k1 = f(z, s)
-    k2 = f(z + dt / 2 * k1, s + ds / 2)
-    k3 = f(z + dt / 2 * k2, s + ds / 2)
-    k4 = f(z + dt * k3, s + ds)
-    return z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+#: Explicit methods by name; each shooting interval takes ``substeps`` steps of one of them.
+INTEGRATORS = {
+    "euler": Tableau(((0.0,),), (1.0,), (0.0,), 1),
+    "rk2": Tableau(((0.0, 0.0), (0.5, 0.0)), (0.0, 1.0), (0.0, 0.5), 2),
+    "rk4": Tableau(((0, 0, 0, 0), (0.5, 0, 0, 0), (0, 0.5, 0, 0), (0, 0, 1.0, 0)),
+                   (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0), 4),
+    "rk8": _dop853(),
+}
 
 
-#: One explicit step ``(f, z, s, ds, dt) -> z_next`` of dz/dt = f(z, s), s = fraction of the interval.
-INTEGRATORS = {"rk4": _rk4, "rk2": _midpoint, "euler": _euler}
+def _interval_function(model, integrator: str, substeps: int, exact: bool, quadratures: tuple) -> ca.Function:
+    """One shooting interval: (X, u0, u1, h, D, P0) -> (X_end, quadratures, interior substep states).
 
-
-def _interval_function(model, integrator: str, substeps: int, exact: bool) -> ca.Function:
-    """One shooting interval: (X, u0, u1, h, P) -> (X_end, quadratures, interior substep states).
-
+    The design values ``D`` (decision variables) and the other model parameters ``P0`` (NLP
+    parameters) are separate inputs so that derivatives are taken with respect to ``D`` only.
     The hip torque is the exact VP torque, or linear in time between the node values u0, u1.
-    Quadratures (``N_QUADRATURES``): hip positive work (smoothed), hip absolute work (smoothed),
-    hip net work, damper work, integral of hip torque squared, leg absolute work (smoothed).
+    ``quadratures`` are names from ``QUADRATURE_NAMES`` (|.| and max(., 0) smoothed).
     """
-    X, u0, u1, h, P = (ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"),
-                       ca.SX.sym("h"), ca.SX.sym("P", NP))
+    X, u0, u1, h = ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"), ca.SX.sym("h")
+    D, P0 = ca.SX.sym("D", len(DESIGN_NAMES)), ca.SX.sym("P0", NP)
+    P = with_design(P0, D)
     # smoothing of |P_hip| and its positive part: 1e-3 of m g sqrt(g l0) (W)
     delta = 1e-3 * P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * ca.sqrt(
         P[PARAM_INDEX["gravity"]] * P[PARAM_INDEX["leg_rest_length"]])
@@ -189,21 +209,31 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool) -> ca
     def f(z, s):
         Xs = z[:NX]
         tau = model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
+        rhs = model.stance_rhs(Xs, tau, P)
+        if not quadratures:
+            return rhs
         power = model.powers(Xs, tau, P)
-        p_hip = power[2]
-        p_leg = power[0] + power[1]
-        q = ca.vertcat((p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2, ca.sqrt(p_hip**2 + delta**2),
-                       p_hip, power[1], tau**2, ca.sqrt(p_leg**2 + delta**2))
-        return ca.vertcat(model.stance_rhs(Xs, tau, P), q)
+        p_hip, p_leg = power[2], power[0] + power[1]
+        q = {"hip_positive": lambda: (p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2,
+             "hip_absolute": lambda: ca.sqrt(p_hip**2 + delta**2), "hip_net": lambda: p_hip,
+             "damper_net": lambda: power[1], "torque_squared": lambda: tau**2,
+             "leg_absolute": lambda: ca.sqrt(p_leg**2 + delta**2)}
+        return ca.vertcat(rhs, *[q[name]() for name in quadratures])
 
-    step = INTEGRATORS[integrator]
-    z, interior = ca.vertcat(X, ca.SX.zeros(N_QUADRATURES)), []
+    step = INTEGRATORS[integrator].step
+    z, interior = ca.vertcat(X, ca.SX.zeros(len(quadratures))), []
     for i in range(substeps):
         z = step(f, z, i / substeps, 1 / substeps, h / substeps)
         if i < substeps - 1:
             interior.append(z[:NX])
     inner = ca.horzcat(*interior) if interior else ca.SX.zeros(NX, 0)
-    return ca.Function("interval", [X, u0, u1, h, P], [z[:NX], z[NX:], inner])
+    return ca.Function("interval", [X, u0, u1, h, D, P0], [z[:NX], z[NX:], inner])
+
+
+def with_design(P0, D):
+    """The model parameter vector ``P0`` with its design entries replaced by ``D``."""
+    return ca.vertcat(*[D[DESIGN_NAMES.index(name)] if name in DESIGN_NAMES else P0[i]
+                        for i, name in enumerate(PARAM_NAMES)])
 
 
 @dataclass(frozen=True)
@@ -212,21 +242,23 @@ class ObjectiveDef:
 
     description: str
     compute: object  # callable(terms: dict) -> MX scalar (dimensionless)
+    quadratures: tuple = ()  # stance integrals (QUADRATURE_NAMES) that ``compute`` reads
 
 
 OBJECTIVE_REGISTRY: dict[str, ObjectiveDef] = {
     "positive_hip_work": ObjectiveDef("positive hip work per distance / (m g)",
-                                      lambda t: t["hip_positive"] / t["mgL"]),
+                                      lambda t: t["hip_positive"] / t["mgL"], ("hip_positive",)),
     "absolute_hip_work": ObjectiveDef("absolute hip work per distance / (m g)",
-                                      lambda t: t["hip_absolute"] / t["mgL"]),
+                                      lambda t: t["hip_absolute"] / t["mgL"], ("hip_absolute",)),
     "hip_cot_net": ObjectiveDef("net hip work / (m g step length)",
-                                lambda t: t["hip_net"] / t["mgL"]),
+                                lambda t: t["hip_net"] / t["mgL"], ("hip_net",)),
     "hip_torque_squared": ObjectiveDef("time integral of the hip torque squared / ((m g l0)^2 step time)",
-                                       lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"])),
+                                       lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"]),
+                                     ("torque_squared",)),
     "damper_work": ObjectiveDef("work dissipated by the damper per distance / (m g)",
-                                lambda t: -t["damper_net"] / t["mgL"]),
+                                lambda t: -t["damper_net"] / t["mgL"], ("damper_net",)),
     "absolute_leg_work": ObjectiveDef("absolute work of the leg (spring + damper) per distance / (m g)",
-                                      lambda t: t["leg_absolute"] / t["mgL"]),
+                                      lambda t: t["leg_absolute"] / t["mgL"], ("leg_absolute",)),
     "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)", lambda t: t["peak"] / t["mgl0"]),
     "target_least_squares": ObjectiveDef(
         "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
@@ -273,8 +305,7 @@ def build_nlp(key: Key) -> NLP:
     peak = wp[sl["peak"]] if layout.n_peak else None
 
     P0 = p[param_slices["model"]]
-    P = ca.vertcat(*[D[DESIGN_NAMES.index(name)] if name in DESIGN_NAMES else P0[i]
-                     for i, name in enumerate(PARAM_NAMES)])
+    P = with_design(P0, D)
     speed = p[param_slices["speed"]]
     mass, l0, g = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
     mg = mass * g
@@ -294,11 +325,14 @@ def build_nlp(key: Key) -> NLP:
         blocks.append(block)
 
     # --- shooting: continuity over compression and decompression --------------------------
-    interval = _interval_function(model, key.integrator, key.substeps, exact)
+    quad_names = tuple(q for q in QUADRATURE_NAMES
+                       if any(q in OBJECTIVE_REGISTRY[name].quadratures for name in key.objectives))
+    interval = _interval_function(model, key.integrator, key.substeps, exact, quad_names)
     h = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1)).T
     u0 = U[:-1].T if not exact else ca.MX.zeros(1, n_s - 1)
     u1 = U[1:].T if not exact else ca.MX.zeros(1, n_s - 1)
-    X_end, Q, X_inner = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(P, 1, n_s - 1))
+    X_end, Q, X_inner = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(D, 1, n_s - 1),
+                                              ca.repmat(P0, 1, n_s - 1))
     gaps = (X_end - X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
     add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
     add("continuity", "decompression", range(key.nc, n_s - 1), STATE_NAMES, gaps[:, key.nc:], 0, 0)
@@ -408,8 +442,8 @@ def build_nlp(key: Key) -> NLP:
                           cv.pitch_to_trunk_deg(mean_pitch), peak_grf)
     dev = p[param_slices["target_mask"]] * (measured - targets) / ca.DM(TARGET_SCALES)
     step_length = speed * step_time
-    terms = dict(hip_positive=quad[0], hip_absolute=quad[1], hip_net=quad[2], damper_net=quad[3],
-                 torque_squared=quad[4], leg_absolute=quad[5], mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
+    terms = dict(zip(quad_names, ca.vertsplit(quad)) if quad_names else (),
+                 mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
                  peak=peak if peak is not None else ca.mmax(ca.fabs(ca.vertcat(*taus))),
                  target_lsq=ca.sumsqr(dev))
     weights = p[param_slices["w_objectives"]]
