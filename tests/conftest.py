@@ -1,4 +1,5 @@
 """Shared fixtures: random valid stance states and parameter vectors."""
+import os
 from pathlib import Path
 
 import numpy as np
@@ -8,6 +9,9 @@ from tslip_opt.model import PARAM_INDEX, Structure, parameter_vector
 from tslip_opt.spec import parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]
+# no background compiles competing for the cores while the tests run (test_codegen compiles
+# into its own cache); the CLI subprocesses of the tests inherit this
+os.environ["TSLIP_OPT_COMPILE"] = "never"
 STRUCTURES = [Structure(f, d) for f in ("body", "world") for d in ("bilinear", "linear")]
 
 

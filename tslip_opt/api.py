@@ -51,12 +51,18 @@ def _stability(solution: Solution) -> dict:
         return {"error": f"stability analysis failed: {exc}"}
 
 
+# IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
+# about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried)
+NEIGHBOUR_ITERATIONS = 80
+
+
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
           deadline: float | None = None, thorough: bool = True) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
     converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
     seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
-    ``candidate_strategies`` order until one certifies; without ``thorough`` the MPCC is skipped."""
+    ``candidate_strategies`` order until one certifies; without ``thorough`` (a start from a
+    solved neighbour) the MPCC is skipped and each solve gets ``NEIGHBOUR_ITERATIONS``."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
@@ -65,7 +71,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     for strategy in strategies:
         if time.perf_counter() >= deadline:
             break
-        raw = sv.run_strategy(problem, strategy, start, deadline)
+        raw = sv.run_strategy(problem, strategy, start, deadline,
+                              None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations))
         if not raw.converged:
             failed.append(raw)
             attempts.append((strategy, raw.ipopt_status, False, raw.iterations, round(raw.solve_time_s, 4)))

@@ -10,6 +10,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import codegen
 from . import conventions as cv
 from .guess import stance_profile
 from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
@@ -62,6 +63,7 @@ class RawSolve:
     takeoff_guards: tuple = ()  # scaled guard values at take-off
     duty_factor: float = math.nan
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
+    compiled: bool = False  # IPOPT evaluated the compiled library (codegen), not the CasADi graph
 
 
 def neutral_pitch(problem) -> bool:
@@ -189,13 +191,14 @@ def _ipopt_options(problem) -> dict:
     return opts
 
 
-class _Deadline(ca.Callback):
-    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter s) passes,
-    so one cached solver serves calls with different time budgets."""
+class _Limits(ca.Callback):
+    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter s) passes or
+    after ``max_iterations`` iterations, so one cached solver serves calls with different budgets."""
 
     def __init__(self, nlp: NLP):
         ca.Callback.__init__(self)
         self.deadline = float("inf")
+        self.max_iterations, self.calls = None, 0
         nx, ng, np_ = nlp.layout.size, int(nlp.problem["g"].numel()), nlp.n_params
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.construct("deadline", {})
@@ -216,18 +219,29 @@ class _Deadline(ca.Callback):
         return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
-        return [1 if time.perf_counter() > self.deadline else 0]
+        self.calls += 1
+        over = self.max_iterations is not None and self.calls > self.max_iterations
+        return [1 if over or time.perf_counter() > self.deadline else 0]
+
+    def arm(self, wall_s: float, max_iterations: int | None) -> None:
+        """Set the budgets of the next solve."""
+        self.deadline, self.max_iterations, self.calls = time.perf_counter() + wall_s, max_iterations, 0
+
+    @property
+    def out_of_iterations(self) -> bool:
+        return self.max_iterations is not None and self.calls > self.max_iterations
 
 
 @lru_cache(maxsize=64)
-def _solver(key: Key, option_items: tuple) -> tuple[ca.Function, _Deadline]:
-    """IPOPT solver of one structure (built once, reused for every case with that structure)."""
+def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, "_Limits"]:
+    """IPOPT solver of one structure (built once, reused for every case with that structure), on
+    the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
-    deadline = _Deadline(nlp)
-    solver = ca.nlpsol("tslip", "ipopt", nlp.problem,
+    limits = _Limits(nlp)
+    solver = ca.nlpsol("tslip", "ipopt", compiled or nlp.problem,
                        {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
-                        "iteration_callback": deadline})
-    return solver, deadline
+                        "iteration_callback": limits})
+    return solver, limits
 
 
 def default_iterate(problem) -> Iterate:
@@ -262,13 +276,15 @@ def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
 
 
 def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
-              max_wall_time_s: float | None = None) -> RawSolve:
-    """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``."""
+              max_wall_time_s: float | None = None, max_iterations: int | None = None) -> RawSolve:
+    """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
+    (``max_iterations``: a budget below ``solver.max_iterations``, for warm starts)."""
     key = key_for(problem, takeoff)
     nlp = build_nlp(key)
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    solver, deadline = _solver(key, tuple(sorted(_ipopt_options(problem).items())))
-    deadline.deadline = time.perf_counter() + wall
+    compiled = codegen.library(key)
+    solver, limits = _solver(key, tuple(sorted(_ipopt_options(problem).items())), compiled)
+    limits.arm(wall, max_iterations)
     lbx, ubx, lbg, ubg = _bounds(problem, nlp)
     x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
     p = nlp_parameters(problem, nlp, epsilon)
@@ -286,6 +302,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     it = Iterate(X=parts["X"], T=parts["T"], D=parts["D"], nc=key.nc,
                  U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
     status = stats.get("return_status", "unknown")
+    if limits.out_of_iterations:
+        status = f"Maximum_Iterations_Exceeded (warm-start budget {max_iterations})"
     finite = np.all(np.isfinite(w)) and np.all(np.isfinite(g))
     return RawSolve(key=key, iterate=it, objective=float(res["f"]),
                     converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
@@ -293,7 +311,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
                     iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                     build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    duty_factor=float(out[2]))
+                    duty_factor=float(out[2]), compiled=compiled is not None)
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
@@ -324,23 +342,27 @@ def _combined(steps) -> RawSolve:
                    history=tuple((name, r.ipopt_status, r.iterations) for name, r in steps))
 
 
+# fixed take-off guards to try, most common first (leg at rest length, then vertical GRF zero)
+GUARD_PREFERENCE = ("leg_length", "grf", "apex")
+
+
 def candidate_strategies(problem, start: Iterate, thorough: bool = True) -> list[str]:
-    """Take-off strategies to try in order. From a start whose take-off guard is known (a solved
-    neighbour): that guard, then the other guards, each fixed (a smooth NLP, a few iterations),
-    then, if ``thorough``, the MPCC homotopy as the last resort. From a start without one: the
-    MPCC (it picks the guard), then each guard."""
+    """Take-off strategies to try in order: the start's guard when known (a solved neighbour),
+    then the other guards, each held fixed (a smooth NLP: a few iterations when it is the right
+    one), then, if ``thorough``, the MPCC homotopy as the last resort."""
     choice = problem.solver.takeoff
     if choice != "auto":
         return [choice]
-    if start.takeoff in GUARD_NAMES:
-        order = [start.takeoff] + [g for g in GUARD_NAMES if g != start.takeoff]
-        return order + ["mpcc"] if thorough else order
-    return ["mpcc", *GUARD_NAMES]
+    known = [start.takeoff] if start.takeoff in GUARD_NAMES else []
+    order = known + [g for g in GUARD_PREFERENCE if g not in known]
+    return order + ["mpcc"] if thorough else order
 
 
-def run_strategy(problem, strategy: str, start: Iterate, deadline: float) -> RawSolve:
+def run_strategy(problem, strategy: str, start: Iterate, deadline: float,
+                 max_iterations: int | None = None) -> RawSolve:
     """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish)."""
     if strategy == "mpcc":
         return solve_mpcc(problem, start, deadline)
-    return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline)))])
+    return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline),
+                                                      max_iterations))])
 

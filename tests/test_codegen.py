@@ -1,0 +1,71 @@
+"""Compiled NLP functions (codegen): same numbers as the CasADi graph, cached on disk, compiled
+in the background in auto mode, and a clean fallback without a compiler."""
+import time
+
+import pytest
+
+from tslip_opt import codegen
+from tslip_opt import solve as sv
+from tslip_opt.errors import SpecError
+
+from .conftest import problem
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("TSLIP_OPT_CFLAGS", "-O0")  # the test checks the mechanism, not the speed
+    codegen.digest.cache_clear()
+    yield tmp_path
+    codegen.digest.cache_clear()
+
+
+def _warm_solve(solved):
+    pr = problem(4.5, 0.4, "body")
+    start = solved["vpa_4"].raw.iterate
+    return sv.solve_nlp(pr, start.takeoff, start)
+
+
+def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
+    graph = _warm_solve(solved)
+    assert not graph.compiled
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    compiled = _warm_solve(solved)
+    libraries = list(cache.glob("tslip_*.so"))
+    assert compiled.compiled and compiled.converged and len(libraries) == 1
+    assert compiled.iterations == graph.iterations
+    assert abs(compiled.objective - graph.objective) < 1e-10
+    assert abs(compiled.iterate.X - graph.iterate.X).max() < 1e-9
+    stamp = libraries[0].stat().st_mtime
+    assert _warm_solve(solved).compiled and libraries[0].stat().st_mtime == stamp  # from the cache
+    assert sorted(p.name for p in cache.iterdir()) == [libraries[0].name]  # nothing left behind
+
+
+def test_auto_mode_compiles_in_the_background(solved, cache, monkeypatch):
+    """auto: the solve does not wait; a detached process compiles (here with a compiler that
+    fails at once, so the failure is recorded and not retried) and releases the lock."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    monkeypatch.setenv("CC", "false")
+    t0 = time.perf_counter()
+    assert not _warm_solve(solved).compiled
+    assert time.perf_counter() - t0 < 5
+    deadline = time.time() + 60
+    while not list(cache.glob("*.failed")) and time.time() < deadline:
+        time.sleep(0.2)
+    while (cache / "compile.lock").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert len(list(cache.glob("*.failed"))) == 1 and not (cache / "compile.lock").exists()
+    assert not _warm_solve(solved).compiled and not (cache / "compile.lock").exists()
+
+
+def test_no_compiler_falls_back_to_the_graph(solved, cache, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    result = _warm_solve(solved)
+    assert result.converged and not result.compiled and not list(cache.iterdir())
+
+
+def test_bad_compile_mode_is_one_clear_error(monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "sometimes")
+    with pytest.raises(SpecError, match="TSLIP_OPT_COMPILE = 'sometimes': allowed are auto, always, never"):
+        codegen.mode()

@@ -1,0 +1,144 @@
+"""Compiled NLP functions: the CasADi graph of one NLP structure generated as C, compiled once
+with the system C compiler and cached on disk under a hash of the formulation, so that later
+solves (in this process or any later one) run machine code instead of CasADi's virtual machine.
+
+``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use a cached library; if there is none, compile
+one in a detached background process and solve uncompiled meanwhile), ``always`` (compile now
+and wait), ``never``. ``TSLIP_OPT_CACHE`` is the cache directory (default
+``$XDG_CACHE_HOME/tslip-opt`` or ``~/.cache/tslip-opt``), ``CC`` the compiler (default ``cc``)
+and ``TSLIP_OPT_CFLAGS`` its optimisation flags (default ``-O1``). Without a compiler
+everything works, only slower.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+
+from .errors import SpecError
+from .transcription import Key, build_nlp
+
+MODES = ("auto", "always", "never")
+STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
+
+
+def mode() -> str:
+    """The compile mode from ``TSLIP_OPT_COMPILE``."""
+    value = os.environ.get("TSLIP_OPT_COMPILE", "auto")
+    if value not in MODES:
+        raise SpecError(f"environment variable TSLIP_OPT_COMPILE = {value!r}: allowed are {', '.join(MODES)}")
+    return value
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept."""
+    if os.environ.get("TSLIP_OPT_CACHE"):
+        return Path(os.environ["TSLIP_OPT_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "tslip-opt"
+
+
+def _compiler() -> list[str]:
+    return shlex.split(os.environ.get("CC", "cc")) + shlex.split(os.environ.get("TSLIP_OPT_CFLAGS", "-O1"))
+
+
+@lru_cache(maxsize=256)
+def digest(key: Key) -> str:
+    """Hash of everything the generated code depends on: the structure, the formulation's
+    source, CasADi's version and the compiler command."""
+    here = Path(__file__).parent
+    h = hashlib.sha256(repr(key).encode())
+    for name in ("model.py", "transcription.py"):
+        h.update((here / name).read_bytes())
+    h.update(ca.__version__.encode())
+    h.update(" ".join(_compiler()).encode())
+    return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
+
+
+def library(key: Key) -> str | None:
+    """Path of the compiled library of ``key`` if it is ready (after compiling it first in
+    ``always`` mode, unless another compile holds the lock; in ``auto`` mode a missing one is
+    started in the background)."""
+    current = mode()
+    if current == "never":
+        return None
+    name = digest(key)
+    path = cache_dir() / f"{name}.so"
+    if path.exists():
+        return str(path)
+    if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
+        return None
+    if current == "always":
+        compile_structure(key)
+        return str(path) if path.exists() else None
+    _start_background(key, name)
+    return None
+
+
+def _claim() -> bool:
+    """Take the cache's compile lock: one compile at a time on this machine (each takes about a
+    minute of one core and ~1 GB), the next missing library is started by a later solve."""
+    directory = cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    lock = directory / "compile.lock"
+    try:
+        if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
+            lock.unlink(missing_ok=True)
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return False
+    os.close(fd)
+    return True
+
+
+def _start_background(key: Key, name: str) -> None:
+    """Compile in a detached process that outlives this one (its output goes to ``name.log``)."""
+    if not _claim():
+        return
+    directory = cache_dir()
+    job = directory / f"{name}.key"
+    job.write_bytes(pickle.dumps(key))
+    with open(directory / f"{name}.log", "wb") as log:
+        subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log, stderr=log,
+                         stdin=subprocess.DEVNULL, start_new_session=True)
+
+
+def compile_structure(key: Key, claimed: bool = False) -> None:
+    """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
+    (written under a temporary name and renamed: readers never see a partial library)."""
+    name = digest(key)
+    directory = cache_dir()
+    if not claimed and not _claim():
+        return
+    source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
+    try:
+        nlp = build_nlp(key)
+        solver = ca.nlpsol("tslip", "ipopt", nlp.problem, {"print_time": False})
+        cwd = os.getcwd()
+        os.chdir(directory)  # generate_dependencies writes into the working directory
+        try:
+            solver.generate_dependencies(source.name)
+        finally:
+            os.chdir(cwd)
+        run = subprocess.run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)],
+                             capture_output=True, text=True)
+        if run.returncode != 0:
+            (directory / f"{name}.failed").write_text(run.stderr[-5000:])
+            return
+        os.replace(partial, directory / f"{name}.so")
+    finally:
+        for leftover in (source, partial, directory / f"{name}.key", directory / "compile.lock"):
+            leftover.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
+    compile_structure(pickle.loads(Path(sys.argv[1]).read_bytes()), claimed=True)
