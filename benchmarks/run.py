@@ -19,9 +19,11 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.optimize import least_squares
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,20 +58,20 @@ def grid_cases(quick: bool):
     return sweep, cases
 
 
-def sweep_file(cases, directory: Path) -> Path:
-    """A sweep file with exactly these cases (zip axis), for the CLI runs."""
-    speeds = [c.problem.gait.speed for c in cases]
-    radii = [c.problem.vp.radius for c in cases]
-    text = (f"base: {ROOT / 'problems' / 'ostrich_vpa.yaml'}\n"
-            f"grid:\n  zip:\n    gait.speed: {speeds}\n    vp.radius: {radii}\n"
-            "overrides:\n  - when: {vp.radius: {max: 0.0}}\n    set: {vp.frame: world}\n")
+def sweep_file(cases, directory: Path, stability: bool) -> Path:
+    """The paper sweep restricted to these cases (a zip axis), for the CLI runs."""
+    data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
+    data["base"]["analysis"] = {"stability": stability}
+    data["grid"] = {"zip": {"gait.speed": [c.problem.gait.speed for c in cases],
+                            "vp.radius": [c.problem.vp.radius for c in cases]}}
+    data.pop("output", None)
     path = directory / "bench_sweep.yaml"
-    path.write_text(text)
+    path.write_text(yaml.safe_dump(data))
     return path
 
 
 def build_times(problem) -> dict:
-    """Cold and cached NLP + solver build of one structure."""
+    """Cold and cached NLP + solver build of one structure (CasADi graph)."""
     key = sv.key_for(problem, "leg_length")
     opts = tuple(sorted(sv._ipopt_options(problem).items()))
     build_nlp.cache_clear()
@@ -82,8 +84,29 @@ def build_times(problem) -> dict:
     return {"cold_s": cold, "cached_s": time.perf_counter() - t0}
 
 
+def compile_structures(cases) -> dict:
+    """Compile (into the user's cache, ``codegen``) every structure the sweep uses; the time of
+    those compiled now (a library already in the cache costs nothing)."""
+    from tslip_opt import codegen
+    keys = {sv.key_for(c.problem, t) for c in cases for t in ("leg_length", "grf", "apex", "mpcc")}
+    times = {}
+    for key in sorted(keys, key=repr):
+        if codegen.library(key) is None:  # "always" mode: compiles now, unless it cannot
+            t0 = time.perf_counter()
+            codegen.compile_structure(key)
+            times[codegen.digest(key)] = time.perf_counter() - t0
+    ready = sum(codegen.library(k) is not None for k in keys)
+    return {"structures": len(keys), "compiled_now_s": times, "ready": ready}
+
+
+def with_stability(cases, on: bool) -> list:
+    return [replace(c, problem=c.problem.model_copy(update={"analysis": c.problem.analysis.model_copy(
+        update={"stability": on})})) for c in cases]
+
+
 def tslip_opt_sweep(cases, directory: Path) -> dict:
-    """The cases solved in-process with continuation (files, analysis and stability included)."""
+    """The cases solved in-process with continuation, as ``tslip-opt sweep`` does (files and
+    analysis included; stability as the cases say)."""
     if directory.exists():
         shutil.rmtree(directory)
     t0 = time.perf_counter()
@@ -95,17 +118,27 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
 
     results = run_chain(continuation_order(cases), list(cases), str(directory), Clock())
     total = time.perf_counter() - t0
-    solve_times, iterations, certified = [], [], 0
-    for case in cases:
+    solve_times, warm, iterations, certified = [], [], [], 0
+    for case, result in zip(continuation_order(cases), results):
         path = directory / "cases" / case.case_id / "solution.json"
         data = read_solution_json(path)
         solve_times.append(data["solver"]["solve_time_s"])
         iterations.append(data["solver"]["iterations"])
         certified += data["status"] == "success"
+        if data["status"] == "success" and str(result["start"]).startswith("neighbour"):
+            warm.append(data["solver"]["solve_time_s"])
     return {"total_s": total, "certified": certified, "cases": len(cases), "solve_s_median":
             statistics.median(solve_times), "solve_s_max": max(solve_times),
+            "warm_solve_s_median": statistics.median(warm) if warm else float("nan"),
             "iterations_median": statistics.median(iterations), "iterations_max": max(iterations),
             "cumulative_s": stamps, "results": [r["status"] for r in results]}
+
+
+def repeated_sweep(cases, directory: Path, repeats: int) -> dict:
+    """``tslip_opt_sweep`` several times; the run with the median total (all runs' totals kept)."""
+    runs = [tslip_opt_sweep(cases, directory) for _ in range(repeats)]
+    runs.sort(key=lambda r: r["total_s"])
+    return {**runs[len(runs) // 2], "totals_s": [r["total_s"] for r in runs]}
 
 
 def certification_times(cases, directory: Path) -> list[float]:
@@ -193,54 +226,86 @@ def baseline_sweep(cases) -> list[dict]:
     return out
 
 
+SCALING = [("rk4", n, k) for n in (10, 20, 40) for k in (1, 2, 3)] + [("rk8", n, 1) for n in (3, 4, 6, 8, 12)]
+
+
 def scaling(problem) -> list[dict]:
-    """Solve time, iterations and certificate residual vs RK4 steps per stance phase."""
+    """Solve time, iterations and certificate residual vs integrator steps per stance phase."""
     rows = []
-    for nodes in (10, 20, 40):
-        for substeps in (1, 2, 3):
-            pr = problem.model_copy(update={"transcription": problem.transcription.model_copy(update={
-                "nodes": problem.transcription.nodes.model_copy(update={"compression": nodes, "decompression": nodes}),
-                "substeps": substeps})})
-            t0 = time.perf_counter()
-            sol = solve(pr)
-            rows.append({"nodes": nodes, "substeps": substeps, "rk4_steps_per_phase": nodes * substeps,
-                         "wall_s": time.perf_counter() - t0, "solve_s": sol.raw.solve_time_s,
-                         "iterations": sol.raw.iterations, "status": sol.status,
-                         "certificate_residual": sol.verification.get("periodicity_residual")})
+    for integrator, nodes, substeps in SCALING:
+        tr = problem.transcription
+        pr = problem.model_copy(update={"transcription": tr.model_copy(update={
+            "nodes": tr.nodes.model_copy(update={"compression": nodes, "decompression": nodes}),
+            "substeps": substeps, "integrator": integrator})})
+        t0 = time.perf_counter()
+        sol = solve(pr)
+        rows.append({"integrator": integrator, "nodes": nodes, "substeps": substeps,
+                     "steps_per_phase": nodes * substeps, "wall_s": time.perf_counter() - t0,
+                     "solve_s": sol.raw.solve_time_s, "iterations": sol.raw.iterations,
+                     "status": sol.status, "certificate_residual": sol.verification.get("periodicity_residual")})
     return rows
 
 
+def _ms(seconds) -> str:
+    return f"{1e3 * seconds:.1f} ms" if seconds == seconds else "-"
+
+
 def markdown(report: dict) -> str:
-    t, b = report["tslip_opt"], report["baseline"]
-    lines = [f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {t['in_process_cached']['cases']} cases)",
-             "", f"Machine: {report['machine']['processor']}, {report['machine']['cpus']} cores, "
-             f"{report['machine']['platform']}, Python {report['machine']['python']}, CasADi "
-             f"{report['machine']['casadi']}; {report['machine']['date']}", "",
-             "| quantity | tslip-opt | classic (least_squares on the return map) |", "|---|---|---|"]
-    cached = t["in_process_cached"]
+    t, b, m = report["tslip_opt"], report["baseline"], report["machine"]
+    graph, compiled = t["graph"], t.get("compiled")
+    modes = [("CasADi graph", graph)] + ([("compiled", compiled)] if compiled else [])
+    head = " | ".join(name for name, _ in modes)
+    lines = [f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {graph['cases']} cases)",
+             "", f"Machine: {m['processor']}, {m['cpus']} cores, {m['platform']}, Python {m['python']}, "
+             f"CasADi {m['casadi']}; {m['date']}. Sweeps are in-process, continuation order, "
+             f"median of {report['repeats']} runs; 'sweep' = build (cached) + solve + certify + "
+             "analysis + files, stability off.", "",
+             f"| quantity | tslip-opt: {head} | classic (least_squares on the return map) |",
+             "|---|" + "---|" * len(modes) + "---|"]
+
+    def row(label, fn, base="-"):
+        lines.append(f"| {label} | " + " | ".join(fn(r) for _, r in modes) + f" | {base} |")
+
+    row("certified gaits", lambda r: f"{r['certified']} / {r['cases']}", f"{b['certified']} / {b['cases']}")
+    row("warm (neighbour) solve, median", lambda r: _ms(r["warm_solve_s_median"]))
+    row("solve per case (last strategy), median / max",
+        lambda r: f"{_ms(r['solve_s_median'])} / {r['solve_s_max']:.2f} s",
+        f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s")
+    row("IPOPT iterations, median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
+        f"{b['nfev_median']} simulations (median)")
+    row("whole sweep", lambda r: f"{r['total_s']:.2f} s", f"{b['total_s']:.2f} s")
+    row("time per certified gait", lambda r: f"{r['total_s'] / max(r['certified'], 1):.3f} s",
+        f"{report['per_certified_s']['baseline']:.3f} s")
+    row("ratio (classic / tslip-opt, per certified gait)",
+        lambda r: f"{report['per_certified_s']['baseline'] * max(r['certified'], 1) / r['total_s']:.1f}x")
     lines += [
-        f"| certified gaits | {cached['certified']} / {cached['cases']} | {b['certified']} / {b['cases']} |",
-        f"| NLP + solver build, cold / cached | {t['build']['cold_s']:.3f} s / {t['build']['cached_s'] * 1e3:.3f} ms | - |",
-        f"| solve per case, median / max | {cached['solve_s_median']:.3f} s / {cached['solve_s_max']:.3f} s | "
-        f"{b['time_s_median']:.3f} s / {b['time_s_max']:.3f} s |",
-        f"| IPOPT iterations, median / max | {cached['iterations_median']} / {cached['iterations_max']} | "
-        f"{b['nfev_median']} simulations (median) |",
-        f"| certificate per gait, median | {1e3 * t['certify_s_median']:.1f} ms | same certificate |",
-        f"| whole sweep in-process, cold build | {t['in_process_cold']['total_s']:.2f} s | {b['total_s']:.2f} s |",
-        f"| whole sweep in-process, cached build | {cached['total_s']:.2f} s | - |",
-        f"| whole sweep, fresh CLI process, --jobs 1 / 2 | {t['cli_jobs1_s']:.2f} s / {t['cli_jobs2_s']:.2f} s | - |",
-        f"| time per certified gait | {report['per_certified_s']['tslip_opt']:.3f} s | "
-        f"{report['per_certified_s']['baseline']:.3f} s |",
-        f"| ratio (classic / tslip-opt, per certified gait) | {report['ratio']:.2f}x | |", "",
-        "Scaling with RK4 steps per stance phase (4 m/s, VPA +0.4 m, cold start):", "",
-        "| nodes | substeps | RK4 steps/phase | wall (s) | IPOPT solve (s) | iterations | residual | status |",
-        "|---|---|---|---|---|---|---|---|"]
+        "", f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
+        f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: {t['cold']['total_s']:.2f} s",
+        f"- certificate per gait, median / max: {_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
+        f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
+        f"{t['with_stability']['total_s']:.2f} s",
+        f"- fresh `tslip-opt sweep` process (import, build, solve, certify, files, summary), --jobs 1 / 2: "
+        f"{t['cli_jobs1_s']:.2f} s / {t['cli_jobs2_s']:.2f} s",
+    ]
+    if t.get("compile"):
+        c = t["compile"]
+        now = c["compiled_now_s"]
+        lines.append(f"- compiled libraries: {c['ready']} of {c['structures']} structures ready"
+                     + (f"; compiled during this run: {len(now)}, {min(now.values()):.0f}-{max(now.values()):.0f} s each"
+                        if now else " (all from the cache)"))
+    lines += ["", "Scaling with integrator steps per stance phase (4 m/s, VPA +0.4 m, cold start from the "
+              "built-in guess, CasADi graph):", "",
+              "| integrator | nodes | substeps | steps/phase | wall (s) | IPOPT (s) | iterations | residual | status |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for r in report["scaling"]:
         res = r["certificate_residual"]
-        lines.append(f"| {r['nodes']} | {r['substeps']} | {r['rk4_steps_per_phase']} | {r['wall_s']:.2f} | "
-                     f"{r['solve_s']:.3f} | {r['iterations']} | {res if res is None else f'{res:.1e}'} | {r['status']} |")
-    cum = cached["cumulative_s"]
-    lines += ["", "Sweep time vs number of cases (in-process, cached build): " +
+        lines.append(f"| {r['integrator']} | {r['nodes']} | {r['substeps']} | {r['steps_per_phase']} | "
+                     f"{r['wall_s']:.2f} | {r['solve_s']:.3f} | {r['iterations']} | "
+                     f"{res if res is None else f'{res:.1e}'} | {r['status']} |")
+    best = compiled or graph
+    cum = best["cumulative_s"]
+    lines += ["", "Sweep time vs number of cases (in-process, continuation order, "
+              f"{'compiled' if compiled else 'graph'}): " +
               ", ".join(f"{k} cases {cum[k - 1]:.2f} s" for k in sorted({1, len(cum) // 2 or 1, len(cum)}))]
     return "\n".join(lines) + "\n"
 
@@ -250,25 +315,39 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="2 speeds x 2 radii, for a smoke test")
     ap.add_argument("--no-cli", action="store_true", help="skip the fresh-process CLI runs")
     ap.add_argument("--no-scaling", action="store_true", help="skip the node-count scaling study")
+    ap.add_argument("--no-compile", action="store_true", help="CasADi graph only (no C compiler runs)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each in-process sweep (median kept)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latest.json"))
     args = ap.parse_args(argv)
     _, cases = grid_cases(args.quick)
+    core, full = with_stability(cases, False), with_stability(cases, True)
     work = Path(tempfile.mkdtemp(prefix="tslip-bench-"))
-    report = {"quick": args.quick, "machine": machine()}
+    report = {"quick": args.quick, "machine": machine(), "repeats": args.repeats}
+    saved = os.environ.get("TSLIP_OPT_COMPILE")
     try:
-        build = build_times(cases[0].problem)
-        cold = tslip_opt_sweep(cases, work / "cold")  # builds every structure on the way
-        cached = tslip_opt_sweep(cases, work / "cached")  # same process: builds are cached
-        cert = certification_times(cases, work / "cached")
-        t = {"build": build, "in_process_cold": cold, "in_process_cached": cached,
-             "certify_s_median": statistics.median(cert) if cert else float("nan"),
-             "certify_s_max": max(cert) if cert else float("nan")}
+        os.environ["TSLIP_OPT_COMPILE"] = "never"
+        t = {"build": build_times(cases[0].problem)}
+        t["cold"] = tslip_opt_sweep(core, work / "cold")  # builds every structure on the way
+        t["graph"] = repeated_sweep(core, work / "graph", args.repeats)
+        best = "graph"
+        if not args.no_compile:
+            os.environ["TSLIP_OPT_COMPILE"] = "always"
+            t["compile"] = compile_structures(cases)
+            if t["compile"]["ready"]:
+                t["compiled"] = repeated_sweep(core, work / "compiled", args.repeats)
+                best = "compiled"
+        t["with_stability"] = tslip_opt_sweep(full, work / "full")
+        cert = certification_times(cases, work / best)
+        t["certify_s_median"] = statistics.median(cert) if cert else float("nan")
+        t["certify_s_max"] = max(cert) if cert else float("nan")
+        os.environ["TSLIP_OPT_COMPILE"] = "auto" if best == "compiled" else "never"
         if not args.no_cli:
-            path = sweep_file(cases, work)
+            path = sweep_file(cases, work, stability=False)
             t["cli_jobs1_s"] = cli_sweep(path, work / "cli1", 1)
             t["cli_jobs2_s"] = cli_sweep(path, work / "cli2", 2)
         else:
             t["cli_jobs1_s"] = t["cli_jobs2_s"] = float("nan")
+        os.environ["TSLIP_OPT_COMPILE"] = "never"
         base = baseline_sweep(cases)
         b = {"cases": len(base), "certified": sum(r["certified"] for r in base),
              "total_s": sum(r["time_s"] for r in base),
@@ -276,14 +355,18 @@ def main(argv=None) -> int:
              "time_s_max": max(r["time_s"] for r in base),
              "nfev_median": statistics.median(r["nfev"] for r in base), "per_case": base}
         report.update(tslip_opt=t, baseline=b)
-        per_t = cached["total_s"] / max(cached["certified"], 1)
+        per_t = t[best]["total_s"] / max(t[best]["certified"], 1)
         per_b = b["total_s"] / b["certified"] if b["certified"] else float("inf")
-        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b}
+        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b, "tslip_opt_mode": best}
         report["ratio"] = per_b / per_t
         reference = next(c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4)
         report["scaling"] = [] if args.no_scaling else scaling(reference.problem)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+        if saved is None:
+            os.environ.pop("TSLIP_OPT_COMPILE", None)
+        else:
+            os.environ["TSLIP_OPT_COMPILE"] = saved
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2, default=float))

@@ -14,9 +14,11 @@ def test_quick_benchmark_runs(tmp_path):
     finally:
         sys.path.pop(0)
     out = tmp_path / "latest.json"
-    assert run.main(["--quick", "--no-cli", "--no-scaling", "--out", str(out)]) == 0
+    assert run.main(["--quick", "--no-cli", "--no-scaling", "--no-compile", "--repeats", "1",
+                     "--out", str(out)]) == 0
     report = json.loads(out.read_text())
-    cached = report["tslip_opt"]["in_process_cached"]
-    assert cached["certified"] == cached["cases"] == 4
+    graph = report["tslip_opt"]["graph"]
+    assert graph["certified"] == graph["cases"] == 4
+    assert report["tslip_opt"]["with_stability"]["certified"] == 4
     assert report["baseline"]["cases"] == 4 and "ratio" in report
     assert "| certified gaits |" in out.with_suffix(".md").read_text()

@@ -41,6 +41,7 @@ BAD_FILES = [
     ("transcription: {substeps: 2.5}\n" + GOOD, "transcription.substeps"),
     ("transcription: {integrator: magic}\n" + GOOD, "transcription.integrator"),
     ("solver: {takeoff: never}\n" + GOOD, "solver.takeoff"),
+    ("analysis: {stability: 1}\n" + GOOD, "analysis.stability"),
     ("solver: {tolerance: -1}\n" + GOOD, "solver.tolerance"),
     ("outputs: {directory: x}\n" + GOOD, "outputs"),
     ("gait: {speed: 4}\ngait: {speed: 5}\n", "duplicate key `gait`"),

@@ -88,3 +88,13 @@ def test_vpb_minus_60_cm_exists_with_high_damping():
     sol = solve(pr)
     assert sol.success, sol.message
     assert sol.to_dict()["model"]["damping"] > 20000
+
+
+def test_stability_can_be_switched_off(solved):
+    from tslip_opt.api import solve
+
+    from .conftest import problem
+    pr = problem(4.0, 0.4, "body", analysis={"stability": False})
+    sol = solve(pr, start=solved["vpa_4"].raw.iterate)
+    assert sol.success and sol.stability == {}
+    assert solved["vpa_4"].stability["spectral_radius"] > 0

@@ -93,7 +93,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     if certified:
         best = min(certified, key=lambda s: s.raw.objective)
         return best.with_status("success", f"certified; take-off by {best.raw.iterate.takeoff}",
-                                attempts=attempts, stability=_stability(best))
+                                attempts=attempts,
+                                stability=_stability(best) if problem.analysis.stability else {})
     if rejected:
         best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
         return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",

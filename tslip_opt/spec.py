@@ -227,6 +227,13 @@ class InitialGuessSpec(Frozen):
     from_: str | None = Field(None, alias="from", description="path to a solution.json")
 
 
+class AnalysisSpec(Frozen):
+    """Post-processing of a certified gait beyond work and energy."""
+
+    stability: Annotated[bool, Field(strict=True)] = Field(
+        True, description="Floquet analysis of the return map (~0.1-0.2 s a gait; off for big sweeps)")
+
+
 class OutputSpec(Frozen):
     """Where results are written."""
 
@@ -244,6 +251,7 @@ class Problem(Frozen):
     transcription: TranscriptionSpec = TranscriptionSpec()
     solver: SolverSpec = SolverSpec()
     initial_guess: InitialGuessSpec = InitialGuessSpec()
+    analysis: AnalysisSpec = AnalysisSpec()
     output: OutputSpec = OutputSpec()
 
     @model_validator(mode="before")

@@ -1,7 +1,7 @@
 """Orbital stability of a gait: Floquet multipliers of the step-to-step return map on the
 Poincare section at touch-down, from finite differences of the reference simulator (with a
 step-size convergence check) and, for the exact VP mode, from CasADi sensitivities of the
-RK4-discretised map with the event times as implicit functions.
+discretised map (8th-order Runge-Kutta) with the event times as implicit functions.
 
 Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
 from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
@@ -18,10 +18,11 @@ import numpy as np
 
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
 from .simulate import simulate_step
+from .transcription import INTEGRATORS
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
-RK4_STEPS = 200  # per stance phase for the CasADi map
+MAP_STEPS = 16  # 8th-order Runge-Kutta steps per stance phase for the CasADi map
 
 
 def _td_state(z, P):
@@ -55,20 +56,9 @@ def jacobian_fd(z, P, law, rel_step: float = 1e-6, check: bool = True):
     return fine, float(np.max(np.abs(fine - coarse)) / max(np.max(np.abs(fine)), 1e-12))
 
 
-def _rk4(f, X, T, n):
-    h = T / n
-    for _ in range(n):
-        k1 = f(X)
-        k2 = f(X + h / 2 * k1)
-        k3 = f(X + h / 2 * k2)
-        k4 = f(X + h * k3)
-        X = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return X
-
-
 @lru_cache(maxsize=32)
 def _event_map(structure, guard: str, steps: int) -> ca.Function:
-    """(z, T, P) -> (G, G_T, G_z, out, out_T, out_z) of the RK4-discretised return map, built once
+    """(z, T, P) -> (G, G_T, G_z, out, out_T, out_z) of the discretised return map, built once
     per structure: G are the event conditions (midstance, take-off guard, touch-down) at the
     event times T, ``out`` the section coordinates at the next touch-down."""
     model = build_model(structure)
@@ -76,7 +66,7 @@ def _event_map(structure, guard: str, steps: int) -> ca.Function:
     Xs = ca.MX.sym("X", NX)
     hs = ca.MX.sym("h")
     rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
-    one = ca.Function("rk4", [Xs, hs, Ps], [_rk4(rhs, Xs, hs, 1)])
+    one = ca.Function("rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)])
     many = one.fold(steps)
     X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
     X_ms = many(X0, Ts[0] / steps, ca.repmat(Ps, 1, steps))
@@ -90,7 +80,7 @@ def _event_map(structure, guard: str, steps: int) -> ca.Function:
                                                    ca.jacobian(out, Ts), ca.jacobian(out, zs)])
 
 
-def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = RK4_STEPS):
+def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS):
     """Jacobian of the discretised return map by the implicit function theorem: event times
     T = (compression, decompression, flight) solve G(z, T) = 0 (midstance, take-off guard,
     touch-down); dP/dz = P_z - P_T G_T^-1 G_z. Returns (Jacobian, event residual norm)."""
