@@ -183,3 +183,19 @@ def test_relaxed_mode_reports_its_focus_residual(solved):
     sol = solve(pr, start=solved["vpa_4"].raw.iterate)
     assert sol.success, sol.message
     assert 0 < sol.verification["vp_focus_residual"] < 0.05
+
+
+def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
+    """A start from a solved neighbour is tried with the fixed guards only, each within
+    NEIGHBOUR_ITERATIONS; a solve cut off there says so."""
+    from dataclasses import replace
+
+    from tslip_opt import solve as sv
+    from tslip_opt.api import NEIGHBOUR_ITERATIONS
+    pr = problem(8.0, 0.4, "body")
+    sol = solve(pr, start=replace(sv.default_iterate(pr), takeoff="apex"), thorough=False)
+    names = [a[0] for a in sol.attempts]
+    assert names[0] == "apex" and "mpcc" not in names
+    assert all(a[3] <= NEIGHBOUR_ITERATIONS for a in sol.attempts)
+    cut = [a for a in sol.attempts if a[3] == NEIGHBOUR_ITERATIONS]
+    assert cut and all("warm-start budget" in a[1] for a in cut)

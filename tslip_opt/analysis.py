@@ -52,12 +52,18 @@ def split_integral(fn, breaks) -> tuple[float, float]:
 def _stance_powers(step: Step, law):
     """Functions of time (arrays) for spring, damper and hip power into the body (W)."""
     p = step.params
+    memo = {}  # the powers are integrated one by one at the same times: evaluate each set once
 
     def parts(t):
-        S = step.state(t).T
-        spring, damper = axial_forces(S, p, law.damper)
-        _, _, _, _, ldot, leg_rate = leg_state(S, p)
-        return spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5])
+        key = t.tobytes()
+        if key not in memo:
+            S = step.state(t).T
+            spring, damper = axial_forces(S, p, law.damper)
+            _, _, _, _, ldot, leg_rate = leg_state(S, p)
+            if len(memo) > 256:
+                memo.clear()
+            memo[key] = (spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5]))
+        return memo[key]
 
     return [lambda t, i=i: parts(t)[i] for i in range(3)]
 

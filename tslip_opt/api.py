@@ -53,7 +53,7 @@ def _stability(solution: Solution) -> dict:
 
 # IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
 # about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried)
-NEIGHBOUR_ITERATIONS = 80
+NEIGHBOUR_ITERATIONS = 30
 
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
