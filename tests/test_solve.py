@@ -199,3 +199,19 @@ def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     assert all(a[3] <= NEIGHBOUR_ITERATIONS for a in sol.attempts)
     cut = [a for a in sol.attempts if a[3] == NEIGHBOUR_ITERATIONS]
     assert cut and all("warm-start budget" in a[1] for a in cut)
+
+
+def test_square_problems_skip_the_hessian_with_the_same_result(solved):
+    """Duty fixed, damping and touch-down angle free: the NLP is square, so from a neighbour the
+    Newton steps are set by the constraint Jacobian alone and the limited-memory mode gives the
+    same gait."""
+    from tslip_opt import solve as sv
+    start = solved["vpa_4"].raw.iterate
+    auto, exact = problem(4.5, 0.4, "body"), problem(4.5, 0.4, "body", solver={"hessian": "exact"})
+    fast, ref = (sv.solve_nlp(pr, start.takeoff, start, warm=True) for pr in (auto, exact))
+    assert fast.hessian == "limited-memory" and ref.hessian == "exact"
+    assert fast.converged and ref.converged and fast.iterations == ref.iterations
+    assert abs(fast.iterate.X - ref.iterate.X).max() < 1e-9
+    ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
+    assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).hessian == "exact"  # something to optimise
+    assert sv.solve_nlp(auto, start.takeoff, start).hessian == "exact"  # not known to be close

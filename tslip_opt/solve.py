@@ -64,6 +64,7 @@ class RawSolve:
     duty_factor: float = math.nan
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
     compiled: bool = False  # IPOPT evaluated the compiled library (codegen), not the CasADi graph
+    hessian: str = "exact"  # IPOPT's hessian_approximation
 
 
 def neutral_pitch(problem) -> bool:
@@ -182,11 +183,22 @@ def _bounds(problem, nlp: NLP):
     return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
 
 
-def _ipopt_options(problem) -> dict:
+def degrees_of_freedom(lbx, ubx, lbg, ubg) -> int:
+    """Free variables minus equality constraints (0: a square system, the gait is determined)."""
+    return int(np.sum(lbx < ubx) - np.sum(lbg == ubg))
+
+
+def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
+    """IPOPT options of a problem. For a square system (e.g. the paper's grid: damping and
+    touch-down angle free, duty factor fixed) started next to its solution (a solved neighbour),
+    each Newton step is fixed by the constraint Jacobian alone, so ``solver.hessian: auto`` skips
+    the Hessian there (IPOPT's limited-memory mode): the same iterates at a fraction of the cost.
+    Far from the solution the line search and restoration need the exact Hessian."""
     s = problem.solver
+    hessian = s.hessian if s.hessian != "auto" else "limited-memory" if square_and_warm else "exact"
     opts = {"tol": s.tolerance, "max_iter": s.max_iterations, "print_level": s.print_level,
             "sb": "yes", "linear_solver": "mumps", "max_wall_time": s.max_wall_time_s,
-            "constr_viol_tol": s.tolerance, "acceptable_iter": 0}
+            "constr_viol_tol": s.tolerance, "acceptable_iter": 0, "hessian_approximation": hessian}
     opts.update(s.ipopt)
     return opts
 
@@ -238,7 +250,7 @@ def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
     limits = _Limits(nlp)
-    solver = ca.nlpsol("tslip", "ipopt", compiled or nlp.problem,
+    solver = ca.nlpsol("tslip_compiled" if compiled else "tslip_graph", "ipopt", compiled or nlp.problem,
                        {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
                         "iteration_callback": limits})
     return solver, limits
@@ -276,16 +288,18 @@ def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
 
 
 def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
-              max_wall_time_s: float | None = None, max_iterations: int | None = None) -> RawSolve:
+              max_wall_time_s: float | None = None, max_iterations: int | None = None,
+              warm: bool = False) -> RawSolve:
     """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
-    (``max_iterations``: a budget below ``solver.max_iterations``, for warm starts)."""
+    (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
+    ``solver.max_iterations``)."""
     key = key_for(problem, takeoff)
     nlp = build_nlp(key)
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    compiled = codegen.library(key)
-    solver, limits = _solver(key, tuple(sorted(_ipopt_options(problem).items())), compiled)
-    limits.arm(wall, max_iterations)
     lbx, ubx, lbg, ubg = _bounds(problem, nlp)
+    options = _ipopt_options(problem, warm and degrees_of_freedom(lbx, ubx, lbg, ubg) == 0)
+    solver, limits = _solver(key, tuple(sorted(options.items())), codegen.library(key))
+    limits.arm(wall, max_iterations)
     x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
     p = nlp_parameters(problem, nlp, epsilon)
     t0 = time.perf_counter()
@@ -311,7 +325,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
                     iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                     build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    duty_factor=float(out[2]), compiled=compiled is not None)
+                    duty_factor=float(out[2]), compiled=solver.name() != "tslip_graph",
+                    hessian=options["hessian_approximation"])
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
@@ -358,11 +373,11 @@ def candidate_strategies(problem, start: Iterate, thorough: bool = True) -> list
     return order + ["mpcc"] if thorough else order
 
 
-def run_strategy(problem, strategy: str, start: Iterate, deadline: float,
-                 max_iterations: int | None = None) -> RawSolve:
-    """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish)."""
+def run_strategy(problem, strategy: str, start: Iterate, deadline: float, warm_budget: int | None = None) -> RawSolve:
+    """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish); a
+    ``warm_budget`` (IPOPT iterations) marks a start from a solved neighbour."""
     if strategy == "mpcc":
         return solve_mpcc(problem, start, deadline)
     return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline),
-                                                      max_iterations))])
+                                                      warm_budget, warm=warm_budget is not None))])
 

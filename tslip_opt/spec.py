@@ -216,6 +216,8 @@ class SolverSpec(Frozen):
     max_iterations: _int(ge=1, le=100000) = 1000
     max_wall_time_s: _num(gt=0) = 300.0
     takeoff: Literal[TAKEOFF_STRATEGIES] = "auto"  # type: ignore[valid-type]
+    # auto: IPOPT's limited-memory mode when the NLP is square (nothing left to optimise), else exact
+    hessian: Literal["auto", "exact", "limited-memory"] = "auto"
     print_level: _int(ge=0, le=12) = 0
     ipopt: dict[str, float | int | str] = Field(default_factory=dict)
 

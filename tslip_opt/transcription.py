@@ -227,7 +227,9 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool, quadr
         if i < substeps - 1:
             interior.append(z[:NX])
     inner = ca.horzcat(*interior) if interior else ca.SX.zeros(NX, 0)
-    return ca.Function("interval", [X, u0, u1, h, D, P0], [z[:NX], z[NX:], inner])
+    # P0 holds NLP parameters only: no derivatives with respect to it are ever needed
+    return ca.Function("interval", [X, u0, u1, h, D, P0], [z[:NX], z[NX:], inner],
+                       {"is_diff_in": [True] * 5 + [False]})
 
 
 def with_design(P0, D):
