@@ -91,9 +91,9 @@ def compile_structures(cases) -> dict:
     keys = {sv.key_for(c.problem, t) for c in cases for t in ("leg_length", "grf", "apex", "mpcc")}
     times = {}
     for key in sorted(keys, key=repr):
-        if codegen.library(key) is None:  # "always" mode: compiles now, unless it cannot
-            t0 = time.perf_counter()
-            codegen.compile_structure(key)
+        cached = codegen.library_file(key).exists()
+        t0 = time.perf_counter()
+        if codegen.library(key) is not None and not cached:  # "always" mode: compiles now
             times[codegen.digest(key)] = time.perf_counter() - t0
     ready = sum(codegen.library(k) is not None for k in keys)
     return {"structures": len(keys), "compiled_now_s": times, "ready": ready}

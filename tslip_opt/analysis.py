@@ -49,21 +49,31 @@ def split_integral(fn, breaks) -> tuple[float, float]:
     return pos, neg
 
 
-def _stance_powers(step: Step, law):
-    """Functions of time (arrays) for spring, damper and hip power into the body (W)."""
-    p = step.params
-    memo = {}  # the powers are integrated one by one at the same times: evaluate each set once
+def _cached_states(step: Step):
+    """``step.state`` remembering its last results: the energies and powers are integrated one
+    by one on the same time grids, so each grid's states are computed once."""
+    memo = {}
 
-    def parts(t):
+    def state(t):
         key = t.tobytes()
         if key not in memo:
-            S = step.state(t).T
-            spring, damper = axial_forces(S, p, law.damper)
-            _, _, _, _, ldot, leg_rate = leg_state(S, p)
             if len(memo) > 256:
                 memo.clear()
-            memo[key] = (spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5]))
+            memo[key] = step.state(t)
         return memo[key]
+
+    return state
+
+
+def _stance_powers(step: Step, law):
+    """Functions of time (arrays) for spring, damper and hip power into the body (W)."""
+    p, state = step.params, _cached_states(step)
+
+    def parts(t):
+        S = state(t).T
+        spring, damper = axial_forces(S, p, law.damper)
+        _, _, _, _, ldot, leg_rate = leg_state(S, p)
+        return spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5])
 
     return [lambda t, i=i: parts(t)[i] for i in range(3)]
 
@@ -86,23 +96,23 @@ def work_breakdown(step: Step, law) -> dict:
 
 
 def _energy_functions(step: Step, law):
-    p = step.params
+    p, state = step.params, _cached_states(step)
     m, J, g = p["mass"], p["inertia"], p["gravity"]
 
     def kin_x(t):
-        return m * step.state(t)[:, 3] ** 2 / 2
+        return m * state(t)[:, 3] ** 2 / 2
 
     def kin_y(t):
-        return m * step.state(t)[:, 4] ** 2 / 2
+        return m * state(t)[:, 4] ** 2 / 2
 
     def kin_ang(t):
-        return J * step.state(t)[:, 5] ** 2 / 2
+        return J * state(t)[:, 5] ** 2 / 2
 
     def pot(t):
-        return m * g * step.state(t)[:, 1]
+        return m * g * state(t)[:, 1]
 
     def spring(t):
-        S = step.state(t).T
+        S = state(t).T
         dl = np.where(t <= step.t_takeoff, p["leg_rest_length"] - leg_state(S, p)[2], 0.0)
         return p["leg_stiffness"] * dl**2 / 2
 

@@ -64,6 +64,11 @@ def digest(key: Key) -> str:
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
 
 
+def library_file(key: Key) -> Path:
+    """Where the compiled library of ``key`` is (or will be) cached."""
+    return cache_dir() / f"{digest(key)}.so"
+
+
 def library(key: Key) -> str | None:
     """Path of the compiled library of ``key`` if it is ready (after compiling it first in
     ``always`` mode, unless another compile holds the lock; in ``auto`` mode a missing one is
@@ -71,8 +76,7 @@ def library(key: Key) -> str | None:
     current = mode()
     if current == "never":
         return None
-    name = digest(key)
-    path = cache_dir() / f"{name}.so"
+    name, path = digest(key), library_file(key)
     if path.exists():
         return str(path)
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
