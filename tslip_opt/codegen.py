@@ -25,7 +25,7 @@ from pathlib import Path
 import casadi as ca
 
 from .errors import SpecError
-from .transcription import Key, build_nlp
+from .transcription import INTEGRATORS, Key, build_nlp
 
 MODES = ("auto", "always", "never")
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
@@ -54,11 +54,12 @@ def _compiler() -> list[str]:
 @lru_cache(maxsize=256)
 def digest(key: Key) -> str:
     """Hash of everything the generated code depends on: the structure, the formulation's
-    source, CasADi's version and the compiler command."""
+    source and integrator coefficients, CasADi's version and the compiler command."""
     here = Path(__file__).parent
     h = hashlib.sha256(repr(key).encode())
-    for name in ("model.py", "transcription.py"):
+    for name in ("conventions.py", "model.py", "transcription.py"):  # what build_nlp runs
         h.update((here / name).read_bytes())
+    h.update(repr(INTEGRATORS[key.integrator]).encode())  # the rk8 coefficients come from scipy
     h.update(ca.__version__.encode())
     h.update(" ".join(_compiler()).encode())
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
