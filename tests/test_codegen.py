@@ -55,6 +55,7 @@ def test_auto_mode_compiles_in_the_background(solved, cache, monkeypatch):
     while (cache / "compile.lock").exists() and time.time() < deadline:
         time.sleep(0.2)
     assert len(list(cache.glob("*.failed"))) == 1 and not (cache / "compile.lock").exists()
+    assert len(list(cache.glob("*.log"))) == 1  # kept, since the compile failed
     assert not _warm_solve(solved).compiled and not (cache / "compile.lock").exists()
 
 

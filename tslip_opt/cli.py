@@ -77,7 +77,8 @@ def _summary_lines(d: dict) -> list[str]:
     lines.append(f"objective         {s['objective']:.6g}"
                  + (f"   hip net work {hip['net']:.3f} J" if hip else ""))
     lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
-                 f"{s['build_time_s']:.3f} s build, IPOPT {s['ipopt_status']}")
+                 f"{s['build_time_s']:.3f} s build, IPOPT {s['ipopt_status']}"
+                 + (" (compiled)" if s.get("compiled") else ""))
     if v:
         lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "
                      f"{v['periodicity_residual']:.2e}")

@@ -146,4 +146,7 @@ def compile_structure(key: Key, claimed: bool = False) -> None:
 
 
 if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
-    compile_structure(pickle.loads(Path(sys.argv[1]).read_bytes()), claimed=True)
+    job_key = pickle.loads(Path(sys.argv[1]).read_bytes())
+    compile_structure(job_key, claimed=True)
+    if library_file(job_key).exists():  # the log is kept only when something went wrong
+        (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
