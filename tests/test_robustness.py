@@ -241,3 +241,9 @@ def test_nan_in_the_model_evaluation_is_reported():
     sol = solve(problem, start=replace(start, X=X, takeoff="leg_length"), thorough=False)
     assert sol.status == "invalid_evaluation"
     assert "NaN" in sol.message
+
+
+def test_a_deadline_already_past_gives_a_timeout_not_a_crash():
+    problem = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4}})
+    sol = solve(problem, deadline=time.perf_counter() - 1.0)
+    assert sol.status == "timeout" and len(sol.attempts) == 1

@@ -69,7 +69,7 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     strategies = sv.candidate_strategies(problem, start, thorough)
     certified, rejected, failed, attempts = [], [], [], []
     for strategy in strategies:
-        if time.perf_counter() >= deadline:
+        if attempts and time.perf_counter() >= deadline:  # the first always runs: a result to report
             break
         raw = sv.run_strategy(problem, strategy, start, deadline,
                               None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations))
@@ -90,8 +90,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         if cert.passed:
             break
     attempts = tuple(attempts)
-    if certified:
-        best = min(certified, key=lambda s: s.raw.objective)
+    if certified:  # the first certified strategy ends the search
+        best = certified[0]
         return best.with_status("success", f"certified; take-off by {best.raw.iterate.takeoff}",
                                 attempts=attempts,
                                 stability=_stability(best) if problem.analysis.stability else {})
