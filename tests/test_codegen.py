@@ -36,9 +36,19 @@ def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
     assert compiled.iterations == graph.iterations
     assert abs(compiled.objective - graph.objective) < 1e-10
     assert abs(compiled.iterate.X - graph.iterate.X).max() < 1e-9
-    stamp = libraries[0].stat().st_mtime
-    assert _warm_solve(solved).compiled and libraries[0].stat().st_mtime == stamp  # from the cache
+    monkeypatch.setattr(codegen, "compile_structure", lambda *a, **k: pytest.fail("compiled again"))
+    assert _warm_solve(solved).compiled  # from the cache
     assert sorted(p.name for p in cache.iterdir()) == [libraries[0].name]  # nothing left behind
+
+
+def test_a_new_compile_prunes_libraries_unused_for_a_month(cache, monkeypatch):
+    import os
+    old, recent = cache / "tslip_old.so", cache / "tslip_recent.so"
+    for f in (old, recent):
+        f.write_bytes(b"")
+    os.utime(old, (time.time() - 31 * 86400,) * 2)
+    codegen._prune(cache)
+    assert not old.exists() and recent.exists()
 
 
 def test_auto_mode_compiles_in_the_background(solved, cache, monkeypatch):

@@ -29,6 +29,7 @@ from .transcription import INTEGRATORS, Key, build_nlp
 
 MODES = ("auto", "always", "never")
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
+UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
 
 def mode() -> str:
@@ -79,6 +80,7 @@ def library(key: Key) -> str | None:
         return None
     name, path = digest(key), library_file(key)
     if path.exists():
+        _mark_used(str(path))
         return str(path)
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return None
@@ -87,6 +89,19 @@ def library(key: Key) -> str | None:
         return str(path) if path.exists() else None
     _start_background(key, name)
     return None
+
+
+@lru_cache(maxsize=256)
+def _mark_used(path: str) -> None:
+    """Touch a library once per process, so that the cache keeps the ones in use."""
+    os.utime(path)
+
+
+def _prune(directory: Path) -> None:
+    """Remove libraries no process has used for ``UNUSED_LIBRARY_S`` (older formulations)."""
+    for old in directory.glob("tslip_*.so"):
+        if time.time() - old.stat().st_mtime > UNUSED_LIBRARY_S:
+            old.unlink(missing_ok=True)
 
 
 def _claim() -> bool:
@@ -140,6 +155,7 @@ def compile_structure(key: Key, claimed: bool = False) -> None:
             (directory / f"{name}.failed").write_text(run.stderr[-5000:])
             return
         os.replace(partial, directory / f"{name}.so")
+        _prune(directory)
     finally:
         for leftover in (source, partial, directory / f"{name}.key", directory / "compile.lock"):
             leftover.unlink(missing_ok=True)
