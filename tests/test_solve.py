@@ -215,3 +215,13 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
     assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).hessian == "exact"  # something to optimise
     assert sv.solve_nlp(auto, start.takeoff, start).hessian == "exact"  # not known to be close
+
+
+def test_a_failure_with_a_design_value_at_its_bound_says_so():
+    """The paper grid's VPB -0.6 m at 8 m/s needs more damping than 20 kN s/m^2: the message
+    names the bound the damping ended on."""
+    pr = problem(8.0, -0.6, "world", free={"damping": {"min": 0, "max": 20000},
+                                           "touchdown_angle_deg": {"min": 20, "max": 85}})
+    sol = solve(pr)
+    assert not sol.success
+    assert "hint: damping ended at its bound free.damping.max = 20000" in sol.message

@@ -40,7 +40,25 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
         want = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
         msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
                 f"(closest found {raw.duty_factor:.3f})")
+    for name, side in _design_at_bounds(raw, problem):
+        bound = getattr(getattr(problem.free, name), side)
+        msg += f"; hint: {name} ended at its bound free.{name}.{side} = {bound:g}, a gait may need more (widen it)"
     return msg
+
+
+def _design_at_bounds(raw: sv.RawSolve, problem) -> list[tuple[str, str]]:
+    """Free design parameters (spec names) at a bound in the last iterate: (name, "min"/"max")."""
+    lo, hi = sv.design_bounds(problem)
+    out = []
+    for i, name in enumerate(sv.DESIGN_SPEC_NAMES):
+        b, value = getattr(problem.free, name), raw.iterate.D[i]
+        tol = 1e-6 * max(abs(hi[i] - lo[i]), 1e-9)
+        if b is not None and lo[i] < hi[i] and min(value - lo[i], hi[i] - value) <= tol:
+            # internal units may reverse the order (angles): name the spec bound it sits on
+            at_low_internal = value - lo[i] <= tol
+            internal_lo_is_min = sv.design_internal(name, b.min) == lo[i]
+            out.append((name, "min" if at_low_internal == internal_lo_is_min else "max"))
+    return out
 
 
 def _stability(solution: Solution) -> dict:

@@ -111,17 +111,20 @@ def vp_torque_guess(problem, X, D) -> np.ndarray:
     return np.array([float(model.vp_torque(x, P)) for x in X])
 
 
-def _design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
+def design_internal(name: str, value: float) -> float:
+    """A design value (spec name and units) in internal units (angles: conventions)."""
+    convert = {"touchdown_angle_deg": cv.leg_deg_to_alpha, "vp_angle_deg": cv.vp_deg_to_beta}
+    return float(convert[name](value)) if name in convert else float(value)
+
+
+def design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the design block: free ones from ``free``, fixed ones at their value."""
     value = design_vector(problem)
     lo, hi = value.copy(), value.copy()
-    to_internal = {"damping": lambda v: v, "touchdown_angle_deg": cv.leg_deg_to_alpha,
-                   "vp_radius": lambda v: v, "vp_angle_deg": cv.vp_deg_to_beta,
-                   "leg_stiffness": lambda v: v}
     for i, name in enumerate(DESIGN_SPEC_NAMES):
         b = getattr(problem.free, name)
         if b is not None:
-            a, c = to_internal[name](b.min), to_internal[name](b.max)
+            a, c = design_internal(name, b.min), design_internal(name, b.max)
             lo[i], hi[i] = min(a, c), max(a, c)
     return lo, hi
 
@@ -161,7 +164,7 @@ def _bounds(problem, nlp: NLP):
     x_hi = np.array([2 * l0, 3 * l0, pitch0 + np.pi / 2, 4 * v + 5, 10.0, 30.0])
     lbx[sl["X"]], ubx[sl["X"]] = np.tile(x_lo, lay.n_stance), np.tile(x_hi, lay.n_stance)
     lbx[sl["T"]], ubx[sl["T"]] = [0.005, 0.005, 0.0], [2.0, 2.0, 3.0]
-    lbx[sl["D"]], ubx[sl["D"]] = _design_bounds(problem)
+    lbx[sl["D"]], ubx[sl["D"]] = design_bounds(problem)
     lbx[sl["U"]], ubx[sl["U"]] = -5 * mgl0, 5 * mgl0
     lbx[sl["lam"]], ubx[sl["lam"]] = 0.0, 1.0
     lbx[sl["peak"]], ubx[sl["peak"]] = 0.0, np.inf
@@ -271,7 +274,7 @@ def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
     lay = nlp.layout
     if it.nc != nlp.key.nc or len(it.X) != lay.n_stance:
         it = it.resampled(nlp.key.nc, nlp.key.nd)
-    D = np.clip(it.D, *_design_bounds(problem))
+    D = np.clip(it.D, *design_bounds(problem))
     U = ()
     if lay.n_u:
         U = it.U if it.U is not None else vp_torque_guess(problem, it.X, D)
