@@ -36,7 +36,7 @@ def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
     assert compiled.iterations == graph.iterations
     assert abs(compiled.objective - graph.objective) < 1e-10
     assert abs(compiled.iterate.X - graph.iterate.X).max() < 1e-9
-    monkeypatch.setattr(codegen, "compile_structure", lambda *a, **k: pytest.fail("compiled again"))
+    monkeypatch.setattr(codegen, "_spawn", lambda *a, **k: pytest.fail("compiled again"))
     assert _warm_solve(solved).compiled  # from the cache
     assert sorted(p.name for p in cache.iterdir()) == [libraries[0].name]  # nothing left behind
 
@@ -80,3 +80,14 @@ def test_bad_compile_mode_is_one_clear_error(monkeypatch):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "sometimes")
     with pytest.raises(SpecError, match="TSLIP_OPT_COMPILE = 'sometimes': allowed are auto, always, never"):
         codegen.mode()
+
+
+def test_an_unwritable_cache_falls_back_to_the_graph(solved, tmp_path, monkeypatch, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("TSLIP_OPT_CACHE", str(blocker / "cache"))  # below a file: mkdir fails
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    codegen.digest.cache_clear()
+    result = _warm_solve(solved)
+    assert result.converged and not result.compiled
+    assert "solving on CasADi's graph" in capsys.readouterr().err

@@ -84,17 +84,27 @@ def library(key: Key) -> str | None:
         return str(path)
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return None
-    if current == "always":
-        compile_structure(key)
+    try:
+        if _claim():
+            _spawn(key, name, wait=current == "always")
         return str(path) if path.exists() else None
-    _start_background(key, name)
+    except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
+        _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
     return None
+
+
+@lru_cache(maxsize=8)
+def _warn_once(message: str) -> None:
+    print(message, file=sys.stderr)
 
 
 @lru_cache(maxsize=256)
 def _mark_used(path: str) -> None:
     """Touch a library once per process, so that the cache keeps the ones in use."""
-    os.utime(path)
+    try:
+        os.utime(path)
+    except OSError:  # a read-only cache still serves its libraries
+        pass
 
 
 def _prune(directory: Path) -> None:
@@ -120,25 +130,25 @@ def _claim() -> bool:
     return True
 
 
-def _start_background(key: Key, name: str) -> None:
-    """Compile in a detached process that outlives this one (its output goes to ``name.log``)."""
-    if not _claim():
-        return
+def _spawn(key: Key, name: str, wait: bool) -> None:
+    """Compile in a child process (detached and outliving this one unless ``wait``; its output
+    goes to ``name.log``), so that this process never changes directory or blocks on gcc."""
     directory = cache_dir()
     job = directory / f"{name}.key"
     job.write_bytes(pickle.dumps(key))
     with open(directory / f"{name}.log", "wb") as log:
-        subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log, stderr=log,
-                         stdin=subprocess.DEVNULL, start_new_session=True)
+        child = subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log,
+                                 stderr=log, stdin=subprocess.DEVNULL, start_new_session=not wait)
+    if wait:
+        child.wait()
 
 
-def compile_structure(key: Key, claimed: bool = False) -> None:
+def compile_structure(key: Key) -> None:
     """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
-    (written under a temporary name and renamed: readers never see a partial library)."""
+    (written under a temporary name and renamed: readers never see a partial library). Runs in
+    the child process of ``_spawn``, which holds the compile lock."""
     name = digest(key)
     directory = cache_dir()
-    if not claimed and not _claim():
-        return
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
     try:
         nlp = build_nlp(key)
@@ -156,6 +166,8 @@ def compile_structure(key: Key, claimed: bool = False) -> None:
             return
         os.replace(partial, directory / f"{name}.so")
         _prune(directory)
+    except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
+        (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
         for leftover in (source, partial, directory / f"{name}.key", directory / "compile.lock"):
             leftover.unlink(missing_ok=True)
@@ -163,6 +175,6 @@ def compile_structure(key: Key, claimed: bool = False) -> None:
 
 if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
     job_key = pickle.loads(Path(sys.argv[1]).read_bytes())
-    compile_structure(job_key, claimed=True)
+    compile_structure(job_key)
     if library_file(job_key).exists():  # the log is kept only when something went wrong
         (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
