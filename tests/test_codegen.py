@@ -91,3 +91,13 @@ def test_an_unwritable_cache_falls_back_to_the_graph(solved, tmp_path, monkeypat
     result = _warm_solve(solved)
     assert result.converged and not result.compiled
     assert "solving on CasADi's graph" in capsys.readouterr().err
+
+
+def test_cli_rejects_a_bad_compile_mode_in_one_line(monkeypatch, capsys):
+    from tslip_opt.cli import main
+
+    from .conftest import ROOT
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "fast")
+    assert main(["solve", str(ROOT / "problems" / "ostrich_vpa.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "TSLIP_OPT_COMPILE = 'fast'" in err

@@ -217,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from .codegen import mode
+        mode()  # a bad TSLIP_OPT_COMPILE is bad input before any work starts
         return args.run(args)
     except SpecError as exc:
         print(f"tslip-opt: error: {exc}", file=sys.stderr)

@@ -21,11 +21,13 @@ import sys
 import time
 from functools import lru_cache
 from pathlib import Path
-
-import casadi as ca
+from typing import TYPE_CHECKING
 
 from .errors import SpecError
-from .transcription import INTEGRATORS, Key, build_nlp
+
+if TYPE_CHECKING:
+    from .transcription import Key
+# CasADi and the transcription are imported where needed: ``mode`` is checked by every CLI call
 
 MODES = ("auto", "always", "never")
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
@@ -56,6 +58,9 @@ def _compiler() -> list[str]:
 def digest(key: Key) -> str:
     """Hash of everything the generated code depends on: the structure, the formulation's
     source and integrator coefficients, CasADi's version and the compiler command."""
+    import casadi as ca
+
+    from .transcription import INTEGRATORS
     here = Path(__file__).parent
     h = hashlib.sha256(repr(key).encode())
     for name in ("conventions.py", "model.py", "transcription.py"):  # what build_nlp runs
@@ -147,6 +152,9 @@ def compile_structure(key: Key) -> None:
     """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
     (written under a temporary name and renamed: readers never see a partial library). Runs in
     the child process of ``_spawn``, which holds the compile lock."""
+    import casadi as ca
+
+    from .transcription import build_nlp
     name = digest(key)
     directory = cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
