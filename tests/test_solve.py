@@ -134,16 +134,23 @@ def test_corrupt_warm_start_file_is_a_clear_error(tmp_path, capsys):
     assert "not a valid solution.json" in err and err.count("\n") == 1
 
 
-def test_layout_pack_unpack_round_trip():
-    lay = Layout(n_stance=7, n_u=7, n_lam=3, n_peak=1)
+@pytest.mark.parametrize("free", [("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"),
+                                  ("damping", "vp_radius")])
+def test_layout_pack_unpack_round_trip(free):
+    lay = Layout(n_stance=7, n_u=7, n_lam=3, n_peak=1, free_design=free)
     rng = np.random.default_rng(0)
     parts = dict(X=rng.normal(size=(7, 6)), T=rng.normal(size=3), D=rng.normal(size=5),
                  U=rng.normal(size=7), lam=rng.normal(size=3), peak=rng.normal(size=1))
     w = lay.pack(**parts)
     assert w.size == lay.size
     back = lay.unpack(w)
+    fixed = rng.normal(size=5)
+    back["D"] = lay.full_design(back["D"], fixed)
+    free_mask = np.isin(["damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"], free)
+    np.testing.assert_array_equal(back["D"], np.where(free_mask, parts["D"], fixed))
     for name, value in parts.items():
-        np.testing.assert_array_equal(back[name], value)
+        if name != "D":
+            np.testing.assert_array_equal(back[name], value)
 
 
 def test_objective_names_match_registry():

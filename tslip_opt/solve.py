@@ -87,7 +87,9 @@ def key_for(problem, takeoff: str) -> Key:
                substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
                trunk_target=trunk_target(problem),
                objectives=tuple(term.name for term in problem.objective),
-               duty=problem.gait.duty_factor is not None)
+               duty=problem.gait.duty_factor is not None,
+               free_design=tuple(name for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)
+                                 if getattr(problem.free, spec_name) is not None))
 
 
 def design_vector(problem) -> np.ndarray:
@@ -148,6 +150,7 @@ def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
                     targets[i], mask[i] = v, 1.0
     p[sl["targets"]], p[sl["target_mask"]] = targets, mask
     p[sl["model"]] = P
+    p[sl["design"]] = design_vector(problem)
     return p
 
 
@@ -164,7 +167,8 @@ def _bounds(problem, nlp: NLP):
     x_hi = np.array([2 * l0, 3 * l0, pitch0 + np.pi / 2, 4 * v + 5, 10.0, 30.0])
     lbx[sl["X"]], ubx[sl["X"]] = np.tile(x_lo, lay.n_stance), np.tile(x_hi, lay.n_stance)
     lbx[sl["T"]], ubx[sl["T"]] = [0.005, 0.005, 0.0], [2.0, 2.0, 3.0]
-    lbx[sl["D"]], ubx[sl["D"]] = design_bounds(problem)
+    lo, hi = design_bounds(problem)
+    lbx[sl["D"]], ubx[sl["D"]] = lo[lay.design_index], hi[lay.design_index]
     lbx[sl["U"]], ubx[sl["U"]] = -5 * mgl0, 5 * mgl0
     lbx[sl["lam"]], ubx[sl["lam"]] = 0.0, 1.0
     lbx[sl["peak"]], ubx[sl["peak"]] = 0.0, np.inf
@@ -319,7 +323,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     out = nlp.outputs(res["x"], p)
     guards = tuple(np.asarray(out[5]).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
-    it = Iterate(X=parts["X"], T=parts["T"], D=parts["D"], nc=key.nc,
+    D = nlp.layout.full_design(parts["D"], design_vector(problem))
+    it = Iterate(X=parts["X"], T=parts["T"], D=D, nc=key.nc,
                  U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
     status = stats.get("return_status", "unknown")
     if limits.out_of_iterations:

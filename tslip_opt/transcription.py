@@ -8,8 +8,9 @@ every case of a sweep.
 
 Decision vector (scaled; physical = scale * scaled), blocks in this order (``Layout``):
 ``X`` (Nc + Nd + 1 stance nodes x 6 states; node Nc is midstance, the last node take-off),
-``T`` (compression, decompression, flight durations in s), ``D`` (design: damping,
-touch-down leg angle alpha, VP radius, VP direction beta, leg stiffness; internal units),
+``T`` (compression, decompression, flight durations in s), ``D`` (the free ones of the design
+values damping, touch-down leg angle alpha, VP radius, VP direction beta, leg stiffness;
+internal units; the fixed ones are NLP parameters),
 ``U`` (hip torque at the stance nodes, non-exact VP modes only), ``lam`` (take-off guard
 multipliers, MPCC only), ``peak`` (epigraph of the peak hip torque, when that objective is used).
 """
@@ -35,7 +36,8 @@ TORQUE_SMOOTHING = 1e-2  # weight of the torque-jump penalty (non-exact VP modes
 VP_MARGIN = 0.05  # cos of the angle between foot->VP and the leg stays above this (VP torque singular at 0)
 
 # NLP parameter vector layout (numbers that change between cases without a rebuild)
-NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "target_mask", "model")
+NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "target_mask", "model",
+              "design")
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,7 @@ class Key:
     trunk_target: bool  # mean trunk angle constrained (replaces the TD pitch anchor when neutral)
     objectives: tuple  # objective names, in order of their weights
     duty: bool  # duty factor constrained
+    free_design: tuple = DESIGN_NAMES  # design values that are decision variables (others: parameters)
 
     @property
     def n_stance(self) -> int:
@@ -90,10 +93,22 @@ class Layout:
     n_u: int
     n_lam: int
     n_peak: int
+    free_design: tuple = DESIGN_NAMES  # the D block holds these design values, in DESIGN_NAMES order
+
+    @property
+    def design_index(self) -> list[int]:
+        """Positions of the D block's entries in DESIGN_NAMES."""
+        return [DESIGN_NAMES.index(name) for name in self.free_design]
+
+    def full_design(self, free_values, fixed) -> np.ndarray:
+        """All design values (DESIGN_NAMES order): the D block's ``free_values`` over ``fixed``."""
+        out = np.array(fixed, dtype=float)
+        out[self.design_index] = free_values
+        return out
 
     @property
     def slices(self) -> dict:
-        sizes = {"X": self.n_stance * NX, "T": 3, "D": len(DESIGN_NAMES), "U": self.n_u,
+        sizes = {"X": self.n_stance * NX, "T": 3, "D": len(self.free_design), "U": self.n_u,
                  "lam": self.n_lam, "peak": self.n_peak}
         out, start = {}, 0
         for name, size in sizes.items():
@@ -106,16 +121,18 @@ class Layout:
         return list(self.slices.values())[-1].stop
 
     def unpack(self, w) -> dict:
-        """Split a (physical) decision vector into named blocks; X as (n_stance, 6)."""
+        """Split a (physical) decision vector into named blocks; X as (n_stance, 6), D the free
+        design values only (``full_design`` adds the fixed ones)."""
         w = np.asarray(w, dtype=float).ravel()
         parts = {name: w[s] for name, s in self.slices.items()}
         parts["X"] = parts["X"].reshape(self.n_stance, NX)
         return parts
 
     def pack(self, X, T, D, U=(), lam=(), peak=()) -> np.ndarray:
-        """Inverse of ``unpack``."""
+        """Inverse of ``unpack``; ``D`` holds all design values (only the free ones are packed)."""
+        D = np.asarray(D, float).ravel()[self.design_index]
         return np.concatenate([np.asarray(X, float).ravel(), np.asarray(T, float).ravel(),
-                               np.asarray(D, float).ravel(), np.asarray(U, float).ravel(),
+                               D, np.asarray(U, float).ravel(),
                                np.asarray(lam, float).ravel(), np.asarray(peak, float).ravel()])
 
 
@@ -285,10 +302,10 @@ def build_nlp(key: Key) -> NLP:
     exact = key.vp_mode == "exact"
     n_s = key.n_stance
     layout = Layout(n_stance=n_s, n_u=0 if exact else n_s, n_lam=3 if key.takeoff == "mpcc" else 0,
-                    n_peak=1 if "peak_hip_torque" in key.objectives else 0)
+                    n_peak=1 if "peak_hip_torque" in key.objectives else 0, free_design=key.free_design)
     n_obj, n_tgt = len(key.objectives), len(TARGET_NAMES)
     param_sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": n_obj,
-                   "targets": n_tgt, "target_mask": n_tgt, "model": NP}
+                   "targets": n_tgt, "target_mask": n_tgt, "model": NP, "design": len(DESIGN_NAMES)}
     param_slices, start = {}, 0
     for name in NLP_PARAMS:
         param_slices[name] = slice(start, start + param_sizes[name])
@@ -301,7 +318,11 @@ def build_nlp(key: Key) -> NLP:
     sl = layout.slices
     X = ca.reshape(wp[sl["X"]], NX, n_s)  # column k = node k
     Tc, Td, Tf = wp[sl["T"]][0], wp[sl["T"]][1], wp[sl["T"]][2]
-    D = wp[sl["D"]]
+    # design values: the free ones are decision variables, the fixed ones NLP parameters (so
+    # that no derivative is ever taken with respect to them)
+    D_free, D_fixed = wp[sl["D"]], p[param_slices["design"]]
+    D = ca.vertcat(*[D_free[key.free_design.index(name)] if name in key.free_design else D_fixed[i]
+                     for i, name in enumerate(DESIGN_NAMES)])
     U = wp[sl["U"]] if not exact else None
     lam = wp[sl["lam"]] if key.takeoff == "mpcc" else None
     peak = wp[sl["peak"]] if layout.n_peak else None
@@ -470,7 +491,7 @@ def nominal_scale(layout: Layout) -> np.ndarray:
     parts = {
         "X": np.tile(NOMINAL_STATE_SCALE, layout.n_stance),
         "T": np.full(3, 0.1),
-        "D": np.array([1000.0, 1.0, 0.1, 1.0, 1000.0]),
+        "D": np.array([1000.0, 1.0, 0.1, 1.0, 1000.0])[layout.design_index],
         "U": np.full(layout.n_u, 100.0),
         "lam": np.ones(layout.n_lam),
         "peak": np.full(layout.n_peak, 100.0),
