@@ -78,6 +78,18 @@ def test_optimal_vp_is_no_worse_than_the_grid(solved):
     assert opt.to_dict()["vp"]["radius"] != best.problem.vp.radius
 
 
+def test_free_torque_gait_certifies_and_needs_less_hip_work_than_a_vp(solved):
+    """``vp.mode: free`` (no VP, the torque that is best for the objective, mean trunk angle held
+    at the nominal one) certifies, and at 4 m/s needs less positive hip work than VPA +0.4 m."""
+    from tslip_opt.api import solve
+
+    from .conftest import problem
+    sol = solve(problem(4.0, 0.0, "body", vp={"mode": "free"}))
+    assert sol.success, sol.message
+    free_work = sol.analysis["objectives"]["positive_hip_work"]
+    assert 0 < free_work < solved["vpa_4"].analysis["objectives"]["positive_hip_work"]
+
+
 def test_vpb_minus_60_cm_exists_with_high_damping():
     """The paper did not find VPB -60 cm gaits; they exist, beyond the paper grid's damping bound."""
     from tslip_opt.api import solve
