@@ -1,5 +1,5 @@
-"""The facade: ``solve(problem)`` runs the take-off strategies, certifies every converged result
-and returns the best certified gait, or an honest failure saying what went wrong."""
+"""The facade: ``solve(problem)`` runs the take-off strategies in turn, certifies each converged
+result and returns the first certified gait, or an honest failure saying what went wrong."""
 from __future__ import annotations
 
 import time
@@ -48,16 +48,14 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
 
 def _design_at_bounds(raw: sv.RawSolve, problem) -> list[tuple[str, str]]:
     """Free design parameters (spec names) at a bound in the last iterate: (name, "min"/"max")."""
-    lo, hi = sv.design_bounds(problem)
     out = []
     for i, name in enumerate(sv.DESIGN_SPEC_NAMES):
-        b, value = getattr(problem.free, name), raw.iterate.D[i]
-        tol = 1e-6 * max(abs(hi[i] - lo[i]), 1e-9)
-        if b is not None and lo[i] < hi[i] and min(value - lo[i], hi[i] - value) <= tol:
-            # internal units may reverse the order (angles): name the spec bound it sits on
-            at_low_internal = value - lo[i] <= tol
-            internal_lo_is_min = sv.design_internal(name, b.min) == lo[i]
-            out.append((name, "min" if at_low_internal == internal_lo_is_min else "max"))
+        b = getattr(problem.free, name)
+        if b is None or b.min == b.max:
+            continue
+        ends = {side: sv.design_internal(name, getattr(b, side)) for side in ("min", "max")}
+        tol = 1e-6 * abs(ends["max"] - ends["min"])
+        out += [(name, side) for side, end in ends.items() if abs(raw.iterate.D[i] - end) <= tol]
     return out
 
 
@@ -85,34 +83,30 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start, thorough)
-    certified, rejected, failed, attempts = [], [], [], []
+    budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
+    rejected, failed, attempts = [], [], []
     for strategy in strategies:
         if attempts and time.perf_counter() >= deadline:  # the first always runs: a result to report
             break
-        raw = sv.run_strategy(problem, strategy, start, deadline,
-                              None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations))
-        if not raw.converged:
-            failed.append(raw)
-            attempts.append((strategy, raw.ipopt_status, False, raw.iterations, round(raw.solve_time_s, 4)))
-            continue
+        raw = sv.run_strategy(problem, strategy, start, deadline, budget)
         sol = Solution(problem, raw)
-        cert, step = certify(sol)
-        attempts.append((strategy, raw.ipopt_status, cert.passed, raw.iterations, round(raw.solve_time_s, 4)))
+        cert, step = certify(sol) if raw.converged else (None, None)
+        passed = cert is not None and cert.passed
+        attempts.append((strategy, raw.ipopt_status, passed, raw.iterations, round(raw.solve_time_s, 4)))
+        if cert is None:
+            failed.append(raw)
+            continue
         law = torque_law(sol)
-        sol = sol.with_status("success" if cert.passed else "not_certified",
-                              "certified" if cert.passed else "; ".join(cert.failures),
-                              verification=cert.to_dict(),
+        sol = sol.with_status("success" if passed else "not_certified",
+                              f"certified; take-off by {raw.iterate.takeoff}" if passed else "; ".join(cert.failures),
+                              verification=cert.to_dict(), attempts=tuple(attempts),
                               trajectory=sample_trajectory(step, law, problem.vp.frame),
-                              analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
-        (certified if cert.passed else rejected).append(sol)
-        if cert.passed:
-            break
+                              analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
+                              stability=_stability(sol) if passed and problem.analysis.stability else {})
+        if passed:  # the first certified strategy ends the search
+            return sol
+        rejected.append(sol)
     attempts = tuple(attempts)
-    if certified:  # the first certified strategy ends the search
-        best = certified[0]
-        return best.with_status("success", f"certified; take-off by {best.raw.iterate.takeoff}",
-                                attempts=attempts,
-                                stability=_stability(best) if problem.analysis.stability else {})
     if rejected:
         best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
         return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",
