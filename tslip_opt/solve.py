@@ -260,7 +260,7 @@ def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
     limits = _Limits(nlp)
-    solver = ca.nlpsol("tslip_compiled" if compiled else "tslip_graph", "ipopt", compiled or nlp.problem,
+    solver = ca.nlpsol("tslip", "ipopt", compiled or nlp.problem,
                        {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
                         "iteration_callback": limits})
     return solver, limits
@@ -308,7 +308,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
     lbx, ubx, lbg, ubg = _bounds(problem, nlp)
     options = _ipopt_options(problem, warm and degrees_of_freedom(lbx, ubx, lbg, ubg) == 0)
-    solver, limits = _solver(key, tuple(sorted(options.items())), codegen.library(key))
+    library = codegen.library(key)
+    solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
     x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
     p = nlp_parameters(problem, nlp, epsilon)
@@ -320,8 +321,8 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     w = np.asarray(res["x"]).ravel() * nlp.scale
     g = np.asarray(res["g"]).ravel()
     parts = nlp.layout.unpack(w)
-    out = nlp.outputs(res["x"], p)
-    guards = tuple(np.asarray(out[5]).ravel())
+    duty, guard_values = nlp.outputs(res["x"], p)
+    guards = tuple(np.asarray(guard_values).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
     D = nlp.layout.full_design(parts["D"], design_vector(problem))
     it = Iterate(X=parts["X"], T=parts["T"], D=D, nc=key.nc,
@@ -336,7 +337,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
                     iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                     build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    duty_factor=float(out[2]), compiled=solver.name() != "tslip_graph",
+                    duty_factor=float(duty), compiled=library is not None,
                     hessian=options["hessian_approximation"])
 
 

@@ -147,7 +147,7 @@ class NLP:
     blocks: tuple
     n_params: int
     param_slices: dict
-    outputs: ca.Function  # (w_phys, p) -> dict of derived quantities (objective terms etc.)
+    outputs: ca.Function  # (w scaled, p) -> (duty factor, scaled take-off guards)
     build_time_s: float = 0.0
 
     def row_label(self, row: int) -> str:
@@ -477,10 +477,7 @@ def build_nlp(key: Key) -> NLP:
         # (otherwise bang-bang, grazing GRF_y = 0), so that it can be re-simulated and certified
         f = f + TORQUE_SMOOTHING * ca.sumsqr(ca.diff(U) / (mg * l0)) * n_s
     g_all = ca.vertcat(*g_rows)
-    outputs = ca.Function("outputs", [w, p], [ca.vertcat(*values) if values else ca.MX.zeros(0),
-                                              quad, duty, mean_pitch, peak_grf, g_to, ca.horzcat(*taus)],
-                          ["w", "p"], ["objectives", "quadratures", "duty", "mean_pitch", "peak_grf",
-                                       "takeoff_guards", "torques"])
+    outputs = ca.Function("outputs", [w, p], [duty, g_to], ["w", "p"], ["duty", "takeoff_guards"])
     return NLP(key=key, layout=layout, problem={"x": w, "p": p, "f": f, "g": g_all}, scale=sc,
                blocks=tuple(blocks), n_params=start, param_slices=param_slices, outputs=outputs,
                build_time_s=time.perf_counter() - t0)
