@@ -137,7 +137,7 @@ def stance_rhs(t, X, p, law):
 
 
 def _guard_values(t, X, p, law):
-    """(l0 - l, vy, GRF guard) at one state."""
+    """(l0 - l, vy, GRF guard) at one state, or (3, n) at states (6, n) and times (n)."""
     X = X.tolist() if X.ndim == 1 else X
     length = leg_state(X, p)[2]
     if isinstance(law, ProfileTorque):
@@ -147,11 +147,14 @@ def _guard_values(t, X, p, law):
     return np.array([p["leg_rest_length"] - length, X[4], g3])
 
 
-def _guard_scales(p, law):
-    """Characteristic sizes of the guards (m, m/s, and N/m or N)."""
+def scaled_guards(t, X, p, law):
+    """The take-off guards divided by their characteristic sizes (m, m/s, and N/m for the exact
+    VP's GRF factor or N for GRF_y), as the NLP scales them."""
     l0, g = p["leg_rest_length"], p["gravity"]
     grf_scale = p["leg_stiffness"] if isinstance(law, VPTorque) else p["mass"] * g
-    return np.array([l0, np.sqrt(g * l0), grf_scale])
+    scales = np.array([l0, np.sqrt(g * l0), grf_scale])
+    values = _guard_values(t, X, p, law)
+    return values / (scales if values.ndim == 1 else scales[:, None])
 
 
 def flight_state(X, t, p):
@@ -272,7 +275,7 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
     X_to = dec.sol(t_to)
     # guards that vanish together (e.g. GRF_y and l0 - l when the hip torque ends at zero)
     # are reported as a tie; which one the root finder met first is then meaningless
-    g_to = _guard_values(t_to, X_to, p, law) / _guard_scales(p, law)
+    g_to = scaled_guards(t_to, X_to, p, law)
     step.takeoff_active = tuple(GUARD_NAMES[j] for j in range(3) if abs(g_to[j]) <= TIE_TOL)
     return _flight(step, X_to, p)
 

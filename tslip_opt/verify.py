@@ -8,7 +8,8 @@ import numpy as np
 
 from . import conventions as cv
 from .model import FOCUS_FORCE_FLOOR, PARAM_INDEX
-from .simulate import ProfileTorque, Step, VPTorque, axial_forces, leg_state, simulate_step, vp_position
+from .simulate import (ProfileTorque, Step, VPTorque, axial_forces, leg_state, scaled_guards, simulate_step,
+                       vp_position)
 from .simulate import grf as sim_grf
 from .transcription import state_scale
 
@@ -92,14 +93,12 @@ def certify(solution) -> tuple[Certificate, Step]:
     ts = dense_stance(step)
     states = step.state(ts)
     S = states.T  # (6, n): the simulator's functions broadcast over samples
-    legs = (l0 - leg_state(S, p)[2]) / l0
     decomp = ts > step.t_midstance
     grfs = sim_grf(S, law(ts, S, p), p, law.damper).T
-    # the exact-VP GRF guard without its root shared with the leg-length guard, as in the NLP
-    grf_guard = law.grf_guard(S, p) / p["leg_stiffness"] if isinstance(law, VPTorque) else grfs[:, 1] / mg
-    minima = {"leg_length": float(legs[1:].min()),
-              "apex": float((states[decomp, 4] / np.sqrt(g * l0)).min()),
-              "grf": float(grf_guard.min())}
+    # exact VP: the GRF guard without its root shared with the leg-length guard, as in the NLP
+    guards = scaled_guards(ts, S, p, law)
+    minima = {"leg_length": float(guards[0, 1:].min()), "apex": float(guards[1, decomp].min()),
+              "grf": float(guards[2].min())}
     for name, value in minima.items():
         if value < -GUARD_TOL:
             failures.append(f"guard {name} goes negative in stance (min {value:.2e})")
