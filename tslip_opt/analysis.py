@@ -219,8 +219,12 @@ def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
     p = step.params
     mg, l0 = p["mass"] * p["gravity"], p["leg_rest_length"]
     mgL = mg * step.step_length
-    torque_sq = _gauss(lambda t: law(t, step.state(t).T, p) ** 2, 0.0, step.t_midstance) + _gauss(
-        lambda t: law(t, step.state(t).T, p) ** 2, step.t_midstance, step.t_takeoff)
+    def torque_squared(t):
+        return law(t, step.state(t).T, p) ** 2
+
+    # compression and decompression separately: two dense solutions meet at midstance
+    torque_sq = sum(_gauss(torque_squared, a, b)
+                    for a, b in ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff)))
     hip = work["hip"]
     return {"positive_hip_work": hip["positive"] / mgL,
             "absolute_hip_work": (hip["positive"] - hip["negative"]) / mgL,
