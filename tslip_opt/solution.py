@@ -186,7 +186,12 @@ def read_solution_json(path: str | Path) -> dict:
 
 def iterate_from_file(path: str | Path) -> Iterate:
     """Warm-start iterate stored in a solution.json."""
-    nlp = read_solution_json(path)["nlp"]
+    return iterate_from_solution(read_solution_json(path), path)
+
+
+def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
+    """Warm-start iterate of a solution.json document already read from ``path``."""
+    nlp = data["nlp"]
     try:
         X = np.asarray(nlp["X"], dtype=float)
         it = Iterate(X=X, T=np.asarray(nlp["T"], dtype=float), D=np.asarray(nlp["D"], dtype=float),

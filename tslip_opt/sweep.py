@@ -246,17 +246,14 @@ def case_dir(directory: Path, case: Case) -> Path:
 
 def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
-    from .solution import iterate_from_file
+    from .solution import iterate_from_solution, read_solution_json
     path = case_dir(directory, case) / "solution.json"
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if data.get("status") != "success" or data.get("problem_digest") != case.digest:
-        return None
-    try:
-        return iterate_from_file(path)
-    except SpecError:
+        data = read_solution_json(path)
+        if data.get("status") != "success" or data.get("problem_digest") != case.digest:
+            return None
+        return iterate_from_solution(data, path)
+    except SpecError:  # missing, partial or foreign: solve the case again
         return None
 
 
