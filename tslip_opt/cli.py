@@ -140,7 +140,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import compare, format_comparison
+    from .compare import compare, format_comparison, write_comparison
 
     table = compare(args.paths, args.objective, args.by, maximize=args.maximize)
     print(format_comparison(table, args.objective, args.by))
@@ -148,7 +148,6 @@ def _cmd_compare(args) -> int:
     if target is None:
         first = Path(args.paths[0])
         target = (first if first.is_dir() else first.parent) / f"compare_{args.objective}.csv"
-    from .compare import write_comparison
     write_comparison(target, table)
     print(f"written {target}")
     return EXIT_OK
