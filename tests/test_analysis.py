@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tslip_opt import simulate as sim
-from tslip_opt.analysis import analyze, grf_profile_metrics, work_breakdown
+from tslip_opt.analysis import analyze, grf_profile_metrics, split_integrals, work_breakdown
 from tslip_opt.cli import main
 from tslip_opt.model import PARAM_INDEX, touchdown_position
 from tslip_opt.solution import load, write_solution
@@ -81,6 +81,22 @@ def test_conservative_stance_spring_work():
     assert lost > 1.0
     assert work["spring_energy_lost_at_takeoff"] == pytest.approx(lost, rel=1e-12)
     assert work["spring"]["net"] == pytest.approx(-lost, rel=1e-6)
+
+
+def test_split_integrals_of_analytic_functions():
+    """Positive and negative parts with roots inside scan cells and on a break."""
+    def fn(t):
+        return np.array([np.sin(t), np.cos(3 * t) + 0.5, t - 1.0])
+
+    parts = split_integrals(fn, [0.0, np.pi, 2 * np.pi])
+    assert parts[0] == pytest.approx([2.0, -2.0], abs=1e-12)
+    # cos(3t) + 1/2 < 0 on three intervals of length 2 pi / 9 in [0, 2 pi]
+    r = np.arccos(-0.5) / 3
+    roots = np.sort(np.r_[[r + 2 * np.pi * k / 3 for k in range(3)], [2 * np.pi / 3 * (k + 1) - r for k in range(3)]])
+    edges = np.r_[0.0, roots, 2 * np.pi]
+    exact = [np.sin(3 * b) / 3 + b / 2 - np.sin(3 * a) / 3 - a / 2 for a, b in zip(edges[:-1], edges[1:])]
+    assert parts[1] == pytest.approx([sum(exact[0::2]), sum(exact[1::2])], abs=1e-12)
+    assert parts[2] == pytest.approx([(2 * np.pi - 1) ** 2 / 2, -0.5], abs=1e-12)
 
 
 def test_grf_phase_and_skew_on_a_synthetic_profile():

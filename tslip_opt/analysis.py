@@ -7,51 +7,76 @@ Sign conventions: work is done ON the body; negative work is a negative number, 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import conventions as cv
 from .simulate import Step, axial_forces, grf, leg_state, vp_position
 
 GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(10)
 PANELS = 8  # Gauss panels per monotone piece
-SIGN_SCAN = 2000  # samples per phase to find sign changes of a power
+SIGN_SCAN = 500  # samples per phase to find sign changes of a power (two roots inside one
+# sample cell, a lobe narrower than ~0.2 ms, are not split: that lobe's work is O(f'' cell^3))
 
 
 def _gauss(fn, a: float, b: float) -> float:
     """Composite 10-point Gauss-Legendre integral of a smooth ``fn`` on [a, b]."""
     if b <= a:
         return 0.0
-    edges = np.linspace(a, b, PANELS + 1)
-    mid, half = (edges[1:] + edges[:-1]) / 2, (edges[1:] - edges[:-1]) / 2
-    t = (mid[:, None] + half[:, None] * GAUSS_X[None, :]).ravel()
-    return float(np.sum(fn(t).reshape(PANELS, -1) * GAUSS_W[None, :] * half[:, None]))
+    return float(_gauss_pieces(lambda t: fn(t)[None], np.zeros(1, int), np.array([a]), np.array([b]))[0])
 
 
-def split_integral(fn, breaks) -> tuple[float, float]:
-    """(positive part, negative part) of the integral of ``fn`` over [breaks[0], breaks[-1]];
-    ``fn`` must be smooth between consecutive ``breaks``, and its roots are located first."""
-    pos = neg = 0.0
+def split_integrals(fn, breaks) -> np.ndarray:
+    """(positive part, negative part) of the integral of each row of ``fn`` over [breaks[0],
+    breaks[-1]], shape (rows, 2); ``fn(t)`` returns (rows, len(t)) and must be smooth between
+    consecutive ``breaks``. Sign changes are found on a scan and cut by regula falsi; a cut off
+    the root by d moves only ~f' d^2 / 2 between the parts. One vectorised call per stage."""
+    pieces, n_rows = [], len(fn(np.array([breaks[0]])))  # (row, a, b) of every piece of one sign
     for a, b in zip(breaks[:-1], breaks[1:]):
         if b <= a:
             continue
         ts = np.linspace(a, b, SIGN_SCAN)
         vs = fn(ts)
-        cuts = [a]
-        for k in np.nonzero(np.sign(vs[:-1]) * np.sign(vs[1:]) < 0)[0]:
-            cuts.append(brentq(lambda t: float(fn(np.array([t]))[0]), ts[k], ts[k + 1], xtol=1e-15))
-        cuts.append(b)
-        for c0, c1 in zip(cuts[:-1], cuts[1:]):
-            value = _gauss(fn, c0, c1)
-            if value >= 0:
-                pos += value
-            else:
-                neg += value
-    return pos, neg
+        rows, cells = np.nonzero(np.sign(vs[:, :-1]) * np.sign(vs[:, 1:]) < 0)
+        roots = _regula_falsi(fn, rows, ts[cells], ts[cells + 1], vs[rows, cells], vs[rows, cells + 1])
+        for row in range(n_rows):
+            cuts = np.r_[a, np.sort(roots[rows == row]), b]
+            pieces += [(row, c0, c1) for c0, c1 in zip(cuts[:-1], cuts[1:])]
+    out = np.zeros((n_rows, 2))
+    if pieces:
+        rows, a, b = (np.array(column) for column in zip(*pieces))
+        values = _gauss_pieces(fn, rows.astype(int), a, b)
+        np.add.at(out, (rows.astype(int), (values < 0).astype(int)), values)
+    return out
+
+
+def _regula_falsi(fn, rows, lo, hi, f_lo, f_hi, steps: int = 3) -> np.ndarray:
+    """Roots of the rows ``rows`` of ``fn`` bracketed by [lo, hi] (opposite signs), all refined
+    together by the Illinois variant of regula falsi (the brackets are scan cells, so a few
+    steps reach round-off)."""
+    t = lo.copy()
+    for _ in range(steps):
+        if not len(t):
+            break
+        t = np.where(f_hi != f_lo, hi - f_hi * (hi - lo) / (f_hi - f_lo), (lo + hi) / 2)
+        f_t = fn(t)[rows, np.arange(len(t))]
+        keep_hi = np.sign(f_t) == np.sign(f_hi)  # the new point replaces hi; halve f_lo (Illinois)
+        lo, f_lo = np.where(keep_hi, lo, hi), np.where(keep_hi, f_lo / 2, f_hi)
+        hi, f_hi = t, f_t
+    return t
+
+
+def _gauss_pieces(fn, rows, a, b) -> np.ndarray:
+    """Composite ``PANELS`` x 10-point Gauss-Legendre integral of row ``rows[i]`` of ``fn`` on
+    [a[i], b[i]], all pieces in one call of ``fn``."""
+    edges = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, PANELS + 1)[None, :]
+    mid, half = (edges[:, 1:] + edges[:, :-1]) / 2, (edges[:, 1:] - edges[:, :-1]) / 2
+    t = mid[:, :, None] + half[:, :, None] * GAUSS_X[None, None, :]  # (pieces, panels, nodes)
+    values = fn(t.ravel())[np.repeat(rows, t[0].size), np.arange(t.size)].reshape(t.shape)
+    return np.sum(values * GAUSS_W * half[:, :, None], axis=(1, 2))
 
 
 def _cached_states(step: Step):
-    """``step.state`` remembering its last results: the energies and powers are integrated one
-    by one on the same time grids, so each grid's states are computed once."""
+    """``step.state`` remembering its last results: the energies are integrated one by one on
+    the same time grids, so each grid's states are computed once."""
     memo = {}
 
     def state(t):
@@ -65,29 +90,30 @@ def _cached_states(step: Step):
     return state
 
 
-def _stance_powers(step: Step, law):
-    """Functions of time (arrays) for spring, damper and hip power into the body (W)."""
-    p, state = step.params, _cached_states(step)
+WORK_ELEMENTS = ("spring", "damper", "hip", "leg")
 
-    def parts(t):
-        S = state(t).T
+
+def _stance_powers(step: Step, law):
+    """Power into the body of spring, damper, hip and leg (spring + damper) at times ``t``, one
+    row each (W)."""
+    p = step.params
+
+    def powers(t):
+        S = step.state(t).T
         spring, damper = axial_forces(S, p, law.damper)
         _, _, _, _, ldot, leg_rate = leg_state(S, p)
-        return spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5])
+        return np.array([spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5]),
+                         (spring + damper) * ldot])
 
-    return [lambda t, i=i: parts(t)[i] for i in range(3)]
+    return powers
 
 
 def work_breakdown(step: Step, law) -> dict:
     """Positive, negative and net work (J per step) of spring, damper, leg and hip; the spring
     energy lost at take-off and the energy-balance residual (hip + damper + spring net)."""
-    breaks = [0.0, step.t_midstance, step.t_takeoff]
-    spring_p, damper_p, hip_p = _stance_powers(step, law)
-    out = {}
-    for name, fn in (("spring", spring_p), ("damper", damper_p), ("hip", hip_p),
-                     ("leg", lambda t: spring_p(t) + damper_p(t))):
-        pos, neg = split_integral(fn, breaks)
-        out[name] = {"positive": pos, "negative": neg, "net": pos + neg}
+    parts = split_integrals(_stance_powers(step, law), [0.0, step.t_midstance, step.t_takeoff])
+    out = {name: {"positive": float(pos), "negative": float(neg), "net": float(pos + neg)}
+           for name, (pos, neg) in zip(WORK_ELEMENTS, parts)}
     p = step.params
     l_to = leg_state(step.state(step.t_takeoff)[0], p)[2]
     out["spring_energy_lost_at_takeoff"] = 0.5 * p["leg_stiffness"] * (p["leg_rest_length"] - l_to) ** 2

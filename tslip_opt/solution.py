@@ -121,7 +121,7 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
     if solution.trajectory:
         import io
         buffer = io.BytesIO()
-        np.savez_compressed(buffer, **solution.trajectory)
+        np.savez(buffer, **solution.trajectory)  # float64 samples: compressing saves 15 % at 10x the time
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory
 
