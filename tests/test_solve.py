@@ -206,6 +206,19 @@ def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     assert all(a[3] <= NEIGHBOUR_ITERATIONS for a in sol.attempts)
     cut = [a for a in sol.attempts if a[3] == NEIGHBOUR_ITERATIONS]
     assert cut and all("warm-start budget" in a[1] for a in cut)
+    # a start that uses up its budget is too far for any guard: the search ends there
+    assert sol.attempts[-1] == cut[0] and not sol.success
+
+
+def test_strategy_order_prefers_the_start_guard_then_the_hint():
+    from dataclasses import replace
+
+    from tslip_opt import solve as sv
+    pr = problem(4.0, 0.4, "body")
+    guess = sv.default_iterate(pr)
+    assert sv.candidate_strategies(pr, guess) == ["leg_length", "grf", "apex", "mpcc"]
+    assert sv.candidate_strategies(pr, guess, prefer="grf") == ["grf", "leg_length", "apex", "mpcc"]
+    assert sv.candidate_strategies(pr, replace(guess, takeoff="apex"), False, "grf") == ["apex", "leg_length", "grf"]
 
 
 def test_square_problems_skip_the_hessian_with_the_same_result(solved):

@@ -13,7 +13,7 @@ import pytest
 
 from tslip_opt.cli import main
 from tslip_opt.compare import compare
-from tslip_opt.sweep import chains, continuation_order, load_sweep, neighbours
+from tslip_opt.sweep import chains, continuation_order, load_sweep, neighbour_starts, neighbours
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
@@ -62,6 +62,19 @@ def test_expansion_overrides_and_order(tmp_path):
     for k, case in enumerate(order[1:], 1):  # every case can warm-start from an earlier neighbour
         assert any(nb in order[:k] for nb in neighbours(case, sweep.cases))
     assert sum(len(c) for c in chains(sweep.cases, 4)) == 6
+
+
+def test_latest_solved_neighbour_is_tried_first(tmp_path):
+    sweep = load_sweep(small_sweep(tmp_path))
+    by_id = {c.case_id: c for c in sweep.cases}
+    case = by_id["speed=6_radius=0.2"]  # neighbours: 4 m/s at 0.2, 6 m/s at -0.2 and 0.4
+    solved = {"speed=6_radius=-0.2": "it A", "speed=4_radius=0.2": "it B", "speed=6_radius=0.4": "it C"}
+    starts = neighbour_starts(case, list(sweep.cases), solved, tmp_path)
+    assert [it for _, it in starts] == ["it C", "it B", "it A"]
+    assert starts[0][0] == "neighbour speed=6_radius=0.4"
+    # an unsolved neighbour with nothing on disk is no start
+    del solved["speed=4_radius=0.2"]
+    assert [it for _, it in neighbour_starts(case, list(sweep.cases), solved, tmp_path)] == ["it C", "it A"]
 
 
 def test_small_sweep_completes_with_documented_summary(serial_run):

@@ -73,16 +73,19 @@ NEIGHBOUR_ITERATIONS = 30
 
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
-          deadline: float | None = None, thorough: bool = True) -> Solution:
+          deadline: float | None = None, thorough: bool = True, prefer: str | None = None) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
     converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
     seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
-    ``candidate_strategies`` order until one certifies; without ``thorough`` (a start from a
-    solved neighbour) the MPCC is skipped and each solve gets ``NEIGHBOUR_ITERATIONS``."""
+    ``candidate_strategies`` order (``prefer``: a guard to try first when the start has none)
+    until one certifies. Without ``thorough`` (a start from a solved neighbour) the MPCC is
+    skipped, each solve gets ``NEIGHBOUR_ITERATIONS``, and a solve that uses them all ends the
+    search: the neighbour is too far from this case's gait for any guard (a guard switch shows
+    instead as a quick infeasibility verdict, and the next guard is tried)."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
-    strategies = sv.candidate_strategies(problem, start, thorough)
+    strategies = sv.candidate_strategies(problem, start, thorough, prefer)
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
     rejected, failed, attempts = [], [], []
     for strategy in strategies:
@@ -95,6 +98,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         attempts.append((strategy, raw.ipopt_status, passed, raw.iterations, round(raw.solve_time_s, 4)))
         if cert is None:
             failed.append(raw)
+            if raw.out_of_budget:
+                break
             continue
         law = torque_law(sol)
         sol = sol.with_status("success" if passed else "not_certified",

@@ -65,6 +65,7 @@ class RawSolve:
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
     compiled: bool = False  # IPOPT evaluated the compiled library (codegen), not the CasADi graph
     hessian: str = "exact"  # IPOPT's hessian_approximation
+    out_of_budget: bool = False  # stopped by a warm-start iteration budget (see api.solve)
 
 
 def neutral_pitch(problem) -> bool:
@@ -338,7 +339,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
                     build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
                     duty_factor=float(duty), compiled=library is not None,
-                    hessian=options["hessian_approximation"])
+                    hessian=options["hessian_approximation"], out_of_budget=limits.out_of_iterations)
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
@@ -373,14 +374,15 @@ def _combined(steps) -> RawSolve:
 GUARD_PREFERENCE = ("leg_length", "grf", "apex")
 
 
-def candidate_strategies(problem, start: Iterate, thorough: bool = True) -> list[str]:
+def candidate_strategies(problem, start: Iterate, thorough: bool = True, prefer: str | None = None) -> list[str]:
     """Take-off strategies to try in order: the start's guard when known (a solved neighbour),
-    then the other guards, each held fixed (a smooth NLP: a few iterations when it is the right
-    one), then, if ``thorough``, the MPCC homotopy as the last resort."""
+    else ``prefer`` (e.g. the guard of a solved neighbour when starting from the built-in
+    guess), then the other guards, each held fixed (a smooth NLP: a few iterations when it is
+    the right one), then, if ``thorough``, the MPCC homotopy as the last resort."""
     choice = problem.solver.takeoff
     if choice != "auto":
         return [choice]
-    known = [start.takeoff] if start.takeoff in GUARD_NAMES else []
+    known = [g for g in (start.takeoff, prefer) if g in GUARD_NAMES][:1]
     order = known + [g for g in GUARD_PREFERENCE if g not in known]
     return order + ["mpcc"] if thorough else order
 

@@ -266,10 +266,13 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     t0 = time.perf_counter()
     deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
     last = None
+    # from the built-in guess, the take-off guard of the nearest solved neighbour is tried first
+    prefer = next((start.takeoff for _, start in starts if start.takeoff), None)
     try:
         for i, (label, start) in enumerate(starts):
             # neighbours get the quick strategies; the last start (the built-in guess) all of them
-            sol = solve(case.problem, start=start, deadline=deadline, thorough=i == len(starts) - 1)
+            sol = solve(case.problem, start=start, deadline=deadline, thorough=i == len(starts) - 1,
+                        prefer=prefer)
             last = (label, sol)
             if sol.success or time.perf_counter() >= deadline:
                 break
@@ -286,9 +289,23 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
                  "wall_time_s": time.perf_counter() - t0}, None)
 
 
+def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path) -> list:
+    """(label, iterate) of the solved grid neighbours of ``case``: this chain's (``solved``, in
+    solve order) latest first, then those on disk from other workers and earlier runs. The
+    latest solved is the neighbour the continuation reached last, the likeliest to share this
+    case's take-off guard where the guard changes across the grid."""
+    recency = {case_id: i for i, case_id in enumerate(solved)}
+    starts = []
+    for nb in sorted(neighbours(case, all_cases), key=lambda nb: -recency.get(nb.case_id, -1)):
+        it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
+        if it is not None:
+            starts.append((f"neighbour {nb.case_id}", it))
+    return starts
+
+
 def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
-    (this chain's, or on disk from other workers and earlier runs), then from the built-in guess."""
+    (``neighbour_starts``), then from the built-in guess."""
     from .solve import default_iterate
     directory = Path(directory)
     results, solved = [], {}
@@ -298,11 +315,7 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list
             solved[case.case_id] = cached
             result = {"case_id": case.case_id, "status": "success", "start": "resumed", "wall_time_s": 0.0}
         else:
-            starts = []
-            for nb in neighbours(case, all_cases):
-                it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
-                if it is not None:
-                    starts.append((f"neighbour {nb.case_id}", it))
+            starts = neighbour_starts(case, all_cases, solved, directory)
             starts.append(("default guess", default_iterate(case.problem)))
             result, it = solve_case(case, directory, starts)
             if it is not None:
