@@ -19,6 +19,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tslip_opt import __version__  # noqa: E402
+from tslip_opt import api  # noqa: E402
+from tslip_opt import solution as solution_io  # noqa: E402
 from tslip_opt import solve as sv  # noqa: E402
 from tslip_opt.api import solve  # noqa: E402
 from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
@@ -104,9 +108,40 @@ def with_stability(cases, on: bool) -> list:
         update={"stability": on})})) for c in cases]
 
 
+# the stages of a sweep, timed where the sweep calls them: (module, function name)
+STAGES = {"solve": (sv, "solve_nlp"), "certify": (api, "certify"), "analysis": (api, "analyze"),
+          "trajectory": (api, "sample_trajectory"), "stability": (api, "_stability"),
+          "files": (solution_io, "write_solution")}
+POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait is certified
+
+
+@contextmanager
+def stage_clock():
+    """Seconds spent in each of ``STAGES`` while the block runs (the functions are wrapped with
+    timers for its duration)."""
+    totals, originals = Counter(), {name: getattr(module, attr) for name, (module, attr) in STAGES.items()}
+
+    def timed(name, fn):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                totals[name] += time.perf_counter() - t0
+        return wrapper
+
+    for name, (module, attr) in STAGES.items():
+        setattr(module, attr, timed(name, originals[name]))
+    try:
+        yield totals
+    finally:
+        for name, (module, attr) in STAGES.items():
+            setattr(module, attr, originals[name])
+
+
 def tslip_opt_sweep(cases, directory: Path) -> dict:
     """The cases solved in-process with continuation, as ``tslip-opt sweep`` does (files and
-    analysis included; stability as the cases say)."""
+    analysis included; stability as the cases say), with the time of each stage."""
     if directory.exists():
         shutil.rmtree(directory)
     t0 = time.perf_counter()
@@ -116,7 +151,8 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
         def put(self, result):
             stamps.append(time.perf_counter() - t0)
 
-    results = run_chain(continuation_order(cases), list(cases), str(directory), Clock())
+    with stage_clock() as stages:
+        results = run_chain(continuation_order(cases), list(cases), str(directory), Clock())
     total = time.perf_counter() - t0
     solve_times, warm, iterations, certified = [], [], [], 0
     for case, result in zip(continuation_order(cases), results):
@@ -127,7 +163,12 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
         certified += data["status"] == "success"
         if data["status"] == "success" and str(result["start"]).startswith("neighbour"):
             warm.append(data["solver"]["solve_time_s"])
-    return {"total_s": total, "certified": certified, "cases": len(cases), "solve_s_median":
+    stages = {name: stages[name] for name in STAGES}
+    # everything but the post-processing of certified gaits: (cached) build, solve, certify and
+    # the sweep's own bookkeeping (neighbour starts, results)
+    core = total - sum(stages[name] for name in POST_SOLVE)
+    return {"total_s": total, "core_s": core, "stages_s": stages, "certified": certified, "cases": len(cases),
+            "solve_s_median":
             statistics.median(solve_times), "solve_s_max": max(solve_times),
             "warm_solve_s_median": statistics.median(warm) if warm else float("nan"),
             "iterations_median": statistics.median(iterations), "iterations_max": max(iterations),
@@ -258,8 +299,8 @@ def markdown(report: dict) -> str:
     lines = [f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {graph['cases']} cases)",
              "", f"Machine: {m['processor']}, {m['cpus']} cores, {m['platform']}, Python {m['python']}, "
              f"CasADi {m['casadi']}; {m['date']}. Sweeps are in-process, continuation order, "
-             f"median of {report['repeats']} runs; 'sweep' = build (cached) + solve + certify + "
-             "analysis + files, stability off.", "",
+             f"median of {report['repeats']} runs; 'whole sweep' = build (cached) + solve + certify + "
+             "analysis + trajectory + files, stability off.", "",
              f"| quantity | tslip-opt: {head} | classic (least_squares on the return map) |",
              "|---|" + "---|" * len(modes) + "---|"]
 
@@ -274,12 +315,22 @@ def markdown(report: dict) -> str:
     row("IPOPT iterations, median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
         f"{b['nfev_median']} simulations (median)")
     row("whole sweep", lambda r: f"{r['total_s']:.2f} s", f"{b['total_s']:.2f} s")
-    row("time per certified gait", lambda r: f"{r['total_s'] / max(r['certified'], 1):.3f} s",
-        f"{report['per_certified_s']['baseline']:.3f} s")
-    row("ratio (classic / tslip-opt, per certified gait)",
-        lambda r: f"{report['per_certified_s']['baseline'] * max(r['certified'], 1) / r['total_s']:.1f}x")
+    row("of which (cached) build + solve + certify", lambda r: f"{r['core_s']:.2f} s", f"{b['total_s']:.2f} s")
+    per_b = report["per_certified_s"]["baseline"]
+    row("time per certified gait: whole sweep / build + solve + certify",
+        lambda r: f"{r['total_s'] / max(r['certified'], 1):.3f} s / {r['core_s'] / max(r['certified'], 1):.3f} s",
+        f"{per_b:.3f} s")
+    row("ratio per certified gait, like for like (classic / tslip-opt build + solve + certify)",
+        lambda r: f"{per_b * max(r['certified'], 1) / r['core_s']:.1f}x")
+    row("ratio per certified gait, tslip-opt's whole sweep (its analysis and files included)",
+        lambda r: f"{per_b * max(r['certified'], 1) / r['total_s']:.1f}x")
+    best = compiled or graph
+    stages = ", ".join(f"{name} {seconds:.2f} s" for name, seconds in best["stages_s"].items() if seconds)
     lines += [
-        "", f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
+        "", f"- where the {'compiled' if compiled else 'graph'} sweep's {best['total_s']:.2f} s go: {stages}, "
+        f"the rest (neighbour starts, results, bookkeeping) "
+        f"{best['total_s'] - sum(best['stages_s'].values()):.2f} s",
+        f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
         f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: {t['cold']['total_s']:.2f} s",
         f"- certificate per gait, median / max: {_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
         f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
@@ -302,7 +353,6 @@ def markdown(report: dict) -> str:
         lines.append(f"| {r['integrator']} | {r['nodes']} | {r['substeps']} | {r['steps_per_phase']} | "
                      f"{r['wall_s']:.2f} | {r['solve_s']:.3f} | {r['iterations']} | "
                      f"{res if res is None else f'{res:.1e}'} | {r['status']} |")
-    best = compiled or graph
     cum = best["cumulative_s"]
     lines += ["", "Sweep time vs number of cases (in-process, continuation order, "
               f"{'compiled' if compiled else 'graph'}): " +
@@ -355,10 +405,12 @@ def main(argv=None) -> int:
              "time_s_max": max(r["time_s"] for r in base),
              "nfev_median": statistics.median(r["nfev"] for r in base), "per_case": base}
         report.update(tslip_opt=t, baseline=b)
-        per_t = t[best]["total_s"] / max(t[best]["certified"], 1)
+        per_t = t[best]["core_s"] / max(t[best]["certified"], 1)
         per_b = b["total_s"] / b["certified"] if b["certified"] else float("inf")
-        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b, "tslip_opt_mode": best}
-        report["ratio"] = per_b / per_t
+        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b, "tslip_opt_mode": best,
+                                     "tslip_opt_whole_sweep": t[best]["total_s"] / max(t[best]["certified"], 1)}
+        report["ratio"] = per_b / per_t  # like for like: both solve and certify, nothing else
+        report["ratio_whole_sweep"] = per_b / report["per_certified_s"]["tslip_opt_whole_sweep"]
         reference = next(c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4)
         report["scaling"] = [] if args.no_scaling else scaling(reference.problem)
     finally:

@@ -20,5 +20,11 @@ def test_quick_benchmark_runs(tmp_path):
     graph = report["tslip_opt"]["graph"]
     assert graph["certified"] == graph["cases"] == 4
     assert report["tslip_opt"]["with_stability"]["certified"] == 4
-    assert report["baseline"]["cases"] == 4 and "ratio" in report
+    assert report["baseline"]["cases"] == 4 and "ratio" in report and "ratio_whole_sweep" in report
+    stages = graph["stages_s"]
+    assert all(stages[name] > 0 for name in ("solve", "certify", "analysis", "trajectory", "files"))
+    assert stages["stability"] == 0 and sum(stages.values()) < graph["total_s"]
+    assert 0 < graph["core_s"] < graph["total_s"]
+    from tslip_opt import api, verify
+    assert api.certify is verify.certify  # the stage timers are removed after each sweep
     assert "| certified gaits |" in out.with_suffix(".md").read_text()
