@@ -13,7 +13,8 @@ import pytest
 
 from tslip_opt.cli import main
 from tslip_opt.compare import compare
-from tslip_opt.sweep import chains, continuation_order, load_sweep, neighbour_starts, neighbours
+from tslip_opt.sweep import (_next_ready, chains, continuation_order, load_sweep, neighbour_starts, neighbours,
+                             run_sweep)
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
@@ -75,6 +76,27 @@ def test_latest_solved_neighbour_is_tried_first(tmp_path):
     # an unsolved neighbour with nothing on disk is no start
     del solved["speed=4_radius=0.2"]
     assert [it for _, it in neighbour_starts(case, list(sweep.cases), solved, tmp_path)] == ["it C", "it A"]
+
+
+def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
+    sweep = load_sweep(small_sweep(tmp_path))
+    cases = list(sweep.cases)
+    order = continuation_order(cases)
+    centre = order[0]
+    assert _next_ready(order, cases, set(), set(), busy=False) is centre  # nothing runs: start somewhere
+    assert _next_ready(order[1:], cases, set(), set(), busy=True) is None  # wait for the centre
+    ready = _next_ready(order[1:], cases, {centre.case_id}, {centre.case_id}, busy=True)
+    assert ready in neighbours(centre, cases)
+    # a case whose neighbours all finished without a gait is run anyway (from the built-in guess)
+    case = order[-1]
+    around = {nb.case_id for nb in neighbours(case, cases)}
+    assert _next_ready([case], cases, set(), around, busy=True) is case
+
+
+def test_parallel_sweep_cases_start_from_neighbours(tmp_path):
+    results = run_sweep(load_sweep(small_sweep(tmp_path)), tmp_path / "out", jobs=2, progress=False)
+    assert len(results) == 6 and all(r["status"] == "success" for r in results)
+    assert sum(str(r["start"]).startswith("neighbour") for r in results) == 5  # all but the centre
 
 
 def test_small_sweep_completes_with_documented_summary(serial_run):

@@ -289,12 +289,13 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
                  "wall_time_s": time.perf_counter() - t0}, None)
 
 
-def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path) -> list:
-    """(label, iterate) of the solved grid neighbours of ``case``: this chain's (``solved``, in
-    solve order) latest first, then those on disk from other workers and earlier runs. The
-    latest solved is the neighbour the continuation reached last, the likeliest to share this
-    case's take-off guard where the guard changes across the grid."""
-    recency = {case_id: i for i, case_id in enumerate(solved)}
+def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path, finished=()) -> list:
+    """(label, iterate) of the solved grid neighbours of ``case``, the latest finished first:
+    this chain's (``solved``, in solve order) and those on disk from other workers and earlier
+    runs (``finished``: case ids in the order they finished, if known). The latest finished is
+    the neighbour the continuation reached last, the likeliest to share this case's take-off
+    guard where the guard changes across the grid."""
+    recency = {case_id: i for i, case_id in enumerate([*finished, *solved])}
     starts = []
     for nb in sorted(neighbours(case, all_cases), key=lambda nb: -recency.get(nb.case_id, -1)):
         it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
@@ -303,7 +304,7 @@ def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path)
     return starts
 
 
-def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list[dict]:
+def run_chain(chain: list, all_cases: list, directory: str, events=None, finished=()) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
     (``neighbour_starts``), then from the built-in guess."""
     from .solve import default_iterate
@@ -315,7 +316,7 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None) -> list
             solved[case.case_id] = cached
             result = {"case_id": case.case_id, "status": "success", "start": "resumed", "wall_time_s": 0.0}
         else:
-            starts = neighbour_starts(case, all_cases, solved, directory)
+            starts = neighbour_starts(case, all_cases, solved, directory, finished)
             starts.append(("default guess", default_iterate(case.problem)))
             result, it = solve_case(case, directory, starts)
             if it is not None:
@@ -425,31 +426,57 @@ def _run_serial(sweep, directory, progress):
 
 
 def _run_processes(sweep, directory, jobs, progress):
+    """Each case a task on a pool of ``jobs`` worker processes, submitted once a grid neighbour
+    has finished (so that it starts from that gait), in continuation order: the workers stay busy
+    wherever the hard cases are, unlike fixed chains. The workers import and set up while the
+    first case (the grid's centre) waits for one of them."""
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = mp.get_context("spawn")  # CasADi and IPOPT are not fork-safe with threads running
-    with ctx.Manager() as manager:
-        events = manager.Queue()
-        counts = {True: 0, False: 0}
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool, \
-                _progress_bar(len(sweep.cases), progress) as bar:
-            futures = [pool.submit(run_chain, chain, list(sweep.cases), str(directory), events)
-                       for chain in chains(sweep.cases, jobs)]
-            done = 0
-            while done < len(sweep.cases):
-                if all(f.done() for f in futures) and events.empty():
+    cases = list(sweep.cases)
+    waiting, running, finished, certified = continuation_order(cases), {}, [], set()
+    results, counts = [], {True: 0, False: 0}
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool, \
+            _progress_bar(len(cases), progress) as bar:
+        for _ in range(jobs):  # one start-up task per worker: all are spawned now, not on demand
+            pool.submit(_worker_start)
+        while waiting or running:
+            while waiting and len(running) < jobs:
+                case = _next_ready(waiting, cases, certified, set(finished), bool(running))
+                if case is None:
                     break
-                try:
-                    result = events.get(timeout=0.2)
-                except Exception:  # noqa: BLE001 - queue.Empty through the manager proxy
-                    continue
-                done += 1
-                _advance(bar, result, counts)
-            results = []
-            for f in futures:
-                results += f.result()
+                waiting.remove(case)
+                running[pool.submit(run_chain, [case], cases, str(directory), None, tuple(finished))] = case
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                case = running.pop(future)
+                for result in future.result():
+                    results.append(result)
+                    _advance(bar, result, counts)
+                    if result["status"] == "success":
+                        certified.add(case.case_id)
+                finished.append(case.case_id)
     return results
+
+
+def _worker_start() -> None:
+    """Import the solver stack in a fresh worker (the first case then only solves). One BLAS
+    thread per worker: the workers already fill the cores, and BLAS threads spinning on the
+    small IPOPT systems only take them from each other."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from . import api  # noqa: F401
+
+
+def _next_ready(waiting: list, cases: list, certified: set, finished: set, busy: bool):
+    """The first waiting case (continuation order) with a certified grid neighbour, or whose
+    neighbours are all finished (no better start will come); if nothing is running, the first
+    waiting case (the centre, or the next region cut off by failures)."""
+    for case in waiting:
+        around = [nb.case_id for nb in neighbours(case, cases)]
+        if any(c in certified for c in around) or all(c in finished for c in around):
+            return case
+    return None if busy else waiting[0]
 
 
 def _run_dask(sweep, directory, jobs, address, progress):
