@@ -63,11 +63,15 @@ def grid_cases(quick: bool):
 
 
 def sweep_file(cases, directory: Path, stability: bool) -> Path:
-    """The paper sweep restricted to these cases (a zip axis), for the CLI runs."""
+    """The paper sweep restricted to these cases (the same speed x radius grid, so that the CLI
+    continues over the same grid neighbours as the in-process runs)."""
     data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
     data["base"]["analysis"] = {"stability": stability}
-    data["grid"] = {"zip": {"gait.speed": [c.problem.gait.speed for c in cases],
-                            "vp.radius": [c.problem.vp.radius for c in cases]}}
+    speeds = sorted({c.problem.gait.speed for c in cases})
+    radii = sorted({c.problem.vp.radius for c in cases})
+    if len(speeds) * len(radii) != len(cases):
+        raise ValueError("the benchmark cases are not a full speed x radius grid")
+    data["grid"] = {"product": {"gait.speed": speeds, "vp.radius": radii}}
     data.pop("output", None)
     path = directory / "bench_sweep.yaml"
     path.write_text(yaml.safe_dump(data))

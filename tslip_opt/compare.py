@@ -5,7 +5,8 @@ import json
 from pathlib import Path
 
 from .errors import SpecError
-from .solution import atomic_write, read_solution_json
+from .files import atomic_write
+from .solution import read_solution_json
 from .spec import OBJECTIVES
 from .sweep import rows_to_csv, solution_row
 

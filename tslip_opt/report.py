@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from .findings import findings, optimum_rules
-from .solution import SavedSolution, atomic_write, load
+from .files import atomic_write
+from .solution import SavedSolution, load
 from .tables import solution_tables
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"

@@ -7,8 +7,6 @@ trajectory so that a later solve can warm-start from the file.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -17,6 +15,7 @@ import numpy as np
 
 from . import conventions as cv
 from .errors import SpecError
+from .files import atomic_write, write_json
 from .model import PARAM_INDEX
 from .solve import Iterate, RawSolve, design_params
 
@@ -124,47 +123,6 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
         np.savez(buffer, **solution.trajectory)  # float64 samples: compressing saves 15 % at 10x the time
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory
-
-
-def atomic_write(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file and rename: never a truncated file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_json(path: str | Path, obj: dict) -> None:
-    """Atomically write a JSON document (NaN written as null)."""
-    text = json.dumps(_jsonable(obj), indent=2, allow_nan=False)
-    atomic_write(path, text.encode())
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
 
 
 def read_solution_json(path: str | Path) -> dict:

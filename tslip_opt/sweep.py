@@ -261,7 +261,8 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     """Solve one case from each start in turn until certified; write its result. Never raises.
     Returns the result record and the certified iterate (None when not certified)."""
     from .api import solve
-    from .solution import write_json, write_solution
+    from .files import write_json
+    from .solution import write_solution
     out = case_dir(directory, case)
     t0 = time.perf_counter()
     deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
@@ -587,7 +588,7 @@ def rows_to_csv(rows: list[dict]) -> str:
 
 
 def write_summary(sweep: Sweep, directory: Path) -> list[dict]:
-    from .solution import atomic_write, write_json
+    from .files import atomic_write, write_json
     rows = summary_rows(sweep, directory)
     atomic_write(Path(directory) / "summary.csv", rows_to_csv(rows).encode())
     write_json(Path(directory) / "summary.json", {"sweep": sweep.source, "cases": rows})
