@@ -180,15 +180,26 @@ def test_corrupt_or_foreign_solution_files(tmp_path, capsys, content):
         assert "solution" in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+IMPOSSIBLE_DUTY = {"gait": {"speed": 10.0, "duty_factor": {"target": 0.95}}, "vp": {"radius": 0.4}}
+
+
 def test_wall_time_limit_is_honoured():
-    problem = parse_problem({"gait": {"speed": 10.0, "duty_factor": {"target": 0.95}}, "vp": {"radius": 0.4},
-                             "solver": {"max_wall_time_s": 1.0}})
+    # the MPCC needs ~1000 iterations (about 10 s) to find this problem infeasible
+    problem = parse_problem({**IMPOSSIBLE_DUTY, "solver": {"max_wall_time_s": 1.0, "takeoff": "mpcc"}})
     t0 = time.perf_counter()
     sol = solve(problem)
     elapsed = time.perf_counter() - t0
     assert sol.status == "timeout", sol.message
     assert "max_wall_time_s" in sol.message
     assert elapsed < 4.0  # the limit plus one certificate / bookkeeping
+
+
+def test_mpcc_is_skipped_when_every_guard_is_infeasible():
+    sol = solve(parse_problem(IMPOSSIBLE_DUTY))
+    assert sol.status == "not_converged"
+    assert [a[0] for a in sol.attempts] == ["leg_length", "grf", "apex"]
+    assert all(a[1] == "Infeasible_Problem_Detected" for a in sol.attempts)
+    assert "the MPCC was not run" in sol.message and "solver.takeoff: mpcc" in sol.message
 
 
 def test_sweep_survives_repeated_kills(tmp_path):

@@ -99,6 +99,17 @@ def test_parallel_sweep_cases_start_from_neighbours(tmp_path):
     assert sum(str(r["start"]).startswith("neighbour") for r in results) == 5  # all but the centre
 
 
+def test_parallel_sweep_from_a_fresh_process(serial_run, tmp_path):
+    """The CLI's parent never loads CasADi, so its workers are forked (``_start_method``)."""
+    path, serial_out = serial_run
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
+                          "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert len(_designs(out)) == 6
+    _assert_same_gaits(out, _designs(serial_out))
+
+
 def test_small_sweep_completes_with_documented_summary(serial_run):
     _, out = serial_run
     rows = read_csv(out / "summary.csv")
@@ -167,17 +178,21 @@ def _designs(out):
             for r in read_csv(out / "summary.csv") if r["status"] == "success"}
 
 
+def _assert_same_gaits(out, reference):
+    got = _designs(out)
+    assert got.keys() == reference.keys()
+    for case, (damping, angle) in got.items():
+        assert damping == pytest.approx(reference[case][0], rel=1e-6)
+        assert angle == pytest.approx(reference[case][1], rel=1e-6)
+
+
 def test_jobs_and_dask_give_the_same_gaits(serial_run, tmp_path):
     path, serial_out = serial_run
     reference = _designs(serial_out)
     for flag in (["--jobs", "2"], ["--dask", "local:2"]):
         out = tmp_path / flag[0].strip("-")
         assert main(["sweep", str(path), "-o", str(out), "--quiet", *flag]) == 0
-        got = _designs(out)
-        assert got.keys() == reference.keys()
-        for case, (damping, angle) in got.items():
-            assert damping == pytest.approx(reference[case][0], rel=1e-6)
-            assert angle == pytest.approx(reference[case][1], rel=1e-6)
+        _assert_same_gaits(out, reference)
 
 
 def test_compare_picks_the_best_design(serial_run, tmp_path, capsys):

@@ -78,18 +78,22 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
     seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
     ``candidate_strategies`` order (``prefer``: a guard to try first when the start has none)
-    until one certifies. Without ``thorough`` (a start from a solved neighbour) the MPCC is
-    skipped, each solve gets ``NEIGHBOUR_ITERATIONS``, and a solve that uses them all ends the
-    search: the neighbour is too far from this case's gait for any guard (a guard switch shows
-    instead as a quick infeasibility verdict, and the next guard is tried)."""
+    until one certifies; the MPCC is skipped when every fixed guard was judged infeasible
+    (``_all_guards_infeasible``). Without ``thorough`` (a start from a solved neighbour) the
+    MPCC is skipped, each solve gets ``NEIGHBOUR_ITERATIONS``, and a solve that uses them all
+    ends the search: the neighbour is too far from this case's gait for any guard (a guard
+    switch shows instead as a quick infeasibility verdict, and the next guard is tried)."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start, thorough, prefer)
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
-    rejected, failed, attempts = [], [], []
+    rejected, failed, attempts, mpcc_skipped = [], [], [], False
     for strategy in strategies:
         if attempts and time.perf_counter() >= deadline:  # the first always runs: a result to report
+            break
+        if strategy == "mpcc" and _all_guards_infeasible(attempts):
+            mpcc_skipped = True
             break
         raw = sv.run_strategy(problem, strategy, start, deadline, budget)
         sol = Solution(problem, raw)
@@ -128,4 +132,18 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
                    f"{best.ipopt_status}); check the initial guess and the physical parameters")
     if timed_out:
         message = f"wall-time limit solver.max_wall_time_s = {problem.solver.max_wall_time_s:g} s reached; " + message
+    if mpcc_skipped:
+        message += ("; every take-off guard converged to a point of local infeasibility from this start, so "
+                    "the MPCC was not run (its solutions end on one of these guards; solver.takeoff: mpcc runs it)")
     return Solution(problem, best).with_status(status, message, attempts=attempts)
+
+
+def _all_guards_infeasible(attempts) -> bool:
+    """Did every fixed take-off guard end in IPOPT's local infeasibility verdict? Then the MPCC
+    from the same start is not worth its cost (about as many iterations again): its solution at
+    epsilon -> 0 is a point where one guard ends the stance and the others are positive, i.e. a
+    feasible point of one of the fixed-guard NLPs just judged infeasible from here. The MPCC
+    stays the last resort where a fixed guard fails otherwise (iterations, restoration, the
+    certificate)."""
+    infeasible = {a[0] for a in attempts if a[1] == "Infeasible_Problem_Detected"}
+    return infeasible >= set(sv.GUARD_NAMES)

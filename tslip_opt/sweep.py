@@ -23,6 +23,8 @@ import io
 import json
 import os
 import re
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from itertools import product as iproduct
@@ -434,7 +436,7 @@ def _run_processes(sweep, directory, jobs, progress):
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ctx = mp.get_context("spawn")  # CasADi and IPOPT are not fork-safe with threads running
+    ctx = mp.get_context(_start_method())
     cases = list(sweep.cases)
     waiting, running, finished, certified = continuation_order(cases), {}, [], set()
     results, counts = [], {True: 0, False: 0}
@@ -459,6 +461,15 @@ def _run_processes(sweep, directory, jobs, progress):
                         certified.add(case.case_id)
                 finished.append(case.case_id)
     return results
+
+
+def _start_method() -> str:
+    """``fork`` when it is safe, for workers that start 0.2 s sooner with the sweep already
+    imported: on Linux, one thread, and CasADi not loaded (the CLI's parent never loads it; a
+    process that has solved something may hold IPOPT/BLAS state a child must not inherit).
+    Otherwise ``spawn``: a fresh interpreter per worker."""
+    safe = sys.platform.startswith("linux") and threading.active_count() == 1 and "casadi" not in sys.modules
+    return "fork" if safe else "spawn"
 
 
 def _worker_start() -> None:
