@@ -13,7 +13,7 @@ import pytest
 
 from tslip_opt.cli import main
 from tslip_opt.compare import compare
-from tslip_opt.sweep import (_next_ready, chains, continuation_order, load_sweep, neighbour_starts, neighbours,
+from tslip_opt.sweep import (_next_ready, continuation_order, load_sweep, neighbour_starts, neighbours,
                              run_sweep)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,7 +62,6 @@ def test_expansion_overrides_and_order(tmp_path):
     assert len(order) == 6 and len({c.case_id for c in order}) == 6
     for k, case in enumerate(order[1:], 1):  # every case can warm-start from an earlier neighbour
         assert any(nb in order[:k] for nb in neighbours(case, sweep.cases))
-    assert sum(len(c) for c in chains(sweep.cases, 4)) == 6
 
 
 def test_latest_solved_neighbour_is_tried_first(tmp_path):
@@ -93,8 +92,9 @@ def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
     assert _next_ready([case], cases, set(), around, busy=True) is case
 
 
-def test_parallel_sweep_cases_start_from_neighbours(tmp_path):
-    results = run_sweep(load_sweep(small_sweep(tmp_path)), tmp_path / "out", jobs=2, progress=False)
+@pytest.mark.parametrize("engine", [{"jobs": 2}, {"dask": "local:2"}])
+def test_parallel_sweep_cases_start_from_neighbours(tmp_path, engine):
+    results = run_sweep(load_sweep(small_sweep(tmp_path)), tmp_path / "out", progress=False, **engine)
     assert len(results) == 6 and all(r["status"] == "success" for r in results)
     assert sum(str(r["start"]).startswith("neighbour") for r in results) == 5  # all but the centre
 

@@ -227,19 +227,6 @@ def neighbours(case, cases) -> list:
     return [c for c in cases if sum(abs(a - b) for a, b in zip(c.index, case.index)) == 1]
 
 
-def chains(cases, n: int) -> list[list]:
-    """Split the continuation order into ``n`` contiguous chains (one per worker)."""
-    order = continuation_order(cases)
-    n = max(1, min(n, len(order)))
-    size, extra = divmod(len(order), n)
-    out, start = [], 0
-    for i in range(n):
-        stop = start + size + (1 if i < extra else 0)
-        out.append(order[start:stop])
-        start = stop
-    return out
-
-
 # --- running ------------------------------------------------------------------------------------
 
 def case_dir(directory: Path, case: Case) -> Path:
@@ -429,28 +416,34 @@ def _run_serial(sweep, directory, progress):
 
 
 def _run_processes(sweep, directory, jobs, progress):
-    """Each case a task on a pool of ``jobs`` worker processes, submitted once a grid neighbour
-    has finished (so that it starts from that gait), in continuation order: the workers stay busy
-    wherever the hard cases are, unlike fixed chains. The workers import and set up while the
-    first case (the grid's centre) waits for one of them."""
+    """The cases on a pool of ``jobs`` local worker processes (``_schedule``); all workers are
+    started at once and import the solver stack while the first case waits for one of them."""
     import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import ProcessPoolExecutor
 
-    ctx = mp.get_context(_start_method())
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(_start_method())) as pool:
+        for _ in range(jobs):  # one start-up task per worker: all are spawned now, not on demand
+            pool.submit(_worker_start)
+        return _schedule(pool, sweep, directory, jobs, progress)
+
+
+def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
+    """Each case a task of ``executor`` (a ``concurrent.futures`` executor), submitted once a
+    grid neighbour has finished so that it starts from that gait, in continuation order, at
+    most ``jobs`` at a time: the workers stay busy wherever the hard cases are."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
     cases = list(sweep.cases)
     waiting, running, finished, certified = continuation_order(cases), {}, [], set()
     results, counts = [], {True: 0, False: 0}
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool, \
-            _progress_bar(len(cases), progress) as bar:
-        for _ in range(jobs):  # one start-up task per worker: all are spawned now, not on demand
-            pool.submit(_worker_start)
+    with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
                 case = _next_ready(waiting, cases, certified, set(finished), bool(running))
                 if case is None:
                     break
                 waiting.remove(case)
-                running[pool.submit(run_chain, [case], cases, str(directory), None, tuple(finished))] = case
+                running[executor.submit(run_chain, [case], cases, str(directory), None, tuple(finished))] = case
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 case = running.pop(future)
@@ -492,8 +485,10 @@ def _next_ready(waiting: list, cases: list, certified: set, finished: set, busy:
 
 
 def _run_dask(sweep, directory, jobs, address, progress):
+    """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers), scheduled
+    like the local processes through the client's ``concurrent.futures`` executor."""
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster
     except ImportError:
         raise TslipError("`--dask` needs the optional Dask extra: pip install 'tslip-opt[dask]'") from None
     cluster = None
@@ -508,17 +503,8 @@ def _run_dask(sweep, directory, jobs, address, progress):
     else:
         client = Client(address)
         jobs = max(jobs, len(client.scheduler_info().get("workers", {})) or 1)
-    try:
-        counts = {True: 0, False: 0}
-        with _progress_bar(len(sweep.cases), progress) as bar:
-            futures = [client.submit(run_chain, chain, list(sweep.cases), str(Path(directory).resolve()),
-                                     None, pure=False) for chain in chains(sweep.cases, jobs)]
-            results = []
-            for future in as_completed(futures):
-                for result in future.result():
-                    _advance(bar, result, counts)
-                    results.append(result)
-        return results
+    try:  # workers may run elsewhere: an absolute result directory
+        return _schedule(client.get_executor(pure=False), sweep, Path(directory).resolve(), jobs, progress)
     finally:
         client.close()
         if cluster is not None:
