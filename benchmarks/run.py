@@ -201,13 +201,18 @@ def certification_times(cases, directory: Path) -> list[float]:
     return times
 
 
-def cli_sweep(path: Path, out: Path, jobs: int) -> float:
-    if out.exists():
-        shutil.rmtree(out)
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs",
-                    str(jobs), "--quiet"], check=False, capture_output=True)
-    return time.perf_counter() - t0
+def cli_sweep(path: Path, out: Path, jobs: int, repeats: int) -> dict:
+    """Wall time of fresh ``tslip-opt sweep`` processes into an empty directory: the median of
+    ``repeats`` runs, and every run's time."""
+    times = []
+    for _ in range(repeats):
+        if out.exists():
+            shutil.rmtree(out)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs",
+                        str(jobs), "--quiet"], check=False, capture_output=True)
+        times.append(time.perf_counter() - t0)
+    return {"median_s": statistics.median(times), "runs_s": times}
 
 
 # --- the classic approach: fixed point of the return map ----------------------------------------
@@ -339,9 +344,12 @@ def markdown(report: dict) -> str:
         f"- certificate per gait, median / max: {_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
         f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
         f"{t['with_stability']['total_s']:.2f} s",
-        f"- fresh `tslip-opt sweep` process (import, build, solve, certify, files, summary), --jobs 1 / 2: "
-        f"{t['cli_jobs1_s']:.2f} s / {t['cli_jobs2_s']:.2f} s",
     ]
+    if t.get("cli_jobs1"):
+        runs = "; ".join(", ".join(f"{x:.2f}" for x in t[k]["runs_s"]) for k in ("cli_jobs1", "cli_jobs2"))
+        lines.append(f"- fresh `tslip-opt sweep` process (import, build, solve, certify, analysis, files, summary), "
+                     f"--jobs 1 / 2, median of {len(t['cli_jobs1']['runs_s'])}: {t['cli_jobs1']['median_s']:.2f} s / "
+                     f"{t['cli_jobs2']['median_s']:.2f} s (runs: {runs} s)")
     if t.get("compile"):
         c = t["compile"]
         now = c["compiled_now_s"]
@@ -397,10 +405,8 @@ def main(argv=None) -> int:
         os.environ["TSLIP_OPT_COMPILE"] = "auto" if best == "compiled" else "never"
         if not args.no_cli:
             path = sweep_file(cases, work, stability=False)
-            t["cli_jobs1_s"] = cli_sweep(path, work / "cli1", 1)
-            t["cli_jobs2_s"] = cli_sweep(path, work / "cli2", 2)
-        else:
-            t["cli_jobs1_s"] = t["cli_jobs2_s"] = float("nan")
+            t["cli_jobs1"] = cli_sweep(path, work / "cli1", 1, args.repeats)
+            t["cli_jobs2"] = cli_sweep(path, work / "cli2", 2, args.repeats)
         os.environ["TSLIP_OPT_COMPILE"] = "never"
         base = baseline_sweep(cases)
         b = {"cases": len(base), "certified": sum(r["certified"] for r in base),
