@@ -186,8 +186,10 @@ def repeated_sweep(cases, directory: Path, repeats: int) -> dict:
     return {**runs[len(runs) // 2], "totals_s": [r["total_s"] for r in runs]}
 
 
-def certification_times(cases, directory: Path) -> list[float]:
-    """Time of the certificate alone for each certified gait (warm solve from its own file)."""
+def certification_times(cases, directory: Path, repeats: int = 5) -> list[float]:
+    """Time of the certificate alone for each certified gait (warm solve from its own file):
+    the median of ``repeats`` certificates of each, so that one slow moment of a shared
+    machine does not count as the certificate's cost."""
     times = []
     for case in cases:
         path = directory / "cases" / case.case_id / "solution.json"
@@ -195,9 +197,12 @@ def certification_times(cases, directory: Path) -> list[float]:
             continue
         start = iterate_from_file(path)
         sol = Solution(case.problem, sv.solve_nlp(case.problem, start.takeoff, start))
-        t0 = time.perf_counter()
-        cert, _ = certify(sol)
-        times.append(time.perf_counter() - t0)
+        runs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            certify(sol)
+            runs.append(time.perf_counter() - t0)
+        times.append(statistics.median(runs))
     return times
 
 
@@ -341,7 +346,8 @@ def markdown(report: dict) -> str:
         f"{best['total_s'] - sum(best['stages_s'].values()):.2f} s",
         f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
         f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: {t['cold']['total_s']:.2f} s",
-        f"- certificate per gait, median / max: {_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
+        f"- certificate per gait (median of 5 of each gait), median / max over the gaits: "
+        f"{_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
         f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
         f"{t['with_stability']['total_s']:.2f} s",
     ]
