@@ -141,8 +141,8 @@ def _prune(directory: Path) -> None:
 
 
 def _claim() -> bool:
-    """Take the cache's compile lock: one compile at a time on this machine (each takes about a
-    minute of one core and ~1 GB), the next missing library is started by a later solve."""
+    """Take the cache's compile lock: one compile at a time on this machine (each takes one to
+    two minutes of one core and ~1 GB), the next missing library is started by a later solve."""
     directory = cache_dir()
     directory.mkdir(parents=True, exist_ok=True)
     lock = directory / "compile.lock"
