@@ -87,12 +87,11 @@ def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS)
     fG = _event_map(structure, guard, steps)
     T = np.asarray(T, dtype=float).copy()
     for _ in range(20):  # Newton on the event times of the discretised map
-        g, g_T = (np.asarray(v) for v in fG(z, T, P)[:2])
+        g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T, P))
         dT = np.linalg.solve(g_T, -g.ravel())
-        T += dT
-        if np.max(np.abs(dT)) < 1e-14:
+        if np.max(np.abs(dT)) < 1e-14:  # converged: this evaluation's derivatives are the answer
             break
-    g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T, P))
+        T += dT
     return o_z - o_T @ np.linalg.solve(g_T, g_z), float(np.max(np.abs(g)))
 
 
