@@ -171,6 +171,10 @@ grid:
     assert rows["target=0.5"]["status"] == "success"
     assert rows["target=0.95"]["status"] not in ("success", "not_run")
     assert rows["target=0.95"]["message"]
+    # every start tried is on record: the solved neighbour, then the built-in guess
+    starts = json.loads((out / "cases" / "target=0.95" / "solution.json").read_text())["solver"]["starts"]
+    assert [s["start"] for s in starts] == ["neighbour target=0.5", "default guess"]
+    assert all(s["attempts"] for s in starts)
 
 
 def _designs(out):

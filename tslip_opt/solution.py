@@ -36,6 +36,7 @@ class Solution:
     message: str = ""
     verification: dict = field(default_factory=dict)
     attempts: tuple = ()  # (strategy, ipopt status, certified?, iterations, IPOPT s) of every strategy tried
+    starts: tuple = ()  # in a sweep: (start label, attempts) of every start tried, this one last
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
     stability: dict = field(default_factory=dict)  # Floquet multipliers (see stability)
@@ -102,7 +103,9 @@ class Solution:
                        "takeoff_strategy": raw.key.takeoff, "history": [list(h) for h in raw.history],
                        "compiled": raw.compiled, "hessian": raw.hessian,
                        "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
-                       "attempts": [list(a) for a in self.attempts]},
+                       "attempts": [list(a) for a in self.attempts],
+                       "starts": [{"start": label, "attempts": [list(a) for a in attempts]}
+                                  for label, attempts in self.starts]},
             "verification": self.verification,
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "stability": self.stability,

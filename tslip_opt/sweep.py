@@ -26,7 +26,7 @@ import re
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import product as iproduct
 from pathlib import Path
 from typing import Any
@@ -255,7 +255,7 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     out = case_dir(directory, case)
     t0 = time.perf_counter()
     deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
-    last = None
+    tried = []
     # from the built-in guess, the take-off guard of the nearest solved neighbour is tried first
     prefer = next((start.takeoff for _, start in starts if start.takeoff), None)
     try:
@@ -263,13 +263,13 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
             # neighbours get the quick strategies; the last start (the built-in guess) all of them
             sol = solve(case.problem, start=start, deadline=deadline, thorough=i == len(starts) - 1,
                         prefer=prefer)
-            last = (label, sol)
+            tried.append((label, sol.attempts))
             if sol.success or time.perf_counter() >= deadline:
                 break
-        label, sol = last
+        sol = replace(sol, starts=tuple(tried))
         write_solution(out, sol)
         (out / "error.json").unlink(missing_ok=True)
-        return ({"case_id": case.case_id, "status": sol.status, "start": label,
+        return ({"case_id": case.case_id, "status": sol.status, "start": tried[-1][0],
                  "wall_time_s": time.perf_counter() - t0}, sol.raw.iterate if sol.success else None)
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
         (out / "solution.json").unlink(missing_ok=True)
