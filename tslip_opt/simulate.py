@@ -83,16 +83,17 @@ class VPTorque:
     frame: str
     damper: str = "bilinear"
 
-    def __call__(self, t, X, p):
-        _, _, length, e, ldot, _ = leg_state(X, p)
+    def __call__(self, t, X, p, leg=None):
+        """The torque at ``X`` (``leg``: ``leg_state(X, p)`` if already computed)."""
+        _, _, length, e, ldot, _ = leg or leg_state(X, p)
         w = vp_position(X, p, self.frame)
         spring, damp = axial_forces(X, p, self.damper, length, ldot)
         # tangential force tau/l along n must cancel the moment of the axial force about the VP
         return -length * (spring + damp) * _cross(w, e) / _dot(w, e)
 
-    def grf_guard(self, X, p):
+    def grf_guard(self, X, p, leg=None):
         """GRF_y without its simple root at l = l0 (GRF = F_a w / (w.e) for a focused GRF)."""
-        _, _, length, e, ldot, _ = leg_state(X, p)
+        _, _, length, e, ldot, _ = leg or leg_state(X, p)
         w = vp_position(X, p, self.frame)
         if self.damper == "bilinear":
             factor = p["leg_stiffness"] - p["damping"] * ldot
@@ -109,7 +110,7 @@ class ProfileTorque:
     values: tuple
     damper: str = "bilinear"
 
-    def __call__(self, t, X, p):
+    def __call__(self, t, X, p, leg=None):
         return np.interp(t, self.times, self.values)
 
 
@@ -118,9 +119,10 @@ def zero_torque(damper="bilinear") -> ProfileTorque:
     return ProfileTorque((0.0, 1.0), (0.0, 0.0), damper)
 
 
-def grf(X, tau, p, damper):
-    """Ground reaction force (N) from the leg axial force and hip torque."""
-    _, _, length, e, ldot, _ = leg_state(X, p)
+def grf(X, tau, p, damper, leg=None):
+    """Ground reaction force (N) from the leg axial force and hip torque (``leg``: as for
+    ``VPTorque``)."""
+    _, _, length, e, ldot, _ = leg or leg_state(X, p)
     axial = sum(axial_forces(X, p, damper, length, ldot))
     tangential = tau / length
     return _pair(axial * e[0] - tangential * e[1], axial * e[1] + tangential * e[0])
@@ -129,8 +131,9 @@ def grf(X, tau, p, damper):
 def stance_rhs(t, X, p, law):
     """State derivative in stance for a torque law ``law(t, X, p)``."""
     X = X.tolist()  # one state: plain floats are several times faster than numpy scalars
-    tau = float(law(t, X, p))
-    force = grf(X, tau, p, law.damper)
+    leg = leg_state(X, p)  # shared by the torque law and the GRF
+    tau = float(law(t, X, p, leg))
+    force = grf(X, tau, p, law.damper, leg)
     moment = _cross(force, X)  # (-r) x F, r = foot -> CoM
     return np.array([X[3], X[4], X[5], force[0] / p["mass"],
                      force[1] / p["mass"] - p["gravity"], moment / p["inertia"]])
@@ -139,12 +142,12 @@ def stance_rhs(t, X, p, law):
 def _guard_values(t, X, p, law):
     """(l0 - l, vy, GRF guard) at one state, or (3, n) at states (6, n) and times (n)."""
     X = X.tolist() if X.ndim == 1 else X
-    length = leg_state(X, p)[2]
+    leg = leg_state(X, p)
     if isinstance(law, ProfileTorque):
-        g3 = grf(X, law(t, X, p), p, law.damper)[1]
+        g3 = grf(X, law(t, X, p), p, law.damper, leg)[1]
     else:
-        g3 = law.grf_guard(X, p)
-    return np.array([p["leg_rest_length"] - length, X[4], g3])
+        g3 = law.grf_guard(X, p, leg)
+    return np.array([p["leg_rest_length"] - leg[2], X[4], g3])
 
 
 def scaled_guards(t, X, p, law):
