@@ -154,6 +154,42 @@ def test_resume_after_kill(tmp_path):
     assert not (out / ".sweep.lock").exists()
 
 
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
+    path = small_sweep(tmp_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
+                             "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob("cases/*/solution.json")):
+        time.sleep(0.05)
+    workers = _children(proc.pid)
+    assert workers, "the sweep should be running its workers"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.05)
+    assert not any(Path(f"/proc/{w}").exists() for w in workers), "orphaned workers left running"
+    # and the next run takes over the directory and finishes
+    rerun = subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
+                            "--quiet"], capture_output=True, text=True)
+    assert rerun.returncode == 0, rerun.stderr
+
+
 def test_impossible_case_is_recorded_and_the_rest_finish(tmp_path):
     path = tmp_path / "sweep.yaml"
     path.write_text("""

@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import copy
 import csv
+import ctypes
 import io
 import json
 import os
 import re
+import signal
 import sys
 import threading
 import time
@@ -421,9 +423,10 @@ def _run_processes(sweep, directory, jobs, progress):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(_start_method())) as pool:
-        for _ in range(jobs):  # one start-up task per worker: all are spawned now, not on demand
-            pool.submit(_worker_start)
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(_start_method()),
+                             initializer=_worker_start, initargs=(os.getpid(),)) as pool:
+        for _ in range(jobs):  # one trivial task per worker: all are started now, not on demand
+            pool.submit(os.getpid)
         return _schedule(pool, sweep, directory, jobs, progress)
 
 
@@ -465,10 +468,15 @@ def _start_method() -> str:
     return "fork" if safe else "spawn"
 
 
-def _worker_start() -> None:
-    """Import the solver stack in a fresh worker (the first case then only solves). One BLAS
-    thread per worker: the workers already fill the cores, and BLAS threads spinning on the
-    small IPOPT systems only take them from each other."""
+def _worker_start(parent: int) -> None:
+    """Set up a new worker: it ends with the sweep's process (Linux: a forked worker would
+    otherwise wait for tasks forever once a killed parent is gone); one BLAS thread (the workers
+    already fill the cores, and BLAS threads spinning on the small IPOPT systems only take them
+    from each other); the solver stack imported now, so that the first case only solves."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the sweep's process died before that
+        os._exit(1)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from . import api  # noqa: F401
 
