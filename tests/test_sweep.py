@@ -81,15 +81,16 @@ def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
     sweep = load_sweep(small_sweep(tmp_path))
     cases = list(sweep.cases)
     order = continuation_order(cases)
+    around = {c.case_id: neighbours(c, cases) for c in cases}
     centre = order[0]
-    assert _next_ready(order, cases, set(), set(), busy=False) is centre  # nothing runs: start somewhere
-    assert _next_ready(order[1:], cases, set(), set(), busy=True) is None  # wait for the centre
-    ready = _next_ready(order[1:], cases, {centre.case_id}, {centre.case_id}, busy=True)
+    assert _next_ready(order, around, set(), set(), busy=False) is centre  # nothing runs: start somewhere
+    assert _next_ready(order[1:], around, set(), set(), busy=True) is None  # wait for the centre
+    ready = _next_ready(order[1:], around, {centre.case_id}, {centre.case_id}, busy=True)
     assert ready in neighbours(centre, cases)
     # a case whose neighbours all finished without a gait is run anyway (from the built-in guess)
     case = order[-1]
-    around = {nb.case_id for nb in neighbours(case, cases)}
-    assert _next_ready([case], cases, set(), around, busy=True) is case
+    done = {nb.case_id for nb in neighbours(case, cases)}
+    assert _next_ready([case], around, set(), done, busy=True) is case
 
 
 @pytest.mark.parametrize("engine", [{"jobs": 2}, {"dask": "local:2"}])

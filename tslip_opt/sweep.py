@@ -437,16 +437,19 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
+    around = {case.case_id: neighbours(case, cases) for case in cases}  # once: each task gets its own
     waiting, running, finished, certified = continuation_order(cases), {}, [], set()
     results, counts = [], {True: 0, False: 0}
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
-                case = _next_ready(waiting, cases, certified, set(finished), bool(running))
+                case = _next_ready(waiting, around, certified, set(finished), bool(running))
                 if case is None:
                     break
                 waiting.remove(case)
-                running[executor.submit(run_chain, [case], cases, str(directory), None, tuple(finished))] = case
+                # the task carries its grid neighbours only, not every case of the sweep
+                running[executor.submit(run_chain, [case], around[case.case_id], str(directory), None,
+                                        tuple(finished))] = case
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 case = running.pop(future)
@@ -481,13 +484,14 @@ def _worker_start(parent: int) -> None:
     from . import api  # noqa: F401
 
 
-def _next_ready(waiting: list, cases: list, certified: set, finished: set, busy: bool):
+def _next_ready(waiting: list, around: dict, certified: set, finished: set, busy: bool):
     """The first waiting case (continuation order) with a certified grid neighbour, or whose
     neighbours are all finished (no better start will come); if nothing is running, the first
-    waiting case (the centre, or the next region cut off by failures)."""
+    waiting case (the centre, or the next region cut off by failures). ``around``: case id ->
+    its grid neighbours."""
     for case in waiting:
-        around = [nb.case_id for nb in neighbours(case, cases)]
-        if any(c in certified for c in around) or all(c in finished for c in around):
+        ids = [nb.case_id for nb in around[case.case_id]]
+        if any(c in certified for c in ids) or all(c in finished for c in ids):
             return case
     return None if busy else waiting[0]
 
