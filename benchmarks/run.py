@@ -155,11 +155,12 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
         def put(self, result):
             stamps.append(time.perf_counter() - t0)
 
+    order = continuation_order(cases)
     with stage_clock() as stages:
-        results = run_chain(continuation_order(cases), list(cases), str(directory), Clock())
+        results = run_chain(order, list(cases), str(directory), Clock())
     total = time.perf_counter() - t0
     solve_times, warm, iterations, certified = [], [], [], 0
-    for case, result in zip(continuation_order(cases), results):
+    for case, result in zip(order, results):
         path = directory / "cases" / case.case_id / "solution.json"
         data = read_solution_json(path)
         solve_times.append(data["solver"]["solve_time_s"])

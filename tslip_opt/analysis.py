@@ -42,9 +42,9 @@ def split_integrals(fn, breaks) -> np.ndarray:
             pieces += [(row, c0, c1) for c0, c1 in zip(cuts[:-1], cuts[1:])]
     out = np.zeros((n_rows, 2))
     if pieces:
-        rows, a, b = (np.array(column) for column in zip(*pieces))
-        values = _gauss_pieces(fn, rows.astype(int), a, b)
-        np.add.at(out, (rows.astype(int), (values < 0).astype(int)), values)
+        rows, a, b = (np.array(column) for column in zip(*pieces))  # rows: ints
+        values = _gauss_pieces(fn, rows, a, b)
+        np.add.at(out, (rows, (values < 0).astype(int)), values)
     return out
 
 

@@ -243,8 +243,7 @@ class _Limits(ca.Callback):
 
     def eval(self, arg):
         self.calls += 1
-        over = self.max_iterations is not None and self.calls > self.max_iterations
-        return [1 if over or time.perf_counter() > self.deadline else 0]
+        return [1 if self.out_of_iterations or time.perf_counter() > self.deadline else 0]
 
     def arm(self, wall_s: float, max_iterations: int | None) -> None:
         """Set the budgets of the next solve."""
