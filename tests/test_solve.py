@@ -245,3 +245,15 @@ def test_a_failure_with_a_design_value_at_its_bound_says_so():
     sol = solve(pr)
     assert not sol.success
     assert "hint: damping ended at its bound free.damping.max = 20000" in sol.message
+
+
+def test_start_violation_is_zero_at_a_gait_and_grows_away_from_it(solved):
+    """How far a start is from being a gait of a problem (what the sweep compares its neighbours'
+    gaits with the built-in guess by): nothing at a gait of that problem, its speed mismatch at
+    another speed's gait (test_codegen: the same on a compiled library)."""
+    from tslip_opt import solve as sv
+    gait = solved["vpa_4"].raw.iterate
+    assert sv.start_violation(solved["vpa_4"].problem, gait.takeoff, gait) < 1e-7
+    faster = problem(6.0, 0.4, "body")
+    far = sv.start_violation(faster, gait.takeoff, gait)
+    assert 0.1 < far < 10  # mostly the average-speed row: a 2 m/s mismatch over one step

@@ -214,6 +214,30 @@ grid:
     assert all(s["attempts"] for s in starts)
 
 
+def test_a_neighbour_far_from_this_case_is_skipped(tmp_path):
+    # the paper's VPB at 6 m/s: the -0.4 m gait is no start at -0.6 m (the world-frame VP near its
+    # singular placement: violation ~2e4 there against ~1.7 at the built-in guess), -0.2 m is
+    path = tmp_path / "sweep.yaml"
+    path.write_text("""
+base:
+  gait: {speed: 6.0, duty_factor: {target: 0.5}}
+  vp: {radius: -0.4, frame: world}
+  free: {damping: {min: 0, max: 20000}, touchdown_angle_deg: {min: 20, max: 85}}
+grid:
+  product:
+    vp.radius: [-0.2, -0.4, -0.6]
+""")
+    out = tmp_path / "out"
+    main(["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"])
+    def starts(case):
+        return json.loads((out / "cases" / case / "solution.json").read_text())["solver"]["starts"]
+    far = starts("radius=-0.6")
+    assert far[0]["start"].startswith("neighbour radius=-0.4 (skipped: constraint violation")
+    assert far[0]["attempts"] == [] and far[-1]["start"] == "default guess" and far[-1]["attempts"]
+    near = starts("radius=-0.2")
+    assert [s["start"] for s in near] == ["neighbour radius=-0.4"] and near[0]["attempts"]
+
+
 def _designs(out):
     return {r["case_id"]: (float(r["damping"]), float(r["touchdown_angle_deg"]))
             for r in read_csv(out / "summary.csv") if r["status"] == "success"}

@@ -277,7 +277,9 @@ def default_iterate(problem) -> Iterate:
     return Iterate(X=X, T=T, D=D, nc=nodes.compression, U=U)
 
 
-def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
+def _start_point(problem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
+    """The scaled decision vector of the iterate ``it`` (resampled to this structure's nodes),
+    inside the variable bounds."""
     lay = nlp.layout
     if it.nc != nlp.key.nc or len(it.X) != lay.n_stance:
         it = it.resampled(nlp.key.nc, nlp.key.nd)
@@ -287,12 +289,38 @@ def _initial_vector(nlp: NLP, it: Iterate, problem) -> np.ndarray:
         U = it.U if it.U is not None else vp_torque_guess(problem, it.X, D)
     lam = np.full(lay.n_lam, 1 / 3)
     peak = np.full(lay.n_peak, np.max(np.abs(U)) if len(U) else 300.0)
-    return lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale
+    return np.clip(lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale, lbx, ubx)
+
+
+@lru_cache(maxsize=64)
+def _constraints(key: Key, compiled: str | None) -> ca.Function:
+    """g(x, p) of one structure, from its compiled library when there is one."""
+    if compiled:
+        return ca.external("nlp_g", compiled)
+    nlp = build_nlp(key)
+    return ca.Function("g", [nlp.problem["x"], nlp.problem["p"]], [nlp.problem["g"]])
+
+
+def start_violation(problem, takeoff: str, start: Iterate) -> float:
+    """The largest constraint violation of the NLP (take-off guard ``takeoff`` held fixed) at
+    ``start``: how far a start is from being a gait of this problem (inf if not finite)."""
+    key = key_for(problem, takeoff)
+    nlp = build_nlp(key)
+    lbx, ubx, lbg, ubg = _bounds(problem, nlp)
+    x0 = _start_point(problem, nlp, start, lbx, ubx)
+    with np.errstate(all="ignore"):
+        g = np.asarray(_constraints(key, codegen.library(key))(x0, nlp_parameters(problem, nlp))).ravel()
+    return float(np.max(_excess(g, lbg, ubg))) if np.all(np.isfinite(g)) else float("inf")
+
+
+def _excess(g, lbg, ubg) -> np.ndarray:
+    """How far each constraint value lies outside its bounds (0 inside)."""
+    return np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
 
 
 def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
     """Largest constraint violations by physical label."""
-    excess = np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
+    excess = _excess(g, lbg, ubg)
     order = np.argsort(-excess)[:top]
     return tuple((nlp.row_label(int(i)), float(excess[i])) for i in order if excess[i] > 0)
 
@@ -311,8 +339,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     library = codegen.library(key)
     solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
-    x0 = np.clip(_initial_vector(nlp, start, problem), lbx, ubx)
-    p = nlp_parameters(problem, nlp, epsilon)
+    x0, p = _start_point(problem, nlp, start, lbx, ubx), nlp_parameters(problem, nlp, epsilon)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
         res = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)

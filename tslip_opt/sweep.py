@@ -29,6 +29,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field, replace
+from functools import cache
 from itertools import product as iproduct
 from pathlib import Path
 from typing import Any
@@ -261,10 +262,17 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     # from the built-in guess, the take-off guard of the nearest solved neighbour is tried first
     prefer = next((start.takeoff for _, start in starts if start.takeoff), None)
     try:
+        guess = cache(lambda: _start_violation(case.problem, starts[-1][1], True, prefer))
         for i, (label, start) in enumerate(starts):
+            last = i == len(starts) - 1
+            if not last:
+                here = _start_violation(case.problem, start, False, prefer)
+                if here > FAR_START and here > guess():
+                    tried.append((f"{label} (skipped: constraint violation {here:.3g} there, "
+                                  f"{guess():.3g} at the default guess)", ()))
+                    continue
             # neighbours get the quick strategies; the last start (the built-in guess) all of them
-            sol = solve(case.problem, start=start, deadline=deadline, thorough=i == len(starts) - 1,
-                        prefer=prefer)
+            sol = solve(case.problem, start=start, deadline=deadline, thorough=last, prefer=prefer)
             tried.append((label, sol.attempts))
             if sol.success or time.perf_counter() >= deadline:
                 break
@@ -279,6 +287,20 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
                                         "problem_digest": case.digest})
         return ({"case_id": case.case_id, "status": "error", "start": None,
                  "wall_time_s": time.perf_counter() - t0}, None)
+
+
+# A neighbour's gait whose largest constraint violation in this case's NLP exceeds this (in the
+# NLP's characteristic units: leg lengths, sqrt(g l0), ...) and the built-in guess's is skipped:
+# it is not near this case's gait at all and would only use up its iteration budget. On the
+# paper grid the neighbours that converge start at <= 1.2 (a speed step of 2 m/s); those across
+# the world-frame VP's near-singular placement at -0.6 m start at 15 - 2e4 and never converge.
+FAR_START = 4.0
+
+
+def _start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
+    """The largest constraint violation at ``start`` of the NLP it is solved first with."""
+    from .solve import candidate_strategies, start_violation
+    return start_violation(problem, candidate_strategies(problem, start, thorough, prefer)[0], start)
 
 
 def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path, finished=()) -> list:
