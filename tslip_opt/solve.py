@@ -214,16 +214,21 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
     return opts
 
 
-class _Limits(ca.Callback):
-    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter s) passes or
-    after ``max_iterations`` iterations, so one cached solver serves calls with different budgets."""
+# IPOPT iterations between two checks of a solve's budgets (each check is a Python call from
+# IPOPT, ~75 us: checking every iteration cost 5 % of the solve)
+CHECK_EVERY = 5
 
-    def __init__(self, nlp: NLP):
+
+class _Limits(ca.Callback):
+    """IPOPT iteration callback, called every ``CHECK_EVERY`` iterations (from iteration 0),
+    that stops the solve once ``deadline`` (perf_counter s) has passed or ``max_iterations``
+    iterations are done (to the next multiple of ``CHECK_EVERY``), so that one cached solver
+    serves calls with different budgets."""
+
+    def __init__(self):
         ca.Callback.__init__(self)
         self.deadline = float("inf")
         self.max_iterations, self.calls = None, 0
-        nx, ng, np_ = nlp.layout.size, int(nlp.problem["g"].numel()), nlp.n_params
-        self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.construct("deadline", {})
 
     def get_n_in(self):
@@ -239,7 +244,7 @@ class _Limits(ca.Callback):
         return "ret"
 
     def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+        return ca.Sparsity(0, 0)  # nothing of the iterate is read: nothing is copied for it
 
     def eval(self, arg):
         self.calls += 1
@@ -251,7 +256,9 @@ class _Limits(ca.Callback):
 
     @property
     def out_of_iterations(self) -> bool:
-        return self.max_iterations is not None and self.calls > self.max_iterations
+        """Has the solve reached its iteration budget? (The k-th check is at iteration
+        (k - 1) * CHECK_EVERY.)"""
+        return self.max_iterations is not None and (self.calls - 1) * CHECK_EVERY >= self.max_iterations
 
 
 @lru_cache(maxsize=64)
@@ -259,10 +266,10 @@ def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
-    limits = _Limits(nlp)
+    limits = _Limits()
     solver = ca.nlpsol("tslip", "ipopt", compiled or nlp.problem,
                        {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
-                        "iteration_callback": limits})
+                        "iteration_callback": limits, "iteration_callback_step": CHECK_EVERY})
     return solver, limits
 
 
