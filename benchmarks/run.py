@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import shutil
@@ -53,6 +54,27 @@ def machine() -> dict:
             "cpus": os.cpu_count(), "python": platform.python_version(), "casadi": casadi.__version__,
             "numpy": np.__version__, "scipy": scipy.__version__, "tslip_opt": __version__,
             "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
+
+
+def reference_workload_ms(repeats: int = 5) -> float:
+    """Milliseconds of a fixed CPU workload (scalar float arithmetic and small numpy arrays, the
+    kind of work a sweep does), the fastest of ``repeats``: how fast this shared machine runs at
+    the moment, so that runs made at different times can be compared."""
+    def work():
+        s = 0.0
+        for i in range(200_000):
+            s += math.sin(i * 1e-3) * 1.0001
+        a = np.linspace(0.0, 1.0, 400)
+        for _ in range(2000):
+            a = np.cos(a) * 0.5 + a * 0.5
+        return s + float(a.sum())
+
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * min(times)
 
 
 def grid_cases(quick: bool):
@@ -184,7 +206,7 @@ def repeated_sweep(cases, directory: Path, repeats: int) -> dict:
     """``tslip_opt_sweep`` several times; the run with the median total (all runs' totals kept)."""
     runs = [tslip_opt_sweep(cases, directory) for _ in range(repeats)]
     runs.sort(key=lambda r: r["total_s"])
-    return {**runs[len(runs) // 2], "totals_s": [r["total_s"] for r in runs]}
+    return {**runs[len(runs) // 2], "totals_s": [r["total_s"] for r in runs], "cores_s": [r["core_s"] for r in runs]}
 
 
 def certification_times(cases, directory: Path, repeats: int = 5) -> list[float]:
@@ -307,7 +329,7 @@ def _ms(seconds) -> str:
 
 
 def markdown(report: dict) -> str:
-    t, b, m = report["tslip_opt"], report["baseline"], report["machine"]
+    t, b, m, ref = report["tslip_opt"], report["baseline"], report["machine"], report["reference_workload_ms"]
     graph, compiled = t["graph"], t.get("compiled")
     modes = [("CasADi graph", graph)] + ([("compiled", compiled)] if compiled else [])
     head = " | ".join(name for name, _ in modes)
@@ -315,7 +337,9 @@ def markdown(report: dict) -> str:
              "", f"Machine: {m['processor']}, {m['cpus']} cores, {m['platform']}, Python {m['python']}, "
              f"CasADi {m['casadi']}; {m['date']}. Sweeps are in-process, continuation order, "
              f"median of {report['repeats']} runs; 'whole sweep' = build (cached) + solve + certify + "
-             "analysis + trajectory + files, stability off.", "",
+             "analysis + trajectory + files, stability off. Machine speed: a fixed reference workload "
+             f"took {ref['start']:.1f} ms at the start of the run and {ref['end']:.1f} ms at its end "
+             "(compare runs by it: this shared machine's speed varies by tens of per cent).", "",
              f"| quantity | tslip-opt: {head} | classic (least_squares on the return map) |",
              "|---|" + "---|" * len(modes) + "---|"]
 
@@ -329,8 +353,10 @@ def markdown(report: dict) -> str:
         f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s")
     row("IPOPT iterations, median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
         f"{b['nfev_median']} simulations (median)")
-    row("whole sweep", lambda r: f"{r['total_s']:.2f} s", f"{b['total_s']:.2f} s")
-    row("of which (cached) build + solve + certify", lambda r: f"{r['core_s']:.2f} s", f"{b['total_s']:.2f} s")
+    row("whole sweep (runs)", lambda r: f"{r['total_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['totals_s'])})",
+        f"{b['total_s']:.2f} s")
+    row("of which (cached) build + solve + certify (runs)",
+        lambda r: f"{r['core_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['cores_s'])})", f"{b['total_s']:.2f} s")
     per_b = report["per_certified_s"]["baseline"]
     row("time per certified gait: whole sweep / build + solve + certify",
         lambda r: f"{r['total_s'] / max(r['certified'], 1):.3f} s / {r['core_s'] / max(r['certified'], 1):.3f} s",
@@ -391,7 +417,8 @@ def main(argv=None) -> int:
     _, cases = grid_cases(args.quick)
     core, full = with_stability(cases, False), with_stability(cases, True)
     work = Path(tempfile.mkdtemp(prefix="tslip-bench-"))
-    report = {"quick": args.quick, "machine": machine(), "repeats": args.repeats}
+    report = {"quick": args.quick, "machine": machine(), "repeats": args.repeats,
+              "reference_workload_ms": {"start": reference_workload_ms()}}
     saved = os.environ.get("TSLIP_OPT_COMPILE")
     try:
         os.environ["TSLIP_OPT_COMPILE"] = "never"
@@ -430,6 +457,7 @@ def main(argv=None) -> int:
         report["ratio_whole_sweep"] = per_b / report["per_certified_s"]["tslip_opt_whole_sweep"]
         reference = next(c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4)
         report["scaling"] = [] if args.no_scaling else scaling(reference.problem)
+        report["reference_workload_ms"]["end"] = reference_workload_ms()
     finally:
         shutil.rmtree(work, ignore_errors=True)
         if saved is None:
