@@ -68,7 +68,8 @@ def _stability(solution: Solution) -> dict:
 
 
 # IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
-# about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried)
+# about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried);
+# a multiple of solve.CHECK_EVERY, where budgets are checked
 NEIGHBOUR_ITERATIONS = 30
 
 
