@@ -308,15 +308,22 @@ def _constraints(key: Key, compiled: str | None) -> ca.Function:
     return ca.Function("g", [nlp.problem["x"], nlp.problem["p"]], [nlp.problem["g"]])
 
 
+def _posed(problem, takeoff: str, start: Iterate, epsilon: float = 0.0):
+    """The NLP of ``problem`` with guard ``takeoff`` posed at ``start``: (structure key, NLP,
+    (lbx, ubx, lbg, ubg), scaled start vector, parameter vector)."""
+    key = key_for(problem, takeoff)
+    nlp = build_nlp(key)
+    bounds = _bounds(problem, nlp)
+    x0 = _start_point(problem, nlp, start, bounds[0], bounds[1])
+    return key, nlp, bounds, x0, nlp_parameters(problem, nlp, epsilon)
+
+
 def start_violation(problem, takeoff: str, start: Iterate) -> float:
     """The largest constraint violation of the NLP (take-off guard ``takeoff`` held fixed) at
     ``start``: how far a start is from being a gait of this problem (inf if not finite)."""
-    key = key_for(problem, takeoff)
-    nlp = build_nlp(key)
-    lbx, ubx, lbg, ubg = _bounds(problem, nlp)
-    x0 = _start_point(problem, nlp, start, lbx, ubx)
+    key, _, (_, _, lbg, ubg), x0, p = _posed(problem, takeoff, start)
     with np.errstate(all="ignore"):
-        g = np.asarray(_constraints(key, codegen.library(key))(x0, nlp_parameters(problem, nlp))).ravel()
+        g = np.asarray(_constraints(key, codegen.library(key))(x0, p)).ravel()
     return float(np.max(_excess(g, lbg, ubg))) if np.all(np.isfinite(g)) else float("inf")
 
 
@@ -338,15 +345,12 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
     (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
     ``solver.max_iterations``)."""
-    key = key_for(problem, takeoff)
-    nlp = build_nlp(key)
+    key, nlp, (lbx, ubx, lbg, ubg), x0, p = _posed(problem, takeoff, start, epsilon)
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    lbx, ubx, lbg, ubg = _bounds(problem, nlp)
     options = _ipopt_options(problem, warm and degrees_of_freedom(lbx, ubx, lbg, ubg) == 0)
     library = codegen.library(key)
     solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
-    x0, p = _start_point(problem, nlp, start, lbx, ubx), nlp_parameters(problem, nlp, epsilon)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
         res = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
