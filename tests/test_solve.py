@@ -6,9 +6,10 @@ import pytest
 
 from tslip_opt.api import solve
 from tslip_opt.cli import main
-from tslip_opt.solution import iterate_from_file, write_solution
+from tslip_opt.solution import Solution, iterate_from_file, write_solution
 from tslip_opt.spec import OBJECTIVES, parse_problem
-from tslip_opt.transcription import OBJECTIVE_REGISTRY, Layout
+from tslip_opt.transcription import DESIGN_NAMES, OBJECTIVE_REGISTRY, Layout
+from tslip_opt.verify import certify
 
 from .conftest import PAPER_CASES, problem
 
@@ -223,11 +224,12 @@ def test_strategy_order_prefers_the_start_guard_then_the_hint():
 
 def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     """Duty fixed, damping and touch-down angle free: the NLP is square, so from a neighbour the
-    Newton steps are set by the constraint Jacobian alone and the limited-memory mode gives the
-    same gait."""
+    Newton steps are set by the constraint Jacobian alone and IPOPT's limited-memory mode gives
+    the same gait."""
     from tslip_opt import solve as sv
     start = solved["vpa_4"].raw.iterate
-    auto, exact = problem(4.5, 0.4, "body"), problem(4.5, 0.4, "body", solver={"hessian": "exact"})
+    ipopt = {"square": "ipopt"}
+    auto, exact = problem(4.5, 0.4, "body", solver=ipopt), problem(4.5, 0.4, "body", solver={**ipopt, "hessian": "exact"})
     fast, ref = (sv.solve_nlp(pr, start.takeoff, start, warm=True) for pr in (auto, exact))
     assert fast.hessian == "limited-memory" and ref.hessian == "exact"
     assert fast.converged and ref.converged and fast.iterations == ref.iterations
@@ -235,6 +237,55 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
     assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).hessian == "exact"  # something to optimise
     assert sv.solve_nlp(auto, start.takeoff, start).hessian == "exact"  # not known to be close
+
+
+def test_square_problems_from_a_neighbour_are_solved_by_newton_with_the_same_result(solved):
+    """A square NLP from a solved neighbour: Newton's method on the constraints lands on IPOPT's
+    gait in a few steps; with something left to optimise, from the built-in guess, or with
+    ``solver.square: ipopt``, IPOPT solves; a start Newton cannot bring inside the bounds falls
+    back to IPOPT."""
+    from dataclasses import replace
+
+    from tslip_opt import solve as sv
+    start = solved["vpa_4"].raw.iterate
+    case = problem(4.5, 0.4, "body")
+    newton = sv.solve_nlp(case, start.takeoff, start, warm=True)
+    ipopt = sv.solve_nlp(problem(4.5, 0.4, "body", solver={"square": "ipopt"}), start.takeoff, start, warm=True)
+    assert newton.method == "newton" and newton.converged and 1 <= newton.iterations <= sv.NEWTON_ITERATIONS
+    assert ipopt.method == "ipopt" and ipopt.converged
+    assert abs(newton.iterate.X - ipopt.iterate.X).max() < 1e-9 and abs(newton.iterate.D - ipopt.iterate.D).max() < 1e-6
+    assert abs(newton.objective - ipopt.objective) < 1e-9 and newton.iterate.takeoff == start.takeoff
+    sol = Solution(case, newton)
+    assert certify(sol)[0].passed
+    ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
+    assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).method == "ipopt"
+    assert sv.solve_nlp(case, start.takeoff, start).method == "ipopt"
+    # the damping capped below the gait's: Newton's root lies outside the bound, IPOPT takes over
+    damping = start.D[list(DESIGN_NAMES).index("damping")]
+    capped = problem(4.0, 0.4, "body", model={"damping": 0.5 * damping},
+                     free={"damping": {"min": 0, "max": 0.9 * damping}, "touchdown_angle_deg": {"min": 20, "max": 85}})
+    fallback = sv.solve_nlp(capped, start.takeoff, start, warm=True)
+    assert fallback.method == "ipopt" and not fallback.converged
+
+
+def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_falls():
+    """g(x) = x - 2 (one equality row): the root x = 2 counts inside [0, 3], not inside [0, 1];
+    arctan from x0 = 3, where Newton's method overshoots further at every step, is given up."""
+    from tslip_opt import solve as sv
+
+    def line(x, p):
+        return x - 2.0, np.eye(1)
+
+    def arctan(x, p):
+        return np.arctan(x), np.array([[1.0 / (1.0 + x[0] ** 2)]])
+
+    zero = np.array([0.0])
+    x, g, steps = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([3.0]), zero, zero), 1e-12)
+    assert x[0] == 2.0 and abs(g[0]) < 1e-12 and steps == 1
+    assert sv.newton_root(line, np.array([0.5]), None, (zero, np.array([1.0]), zero, zero), 1e-12) is None
+    wide = (np.array([-1e9]), np.array([1e9]), zero, zero)
+    assert sv.newton_root(arctan, np.array([3.0]), None, wide, 1e-12) is None
+    assert abs(sv.newton_root(arctan, np.array([0.5]), None, wide, 1e-12)[0][0]) < 1e-12
 
 
 def test_a_failure_with_a_design_value_at_its_bound_says_so():

@@ -64,6 +64,8 @@ def _cmd_simulate(args) -> int:
 
 def _summary_lines(d: dict) -> list[str]:
     """Short human summary of a solution.json dict."""
+    from .tables import solver_outcome
+
     v, g, s = d["verification"], d["gait"], d["solver"]
     lines = [f"status            {d['status']}: {d['message']}"]
     lines.append(f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
@@ -77,7 +79,7 @@ def _summary_lines(d: dict) -> list[str]:
     lines.append(f"objective         {s['objective']:.6g}"
                  + (f"   hip net work {hip['net']:.3f} J" if hip else ""))
     lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
-                 f"{s['build_time_s']:.3f} s build, IPOPT {s['ipopt_status']}"
+                 f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
                  + (" (compiled)" if s.get("compiled") else ""))
     if v:
         lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "

@@ -12,7 +12,7 @@ import numpy as np
 from .findings import findings, optimum_rules
 from .files import atomic_write
 from .solution import SavedSolution, load
-from .tables import solution_tables
+from .tables import solution_tables, solver_outcome
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"
 
@@ -248,7 +248,7 @@ def _summary_table(data: dict) -> list[tuple]:
             ("touch-down leg angle (deg)", data["touchdown"]["leg_angle_deg"]),
             ("damping", data["model"]["damping"]),
             ("VP", f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}"),
-            ("IPOPT", f"{s['ipopt_status']}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
+            ("solver", f"{solver_outcome(s)}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
             ("objective", s["objective"])]
     st = data.get("stability") or {}
     if "spectral_radius" in st:

@@ -101,7 +101,7 @@ class Solution:
                        "build_time_s": raw.build_time_s, "ipopt_status": raw.ipopt_status,
                        "converged": raw.converged, "objective": raw.objective,
                        "takeoff_strategy": raw.key.takeoff, "history": [list(h) for h in raw.history],
-                       "compiled": raw.compiled, "hessian": raw.hessian,
+                       "compiled": raw.compiled, "hessian": raw.hessian, "method": raw.method,
                        "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
                        "attempts": [list(a) for a in self.attempts],
                        "starts": [{"start": label, "attempts": [list(a) for a in attempts]}

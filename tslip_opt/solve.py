@@ -64,7 +64,8 @@ class RawSolve:
     duty_factor: float = math.nan
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
     compiled: bool = False  # IPOPT evaluated the compiled library (codegen), not the CasADi graph
-    hessian: str = "exact"  # IPOPT's hessian_approximation
+    hessian: str = "exact"  # IPOPT's hessian_approximation ("none": Newton)
+    method: str = "ipopt"  # "ipopt", or "newton" (a square NLP from a neighbour, see solve_nlp)
     out_of_budget: bool = False  # stopped by a warm-start iteration budget (see api.solve)
 
 
@@ -299,13 +300,44 @@ def _start_point(problem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
     return np.clip(lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale, lbx, ubx)
 
 
+_GRAPH_OUTPUTS = {"nlp_f": lambda x, f, g: [f], "nlp_g": lambda x, f, g: [g],
+                  "nlp_jac_g": lambda x, f, g: [g, ca.jacobian(g, x)]}
+
+
 @lru_cache(maxsize=64)
-def _constraints(key: Key, compiled: str | None) -> ca.Function:
-    """g(x, p) of one structure, from its compiled library when there is one."""
+def _nlp_function(key: Key, compiled: str | None, name: str) -> ca.Function:
+    """One of IPOPT's functions of a structure, (x, p) -> ``nlp_f``: f, ``nlp_g``: g or
+    ``nlp_jac_g``: (g, dg/dx), from its compiled library when there is one."""
     if compiled:
-        return ca.external("nlp_g", compiled)
-    nlp = build_nlp(key)
-    return ca.Function("g", [nlp.problem["x"], nlp.problem["p"]], [nlp.problem["g"]])
+        return ca.external(name, compiled)
+    problem = build_nlp(key).problem
+    x, p = problem["x"], problem["p"]
+    return ca.Function(name, [x, p], _GRAPH_OUTPUTS[name](x, problem["f"], problem["g"]))
+
+
+@lru_cache(maxsize=64)
+def _constraint_jacobian(key: Key, compiled: str | None):
+    """(x, p) -> (g, dense dg/dx) of one structure, evaluated into buffers allocated once (the
+    conversions of CasADi's sparse result cost more than evaluating it)."""
+    f = _nlp_function(key, compiled, "nlp_jac_g")
+    buffer, run = f.buffer()
+    x, p, g, nonzeros = (np.zeros(n) for n in (f.nnz_in(0), f.nnz_in(1), f.nnz_out(0), f.nnz_out(1)))
+    for i, a in enumerate((x, p)):
+        buffer.set_arg(i, memoryview(a))
+    for i, a in enumerate((g, nonzeros)):
+        buffer.set_res(i, memoryview(a))
+    rows, cols = (np.array(v) for v in f.sparsity_out(1).get_triplet())
+    shape = f.size_out(1)
+
+    def evaluate(x_value, p_value):
+        x[:], p[:] = x_value, p_value
+        run()
+        J = np.zeros(shape)
+        J[rows, cols] = nonzeros
+        return g.copy(), J
+
+    evaluate.buffer = buffer  # kept alive with the function that writes into it
+    return evaluate
 
 
 def _posed(problem, takeoff: str, start: Iterate, epsilon: float = 0.0):
@@ -323,7 +355,7 @@ def start_violation(problem, takeoff: str, start: Iterate) -> float:
     ``start``: how far a start is from being a gait of this problem (inf if not finite)."""
     key, _, (_, _, lbg, ubg), x0, p = _posed(problem, takeoff, start)
     with np.errstate(all="ignore"):
-        g = np.asarray(_constraints(key, codegen.library(key))(x0, p)).ravel()
+        g = np.asarray(_nlp_function(key, codegen.library(key), "nlp_g")(x0, p)).ravel()
     return float(np.max(_excess(g, lbg, ubg))) if np.all(np.isfinite(g)) else float("inf")
 
 
@@ -339,44 +371,100 @@ def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
     return tuple((nlp.row_label(int(i)), float(excess[i])) for i in order if excess[i] > 0)
 
 
+# Newton steps allowed from a solved neighbour (2-4 are typical); a start that needs more is left
+# to IPOPT
+NEWTON_ITERATIONS = 8
+NEWTON_STATUS = "not run: square system solved by Newton's method"
+
+
+def newton_root(jac_g, x0, p, bounds, tol: float):
+    """Newton's method from ``x0`` on the equality rows of a square NLP (as many free variables
+    as equality constraints; ``jac_g``: (x, p) -> (g, dense dg/dx)): (root, g there, steps) if the
+    residual falls at every step, to ``tol``, at a point inside every bound and inequality,
+    else None. The Jacobian being regular there, such a root is the only feasible point of the
+    NLP near it, so its local optimum whatever the objective."""
+    lbx, ubx, lbg, ubg = bounds
+    free, eq = np.flatnonzero(lbx < ubx), np.flatnonzero(lbg == ubg)
+    x, last = np.array(x0, dtype=float), np.inf
+    for steps in range(NEWTON_ITERATIONS + 1):
+        g, J = jac_g(x, p)
+        r = g[eq] - lbg[eq]
+        size = np.max(np.abs(r))
+        if not size < last:  # growing, or not finite
+            return None
+        if size <= tol:
+            inside = np.all(_excess(g, lbg, ubg) <= tol) and np.all((x >= lbx) & (x <= ubx))
+            return (x, g, steps) if inside else None
+        if steps == NEWTON_ITERATIONS:
+            return None
+        try:
+            x[free] -= np.linalg.solve(J[np.ix_(eq, free)], r)
+        except np.linalg.LinAlgError:
+            return None
+        last = size
+    return None
+
+
 def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
               max_wall_time_s: float | None = None, max_iterations: int | None = None,
               warm: bool = False) -> RawSolve:
-    """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
-    (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
-    ``solver.max_iterations``)."""
-    key, nlp, (lbx, ubx, lbg, ubg), x0, p = _posed(problem, takeoff, start, epsilon)
-    wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    options = _ipopt_options(problem, warm and degrees_of_freedom(lbx, ubx, lbg, ubg) == 0)
+    """One solve of the problem with take-off strategy ``takeoff`` from ``start`` (``warm``: a
+    solved neighbour's gait; ``max_iterations``: a budget below ``solver.max_iterations``): by
+    IPOPT, or, for a square NLP from a neighbour (``solver.square: newton``), by Newton's method
+    first (IPOPT if that does not converge; the Newton time is then part of the solve time)."""
+    key, nlp, bounds, x0, p = _posed(problem, takeoff, start, epsilon)
+    square_and_warm = warm and degrees_of_freedom(*bounds) == 0
     library = codegen.library(key)
+    found = {"nlp": nlp, "problem": problem, "takeoff": takeoff, "p": p, "bounds": bounds,
+             "compiled": library is not None}
+    newton_s = 0.0
+    if square_and_warm and problem.solver.square == "newton":
+        t0 = time.perf_counter()
+        with np.errstate(all="ignore"):
+            root = newton_root(_constraint_jacobian(key, library), x0, p, bounds, problem.solver.tolerance)
+        newton_s = time.perf_counter() - t0
+        if root is not None:
+            x, g, steps = root
+            f = float(_nlp_function(key, library, "nlp_f")(x, p))
+            return _raw_solve(**found, x=x, g=g, f=f, converged=True, status=NEWTON_STATUS, iterations=steps,
+                              solve_time_s=newton_s, method="newton", hessian="none")
+    wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
+    options = _ipopt_options(problem, square_and_warm)
     solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
-        res = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        res = solver(x0=x0, p=p, lbx=bounds[0], ubx=bounds[1], lbg=bounds[2], ubg=bounds[3])
     elapsed = time.perf_counter() - t0
     stats = solver.stats()
-    w = np.asarray(res["x"]).ravel() * nlp.scale
-    g = np.asarray(res["g"]).ravel()
-    parts = nlp.layout.unpack(w)
-    duty, guard_values = nlp.outputs(res["x"], p)
-    guards = tuple(np.asarray(guard_values).ravel())
-    guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
-    D = nlp.layout.full_design(parts["D"], design_vector(problem))
-    it = Iterate(X=parts["X"], T=parts["T"], D=D, nc=key.nc,
-                 U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
+    x, g = np.asarray(res["x"]).ravel(), np.asarray(res["g"]).ravel()
     status = stats.get("return_status", "unknown")
     if limits.out_of_iterations:
         status = f"Maximum_Iterations_Exceeded (warm-start budget {max_iterations})"
-    finite = np.all(np.isfinite(w)) and np.all(np.isfinite(g))
-    return RawSolve(key=key, iterate=it, objective=float(res["f"]),
-                    converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
-                    ipopt_status=status if finite else "nan_or_inf_in_evaluation",
-                    iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
-                    build_time_s=nlp.build_time_s, violations=violations(nlp, g, lbg, ubg),
+    finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
+    return _raw_solve(**found, x=x, g=g, f=float(res["f"]),
+                      converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
+                      status=status if finite else "nan_or_inf_in_evaluation",
+                      iterations=int(stats.get("iter_count", 0)), solve_time_s=newton_s + elapsed,
+                      method="ipopt", hessian=options["hessian_approximation"],
+                      out_of_budget=limits.out_of_iterations)
+
+
+def _raw_solve(nlp: NLP, problem, takeoff: str, p, bounds, compiled: bool, x, g, f: float, status: str,
+               **fields) -> RawSolve:
+    """The ``RawSolve`` of a solver's final point ``x`` (scaled) with constraint values ``g``
+    and objective ``f``; ``fields``: what the solver said."""
+    parts = nlp.layout.unpack(x * nlp.scale)
+    duty, guard_values = nlp.outputs(x, p)
+    guards = tuple(np.asarray(guard_values).ravel())
+    guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
+    D = nlp.layout.full_design(parts["D"], design_vector(problem))
+    it = Iterate(X=parts["X"], T=parts["T"], D=D, nc=nlp.key.nc,
+                 U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
+    return RawSolve(key=nlp.key, iterate=it, objective=f, ipopt_status=status, build_time_s=nlp.build_time_s,
+                    violations=violations(nlp, g, bounds[2], bounds[3]),
                     lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    duty_factor=float(duty), compiled=library is not None,
-                    hessian=options["hessian_approximation"], out_of_budget=limits.out_of_iterations)
+                    duty_factor=float(duty), compiled=compiled, **fields)
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:

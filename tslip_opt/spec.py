@@ -218,6 +218,9 @@ class SolverSpec(Frozen):
     takeoff: Literal[TAKEOFF_STRATEGIES] = "auto"  # type: ignore[valid-type]
     # auto: IPOPT's limited-memory mode when the NLP is square (nothing left to optimise), else exact
     hessian: Literal["auto", "exact", "limited-memory"] = "auto"
+    # newton: a square NLP started from a solved neighbour is solved by Newton's method on its
+    # constraints (IPOPT if Newton does not converge inside the bounds); ipopt: always IPOPT
+    square: Literal["newton", "ipopt"] = "newton"
     print_level: _int(ge=0, le=12) = 0
     ipopt: dict[str, float | int | str] = Field(default_factory=dict)
 

@@ -5,6 +5,13 @@ WORK_ROWS = ("spring", "damper", "leg", "hip")
 ENERGY_ROWS = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential", "total_com", "spring")
 
 
+def solver_outcome(solver: dict) -> str:
+    """What solved the NLP and how it ended, from a ``solution.json`` "solver" record."""
+    if solver.get("method") == "newton":
+        return "Newton's method (square system from a solved neighbour), converged"
+    return f"IPOPT {solver['ipopt_status']}"
+
+
 def _table(title: str, header: list[str], rows: list[list], markdown: bool = False) -> str:
     cells = [header] + [[_fmt(c) for c in row] for row in rows]
     widths = [max(len(str(r[i])) for r in cells) for i in range(len(header))]
