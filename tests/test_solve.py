@@ -195,12 +195,12 @@ def test_relaxed_mode_reports_its_focus_residual(solved):
 
 def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     """A start from a solved neighbour is tried with the fixed guards only, each within
-    NEIGHBOUR_ITERATIONS; a solve cut off there says so."""
+    NEIGHBOUR_ITERATIONS; a solve cut off there says so (IPOPT alone: ``solver.square``)."""
     from dataclasses import replace
 
     from tslip_opt import solve as sv
     from tslip_opt.api import NEIGHBOUR_ITERATIONS
-    pr = problem(8.0, 0.4, "body")
+    pr = problem(8.0, 0.4, "body", solver={"square": "ipopt"})
     sol = solve(pr, start=replace(sv.default_iterate(pr), takeoff="apex"), thorough=False)
     names = [a[0] for a in sol.attempts]
     assert names[0] == "apex" and "mpcc" not in names
@@ -209,6 +209,22 @@ def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     assert cut and all("warm-start budget" in a[1] for a in cut)
     # a start that uses up its budget is too far for any guard: the search ends there
     assert sol.attempts[-1] == cut[0] and not sol.success
+
+
+def test_a_neighbour_start_on_a_square_nlp_tries_newton_with_each_guard_before_ipopt(solved):
+    """From a neighbour whose guard is wrong here (the 4 m/s gait, said to take off at the apex),
+    Newton's method with that guard fails and with the next guard finds the gait: no IPOPT
+    verdict on the wrong guard is needed. The gait is the one IPOPT finds."""
+    from dataclasses import replace
+
+    gait = solved["vpa_4"].raw.iterate
+    case = problem(4.5, 0.4, "body")
+    sol = solve(case, start=replace(gait, takeoff="apex"), thorough=False)
+    assert sol.success and sol.raw.method == "newton", sol.message
+    assert [a[0] for a in sol.attempts] == ["apex (newton)", "leg_length (newton)"]
+    assert sol.attempts[0][1].startswith("Newton's method failed")
+    ref = solve(problem(4.5, 0.4, "body", solver={"square": "ipopt"}), start=gait, thorough=False)
+    assert ref.raw.method == "ipopt" and abs(ref.raw.iterate.X - sol.raw.iterate.X).max() < 1e-9
 
 
 def test_strategy_order_prefers_the_start_guard_then_the_hint():
@@ -239,33 +255,27 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     assert sv.solve_nlp(auto, start.takeoff, start).hessian == "exact"  # not known to be close
 
 
-def test_square_problems_from_a_neighbour_are_solved_by_newton_with_the_same_result(solved):
+def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
     """A square NLP from a solved neighbour: Newton's method on the constraints lands on IPOPT's
-    gait in a few steps; with something left to optimise, from the built-in guess, or with
-    ``solver.square: ipopt``, IPOPT solves; a start Newton cannot bring inside the bounds falls
-    back to IPOPT."""
-    from dataclasses import replace
-
+    gait in a few steps, and it certifies; a problem with something left to optimise is not
+    square; a root outside the bounds (the damping capped below the gait's) is refused."""
     from tslip_opt import solve as sv
     start = solved["vpa_4"].raw.iterate
     case = problem(4.5, 0.4, "body")
-    newton = sv.solve_nlp(case, start.takeoff, start, warm=True)
-    ipopt = sv.solve_nlp(problem(4.5, 0.4, "body", solver={"square": "ipopt"}), start.takeoff, start, warm=True)
+    newton = sv.solve_newton(case, start.takeoff, start)
+    ipopt = sv.solve_nlp(case, start.takeoff, start, warm=True)
     assert newton.method == "newton" and newton.converged and 1 <= newton.iterations <= sv.NEWTON_ITERATIONS
     assert ipopt.method == "ipopt" and ipopt.converged
     assert abs(newton.iterate.X - ipopt.iterate.X).max() < 1e-9 and abs(newton.iterate.D - ipopt.iterate.D).max() < 1e-6
     assert abs(newton.objective - ipopt.objective) < 1e-9 and newton.iterate.takeoff == start.takeoff
-    sol = Solution(case, newton)
-    assert certify(sol)[0].passed
-    ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
-    assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).method == "ipopt"
-    assert sv.solve_nlp(case, start.takeoff, start).method == "ipopt"
-    # the damping capped below the gait's: Newton's root lies outside the bound, IPOPT takes over
+    assert certify(Solution(case, newton))[0].passed
+    assert sv.square(case)
+    assert not sv.square(problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}))
     damping = start.D[list(DESIGN_NAMES).index("damping")]
     capped = problem(4.0, 0.4, "body", model={"damping": 0.5 * damping},
                      free={"damping": {"min": 0, "max": 0.9 * damping}, "touchdown_angle_deg": {"min": 20, "max": 85}})
-    fallback = sv.solve_nlp(capped, start.takeoff, start, warm=True)
-    assert fallback.method == "ipopt" and not fallback.converged
+    refused = sv.solve_newton(capped, start.takeoff, start)
+    assert not refused.converged and refused.ipopt_status == "Newton's method failed: the root lies outside the bounds"
 
 
 def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_falls():
@@ -280,12 +290,14 @@ def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_f
         return np.arctan(x), np.array([[1.0 / (1.0 + x[0] ** 2)]])
 
     zero = np.array([0.0])
-    x, g, steps = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([3.0]), zero, zero), 1e-12)
-    assert x[0] == 2.0 and abs(g[0]) < 1e-12 and steps == 1
-    assert sv.newton_root(line, np.array([0.5]), None, (zero, np.array([1.0]), zero, zero), 1e-12) is None
+    x, g, steps, failure = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([3.0]), zero, zero), 1e-12)
+    assert failure is None and x[0] == 2.0 and abs(g[0]) < 1e-12 and steps == 1
+    outside = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([1.0]), zero, zero), 1e-12)
+    assert outside[3] == "the root lies outside the bounds"
     wide = (np.array([-1e9]), np.array([1e9]), zero, zero)
-    assert sv.newton_root(arctan, np.array([3.0]), None, wide, 1e-12) is None
-    assert abs(sv.newton_root(arctan, np.array([0.5]), None, wide, 1e-12)[0][0]) < 1e-12
+    assert sv.newton_root(arctan, np.array([3.0]), None, wide, 1e-12)[3].startswith("the residual grew at step 1")
+    x, _, _, failure = sv.newton_root(arctan, np.array([0.5]), None, wide, 1e-12)
+    assert failure is None and abs(x[0]) < 1e-12
 
 
 def test_a_failure_with_a_design_value_at_its_bound_says_so():

@@ -75,34 +75,39 @@ NEIGHBOUR_ITERATIONS = 30
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
           deadline: float | None = None, thorough: bool = True, prefer: str | None = None) -> Solution:
-    """Solve and certify a gait problem; the result's status is ``success`` only when IPOPT
-    converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
+    """Solve and certify a gait problem; the result's status is ``success`` only when the NLP
+    solver converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
     seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
     ``candidate_strategies`` order (``prefer``: a guard to try first when the start has none)
     until one certifies; the MPCC is skipped when every fixed guard was judged infeasible
     (``_all_guards_infeasible``). Without ``thorough`` (a start from a solved neighbour) the
     MPCC is skipped, each solve gets ``NEIGHBOUR_ITERATIONS``, and a solve that uses them all
     ends the search: the neighbour is too far from this case's gait for any guard (a guard
-    switch shows instead as a quick infeasibility verdict, and the next guard is tried)."""
+    switch shows instead as a quick infeasibility verdict, and the next guard is tried); on a
+    square NLP Newton's method with each guard comes first (``_newton_first``)."""
     start = start if start is not None else initial_iterate(problem, source)
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start, thorough, prefer)
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
+    plan = [(s, "newton") for s in strategies if s in sv.GUARD_NAMES] if _newton_first(problem, thorough) else []
+    plan += [(s, "ipopt") for s in strategies]
     rejected, failed, attempts, mpcc_skipped = [], [], [], False
-    for strategy in strategies:
+    for strategy, method in plan:
         if attempts and time.perf_counter() >= deadline:  # the first always runs: a result to report
             break
         if strategy == "mpcc" and _all_guards_infeasible(attempts):
             mpcc_skipped = True
             break
-        raw = sv.run_strategy(problem, strategy, start, deadline, budget)
+        raw = sv.run_strategy(problem, strategy, start, deadline, budget, method)
         sol = Solution(problem, raw)
         cert, step = certify(sol) if raw.converged else (None, None)
         passed = cert is not None and cert.passed
-        attempts.append((strategy, raw.ipopt_status, passed, raw.iterations, round(raw.solve_time_s, 4)))
+        attempts.append((strategy if method == "ipopt" else f"{strategy} (newton)", raw.ipopt_status, passed,
+                         raw.iterations, round(raw.solve_time_s, 4)))
         if cert is None:
-            failed.append(raw)
+            if method == "ipopt":  # a Newton pass that fails only hands the start on to IPOPT
+                failed.append(raw)
             if raw.out_of_budget:
                 break
             continue
@@ -119,7 +124,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     attempts = tuple(attempts)
     if rejected:
         best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
-        return best.with_status("not_certified", f"IPOPT converged but the certificate failed: {best.message}",
+        solver = "Newton's method" if best.raw.method == "newton" else "IPOPT"
+        return best.with_status("not_certified", f"{solver} converged but the certificate failed: {best.message}",
                                 attempts=attempts)
     best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
     timed_out = time.perf_counter() >= deadline or any(
@@ -137,6 +143,14 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         message += ("; every take-off guard converged to a point of local infeasibility from this start, so "
                     "the MPCC was not run (its solutions end on one of these guards; solver.takeoff: mpcc runs it)")
     return Solution(problem, best).with_status(status, message, attempts=attempts)
+
+
+def _newton_first(problem, thorough: bool) -> bool:
+    """Try Newton's method with each fixed guard before IPOPT? For a start from a solved
+    neighbour (not ``thorough``) on a square NLP, unless ``solver.square: ipopt``: the right
+    guard's root then costs a few Jacobians, and a guard switch is seen without IPOPT's
+    infeasibility verdict on the old guard (15-20 iterations)."""
+    return not thorough and problem.solver.square == "newton" and sv.square(problem)
 
 
 def _all_guards_infeasible(attempts) -> bool:

@@ -371,18 +371,18 @@ def violations(nlp: NLP, g: np.ndarray, lbg, ubg, top: int = 5) -> tuple:
     return tuple((nlp.row_label(int(i)), float(excess[i])) for i in order if excess[i] > 0)
 
 
-# Newton steps allowed from a solved neighbour (2-4 are typical); a start that needs more is left
-# to IPOPT
+# Newton steps allowed from a solved neighbour (3-7 on the paper grid); a start that needs more
+# is left to IPOPT
 NEWTON_ITERATIONS = 8
 NEWTON_STATUS = "not run: square system solved by Newton's method"
 
 
 def newton_root(jac_g, x0, p, bounds, tol: float):
     """Newton's method from ``x0`` on the equality rows of a square NLP (as many free variables
-    as equality constraints; ``jac_g``: (x, p) -> (g, dense dg/dx)): (root, g there, steps) if the
-    residual falls at every step, to ``tol``, at a point inside every bound and inequality,
-    else None. The Jacobian being regular there, such a root is the only feasible point of the
-    NLP near it, so its local optimum whatever the objective."""
+    as equality constraints; ``jac_g``: (x, p) -> (g, dense dg/dx)): (last point, g there,
+    steps, why it failed or None). It succeeds if the residual falls at every step, to ``tol``,
+    at a point inside every bound and inequality: the Jacobian being regular there, that root
+    is the only feasible point of the NLP near it, so its local optimum whatever the objective."""
     lbx, ubx, lbg, ubg = bounds
     free, eq = np.flatnonzero(lbx < ubx), np.flatnonzero(lbg == ubg)
     x, last = np.array(x0, dtype=float), np.inf
@@ -391,45 +391,53 @@ def newton_root(jac_g, x0, p, bounds, tol: float):
         r = g[eq] - lbg[eq]
         size = np.max(np.abs(r))
         if not size < last:  # growing, or not finite
-            return None
+            return x, g, steps, f"the residual grew at step {steps} ({size:.2e})"
         if size <= tol:
             inside = np.all(_excess(g, lbg, ubg) <= tol) and np.all((x >= lbx) & (x <= ubx))
-            return (x, g, steps) if inside else None
+            return x, g, steps, None if inside else "the root lies outside the bounds"
         if steps == NEWTON_ITERATIONS:
-            return None
+            break
         try:
             x[free] -= np.linalg.solve(J[np.ix_(eq, free)], r)
         except np.linalg.LinAlgError:
-            return None
+            return x, g, steps, f"singular Jacobian at step {steps}"
         last = size
-    return None
+    return x, g, steps, f"residual {size:.2e} after {steps} steps"
+
+
+def square(problem) -> bool:
+    """Is the problem's fixed-guard NLP square (as many free variables as equality constraints,
+    nothing left to optimise)? The same for every guard."""
+    nlp = build_nlp(key_for(problem, GUARD_NAMES[0]))
+    return degrees_of_freedom(*_bounds(problem, nlp)) == 0
+
+
+def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:
+    """Newton's method (``newton_root``) on a square NLP, take-off guard ``takeoff`` held
+    fixed, from ``start``: converged, or not, at its last point."""
+    key, nlp, bounds, x0, p = _posed(problem, takeoff, start)
+    library = codegen.library(key)
+    t0 = time.perf_counter()
+    with np.errstate(all="ignore"):
+        x, g, steps, failure = newton_root(_constraint_jacobian(key, library), x0, p, bounds,
+                                           problem.solver.tolerance)
+        f = float(_nlp_function(key, library, "nlp_f")(x, p))
+    return _raw_solve(nlp, problem, takeoff, p, bounds, library is not None, x, g, f,
+                      NEWTON_STATUS if failure is None else f"Newton's method failed: {failure}",
+                      converged=failure is None, iterations=steps, solve_time_s=time.perf_counter() - t0,
+                      method="newton", hessian="none")
 
 
 def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
               max_wall_time_s: float | None = None, max_iterations: int | None = None,
               warm: bool = False) -> RawSolve:
-    """One solve of the problem with take-off strategy ``takeoff`` from ``start`` (``warm``: a
-    solved neighbour's gait; ``max_iterations``: a budget below ``solver.max_iterations``): by
-    IPOPT, or, for a square NLP from a neighbour (``solver.square: newton``), by Newton's method
-    first (IPOPT if that does not converge; the Newton time is then part of the solve time)."""
+    """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
+    (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
+    ``solver.max_iterations``)."""
     key, nlp, bounds, x0, p = _posed(problem, takeoff, start, epsilon)
-    square_and_warm = warm and degrees_of_freedom(*bounds) == 0
-    library = codegen.library(key)
-    found = {"nlp": nlp, "problem": problem, "takeoff": takeoff, "p": p, "bounds": bounds,
-             "compiled": library is not None}
-    newton_s = 0.0
-    if square_and_warm and problem.solver.square == "newton":
-        t0 = time.perf_counter()
-        with np.errstate(all="ignore"):
-            root = newton_root(_constraint_jacobian(key, library), x0, p, bounds, problem.solver.tolerance)
-        newton_s = time.perf_counter() - t0
-        if root is not None:
-            x, g, steps = root
-            f = float(_nlp_function(key, library, "nlp_f")(x, p))
-            return _raw_solve(**found, x=x, g=g, f=f, converged=True, status=NEWTON_STATUS, iterations=steps,
-                              solve_time_s=newton_s, method="newton", hessian="none")
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
-    options = _ipopt_options(problem, square_and_warm)
+    options = _ipopt_options(problem, warm and degrees_of_freedom(*bounds) == 0)
+    library = codegen.library(key)
     solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
     t0 = time.perf_counter()
@@ -442,10 +450,10 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     if limits.out_of_iterations:
         status = f"Maximum_Iterations_Exceeded (warm-start budget {max_iterations})"
     finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
-    return _raw_solve(**found, x=x, g=g, f=float(res["f"]),
+    return _raw_solve(nlp, problem, takeoff, p, bounds, library is not None, x, g, float(res["f"]),
+                      status if finite else "nan_or_inf_in_evaluation",
                       converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
-                      status=status if finite else "nan_or_inf_in_evaluation",
-                      iterations=int(stats.get("iter_count", 0)), solve_time_s=newton_s + elapsed,
+                      iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                       method="ipopt", hessian=options["hessian_approximation"],
                       out_of_budget=limits.out_of_iterations)
 
@@ -512,11 +520,14 @@ def candidate_strategies(problem, start: Iterate, thorough: bool = True, prefer:
     return order + ["mpcc"] if thorough else order
 
 
-def run_strategy(problem, strategy: str, start: Iterate, deadline: float, warm_budget: int | None = None) -> RawSolve:
-    """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish); a
-    ``warm_budget`` (IPOPT iterations) marks a start from a solved neighbour."""
+def run_strategy(problem, strategy: str, start: Iterate, deadline: float, warm_budget: int | None = None,
+                 method: str = "ipopt") -> RawSolve:
+    """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish) by ``method``
+    ("ipopt", or "newton": a fixed guard of a square NLP); a ``warm_budget`` (IPOPT iterations)
+    marks a start from a solved neighbour."""
+    if method == "newton":
+        return _combined([(f"newton {strategy}", solve_newton(problem, strategy, start))])
     if strategy == "mpcc":
         return solve_mpcc(problem, start, deadline)
     return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline),
                                                       warm_budget, warm=warm_budget is not None))])
-
