@@ -135,7 +135,7 @@ def with_stability(cases, on: bool) -> list:
 
 
 # the stages of a sweep, timed where the sweep calls them: (module, function name)
-STAGES = {"solve": (sv, "solve_nlp"), "certify": (api, "certify"), "analysis": (api, "analyze"),
+STAGES = {"ipopt": (sv, "solve_nlp"), "newton": (sv, "solve_newton"), "certify": (api, "certify"), "analysis": (api, "analyze"),
           "trajectory": (api, "sample_trajectory"), "stability": (api, "_stability"),
           "files": (solution_io, "write_solution")}
 POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait is certified
@@ -181,13 +181,14 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
     with stage_clock() as stages:
         results = run_chain(order, list(cases), str(directory), Clock())
     total = time.perf_counter() - t0
-    solve_times, warm, iterations, certified = [], [], [], 0
+    solve_times, warm, iterations, certified, by_newton = [], [], [], 0, 0
     for case, result in zip(order, results):
         path = directory / "cases" / case.case_id / "solution.json"
         data = read_solution_json(path)
         solve_times.append(data["solver"]["solve_time_s"])
         iterations.append(data["solver"]["iterations"])
         certified += data["status"] == "success"
+        by_newton += data["status"] == "success" and data["solver"].get("method") == "newton"
         if data["status"] == "success" and str(result["start"]).startswith("neighbour"):
             warm.append(data["solver"]["solve_time_s"])
     stages = {name: stages[name] for name in STAGES}
@@ -195,6 +196,7 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
     # the sweep's own bookkeeping (neighbour starts, results)
     core = total - sum(stages[name] for name in POST_SOLVE)
     return {"total_s": total, "core_s": core, "stages_s": stages, "certified": certified, "cases": len(cases),
+            "certified_by_newton": by_newton,
             "solve_s_median":
             statistics.median(solve_times), "solve_s_max": max(solve_times),
             "warm_solve_s_median": statistics.median(warm) if warm else float("nan"),
@@ -351,7 +353,7 @@ def markdown(report: dict) -> str:
     row("solve per case (last strategy), median / max",
         lambda r: f"{_ms(r['solve_s_median'])} / {r['solve_s_max']:.2f} s",
         f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s")
-    row("IPOPT iterations, median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
+    row("iterations of the final solve (Newton steps or IPOPT iterations), median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
         f"{b['nfev_median']} simulations (median)")
     row("whole sweep (runs)", lambda r: f"{r['total_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['totals_s'])})",
         f"{b['total_s']:.2f} s")
@@ -371,6 +373,8 @@ def markdown(report: dict) -> str:
         "", f"- where the {'compiled' if compiled else 'graph'} sweep's {best['total_s']:.2f} s go: {stages}, "
         f"the rest (neighbour starts, results, bookkeeping) "
         f"{best['total_s'] - sum(best['stages_s'].values()):.2f} s",
+        f"- certified gaits solved by Newton's method (square NLP from a neighbour): "
+        f"{best['certified_by_newton']} of {best['certified']}, the others by IPOPT",
         f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
         f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: {t['cold']['total_s']:.2f} s",
         f"- certificate per gait (median of 5 of each gait), median / max over the gaits: "

@@ -22,7 +22,9 @@ def test_quick_benchmark_runs(tmp_path):
     assert report["tslip_opt"]["with_stability"]["certified"] == 4
     assert report["baseline"]["cases"] == 4 and "ratio" in report and "ratio_whole_sweep" in report
     stages = graph["stages_s"]
-    assert all(stages[name] > 0 for name in ("solve", "certify", "analysis", "trajectory", "files"))
+    assert all(stages[name] > 0 for name in ("ipopt", "certify", "analysis", "trajectory", "files"))
+    # the quick grid's cases are not grid neighbours of each other: all start from the guess
+    assert stages["newton"] == 0 and graph["certified_by_newton"] == 0
     assert stages["stability"] == 0 and sum(stages.values()) < graph["total_s"]
     assert 0 < graph["core_s"] < graph["total_s"]
     from tslip_opt import api, verify
