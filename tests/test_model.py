@@ -174,3 +174,23 @@ def test_guard_already_negative_at_the_scan_start_is_a_crossing_there():
     assert j == 0 and root == pytest.approx(0.0, abs=1e-2)
     root, j = _first_hidden_crossing(sol, 0.0, 1.0, guards, (1, 2))
     assert j == 1 and root == pytest.approx(0.4, abs=1e-9)
+
+
+def test_stacked_dense_output_equals_scipys_at_any_times(rng):
+    """The simulator's vectorised DOP853 dense output gives scipy's OdeSolution values (to
+    round-off) at scalar and array times, segment boundaries and just beyond the ends."""
+    from scipy.integrate import solve_ivp
+
+    P = params(hip_to_com=0.0, damping=0.0)
+    law = sim.zero_torque()
+    X_td, _ = symmetric_slip_touchdown(P, law)
+    p = sim._params(P)
+    sol = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0.0, 0.08), X_td, method="DOP853",
+                    rtol=1e-11, atol=1e-12, dense_output=True).sol
+    dense = sim.DenseOutput.of(sol)
+    assert isinstance(dense, sim.DenseOutput) and len(dense.h) > 3
+    times = np.r_[rng.uniform(0.0, 0.08, 200), sol.ts, -1e-4, 0.0801]
+    np.testing.assert_allclose(dense(times), sol(times), rtol=1e-13, atol=1e-13)
+    for t in (0.0, float(sol.ts[2]), 0.0333, 0.08):
+        np.testing.assert_allclose(dense(t), sol(t), rtol=1e-13, atol=1e-13)
+        assert dense(t).shape == (6,)

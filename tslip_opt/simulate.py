@@ -173,6 +173,42 @@ def foot_height(X, p):
     return X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
 
 
+@dataclass(frozen=True)
+class DenseOutput:
+    """A stance phase's DOP853 dense output (``solve_ivp``'s ``sol``) with its segments' Horner
+    coefficients stacked, so that any number of times is evaluated in one vectorised pass (the
+    same formula as scipy's, which calls each segment's polynomial in turn: ~40 us a segment,
+    and the analysis evaluates ~170 segment groups a step)."""
+
+    ts: np.ndarray  # segment boundaries, ascending
+    t_old: np.ndarray  # (segments,) start of each segment
+    h: np.ndarray  # (segments,) its length
+    y_old: np.ndarray  # (segments, states) state at its start
+    F: np.ndarray  # (segments, 7, states) its Horner coefficients (scipy's Dop853DenseOutput.F)
+
+    @classmethod
+    def of(cls, sol):
+        """The stacked form of ``sol``, or ``sol`` itself if it is not DOP853's dense output."""
+        parts = getattr(sol, "interpolants", None)
+        if (parts is None or not all(hasattr(q, "F") and hasattr(q, "y_old") for q in parts)
+                or not np.all(np.diff(sol.ts) > 0)):
+            return sol
+        return cls(np.asarray(sol.ts), np.array([q.t_old for q in parts]), np.array([q.h for q in parts]),
+                   np.array([q.y_old for q in parts]), np.array([q.F for q in parts]))
+
+    def __call__(self, t):
+        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
+        t = np.asarray(t, dtype=float)
+        seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
+        x = ((t - self.t_old[seg]) / self.h[seg])[..., None]
+        F = self.F[seg]
+        y = np.zeros(F.shape[:-2] + F.shape[-1:])
+        for i in range(F.shape[-2]):
+            y += F[..., F.shape[-2] - 1 - i, :]
+            y *= x if i % 2 == 0 else 1 - x
+        return (y + self.y_old[seg]).T
+
+
 @dataclass
 class Step:
     """One simulated step; times in s since touch-down; ``status`` says how it ended."""
@@ -190,7 +226,7 @@ class Step:
     next_td_state: np.ndarray | None = None  # in the next foot's frame
     step_length: float = np.nan
     flight_clearance_min: float = np.nan  # lowest foot height strictly inside flight (m)
-    segments: list = field(default_factory=list)  # dense stance solutions (OdeSolution)
+    segments: list = field(default_factory=list)  # dense stance solutions (DenseOutput)
 
     @property
     def ok(self) -> bool:
@@ -248,7 +284,8 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
     rhs = lambda t, X: stance_rhs(t, X, p, law)  # noqa: E731
     comp = solve_ivp(rhs, (0.0, t_max), X0, method="DOP853", rtol=RTOL, atol=ATOL,
                      dense_output=True, events=[event(1, 1), event(0, -1), event(2, -1)])
-    step.segments.append(comp.sol)
+    comp_sol = DenseOutput.of(comp.sol)
+    step.segments.append(comp_sol)
     if comp.status != 1:
         return _fail(step, "no_midstance", "stance never reached midstance (vy = 0)")
     hit = [k for k in range(3) if comp.t_events[k].size]
@@ -257,25 +294,26 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
         return _fail(step, "early_takeoff",
                      f"a take-off guard reached zero before midstance at t = {t_hit:.6f} s")
     t_ms = float(comp.t_events[0][0])
-    hidden = _first_hidden_crossing(comp.sol, 0.0, t_ms, guards, (0, 2))
+    hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2))
     if hidden is not None:
         return _fail(step, "early_takeoff",
                      f"guard {GUARD_NAMES[hidden[1]]} crossed zero before midstance at {hidden[0]:.6f} s")
     step.t_midstance = t_ms
-    X_ms = comp.sol(t_ms)
+    X_ms = comp_sol(t_ms)
 
     dec = solve_ivp(rhs, (t_ms, t_ms + t_max), X_ms, method="DOP853", rtol=RTOL, atol=ATOL,
                     dense_output=True, events=[event(0, -1), event(1, -1), event(2, -1)])
-    step.segments.append(dec.sol)
+    dec_sol = DenseOutput.of(dec.sol)
+    step.segments.append(dec_sol)
     if dec.status != 1:
         return _fail(step, "no_takeoff", "no take-off guard reached zero in decompression")
     fired = [(float(dec.t_events[j][0]), j) for j in range(3) if dec.t_events[j].size]
     t_to, j_to = min(fired)
-    hidden = _first_hidden_crossing(dec.sol, t_ms, t_to, guards, (0, 1, 2))
+    hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2))
     if hidden is not None and hidden[0] < t_to:
         t_to, j_to = hidden
     step.t_takeoff, step.takeoff_condition = t_to, GUARD_NAMES[j_to]
-    X_to = dec.sol(t_to)
+    X_to = dec_sol(t_to)
     # guards that vanish together (e.g. GRF_y and l0 - l when the hip torque ends at zero)
     # are reported as a tie; which one the root finder met first is then meaningless
     g_to = scaled_guards(t_to, X_to, p, law)
