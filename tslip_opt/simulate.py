@@ -275,9 +275,13 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
     def guards(t, X):
         return _guard_values(t, X, p, law)
 
+    last = [None, None, None]  # (t, X, guards there): solve_ivp asks every event at the same state
+
     def event(j, direction):
         def fn(t, X):
-            return guards(t, X)[j]
+            if X is not last[1] or t != last[0]:
+                last[:] = t, X, guards(t, X)
+            return last[2][j]
         fn.terminal, fn.direction = True, direction
         return fn
 
