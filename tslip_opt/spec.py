@@ -236,7 +236,7 @@ class AnalysisSpec(Frozen):
     """Post-processing of a certified gait beyond work and energy."""
 
     stability: Annotated[bool, Field(strict=True)] = Field(
-        True, description="Floquet analysis of the return map (~0.1 s a gait; off for big sweeps)")
+        True, description="Floquet analysis of the return map (~50 ms a gait; off for big sweeps)")
 
 
 class OutputSpec(Frozen):
