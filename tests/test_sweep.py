@@ -236,6 +236,10 @@ grid:
     assert far[0]["attempts"] == [] and far[-1]["start"] == "default guess" and far[-1]["attempts"]
     near = starts("radius=-0.2")
     assert [s["start"] for s in near] == ["neighbour radius=-0.4"] and near[0]["attempts"]
+    # a square NLP from its neighbour: Newton's method found the certified gait, IPOPT never ran
+    solved = json.loads((out / "cases" / "radius=-0.2" / "solution.json").read_text())
+    assert solved["status"] == "success" and solved["solver"]["method"] == "newton"
+    assert all(a[0].endswith("(newton)") for a in near[0]["attempts"])
 
 
 def _designs(out):
