@@ -264,6 +264,36 @@ def test_jobs_and_dask_give_the_same_gaits(serial_run, tmp_path):
         _assert_same_gaits(out, reference)
 
 
+def test_cases_on_threads_of_one_process_run_one_at_a_time(tmp_path):
+    """A Dask worker may run several tasks on threads of one process, where the cached CasADi
+    solvers of one structure must not run twice at once (without the turn-taking this aborts
+    the process: hence a child process): the cases take turns and all certify."""
+    import subprocess
+
+    (tmp_path / "s.yaml").write_text("""
+base:
+  gait: {speed: 4.0, duty_factor: {target: 0.5}}
+  vp: {radius: 0.4, frame: body}
+  free: {damping: {min: 0, max: 20000}, touchdown_angle_deg: {min: 20, max: 85}}
+  analysis: {stability: false}
+grid:
+  product:
+    gait.speed: [4.0, 4.5, 5.0, 5.5, 6.0]
+""")
+    code = f"""
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from tslip_opt.sweep import _schedule, load_sweep
+with ThreadPoolExecutor(max_workers=2) as pool:
+    results = _schedule(pool, load_sweep({str(tmp_path / "s.yaml")!r}), Path({str(tmp_path / "out")!r}), 2, False)
+print(" ".join(r["status"] for r in results))
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "TSLIP_OPT_COMPILE": "never"})
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.split() == ["success"] * 5
+
+
 def test_compare_picks_the_best_design(serial_run, tmp_path, capsys):
     _, out = serial_run
     table = compare([out], "positive_hip_work", by="gait.speed")

@@ -318,11 +318,22 @@ def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path,
     return starts
 
 
+# The CasADi solvers and functions a process caches may not run in two threads at once (two
+# threads in one IPOPT instance crash the process): one chain at a time per process, also in a
+# Dask worker that runs several tasks on threads
+_SOLVING = threading.Lock()
+
+
 def run_chain(chain: list, all_cases: list, directory: str, events=None, finished=()) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
-    (``neighbour_starts``), then from the built-in guess."""
+    (``neighbour_starts``), then from the built-in guess. Chains run one at a time per process
+    (``_SOLVING``)."""
+    with _SOLVING:
+        return _solve_chain(chain, all_cases, Path(directory), events, finished)
+
+
+def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished) -> list[dict]:
     from .solve import default_iterate
-    directory = Path(directory)
     results, solved = [], {}
     for case in chain:
         cached = _certified_iterate(directory, case)
