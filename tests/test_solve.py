@@ -269,8 +269,8 @@ def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
     assert abs(newton.iterate.X - ipopt.iterate.X).max() < 1e-9 and abs(newton.iterate.D - ipopt.iterate.D).max() < 1e-6
     assert abs(newton.objective - ipopt.objective) < 1e-9 and newton.iterate.takeoff == start.takeoff
     assert certify(Solution(case, newton))[0].passed
-    assert sv.square(case)
-    assert not sv.square(problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}))
+    assert sv.square(case, "leg_length") and sv.square(case, "grf")
+    assert not sv.square(problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}), "leg_length")
     damping = start.D[list(DESIGN_NAMES).index("damping")]
     capped = problem(4.0, 0.4, "body", model={"damping": 0.5 * damping},
                      free={"damping": {"min": 0, "max": 0.9 * damping}, "touchdown_angle_deg": {"min": 20, "max": 85}})

@@ -90,7 +90,8 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start, thorough, prefer)
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
-    plan = [(s, "newton") for s in strategies if s in sv.GUARD_NAMES] if _newton_first(problem, thorough) else []
+    guards = [s for s in strategies if s in sv.GUARD_NAMES]
+    plan = [(g, "newton") for g in guards] if guards and _newton_first(problem, thorough, guards[0]) else []
     plan += [(s, "ipopt") for s in strategies]
     rejected, failed, attempts, mpcc_skipped = [], [], [], False
     for strategy, method in plan:
@@ -145,12 +146,12 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     return Solution(problem, best).with_status(status, message, attempts=attempts)
 
 
-def _newton_first(problem, thorough: bool) -> bool:
+def _newton_first(problem, thorough: bool, guard: str) -> bool:
     """Try Newton's method with each fixed guard before IPOPT? For a start from a solved
     neighbour (not ``thorough``) on a square NLP, unless ``solver.square: ipopt``: the right
     guard's root then costs a few Jacobians, and a guard switch is seen without IPOPT's
     infeasibility verdict on the old guard (15-20 iterations)."""
-    return not thorough and problem.solver.square == "newton" and sv.square(problem)
+    return not thorough and problem.solver.square == "newton" and sv.square(problem, guard)
 
 
 def _all_guards_infeasible(attempts) -> bool:

@@ -405,10 +405,10 @@ def newton_root(jac_g, x0, p, bounds, tol: float):
     return x, g, steps, f"residual {size:.2e} after {steps} steps"
 
 
-def square(problem) -> bool:
-    """Is the problem's fixed-guard NLP square (as many free variables as equality constraints,
-    nothing left to optimise)? The same for every guard."""
-    nlp = build_nlp(key_for(problem, GUARD_NAMES[0]))
+def square(problem, takeoff: str) -> bool:
+    """Is the problem's NLP with the fixed guard ``takeoff`` square (as many free variables as
+    equality constraints, nothing left to optimise)? The same for every guard."""
+    nlp = build_nlp(key_for(problem, takeoff))
     return degrees_of_freedom(*_bounds(problem, nlp)) == 0
 
 
