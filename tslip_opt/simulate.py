@@ -173,7 +173,7 @@ def foot_height(X, p):
     return X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # compared by identity, like scipy's OdeSolution
 class DenseOutput:
     """A stance phase's DOP853 dense output (``solve_ivp``'s ``sol``) with its segments' Horner
     coefficients stacked, so that any number of times is evaluated in one vectorised pass (the
