@@ -190,7 +190,7 @@ class DenseOutput:
     def of(cls, sol):
         """The stacked form of ``sol``, or ``sol`` itself if it is not DOP853's dense output."""
         parts = getattr(sol, "interpolants", None)
-        if (parts is None or not all(hasattr(q, "F") and hasattr(q, "y_old") for q in parts)
+        if (parts is None or not all(hasattr(q, a) for q in parts for a in ("F", "y_old", "t_old", "h"))
                 or not np.all(np.diff(sol.ts) > 0)):
             return sol
         return cls(np.asarray(sol.ts), np.array([q.t_old for q in parts]), np.array([q.h for q in parts]),
