@@ -194,3 +194,7 @@ def test_stacked_dense_output_equals_scipys_at_any_times(rng):
     for t in (0.0, float(sol.ts[2]), 0.0333, 0.08):
         np.testing.assert_allclose(dense(t), sol(t), rtol=1e-13, atol=1e-13)
         assert dense(t).shape == (6,)
+    # another method's dense output (no stacked form) is used as scipy gives it
+    rk45 = solve_ivp(lambda t, X: sim.stance_rhs(t, X, p, law), (0.0, 0.08), X_td, method="RK45",
+                     dense_output=True).sol
+    assert sim.DenseOutput.of(rk45) is rk45
