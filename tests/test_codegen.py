@@ -26,18 +26,27 @@ def _warm_solve(solved):
     return sv.solve_nlp(pr, start.takeoff, start)
 
 
+def _newton(solved):
+    start = solved["vpa_4"].raw.iterate
+    return sv.solve_newton(problem(4.5, 0.4, "body"), start.takeoff, start)
+
+
 def _far_start_violation(solved):
     start = solved["vpa_4"].raw.iterate
     return sv.start_violation(problem(6.0, 0.4, "body"), start.takeoff, start)
 
 
 def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
-    graph, graph_violation = _warm_solve(solved), _far_start_violation(solved)
-    assert not graph.compiled
+    graph, graph_violation, graph_newton = _warm_solve(solved), _far_start_violation(solved), _newton(solved)
+    assert not graph.compiled and not graph_newton.compiled
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     compiled = _warm_solve(solved)
     # the sweep's start check evaluates the library's constraints: the same values
     assert abs(_far_start_violation(solved) - graph_violation) < 1e-12 and graph_violation > 0.1
+    # Newton's method on the library's constraint Jacobian: the graph's steps and root
+    newton = _newton(solved)
+    assert newton.compiled and newton.converged and newton.iterations == graph_newton.iterations
+    assert abs(newton.iterate.X - graph_newton.iterate.X).max() < 1e-9
     libraries = list(cache.glob("tslip_*.so"))
     assert compiled.compiled and compiled.converged and len(libraries) == 1
     assert compiled.iterations == graph.iterations
