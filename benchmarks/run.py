@@ -135,8 +135,8 @@ def with_stability(cases, on: bool) -> list:
 
 
 # the stages of a sweep, timed where the sweep calls them: (module, function name)
-STAGES = {"ipopt": (sv, "solve_nlp"), "newton": (sv, "solve_newton"), "certify": (api, "certify"), "analysis": (api, "analyze"),
-          "trajectory": (api, "sample_trajectory"), "stability": (api, "_stability"),
+STAGES = {"ipopt": (sv, "solve_nlp"), "newton": (sv, "solve_newton"), "certify": (api, "certify"),
+          "analysis": (api, "analyze"), "trajectory": (api, "sample_trajectory"), "stability": (api, "_stability"),
           "files": (solution_io, "write_solution")}
 POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait is certified
 
@@ -353,7 +353,8 @@ def markdown(report: dict) -> str:
     row("solve per case (last strategy), median / max",
         lambda r: f"{_ms(r['solve_s_median'])} / {r['solve_s_max']:.2f} s",
         f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s")
-    row("iterations of the final solve (Newton steps or IPOPT iterations), median / max", lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
+    row("iterations of the final solve (Newton steps or IPOPT iterations), median / max",
+        lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
         f"{b['nfev_median']} simulations (median)")
     row("whole sweep (runs)", lambda r: f"{r['total_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['totals_s'])})",
         f"{b['total_s']:.2f} s")

@@ -245,7 +245,8 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     from tslip_opt import solve as sv
     start = solved["vpa_4"].raw.iterate
     ipopt = {"square": "ipopt"}
-    auto, exact = problem(4.5, 0.4, "body", solver=ipopt), problem(4.5, 0.4, "body", solver={**ipopt, "hessian": "exact"})
+    auto = problem(4.5, 0.4, "body", solver=ipopt)
+    exact = problem(4.5, 0.4, "body", solver={**ipopt, "hessian": "exact"})
     fast, ref = (sv.solve_nlp(pr, start.takeoff, start, warm=True) for pr in (auto, exact))
     assert fast.hessian == "limited-memory" and ref.hessian == "exact"
     assert fast.converged and ref.converged and fast.iterations == ref.iterations
