@@ -79,8 +79,8 @@ def test_optimal_vp_is_no_worse_than_the_grid(solved):
 
 
 def test_free_torque_gait_certifies_and_needs_less_hip_work_than_a_vp(solved):
-    """``vp.mode: free`` (no VP, the torque that is best for the objective, mean trunk angle held
-    at the nominal one) certifies, and at 4 m/s needs less positive hip work than VPA +0.4 m."""
+    """``vp.mode: free`` (no VP focus: the VP torque plus a free correction, the torque that is
+    best for the objective) certifies, and at 4 m/s needs less positive hip work than VPA +0.4 m."""
     from tslip_opt.api import solve
 
     from .conftest import problem

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import design_search
 from . import solve as sv
 from .errors import SpecError
 from .solution import Solution, iterate_from_file
@@ -77,7 +78,28 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
           deadline: float | None = None, thorough: bool = True, prefer: str | None = None) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when the NLP
     solver converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
-    seconds) defaults to now + ``solver.max_wall_time_s``. Strategies are tried in
+    seconds) defaults to now + ``solver.max_wall_time_s``. A design problem (free design
+    parameters the gait equations leave free) is searched over every take-off branch and
+    checked against a scan (``design_search.search``); a ``free`` torque is started from the
+    gait of the exact VP torque it contains (``design_search.free_torque``); otherwise the
+    result is ``solve_start``'s."""
+    if deadline is None:
+        deadline = time.perf_counter() + problem.solver.max_wall_time_s
+    if problem.vp.mode == "free":
+        given = start if start is not None or problem.initial_guess.from_ is None else initial_iterate(
+            problem, source)
+        return design_search.free_torque(problem, given, solve_start, deadline)
+    start = start if start is not None else initial_iterate(problem, source)
+    first = solve_start(problem, start, deadline, thorough, prefer)
+    names = design_search.scanned_parameters(problem)
+    if not names:
+        return first
+    return design_search.search(problem, first, names, solve_start, deadline)
+
+
+def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = True,
+                prefer: str | None = None) -> Solution:
+    """Solve and certify a problem from one start. Strategies are tried in
     ``candidate_strategies`` order (``prefer``: a guard to try first when the start has none)
     until one certifies; the MPCC is skipped when every fixed guard was judged infeasible
     (``_all_guards_infeasible``). Without ``thorough`` (a start from a solved neighbour) the
@@ -85,9 +107,6 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     ends the search: the neighbour is too far from this case's gait for any guard (a guard
     switch shows instead as a quick infeasibility verdict, and the next guard is tried); on a
     square NLP Newton's method with each guard comes first (``_newton_first``)."""
-    start = start if start is not None else initial_iterate(problem, source)
-    if deadline is None:
-        deadline = time.perf_counter() + problem.solver.max_wall_time_s
     strategies = sv.candidate_strategies(problem, start, thorough, prefer)
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
     guards = [s for s in strategies if s in sv.GUARD_NAMES]

@@ -8,7 +8,7 @@ from .errors import SpecError
 from .files import atomic_write
 from .solution import read_solution_json
 from .spec import OBJECTIVES
-from .sweep import rows_to_csv, solution_row
+from .sweep import FREE_TORQUE, rows_to_csv, solution_row
 
 
 def load_rows(paths) -> list[dict]:
@@ -58,9 +58,13 @@ def compare(paths, objective: str, by: str | None = None, maximize: bool = False
     for row in rows:
         if row.get("status") != "success" or not isinstance(row.get(column), (int, float)):
             continue
-        groups.setdefault(row.get(by) if by else "all", []).append({**row, "objective": row[column]})
+        groups.setdefault(row.get(by) if by else "all", []).append(
+            {**row, "objective_name": row.get("objective"), "objective": row[column]})
     for key in groups:
         groups[key].sort(key=lambda r: r["objective"], reverse=maximize)
+        if not maximize:
+            _percent_of_free_torque(groups[key], objective)
+
     def order(item):
         key = item[0]
         return (0, key, "") if isinstance(key, (int, float)) else (1, 0, str(key))
@@ -69,24 +73,40 @@ def compare(paths, objective: str, by: str | None = None, maximize: bool = False
             "failed": [r for r in rows if r.get("status") != "success"]}
 
 
+def _percent_of_free_torque(rows: list[dict], objective: str) -> None:
+    """Add ``percent_of_free_torque`` to each row of a group that holds free-torque gaits
+    optimised for ``objective`` (``problems/free_torque.yaml``): 100 x the best of them over the
+    row's value, how close the design comes to the optimal hip torque (100 %: as good)."""
+    free = [r["objective"] for r in rows if r.get("design") == FREE_TORQUE and r.get("objective_name") == objective]
+    if not free:
+        return
+    reference = min(free)
+    for r in rows:
+        r["percent_of_free_torque"] = 100.0 * reference / r["objective"] if r["objective"] > 0 else None
+
+
 def format_comparison(table: dict, objective: str, by: str | None) -> str:
     """Ranking table per group with the winner, and the best optimised design next to the grid's."""
     lines = []
     for group, rows in table["groups"].items():
         lines.append(f"{by or 'all'} = {group}")
-        lines.append(f"  {'rank':>4}  {'case':<28} {'design':<9} {'vp.radius':>9} {'frame':<6} {objective:>14}")
+        percent = any("percent_of_free_torque" in r for r in rows)
+        lines.append(f"  {'rank':>4}  {'case':<28} {'design':<11} {'vp.radius':>9} {'frame':<6} {objective:>14}"
+                     + ("  % of free-torque optimum" if percent else ""))
         for i, r in enumerate(rows, 1):
-            radius = r.get("vp.radius")
-            lines.append(f"  {i:>4}  {str(r.get('case_id'))[:28]:<28} {r.get('design', ''):<9} "
+            radius, share = r.get("vp.radius"), r.get("percent_of_free_torque")
+            lines.append(f"  {i:>4}  {str(r.get('case_id'))[:28]:<28} {r.get('design', ''):<11} "
                          f"{radius if radius is None else f'{radius:.3f}':>9} {str(r.get('vp.frame')):<6} "
-                         f"{r['objective']:>14.6g}")
-        grid = [r for r in rows if r.get("design") != "optimised"]
+                         f"{r['objective']:>14.6g}" + (f"  {share:24.1f}" if share is not None else ""))
+        grid = [r for r in rows if r.get("design") == "grid"]
         optimised = [r for r in rows if r.get("design") == "optimised"]
         if grid:
             lines.append(f"  winner (grid): {grid[0].get('case_id')} with {grid[0]['objective']:.6g}")
         if optimised:
+            searched = optimised[0].get("optimisation.summary")
             lines.append(f"  optimised design: {optimised[0].get('case_id')} at r_VP = "
-                         f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}")
+                         f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}"
+                         + (f" ({searched})" if searched else ""))
     if table["failed"]:
         lines.append(f"not ranked (not certified): {', '.join(str(r.get('case_id')) for r in table['failed'])}")
     return "\n".join(lines)

@@ -114,6 +114,17 @@ class ProfileTorque:
         return np.interp(t, self.times, self.values)
 
 
+@dataclass(frozen=True)
+class CorrectedVPTorque(ProfileTorque):
+    """The VP torque plus a piecewise-linear correction in the time since touch-down (the
+    ``free`` mode's torque: the VP torque at zero correction)."""
+
+    frame: str = "body"
+
+    def __call__(self, t, X, p, leg=None):
+        return VPTorque(self.frame, self.damper)(t, X, p, leg) + np.interp(t, self.times, self.values)
+
+
 def zero_torque(damper="bilinear") -> ProfileTorque:
     """A passive hip (no torque)."""
     return ProfileTorque((0.0, 1.0), (0.0, 0.0), damper)

@@ -40,6 +40,7 @@ class Solution:
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
     stability: dict = field(default_factory=dict)  # Floquet multipliers (see stability)
+    optimisation: dict = field(default_factory=dict)  # design search (see design_search), if any
 
     @property
     def params(self) -> np.ndarray:
@@ -109,6 +110,7 @@ class Solution:
             "verification": self.verification,
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "stability": self.stability,
+            "optimisation": self.optimisation,
             "problem": pr.resolved(),
             "problem_digest": pr.digest(),
             "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),

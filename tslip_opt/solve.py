@@ -76,9 +76,15 @@ def neutral_pitch(problem) -> bool:
 
 
 def trunk_target(problem) -> bool:
-    """Is the mean trunk angle constrained? When asked for, and always without a VP (``free``
-    mode), where the posture would otherwise drift to whatever needs least hip work."""
-    return problem.gait.trunk_angle_deg is not None or problem.vp.mode == "free"
+    """Is the mean trunk angle constrained? When asked for (``gait.trunk_angle_deg``)."""
+    return problem.gait.trunk_angle_deg is not None
+
+
+def anchor_pitch(problem) -> bool:
+    """Is the touch-down pitch held at the nominal one? Where it is a neutral direction, and in
+    ``free`` mode with a world-frame VP, whose gaits it is compared with (so that the free
+    torque's NLP has exactly their constraints and contains them all)."""
+    return neutral_pitch(problem) or (problem.vp.mode == "free" and problem.vp.frame == "world")
 
 
 def key_for(problem, takeoff: str) -> Key:
@@ -87,7 +93,7 @@ def key_for(problem, takeoff: str) -> Key:
     return Key(structure=structure_of(problem), vp_mode=problem.vp.mode, nc=tr.nodes.compression,
                nd=tr.nodes.decompression, flight_samples=tr.nodes.flight, integrator=tr.integrator,
                substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
-               trunk_target=trunk_target(problem),
+               trunk_target=trunk_target(problem), anchor_pitch=anchor_pitch(problem),
                objectives=tuple(term.name for term in problem.objective),
                duty=problem.gait.duty_factor is not None,
                free_design=tuple(name for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)
@@ -119,6 +125,13 @@ def design_internal(name: str, value: float) -> float:
     """A design value (spec name and units) in internal units (angles: conventions)."""
     convert = {"touchdown_angle_deg": cv.leg_deg_to_alpha, "vp_angle_deg": cv.vp_deg_to_beta}
     return float(convert[name](value)) if name in convert else float(value)
+
+
+def design_spec_values(D) -> dict:
+    """Design values ``D`` (internal units, DESIGN_NAMES order) by spec name, in spec units."""
+    convert = {"touchdown_angle_deg": cv.alpha_to_leg_deg, "vp_angle_deg": cv.beta_to_vp_deg}
+    return {name: float(convert[name](v)) if name in convert else float(v)
+            for name, v in zip(DESIGN_SPEC_NAMES, D)}
 
 
 def design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
@@ -293,8 +306,10 @@ def _start_point(problem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
         it = it.resampled(nlp.key.nc, nlp.key.nd)
     D = np.clip(it.D, *design_bounds(problem))
     U = ()
-    if lay.n_u:
-        U = it.U if it.U is not None else vp_torque_guess(problem, it.X, D)
+    if lay.n_u and it.U is not None:
+        U = it.U
+    elif lay.n_u:  # from an exact-mode gait: its VP torque (``free``: no correction to it)
+        U = vp_torque_guess(problem, it.X, D) if problem.vp.mode != "free" else np.zeros(lay.n_stance)
     lam = np.full(lay.n_lam, 1 / 3)
     peak = np.full(lay.n_peak, np.max(np.abs(U)) if len(U) else 300.0)
     return np.clip(lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale, lbx, ubx)
@@ -405,11 +420,26 @@ def newton_root(jac_g, x0, p, bounds, tol: float):
     return x, g, steps, f"residual {size:.2e} after {steps} steps"
 
 
+def degrees_of_freedom_of(problem, takeoff: str) -> int:
+    """Free variables minus equality constraints of the problem's NLP with the fixed guard
+    ``takeoff`` (the same for every guard). It depends only on the structure and on whether
+    the duty factor is an equality (no variable bound is ever an equality), so it is counted
+    once per pair."""
+    key = key_for(problem, takeoff)
+    duty = problem.gait.duty_factor
+    pair = (key, duty is not None and duty.target is not None)
+    if pair not in _DEGREES_OF_FREEDOM:
+        _DEGREES_OF_FREEDOM[pair] = degrees_of_freedom(*_bounds(problem, build_nlp(key)))
+    return _DEGREES_OF_FREEDOM[pair]
+
+
+_DEGREES_OF_FREEDOM: dict = {}  # (Key, duty factor an equality) -> degrees of freedom
+
+
 def square(problem, takeoff: str) -> bool:
     """Is the problem's NLP with the fixed guard ``takeoff`` square (as many free variables as
     equality constraints, nothing left to optimise)? The same for every guard."""
-    nlp = build_nlp(key_for(problem, takeoff))
-    return degrees_of_freedom(*_bounds(problem, nlp)) == 0
+    return degrees_of_freedom_of(problem, takeoff) == 0
 
 
 def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:

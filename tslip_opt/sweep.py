@@ -274,8 +274,8 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
             # neighbours get the quick strategies; the last start (the built-in guess) all of them
             sol = solve(case.problem, start=start, deadline=deadline, thorough=last, prefer=prefer)
             tried.append((label, sol.attempts))
-            if sol.success or time.perf_counter() >= deadline:
-                break
+            if sol.success or time.perf_counter() >= deadline or sol.optimisation:
+                break  # (a design search scans from the built-in guess itself: once is enough)
         sol = replace(sol, starts=tuple(tried))
         write_solution(out, sol)
         (out / "error.json").unlink(missing_ok=True)
@@ -558,7 +558,18 @@ def _run_dask(sweep, directory, jobs, address, progress):
 
 # --- summaries -------------------------------------------------------------------------------------
 
-SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability")
+SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability",
+                    "optimisation")
+FREE_TORQUE = "free torque"  # the ``design`` of a gait with the VP focus released (vp.mode: free)
+
+
+def _design_kind(problem: dict) -> str:
+    """What a solved case is, for rankings: a ``grid`` design, an ``optimised`` one (free VP
+    radius or angle) or the ``free torque`` reference."""
+    if _lookup(problem, "vp.mode") == "free":
+        return FREE_TORQUE
+    free = _lookup(problem, "free.vp_radius") or _lookup(problem, "free.vp_angle_deg")
+    return "optimised" if free else "grid"
 
 
 def flatten(data: dict, prefix: str = "") -> dict:
@@ -582,8 +593,7 @@ def solution_row(data: dict) -> dict:
            "vp.frame": _lookup(problem, "vp.frame"), "vp.angle_deg": _lookup(data, "vp.angle_deg"),
            "vp.mode": _lookup(problem, "vp.mode"),
            "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
-           "design": "optimised" if (_lookup(problem, "free.vp_radius") or _lookup(problem, "free.vp_angle_deg"))
-           else "grid",
+           "design": _design_kind(problem),
            "damping": _lookup(data, "model.damping"), "touchdown_angle_deg": _lookup(data, "touchdown.leg_angle_deg"),
            "duty_factor": _lookup(data, "gait.duty_factor"),
            "solver.iterations": _lookup(data, "solver.iterations"),

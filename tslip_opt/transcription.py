@@ -53,10 +53,11 @@ class Key:
     substeps: int
     takeoff: str  # a guard name (that guard ends stance, others stay >= 0) or "mpcc"
     neutral_pitch: bool  # pitch is a neutral direction (world-frame VP): drop the pitch-rate row
-    trunk_target: bool  # mean trunk angle constrained (replaces the TD pitch anchor when neutral)
+    trunk_target: bool  # mean trunk angle constrained (replaces the TD pitch anchor)
     objectives: tuple  # objective names, in order of their weights
     duty: bool  # duty factor constrained
     free_design: tuple = DESIGN_NAMES  # design values that are decision variables (others: parameters)
+    anchor_pitch: bool = False  # the touch-down pitch is held at the anchor (unless trunk_target)
 
     @property
     def n_stance(self) -> int:
@@ -208,13 +209,16 @@ INTEGRATORS = {
 }
 
 
-def _interval_function(model, integrator: str, substeps: int, exact: bool, quadratures: tuple) -> ca.Function:
+def _interval_function(model, integrator: str, substeps: int, exact: bool, quadratures: tuple,
+                       vp_base: bool = False) -> ca.Function:
     """One shooting interval: (X, u0, u1, h, D, P0) -> (X_end, quadratures, interior substep states).
 
     The design values ``D`` (decision variables) and the other model parameters ``P0`` (NLP
     parameters) are separate inputs so that derivatives are taken with respect to ``D`` only.
-    The hip torque is the exact VP torque, or linear in time between the node values u0, u1.
-    ``quadratures`` are names from ``QUADRATURE_NAMES`` (|.| and max(., 0) smoothed).
+    The hip torque is the exact VP torque, or linear in time between the node values u0, u1
+    (plus the VP torque with ``vp_base``: the ``free`` mode's torque, which holds every VP
+    torque at u = 0). ``quadratures`` are names from ``QUADRATURE_NAMES`` (|.| and max(., 0)
+    smoothed).
     """
     X, u0, u1, h = ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"), ca.SX.sym("h")
     D, P0 = ca.SX.sym("D", len(DESIGN_NAMES)), ca.SX.sym("P0", NP)
@@ -226,6 +230,8 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool, quadr
     def f(z, s):
         Xs = z[:NX]
         tau = model.vp_torque(Xs, P) if exact else u0 + (u1 - u0) * s
+        if vp_base:
+            tau = tau + model.vp_torque(Xs, P)
         rhs = model.stance_rhs(Xs, tau, P)
         if not quadratures:
             return rhs
@@ -299,7 +305,7 @@ def build_nlp(key: Key) -> NLP:
 
     t0 = time.perf_counter()
     model = build_model(key.structure)
-    exact = key.vp_mode == "exact"
+    exact, free = key.vp_mode == "exact", key.vp_mode == "free"
     n_s = key.n_stance
     layout = Layout(n_stance=n_s, n_u=0 if exact else n_s, n_lam=3 if key.takeoff == "mpcc" else 0,
                     n_peak=1 if "peak_hip_torque" in key.objectives else 0, free_design=key.free_design)
@@ -350,7 +356,7 @@ def build_nlp(key: Key) -> NLP:
     # --- shooting: continuity over compression and decompression --------------------------
     quad_names = tuple(q for q in QUADRATURE_NAMES
                        if any(q in OBJECTIVE_REGISTRY[name].quadratures for name in key.objectives))
-    interval = _interval_function(model, key.integrator, key.substeps, exact, quad_names)
+    interval = _interval_function(model, key.integrator, key.substeps, exact, quad_names, free)
     h = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1)).T
     u0 = U[:-1].T if not exact else ca.MX.zeros(1, n_s - 1)
     u1 = U[1:].T if not exact else ca.MX.zeros(1, n_s - 1)
@@ -369,7 +375,8 @@ def build_nlp(key: Key) -> NLP:
     add("descending_at_touchdown", "compression", [0], ("",), foot_vy / v0, -ca.inf, 0)
 
     # --- stance: torques, guards, midstance ----------------------------------------------------
-    taus = [model.vp_torque(X[:, k], P) if exact else U[k] for k in range(n_s)]
+    taus = [model.vp_torque(X[:, k], P) if exact else
+            U[k] + model.vp_torque(X[:, k], P) if free else U[k] for k in range(n_s)]
     guard = []
     for k in range(n_s):
         gk = model.guards(X[:, k], taus[k], P)
@@ -394,7 +401,7 @@ def build_nlp(key: Key) -> NLP:
         for k in range(n_s - 1):
             for i in range(1, S):
                 Xi = X_inner[:, k * (S - 1) + i - 1]
-                tau_i = U[k] + (U[k + 1] - U[k]) * i / S
+                tau_i = U[k] + (U[k + 1] - U[k]) * i / S + (model.vp_torque(Xi, P) if free else 0)
                 gi = model.guards(Xi, tau_i, P)
                 inner_rows.append(ca.vertcat(gi[0] / l0, gi[2] / mg))
         add("guards_between_nodes", "stance", [k for k in range(n_s - 1) for _ in range(1, S)],
@@ -411,14 +418,14 @@ def build_nlp(key: Key) -> NLP:
         others = [i for i in range(3) if i != j]
         add("takeoff_other_guards", "decompression", [n_s - 1], tuple(GUARD_NAMES[i] for i in others),
             g_to[others], 0, ca.inf)
-    if exact:
+    if exact or free:  # the VP torque is part of the torque: keep it away from its singularity
         margin = []
         for k in range(n_s):
             wv = model.vp_point(X[:, k], P)
             e = model.kinematics(X[:, k], P)[0]
             margin.append(ca.dot(wv, e) / (ca.norm_2(wv) * ca.norm_2(e)))
         add("vp_singularity_margin", "stance", range(n_s), ("",), ca.horzcat(*margin), VP_MARGIN, ca.inf)
-    else:
+    if not exact and not free:
         focus = ca.horzcat(*[model.focus_residual(X[:, k], U[k], P) for k in range(n_s)])
         if key.vp_mode == "constraint":
             add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
@@ -443,7 +450,7 @@ def build_nlp(key: Key) -> NLP:
     hs = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1))
     phi = X[2, :].T
     mean_pitch = (ca.dot(hs, (phi[:-1] + phi[1:]) / 2) + Tf * (X_to[2] + X_to[5] * Tf / 2)) / step_time
-    if key.neutral_pitch and not key.trunk_target:
+    if key.anchor_pitch and not key.trunk_target:
         add("pitch_anchor", "compression", [0], ("phi",), X_td[2] - p[param_slices["anchor_pitch"]], 0, 0)
     elif key.trunk_target:
         add("mean_trunk_angle", "stance", [None], ("",), mean_pitch - p[param_slices["anchor_pitch"]], 0, 0)

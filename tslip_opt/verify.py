@@ -8,7 +8,7 @@ import numpy as np
 
 from . import conventions as cv
 from .model import FOCUS_FORCE_FLOOR, PARAM_INDEX
-from .simulate import (ProfileTorque, Step, VPTorque, axial_forces, leg_state, scaled_guards, simulate_step,
+from .simulate import (CorrectedVPTorque, ProfileTorque, Step, VPTorque, axial_forces, leg_state, scaled_guards, simulate_step,
                        vp_position)
 from .simulate import grf as sim_grf
 from .transcription import state_scale
@@ -48,7 +48,10 @@ def torque_law(solution):
     pr = solution.problem
     if pr.vp.mode == "exact":
         return VPTorque(pr.vp.frame, pr.model.damper)
-    return ProfileTorque(tuple(solution.node_times), tuple(np.asarray(solution.raw.iterate.U)), pr.model.damper)
+    profile = (tuple(solution.node_times), tuple(np.asarray(solution.raw.iterate.U)), pr.model.damper)
+    if pr.vp.mode == "free":
+        return CorrectedVPTorque(*profile, frame=pr.vp.frame)
+    return ProfileTorque(*profile)
 
 
 def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
