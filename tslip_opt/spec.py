@@ -7,6 +7,7 @@ angles in the paper's degrees (see ``conventions``). Defaults are filled in here
 """
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import math
@@ -342,32 +343,80 @@ def read_yaml(path: str | Path) -> Any:
         raise SpecError(f"{path}: invalid YAML: {where}{problem}") from None
 
 
+def _submodel(model_cls, name: str):
+    """The spec class of field ``name`` of ``model_cls`` (also inside ``X | None`` or
+    ``tuple[X, ...]``), or None for a plain value, a free mapping or an unknown field."""
+    field = model_cls.model_fields.get(name)
+    ann = field.annotation if field is not None else None
+    args = getattr(ann, "__args__", ())
+    for sub in (ann, *args, *[a for arg in args for a in getattr(arg, "__args__", ())]):
+        if isinstance(sub, type) and issubclass(sub, BaseModel):
+            return sub
+    return None
+
+
+def _fields(model_cls) -> list[str]:
+    """The keys a mapping of ``model_cls`` allows (aliases where a field has one)."""
+    return [f.alias or name for name, f in model_cls.model_fields.items()]
+
+
 def _allowed_keys(model_cls, loc) -> list[str]:
-    """Field names allowed at the mapping that contains ``loc`` (for unknown-key messages)."""
+    """Field names allowed at the mapping that contains ``loc`` (list indices skipped)."""
     cls = model_cls
     for part in loc[:-1]:
-        if isinstance(part, int):
+        if not isinstance(part, int):
+            cls = _submodel(cls, part)
+            if cls is None:
+                return []
+    return _fields(cls)
+
+
+def unknown_key_message(path: str, allowed: list[str]) -> str:
+    """"unknown key `a.b`; did you mean `c`?" with the closest allowed name, else the list."""
+    close = difflib.get_close_matches(path.rsplit(".", 1)[-1], allowed, n=1)
+    if close:
+        return f"unknown key `{path}`; did you mean `{close[0]}`?"
+    return f"unknown key `{path}`; allowed here: {', '.join(allowed)}"
+
+
+def check_dotted_key(dotted: str, where: str) -> None:
+    """Reject a dotted problem key (``gait.speed``) that names no field: a ``SpecError``
+    "<where>: unknown key ..." with the closest allowed name. Below a free mapping
+    (``solver.ipopt``) any key is allowed."""
+    cls = Problem
+    parts = dotted.split(".")
+    for i, part in enumerate(parts):
+        if part.isdigit():  # an index into a list (`objective.0`): the list is checked whole
             continue
-        field = cls.model_fields.get(part)
-        if field is None:
-            return []
-        ann = field.annotation
-        candidates = [ann, *getattr(ann, "__args__", ())]
-        for sub in [*candidates, *[a for c in candidates for a in getattr(c, "__args__", ())]]:
-            if isinstance(sub, type) and issubclass(sub, BaseModel):
-                cls = sub
-                break
-        else:
-            return []
-    return [f.alias or name for name, f in cls.model_fields.items()]
+        if part not in _fields(cls):
+            raise SpecError(f"{where}: {unknown_key_message('.'.join(parts[:i + 1]), _fields(cls))}")
+        cls = _submodel(cls, part)
+        if cls is None:
+            return
+
+
+def set_path(data: dict, dotted: str, value) -> None:
+    """Set ``data[a][b] = value`` for ``dotted`` = "a.b", creating missing sections."""
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        child = node.get(k)
+        if child is None:
+            child = node[k] = {}
+        if not isinstance(child, dict):
+            raise SpecError(f"`{dotted}`: `{k}` is not a section")
+        node = child
+    node[keys[-1]] = value
 
 
 _UNION_TAGS = {"float", "int", "str", "bool"}  # pydantic's names of union members in error paths
 
 
 def format_validation_error(exc: ValidationError, model_cls, source: str) -> str:
-    """One line: the key path, the bad value and what is allowed (first error only)."""
-    err = exc.errors()[0]
+    """One line: the key path, the bad value and what is allowed. One error only: the first
+    unknown key if there is one (a misspelt key also shows up as a missing one), else the first."""
+    errors = exc.errors()
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and (
         "[" in p or p.startswith("function-") or p in _UNION_TAGS)))
     path = ".".join(str(p) for p in loc)
@@ -375,8 +424,7 @@ def format_validation_error(exc: ValidationError, model_cls, source: str) -> str
     if not path:  # a whole-problem check: its message names the keys itself
         return f"{source}: {err['msg'].removeprefix('Value error, ')}"
     if err["type"] == "extra_forbidden":
-        allowed = ", ".join(_allowed_keys(model_cls, loc))
-        return f"{source}: `{path}`: unknown key; allowed here: {allowed}"
+        return f"{source}: {unknown_key_message(path, _allowed_keys(model_cls, loc))}"
     if err["type"] == "missing":
         return f"{source}: `{path}`: required key is missing"
     msg = err["msg"].removeprefix("Value error, ")

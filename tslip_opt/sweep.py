@@ -37,7 +37,8 @@ from typing import Any
 from pydantic import Field, ValidationError, field_validator
 
 from .errors import SpecError, TslipError
-from .spec import Frozen, Problem, format_validation_error, parse_problem, read_yaml
+from .spec import (Frozen, Problem, check_dotted_key, format_validation_error, parse_problem,
+                   read_yaml, set_path)
 
 MAX_CASES = 5000
 LOCK_NAME = ".sweep.lock"
@@ -105,19 +106,6 @@ class Sweep:
         return Path("results") / Path(self.source).stem
 
 
-def _set_path(data: dict, dotted: str, value) -> None:
-    keys = dotted.split(".")
-    node = data
-    for k in keys[:-1]:
-        child = node.get(k)
-        if child is None:
-            child = node[k] = {}
-        if not isinstance(child, dict):
-            raise SpecError(f"`{dotted}`: `{k}` is not a section")
-        node = child
-    node[keys[-1]] = value
-
-
 def _matches(condition, value) -> bool:
     if isinstance(condition, dict) and set(condition) <= {"min", "max"}:
         if not isinstance(value, (int, float)) or isinstance(value, bool):
@@ -164,6 +152,7 @@ def load_sweep(path: str | Path) -> Sweep:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
         raise SpecError(format_validation_error(exc, SweepSpec, str(path))) from None
+    _check_keys(spec, path)
     if isinstance(spec.base, str):
         base_path = Path(spec.base) if Path(spec.base).is_absolute() else path.parent / spec.base
         base = read_yaml(base_path)
@@ -193,11 +182,11 @@ def load_sweep(path: str | Path) -> Sweep:
             case_values.update(zip(axes[axis], values[axis][i]))
         data = copy.deepcopy(base)
         for key, value in case_values.items():
-            _set_path(data, key, value)
+            set_path(data, key, value)
         for ov in spec.overrides:
             if all(_matches(cond, _lookup(data, key)) for key, cond in ov.when.items()):
                 for key, value in ov.set.items():
-                    _set_path(data, key, value)
+                    set_path(data, key, value)
         case_id = _case_id(case_values)
         if case_id in seen:
             raise SpecError(f"{path}: two grid points share the id {case_id!r}")
@@ -205,6 +194,17 @@ def load_sweep(path: str | Path) -> Sweep:
         problem = parse_problem(data, f"{path} (case {case_id})")
         cases.append(Case(case_id, tuple(index), case_values, problem))
     return Sweep(spec, tuple(cases), tuple(axes), str(path))
+
+
+def _check_keys(spec: SweepSpec, path: Path) -> None:
+    """Every dotted key of the grid and the overrides names a problem key (one-line
+    ``SpecError`` with the closest name otherwise), before any case is built."""
+    sections = {"grid.product": spec.grid.product, "grid.zip": spec.grid.zip}
+    for i, ov in enumerate(spec.overrides):
+        sections.update({f"overrides.{i}.when": ov.when, f"overrides.{i}.set": ov.set})
+    for section, keys in sections.items():
+        for key in keys:
+            check_dotted_key(key, f"{path}: `{section}`")
 
 
 def continuation_order(cases) -> list:

@@ -1,0 +1,74 @@
+"""Errors a newcomer meets (issue 18): misspelt keys with a suggestion."""
+from pathlib import Path
+
+import pytest
+
+from tslip_opt.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+VPA = ROOT / "problems" / "ostrich_vpa.yaml"
+
+
+def run(args, capsys):
+    """(exit code, stdout, stderr) of the CLI."""
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(args, capsys) -> str:
+    """The CLI's exit code must be 2 with one line on stderr and no traceback; that line."""
+    code, _, err = run(args, capsys)
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("text,message", [
+    # a misspelt required key: the unknown key is named (not "gait.speed: required key is missing")
+    ("gait: {sped: 4}\n", "unknown key `gait.sped`; did you mean `speed`?"),
+    ("gait: {speed: 4}\nmodel: {mas: 80}\n", "unknown key `model.mas`; did you mean `mass`?"),
+    ("gait: {speed: 4}\nobjective: [{nam: damper_work}]\n",
+     "unknown key `objective.0.nam`; did you mean `name`?"),
+    ("gait: {speed: 4}\ninitial_guess: {frm: x.json}\n",
+     "unknown key `initial_guess.frm`; did you mean `from`?"),
+    ("gati: {speed: 4}\n", "unknown key `gati`; did you mean `gait`?"),
+    # nothing close: the allowed keys are listed
+    ("gait: {speed: 4}\nmodel: {xyzzy: 1}\n", "unknown key `model.xyzzy`; allowed here: preset, mass"),
+])
+def test_unknown_key_comes_first_with_the_closest_name(tmp_path, capsys, text, message):
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    for args in (["check", path], ["solve", path, "-o", tmp_path / "o"]):
+        assert message in one_line_error(args, capsys)
+    assert not (tmp_path / "o").exists()
+
+
+SWEEP = "base: {base}\ngrid:\n  product: {{gait.speed: [4.0, 6.0]}}\n"
+
+
+@pytest.mark.parametrize("extra,message", [
+    ("", None),
+    ("grids: {}\n", "unknown key `grids`; did you mean `grid`?"),
+    ("overrides:\n  - when: {vp.raduis: 0.4}\n    set: {vp.frame: world}\n",
+     "`overrides.0.when`: unknown key `vp.raduis`; did you mean `radius`?"),
+    ("overrides:\n  - when: {gait.speed: 4.0}\n    set: {vp.fram: world}\n",
+     "`overrides.0.set`: unknown key `vp.fram`; did you mean `frame`?"),
+    ("overrides:\n  - when: {gait.speed: 4.0}\n    set: {solver.ipopt.mu_init: 0.1}\n", None),
+])
+def test_sweep_keys_are_checked_with_the_closest_name(tmp_path, capsys, extra, message):
+    path = tmp_path / "s.yaml"
+    path.write_text(SWEEP.format(base=VPA) + extra)
+    if message is None:  # valid: a free mapping (solver.ipopt) takes any key
+        from tslip_opt.sweep import load_sweep
+        assert len(load_sweep(path).cases) == 2
+        return
+    assert message in one_line_error(["sweep", path, "-o", tmp_path / "o", "--quiet"], capsys)
+    assert not (tmp_path / "o").exists()
+
+
+def test_misspelt_grid_key_is_named_before_any_case_is_built(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(SWEEP.format(base=VPA).replace("gait.speed", "gait.sped"))
+    err = one_line_error(["sweep", path, "-o", tmp_path / "o", "--quiet"], capsys)
+    assert "`grid.product`: unknown key `gait.sped`; did you mean `speed`?" in err
+    assert "case" not in err
