@@ -1,9 +1,13 @@
-"""Errors a newcomer meets (issue 18): misspelt keys with a suggestion."""
+"""Errors a newcomer meets (issue 18): misspelt keys with a suggestion, the wrong kind of file
+or directory for a command."""
+import json
 from pathlib import Path
 
 import pytest
 
 from tslip_opt.cli import main
+from tslip_opt.spec import SWEEP_KEYS
+from tslip_opt.sweep import SweepSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 VPA = ROOT / "problems" / "ostrich_vpa.yaml"
@@ -72,3 +76,36 @@ def test_misspelt_grid_key_is_named_before_any_case_is_built(tmp_path, capsys):
     err = one_line_error(["sweep", path, "-o", tmp_path / "o", "--quiet"], capsys)
     assert "`grid.product`: unknown key `gait.sped`; did you mean `speed`?" in err
     assert "case" not in err
+
+
+def test_sweep_file_given_to_solve_or_check(tmp_path, capsys):
+    for path in (ROOT / "problems" / "paper_sweep.yaml", tmp_path / "s.yaml"):
+        if path.parent == tmp_path:  # a sweep whose base is a file
+            path.write_text(SWEEP.format(base=VPA))
+        for command in (["check", path], ["solve", path, "-o", tmp_path / "o"], ["simulate", path]):
+            err = one_line_error(command, capsys)
+            assert "this is a sweep file (it has `base` and `grid`)" in err
+            assert f"run `tslip-opt sweep {path}`" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_problem_file_given_to_sweep(tmp_path, capsys):
+    err = one_line_error(["sweep", VPA, "-o", tmp_path / "o", "--quiet"], capsys)
+    assert "this is a problem file (it has `gait`)" in err and f"run `tslip-opt solve {VPA}`" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_sweep_keys_are_the_sweep_files_required_keys():
+    """The problem loader recognises a sweep file by these keys: the sweep spec's required ones."""
+    required = {name for name, f in SweepSpec.model_fields.items() if f.is_required()}
+    assert set(SWEEP_KEYS) == required
+
+
+def test_show_of_a_sweep_directory_names_the_commands(tmp_path, capsys):
+    sweep_dir = tmp_path / "sweep"
+    (sweep_dir / "cases" / "speed=4").mkdir(parents=True)
+    (sweep_dir / "summary.json").write_text(json.dumps({"sweep": "s.yaml", "cases": []}))
+    err = one_line_error(["show", sweep_dir], capsys)
+    assert "this is a sweep directory" in err and f"tslip-opt report {sweep_dir}" in err
+    assert f"tslip-opt show {sweep_dir / 'cases' / '<case-id>'}" in err
+    assert "cannot read" in one_line_error(["show", tmp_path / "nothing"], capsys)

@@ -105,10 +105,21 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _refuse_sweep_directory(directory: str) -> None:
+    """``show`` of a sweep's directory: say what to run instead of "cannot read solution file"."""
+    folder = Path(directory)
+    if (folder / "summary.json").is_file() or (folder / "cases").is_dir():
+        raise SpecError(f"{directory}: this is a sweep directory (it has summary.json or cases/), "
+                        f"not a solution: run `tslip-opt report {directory}` or `tslip-opt compare "
+                        f"{directory} --objective NAME`, or show one case: `tslip-opt show "
+                        f"{folder / 'cases' / '<case-id>'}`")
+
+
 def _cmd_show(args) -> int:
     from .solution import load
     from .tables import solution_tables
 
+    _refuse_sweep_directory(args.directory)
     saved = load(args.directory)
     if args.json:
         keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",

@@ -443,9 +443,24 @@ def parse_problem(data: Any, source: str = "problem") -> Problem:
         raise SpecError(format_validation_error(exc, Problem, source)) from None
 
 
+#: The required keys of a sweep file (``sweep.SweepSpec``): a file with them is not a problem.
+SWEEP_KEYS = ("base", "grid")
+
+
+def quoted(keys) -> str:
+    """`a`, `b` and `c`: keys for a message."""
+    names = [f"`{k}`" for k in keys]
+    return " and ".join(filter(None, [", ".join(names[:-1]), names[-1]]))
+
+
 def load_problem(path: str | Path) -> Problem:
-    """Load and validate a problem YAML file."""
-    return parse_problem(read_yaml(path), str(path))
+    """Load and validate a problem YAML file; a sweep file is recognised and sent to ``sweep``."""
+    data = read_yaml(path)
+    marks = [k for k in SWEEP_KEYS if k in data] if isinstance(data, dict) else []
+    if marks and "gait" not in data:
+        raise SpecError(f"{path}: this is a sweep file (it has {quoted(marks)}), not a problem: "
+                        f"run `tslip-opt sweep {path}`")
+    return parse_problem(data, str(path))
 
 
 def output_directory(problem: Problem, source: str | Path | None) -> Path:

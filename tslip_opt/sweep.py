@@ -37,8 +37,8 @@ from typing import Any
 from pydantic import Field, ValidationError, field_validator
 
 from .errors import SpecError, TslipError
-from .spec import (Frozen, Problem, check_dotted_key, format_validation_error, parse_problem,
-                   read_yaml, set_path)
+from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
+                   parse_problem, quoted, read_yaml, set_path)
 
 MAX_CASES = 5000
 LOCK_NAME = ".sweep.lock"
@@ -147,7 +147,10 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     raw = read_yaml(path)
     if not isinstance(raw, dict):
-        raise SpecError(f"{path}: a sweep file is a mapping with `base` and `grid`")
+        raise SpecError(f"{path}: a sweep file is a mapping with {quoted(SWEEP_KEYS)}")
+    if "gait" in raw and not any(k in raw for k in SWEEP_KEYS):
+        raise SpecError(f"{path}: this is a problem file (it has `gait`), not a sweep: "
+                        f"run `tslip-opt solve {path}`")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
