@@ -1,5 +1,5 @@
 """Errors a newcomer meets (issue 18): misspelt keys with a suggestion, the wrong kind of file
-or directory for a command."""
+or directory for a command, a missing warm-start file caught by `check`."""
 import json
 from pathlib import Path
 
@@ -109,3 +109,31 @@ def test_show_of_a_sweep_directory_names_the_commands(tmp_path, capsys):
     assert "this is a sweep directory" in err and f"tslip-opt report {sweep_dir}" in err
     assert f"tslip-opt show {sweep_dir / 'cases' / '<case-id>'}" in err
     assert "cannot read" in one_line_error(["show", tmp_path / "nothing"], capsys)
+
+
+@pytest.mark.parametrize("command", ["check", "solve", "simulate"])
+def test_missing_initial_guess_file_is_rejected_naming_the_problem_file(tmp_path, capsys, command):
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: 4.0}\ninitial_guess: {from: nowhere/solution.json}\n")
+    args = [command, path] + (["-o", tmp_path / "o"] if command == "solve" else [])
+    err = one_line_error(args, capsys)
+    assert f"{path}: `initial_guess.from` = 'nowhere/solution.json': no such file" in err
+    assert str(tmp_path / "nowhere" / "solution.json") in err  # where it was looked for
+    assert not (tmp_path / "o").exists()
+
+
+def test_check_rejects_a_foreign_initial_guess_file(tmp_path, capsys):
+    (tmp_path / "solution.json").write_text('{"schema_version": 1}')
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: 4.0}\ninitial_guess: {from: solution.json}\n")  # beside p.yaml
+    err = one_line_error(["check", path], capsys)
+    assert f"{tmp_path / 'solution.json'}: corrupt solution.json" in err
+
+
+def test_check_accepts_an_initial_guess_beside_the_problem_file(tmp_path, capsys):
+    code, _, _ = run(["solve", VPA, "-o", tmp_path / "first"], capsys)
+    assert code == 0
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: 4.0}\ninitial_guess: {from: first/solution.json}\n")
+    code, out, err = run(["check", path], capsys)
+    assert code == 0 and "first/solution.json" in out and "is valid" in err

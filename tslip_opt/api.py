@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from . import solve as sv
-from .errors import SpecError
 from .solution import Solution, iterate_from_file
+from .spec import initial_guess_path
 from .analysis import analyze
 from .stability import stability
 from .verify import certify, sample_trajectory, torque_law
@@ -18,14 +18,8 @@ from .verify import certify, sample_trajectory, torque_law
 def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
     """The first iterate: ``initial_guess.from`` (relative to the working directory or the
     problem file) or the built-in guess."""
-    path = problem.initial_guess.from_
-    if path is None:
-        return sv.default_iterate(problem)
-    candidates = [Path(path)] + ([Path(source).parent / path] if source else [])
-    for candidate in candidates:
-        if candidate.exists():
-            return iterate_from_file(candidate)
-    raise SpecError(f"`initial_guess.from` = {path!r}: no such file")
+    path = initial_guess_path(problem, source)
+    return sv.default_iterate(problem) if path is None else iterate_from_file(path)
 
 
 def _failure_message(raw: sv.RawSolve, problem) -> str:

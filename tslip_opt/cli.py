@@ -14,9 +14,13 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _cmd_check(args) -> int:
-    from .spec import load_problem
+    from .spec import initial_guess_path, load_problem
 
     problem = load_problem(args.file)
+    guess = initial_guess_path(problem, args.file)
+    if guess is not None:  # read as `solve` reads it: a corrupt or foreign file is rejected now
+        from .solution import iterate_from_file
+        iterate_from_file(guess)
     print(yaml.safe_dump(problem.resolved(), sort_keys=False), end="")
     print(f"# ok: {args.file} is valid (digest {problem.digest()})", file=sys.stderr)
     return EXIT_OK

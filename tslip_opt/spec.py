@@ -463,6 +463,22 @@ def load_problem(path: str | Path) -> Problem:
     return parse_problem(data, str(path))
 
 
+def initial_guess_path(problem: Problem, source: str | Path | None = None) -> Path | None:
+    """The solution file ``initial_guess.from`` names, relative to the working directory or else
+    to the problem file ``source``; None when there is none. A missing file is a ``SpecError``
+    naming the problem file (``check`` and ``solve`` both reject it through here)."""
+    name = problem.initial_guess.from_
+    if name is None:
+        return None
+    candidates = [Path(name)] + ([Path(source).parent / name] if source else [])
+    found = next((c for c in candidates if c.exists()), None)
+    if found is None:
+        where = " or ".join(str(c) for c in candidates)
+        raise SpecError(f"{source or 'problem'}: `initial_guess.from` = {name!r}: no such file "
+                        f"(looked for {where})")
+    return found
+
+
 def output_directory(problem: Problem, source: str | Path | None) -> Path:
     """Where a solve writes: ``output.directory`` or ``results/<problem file stem>``."""
     if problem.output.directory:
