@@ -1,12 +1,13 @@
 """Errors a newcomer meets (issue 18): misspelt keys with a suggestion, the wrong kind of file
-or directory for a command, a missing warm-start file caught by `check`."""
+or directory for a command, a missing warm-start file caught by `check`, `Problem.replace`."""
 import json
 from pathlib import Path
 
 import pytest
 
 from tslip_opt.cli import main
-from tslip_opt.spec import SWEEP_KEYS
+from tslip_opt.errors import SpecError
+from tslip_opt.spec import SWEEP_KEYS, parse_problem
 from tslip_opt.sweep import SweepSpec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,3 +138,44 @@ def test_check_accepts_an_initial_guess_beside_the_problem_file(tmp_path, capsys
     path.write_text("gait: {speed: 4.0}\ninitial_guess: {from: first/solution.json}\n")
     code, out, err = run(["check", path], capsys)
     assert code == 0 and "first/solution.json" in out and "is valid" in err
+
+
+BASE = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4}})
+
+
+def test_replace_returns_a_new_validated_problem():
+    changed = BASE.replace({"gait.speed": 6.0, "vp.radius": -0.2, "solver.ipopt.mu_init": 0.1})
+    assert (changed.gait.speed, changed.vp.radius, changed.solver.ipopt) == (6.0, -0.2, {"mu_init": 0.1})
+    assert (BASE.gait.speed, BASE.vp.radius) == (4.0, 0.4)  # the original is unchanged
+    # values resolved from the old speed stay as they were (documented), unless set too
+    assert changed.gait.touchdown_angle_deg == BASE.gait.touchdown_angle_deg == 60.0
+    assert changed.model.damping == BASE.model.damping
+    assert BASE.replace({}).digest() == BASE.digest()
+    assert BASE.replace({"gait.speed": 6.0}) == parse_problem(
+        {"gait": {"speed": 6.0, "touchdown_angle_deg": 60.0}, "vp": {"radius": 0.4},
+         "model": {"damping": BASE.model.damping}})
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"gait.speed": -4.0}, "Problem.replace: `gait.speed` = -4.0: Input should be greater than 0"),
+    ({"gait.speed": "6"}, "Problem.replace: `gait.speed` = \"6\": Input should be a valid number"),
+    ({"vp.radius": float("nan")}, "`vp.radius`"),
+    ({"vp.frame": "bdy"}, "`vp.frame` = \"bdy\""),
+    ({"free.damping": {"min": 0, "max": 100}}, "does not contain the initial value"),
+    ({"gait.sped": 6.0}, "Problem.replace: unknown key `gait.sped`; did you mean `speed`?"),
+    ({"gaits.speed": 6.0}, "unknown key `gaits`; did you mean `gait`?"),
+    ({"gait.speed.x": 6.0}, "`gait.speed.x`: `speed` is not a section"),
+])
+def test_replace_rejects_bad_values_and_unknown_keys_like_a_file(changes, message):
+    with pytest.raises(SpecError) as info:
+        BASE.replace(changes)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_replace_gives_the_message_of_the_same_change_in_a_file(tmp_path, capsys):
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: -4.0}\nvp: {radius: 0.4}\n")
+    from_file = one_line_error(["check", path], capsys).removeprefix(f"tslip-opt: error: {path}: ")
+    with pytest.raises(SpecError) as info:
+        BASE.replace({"gait.speed": -4.0})
+    assert str(info.value) == f"Problem.replace: {from_file.strip()}"

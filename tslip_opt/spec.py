@@ -304,6 +304,22 @@ class Problem(Frozen):
         text = json.dumps(self.resolved(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def replace(self, changes: dict[str, Any]) -> "Problem":
+        """A new problem with the dotted keys of ``changes`` set (``{"gait.speed": 6.0}``),
+        validated like a problem file: an unknown key or a bad value is the same one-line
+        ``SpecError``. The changes apply to the resolved problem, so defaults already filled in
+        stay as they are: the touch-down angle and damping derived from the old speed are kept
+        for a new speed (set them in ``changes`` too to change them)."""
+        source = "Problem.replace"
+        data = self.resolved()
+        for key, value in changes.items():
+            check_dotted_key(key, source)
+            try:
+                set_path(data, key, value)
+            except SpecError as exc:
+                raise SpecError(f"{source}: {exc}") from None
+        return parse_problem(data, source)
+
 
 # --- loading -----------------------------------------------------------------------------------
 
