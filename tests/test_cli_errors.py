@@ -38,7 +38,8 @@ def one_line_error(args, capsys) -> str:
      "unknown key `initial_guess.frm`; did you mean `from`?"),
     ("gati: {speed: 4}\n", "unknown key `gati`; did you mean `gait`?"),
     # nothing close: the allowed keys are listed
-    ("gait: {speed: 4}\nmodel: {xyzzy: 1}\n", "unknown key `model.xyzzy`; allowed here: preset, mass"),
+    ("gait: {speed: 4}\nmodel: {xyzzy: 1}\n",
+     "unknown key `model.xyzzy`; allowed here: preset, mass"),
 ])
 def test_unknown_key_comes_first_with_the_closest_name(tmp_path, capsys, text, message):
     path = tmp_path / "p.yaml"
@@ -145,7 +146,8 @@ BASE = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4}})
 
 def test_replace_returns_a_new_validated_problem():
     changed = BASE.replace({"gait.speed": 6.0, "vp.radius": -0.2, "solver.ipopt.mu_init": 0.1})
-    assert (changed.gait.speed, changed.vp.radius, changed.solver.ipopt) == (6.0, -0.2, {"mu_init": 0.1})
+    assert (changed.gait.speed, changed.vp.radius) == (6.0, -0.2)
+    assert changed.solver.ipopt == {"mu_init": 0.1}
     assert (BASE.gait.speed, BASE.vp.radius) == (4.0, 0.4)  # the original is unchanged
     # values resolved from the old speed stay as they were (documented), unless set too
     assert changed.gait.touchdown_angle_deg == BASE.gait.touchdown_angle_deg == 60.0

@@ -405,7 +405,8 @@ def check_dotted_key(dotted: str, where: str) -> None:
         if part.isdigit():  # an index into a list (`objective.0`): the list is checked whole
             continue
         if part not in _fields(cls):
-            raise SpecError(f"{where}: {unknown_key_message('.'.join(parts[:i + 1]), _fields(cls))}")
+            path = ".".join(parts[:i + 1])
+            raise SpecError(f"{where}: {unknown_key_message(path, _fields(cls))}")
         cls = _submodel(cls, part)
         if cls is None:
             return
