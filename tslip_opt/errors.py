@@ -13,6 +13,12 @@ class SpecError(TslipError, ValueError):
     exit_code = 2
 
 
+class UsageError(TslipError):
+    """The command cannot run as asked in this installation (e.g. an optional extra is missing)."""
+
+    exit_code = 2
+
+
 class SolveError(TslipError, RuntimeError):
     """The optimisation could not run or did not produce a gait."""
 

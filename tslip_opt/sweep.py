@@ -36,7 +36,7 @@ from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 
-from .errors import SpecError, TslipError
+from .errors import SpecError, UsageError
 from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
                    parse_problem, quoted, read_yaml, set_path)
 
@@ -408,11 +408,12 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
     """Solve every case (skipping certified identical ones) and write the summaries."""
     directory = Path(directory)
     cases = list(sweep.cases)
+    engine = _dask_engine(dask) if dask else None
     with SweepLock(directory):
         _remove_partial_writes(directory)
         try:
             if dask:
-                results = _run_dask(sweep, directory, jobs, dask, progress)
+                results = _run_dask(sweep, directory, jobs, dask, progress, engine)
             elif jobs > 1 and len(cases) > 1:
                 results = _run_processes(sweep, directory, jobs, progress)
             else:
@@ -532,27 +533,39 @@ def _next_ready(waiting: list, around: dict, certified: set, finished: set, busy
     return None if busy else waiting[0]
 
 
-def _run_dask(sweep, directory, jobs, address, progress):
-    """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers), scheduled
-    like the local processes through the client's ``concurrent.futures`` executor."""
+def _dask_engine(address: str):
+    """``(distributed, N)`` for ``--dask ADDRESS`` (N: the workers of ``local:N``, else None),
+    checked before anything is written: without the Dask extra a ``UsageError`` (exit 2) with
+    the install command."""
     try:
-        from distributed import Client, LocalCluster
+        import distributed
     except ImportError:
-        raise TslipError("`--dask` needs the optional Dask extra: pip install 'tslip-opt[dask]'") from None
+        raise UsageError("`--dask` needs the optional Dask extra, not installed here: "
+                         "pip install 'tslip-opt[dask]'") from None
+    if not address.startswith("local:"):
+        return distributed, None
+    try:
+        return distributed, int(address.split(":", 1)[1])
+    except ValueError:
+        raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
+
+
+def _run_dask(sweep, directory, jobs, address, progress, engine):
+    """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers; ``engine``:
+    ``_dask_engine(address)``), scheduled like the local processes through the client's
+    ``concurrent.futures`` executor."""
+    distributed, n = engine
     cluster = None
-    if address.startswith("local:"):
-        try:
-            n = int(address.split(":", 1)[1])
-        except ValueError:
-            raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
-        client, jobs = Client(cluster), n
+    if n is not None:
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None)
+        client, jobs = distributed.Client(cluster), n
     else:
-        client = Client(address)
+        client = distributed.Client(address)
         jobs = max(jobs, len(client.scheduler_info().get("workers", {})) or 1)
     try:  # workers may run elsewhere: an absolute result directory
-        return _schedule(client.get_executor(pure=False), sweep, Path(directory).resolve(), jobs, progress)
+        executor = client.get_executor(pure=False)
+        return _schedule(executor, sweep, Path(directory).resolve(), jobs, progress)
     finally:
         client.close()
         if cluster is not None:
