@@ -309,6 +309,7 @@ def test_a_failure_with_a_design_value_at_its_bound_says_so():
     sol = solve(pr)
     assert not sol.success
     assert "hint: damping ended at its bound free.damping.max = 20000" in sol.message
+    assert "duty factor" not in sol.message  # the bound is the culprit, not the duty factor
 
 
 def test_start_violation_is_zero_at_a_gait_and_grows_away_from_it(solved):

@@ -23,20 +23,33 @@ def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
 
 
 def _failure_message(raw: sv.RawSolve, problem) -> str:
-    """IPOPT failure in physical terms: the largest violated constraints and a hint."""
+    """IPOPT failure in physical terms: the largest violated constraints and hints. The duty
+    factor looks unreachable when its rows are among the largest violations, or when IPOPT
+    judged the NLP locally infeasible with the closest iterate holding the duty factor at its
+    bound and no free design parameter at a bound: the infeasibility then shows in the
+    dynamics' rows (e.g. duty factor 0.97 at 10 m/s), not in the duty factor's."""
     worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:3])
     msg = f"IPOPT did not converge ({raw.ipopt_status})"
     if worst:
         msg += f"; largest violations: {worst}"
+    at_bounds = _design_at_bounds(raw, problem)
     duty = problem.gait.duty_factor
-    if duty is not None and any(label.startswith("duty_factor") for label, _ in raw.violations[:3]):
+    if duty is not None:
         lo, hi = duty.bounds
+        violated = any(label.startswith("duty_factor") for label, _ in raw.violations[:3])
+        held = (raw.ipopt_status == "Infeasible_Problem_Detected" and not at_bounds
+                and min(abs(raw.duty_factor - lo), abs(raw.duty_factor - hi)) <= 1e-6)
         want = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
-        msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
-                f"(closest found {raw.duty_factor:.3f})")
-    for name, side in _design_at_bounds(raw, problem):
+        found = (f"closest found {raw.duty_factor:.3f}" if violated else
+                 f"the closest iterate keeps it at {raw.duty_factor:.3f} and violates other "
+                 f"constraints instead")
+        if violated or held:
+            msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
+                    f"({found})")
+    for name, side in at_bounds:
         bound = getattr(getattr(problem.free, name), side)
-        msg += f"; hint: {name} ended at its bound free.{name}.{side} = {bound:g}, a gait may need more (widen it)"
+        msg += (f"; hint: {name} ended at its bound free.{name}.{side} = {bound:g}, a gait may "
+                f"need more (widen it)")
     return msg
 
 
