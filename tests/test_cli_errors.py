@@ -1,6 +1,7 @@
 """Errors a newcomer meets (issue 18): misspelt keys with a suggestion, the wrong kind of file
 or directory for a command, a missing warm-start file caught by `check`, `Problem.replace`."""
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -181,3 +182,42 @@ def test_replace_gives_the_message_of_the_same_change_in_a_file(tmp_path, capsys
     with pytest.raises(SpecError) as info:
         BASE.replace({"gait.speed": -4.0})
     assert str(info.value) == f"Problem.replace: {from_file.strip()}"
+
+
+def test_version(capsys):
+    from tslip_opt import __version__
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out == f"tslip-opt {__version__}\n"
+    assert __version__ == "0.1.0"
+
+
+def test_dask_without_the_extra_exits_2_with_the_install_command(tmp_path, capsys, monkeypatch):
+    for name in ("distributed", "dask"):  # `import distributed` now raises ImportError
+        monkeypatch.setitem(sys.modules, name, None)
+    path = tmp_path / "s.yaml"
+    path.write_text(SWEEP.format(base=VPA))
+    for address in ("local:2", "tcp://127.0.0.1:8786"):
+        err = one_line_error(["sweep", path, "-o", tmp_path / "o", "--dask", address], capsys)
+        assert "pip install 'tslip-opt[dask]'" in err
+    assert not (tmp_path / "o").exists()  # refused before anything is written
+
+
+def test_an_impossible_problem_says_there_is_no_gait(tmp_path, capsys):
+    """Duty factor 0.97 at 10 m/s: no gait, said first; the closest iterate's numbers are
+    labelled as such; the hint names the duty factor although its row is met (the dynamics'
+    rows carry the infeasibility)."""
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: 10, duty_factor: {target: 0.97}}\n")
+    code, out, _ = run(["solve", path, "-o", tmp_path / "o"], capsys)
+    assert code == 1
+    lines = out.splitlines()
+    assert lines[0].startswith("NO GAIT: not_converged: IPOPT did not converge")
+    assert "hint: duty factor 0.97 looks unreachable at 10 m/s" in lines[0]
+    label = lines.index("closest iterate (not a gait):")
+    assert lines[label + 1].startswith("  speed             10 m/s, duty factor 0.9700")
+    assert not any(line.startswith(("speed", "take-off", "status")) for line in lines)
+    saved = json.loads((tmp_path / "o" / "solution.json").read_text())
+    assert "hint: duty factor 0.97 looks unreachable" in saved["message"]
+    code, shown, _ = run(["show", tmp_path / "o"], capsys)
+    assert code == 0 and shown.splitlines()[:label + 2] == lines[:label + 2]

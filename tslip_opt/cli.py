@@ -8,6 +8,7 @@ from pathlib import Path
 
 import yaml
 
+from . import __version__
 from .errors import SpecError, TslipError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -66,33 +67,45 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if step.ok else EXIT_FAILED
 
 
-def _summary_lines(d: dict) -> list[str]:
-    """Short human summary of a solution.json dict."""
+def _gait_lines(d: dict) -> list[str]:
+    """The gait of a solution.json dict (or, failed, its closest iterate): speed, step, angles."""
+    g, hip = d["gait"], (d.get("work") or {}).get("hip")
+    return [f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
+            f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s",
+            f"take-off          {d['takeoff_condition']}",
+            f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
+            f"{d['touchdown']['trunk_angle_deg']:.3f} deg",
+            f"damping           {d['model']['damping']:.2f} "
+            f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}",
+            f"objective         {d['solver']['objective']:.6g}"
+            + (f"   hip net work {hip['net']:.3f} J" if hip else "")]
+
+
+def _run_lines(d: dict) -> list[str]:
+    """How a solution.json dict was found: solver, certificate, stability."""
     from .tables import solver_outcome
 
-    v, g, s = d["verification"], d["gait"], d["solver"]
-    lines = [f"status            {d['status']}: {d['message']}"]
-    lines.append(f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
-                 f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s")
-    lines.append(f"take-off          {d['takeoff_condition']}")
-    lines.append(f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
-                 f"{d['touchdown']['trunk_angle_deg']:.3f} deg")
-    lines.append(f"damping           {d['model']['damping']:.2f} "
-                 f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}")
-    hip = d.get("work", {}).get("hip")
-    lines.append(f"objective         {s['objective']:.6g}"
-                 + (f"   hip net work {hip['net']:.3f} J" if hip else ""))
-    lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
-                 f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
-                 + (" (compiled)" if s.get("compiled") else ""))
+    v, s, st = d["verification"], d["solver"], d.get("stability") or {}
+    lines = [f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
+             f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
+             + (" (compiled)" if s.get("compiled") else "")]
     if v:
-        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "
-                     f"{v['periodicity_residual']:.2e}")
-    st = d.get("stability") or {}
+        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
+                     f"residual {v['periodicity_residual']:.2e}")
     if "spectral_radius" in st:
-        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} "
-                     f"(spectral radius {st['spectral_radius']:.4g} of the return map at touch-down)")
+        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} (spectral "
+                     f"radius {st['spectral_radius']:.4g} of the return map at touch-down)")
     return lines
+
+
+def _summary_lines(d: dict) -> list[str]:
+    """Short human summary of a solution.json dict. Without a certified gait it says so first
+    and shows the closest iterate indented under a label, so that its numbers are not read as
+    a result."""
+    if d["status"] == "success":
+        return [f"status            {d['status']}: {d['message']}", *_gait_lines(d), *_run_lines(d)]
+    return [f"NO GAIT: {d['status']}: {d['message']}", *_run_lines(d),
+            "closest iterate (not a gait):", *[f"  {line}" for line in _gait_lines(d)]]
 
 
 def _cmd_solve(args) -> int:
@@ -187,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
         "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input.")
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
+    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
     p.add_argument("file")
