@@ -1,4 +1,4 @@
-"""Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input."""
+"""Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input, 130 interrupted."""
 from __future__ import annotations
 
 import argparse
@@ -12,6 +12,7 @@ from . import __version__
 from .errors import SpecError, TslipError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_INTERRUPTED = 130  # the shell's convention for a process ended by SIGINT (128 + 2)
 
 
 def _cmd_check(args) -> int:
@@ -261,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     except KeyboardInterrupt:
         print("tslip-opt: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+        return EXIT_INTERRUPTED
     except Exception as exc:  # noqa: BLE001 - the CLI shows one line, --traceback shows all
         if args.traceback:
             raise

@@ -3,7 +3,10 @@ warm starts, the MPCC homotopy for the take-off guard and fixed-guard polishing.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -220,11 +223,36 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
 CHECK_EVERY = 5
 
 
+# set by a SIGINT held back while CasADi runs (``interrupt_on_return``)
+_INTERRUPTED = threading.Event()
+
+
+@contextmanager
+def interrupt_on_return():
+    """Take a Ctrl-C (SIGINT) that arrives while CasADi runs once it has returned. Else
+    CasADi's own signal check catches the KeyboardInterrupt, prints a warning, ends IPOPT with
+    User_Requested_Stop (read as a time-out) and the run goes on. In the main thread, under
+    Python's default SIGINT handler, the signal is recorded instead, ``_Limits`` stops IPOPT
+    at its next check, and KeyboardInterrupt is raised on return."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield  # a worker thread, or SIGINT ignored or handled by the caller: left as it is
+        return
+    _INTERRUPTED.clear()
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: _INTERRUPTED.set())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if _INTERRUPTED.is_set():
+        raise KeyboardInterrupt
+
+
 class _Limits(ca.Callback):
     """IPOPT iteration callback, called every ``CHECK_EVERY`` iterations (from iteration 0),
     that stops the solve once ``deadline`` (perf_counter s) has passed or ``max_iterations``
     iterations are done (to the next multiple of ``CHECK_EVERY``), so that one cached solver
-    serves calls with different budgets."""
+    serves calls with different budgets; and on a held-back Ctrl-C (``interrupt_on_return``)."""
 
     def __init__(self):
         ca.Callback.__init__(self)
@@ -249,7 +277,8 @@ class _Limits(ca.Callback):
 
     def eval(self, arg):
         self.calls += 1
-        return [1 if self.out_of_iterations or time.perf_counter() > self.deadline else 0]
+        stop = self.out_of_iterations or time.perf_counter() > self.deadline
+        return [1 if stop or _INTERRUPTED.is_set() else 0]
 
     def arm(self, wall_s: float, max_iterations: int | None) -> None:
         """Set the budgets of the next solve."""
@@ -418,7 +447,7 @@ def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:
     key, nlp, bounds, x0, p = _posed(problem, takeoff, start)
     library = codegen.library(key)
     t0 = time.perf_counter()
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), interrupt_on_return():
         x, g, steps, failure = newton_root(_constraint_jacobian(key, library), x0, p, bounds,
                                            problem.solver.tolerance)
         f = float(_nlp_function(key, library, "nlp_f")(x, p))
@@ -441,7 +470,7 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     solver, limits = _solver(key, tuple(sorted(options.items())), library)
     limits.arm(wall, max_iterations)
     t0 = time.perf_counter()
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), interrupt_on_return():
         res = solver(x0=x0, p=p, lbx=bounds[0], ubx=bounds[1], lbg=bounds[2], ubg=bounds[3])
     elapsed = time.perf_counter() - t0
     stats = solver.stats()
