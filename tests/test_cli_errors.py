@@ -1,7 +1,11 @@
 """Errors a newcomer meets (issue 18): misspelt keys with a suggestion, the wrong kind of file
 or directory for a command, a missing warm-start file caught by `check`, `Problem.replace`."""
 import json
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -221,3 +225,55 @@ def test_an_impossible_problem_says_there_is_no_gait(tmp_path, capsys):
     assert "hint: duty factor 0.97 looks unreachable" in saved["message"]
     code, shown, _ = run(["show", tmp_path / "o"], capsys)
     assert code == 0 and shown.splitlines()[:label + 2] == lines[:label + 2]
+
+
+def interrupted(args, ready, timeout=120):
+    """Run the CLI in its own process group, press Ctrl-C (SIGINT to the group, the CLI and its
+    workers) once ``ready(proc)`` holds; (exit code, stderr, seconds from the signal to exit)."""
+    proc = subprocess.Popen([sys.executable, "-m", "tslip_opt", *map(str, args)], text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            # a test runner started in the background ignores SIGINT: not the CLI
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.time() + timeout
+        while not ready(proc) and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.02)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        os.killpg(proc.pid, signal.SIGINT)
+        sent = time.time()
+        _, err = proc.communicate(timeout=60)
+        return proc.returncode, err, time.time() - sent
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_ctrl_c_during_ipopt_exits_130_cleanly(tmp_path):
+    """The MPCC takes about 10 s to find this problem infeasible: a Ctrl-C once IPOPT prints its
+    iterations stops it at the next check, with one line and no CasADi warning."""
+    path = tmp_path / "p.yaml"
+    path.write_text("gait: {speed: 10, duty_factor: {target: 0.95}}\nvp: {radius: 0.4}\n"
+                    "solver: {takeoff: mpcc, print_level: 5}\n")
+
+    def iterating(proc):
+        return "iter    objective" in proc.stdout.readline()
+
+    code, err, seconds = interrupted(["solve", path, "-o", tmp_path / "o"], iterating)
+    assert (code, err) == (130, "tslip-opt: interrupted\n")
+    assert seconds < 5
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_ctrl_c_during_a_sweep_exits_130_cleanly(tmp_path, jobs):
+    out = tmp_path / "out"
+
+    def solving(proc):
+        return any(out.glob("cases/*/solution.json"))
+
+    args = ["sweep", ROOT / "problems" / "paper_sweep.yaml", "-o", out, "--jobs", jobs, "--quiet"]
+    code, err, seconds = interrupted(args, solving)
+    assert (code, err) == (130, "tslip-opt: interrupted\n")
+    assert seconds < 5 and len(list(out.glob("cases/*/solution.json"))) < 28
+    assert not (out / ".sweep.lock").exists() and (out / "summary.json").exists()

@@ -28,6 +28,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import cache
 from itertools import product as iproduct
@@ -456,15 +457,35 @@ def _run_serial(sweep, directory, progress):
 
 def _run_processes(sweep, directory, jobs, progress):
     """The cases on a pool of ``jobs`` local worker processes (``_schedule``); all workers are
-    started at once and import the solver stack while the first case waits for one of them."""
+    started at once and import the solver stack while the first case waits for one of them.
+    A Ctrl-C is the parent's: the workers ignore SIGINT (``_worker_start``; they start with it
+    blocked, so none sees it before) and the parent ends them instead of waiting for their
+    cases."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(_start_method()),
                              initializer=_worker_start, initargs=(os.getpid(),)) as pool:
-        for _ in range(jobs):  # one trivial task per worker: all are started now, not on demand
-            pool.submit(os.getpid)
-        return _schedule(pool, sweep, directory, jobs, progress)
+        try:
+            with _sigint_blocked():
+                for _ in range(jobs):  # one trivial task per worker: all are started now
+                    pool.submit(os.getpid)
+            return _schedule(pool, sweep, directory, jobs, progress)
+        except KeyboardInterrupt:
+            for process in list(pool._processes.values()):  # no public way before Python 3.14
+                process.terminate()
+            raise
+
+
+@contextmanager
+def _sigint_blocked():
+    """SIGINT blocked in this thread (a Ctrl-C stays pending until the block ends), so that
+    the processes started meanwhile inherit the block."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
@@ -512,11 +533,14 @@ def _worker_start(parent: int) -> None:
     """Set up a new worker: it ends with the sweep's process (Linux: a forked worker would
     otherwise wait for tasks forever once a killed parent is gone); one BLAS thread (the workers
     already fill the cores, and BLAS threads spinning on the small IPOPT systems only take them
-    from each other); the solver stack imported now, so that the first case only solves."""
+    from each other); SIGINT ignored (the parent handles a Ctrl-C and ends the workers); the
+    solver stack imported now, so that the first case only solves."""
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     if os.getppid() != parent:  # the sweep's process died before that
         os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's (_run_processes)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from . import api  # noqa: F401
 
