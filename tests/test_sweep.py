@@ -343,3 +343,47 @@ def test_shipped_paper_sweep_is_valid():
     for case in sweep.cases:
         assert case.problem.vp.frame == ("body" if case.problem.vp.radius > 0 else "world")
         assert case.problem.gait.duty_factor.target == 0.5
+
+
+def test_a_resumed_sweep_keeps_failures_of_this_version_unless_asked(tmp_path, capsys):
+    """A failure of the identical problem under this version is kept (it would only repeat),
+    listed in the summary with its status, and the run still exits 1; --retry-failed, or a
+    failure recorded by another version, solves it again."""
+    path = tmp_path / "sweep.yaml"
+    path.write_text("""
+base:
+  gait: {speed: 10.0}
+  vp: {radius: 0.4}
+  solver: {max_iterations: 60}
+grid:
+  product:
+    gait.duty_factor.target: [0.5, 0.95]
+""")
+    out = tmp_path / "out"
+    failed = out / "cases" / "target=0.95" / "solution.json"
+    args = ["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]
+
+    def run(*extra):
+        stamp = failed.stat().st_mtime_ns if failed.exists() else None
+        assert main(args + list(extra)) == 1
+        rows = {r["case_id"]: r for r in read_csv(out / "summary.csv")}
+        assert rows["target=0.5"]["status"] == "success"
+        assert rows["target=0.95"]["status"] == "not_converged" and rows["target=0.95"]["message"]
+        return capsys.readouterr().out, stamp != failed.stat().st_mtime_ns
+
+    out_text, solved = run()
+    assert solved and "resuming" not in out_text
+    data = json.loads(failed.read_text())
+    assert data["tslip_opt_version"] == "0.1.0"
+    out_text, solved = run()
+    assert not solved
+    assert ("resuming: 1 certified and 1 failed cases kept from earlier runs (--retry-failed "
+            "solves the failed again), 0 earlier results solved again, 0 new cases") in out_text
+    out_text, solved = run("--retry-failed")
+    assert solved
+    assert "1 certified and 0 failed cases kept from earlier runs, 1 earlier results solved again" \
+        in out_text
+    for change in ({"tslip_opt_version": "0.0.9"}, {"status": "timeout"}):  # not kept either
+        failed.write_text(json.dumps({**json.loads(failed.read_text()), **change}))
+        out_text, solved = run()
+        assert solved and "1 earlier results solved again" in out_text

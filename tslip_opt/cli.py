@@ -160,7 +160,8 @@ def _cmd_sweep(args) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
-    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet)
+    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet,
+              retry_failed=args.retry_failed, log=print)
     rows = summary_rows(sweep, directory)
     ok = sum(r["status"] == "success" for r in rows)
     print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
@@ -218,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--dask", help="Dask scheduler address, or local:N for a local cluster of N workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="solve again the cases that failed in an earlier run of this version "
+                        "(kept otherwise)")
     p.set_defaults(run=_cmd_sweep)
     p = sub.add_parser("compare", help="rank the certified designs of sweeps or solutions by an objective")
     p.add_argument("paths", nargs="+", help="sweep directories and/or solution directories")

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from . import __version__
 from . import conventions as cv
 from .errors import SpecError
 from .files import atomic_write, write_json
@@ -111,6 +112,7 @@ class Solution:
             "stability": self.stability,
             "problem": pr.resolved(),
             "problem_digest": pr.digest(),
+            "tslip_opt_version": __version__,  # a sweep keeps a failure only of this version
             "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
                     "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff},
         }

@@ -37,6 +37,7 @@ from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 
+from . import __version__
 from .errors import SpecError, UsageError
 from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
                    parse_problem, quoted, read_yaml, set_path)
@@ -240,17 +241,58 @@ def case_dir(directory: Path, case: Case) -> Path:
     return Path(directory) / "cases" / case.case_id
 
 
+def _earlier(directory: Path, case: Case) -> dict | None:
+    """The case's solution.json from an earlier run of the identical problem, else None
+    (missing, partial, foreign, or of another problem: the case is solved again)."""
+    from .solution import read_solution_json
+    try:
+        data = read_solution_json(case_dir(directory, case) / "solution.json")
+    except SpecError:
+        return None
+    return data if data.get("problem_digest") == case.digest else None
+
+
 def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
-    from .solution import iterate_from_solution, read_solution_json
-    path = case_dir(directory, case) / "solution.json"
-    try:
-        data = read_solution_json(path)
-        if data.get("status") != "success" or data.get("problem_digest") != case.digest:
-            return None
-        return iterate_from_solution(data, path)
-    except SpecError:  # missing, partial or foreign: solve the case again
+    from .solution import iterate_from_solution
+    data = _earlier(directory, case)
+    if data is None or data["status"] != "success":
         return None
+    try:
+        return iterate_from_solution(data, case_dir(directory, case) / "solution.json")
+    except SpecError:  # a corrupt `nlp` section: solve the case again
+        return None
+
+
+def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> dict[str, str]:
+    """What a run does with each case (case id -> ``certified``: kept; ``failed``: an earlier
+    failure of the identical problem under this tslip-opt version, kept unless
+    ``retry_failed``; ``retry``: an earlier result solved again (another problem or version,
+    a time-out or a crash, which say nothing of the problem, or ``retry_failed``); ``new``:
+    never run). A kept failure would only repeat (the paper grid's infeasible cases)."""
+    plan = {}
+    for case in sweep.cases:
+        data, folder = _earlier(directory, case), case_dir(directory, case)
+        if data is not None and data["status"] == "success":
+            plan[case.case_id] = "certified"
+        elif (data is not None and not retry_failed and data["status"] != "timeout"
+              and data.get("tslip_opt_version") == __version__):
+            plan[case.case_id] = "failed"
+        elif any((folder / name).exists() for name in ("solution.json", "error.json")):
+            plan[case.case_id] = "retry"
+        else:
+            plan[case.case_id] = "new"
+    return plan
+
+
+def resume_message(plan: dict[str, str]) -> str | None:
+    """One line on what a resumed run keeps and solves again; None for a fresh run."""
+    n = {kind: sum(v == kind for v in plan.values()) for kind in ("certified", "failed", "retry")}
+    if not any(n.values()):
+        return None
+    return (f"resuming: {n['certified']} certified and {n['failed']} failed cases kept from "
+            f"earlier runs{' (--retry-failed solves the failed again)' if n['failed'] else ''}, "
+            f"{n['retry']} earlier results solved again, {len(plan) - sum(n.values())} new cases")
 
 
 def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]:
@@ -405,20 +447,27 @@ def _alive(pid: int) -> bool:
 
 
 def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = None,
-              progress: bool = True) -> list[dict]:
-    """Solve every case (skipping certified identical ones) and write the summaries."""
+              progress: bool = True, retry_failed: bool = False, log=None) -> list[dict]:
+    """Solve every case, except the certified identical ones and (unless ``retry_failed``) the
+    identical ones that failed under this version (``resume_plan``), and write the summaries,
+    which list every case. ``log``: called with a line on what a resumed run keeps."""
     directory = Path(directory)
-    cases = list(sweep.cases)
     engine = _dask_engine(dask) if dask else None
     with SweepLock(directory):
         _remove_partial_writes(directory)
+        plan = resume_plan(sweep, directory, retry_failed)
+        message = resume_message(plan)
+        if log is not None and message:
+            log(message)
+        # a kept failure is no grid neighbour's start: the cases to run can leave it out
+        todo = replace(sweep, cases=tuple(c for c in sweep.cases if plan[c.case_id] != "failed"))
         try:
             if dask:
-                results = _run_dask(sweep, directory, jobs, dask, progress, engine)
-            elif jobs > 1 and len(cases) > 1:
-                results = _run_processes(sweep, directory, jobs, progress)
+                results = _run_dask(todo, directory, jobs, dask, progress, engine)
+            elif jobs > 1 and len(todo.cases) > 1:
+                results = _run_processes(todo, directory, jobs, progress)
             else:
-                results = _run_serial(sweep, directory, progress)
+                results = _run_serial(todo, directory, progress)
         finally:
             write_summary(sweep, directory)
     return results
