@@ -39,11 +39,11 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
         violated = any(label.startswith("duty_factor") for label, _ in raw.violations[:3])
         held = (raw.ipopt_status == "Infeasible_Problem_Detected" and not at_bounds
                 and min(abs(raw.duty_factor - lo), abs(raw.duty_factor - hi)) <= 1e-6)
-        want = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
-        found = (f"closest found {raw.duty_factor:.3f}" if violated else
-                 f"the closest iterate keeps it at {raw.duty_factor:.3f} and violates other "
-                 f"constraints instead")
         if violated or held:
+            want = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
+            found = (f"closest found {raw.duty_factor:.3f}" if violated else
+                     f"the closest iterate keeps it at {raw.duty_factor:.3f} and violates other "
+                     f"constraints instead")
             msg += (f"; hint: duty factor {want} looks unreachable at {problem.gait.speed:g} m/s "
                     f"({found})")
     for name, side in at_bounds:

@@ -200,7 +200,8 @@ def _cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
-        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input.")
+        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input, "
+        "130 interrupted.")
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
     parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
