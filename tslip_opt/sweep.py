@@ -606,6 +606,11 @@ def _next_ready(waiting: list, around: dict, certified: set, finished: set, busy
     return None if busy else waiting[0]
 
 
+# run by each worker of a local Dask cluster as it starts (a preload script): a Ctrl-C in the
+# terminal reaches the workers too, and is the sweep's process to handle (it closes the cluster)
+IGNORE_SIGINT = "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+
+
 def _dask_engine(address: str):
     """``(distributed, N)`` for ``--dask ADDRESS`` (N: the workers of ``local:N``, else None),
     checked before anything is written: without the Dask extra a ``UsageError`` (exit 2) with
@@ -631,7 +636,8 @@ def _run_dask(sweep, directory, jobs, address, progress, engine):
     cluster = None
     if n is not None:
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None)
+                                           host="127.0.0.1", dashboard_address=None,
+                                           preload=[IGNORE_SIGINT])
         client, jobs = distributed.Client(cluster), n
     else:
         client = distributed.Client(address)
