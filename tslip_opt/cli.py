@@ -1,4 +1,4 @@
-"""Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input."""
+"""Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input, 130 interrupted."""
 from __future__ import annotations
 
 import argparse
@@ -8,15 +8,21 @@ from pathlib import Path
 
 import yaml
 
+from . import __version__
 from .errors import SpecError, TslipError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_INTERRUPTED = 130  # the shell's convention for a process ended by SIGINT (128 + 2)
 
 
 def _cmd_check(args) -> int:
-    from .spec import load_problem
+    from .spec import initial_guess_path, load_problem
 
     problem = load_problem(args.file)
+    guess = initial_guess_path(problem, args.file)
+    if guess is not None:  # read as `solve` reads it: a corrupt or foreign file is rejected now
+        from .solution import iterate_from_file
+        iterate_from_file(guess)
     print(yaml.safe_dump(problem.resolved(), sort_keys=False), end="")
     print(f"# ok: {args.file} is valid (digest {problem.digest()})", file=sys.stderr)
     return EXIT_OK
@@ -62,33 +68,45 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if step.ok else EXIT_FAILED
 
 
-def _summary_lines(d: dict) -> list[str]:
-    """Short human summary of a solution.json dict."""
+def _gait_lines(d: dict) -> list[str]:
+    """The gait of a solution.json dict (or, failed, its closest iterate): speed, step, angles."""
+    g, hip = d["gait"], (d.get("work") or {}).get("hip")
+    return [f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
+            f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s",
+            f"take-off          {d['takeoff_condition']}",
+            f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
+            f"{d['touchdown']['trunk_angle_deg']:.3f} deg",
+            f"damping           {d['model']['damping']:.2f} "
+            f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}",
+            f"objective         {d['solver']['objective']:.6g}"
+            + (f"   hip net work {hip['net']:.3f} J" if hip else "")]
+
+
+def _run_lines(d: dict) -> list[str]:
+    """How a solution.json dict was found: solver, certificate, stability."""
     from .tables import solver_outcome
 
-    v, g, s = d["verification"], d["gait"], d["solver"]
-    lines = [f"status            {d['status']}: {d['message']}"]
-    lines.append(f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
-                 f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s")
-    lines.append(f"take-off          {d['takeoff_condition']}")
-    lines.append(f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
-                 f"{d['touchdown']['trunk_angle_deg']:.3f} deg")
-    lines.append(f"damping           {d['model']['damping']:.2f} "
-                 f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}")
-    hip = d.get("work", {}).get("hip")
-    lines.append(f"objective         {s['objective']:.6g}"
-                 + (f"   hip net work {hip['net']:.3f} J" if hip else ""))
-    lines.append(f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
-                 f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
-                 + (" (compiled)" if s.get("compiled") else ""))
+    v, s, st = d["verification"], d["solver"], d.get("stability") or {}
+    lines = [f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
+             f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
+             + (" (compiled)" if s.get("compiled") else "")]
     if v:
-        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity residual "
-                     f"{v['periodicity_residual']:.2e}")
-    st = d.get("stability") or {}
+        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
+                     f"residual {v['periodicity_residual']:.2e}")
     if "spectral_radius" in st:
-        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} "
-                     f"(spectral radius {st['spectral_radius']:.4g} of the return map at touch-down)")
+        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} (spectral "
+                     f"radius {st['spectral_radius']:.4g} of the return map at touch-down)")
     return lines
+
+
+def _summary_lines(d: dict) -> list[str]:
+    """Short human summary of a solution.json dict. Without a certified gait it says so first
+    and shows the closest iterate indented under a label, so that its numbers are not read as
+    a result."""
+    if d["status"] == "success":
+        return [f"status            {d['status']}: {d['message']}", *_gait_lines(d), *_run_lines(d)]
+    return [f"NO GAIT: {d['status']}: {d['message']}", *_run_lines(d),
+            "closest iterate (not a gait):", *[f"  {line}" for line in _gait_lines(d)]]
 
 
 def _cmd_solve(args) -> int:
@@ -105,10 +123,21 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _refuse_sweep_directory(directory: str) -> None:
+    """``show`` of a sweep's directory: say what to run instead of "cannot read solution file"."""
+    folder = Path(directory)
+    if (folder / "summary.json").is_file() or (folder / "cases").is_dir():
+        raise SpecError(f"{directory}: this is a sweep directory (it has summary.json or cases/), "
+                        f"not a solution: run `tslip-opt report {directory}` or `tslip-opt compare "
+                        f"{directory} --objective NAME`, or show one case: `tslip-opt show "
+                        f"{folder / 'cases' / '<case-id>'}`")
+
+
 def _cmd_show(args) -> int:
     from .solution import load
     from .tables import solution_tables
 
+    _refuse_sweep_directory(args.directory)
     saved = load(args.directory)
     if args.json:
         keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",
@@ -131,7 +160,8 @@ def _cmd_sweep(args) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
-    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet)
+    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet,
+              retry_failed=args.retry_failed, log=print)
     rows = summary_rows(sweep, directory)
     ok = sum(r["status"] == "success" for r in rows)
     print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
@@ -170,8 +200,10 @@ def _cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
-        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input.")
+        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input, "
+        "130 interrupted.")
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
+    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
     p.add_argument("file")
@@ -188,6 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--dask", help="Dask scheduler address, or local:N for a local cluster of N workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="solve again the cases that failed in an earlier run of this version "
+                        "(kept otherwise)")
     p.set_defaults(run=_cmd_sweep)
     p = sub.add_parser("compare", help="rank the certified designs of sweeps or solutions by an objective")
     p.add_argument("paths", nargs="+", help="sweep directories and/or solution directories")
@@ -232,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     except KeyboardInterrupt:
         print("tslip-opt: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+        return EXIT_INTERRUPTED
     except Exception as exc:  # noqa: BLE001 - the CLI shows one line, --traceback shows all
         if args.traceback:
             raise

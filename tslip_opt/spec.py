@@ -7,6 +7,7 @@ angles in the paper's degrees (see ``conventions``). Defaults are filled in here
 """
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import math
@@ -303,6 +304,22 @@ class Problem(Frozen):
         text = json.dumps(self.resolved(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def replace(self, changes: dict[str, Any]) -> "Problem":
+        """A new problem with the dotted keys of ``changes`` set (``{"gait.speed": 6.0}``),
+        validated like a problem file: an unknown key or a bad value is the same one-line
+        ``SpecError``. The changes apply to the resolved problem, so defaults already filled in
+        stay as they are: the touch-down angle and damping derived from the old speed are kept
+        for a new speed (set them in ``changes`` too to change them)."""
+        source = "Problem.replace"
+        data = self.resolved()
+        for key, value in changes.items():
+            check_dotted_key(key, source)
+            try:
+                set_path(data, key, value)
+            except SpecError as exc:
+                raise SpecError(f"{source}: {exc}") from None
+        return parse_problem(data, source)
+
 
 # --- loading -----------------------------------------------------------------------------------
 
@@ -342,32 +359,81 @@ def read_yaml(path: str | Path) -> Any:
         raise SpecError(f"{path}: invalid YAML: {where}{problem}") from None
 
 
+def _submodel(model_cls, name: str):
+    """The spec class of field ``name`` of ``model_cls`` (also inside ``X | None`` or
+    ``tuple[X, ...]``), or None for a plain value, a free mapping or an unknown field."""
+    field = model_cls.model_fields.get(name)
+    ann = field.annotation if field is not None else None
+    args = getattr(ann, "__args__", ())
+    for sub in (ann, *args, *[a for arg in args for a in getattr(arg, "__args__", ())]):
+        if isinstance(sub, type) and issubclass(sub, BaseModel):
+            return sub
+    return None
+
+
+def _fields(model_cls) -> list[str]:
+    """The keys a mapping of ``model_cls`` allows (aliases where a field has one)."""
+    return [f.alias or name for name, f in model_cls.model_fields.items()]
+
+
 def _allowed_keys(model_cls, loc) -> list[str]:
-    """Field names allowed at the mapping that contains ``loc`` (for unknown-key messages)."""
+    """Field names allowed at the mapping that contains ``loc`` (list indices skipped)."""
     cls = model_cls
     for part in loc[:-1]:
-        if isinstance(part, int):
+        if not isinstance(part, int):
+            cls = _submodel(cls, part)
+            if cls is None:
+                return []
+    return _fields(cls)
+
+
+def unknown_key_message(path: str, allowed: list[str]) -> str:
+    """"unknown key `a.b`; did you mean `c`?" with the closest allowed name, else the list."""
+    close = difflib.get_close_matches(path.rsplit(".", 1)[-1], allowed, n=1)
+    if close:
+        return f"unknown key `{path}`; did you mean `{close[0]}`?"
+    return f"unknown key `{path}`; allowed here: {', '.join(allowed)}"
+
+
+def check_dotted_key(dotted: str, where: str) -> None:
+    """Reject a dotted problem key (``gait.speed``) that names no field: a ``SpecError``
+    "<where>: unknown key ..." with the closest allowed name. Below a free mapping
+    (``solver.ipopt``) any key is allowed."""
+    cls = Problem
+    parts = dotted.split(".")
+    for i, part in enumerate(parts):
+        if part.isdigit():  # an index into a list (`objective.0`): the list is checked whole
             continue
-        field = cls.model_fields.get(part)
-        if field is None:
-            return []
-        ann = field.annotation
-        candidates = [ann, *getattr(ann, "__args__", ())]
-        for sub in [*candidates, *[a for c in candidates for a in getattr(c, "__args__", ())]]:
-            if isinstance(sub, type) and issubclass(sub, BaseModel):
-                cls = sub
-                break
-        else:
-            return []
-    return [f.alias or name for name, f in cls.model_fields.items()]
+        if part not in _fields(cls):
+            path = ".".join(parts[:i + 1])
+            raise SpecError(f"{where}: {unknown_key_message(path, _fields(cls))}")
+        cls = _submodel(cls, part)
+        if cls is None:
+            return
+
+
+def set_path(data: dict, dotted: str, value) -> None:
+    """Set ``data[a][b] = value`` for ``dotted`` = "a.b", creating missing sections."""
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        child = node.get(k)
+        if child is None:
+            child = node[k] = {}
+        if not isinstance(child, dict):
+            raise SpecError(f"`{dotted}`: `{k}` is not a section")
+        node = child
+    node[keys[-1]] = value
 
 
 _UNION_TAGS = {"float", "int", "str", "bool"}  # pydantic's names of union members in error paths
 
 
 def format_validation_error(exc: ValidationError, model_cls, source: str) -> str:
-    """One line: the key path, the bad value and what is allowed (first error only)."""
-    err = exc.errors()[0]
+    """One line: the key path, the bad value and what is allowed. One error only: the first
+    unknown key if there is one (a misspelt key also shows up as a missing one), else the first."""
+    errors = exc.errors()
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and (
         "[" in p or p.startswith("function-") or p in _UNION_TAGS)))
     path = ".".join(str(p) for p in loc)
@@ -375,8 +441,7 @@ def format_validation_error(exc: ValidationError, model_cls, source: str) -> str
     if not path:  # a whole-problem check: its message names the keys itself
         return f"{source}: {err['msg'].removeprefix('Value error, ')}"
     if err["type"] == "extra_forbidden":
-        allowed = ", ".join(_allowed_keys(model_cls, loc))
-        return f"{source}: `{path}`: unknown key; allowed here: {allowed}"
+        return f"{source}: {unknown_key_message(path, _allowed_keys(model_cls, loc))}"
     if err["type"] == "missing":
         return f"{source}: `{path}`: required key is missing"
     msg = err["msg"].removeprefix("Value error, ")
@@ -395,9 +460,40 @@ def parse_problem(data: Any, source: str = "problem") -> Problem:
         raise SpecError(format_validation_error(exc, Problem, source)) from None
 
 
+#: The required keys of a sweep file (``sweep.SweepSpec``): a file with them is not a problem.
+SWEEP_KEYS = ("base", "grid")
+
+
+def quoted(keys) -> str:
+    """`a`, `b` and `c`: keys for a message."""
+    names = [f"`{k}`" for k in keys]
+    return " and ".join(filter(None, [", ".join(names[:-1]), names[-1]]))
+
+
 def load_problem(path: str | Path) -> Problem:
-    """Load and validate a problem YAML file."""
-    return parse_problem(read_yaml(path), str(path))
+    """Load and validate a problem YAML file; a sweep file is recognised and sent to ``sweep``."""
+    data = read_yaml(path)
+    marks = [k for k in SWEEP_KEYS if k in data] if isinstance(data, dict) else []
+    if marks and "gait" not in data:
+        raise SpecError(f"{path}: this is a sweep file (it has {quoted(marks)}), not a problem: "
+                        f"run `tslip-opt sweep {path}`")
+    return parse_problem(data, str(path))
+
+
+def initial_guess_path(problem: Problem, source: str | Path | None = None) -> Path | None:
+    """The solution file ``initial_guess.from`` names, relative to the working directory or else
+    to the problem file ``source``; None when there is none. A missing file is a ``SpecError``
+    naming the problem file (``check`` and ``solve`` both reject it through here)."""
+    name = problem.initial_guess.from_
+    if name is None:
+        return None
+    candidates = [Path(name)] + ([Path(source).parent / name] if source else [])
+    found = next((c for c in candidates if c.exists()), None)
+    if found is None:
+        where = " or ".join(str(c) for c in candidates)
+        raise SpecError(f"{source or 'problem'}: `initial_guess.from` = {name!r}: no such file "
+                        f"(looked for {where})")
+    return found
 
 
 def output_directory(problem: Problem, source: str | Path | None) -> Path:

@@ -28,6 +28,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import cache
 from itertools import product as iproduct
@@ -36,8 +37,10 @@ from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 
-from .errors import SpecError, TslipError
-from .spec import Frozen, Problem, format_validation_error, parse_problem, read_yaml
+from . import __version__
+from .errors import SpecError, UsageError
+from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
+                   parse_problem, quoted, read_yaml, set_path)
 
 MAX_CASES = 5000
 LOCK_NAME = ".sweep.lock"
@@ -105,19 +108,6 @@ class Sweep:
         return Path("results") / Path(self.source).stem
 
 
-def _set_path(data: dict, dotted: str, value) -> None:
-    keys = dotted.split(".")
-    node = data
-    for k in keys[:-1]:
-        child = node.get(k)
-        if child is None:
-            child = node[k] = {}
-        if not isinstance(child, dict):
-            raise SpecError(f"`{dotted}`: `{k}` is not a section")
-        node = child
-    node[keys[-1]] = value
-
-
 def _matches(condition, value) -> bool:
     if isinstance(condition, dict) and set(condition) <= {"min", "max"}:
         if not isinstance(value, (int, float)) or isinstance(value, bool):
@@ -159,11 +149,15 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     raw = read_yaml(path)
     if not isinstance(raw, dict):
-        raise SpecError(f"{path}: a sweep file is a mapping with `base` and `grid`")
+        raise SpecError(f"{path}: a sweep file is a mapping with {quoted(SWEEP_KEYS)}")
+    if "gait" in raw and not any(k in raw for k in SWEEP_KEYS):
+        raise SpecError(f"{path}: this is a problem file (it has `gait`), not a sweep: "
+                        f"run `tslip-opt solve {path}`")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
         raise SpecError(format_validation_error(exc, SweepSpec, str(path))) from None
+    _check_keys(spec, path)
     if isinstance(spec.base, str):
         base_path = Path(spec.base) if Path(spec.base).is_absolute() else path.parent / spec.base
         base = read_yaml(base_path)
@@ -193,11 +187,11 @@ def load_sweep(path: str | Path) -> Sweep:
             case_values.update(zip(axes[axis], values[axis][i]))
         data = copy.deepcopy(base)
         for key, value in case_values.items():
-            _set_path(data, key, value)
+            set_path(data, key, value)
         for ov in spec.overrides:
             if all(_matches(cond, _lookup(data, key)) for key, cond in ov.when.items()):
                 for key, value in ov.set.items():
-                    _set_path(data, key, value)
+                    set_path(data, key, value)
         case_id = _case_id(case_values)
         if case_id in seen:
             raise SpecError(f"{path}: two grid points share the id {case_id!r}")
@@ -205,6 +199,17 @@ def load_sweep(path: str | Path) -> Sweep:
         problem = parse_problem(data, f"{path} (case {case_id})")
         cases.append(Case(case_id, tuple(index), case_values, problem))
     return Sweep(spec, tuple(cases), tuple(axes), str(path))
+
+
+def _check_keys(spec: SweepSpec, path: Path) -> None:
+    """Every dotted key of the grid and the overrides names a problem key (one-line
+    ``SpecError`` with the closest name otherwise), before any case is built."""
+    sections = {"grid.product": spec.grid.product, "grid.zip": spec.grid.zip}
+    for i, ov in enumerate(spec.overrides):
+        sections.update({f"overrides.{i}.when": ov.when, f"overrides.{i}.set": ov.set})
+    for section, keys in sections.items():
+        for key in keys:
+            check_dotted_key(key, f"{path}: `{section}`")
 
 
 def continuation_order(cases) -> list:
@@ -236,17 +241,58 @@ def case_dir(directory: Path, case: Case) -> Path:
     return Path(directory) / "cases" / case.case_id
 
 
+def _earlier(directory: Path, case: Case) -> dict | None:
+    """The case's solution.json from an earlier run of the identical problem, else None
+    (missing, partial, foreign, or of another problem: the case is solved again)."""
+    from .solution import read_solution_json
+    try:
+        data = read_solution_json(case_dir(directory, case) / "solution.json")
+    except SpecError:
+        return None
+    return data if data.get("problem_digest") == case.digest else None
+
+
 def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
-    from .solution import iterate_from_solution, read_solution_json
-    path = case_dir(directory, case) / "solution.json"
-    try:
-        data = read_solution_json(path)
-        if data.get("status") != "success" or data.get("problem_digest") != case.digest:
-            return None
-        return iterate_from_solution(data, path)
-    except SpecError:  # missing, partial or foreign: solve the case again
+    from .solution import iterate_from_solution
+    data = _earlier(directory, case)
+    if data is None or data["status"] != "success":
         return None
+    try:
+        return iterate_from_solution(data, case_dir(directory, case) / "solution.json")
+    except SpecError:  # a corrupt `nlp` section: solve the case again
+        return None
+
+
+def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> dict[str, str]:
+    """What a run does with each case (case id -> ``certified``: kept; ``failed``: an earlier
+    failure of the identical problem under this tslip-opt version, kept unless
+    ``retry_failed``; ``retry``: an earlier result solved again (another problem or version,
+    a time-out or a crash, which say nothing of the problem, or ``retry_failed``); ``new``:
+    never run). A kept failure would only repeat (the paper grid's infeasible cases)."""
+    plan = {}
+    for case in sweep.cases:
+        data, folder = _earlier(directory, case), case_dir(directory, case)
+        if data is not None and data["status"] == "success":
+            plan[case.case_id] = "certified"
+        elif (data is not None and not retry_failed and data["status"] != "timeout"
+              and data.get("tslip_opt_version") == __version__):
+            plan[case.case_id] = "failed"
+        elif any((folder / name).exists() for name in ("solution.json", "error.json")):
+            plan[case.case_id] = "retry"
+        else:
+            plan[case.case_id] = "new"
+    return plan
+
+
+def resume_message(plan: dict[str, str]) -> str | None:
+    """One line on what a resumed run keeps and solves again; None for a fresh run."""
+    n = {kind: sum(v == kind for v in plan.values()) for kind in ("certified", "failed", "retry")}
+    if not any(n.values()):
+        return None
+    return (f"resuming: {n['certified']} certified and {n['failed']} failed cases kept from "
+            f"earlier runs{' (--retry-failed solves the failed again)' if n['failed'] else ''}, "
+            f"{n['retry']} earlier results solved again, {len(plan) - sum(n.values())} new cases")
 
 
 def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]:
@@ -401,19 +447,27 @@ def _alive(pid: int) -> bool:
 
 
 def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = None,
-              progress: bool = True) -> list[dict]:
-    """Solve every case (skipping certified identical ones) and write the summaries."""
+              progress: bool = True, retry_failed: bool = False, log=None) -> list[dict]:
+    """Solve every case, except the certified identical ones and (unless ``retry_failed``) the
+    identical ones that failed under this version (``resume_plan``), and write the summaries,
+    which list every case. ``log``: called with a line on what a resumed run keeps."""
     directory = Path(directory)
-    cases = list(sweep.cases)
+    engine = _dask_engine(dask) if dask else None
     with SweepLock(directory):
         _remove_partial_writes(directory)
+        plan = resume_plan(sweep, directory, retry_failed)
+        message = resume_message(plan)
+        if log is not None and message:
+            log(message)
+        # a kept failure is no grid neighbour's start: the cases to run can leave it out
+        todo = replace(sweep, cases=tuple(c for c in sweep.cases if plan[c.case_id] != "failed"))
         try:
             if dask:
-                results = _run_dask(sweep, directory, jobs, dask, progress)
-            elif jobs > 1 and len(cases) > 1:
-                results = _run_processes(sweep, directory, jobs, progress)
+                results = _run_dask(todo, directory, jobs, dask, progress, engine)
+            elif jobs > 1 and len(todo.cases) > 1:
+                results = _run_processes(todo, directory, jobs, progress)
             else:
-                results = _run_serial(sweep, directory, progress)
+                results = _run_serial(todo, directory, progress)
         finally:
             write_summary(sweep, directory)
     return results
@@ -452,15 +506,35 @@ def _run_serial(sweep, directory, progress):
 
 def _run_processes(sweep, directory, jobs, progress):
     """The cases on a pool of ``jobs`` local worker processes (``_schedule``); all workers are
-    started at once and import the solver stack while the first case waits for one of them."""
+    started at once and import the solver stack while the first case waits for one of them.
+    A Ctrl-C is the parent's: the workers ignore SIGINT (``_worker_start``; they start with it
+    blocked, so none sees it before) and the parent ends them instead of waiting for their
+    cases."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(_start_method()),
                              initializer=_worker_start, initargs=(os.getpid(),)) as pool:
-        for _ in range(jobs):  # one trivial task per worker: all are started now, not on demand
-            pool.submit(os.getpid)
-        return _schedule(pool, sweep, directory, jobs, progress)
+        try:
+            with _sigint_blocked():
+                for _ in range(jobs):  # one trivial task per worker: all are started now
+                    pool.submit(os.getpid)
+            return _schedule(pool, sweep, directory, jobs, progress)
+        except KeyboardInterrupt:
+            for process in list(pool._processes.values()):  # no public way before Python 3.14
+                process.terminate()
+            raise
+
+
+@contextmanager
+def _sigint_blocked():
+    """SIGINT blocked in this thread (a Ctrl-C stays pending until the block ends), so that
+    the processes started meanwhile inherit the block."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
@@ -508,11 +582,14 @@ def _worker_start(parent: int) -> None:
     """Set up a new worker: it ends with the sweep's process (Linux: a forked worker would
     otherwise wait for tasks forever once a killed parent is gone); one BLAS thread (the workers
     already fill the cores, and BLAS threads spinning on the small IPOPT systems only take them
-    from each other); the solver stack imported now, so that the first case only solves."""
+    from each other); SIGINT ignored (the parent handles a Ctrl-C and ends the workers); the
+    solver stack imported now, so that the first case only solves."""
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     if os.getppid() != parent:  # the sweep's process died before that
         os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's (_run_processes)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from . import api  # noqa: F401
 
@@ -529,27 +606,45 @@ def _next_ready(waiting: list, around: dict, certified: set, finished: set, busy
     return None if busy else waiting[0]
 
 
-def _run_dask(sweep, directory, jobs, address, progress):
-    """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers), scheduled
-    like the local processes through the client's ``concurrent.futures`` executor."""
+# run by each worker of a local Dask cluster as it starts (a preload script): a Ctrl-C in the
+# terminal reaches the workers too, and is the sweep's process to handle (it closes the cluster)
+IGNORE_SIGINT = "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+
+
+def _dask_engine(address: str):
+    """``(distributed, N)`` for ``--dask ADDRESS`` (N: the workers of ``local:N``, else None),
+    checked before anything is written: without the Dask extra a ``UsageError`` (exit 2) with
+    the install command."""
     try:
-        from distributed import Client, LocalCluster
+        import distributed
     except ImportError:
-        raise TslipError("`--dask` needs the optional Dask extra: pip install 'tslip-opt[dask]'") from None
+        raise UsageError("`--dask` needs the optional Dask extra, not installed here: "
+                         "pip install 'tslip-opt[dask]'") from None
+    if not address.startswith("local:"):
+        return distributed, None
+    try:
+        return distributed, int(address.split(":", 1)[1])
+    except ValueError:
+        raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
+
+
+def _run_dask(sweep, directory, jobs, address, progress, engine):
+    """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers; ``engine``:
+    ``_dask_engine(address)``), scheduled like the local processes through the client's
+    ``concurrent.futures`` executor."""
+    distributed, n = engine
     cluster = None
-    if address.startswith("local:"):
-        try:
-            n = int(address.split(":", 1)[1])
-        except ValueError:
-            raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
-        client, jobs = Client(cluster), n
+    if n is not None:
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None,
+                                           preload=[IGNORE_SIGINT])
+        client, jobs = distributed.Client(cluster), n
     else:
-        client = Client(address)
+        client = distributed.Client(address)
         jobs = max(jobs, len(client.scheduler_info().get("workers", {})) or 1)
     try:  # workers may run elsewhere: an absolute result directory
-        return _schedule(client.get_executor(pure=False), sweep, Path(directory).resolve(), jobs, progress)
+        executor = client.get_executor(pure=False)
+        return _schedule(executor, sweep, Path(directory).resolve(), jobs, progress)
     finally:
         client.close()
         if cluster is not None:
