@@ -37,6 +37,7 @@ from tslip_opt import api  # noqa: E402
 from tslip_opt import solution as solution_io  # noqa: E402
 from tslip_opt import solve as sv  # noqa: E402
 from tslip_opt.api import solve  # noqa: E402
+from tslip_opt.iterate import Iterate  # noqa: E402
 from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
 from tslip_opt.simulate import VPTorque, simulate_step  # noqa: E402
 from tslip_opt.solution import Solution, iterate_from_file, read_solution_json  # noqa: E402
@@ -247,7 +248,7 @@ def cli_sweep(path: Path, out: Path, jobs: int, repeats: int) -> dict:
 
 # --- the classic approach: fixed point of the return map ----------------------------------------
 
-def baseline_case(problem, start: sv.Iterate, u_start=None) -> dict:
+def baseline_case(problem, start: Iterate, u_start=None) -> dict:
     """Fixed point of the simulator's return map over (TD pitch, vx, vy, pitch rate, damping,
     touch-down angle) with residuals periodicity, average speed and duty factor, by
     least_squares from the same initial guess as tslip-opt (or ``u_start``, the previous

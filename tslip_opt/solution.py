@@ -16,8 +16,9 @@ import numpy as np
 from . import conventions as cv
 from .errors import SpecError
 from .files import atomic_write, write_json
+from .iterate import Iterate, RawSolve
 from .model import PARAM_INDEX
-from .solve import Iterate, RawSolve, design_params
+from .solve import design_params
 
 SCHEMA_VERSION = 1
 REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
