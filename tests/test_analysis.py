@@ -8,7 +8,8 @@ from tslip_opt import simulate as sim
 from tslip_opt.analysis import analyze, grf_profile_metrics, split_integrals, work_breakdown
 from tslip_opt.cli import main
 from tslip_opt.model import PARAM_INDEX, touchdown_position
-from tslip_opt.solution import load, write_solution
+from tslip_opt.results import load
+from tslip_opt.solution import write_solution
 from tslip_opt.verify import certify, torque_law
 
 from .conftest import PAPER_CASES, params

@@ -6,7 +6,8 @@ import pytest
 
 from tslip_opt.api import solve
 from tslip_opt.cli import main
-from tslip_opt.solution import Solution, iterate_from_file, write_solution
+from tslip_opt.results import iterate_from_file
+from tslip_opt.solution import Solution, write_solution
 from tslip_opt.spec import OBJECTIVES, parse_problem
 from tslip_opt.transcription import DESIGN_NAMES, OBJECTIVE_REGISTRY, Layout
 from tslip_opt.verify import certify

@@ -9,7 +9,8 @@ import numpy as np
 
 from . import solve as sv
 from .errors import SpecError
-from .solution import Solution, iterate_from_file
+from .results import iterate_from_file
+from .solution import Solution
 from .analysis import analyze
 from .stability import stability
 from .verify import certify, sample_trajectory, torque_law

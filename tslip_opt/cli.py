@@ -106,7 +106,7 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_show(args) -> int:
-    from .solution import load
+    from .results import load
     from .tables import solution_tables
 
     saved = load(args.directory)

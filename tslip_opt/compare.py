@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .errors import SpecError
 from .files import atomic_write
-from .solution import read_solution_json
+from .results import read_solution_json
 from .spec import OBJECTIVES
 from .sweep import rows_to_csv, solution_row
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .findings import findings, optimum_rules
 from .files import atomic_write
-from .solution import SavedSolution, load
+from .results import SavedSolution, load
 from .tables import solution_tables, solver_outcome
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"

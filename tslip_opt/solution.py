@@ -1,4 +1,5 @@
-"""Solutions: the optimised gait in physical terms, its JSON form and atomic file I/O.
+"""Solutions: the optimised gait in physical terms, its JSON form and writing it atomically
+(``results`` reads it back without CasADi).
 
 ``solution.json`` uses SI units and the paper's degrees (see README); hip torque is the torque
 of the trunk on the leg, counter-clockwise positive. The ``nlp`` section keeps the node
@@ -6,7 +7,6 @@ trajectory so that a later solve can warm-start from the file.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -14,16 +14,12 @@ from typing import Any
 import numpy as np
 
 from . import conventions as cv
-from .errors import SpecError
 from .files import atomic_write, write_json
-from .iterate import Iterate, RawSolve
+from .iterate import RawSolve
 from .model import PARAM_INDEX
+from .results import SCHEMA_VERSION
 from .solve import design_params
 
-SCHEMA_VERSION = 1
-REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
-                     "phases": dict, "gait": dict, "solver": dict, "verification": dict, "problem": dict,
-                     "nlp": dict}
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 
 
@@ -127,79 +123,3 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
         np.savez(buffer, **solution.trajectory)  # float64 samples: compressing saves 15 % at 10x the time
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory
-
-
-def read_solution_json(path: str | Path) -> dict:
-    """Read a solution.json; a missing, corrupt or foreign file is a one-line ``SpecError``."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SpecError(f"{path}: cannot read solution file ({exc.strerror})") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SpecError(f"{path}: not a valid solution.json ({exc})") from None
-    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
-        raise SpecError(f"{path}: not a tslip-opt solution.json (schema_version {SCHEMA_VERSION})")
-    missing = [k for k, kind in REQUIRED_SECTIONS.items() if not isinstance(data.get(k), kind)]
-    if missing:
-        raise SpecError(f"{path}: corrupt solution.json (missing or malformed: {', '.join(missing)})")
-    return data
-
-
-def iterate_from_file(path: str | Path) -> Iterate:
-    """Warm-start iterate stored in a solution.json."""
-    return iterate_from_solution(read_solution_json(path), path)
-
-
-def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
-    """Warm-start iterate of a solution.json document already read from ``path``."""
-    nlp = data["nlp"]
-    try:
-        X = np.asarray(nlp["X"], dtype=float)
-        it = Iterate(X=X, T=np.asarray(nlp["T"], dtype=float), D=np.asarray(nlp["D"], dtype=float),
-                     nc=int(nlp["nc"]), U=None if nlp.get("U") is None else np.asarray(nlp["U"], dtype=float),
-                     takeoff=nlp.get("takeoff"))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SpecError(f"{path}: corrupt `nlp` section ({exc})") from None
-    if X.ndim != 2 or X.shape[1] != 6 or not 1 <= it.nc < len(X) - 1 or it.T.shape != (3,) or it.D.shape != (5,):
-        raise SpecError(f"{path}: corrupt `nlp` section (unexpected shapes)")
-    return it
-
-
-@dataclass(frozen=True)
-class SavedSolution:
-    """A solution read back from its directory: the JSON document and the dense trajectory."""
-
-    directory: Path
-    data: dict
-    trajectory: dict
-
-    @property
-    def status(self) -> str:
-        return self.data["status"]
-
-    def section(self, name: str) -> dict:
-        """A section of the solution (``work``, ``energy``, ``metrics``, ...); {} when absent."""
-        return self.data.get(name) or {}
-
-    work = property(lambda self: self.section("work"), doc="Work per element (J per step).")
-    energy = property(lambda self: self.section("energy"), doc="CoM energy statistics (J).")
-    cost_of_transport = property(lambda self: self.section("cost_of_transport"), doc="Hip CoT (-).")
-    metrics = property(lambda self: self.section("metrics"), doc="Scalar gait metrics.")
-    stability = property(lambda self: self.section("stability"), doc="Floquet analysis.")
-
-
-def load(directory: str | Path) -> SavedSolution:
-    """Load ``solution.json`` (and ``trajectory.npz`` when present) from a result directory."""
-    directory = Path(directory)
-    path = directory / "solution.json" if directory.is_dir() else directory
-    data = read_solution_json(path)
-    npz = path.parent / "trajectory.npz"
-    trajectory = {}
-    if npz.exists():
-        try:
-            with np.load(npz) as f:
-                trajectory = {k: f[k] for k in f.files}
-        except (OSError, ValueError) as exc:
-            raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
-    return SavedSolution(path.parent, data, trajectory)

@@ -238,7 +238,7 @@ def case_dir(directory: Path, case: Case) -> Path:
 
 def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
-    from .solution import iterate_from_solution, read_solution_json
+    from .results import iterate_from_solution, read_solution_json
     path = case_dir(directory, case) / "solution.json"
     try:
         data = read_solution_json(path)

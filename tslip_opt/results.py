@@ -1,0 +1,97 @@
+"""Saved results: reading ``solution.json`` and ``trajectory.npz`` back from a result directory.
+
+NumPy only (no CasADi, no NLP code), so that results can be shown, compared, reported and
+exported where the solver is not installed. ``solution`` writes what this module reads.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SpecError
+from .iterate import Iterate
+
+SCHEMA_VERSION = 1
+REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
+                     "phases": dict, "gait": dict, "solver": dict, "verification": dict,
+                     "problem": dict, "nlp": dict}
+
+
+def read_solution_json(path: str | Path) -> dict:
+    """Read a solution.json; a missing, corrupt or foreign file is a one-line ``SpecError``."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read solution file ({exc.strerror})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SpecError(f"{path}: not a valid solution.json ({exc})") from None
+    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
+        raise SpecError(f"{path}: not a tslip-opt solution.json (schema_version {SCHEMA_VERSION})")
+    missing = [k for k, kind in REQUIRED_SECTIONS.items() if not isinstance(data.get(k), kind)]
+    if missing:
+        raise SpecError(f"{path}: corrupt solution.json (missing or malformed: {', '.join(missing)})")
+    return data
+
+
+def iterate_from_file(path: str | Path) -> Iterate:
+    """Warm-start iterate stored in a solution.json."""
+    return iterate_from_solution(read_solution_json(path), path)
+
+
+def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
+    """Warm-start iterate of a solution.json document already read from ``path``."""
+    nlp = data["nlp"]
+    try:
+        X = np.asarray(nlp["X"], dtype=float)
+        U = None if nlp.get("U") is None else np.asarray(nlp["U"], dtype=float)
+        it = Iterate(X=X, T=np.asarray(nlp["T"], dtype=float), D=np.asarray(nlp["D"], dtype=float),
+                     nc=int(nlp["nc"]), U=U, takeoff=nlp.get("takeoff"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpecError(f"{path}: corrupt `nlp` section ({exc})") from None
+    shapes_ok = X.ndim == 2 and X.shape[1] == 6 and it.T.shape == (3,) and it.D.shape == (5,)
+    if not shapes_ok or not 1 <= it.nc < len(X) - 1:
+        raise SpecError(f"{path}: corrupt `nlp` section (unexpected shapes)")
+    return it
+
+
+@dataclass(frozen=True)
+class SavedSolution:
+    """A solution read back from its directory: the JSON document and the dense trajectory."""
+
+    directory: Path
+    data: dict
+    trajectory: dict
+
+    @property
+    def status(self) -> str:
+        return self.data["status"]
+
+    def section(self, name: str) -> dict:
+        """A section of the solution (``work``, ``energy``, ``metrics``, ...); {} when absent."""
+        return self.data.get(name) or {}
+
+    work = property(lambda self: self.section("work"), doc="Work per element (J per step).")
+    energy = property(lambda self: self.section("energy"), doc="CoM energy statistics (J).")
+    cost_of_transport = property(lambda self: self.section("cost_of_transport"), doc="Hip CoT (-).")
+    metrics = property(lambda self: self.section("metrics"), doc="Scalar gait metrics.")
+    stability = property(lambda self: self.section("stability"), doc="Floquet analysis.")
+
+
+def load(directory: str | Path) -> SavedSolution:
+    """Load ``solution.json`` (and ``trajectory.npz`` when present) from a result directory."""
+    directory = Path(directory)
+    path = directory / "solution.json" if directory.is_dir() else directory
+    data = read_solution_json(path)
+    npz = path.parent / "trajectory.npz"
+    trajectory = {}
+    if npz.exists():
+        try:
+            with np.load(npz) as f:
+                trajectory = {k: f[k] for k in f.files}
+        except (OSError, ValueError) as exc:
+            raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
+    return SavedSolution(path.parent, data, trajectory)
