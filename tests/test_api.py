@@ -1,0 +1,51 @@
+"""The public Python API: ``import tslip_opt`` is cheap, its names load on first use."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import tslip_opt
+from tslip_opt.errors import SpecError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_import_is_cheap_and_names_load_lazily():
+    code = ("import sys, tslip_opt\n"
+            "before = {m for m in sys.modules if m.startswith(('tslip_opt.', 'casadi', 'matplotlib'))}\n"
+            "tslip_opt.load_problem; tslip_opt.load; tslip_opt.compare\n"
+            "after = {m for m in sys.modules if m.startswith(('casadi', 'matplotlib'))}\n"
+            "print(sorted(before), sorted(after), callable(tslip_opt.compare))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]", "[]", "True"]
+
+
+def test_public_names():
+    assert set(tslip_opt.__all__) <= set(dir(tslip_opt))
+    for name in tslip_opt.__all__:
+        assert callable(getattr(tslip_opt, name)), name
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        tslip_opt.nonexistent  # noqa: B018
+
+
+def test_modules_named_like_functions_stay_modules():
+    """``tslip_opt.solve`` is the function of the API and still the solver module."""
+    from tslip_opt import compare as compare_module
+    from tslip_opt import solve as solver_module
+    assert solver_module is sys.modules["tslip_opt.solve"] and callable(solver_module)
+    assert solver_module.candidate_strategies and compare_module.objective_column
+
+
+def test_load_problem_from_a_file_or_a_mapping():
+    from_file = tslip_opt.load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
+    from_mapping = tslip_opt.load_problem({"gait": {"speed": 4.0, "duty_factor": {"target": 0.5}},
+                                          "vp": {"radius": 0.4}})
+    assert isinstance(from_file, tslip_opt.Problem) and from_mapping.vp.radius == 0.4
+    with pytest.raises(SpecError, match="gait.speed"):
+        tslip_opt.load_problem({"gait": {"speed": -1.0}})
+
+
+def test_sweep_rejects_no_jobs(tmp_path):
+    with pytest.raises(SpecError, match="`jobs` = 0"):
+        tslip_opt.sweep(ROOT / "problems" / "paper_sweep.yaml", tmp_path, jobs=0)
