@@ -4,9 +4,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from tslip_opt import conventions as cv
 from tslip_opt.cli import main
+from tslip_opt.results import LABEL_KEYS, load
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,3 +74,20 @@ def test_casadi_block_is_effective(tmp_path):
     """The same environment cannot solve: the commands above really ran without CasADi."""
     solved = run_blocked("solve", ROOT / "problems" / "ostrich_vpa.yaml", "-o", tmp_path)
     assert solved.returncode != 0 and "casadi" in solved.stderr.lower()
+
+
+def test_trajectory_file_is_labelled(solution_dir):
+    with np.load(solution_dir / "trajectory.npz") as f:
+        arrays = {k: f[k] for k in f.files}
+    columns = json.loads(str(arrays["columns"]))
+    data = {k: v for k, v in arrays.items() if k not in LABEL_KEYS}
+    assert {"t", "phase", "state", "trunk_angle_deg", "grf"} <= set(data) == set(columns)
+    for key, values in data.items():
+        assert len(columns[key]) == (values.shape[1] if values.ndim == 2 else 1), key
+    assert list(arrays["state_columns"]) == ["x", "y", "pitch", "vx", "vy", "pitch_rate"]
+    assert arrays["state_units"][2] == "rad" and columns["state"][2] == ["pitch", "rad"]
+    np.testing.assert_allclose(cv.pitch_to_trunk_deg(data["state"][:, 2]), data["trunk_angle_deg"])
+    assert list(arrays["phase_names"]) == ["compression", "decompression", "flight"]
+    assert set(np.unique(data["phase"])) == {0, 1, 2}
+    assert set(load(solution_dir).trajectory) == set(data)
+

@@ -15,6 +15,41 @@ from .errors import SpecError
 from .iterate import Iterate
 
 SCHEMA_VERSION = 1
+
+PHASE_NAMES = ("compression", "decompression", "flight")  # the values 0, 1, 2 of ``phase``
+
+
+def _xy(name: str, unit: str) -> tuple:
+    return ((f"{name}_x", unit), (f"{name}_y", unit))
+
+
+#: (column, unit) of every ``trajectory.npz`` array, one row per sample (``verify``); ``state``
+#: is the internal state: pitch counter-clockwise from +x (see ``conventions``), not the trunk
+#: angle, which is its own array in degrees; positions with the stance foot at the origin
+TRAJECTORY_COLUMNS = {
+    "t": (("t", "s"),), "phase": (("phase", "-"),),
+    "state": (("x", "m"), ("y", "m"), ("pitch", "rad"), ("vx", "m/s"), ("vy", "m/s"),
+              ("pitch_rate", "rad/s")),
+    "trunk_angle_deg": (("trunk_angle", "deg"),), "trunk_rate_deg_s": (("trunk_rate", "deg/s"),),
+    "hip": _xy("hip", "m"), "vp": _xy("vp", "m"), "leg": _xy("leg", "m"),
+    "hip_torque": (("hip_torque", "N m"),), "grf": _xy("grf", "N"),
+    "grf_spring": _xy("grf_spring", "N"), "grf_damper": _xy("grf_damper", "N"),
+    "grf_hip": _xy("grf_hip", "N"), "spring_force": (("spring_force", "N"),),
+    "damper_force": (("damper_force", "N"),), "leg_length": (("leg_length", "m"),),
+    "leg_angle_deg": (("leg_angle", "deg"),), "spring_power": (("spring_power", "W"),),
+    "damper_power": (("damper_power", "W"),), "hip_power": (("hip_power", "W"),)}
+#: the arrays that label a trajectory file (written beside the data, see ``trajectory_labels``)
+LABEL_KEYS = ("columns", "state_columns", "state_units", "phase_names")
+
+
+def trajectory_labels(trajectory: dict) -> dict:
+    """Label arrays of a trajectory's file: ``columns`` (a JSON object: array name -> its
+    [column, unit] pairs), ``state_columns``, ``state_units`` and ``phase_names``."""
+    columns = {key: TRAJECTORY_COLUMNS[key] for key in trajectory if key in TRAJECTORY_COLUMNS}
+    state = TRAJECTORY_COLUMNS["state"]
+    return {"columns": np.array(json.dumps(columns)),
+            "state_columns": np.array([c for c, _ in state]),
+            "state_units": np.array([u for _, u in state]), "phase_names": np.array(PHASE_NAMES)}
 REQUIRED_SECTIONS = {"status": str, "message": str, "model": dict, "vp": dict, "touchdown": dict,
                      "phases": dict, "gait": dict, "solver": dict, "verification": dict,
                      "problem": dict, "nlp": dict}
@@ -91,7 +126,8 @@ def load(directory: str | Path) -> SavedSolution:
     if npz.exists():
         try:
             with np.load(npz) as f:
-                trajectory = {k: f[k] for k in f.files}
+                trajectory = {k: f[k] for k in f.files if k not in LABEL_KEYS}
         except (OSError, ValueError) as exc:
             raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
     return SavedSolution(path.parent, data, trajectory)
+

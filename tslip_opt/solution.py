@@ -17,7 +17,7 @@ from . import conventions as cv
 from .files import atomic_write, write_json
 from .iterate import RawSolve
 from .model import PARAM_INDEX
-from .results import SCHEMA_VERSION
+from .results import SCHEMA_VERSION, trajectory_labels
 from .solve import design_params
 
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
@@ -114,12 +114,14 @@ class Solution:
 
 
 def write_solution(directory: str | Path, solution: Solution) -> Path:
-    """Write ``solution.json`` and, when there is one, ``trajectory.npz`` atomically into ``directory``."""
+    """Write ``solution.json`` and, when there is one, ``trajectory.npz`` (its arrays labelled
+    with columns and units, see ``results.trajectory_labels``) atomically into ``directory``."""
     directory = Path(directory)
     write_json(directory / "solution.json", solution.to_dict())
     if solution.trajectory:
         import io
         buffer = io.BytesIO()
-        np.savez(buffer, **solution.trajectory)  # float64 samples: compressing saves 15 % at 10x the time
+        # float64 samples: compressing saves 15 % at 10x the time
+        np.savez(buffer, **solution.trajectory, **trajectory_labels(solution.trajectory))
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory
