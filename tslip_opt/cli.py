@@ -156,7 +156,8 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .report import is_sweep, report_solution, report_sweep
+    from .report import report_solution, report_sweep
+    from .results import is_sweep
 
     if is_sweep(args.directory):
         manifest = report_sweep(args.directory, args.output, args.objective, progress=not args.quiet)

@@ -1,12 +1,11 @@
 """Rank certified designs by an objective, per group (``tslip-opt compare``)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from .errors import SpecError
 from .files import atomic_write
-from .results import read_solution_json
+from .results import is_sweep, read_solution_json, read_sweep_rows
 from .spec import OBJECTIVES
 from .sweep import rows_to_csv, solution_row
 
@@ -15,13 +14,8 @@ def load_rows(paths) -> list[dict]:
     """Rows of sweep directories (summary.json) and solution directories, tagged by source."""
     rows = []
     for path in map(Path, paths):
-        summary = path / "summary.json"
-        if summary.exists():
-            try:
-                cases = json.loads(summary.read_text())["cases"]
-            except (OSError, ValueError, KeyError, TypeError):
-                raise SpecError(f"{summary}: not a tslip-opt sweep summary") from None
-            rows += [{"source": str(path), **row} for row in cases]
+        if is_sweep(path):
+            rows += [{"source": str(path), **row} for row in read_sweep_rows(path)]
         elif (path / "solution.json").exists() or path.suffix == ".json":
             data = read_solution_json(path / "solution.json" if path.is_dir() else path)
             rows.append({"source": str(path), "case_id": path.name, **solution_row(data)})

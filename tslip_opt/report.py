@@ -11,7 +11,7 @@ import numpy as np
 
 from .findings import findings, optimum_rules
 from .files import atomic_write
-from .results import SavedSolution, load
+from .results import SavedSolution, case_directory, load, read_sweep_rows
 from .tables import solution_tables, solver_outcome
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"
@@ -408,13 +408,9 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures, objective: s
     figs.add("cost_of_transport", "Cost of transport vs VP radius and speed", fig, series)
 
 
-def _solution_path(directory: Path, row: dict) -> Path:
-    return Path(directory) / "cases" / str(row["case_id"])
-
-
 def _trajectory(directory: Path, row: dict):
     """A case's dense trajectory, or None when it has none (or one from an older version)."""
-    path = _solution_path(directory, row) / "trajectory.npz"
+    path = case_directory(directory, row["case_id"]) / "trajectory.npz"
     if not path.exists():
         return None
     with np.load(path) as f:
@@ -423,7 +419,7 @@ def _trajectory(directory: Path, row: dict):
 
 
 def _body_weight(directory: Path, row: dict) -> float:
-    data = json.loads((_solution_path(directory, row) / "solution.json").read_text())
+    data = json.loads((case_directory(directory, row["case_id"]) / "solution.json").read_text())
     return data["model"]["mass"] * data["model"]["gravity"]
 
 
@@ -486,10 +482,6 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
     return manifest
 
 
-def is_sweep(directory: str | Path) -> bool:
-    return (Path(directory) / "summary.json").exists()
-
-
 def report_solution(directory: str | Path, out_html: str | Path | None = None) -> dict:
     """Report of one solution directory: figures, HTML page, Markdown twin; returns the manifest."""
     saved = load(directory)
@@ -517,7 +509,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
 
     from .compare import compare
     directory = Path(directory)
-    rows = json.loads((directory / "summary.json").read_text())["cases"]
+    rows = read_sweep_rows(directory)
     out_html = Path(out_html) if out_html else directory / "report" / "report.html"
     figs = Figures(out_html.parent)
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:

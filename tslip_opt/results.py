@@ -131,3 +131,21 @@ def load(directory: str | Path) -> SavedSolution:
             raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
     return SavedSolution(path.parent, data, trajectory)
 
+
+def is_sweep(directory: str | Path) -> bool:
+    """Is ``directory`` a sweep's (it has a ``summary.json``)?"""
+    return (Path(directory) / "summary.json").exists()
+
+
+def read_sweep_rows(directory: str | Path) -> list[dict]:
+    """The summary rows of a sweep directory, one per case; a foreign file is a ``SpecError``."""
+    summary = Path(directory) / "summary.json"
+    try:
+        return list(json.loads(summary.read_text(encoding="utf-8"))["cases"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise SpecError(f"{summary}: not a tslip-opt sweep summary") from None
+
+
+def case_directory(directory: str | Path, case_id: str) -> Path:
+    """Where a sweep keeps a case's results."""
+    return Path(directory) / "cases" / str(case_id)
