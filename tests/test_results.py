@@ -1,4 +1,5 @@
 """Saved results travel: read, shown, compared, reported and exported without CasADi."""
+import csv
 import json
 import subprocess
 import sys
@@ -6,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.io import loadmat
 
 from tslip_opt import conventions as cv
 from tslip_opt.cli import main
@@ -65,7 +67,9 @@ def test_results_commands_run_without_casadi(solution_dir, sweep_dir, tmp_path):
                            "--by", "gait.speed", "-o", tmp_path / "compare.csv")
     assert compared.returncode == 0, compared.stderr
     assert "winner (grid)" in compared.stdout and (tmp_path / "compare.csv").exists()
-    for run in (shown, report, compared):
+    exported = run_blocked("export", sweep_dir, "--format", "mat", "-o", tmp_path / "sweep.mat")
+    assert exported.returncode == 0, exported.stderr
+    for run in (shown, report, compared, exported):
         loaded = run.stdout.rsplit("loaded modules:", 1)[1].split()
         assert not {"tslip_opt.model", "tslip_opt.solve", "tslip_opt.transcription"} & set(loaded)
 
@@ -91,3 +95,69 @@ def test_trajectory_file_is_labelled(solution_dir):
     assert set(np.unique(data["phase"])) == {0, 1, 2}
     assert set(load(solution_dir).trajectory) == set(data)
 
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def check_csv(path, trajectory):
+    """A trajectory CSV holds exactly the trajectory's numbers, units in the header."""
+    rows = read_csv(path)
+    assert len(rows) == len(trajectory["t"])
+    for header, values in (("t_s", trajectory["t"]), ("x_m", trajectory["state"][:, 0]),
+                           ("pitch_rad", trajectory["state"][:, 2]),
+                           ("vx_m_s", trajectory["state"][:, 3]),
+                           ("trunk_angle_deg", trajectory["trunk_angle_deg"]),
+                           ("hip_torque_N_m", trajectory["hip_torque"]),
+                           ("grf_y_N", trajectory["grf"][:, 1])):
+        np.testing.assert_array_equal([float(r[header]) for r in rows], values, err_msg=header)
+    names = ("compression", "decompression", "flight")
+    assert [r["phase_name"] for r in rows] == [names[p] for p in trajectory["phase"]]
+
+
+def test_export_of_a_solution_reads_back(solution_dir, tmp_path):
+    trajectory = load(solution_dir).trajectory
+    for fmt in ("csv", "mat", "npz"):
+        assert main(["export", str(solution_dir), "--format", fmt,
+                     "-o", str(tmp_path / f"out.{fmt}")]) == 0
+    check_csv(tmp_path / "out.csv", trajectory)
+    mat = loadmat(tmp_path / "out.mat")
+    np.testing.assert_array_equal(mat["state"], trajectory["state"])
+    np.testing.assert_array_equal(mat["t"].ravel(), trajectory["t"])
+    assert [c.item() for c in mat["state_columns"].ravel()][2] == "pitch"
+    assert mat["summary"]["gait_speed"].item().item() == 4.0
+    with np.load(tmp_path / "out.npz") as f:
+        np.testing.assert_array_equal(f["grf"], trajectory["grf"])
+        assert list(f["phase_names"]) == ["compression", "decompression", "flight"]
+
+
+def test_export_of_a_sweep_reads_back(sweep_dir, tmp_path):
+    trajectories = {case.name: load(case).trajectory for case in (sweep_dir / "cases").iterdir()}
+    assert len(trajectories) == 2
+    assert main(["export", str(sweep_dir), "--format", "csv", "-o", str(tmp_path / "csv")]) == 0
+    summary = read_csv(tmp_path / "csv" / "summary.csv")
+    assert sorted(r["case_id"] for r in summary) == sorted(trajectories)
+    for case_id, trajectory in trajectories.items():
+        check_csv(tmp_path / "csv" / "cases" / f"{case_id}.csv", trajectory)
+    assert main(["export", str(sweep_dir), "--format", "mat", "-o", str(tmp_path / "s.mat")]) == 0
+    mat = loadmat(tmp_path / "s.mat")
+    for struct in mat["cases"].ravel():
+        trajectory = trajectories[struct["case_id"].item().item()]
+        np.testing.assert_array_equal(struct["state"].item(), trajectory["state"])
+    speeds = mat["summary"]["gait_speed"].item().ravel()
+    assert sorted(speeds) == [4.0, 5.0]
+    assert main(["export", str(sweep_dir), "--format", "npz", "-o", str(tmp_path / "s.npz")]) == 0
+    with np.load(tmp_path / "s.npz") as f:
+        assert sorted(f["case_ids"]) == sorted(trajectories)
+        for case_id, trajectory in trajectories.items():
+            np.testing.assert_array_equal(f[f"{case_id}/hip_power"], trajectory["hip_power"])
+        assert len(json.loads(str(f["summary"]))) == 2
+
+
+def test_export_without_a_trajectory_is_bad_input(solution_dir, tmp_path, capsys):
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "solution.json").write_text((solution_dir / "solution.json").read_text())
+    assert main(["export", str(bare), "--format", "csv"]) == 2
+    assert "no trajectory to export" in capsys.readouterr().err

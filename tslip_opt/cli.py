@@ -168,6 +168,14 @@ def _cmd_report(args) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args) -> int:
+    from .export import export
+
+    for path in export(args.directory, args.format, args.output):
+        print(f"written {path}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
@@ -204,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
+    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat or .npz")
+    p.add_argument("directory", help="a solution directory or a sweep directory")
+    p.add_argument("--format", required=True, choices=("csv", "mat", "npz"))
+    p.add_argument("-o", "--output", help="file to write (a sweep's CSV: a directory; default: "
+                   "DIR/export/trajectory.FORMAT, sweep.FORMAT or csv/)")
+    p.set_defaults(run=_cmd_export)
     p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
