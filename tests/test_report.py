@@ -51,7 +51,7 @@ def test_solution_report(solved, tmp_path):
     assert set(trunk["series"].values()) == {n_all}
     work = next(f for f in manifest["figures"] if f["name"] == "work")
     assert set(work["series"].values()) == {4}
-    assert (tmp_path / "sol" / "report" / "step.gif").exists()
+    assert (tmp_path / "sol" / "report" / "report_files" / "step.gif").exists()
     assert "certificate" in page.lower() and "success" in page
 
 
@@ -75,7 +75,7 @@ overrides:
 
 def test_sweep_report(small_sweep, capsys):
     assert main(["report", str(small_sweep), "--quiet"]) == 0
-    manifest = json.loads((small_sweep / "report" / "figures.json").read_text())
+    manifest = json.loads((small_sweep / "report" / "report_files" / "figures.json").read_text())
     page = check_page(manifest)
     assert {f["name"] for f in manifest["figures"]} >= {
         "duty_and_peak_grf", "grf_profiles", "peak_grf_phase", "trunk_pitch", "work_vs_radius",
@@ -107,3 +107,18 @@ def test_findings_follow_the_data(small_sweep):
     # no VPB at all: design-comparison claims are not covered
     only_vpa = [r for r in rows if r["vp.radius"] > 0]
     assert {f["claim"]: f for f in findings(only_vpa)}["R1"]["verdict"] == "not covered"
+
+
+def test_reports_sharing_a_folder_keep_their_files(solved, tmp_path):
+    """A second report into the same folder leaves every file of the first one as it was."""
+    write_solution(tmp_path / "a", solved["vpa_4"])
+    write_solution(tmp_path / "b", solved["vpb_6"])
+    first = report_solution(tmp_path / "a", tmp_path / "out" / "a.html")
+    files = {p: p.read_bytes() for p in (tmp_path / "out").rglob("*") if p.is_file()}
+    assert len(files) > len(first["figures"]) + 2
+    second = report_solution(tmp_path / "b", tmp_path / "out" / "b.html")
+    assert all(path.read_bytes() == data for path, data in files.items())
+    assert not {f["file"] for f in first["figures"]} & {f["file"] for f in second["figures"]}
+    for manifest in (first, second):
+        check_page(manifest)
+    assert "![grf](a_files/grf.png)" in (tmp_path / "out" / "a.md").read_text()

@@ -39,10 +39,13 @@ def radius_color(radius: float) -> str:
 
 
 class Figures:
-    """Collects figures: saves each PNG and records what was plotted (points per series)."""
+    """Collects a report's figures: saves each PNG into the report's own folder (``X_files``
+    beside ``X.html``, so reports sharing a folder keep their files apart) and records what
+    was plotted (points per series) and the file's path relative to the page."""
 
-    def __init__(self, directory: Path):
-        self.directory, self.items = Path(directory), []
+    def __init__(self, out_html: Path):
+        self.directory = out_html.with_name(f"{out_html.stem}_files")
+        self.items, self.animation = [], None
 
     def add(self, name: str, title: str, fig, series: dict) -> None:
         path = self.directory / f"{name}.png"
@@ -51,7 +54,8 @@ class Figures:
         fig.savefig(buffer, format="png", bbox_inches="tight")
         _plt().close(fig)
         atomic_write(path, buffer.getvalue())
-        self.items.append({"name": name, "title": title, "file": path.name,
+        self.items.append({"name": name, "title": title,
+                           "file": f"{self.directory.name}/{path.name}",
                            "series": {k: int(v) for k, v in series.items()}})
 
 
@@ -196,7 +200,8 @@ def solution_figures(saved: SavedSolution, figs: Figures) -> None:
     ax.axhline(0, color="k", lw=0.6)
     ax.legend()
     figs.add("work", "Work breakdown per step", fig, series)
-    _animation(saved, figs.directory / "step.gif", color)
+    figs.animation = figs.directory / "step.gif"
+    _animation(saved, figs.animation, color)
 
 
 def _animation(saved: SavedSolution, path: Path, color: str, frames: int = 40) -> None:
@@ -451,7 +456,6 @@ STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#22
 
 def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dict:
     """blocks: ("table", heading, header, rows) | ("pre", heading, text) | ("figures",)."""
-    out_dir = out_html.parent
     h, md = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
              f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"], [f"# {title}", ""]
     for block in blocks:
@@ -465,20 +469,21 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
             md += [f"## {heading}", "", "```", text, "```", ""]
         elif block[0] == "figures":
             for item in figs.items:
-                data = base64.b64encode((figs.directory / item["file"]).read_bytes()).decode()
+                data = base64.b64encode((out_html.parent / item["file"]).read_bytes()).decode()
                 h.append(f"<h2>{html.escape(item['title'])}</h2><img alt='{item['name']}' "
                          f"src='data:image/png;base64,{data}'>")
                 md += [f"## {item['title']}", "", f"![{item['name']}]({item['file']})", ""]
-            gif = figs.directory / "step.gif"
-            if gif.exists():
-                data = base64.b64encode(gif.read_bytes()).decode()
-                h.append(f"<h2>Animation of the step</h2><img alt='step' src='data:image/gif;base64,{data}'>")
-                md += ["## Animation of the step", "", "![step](step.gif)", ""]
+            if figs.animation is not None:
+                data = base64.b64encode(figs.animation.read_bytes()).decode()
+                h.append(f"<h2>Animation of the step</h2><img alt='step' "
+                         f"src='data:image/gif;base64,{data}'>")
+                md += ["## Animation of the step", "",
+                       f"![step]({figs.directory.name}/{figs.animation.name})", ""]
     h.append("</body></html>")
     atomic_write(out_html, "\n".join(h).encode())
     atomic_write(out_html.with_suffix(".md"), "\n".join(md).encode())
     manifest = {"html": str(out_html), "markdown": str(out_html.with_suffix(".md")), "figures": figs.items}
-    atomic_write(out_dir / "figures.json", json.dumps(manifest, indent=2).encode())
+    atomic_write(figs.directory / "figures.json", json.dumps(manifest, indent=2).encode())
     return manifest
 
 
@@ -486,7 +491,7 @@ def report_solution(directory: str | Path, out_html: str | Path | None = None) -
     """Report of one solution directory: figures, HTML page, Markdown twin; returns the manifest."""
     saved = load(directory)
     out_html = Path(out_html) if out_html else Path(saved.directory) / "report" / "report.html"
-    figs = Figures(out_html.parent)
+    figs = Figures(out_html)
     if saved.trajectory:
         solution_figures(saved, figs)
     data = saved.data
@@ -511,7 +516,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     directory = Path(directory)
     rows = read_sweep_rows(directory)
     out_html = Path(out_html) if out_html else directory / "report" / "report.html"
-    figs = Figures(out_html.parent)
+    figs = Figures(out_html)
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
         sweep_figures(directory, rows, figs, objective)
         bar.update(1)
