@@ -1,4 +1,5 @@
 """The public Python API: ``import tslip_opt`` is cheap, its names load on first use."""
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -49,3 +50,23 @@ def test_load_problem_from_a_file_or_a_mapping():
 def test_sweep_rejects_no_jobs(tmp_path):
     with pytest.raises(SpecError, match="`jobs` = 0"):
         tslip_opt.sweep(ROOT / "problems" / "paper_sweep.yaml", tmp_path, jobs=0)
+
+
+def readme_python_example() -> str:
+    """The code block of the README's "Python API" section."""
+    section = (ROOT / "README.md").read_text().split("### Python API", 1)[1]
+    return section.split("```python\n", 1)[1].split("```", 1)[0]
+
+
+def test_readme_python_example_runs(tmp_path):
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    out = subprocess.run([sys.executable, "-c", readme_python_example()], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("success certified")
+    assert [line.split()[:2] for line in lines[2:4]] == [["speed=4", "success"],
+                                                         ["speed=5", "success"]]
+    assert (tmp_path / "results" / "speeds" / "summary.csv").exists()
+    assert lines[-1] == "{4.0: 'speed=4', 5.0: 'speed=5'}"
