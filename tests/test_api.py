@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_import_is_cheap_and_names_load_lazily():
     code = ("import sys, tslip_opt\n"
-            "before = {m for m in sys.modules if m.startswith(('tslip_opt.', 'casadi', 'matplotlib'))}\n"
+            "heavy = ('tslip_opt.', 'casadi', 'matplotlib')\n"
+            "before = {m for m in sys.modules if m.startswith(heavy)}\n"
             "tslip_opt.load_problem; tslip_opt.load; tslip_opt.compare\n"
             "after = {m for m in sys.modules if m.startswith(('casadi', 'matplotlib'))}\n"
             "print(sorted(before), sorted(after), callable(tslip_opt.compare))")

@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
-    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat or .npz")
+    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat, .npz")
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("--format", required=True, choices=("csv", "mat", "npz"))
     p.add_argument("-o", "--output", help="file to write (a sweep's CSV: a directory; default: "

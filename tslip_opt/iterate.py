@@ -56,7 +56,7 @@ class RawSolve:
     takeoff_guards: tuple = ()  # scaled guard values at take-off
     duty_factor: float = math.nan
     history: tuple = ()  # ((step name, ipopt status, iterations), ...)
-    compiled: bool = False  # the solver evaluated the compiled library (codegen), not the CasADi graph
+    compiled: bool = False  # the solver evaluated the compiled library (codegen), not the graph
     hessian: str = "exact"  # IPOPT's hessian_approximation ("none": Newton)
     method: str = "ipopt"  # "ipopt", or "newton" (a square NLP from a neighbour, see solve_newton)
     out_of_budget: bool = False  # stopped by a warm-start iteration budget (see api.solve)

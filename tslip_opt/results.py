@@ -68,7 +68,8 @@ def read_solution_json(path: str | Path) -> dict:
         raise SpecError(f"{path}: not a tslip-opt solution.json (schema_version {SCHEMA_VERSION})")
     missing = [k for k, kind in REQUIRED_SECTIONS.items() if not isinstance(data.get(k), kind)]
     if missing:
-        raise SpecError(f"{path}: corrupt solution.json (missing or malformed: {', '.join(missing)})")
+        raise SpecError(f"{path}: corrupt solution.json "
+                        f"(missing or malformed: {', '.join(missing)})")
     return data
 
 
