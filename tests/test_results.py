@@ -161,3 +161,17 @@ def test_export_without_a_trajectory_is_bad_input(solution_dir, tmp_path, capsys
     (bare / "solution.json").write_text((solution_dir / "solution.json").read_text())
     assert main(["export", str(bare), "--format", "csv"]) == 2
     assert "no trajectory to export" in capsys.readouterr().err
+
+
+def test_a_trajectory_file_without_labels_still_loads_and_exports(solution_dir, tmp_path):
+    """Files written before the labels: the same arrays, and the export labels them."""
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "solution.json").write_text((solution_dir / "solution.json").read_text())
+    trajectory = load(solution_dir).trajectory
+    np.savez(old / "trajectory.npz", **trajectory)
+    assert set(load(old).trajectory) == set(trajectory)
+    assert main(["export", str(old), "--format", "npz", "-o", str(tmp_path / "old.npz")]) == 0
+    with np.load(tmp_path / "old.npz") as f:
+        assert list(f["state_units"]) == ["m", "m", "rad", "m/s", "m/s", "rad/s"]
+        np.testing.assert_array_equal(f["state"], trajectory["state"])
