@@ -122,3 +122,19 @@ def test_reports_sharing_a_folder_keep_their_files(solved, tmp_path):
     for manifest in (first, second):
         check_page(manifest)
     assert "![grf](a_files/grf.png)" in (tmp_path / "out" / "a.md").read_text()
+
+
+def test_solution_figures_are_returned_not_written(solved, tmp_path):
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from tslip_opt.report import SOLUTION_FIGURES, plotted
+    from tslip_opt.results import load
+    write_solution(tmp_path / "sol", solved["vpa_4"])
+    saved = load(tmp_path / "sol")
+    before = sorted(tmp_path.rglob("*"))
+    for name, (_, figure) in SOLUTION_FIGURES.items():
+        fig = figure(saved)
+        assert isinstance(fig, Figure) and plotted(fig), name
+        plt.close(fig)
+    assert sorted(tmp_path.rglob("*")) == before

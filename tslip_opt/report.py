@@ -47,21 +47,32 @@ class Figures:
         self.directory = out_html.with_name(f"{out_html.stem}_files")
         self.items, self.animation = [], None
 
-    def add(self, name: str, title: str, fig, series: dict) -> None:
+    def add(self, name: str, title: str, fig) -> None:
+        """Save a figure as ``<name>.png`` (then close it) and record it."""
         path = self.directory / f"{name}.png"
         import io
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", bbox_inches="tight")
+        series = plotted(fig)
         _plt().close(fig)
         atomic_write(path, buffer.getvalue())
         self.items.append({"name": name, "title": title,
-                           "file": f"{self.directory.name}/{path.name}",
-                           "series": {k: int(v) for k, v in series.items()}})
+                           "file": f"{self.directory.name}/{path.name}", "series": series})
 
 
-def _line(ax, x, y, series, label, **kw):
-    ax.plot(x, y, label=label, **kw)
-    series[f"{ax.get_title() or ax.get_ylabel()}: {label}"] = int(np.count_nonzero(np.isfinite(y)))
+def plotted(fig) -> dict:
+    """Finite points of every labelled line, bar set and scatter of a figure, keyed by
+    "<axes title or y label>: <label>": a figure that draws nothing shows as empty."""
+    series = {}
+    for ax in fig.axes:
+        artists = [(line.get_label(), line.get_ydata()) for line in ax.get_lines()]
+        artists += [(bars.get_label(), [b.get_height() for b in bars]) for bars in ax.containers]
+        artists += [(c.get_label(), np.asarray(c.get_offsets())[:, -1:]) for c in ax.collections]
+        for label, values in artists:
+            if label and not label.startswith("_"):
+                finite = np.isfinite(np.asarray(values, dtype=float))
+                series[f"{ax.get_title() or ax.get_ylabel()}: {label}"] = int(finite.sum())
+    return series
 
 
 def _min_span(ax, fraction: float = 0.05):
@@ -79,19 +90,22 @@ def _shade_stance(ax, t, phase):
 
 # --- one solution ---------------------------------------------------------------------------------
 
-def solution_figures(saved: SavedSolution, figs: Figures) -> None:
-    plt = _plt()
-    tr, data = saved.trajectory, saved.data
-    t, phase, X = tr["t"], tr["phase"], tr["state"]
-    st = phase < 2
+def _look(saved: SavedSolution) -> tuple:
+    """What every figure of a solution uses: trajectory, stance mask, body weight (N), colour."""
+    data = saved.data
     bw = data["model"]["mass"] * data["model"]["gravity"]
-    color = radius_color(data["vp"]["radius"])
+    return saved.trajectory, saved.trajectory["phase"] < 2, bw, radius_color(data["vp"]["radius"])
 
-    # stick figures of the step
+
+def step_figure(saved: SavedSolution):
+    """Stick figures of the step: trunk, leg, VP and GRF arrows at six stance and three flight
+    instants (a matplotlib Figure)."""
+    plt = _plt()
+    tr, st, bw, color = _look(saved)
+    X, phase = tr["state"], tr["phase"]
     fig, ax = plt.subplots(figsize=(9, 3.2))
-    series = {}
-    picks = np.unique(np.r_[np.linspace(0, st.sum() - 1, 6).astype(int), np.linspace(st.sum(), len(t) - 1, 3).astype(int)])
-    foot_next = data["gait"]["step_length"]
+    picks = np.unique(np.r_[np.linspace(0, st.sum() - 1, 6).astype(int),
+                            np.linspace(st.sum(), len(X) - 1, 3).astype(int)])
     for k in picks:
         com, hip = X[k, :2], tr["hip"][k]
         stance = phase[k] < 2
@@ -100,108 +114,152 @@ def solution_figures(saved: SavedSolution, figs: Figures) -> None:
         front = com + 0.35 * axis
         ax.plot([hip[0], front[0]], [hip[1], front[1]], color="k", lw=3, solid_capstyle="round")
         ax.plot([foot[0], hip[0]], [foot[1], hip[1]], color="0.35" if stance else "0.7", lw=1.5)
-        ax.plot(*com, "o", color="k", ms=4)
-        ax.plot(*tr["vp"][k], "*", color=color, ms=8)
         if stance:
             f = tr["grf"][k] / bw * 0.08
             ax.annotate("", xy=foot + f, xytext=foot, arrowprops=dict(arrowstyle="->", color=color))
-    series["snapshots"] = len(picks)
+    ax.plot(X[picks, 0], X[picks, 1], "o", color="k", ms=4, label="CoM")
+    ax.plot(tr["vp"][picks, 0], tr["vp"][picks, 1], "*", color=color, ms=8, label="VP")
     ax.axhline(0, color="0.3", lw=0.8)
-    ax.plot([0, foot_next], [0, 0], "^", color="0.3")
+    ax.plot([0, saved.data["gait"]["step_length"]], [0, 0], "^", color="0.3")
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Step: trunk (black), leg, VP (star), GRF (arrows, 0.08 m per BW)")
-    figs.add("stick_figures", "Stick figures of the step", fig, series)
+    return fig
 
-    # GRF with its parts
+
+def grf_figure(saved: SavedSolution):
+    """Vertical and horizontal GRF over stance with its spring, damper and hip parts (in BW)."""
+    plt = _plt()
+    tr, st, bw, color = _look(saved)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
-    ts = t[st] / t[st].max()
+    ts = tr["t"][st] / tr["t"][st].max()
     for i, (ax, comp) in enumerate(zip(axes, ("vertical", "horizontal"))):
         ax.set_title(f"{comp} GRF")
-        _line(ax, ts, tr["grf"][st, 1 - i] / bw, series, "total", color=color, lw=2)
-        _line(ax, ts, tr["grf_spring"][st, 1 - i] / bw, series, "spring", color="0.3", ls="--")
-        _line(ax, ts, tr["grf_damper"][st, 1 - i] / bw, series, "damper", color="tab:orange", ls=":")
-        _line(ax, ts, tr["grf_hip"][st, 1 - i] / bw, series, "hip", color="tab:green", ls="-.")
+        ax.plot(ts, tr["grf"][st, 1 - i] / bw, label="total", color=color, lw=2)
+        ax.plot(ts, tr["grf_spring"][st, 1 - i] / bw, label="spring", color="0.3", ls="--")
+        ax.plot(ts, tr["grf_damper"][st, 1 - i] / bw, label="damper", color="tab:orange", ls=":")
+        ax.plot(ts, tr["grf_hip"][st, 1 - i] / bw, label="hip", color="tab:green", ls="-.")
         ax.set_xlabel("stance (fraction)")
         ax.set_ylabel("GRF (BW)")
     axes[0].legend()
-    figs.add("grf", "Ground reaction force over stance", fig, series)
+    return fig
 
-    # trunk pitch and rate
+
+def trunk_figure(saved: SavedSolution):
+    """Trunk angle and its rate over the whole step, stance shaded."""
+    plt = _plt()
+    tr, _, _, color = _look(saved)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
     for ax, key, label in ((axes[0], "trunk_angle_deg", "trunk angle (deg)"),
                            (axes[1], "trunk_rate_deg_s", "trunk angle rate (deg/s)")):
-        _shade_stance(ax, t, phase)
+        _shade_stance(ax, tr["t"], tr["phase"])
         ax.set_ylabel(label)
-        _line(ax, t, tr[key], series, key, color=color)
+        ax.plot(tr["t"], tr[key], label=key, color=color)
         ax.set_xlabel("time since touch-down (s), stance shaded")
-    figs.add("trunk", "Trunk pitch over the step", fig, series)
+    return fig
 
-    def stance_panels(name, title, panels):
-        """A two-panel stance figure; panels: (title, y label, [(key or array, label, style)])."""
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-        series = {}
-        for ax, (panel_title, ylabel, lines) in zip(axes, panels):
-            ax.set_title(panel_title)
-            for values, label, style in lines:
-                y = tr[values] if isinstance(values, str) else values
-                _line(ax, t[st], y[st], series, label, **style)
-            ax.set_ylabel(ylabel)
-            ax.set_xlabel("time since touch-down (s)")
-            if len(lines) > 1:
-                ax.legend()
-        figs.add(name, title, fig, series)
 
-    spring_style, damper_style = dict(color="0.3", ls="--"), dict(color="tab:orange", ls=":")
-    stance_panels("leg", "Leg length and leg force", [
+def _stance_panels(saved: SavedSolution, panels):
+    """A two-panel stance figure; panels: (title, y label, [(key or array, label, style)])."""
+    plt = _plt()
+    tr, st, _, _ = _look(saved)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    for ax, (panel_title, ylabel, lines) in zip(axes, panels):
+        ax.set_title(panel_title)
+        for values, label, style in lines:
+            y = tr[values] if isinstance(values, str) else values
+            ax.plot(tr["t"][st], y[st], label=label, **style)
+        ax.set_ylabel(ylabel)
+        ax.set_xlabel("time since touch-down (s)")
+        if len(lines) > 1:
+            ax.legend()
+    return fig
+
+
+SPRING_STYLE, DAMPER_STYLE = dict(color="0.3", ls="--"), dict(color="tab:orange", ls=":")
+
+
+def leg_figure(saved: SavedSolution):
+    """Leg length and the spring and damper forces along the leg over stance."""
+    tr, _, _, color = _look(saved)
+    return _stance_panels(saved, [
         ("leg length", "leg length (m)", [("leg_length", "leg length", dict(color=color))]),
         ("leg force", "force along the leg (N)", [
-            ("spring_force", "spring", spring_style), ("damper_force", "damper", damper_style),
+            ("spring_force", "spring", SPRING_STYLE), ("damper_force", "damper", DAMPER_STYLE),
             (tr["spring_force"] + tr["damper_force"], "axial total", dict(color=color))])])
-    stance_panels("hip", "Hip torque and power", [
-        ("hip torque (trunk on leg, CCW +)", "hip torque (N m)", [("hip_torque", "torque", dict(color=color))]),
-        ("power into the body", "power (W)", [
-            ("hip_power", "hip", dict(color="tab:green")), ("spring_power", "spring", spring_style),
-            ("damper_power", "damper", damper_style)])])
 
-    # CoM energies
-    fig, ax = plt.subplots(figsize=(9, 3.4))
-    series = {}
-    m, J, g = data["model"]["mass"], data["model"]["inertia"], data["model"]["gravity"]
-    k, l0 = data["model"]["leg_stiffness"], data["model"]["leg_rest_length"]
+
+def hip_figure(saved: SavedSolution):
+    """Hip torque and the hip, spring and damper powers into the body over stance."""
+    _, _, _, color = _look(saved)
+    return _stance_panels(saved, [
+        ("hip torque (trunk on leg, CCW +)", "hip torque (N m)",
+         [("hip_torque", "torque", dict(color=color))]),
+        ("power into the body", "power (W)", [
+            ("hip_power", "hip", dict(color="tab:green")), ("spring_power", "spring", SPRING_STYLE),
+            ("damper_power", "damper", DAMPER_STYLE)])])
+
+
+def energy_figure(saved: SavedSolution):
+    """CoM energies over the step (kinetic x, potential and total about their means)."""
+    plt = _plt()
+    tr, st, _, _ = _look(saved)
+    X, model = tr["state"], saved.data["model"]
+    m, J, g = model["mass"], model["inertia"], model["gravity"]
+    k, l0 = model["leg_stiffness"], model["leg_rest_length"]
     energies = {"kinetic x": m * X[:, 3] ** 2 / 2, "kinetic y": m * X[:, 4] ** 2 / 2,
                 "kinetic angular": J * np.deg2rad(tr["trunk_rate_deg_s"]) ** 2 / 2,
                 "potential": m * g * X[:, 1],
                 "spring": np.where(st, k * (l0 - tr["leg_length"]) ** 2 / 2, 0.0)}
-    energies["total CoM"] = energies["kinetic x"] + energies["kinetic y"] + energies["kinetic angular"] + energies["potential"]
-    _shade_stance(ax, t, phase)
+    energies["total CoM"] = (energies["kinetic x"] + energies["kinetic y"]
+                             + energies["kinetic angular"] + energies["potential"])
+    fig, ax = plt.subplots(figsize=(9, 3.4))
+    _shade_stance(ax, tr["t"], tr["phase"])
     for name, values in energies.items():
-        _line(ax, t, values - (values.mean() if name in ("potential", "total CoM", "kinetic x") else 0), series, name)
+        about_mean = name in ("potential", "total CoM", "kinetic x")
+        ax.plot(tr["t"], values - (values.mean() if about_mean else 0), label=name)
     ax.set_xlabel("time since touch-down (s), stance shaded")
     ax.set_ylabel("energy (J; kinetic x, potential, total about their mean)")
     ax.legend(ncol=3, fontsize=7)
-    figs.add("energies", "CoM energies over the step", fig, series)
+    return fig
 
-    # work breakdown
-    work = data.get("work") or {}
+
+def work_figure(saved: SavedSolution):
+    """Positive, negative and net work per step of the spring, damper, leg and hip."""
+    plt = _plt()
+    work = saved.work
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    series = {}
     elements = ["spring", "damper", "leg", "hip"]
     x = np.arange(len(elements))
-    for i, (part, c) in enumerate((("positive", "tab:green"), ("negative", "tab:red"), ("net", "0.3"))):
+    for i, (part, c) in enumerate((("positive", "tab:green"), ("negative", "tab:red"),
+                                   ("net", "0.3"))):
         values = [work.get(e, {}).get(part, np.nan) for e in elements]
         ax.bar(x + (i - 1) * 0.25, values, 0.25, label=part, color=c)
-        series[f"work {part}"] = int(np.count_nonzero(np.isfinite(values)))
     ax.set_xticks(x, elements)
     ax.set_ylabel("work per step (J)")
     ax.axhline(0, color="k", lw=0.6)
     ax.legend()
-    figs.add("work", "Work breakdown per step", fig, series)
+    return fig
+
+
+#: the figures of a solution's report: name -> (title, function of a SavedSolution -> Figure)
+SOLUTION_FIGURES = {
+    "stick_figures": ("Stick figures of the step", step_figure),
+    "grf": ("Ground reaction force over stance", grf_figure),
+    "trunk": ("Trunk pitch over the step", trunk_figure),
+    "leg": ("Leg length and leg force", leg_figure),
+    "hip": ("Hip torque and power", hip_figure),
+    "energies": ("CoM energies over the step", energy_figure),
+    "work": ("Work breakdown per step", work_figure)}
+
+
+def solution_figures(saved: SavedSolution, figs: Figures) -> None:
+    """Every figure of ``SOLUTION_FIGURES`` and the animation of the step, into ``figs``."""
+    for name, (title, figure) in SOLUTION_FIGURES.items():
+        figs.add(name, title, figure(saved))
     figs.animation = figs.directory / "step.gif"
-    _animation(saved, figs.animation, color)
+    _animation(saved, figs.animation, _look(saved)[3])
 
 
 def _animation(saved: SavedSolution, path: Path, color: str, frames: int = 40) -> None:
@@ -285,40 +343,40 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures, objective: s
     def radius_of(r):
         return _f(r, "vp.radius") if np.isfinite(_f(r, "vp.radius")) else _f(r, "grid.vp.radius")
 
-    def vs_speed(ax, key, scale=1.0, series=None, label_fmt="r = {:+.1f} m"):
+    def vs_speed(ax, key, scale=1.0, label_fmt="r = {:+.1f} m"):
         for radius in radii:
             pts = sorted((speed_of(r), _f(r, key) * scale) for r in ok if radius_of(r) == radius)
             if pts:
                 x, y = zip(*pts)
-                _line(ax, x, y, series, label_fmt.format(radius), color=radius_color(radius), marker="o")
+                ax.plot(x, y, label=label_fmt.format(radius), color=radius_color(radius),
+                        marker="o")
         _min_span(ax)
         for r in failed:
             ax.plot(speed_of(r), ax.get_ylim()[0], "x", color="0.5")
         ax.set_xlabel("speed (m/s)")
 
-    def vs_radius(ax, key, series, scale=1.0):
+    def vs_radius(ax, key, scale=1.0):
         for speed in speeds:
             pts = sorted((radius_of(r), _f(r, key) * scale) for r in ok if speed_of(r) == speed)
             if pts:
                 x, y = zip(*pts)
-                _line(ax, x, y, series, f"{speed:g} m/s", marker="o")
+                ax.plot(x, y, label=f"{speed:g} m/s", marker="o")
         _min_span(ax)
         for r in failed:
             ax.plot(radius_of(r), ax.get_ylim()[0], "x", color="0.5")
         ax.set_xlabel("VP radius (m)")
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
     axes[0].set_ylabel("duty factor")
-    vs_speed(axes[0], "metrics.duty_factor", series=series)
+    vs_speed(axes[0], "metrics.duty_factor")
     axes[1].set_ylabel("peak vertical GRF (BW)")
-    vs_speed(axes[1], "metrics.peak_vertical_grf_bw", series=series)
+    vs_speed(axes[1], "metrics.peak_vertical_grf_bw")
     axes[1].legend(fontsize=7)
-    figs.add("duty_and_peak_grf", "Duty factor and peak vertical GRF vs speed (x: not certified)", fig, series)
+    figs.add("duty_and_peak_grf", "Duty factor and peak vertical GRF vs speed (x: not certified)",
+             fig)
 
     # GRF profiles per speed for +-40 cm (closest radii present)
     fig, axes = plt.subplots(1, max(len(speeds), 1), figsize=(2.6 * max(len(speeds), 1), 3), sharey=True, squeeze=False)
-    series = {}
     for ax, speed in zip(axes[0], speeds):
         ax.set_title(f"{speed:g} m/s")
         for target in (-0.4, 0.4):
@@ -330,87 +388,82 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures, objective: s
             if tr is None:
                 continue
             st = tr["phase"] < 2
-            _line(ax, tr["t"][st] / tr["t"][st].max(), tr["grf"][st, 1] / _body_weight(directory, r),
-                  series, f"r = {radius_of(r):+.2f} m", color=radius_color(radius_of(r)))
+            ax.plot(tr["t"][st] / tr["t"][st].max(), tr["grf"][st, 1] / _body_weight(directory, r),
+                    label=f"r = {radius_of(r):+.2f} m", color=radius_color(radius_of(r)))
         ax.set_xlabel("stance (fraction)")
     axes[0][0].set_ylabel("vertical GRF (BW)")
     axes[0][-1].legend(fontsize=7)
-    figs.add("grf_profiles", "Vertical GRF profiles per speed, VP +-40 cm", fig, series)
+    figs.add("grf_profiles", "Vertical GRF profiles per speed, VP +-40 cm", fig)
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    series = {}
     axes[0].set_ylabel("peak |GRF| vertical (BW)")
-    vs_speed(axes[0], "metrics.peak_vertical_grf_bw", series=series)
+    vs_speed(axes[0], "metrics.peak_vertical_grf_bw")
     axes[1].set_ylabel("peak vertical GRF phase (stance fraction)")
-    vs_speed(axes[1], "metrics.peak_vertical_grf_phase", series=series)
-    figs.add("peak_grf_phase", "Peak GRF magnitude and phase vs speed", fig, series)
+    vs_speed(axes[1], "metrics.peak_vertical_grf_phase")
+    figs.add("peak_grf_phase", "Peak GRF magnitude and phase vs speed", fig)
 
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
-    series = {}
     speed_mid = speeds[len(speeds) // 2] if speeds else None
     for r in ok:
         if speed_of(r) != speed_mid:
             continue
         tr = _trajectory(directory, r)
         if tr is not None:
-            _line(axes[0], tr["t"] / tr["t"].max(), tr["trunk_angle_deg"], series,
-                  f"r = {radius_of(r):+.1f}", color=radius_color(radius_of(r)))
+            axes[0].plot(tr["t"] / tr["t"].max(), tr["trunk_angle_deg"],
+                         label=f"r = {radius_of(r):+.1f}", color=radius_color(radius_of(r)))
     axes[0].set_title(f"trunk angle over the step, {speed_mid:g} m/s" if speed_mid else "trunk angle")
     axes[0].set_xlabel("step (fraction)")
     axes[0].set_ylabel("trunk angle (deg)")
     axes[1].set_ylabel("trunk excursion in stance (deg)")
-    vs_radius(axes[1], "metrics.trunk_excursion_deg", series)
+    vs_radius(axes[1], "metrics.trunk_excursion_deg")
     axes[2].set_ylabel("mean pitch rate in stance (deg/s)")
-    vs_radius(axes[2], "metrics.mean_pitch_rate_stance_deg_s", series)
+    vs_radius(axes[2], "metrics.mean_pitch_rate_stance_deg_s")
     axes[1].legend(fontsize=7)
-    figs.add("trunk_pitch", "Trunk pitch: over the step, excursion and mean rate vs VP radius", fig, series)
+    figs.add("trunk_pitch", "Trunk pitch: over the step, excursion and mean rate vs VP radius", fig)
 
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
-    series = {}
     for i, element in enumerate(("leg", "hip")):
         for j, part in enumerate(("positive", "negative", "net")):
             ax = axes[i][j]
             ax.set_title(f"{element} work, {part}")
-            vs_radius(ax, f"work.{element}.{part}", series)
+            vs_radius(ax, f"work.{element}.{part}")
             ax.set_ylabel("work per step (J)")
     axes[0][0].legend(fontsize=7)
-    figs.add("work_vs_radius", "Leg and hip work vs VP radius per speed", fig, series)
+    figs.add("work_vs_radius", "Leg and hip work vs VP radius per speed", fig)
 
     fig, axes = plt.subplots(1, 4, figsize=(12, 3.2))
-    series = {}
     for ax, name in zip(axes, ("kinetic_linear", "kinetic_angular", "potential", "total_com")):
         ax.set_title(name.replace("_", " "))
-        vs_speed(ax, f"energy.{name}.fluctuation", series=series)
+        vs_speed(ax, f"energy.{name}.fluctuation")
         ax.set_ylabel("fluctuation (J)")
     axes[-1].legend(fontsize=6)
-    figs.add("energy_fluctuations", "CoM energy fluctuations vs speed per design", fig, series)
+    figs.add("energy_fluctuations", "CoM energy fluctuations vs speed per design", fig)
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    series = {}
     pts = [(speed_of(r), radius_of(r), _f(r, "stability.spectral_radius")) for r in ok
            if np.isfinite(_f(r, "stability.spectral_radius"))]
     if pts:
         x, y, c = map(np.array, zip(*pts))
-        sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120, edgecolors="k")
-        ax.scatter(x[c < 1], y[c < 1], marker="o", facecolors="none", edgecolors="lime", s=260, lw=2,
-                   label="stable")
+        sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120,
+                        edgecolors="k", label="spectral radius")
+        if (c < 1).any():
+            ax.scatter(x[c < 1], y[c < 1], marker="o", facecolors="none", edgecolors="lime", s=260,
+                       lw=2, label="stable")
         fig.colorbar(sc, ax=ax, label="log10 spectral radius")
-        series["spectral radius"] = len(pts)
     for r in failed:
         ax.plot(speed_of(r), radius_of(r), "x", color="0.4", ms=9)
     ax.set_xlabel("speed (m/s)")
     ax.set_ylabel("VP radius (m)")
     ax.set_title("orbital stability (x: not certified)")
-    figs.add("stability_map", "Stability map over speed and VP radius", fig, series)
+    figs.add("stability_map", "Stability map over speed and VP radius", fig)
 
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
-    series = {}
     for ax, kind in zip(axes, ("net", "positive", "absolute")):
         ax.set_title(f"hip CoT, {kind}")
-        vs_radius(ax, f"cost_of_transport.{kind}", series)
+        vs_radius(ax, f"cost_of_transport.{kind}")
         ax.set_ylabel("cost of transport (-)")
     axes[0].legend(fontsize=7)
-    figs.add("cost_of_transport", "Cost of transport vs VP radius and speed", fig, series)
+    figs.add("cost_of_transport", "Cost of transport vs VP radius and speed", fig)
 
 
 def _trajectory(directory: Path, row: dict):
