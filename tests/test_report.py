@@ -138,3 +138,18 @@ def test_solution_figures_are_returned_not_written(solved, tmp_path):
         assert isinstance(fig, Figure) and plotted(fig), name
         plt.close(fig)
     assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_sweep_figures_are_returned_not_written(small_sweep):
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from tslip_opt.report import SWEEP_FIGURES, SweepView, plotted
+    from tslip_opt.results import read_sweep_rows
+    view = SweepView(small_sweep, tuple(read_sweep_rows(small_sweep)))
+    before = sorted(small_sweep.rglob("*"))
+    for name, (_, figure) in SWEEP_FIGURES.items():
+        fig = figure(view)
+        assert isinstance(fig, Figure) and plotted(fig), name
+        plt.close(fig)
+    assert sorted(small_sweep.rglob("*")) == before
