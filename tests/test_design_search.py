@@ -73,7 +73,8 @@ def test_better_optimum_on_the_branch_the_start_is_not_on(optima):
 
 
 def test_solution_json_lists_the_search(optima, tmp_path):
-    from tslip_opt.solution import load, write_solution
+    from tslip_opt.results import load
+    from tslip_opt.solution import write_solution
     write_solution(tmp_path, optima[10.0, "absolute_leg_work"])
     record = load(tmp_path).data["optimisation"]
     assert record["parameters"] == ["vp_radius"]

@@ -9,7 +9,8 @@ import numpy as np
 
 from . import design_search
 from . import solve as sv
-from .solution import Solution, iterate_from_file
+from .results import iterate_from_file
+from .solution import Solution
 from .spec import initial_guess_path
 from .analysis import analyze
 from .stability import stability

@@ -21,7 +21,7 @@ def _cmd_check(args) -> int:
     problem = load_problem(args.file)
     guess = initial_guess_path(problem, args.file)
     if guess is not None:  # read as `solve` reads it: a corrupt or foreign file is rejected now
-        from .solution import iterate_from_file
+        from .results import iterate_from_file
         iterate_from_file(guess)
     print(yaml.safe_dump(problem.resolved(), sort_keys=False), end="")
     print(f"# ok: {args.file} is valid (digest {problem.digest()})", file=sys.stderr)
@@ -134,7 +134,7 @@ def _refuse_sweep_directory(directory: str) -> None:
 
 
 def _cmd_show(args) -> int:
-    from .solution import load
+    from .results import load
     from .tables import solution_tables
 
     _refuse_sweep_directory(args.directory)
@@ -186,7 +186,8 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .report import is_sweep, report_solution, report_sweep
+    from .report import report_solution, report_sweep
+    from .results import is_sweep
 
     if is_sweep(args.directory):
         manifest = report_sweep(args.directory, args.output, args.objective, progress=not args.quiet)
@@ -194,6 +195,14 @@ def _cmd_report(args) -> int:
         manifest = report_solution(args.directory, args.output)
     print(f"report: {manifest['html']} ({len(manifest['figures'])} figures; Markdown twin "
           f"{manifest['markdown']})")
+    return EXIT_OK
+
+
+def _cmd_export(args) -> int:
+    from .export import export
+
+    for path in export(args.directory, args.format, args.output):
+        print(f"written {path}")
     return EXIT_OK
 
 
@@ -238,6 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
+    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat, .npz")
+    p.add_argument("directory", help="a solution directory or a sweep directory")
+    p.add_argument("--format", required=True, choices=("csv", "mat", "npz"))
+    p.add_argument("-o", "--output", help="file to write (a sweep's CSV: a directory; default: "
+                   "DIR/export/trajectory.FORMAT, sweep.FORMAT or csv/)")
+    p.set_defaults(run=_cmd_export)
     p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")

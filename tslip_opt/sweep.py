@@ -244,7 +244,7 @@ def case_dir(directory: Path, case: Case) -> Path:
 def _earlier(directory: Path, case: Case) -> dict | None:
     """The case's solution.json from an earlier run of the identical problem, else None
     (missing, partial, foreign, or of another problem: the case is solved again)."""
-    from .solution import read_solution_json
+    from .results import read_solution_json
     try:
         data = read_solution_json(case_dir(directory, case) / "solution.json")
     except SpecError:
@@ -254,7 +254,7 @@ def _earlier(directory: Path, case: Case) -> dict | None:
 
 def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
-    from .solution import iterate_from_solution
+    from .results import iterate_from_solution
     data = _earlier(directory, case)
     if data is None or data["status"] != "success":
         return None
