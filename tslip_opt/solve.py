@@ -22,15 +22,36 @@ from .transcription import (DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
 
 
-def neutral_pitch(problem) -> bool:
-    """Is the touch-down pitch a neutral direction (GRF focused on a point fixed above the CoM)?"""
+def structural_multipliers(problem) -> int:
+    """How many unit Floquet multipliers of the return map at touch-down come from conserved
+    quantities (structure, not stability): with a VP (any mode but ``free``), one in the world
+    frame (J omega + m r_VP vx is conserved), two with the VP at the CoM (omega is conserved:
+    pitch and pitch rate, a Jordan pair that numerics split into 1 +- ~1e-4 i), none in the
+    body frame; one more for the pure SLIP (energy, see ``conservative``)."""
     vp = problem.vp
-    return vp.mode != "free" and (vp.frame == "world" or (vp.radius == 0 and problem.free.vp_radius is None))
+    if vp.mode == "free":
+        return 0
+    at_com = vp.radius == 0 and problem.free.vp_radius is None
+    return (2 if at_com else 1 if vp.frame == "world" else 0) + int(conservative(problem))
+
+
+def neutral_pitch(problem) -> bool:
+    """Is the touch-down pitch a neutral direction (a conserved quantity holds the pitch rate:
+    ``structural_multipliers``)?"""
+    return structural_multipliers(problem) > 0
 
 
 def trunk_target(problem) -> bool:
     """Is the mean trunk angle constrained? When asked for (``gait.trunk_angle_deg``)."""
     return problem.gait.trunk_angle_deg is not None
+
+
+def conservative(problem) -> bool:
+    """Is the energy conserved over a step? With no damping (fixed at 0) and no hip torque: the
+    exact VP torque is zero with the hip and the VP at the CoM (the pure SLIP)."""
+    m, vp, free = problem.model, problem.vp, problem.free
+    return (vp.mode == "exact" and m.damping == 0 and free.damping is None and m.hip_to_com == 0
+            and vp.radius == 0 and free.vp_radius is None)
 
 
 def anchor_pitch(problem) -> bool:
@@ -47,6 +68,7 @@ def key_for(problem, takeoff: str) -> Key:
                nd=tr.nodes.decompression, flight_samples=tr.nodes.flight, integrator=tr.integrator,
                substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
                trunk_target=trunk_target(problem), anchor_pitch=anchor_pitch(problem),
+               conservative=conservative(problem),
                objectives=tuple(term.name for term in problem.objective),
                duty=problem.gait.duty_factor is not None,
                free_design=tuple(name for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)

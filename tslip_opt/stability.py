@@ -5,9 +5,9 @@ discretised map (8th-order Runge-Kutta) with the event times as implicit functio
 
 Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
 from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
-shift is excluded by construction. With a world-frame VP, ``J omega + m r_VP vx`` is conserved
-over the step and the pitch is a neutral direction: one multiplier is exactly 1 and is
-excluded from the spectral radius.
+shift is excluded by construction. Conserved quantities put unit multipliers into the map that
+are structure, not stability (``solve.structural_multipliers``: one in the world frame, two with
+the VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius.
 """
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ import numpy as np
 
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
 from .simulate import simulate_step
+from .solve import structural_multipliers
 from .transcription import INTEGRATORS
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
@@ -96,7 +97,8 @@ def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS)
 
 
 def floquet(jac: np.ndarray, neutral: int) -> dict:
-    """Multipliers, the ones excluded as neutral (closest to 1), spectral radius and verdict."""
+    """Multipliers, the ``neutral`` structural ones excluded (``solve.structural_multipliers``:
+    the ones closest to 1), spectral radius of the rest and verdict."""
     mult = np.linalg.eigvals(jac)
     order = np.argsort(np.abs(mult - 1.0))
     excluded = order[:neutral]
@@ -111,7 +113,7 @@ def stability(solution, law) -> dict:
     """Floquet analysis of a certified solution (see module docstring)."""
     P = solution.params
     z = solution.touchdown_state[list(SECTION)]
-    neutral = 1 if solution.problem.vp.frame == "world" or P[PARAM_INDEX["vp_radius"]] == 0 else 0
+    neutral = structural_multipliers(solution.problem)
     exact = solution.problem.vp.mode == "exact"
     # in exact mode the independent sensitivities check the finite differences; otherwise a
     # second step size does

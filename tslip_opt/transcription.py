@@ -58,6 +58,7 @@ class Key:
     duty: bool  # duty factor constrained
     free_design: tuple = DESIGN_NAMES  # design values that are decision variables (others: parameters)
     anchor_pitch: bool = False  # the touch-down pitch is held at the anchor (unless trunk_target)
+    conservative: bool = False  # energy conserved over a step (the pure SLIP): drop the vy row
 
     @property
     def n_stance(self) -> int:
@@ -443,7 +444,9 @@ def build_nlp(key: Key) -> NLP:
     add("average_speed", "flight", [None], ("",), (X_next[0] - X_td[0] - speed * step_time) / l0, 0, 0)
     # with a world-frame VP, J omega + m r_VP vx is conserved over the step, so the pitch-rate row
     # repeats the vx row and the TD pitch is free: drop the row and anchor the pitch instead
-    rows = [1, 2, 3, 4] if key.neutral_pitch else [1, 2, 3, 4, 5]
+    # without damping and hip torque (the pure SLIP) the energy is conserved too, so periodic y
+    # and vx make vy periodic (its sign is fixed by descending_at_touchdown): drop that row too
+    rows = [i for i in (1, 2, 3, 4, 5) if not (i == 5 and key.neutral_pitch or i == 4 and key.conservative)]
     add("periodicity", "flight", [None], tuple(STATE_NAMES[i] for i in rows), period[rows], 0, 0)
 
     # mean trunk pitch over the step (trapezoid in stance, exact in flight)
