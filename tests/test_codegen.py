@@ -1,12 +1,14 @@
 """Compiled NLP functions (codegen): same numbers as the CasADi graph, cached on disk, compiled
 in the background in auto mode, and a clean fallback without a compiler."""
+import json
+import os
 import time
 
 import pytest
 
 from tslip_opt import codegen
 from tslip_opt import solve as sv
-from tslip_opt.errors import SpecError
+from tslip_opt.errors import SpecError, UsageError
 
 from .conftest import problem
 
@@ -54,11 +56,12 @@ def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
     assert abs(compiled.iterate.X - graph.iterate.X).max() < 1e-9
     monkeypatch.setattr(codegen, "_spawn", lambda *a, **k: pytest.fail("compiled again"))
     assert _warm_solve(solved).compiled  # from the cache
-    assert sorted(p.name for p in cache.iterdir()) == [libraries[0].name]  # nothing left behind
+    key_file = libraries[0].with_suffix(".key")  # nothing left behind but the library's record
+    assert sorted(p.name for p in cache.iterdir()) == [key_file.name, libraries[0].name]
+    assert json.loads(key_file.read_text())["compile_s"] > 0
 
 
 def test_a_new_compile_prunes_libraries_unused_for_a_month(cache, monkeypatch):
-    import os
     old, recent = cache / "tslip_old.so", cache / "tslip_recent.so"
     for f in (old, recent):
         f.write_bytes(b"")
@@ -117,3 +120,44 @@ def test_cli_rejects_a_bad_compile_mode_in_one_line(monkeypatch, capsys):
     assert main(["solve", str(ROOT / "problems" / "ostrich_vpa.yaml")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "TSLIP_OPT_COMPILE = 'fast'" in err
+
+
+def _key(**problem_sections):
+    return sv.key_for(problem(4.5, 0.4, "body", **problem_sections), "leg_length")
+
+
+def test_a_key_round_trips_through_json():
+    key = _key(free={"vp_radius": {"min": -0.5, "max": 0.5}}, model={"damper": "linear"})
+    assert codegen.key_from_data(json.loads(json.dumps(codegen.key_data(key)))) == key
+    assert key.free_design == ("vp_radius",) and key.structure.damper == "linear"
+
+
+def test_the_compile_job_is_handed_over_as_json(cache, monkeypatch):
+    started = []
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda args, **kw: started.append(args))
+    key = _key()
+    codegen._spawn(key, codegen.digest(key), wait=False)
+    job = started[0][-1]
+    assert started[0][1:3] == ["-m", "tslip_opt.codegen"] and job.endswith(".key")
+    assert codegen.key_from_data(json.loads(open(job).read())["key"]) == key
+
+
+def test_a_cache_writable_by_others_is_refused(cache, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    cache.chmod(0o770)
+    with pytest.raises(UsageError, match=f"cache directory {cache} is writable by group or others "
+                                         f"\\(mode 770\\).*chmod go-w"):
+        codegen.library(_key())
+    assert not list(cache.iterdir())  # nothing written there
+
+
+def test_a_cache_of_another_user_is_refused(cache, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    monkeypatch.setattr(codegen.os, "getuid", lambda: os.stat(cache).st_uid + 1)
+    with pytest.raises(UsageError, match="belongs to another user"):
+        codegen.library(_key())
+
+
+def test_a_missing_cache_is_created_private(tmp_path, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path / "new" / "cache"))
+    assert codegen.private_cache_dir().stat().st_mode & 0o777 == 0o700

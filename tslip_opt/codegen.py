@@ -10,23 +10,28 @@ and ``TSLIP_OPT_CFLAGS`` its optimisation flags (default ``-O1 -march=native``: 
 instruction set, 12 % faster solves than plain -O1; the hash includes the CPU's identity, so a
 cache shared between different machines keeps one library per CPU). Without a compiler
 everything works, only slower.
+
+The cache holds code that runs (the libraries are loaded from it), so a cache directory that is
+not the user's own or is writable by group or others is refused; the compile job is handed to
+the background process as JSON (``<hash>.key``, kept beside the library to describe it).
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import os
-import pickle
 import platform
 import shlex
 import shutil
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .errors import SpecError
+from .errors import SpecError, UsageError
 
 if TYPE_CHECKING:
     from .transcription import Key
@@ -52,6 +57,38 @@ def cache_dir() -> Path:
         return Path(os.environ["TSLIP_OPT_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "tslip-opt"
+
+
+def private_cache_dir() -> Path:
+    """The cache directory, created with mode 0o700 if missing; a ``UsageError`` unless it is
+    this user's and writable by nobody else (it holds code that tslip-opt loads and runs)."""
+    directory = cache_dir()
+    if not directory.exists():
+        directory.mkdir(parents=True, mode=0o700, exist_ok=True)
+    info = directory.stat()
+    if info.st_uid != os.getuid():
+        raise UsageError(f"cache directory {directory} belongs to another user (uid {info.st_uid}), "
+                         f"and tslip-opt runs the code in it: set TSLIP_OPT_CACHE to a directory "
+                         f"of yours")
+    if info.st_mode & 0o022:
+        raise UsageError(f"cache directory {directory} is writable by group or others (mode "
+                         f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
+                         f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory")
+    return directory
+
+
+def key_data(key: Key) -> dict:
+    """``key`` as JSON-ready data (the compile job handed to the background process)."""
+    return asdict(key)
+
+
+def key_from_data(data: dict) -> Key:
+    """The ``Key`` of ``key_data`` (JSON lists back to tuples); TypeError or KeyError if
+    ``data`` is not one of this version."""
+    from .model import Structure
+    from .transcription import Key
+    fields = {name: tuple(v) if isinstance(v, list) else v for name, v in data.items()}
+    return Key(**{**fields, "structure": Structure(**data["structure"])})
 
 
 def _compiler() -> list[str]:
@@ -104,19 +141,28 @@ def library(key: Key) -> str | None:
     current = mode()
     if current == "never":
         return None
-    name, path = digest(key), library_file(key)
-    if path.exists():
-        _mark_used(str(path))
-        return str(path)
-    if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
-        return None
     try:
-        if _claim():
-            _spawn(key, name, wait=current == "always")
-        return str(path) if path.exists() else None
+        private_cache_dir()
+        path = library_file(key)
+        if not path.exists():
+            _compile(key, wait=current == "always")
     except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
         _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
-    return None
+        return None
+    if not path.exists():
+        return None
+    _mark_used(str(path))
+    return str(path)
+
+
+def _compile(key: Key, wait: bool) -> None:
+    """Start the compile of ``key``'s library (``wait``: and wait for it), unless an earlier
+    one failed, there is no compiler or another compile holds the lock."""
+    name = digest(key)
+    if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
+        return
+    if _claim():
+        _spawn(key, name, wait)
 
 
 @lru_cache(maxsize=8)
@@ -138,14 +184,13 @@ def _prune(directory: Path) -> None:
     for old in directory.glob("tslip_*.so"):
         if time.time() - old.stat().st_mtime > UNUSED_LIBRARY_S:
             old.unlink(missing_ok=True)
+            old.with_suffix(".key").unlink(missing_ok=True)
 
 
 def _claim() -> bool:
     """Take the cache's compile lock: one compile at a time on this machine (each takes one to
     two minutes of one core and ~1 GB), the next missing library is started by a later solve."""
-    directory = cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
-    lock = directory / "compile.lock"
+    lock = cache_dir() / "compile.lock"
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             lock.unlink(missing_ok=True)
@@ -158,10 +203,11 @@ def _claim() -> bool:
 
 def _spawn(key: Key, name: str, wait: bool) -> None:
     """Compile in a child process (detached and outliving this one unless ``wait``; its output
-    goes to ``name.log``), so that this process never changes directory or blocks on gcc."""
+    goes to ``name.log``), so that this process never changes directory or blocks on gcc. The
+    job is ``name.key``, the key as JSON."""
     directory = cache_dir()
     job = directory / f"{name}.key"
-    job.write_bytes(pickle.dumps(key))
+    _write_record(job, key)
     with open(directory / f"{name}.log", "wb") as log:
         child = subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log,
                                  stderr=log, stdin=subprocess.DEVNULL, start_new_session=not wait)
@@ -169,16 +215,23 @@ def _spawn(key: Key, name: str, wait: bool) -> None:
         child.wait()
 
 
+def _write_record(path: Path, key: Key, **facts) -> None:
+    """Write a ``.key`` file: the key as JSON and ``facts`` about its compile."""
+    path.write_text(json.dumps({"key": key_data(key), **facts}, indent=1))
+
+
 def compile_structure(key: Key) -> None:
     """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
-    (written under a temporary name and renamed: readers never see a partial library). Runs in
-    the child process of ``_spawn``, which holds the compile lock."""
+    (written under a temporary name and renamed: readers never see a partial library); its
+    ``.key`` file records how long that took. Runs in the child process of ``_spawn``, which
+    holds the compile lock."""
     import casadi as ca
 
     from .transcription import build_nlp
     name = digest(key)
-    directory = cache_dir()
+    directory = private_cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
+    t0 = time.time()
     try:
         nlp = build_nlp(key)
         solver = ca.nlpsol("tslip", "ipopt", nlp.problem, {"print_time": False})
@@ -194,16 +247,19 @@ def compile_structure(key: Key) -> None:
             (directory / f"{name}.failed").write_text(run.stderr[-5000:])
             return
         os.replace(partial, directory / f"{name}.so")
+        _write_record(directory / f"{name}.key", key, compile_s=round(time.time() - t0, 1),
+                      compiled_at=time.time())
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        for leftover in (source, partial, directory / f"{name}.key", directory / "compile.lock"):
+        for leftover in (source, partial, directory / "compile.lock"):
             leftover.unlink(missing_ok=True)
 
 
 if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
-    job_key = pickle.loads(Path(sys.argv[1]).read_bytes())
+    private_cache_dir()  # refused before the job is read
+    job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
     compile_structure(job_key)
     if library_file(job_key).exists():  # the log is kept only when something went wrong
         (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
