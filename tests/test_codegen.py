@@ -161,3 +161,60 @@ def test_a_cache_of_another_user_is_refused(cache, monkeypatch):
 def test_a_missing_cache_is_created_private(tmp_path, monkeypatch):
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path / "new" / "cache"))
     assert codegen.private_cache_dir().stat().st_mode & 0o777 == 0o700
+
+
+@pytest.fixture
+def fake_spawn(cache, monkeypatch):
+    """auto mode, a compiler that exists, and a compile that only takes the lock."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    monkeypatch.setenv("CC", "true")
+    monkeypatch.setattr(codegen, "_announced", set())
+    spawned = []
+    monkeypatch.setattr(codegen, "_spawn", lambda key, name, wait: spawned.append(name))
+    return spawned
+
+
+def test_a_background_compile_is_announced_once_per_structure(fake_spawn, capsys):
+    key = _key()
+    assert codegen.library(key) is None and codegen.library(key) is None
+    assert capsys.readouterr().err == (
+        f"tslip-opt: compiling the NLP for {codegen.describe(key)} in the background (about "
+        f"120 s); this run uses CasADi's virtual machine\n")
+    assert fake_spawn == [codegen.digest(key)]  # the second call found its compile under way
+    assert codegen.describe(key).startswith("body-frame exact VP, bilinear damper, take-off "
+                                            "leg_length, ")
+
+
+def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, cache, capsys):
+    key, other = _key(), _key(model={"damper": "linear"})
+    codegen.library(key)
+    capsys.readouterr()
+    assert codegen.library(other) is None  # the lock is held by the first compile
+    assert capsys.readouterr().err == (
+        f"tslip-opt: the NLP for {codegen.describe(other)} waits for another compile in the "
+        f"background; this run uses CasADi's virtual machine\n")
+    library = cache / f"{codegen.digest(other)}.so"
+    library.write_bytes(b"")
+    codegen._announced.clear()
+    assert codegen.library(other) == str(library) and capsys.readouterr().err == ""
+
+
+def test_the_announced_duration_is_that_of_earlier_compiles(fake_spawn, cache, capsys):
+    for name, seconds in (("tslip_a", 60.0), ("tslip_b", 80.0)):
+        (cache / f"{name}.key").write_text(json.dumps({"key": {}, "compile_s": seconds}))
+    codegen.library(_key())
+    assert "in the background (about 70 s)" in capsys.readouterr().err
+
+
+def test_nothing_is_announced_in_mode_never(fake_spawn, monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "never")
+    assert codegen.library(_key()) is None
+    assert capsys.readouterr().err == "" and not fake_spawn
+
+
+def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    key = _key()
+    codegen.library(key)
+    assert capsys.readouterr().err == (f"tslip-opt: compiling the NLP for {codegen.describe(key)} "
+                                       f"(about 120 s) before solving\n")

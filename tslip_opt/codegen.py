@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
+DEFAULT_COMPILE_S = 120.0  # a compile's duration before the cache has recorded any
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
 
@@ -161,8 +162,56 @@ def _compile(key: Key, wait: bool) -> None:
     name = digest(key)
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
-    if _claim():
+    started = _claim(name)
+    _announce(key, started or _live_job() == name, wait)
+    if started:
         _spawn(key, name, wait)
+
+
+def describe(key: Key) -> str:
+    """A short description of an NLP structure, for messages and ``tslip-opt cache``."""
+    s = key.structure
+    return (f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
+            f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
+            f"free design {'+'.join(key.free_design) or 'none'}")
+
+
+def _records(directory: Path) -> dict[str, dict]:
+    """The readable ``.key`` files of a cache by library name (a foreign one is skipped)."""
+    out = {}
+    for path in directory.glob("tslip_*.key"):
+        try:
+            out[path.stem] = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+def expected_compile_s(directory: Path) -> float:
+    """How long a compile takes here: the mean of those the cache recorded, else a default."""
+    times = [r["compile_s"] for r in _records(directory).values() if "compile_s" in r]
+    return sum(times) / len(times) if times else DEFAULT_COMPILE_S
+
+
+_announced: set[str] = set()  # the structures whose compile this process has mentioned
+
+
+def _announce(key: Key, compiling: bool, wait: bool) -> None:
+    """Say once per structure and process that its library is being (or waits to be) compiled
+    and that this run solves without it meanwhile."""
+    name = digest(key)
+    if name in _announced:
+        return
+    _announced.add(name)
+    what, about = f"the NLP for {describe(key)}", f"about {expected_compile_s(cache_dir()):.0f} s"
+    if not compiling:
+        line = f"{what} waits for another compile in the background"
+    elif wait:
+        line = f"compiling {what} ({about}) before solving"
+    else:
+        line = f"compiling {what} in the background ({about})"
+    vm = "" if compiling and wait else "; this run uses CasADi's virtual machine"
+    print(f"tslip-opt: {line}{vm}", file=sys.stderr)
 
 
 @lru_cache(maxsize=8)
@@ -187,18 +236,31 @@ def _prune(directory: Path) -> None:
             old.with_suffix(".key").unlink(missing_ok=True)
 
 
-def _claim() -> bool:
-    """Take the cache's compile lock: one compile at a time on this machine (each takes one to
-    two minutes of one core and ~1 GB), the next missing library is started by a later solve."""
+def _claim(name: str) -> bool:
+    """Take the cache's compile lock for library ``name`` (written in it): one compile at a
+    time on this machine (each takes one to two minutes of one core and ~1 GB), the next
+    missing library is started by a later solve."""
     lock = cache_dir() / "compile.lock"
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             lock.unlink(missing_ok=True)
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
     except FileExistsError:
         return False
+    os.write(fd, name.encode())
     os.close(fd)
     return True
+
+
+def _live_job() -> str | None:
+    """The library the compile under way is building (None: no compile, or a dead one's lock)."""
+    lock = cache_dir() / "compile.lock"
+    try:
+        if time.time() - lock.stat().st_mtime > STALE_LOCK_S:
+            return None
+        return lock.read_text().strip() or None
+    except OSError:
+        return None
 
 
 def _spawn(key: Key, name: str, wait: bool) -> None:
