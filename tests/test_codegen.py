@@ -3,6 +3,7 @@ in the background in auto mode, and a clean fallback without a compiler."""
 import json
 import os
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -218,3 +219,135 @@ def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys)
     codegen.library(key)
     assert capsys.readouterr().err == (f"tslip-opt: compiling the NLP for {codegen.describe(key)} "
                                        f"(about 120 s) before solving\n")
+
+
+def _cache_cli(*args) -> int:
+    from tslip_opt.cli import main
+    return main(["cache", *args])
+
+
+def _record(cache, name, key, **facts):
+    (cache / f"{name}.key").write_text(json.dumps({"key": codegen.key_data(key), **facts}))
+
+
+def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache, capsys):
+    now = time.time()
+    (cache / "tslip_a.so").write_bytes(b"\0" * 2_000_000)
+    os.utime(cache / "tslip_a.so", (now - 2 * 3600,) * 2)
+    _record(cache, "tslip_a", _key(), compile_s=90.0, compiled_at=now - 3 * 86400)
+    (cache / "compile.lock").write_text("tslip_b")
+    _record(cache, "tslip_b", _key(model={"damper": "linear"}))
+    (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
+    assert _cache_cli() == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"cache {cache}",
+        f"  tslip_a.so  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
+        f"compile under way: tslip_b, started 0 s ago: "
+        f"{codegen.describe(_key(model={'damper': 'linear'}))}",
+        "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)"]
+
+
+def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
+    ours = ("tslip_a.so", "tslip_a.key", "tslip_c.failed", "tslip_c.log")
+    under_way = ("compile.lock", "tslip_b.key", "tslip_b.c")
+    for name in ours + under_way + ("notes.txt",):
+        (cache / name).write_text("tslip_b" if name == "compile.lock" else "x")
+    assert _cache_cli("clear") == 0
+    out = capsys.readouterr().out
+    assert sorted(p.name for p in cache.iterdir()) == sorted(under_way + ("notes.txt",))
+    assert f"removed {cache / 'tslip_a.so'} (1 B)" in out
+    assert out.endswith(f"4 files removed from {cache}; kept those of the compile under way "
+                        f"(tslip_b)\n")
+    os.utime(cache / "compile.lock", (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
+    assert _cache_cli("clear") == 0  # a dead compile's files go too
+    assert [p.name for p in cache.iterdir()] == ["notes.txt"]
+
+
+def test_cache_list_refuses_a_group_writable_cache_in_one_line(cache, capsys):
+    cache.chmod(0o775)
+    assert _cache_cli("list") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is writable by group or others (mode 775)" in err
+
+
+@pytest.fixture
+def fake_compile(cache, monkeypatch):
+    """A compile that writes ``outcome`` (".so" or ".failed") and releases the lock; ``keys``:
+    the structures compiled."""
+    monkeypatch.setenv("CC", "true")
+    fake = SimpleNamespace(keys=[], outcome=".so")
+
+    def spawn(key, name, wait):
+        assert wait and (cache / "compile.lock").read_text() == name
+        (cache / f"{name}{fake.outcome}").write_text("error: boom")
+        (cache / "compile.lock").unlink()
+        fake.keys.append(key)
+
+    monkeypatch.setattr(codegen, "_spawn", spawn)
+    return fake
+
+
+def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile, capsys):
+    from .conftest import ROOT
+    vpa = str(ROOT / "problems" / "ostrich_vpa.yaml")
+    assert _cache_cli("build", vpa) == 0
+    assert [k.takeoff for k in fake_compile.keys] == ["leg_length", "grf", "apex", "mpcc"]
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("[1/4] compiling body-frame exact VP")
+    assert out[1].startswith("[1/4] done")
+    assert out[-1].startswith(f"4 of 4 libraries of {vpa} ready in ")
+    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 4  # all cached now
+    assert capsys.readouterr().out.startswith("[1/4] cached: body-frame exact VP")
+
+
+def test_cache_build_says_which_compile_failed(fake_compile, capsys):
+    from .conftest import ROOT
+    fake_compile.outcome = ".failed"
+    assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
+    out = capsys.readouterr().out
+    assert "[4/4] FAILED: error: boom (log: " in out and "0 of 4 libraries" in out
+
+
+def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
+    from .conftest import ROOT
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 2
+    assert "no C compiler: `no-such-compiler-here` is not on PATH" in capsys.readouterr().err
+
+
+def test_a_sweep_needs_every_case_structure(tmp_path):
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("base: {gait: {speed: 4.0, duty_factor: {target: 0.5}}, "
+                     "solver: {takeoff: grf}}\n"
+                     "grid: {product: {model.damper: [bilinear, linear], "
+                     "gait.speed: [4.0, 5.0]}}\n")
+    keys = codegen.file_keys(sweep)
+    assert [(k.structure.damper, k.takeoff) for k in keys] == [("bilinear", "grf"),
+                                                               ("linear", "grf")]
+
+
+def test_design_searches_and_free_torques_need_their_helper_structures():
+    from tslip_opt.sweep import load_sweep
+
+    from .conftest import ROOT
+    first = {name: load_sweep(ROOT / "problems" / f"{name}.yaml").cases[0].problem
+             for name in ("free_torque", "optimal_vp")}
+    free = codegen.problem_keys(first["free_torque"])
+    assert {k.vp_mode for k in free} == {"free", "exact"}  # the exact-VP twin it starts from
+    design = codegen.problem_keys(first["optimal_vp"])
+    assert {"vp_radius" in k.free_design for k in design} == {True, False}  # and its scan
+
+
+def test_the_mpcc_needs_the_guards_its_polish_holds():
+    keys = codegen.problem_keys(problem(4.5, 0.4, "body", solver={"takeoff": "mpcc"}))
+    assert [k.takeoff for k in keys] == ["mpcc", "leg_length", "grf", "apex"]
+
+
+def test_mode_always_does_not_wait_for_another_process_compiling_it(fake_spawn, cache,
+                                                                      monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    key = _key()
+    (cache / "compile.lock").write_text(codegen.digest(key))
+    assert codegen.library(key) is None and not fake_spawn
+    assert capsys.readouterr().err.endswith(
+        "in the background (about 120 s); this run uses CasADi's virtual machine\n")

@@ -206,6 +206,26 @@ def _cmd_export(args) -> int:
     return EXIT_OK
 
 
+def _cmd_cache(args) -> int:
+    from . import codegen
+
+    if args.action == "build":
+        keys = codegen.file_keys(args.file)
+        failed = codegen.build(keys, log=lambda line: print(line, flush=True))
+        print(f"{len(keys) - failed} of {len(keys)} libraries of {args.file} ready in "
+              f"{codegen.cache_dir()}")
+        return EXIT_FAILED if failed else EXIT_OK
+    if args.action == "clear":
+        removed, kept = codegen.clear()
+        for path, size in removed:
+            print(f"removed {path} ({codegen.size_text(size)})")
+        print(f"{len(removed)} files removed from {codegen.cache_dir()}"
+              + (f"; kept those of the compile under way ({kept})" if kept else ""))
+        return EXIT_OK
+    print("\n".join(codegen.listing()))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
@@ -260,6 +280,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
     p.add_argument("file")
     p.set_defaults(run=_cmd_simulate)
+    p = sub.add_parser("cache", help="list (default), build or clear the compiled NLP libraries")
+    actions = p.add_subparsers(dest="action")
+    actions.add_parser("list", help="the cached libraries, the compile under way, failed compiles")
+    actions.add_parser("build", help="compile every library a problem or sweep file needs, and "
+                       "wait").add_argument("file")
+    actions.add_parser("clear", help="remove the libraries and compile leftovers")
+    p.set_defaults(run=_cmd_cache)
     return parser
 
 

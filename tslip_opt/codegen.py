@@ -41,6 +41,7 @@ MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
 DEFAULT_COMPILE_S = 120.0  # a compile's duration before the cache has recorded any
+POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
 
@@ -68,9 +69,9 @@ def private_cache_dir() -> Path:
         directory.mkdir(parents=True, mode=0o700, exist_ok=True)
     info = directory.stat()
     if info.st_uid != os.getuid():
-        raise UsageError(f"cache directory {directory} belongs to another user (uid {info.st_uid}), "
-                         f"and tslip-opt runs the code in it: set TSLIP_OPT_CACHE to a directory "
-                         f"of yours")
+        raise UsageError(f"cache directory {directory} belongs to another user (uid "
+                         f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
+                         f"to a directory of yours")
     if info.st_mode & 0o022:
         raise UsageError(f"cache directory {directory} is writable by group or others (mode "
                          f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
@@ -163,7 +164,7 @@ def _compile(key: Key, wait: bool) -> None:
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
     started = _claim(name)
-    _announce(key, started or _live_job() == name, wait)
+    _announce(key, started or _live_job() == name, wait and started)
     if started:
         _spawn(key, name, wait)
 
@@ -181,9 +182,11 @@ def _records(directory: Path) -> dict[str, dict]:
     out = {}
     for path in directory.glob("tslip_*.key"):
         try:
-            out[path.stem] = json.loads(path.read_text())
+            record = json.loads(path.read_text())
         except (OSError, ValueError):
             continue
+        if isinstance(record, dict):
+            out[path.stem] = record
     return out
 
 
@@ -280,6 +283,152 @@ def _spawn(key: Key, name: str, wait: bool) -> None:
 def _write_record(path: Path, key: Key, **facts) -> None:
     """Write a ``.key`` file: the key as JSON and ``facts`` about its compile."""
     path.write_text(json.dumps({"key": key_data(key), **facts}, indent=1))
+
+
+def problem_keys(problem) -> list[Key]:
+    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
+    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+    from . import design_search as ds
+    from .spec import parse_problem
+    problems = [problem]
+    if problem.vp.mode == "free":  # design_search.free_torque starts from this twin's gait
+        twin = problem.resolved()
+        twin["vp"]["mode"] = "exact"
+        problems.append(parse_problem(twin, "exact VP twin"))
+    elif names := ds.scanned_parameters(problem):  # every scan point has the first's structure
+        problems.append(ds.fixed_design(problem, ds.scan_values(problem, names)[0]))
+    return list(dict.fromkeys(key for p in problems for key in _strategy_keys(p)))
+
+
+def _strategy_keys(problem) -> list[Key]:
+    """One structure per take-off strategy ``api.solve_start`` may try: the candidate ones, and
+    with the MPCC every guard its polish may hold."""
+    from . import solve as sv
+    strategies = sv.candidate_strategies(problem, sv.default_iterate(problem))
+    if "mpcc" in strategies:
+        strategies += [g for g in sv.GUARD_PREFERENCE if g not in strategies]
+    return [sv.key_for(problem, s) for s in strategies]
+
+
+def file_keys(path: str | Path) -> list[Key]:
+    """Every NLP structure a solve of a problem file, or a sweep of a sweep file (each case's),
+    may build, without repeats."""
+    from .spec import SWEEP_KEYS, load_problem, read_yaml
+    from .sweep import load_sweep
+    data = read_yaml(path)
+    sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
+    problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]
+    return list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+
+
+def build(keys: list, log=print) -> int:
+    """``tslip-opt cache build``: compile every missing library of ``keys`` now, one after the
+    other (after a compile under way), saying how each went; how many failed."""
+    compiler = _compiler()[0]
+    if shutil.which(compiler) is None:
+        raise UsageError(f"no C compiler: `{compiler}` is not on PATH (set CC)")
+    private_cache_dir()
+    return sum(not _build_one(key, f"[{i}/{len(keys)}]", log) for i, key in enumerate(keys, 1))
+
+
+def _build_one(key: Key, label: str, log) -> bool:
+    """Compile one library and wait (an earlier failure is retried: it was asked for)."""
+    name, path = digest(key), library_file(key)
+    if path.exists():
+        log(f"{label} cached: {describe(key)}")
+        return True
+    if not _claim(name):
+        log(f"{label} waiting for the compile under way ({_live_job() or 'a lock'}) ...")
+        while not _claim(name):
+            time.sleep(POLL_S)
+    if path.exists():  # the compile under way was this one
+        (cache_dir() / "compile.lock").unlink(missing_ok=True)
+        log(f"{label} compiled meanwhile: {describe(key)}")
+        return True
+    failed = cache_dir() / f"{name}.failed"
+    failed.unlink(missing_ok=True)
+    log(f"{label} compiling {describe(key)} (about {expected_compile_s(cache_dir()):.0f} s) ...")
+    t0 = time.time()
+    _spawn(key, name, wait=True)
+    if path.exists():
+        log(f"{label} done in {time.time() - t0:.0f} s: {path.name}")
+        return True
+    log(f"{label} FAILED: {_first_line(failed)} (log: {failed.with_suffix('.log')})")
+    return False
+
+
+def _first_line(path: Path) -> str:
+    """The first non-empty line of a text file (a compiler's message)."""
+    try:
+        return next((line for line in path.read_text().splitlines() if line.strip()), "no message")
+    except OSError:
+        return "no message"
+
+
+def _ago(t: float, now: float) -> str:
+    """How long ago ``t`` was, in the largest whole unit."""
+    seconds = max(now - t, 0.0)
+    for unit, length in (("d", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= length:
+            return f"{seconds // length:.0f} {unit} ago"
+    return f"{seconds:.0f} s ago"
+
+
+def size_text(size: int) -> str:
+    """A file size for people: bytes, kB or MB."""
+    for unit, length in (("MB", 1e6), ("kB", 1e3)):
+        if size >= length:
+            return f"{size / length:.1f} {unit}"
+    return f"{size} B"
+
+
+def _structure(record: dict | None) -> str:
+    """The structure a ``.key`` record describes, if it is one of this version's."""
+    try:
+        return describe(key_from_data(record["key"]))
+    except (KeyError, TypeError, ValueError):
+        return "structure unknown"
+
+
+def listing() -> list[str]:
+    """``tslip-opt cache list``: the libraries (size, age, last use, structure), the compile
+    under way or a dead one's lock, and the failed compiles with their message's first line."""
+    directory, now = private_cache_dir(), time.time()
+    records = _records(directory)
+    lines = [f"cache {directory}"]
+    for so in sorted(directory.glob("tslip_*.so")):
+        record, info = records.get(so.stem), so.stat()
+        built = _ago(record["compiled_at"], now) if "compiled_at" in (record or {}) else "?"
+        lines.append(f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
+                     f"{_ago(info.st_mtime, now)}  {_structure(record)}")
+    if len(lines) == 1:
+        lines.append("  no compiled libraries")
+    lock = directory / "compile.lock"
+    if lock.exists():
+        name = _live_job()
+        lines.append(f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
+                     f"{_structure(records.get(name))}" if name else
+                     "a dead compile's lock (removed by the next compile)")
+    for failed in sorted(directory.glob("tslip_*.failed")):
+        lines.append(f"failed: {failed.stem}: {_first_line(failed)} "
+                     f"({_structure(records.get(failed.stem))})")
+    return lines
+
+
+def clear() -> tuple[list[tuple[Path, int]], str | None]:
+    """``tslip-opt cache clear``: remove the libraries and compile leftovers, except those of a
+    compile under way; the removed files with their sizes, and that compile's library."""
+    directory = private_cache_dir()
+    live = _live_job()
+    removed = []
+    for path in sorted(directory.glob("tslip_*")) + [directory / "compile.lock"]:
+        kept = live is not None and (path.name.startswith(live) or path.name == "compile.lock")
+        if kept or not path.is_file():
+            continue
+        size = path.stat().st_size
+        path.unlink()
+        removed.append((path, size))
+    return removed, live
 
 
 def compile_structure(key: Key) -> None:
