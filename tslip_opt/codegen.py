@@ -14,6 +14,7 @@ everything works, only slower.
 The cache holds code that runs (the libraries are loaded from it), so a cache directory that is
 not the user's own or is writable by group or others is refused; the compile job is handed to
 the background process as JSON (``<hash>.key``, kept beside the library to describe it).
+``tslip-opt cache`` lists, builds (``file_keys``: what a problem or sweep needs) and clears it.
 """
 from __future__ import annotations
 
