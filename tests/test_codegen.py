@@ -1,12 +1,15 @@
 """Compiled NLP functions (codegen): same numbers as the CasADi graph, cached on disk, compiled
 in the background in auto mode, and a clean fallback without a compiler."""
+import json
+import os
 import time
+from types import SimpleNamespace
 
 import pytest
 
 from tslip_opt import codegen
 from tslip_opt import solve as sv
-from tslip_opt.errors import SpecError
+from tslip_opt.errors import SpecError, UsageError
 
 from .conftest import problem
 
@@ -54,11 +57,12 @@ def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
     assert abs(compiled.iterate.X - graph.iterate.X).max() < 1e-9
     monkeypatch.setattr(codegen, "_spawn", lambda *a, **k: pytest.fail("compiled again"))
     assert _warm_solve(solved).compiled  # from the cache
-    assert sorted(p.name for p in cache.iterdir()) == [libraries[0].name]  # nothing left behind
+    key_file = libraries[0].with_suffix(".key")  # nothing left behind but the library's record
+    assert sorted(p.name for p in cache.iterdir()) == [key_file.name, libraries[0].name]
+    assert json.loads(key_file.read_text())["compile_s"] > 0
 
 
 def test_a_new_compile_prunes_libraries_unused_for_a_month(cache, monkeypatch):
-    import os
     old, recent = cache / "tslip_old.so", cache / "tslip_recent.so"
     for f in (old, recent):
         f.write_bytes(b"")
@@ -117,3 +121,233 @@ def test_cli_rejects_a_bad_compile_mode_in_one_line(monkeypatch, capsys):
     assert main(["solve", str(ROOT / "problems" / "ostrich_vpa.yaml")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "TSLIP_OPT_COMPILE = 'fast'" in err
+
+
+def _key(**problem_sections):
+    return sv.key_for(problem(4.5, 0.4, "body", **problem_sections), "leg_length")
+
+
+def test_a_key_round_trips_through_json():
+    key = _key(free={"vp_radius": {"min": -0.5, "max": 0.5}}, model={"damper": "linear"})
+    assert codegen.key_from_data(json.loads(json.dumps(codegen.key_data(key)))) == key
+    assert key.free_design == ("vp_radius",) and key.structure.damper == "linear"
+
+
+def test_the_compile_job_is_handed_over_as_json(cache, monkeypatch):
+    started = []
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda args, **kw: started.append(args))
+    key = _key()
+    codegen._spawn(key, codegen.digest(key), wait=False)
+    job = started[0][-1]
+    assert started[0][1:3] == ["-m", "tslip_opt.codegen"] and job.endswith(".key")
+    assert codegen.key_from_data(json.loads(open(job).read())["key"]) == key
+
+
+def test_a_cache_writable_by_others_is_refused(cache, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    cache.chmod(0o770)
+    with pytest.raises(UsageError, match=f"cache directory {cache} is writable by group or others "
+                                         f"\\(mode 770\\).*chmod go-w"):
+        codegen.library(_key())
+    assert not list(cache.iterdir())  # nothing written there
+
+
+def test_a_cache_of_another_user_is_refused(cache, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    monkeypatch.setattr(codegen.os, "getuid", lambda: os.stat(cache).st_uid + 1)
+    with pytest.raises(UsageError, match="belongs to another user"):
+        codegen.library(_key())
+
+
+def test_a_missing_cache_is_created_private(tmp_path, monkeypatch):
+    monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path / "new" / "cache"))
+    assert codegen.private_cache_dir().stat().st_mode & 0o777 == 0o700
+
+
+@pytest.fixture
+def fake_spawn(cache, monkeypatch):
+    """auto mode, a compiler that exists, and a compile that only takes the lock."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    monkeypatch.setenv("CC", "true")
+    monkeypatch.setattr(codegen, "_announced", set())
+    spawned = []
+    monkeypatch.setattr(codegen, "_spawn", lambda key, name, wait: spawned.append(name))
+    return spawned
+
+
+def test_a_background_compile_is_announced_once_per_structure(fake_spawn, capsys):
+    key = _key()
+    assert codegen.library(key) is None and codegen.library(key) is None
+    assert capsys.readouterr().err == (
+        f"tslip-opt: compiling the NLP for {codegen.describe(key)} in the background (about "
+        f"120 s); this run uses CasADi's virtual machine\n")
+    assert fake_spawn == [codegen.digest(key)]  # the second call found its compile under way
+    assert codegen.describe(key).startswith("body-frame exact VP, bilinear damper, take-off "
+                                            "leg_length, ")
+
+
+def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, cache, capsys):
+    key, other = _key(), _key(model={"damper": "linear"})
+    codegen.library(key)
+    capsys.readouterr()
+    assert codegen.library(other) is None  # the lock is held by the first compile
+    assert capsys.readouterr().err == (
+        f"tslip-opt: the NLP for {codegen.describe(other)} waits for another compile in the "
+        f"background; this run uses CasADi's virtual machine\n")
+    library = cache / f"{codegen.digest(other)}.so"
+    library.write_bytes(b"")
+    codegen._announced.clear()
+    assert codegen.library(other) == str(library) and capsys.readouterr().err == ""
+
+
+def test_the_announced_duration_is_that_of_earlier_compiles(fake_spawn, cache, capsys):
+    for name, seconds in (("tslip_a", 60.0), ("tslip_b", 80.0)):
+        (cache / f"{name}.key").write_text(json.dumps({"key": {}, "compile_s": seconds}))
+    codegen.library(_key())
+    assert "in the background (about 70 s)" in capsys.readouterr().err
+
+
+def test_nothing_is_announced_in_mode_never(fake_spawn, monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "never")
+    assert codegen.library(_key()) is None
+    assert capsys.readouterr().err == "" and not fake_spawn
+
+
+def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    key = _key()
+    codegen.library(key)
+    assert capsys.readouterr().err == (f"tslip-opt: compiling the NLP for {codegen.describe(key)} "
+                                       f"(about 120 s) before solving\n")
+
+
+def _cache_cli(*args) -> int:
+    from tslip_opt.cli import main
+    return main(["cache", *args])
+
+
+def _record(cache, name, key, **facts):
+    (cache / f"{name}.key").write_text(json.dumps({"key": codegen.key_data(key), **facts}))
+
+
+def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache, capsys):
+    now = time.time()
+    (cache / "tslip_a.so").write_bytes(b"\0" * 2_000_000)
+    os.utime(cache / "tslip_a.so", (now - 2 * 3600,) * 2)
+    _record(cache, "tslip_a", _key(), compile_s=90.0, compiled_at=now - 3 * 86400)
+    (cache / "compile.lock").write_text("tslip_b")
+    _record(cache, "tslip_b", _key(model={"damper": "linear"}))
+    (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
+    assert _cache_cli() == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"cache {cache}",
+        f"  tslip_a.so  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
+        f"compile under way: tslip_b, started 0 s ago: "
+        f"{codegen.describe(_key(model={'damper': 'linear'}))}",
+        "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)"]
+
+
+def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
+    ours = ("tslip_a.so", "tslip_a.key", "tslip_c.failed", "tslip_c.log")
+    under_way = ("compile.lock", "tslip_b.key", "tslip_b.c")
+    for name in ours + under_way + ("notes.txt",):
+        (cache / name).write_text("tslip_b" if name == "compile.lock" else "x")
+    assert _cache_cli("clear") == 0
+    out = capsys.readouterr().out
+    assert sorted(p.name for p in cache.iterdir()) == sorted(under_way + ("notes.txt",))
+    assert f"removed {cache / 'tslip_a.so'} (1 B)" in out
+    assert out.endswith(f"4 files removed from {cache}; kept those of the compile under way "
+                        f"(tslip_b)\n")
+    os.utime(cache / "compile.lock", (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
+    assert _cache_cli("clear") == 0  # a dead compile's files go too
+    assert [p.name for p in cache.iterdir()] == ["notes.txt"]
+
+
+def test_cache_list_refuses_a_group_writable_cache_in_one_line(cache, capsys):
+    cache.chmod(0o775)
+    assert _cache_cli("list") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is writable by group or others (mode 775)" in err
+
+
+@pytest.fixture
+def fake_compile(cache, monkeypatch):
+    """A compile that writes ``outcome`` (".so" or ".failed") and releases the lock; ``keys``:
+    the structures compiled."""
+    monkeypatch.setenv("CC", "true")
+    fake = SimpleNamespace(keys=[], outcome=".so")
+
+    def spawn(key, name, wait):
+        assert wait and (cache / "compile.lock").read_text() == name
+        (cache / f"{name}{fake.outcome}").write_text("error: boom")
+        (cache / "compile.lock").unlink()
+        fake.keys.append(key)
+
+    monkeypatch.setattr(codegen, "_spawn", spawn)
+    return fake
+
+
+def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile, capsys):
+    from .conftest import ROOT
+    vpa = str(ROOT / "problems" / "ostrich_vpa.yaml")
+    assert _cache_cli("build", vpa) == 0
+    assert [k.takeoff for k in fake_compile.keys] == ["leg_length", "grf", "apex", "mpcc"]
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("[1/4] compiling body-frame exact VP")
+    assert out[1].startswith("[1/4] done")
+    assert out[-1].startswith(f"4 of 4 libraries of {vpa} ready in ")
+    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 4  # all cached now
+    assert capsys.readouterr().out.startswith("[1/4] cached: body-frame exact VP")
+
+
+def test_cache_build_says_which_compile_failed(fake_compile, capsys):
+    from .conftest import ROOT
+    fake_compile.outcome = ".failed"
+    assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
+    out = capsys.readouterr().out
+    assert "[4/4] FAILED: error: boom (log: " in out and "0 of 4 libraries" in out
+
+
+def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
+    from .conftest import ROOT
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 2
+    assert "no C compiler: `no-such-compiler-here` is not on PATH" in capsys.readouterr().err
+
+
+def test_a_sweep_needs_every_case_structure(tmp_path):
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("base: {gait: {speed: 4.0, duty_factor: {target: 0.5}}, "
+                     "solver: {takeoff: grf}}\n"
+                     "grid: {product: {model.damper: [bilinear, linear], "
+                     "gait.speed: [4.0, 5.0]}}\n")
+    keys = codegen.file_keys(sweep)
+    assert [(k.structure.damper, k.takeoff) for k in keys] == [("bilinear", "grf"),
+                                                               ("linear", "grf")]
+
+
+def test_design_searches_and_free_torques_need_their_helper_structures():
+    from tslip_opt.sweep import load_sweep
+
+    from .conftest import ROOT
+    first = {name: load_sweep(ROOT / "problems" / f"{name}.yaml").cases[0].problem
+             for name in ("free_torque", "optimal_vp")}
+    free = codegen.problem_keys(first["free_torque"])
+    assert {k.vp_mode for k in free} == {"free", "exact"}  # the exact-VP twin it starts from
+    design = codegen.problem_keys(first["optimal_vp"])
+    assert {"vp_radius" in k.free_design for k in design} == {True, False}  # and its scan
+
+
+def test_the_mpcc_needs_the_guards_its_polish_holds():
+    keys = codegen.problem_keys(problem(4.5, 0.4, "body", solver={"takeoff": "mpcc"}))
+    assert [k.takeoff for k in keys] == ["mpcc", "leg_length", "grf", "apex"]
+
+
+def test_mode_always_does_not_wait_for_another_process_compiling_it(fake_spawn, cache,
+                                                                      monkeypatch, capsys):
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    key = _key()
+    (cache / "compile.lock").write_text(codegen.digest(key))
+    assert codegen.library(key) is None and not fake_spawn
+    assert capsys.readouterr().err.endswith(
+        "in the background (about 120 s); this run uses CasADi's virtual machine\n")

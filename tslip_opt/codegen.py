@@ -10,23 +10,29 @@ and ``TSLIP_OPT_CFLAGS`` its optimisation flags (default ``-O1 -march=native``: 
 instruction set, 12 % faster solves than plain -O1; the hash includes the CPU's identity, so a
 cache shared between different machines keeps one library per CPU). Without a compiler
 everything works, only slower.
+
+The cache holds code that runs (the libraries are loaded from it), so a cache directory that is
+not the user's own or is writable by group or others is refused; the compile job is handed to
+the background process as JSON (``<hash>.key``, kept beside the library to describe it).
+``tslip-opt cache`` lists, builds (``file_keys``: what a problem or sweep needs) and clears it.
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import os
-import pickle
 import platform
 import shlex
 import shutil
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .errors import SpecError
+from .errors import SpecError, UsageError
 
 if TYPE_CHECKING:
     from .transcription import Key
@@ -35,6 +41,8 @@ if TYPE_CHECKING:
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
+DEFAULT_COMPILE_S = 120.0  # a compile's duration before the cache has recorded any
+POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
 
@@ -52,6 +60,38 @@ def cache_dir() -> Path:
         return Path(os.environ["TSLIP_OPT_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "tslip-opt"
+
+
+def private_cache_dir() -> Path:
+    """The cache directory, created with mode 0o700 if missing; a ``UsageError`` unless it is
+    this user's and writable by nobody else (it holds code that tslip-opt loads and runs)."""
+    directory = cache_dir()
+    if not directory.exists():
+        directory.mkdir(parents=True, mode=0o700, exist_ok=True)
+    info = directory.stat()
+    if info.st_uid != os.getuid():
+        raise UsageError(f"cache directory {directory} belongs to another user (uid "
+                         f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
+                         f"to a directory of yours")
+    if info.st_mode & 0o022:
+        raise UsageError(f"cache directory {directory} is writable by group or others (mode "
+                         f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
+                         f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory")
+    return directory
+
+
+def key_data(key: Key) -> dict:
+    """``key`` as JSON-ready data (the compile job handed to the background process)."""
+    return asdict(key)
+
+
+def key_from_data(data: dict) -> Key:
+    """The ``Key`` of ``key_data`` (JSON lists back to tuples); TypeError or KeyError if
+    ``data`` is not one of this version."""
+    from .model import Structure
+    from .transcription import Key
+    fields = {name: tuple(v) if isinstance(v, list) else v for name, v in data.items()}
+    return Key(**{**fields, "structure": Structure(**data["structure"])})
 
 
 def _compiler() -> list[str]:
@@ -104,19 +144,78 @@ def library(key: Key) -> str | None:
     current = mode()
     if current == "never":
         return None
-    name, path = digest(key), library_file(key)
-    if path.exists():
-        _mark_used(str(path))
-        return str(path)
-    if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
-        return None
     try:
-        if _claim():
-            _spawn(key, name, wait=current == "always")
-        return str(path) if path.exists() else None
+        private_cache_dir()
+        path = library_file(key)
+        if not path.exists():
+            _compile(key, wait=current == "always")
     except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
         _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
-    return None
+        return None
+    if not path.exists():
+        return None
+    _mark_used(str(path))
+    return str(path)
+
+
+def _compile(key: Key, wait: bool) -> None:
+    """Start the compile of ``key``'s library (``wait``: and wait for it), unless an earlier
+    one failed, there is no compiler or another compile holds the lock."""
+    name = digest(key)
+    if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
+        return
+    started = _claim(name)
+    _announce(key, started or _live_job() == name, wait and started)
+    if started:
+        _spawn(key, name, wait)
+
+
+def describe(key: Key) -> str:
+    """A short description of an NLP structure, for messages and ``tslip-opt cache``."""
+    s = key.structure
+    return (f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
+            f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
+            f"free design {'+'.join(key.free_design) or 'none'}")
+
+
+def _records(directory: Path) -> dict[str, dict]:
+    """The readable ``.key`` files of a cache by library name (a foreign one is skipped)."""
+    out = {}
+    for path in directory.glob("tslip_*.key"):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(record, dict):
+            out[path.stem] = record
+    return out
+
+
+def expected_compile_s(directory: Path) -> float:
+    """How long a compile takes here: the mean of those the cache recorded, else a default."""
+    times = [r["compile_s"] for r in _records(directory).values() if "compile_s" in r]
+    return sum(times) / len(times) if times else DEFAULT_COMPILE_S
+
+
+_announced: set[str] = set()  # the structures whose compile this process has mentioned
+
+
+def _announce(key: Key, compiling: bool, wait: bool) -> None:
+    """Say once per structure and process that its library is being (or waits to be) compiled
+    and that this run solves without it meanwhile."""
+    name = digest(key)
+    if name in _announced:
+        return
+    _announced.add(name)
+    what, about = f"the NLP for {describe(key)}", f"about {expected_compile_s(cache_dir()):.0f} s"
+    if not compiling:
+        line = f"{what} waits for another compile in the background"
+    elif wait:
+        line = f"compiling {what} ({about}) before solving"
+    else:
+        line = f"compiling {what} in the background ({about})"
+    vm = "" if compiling and wait else "; this run uses CasADi's virtual machine"
+    print(f"tslip-opt: {line}{vm}", file=sys.stderr)
 
 
 @lru_cache(maxsize=8)
@@ -138,30 +237,43 @@ def _prune(directory: Path) -> None:
     for old in directory.glob("tslip_*.so"):
         if time.time() - old.stat().st_mtime > UNUSED_LIBRARY_S:
             old.unlink(missing_ok=True)
+            old.with_suffix(".key").unlink(missing_ok=True)
 
 
-def _claim() -> bool:
-    """Take the cache's compile lock: one compile at a time on this machine (each takes one to
-    two minutes of one core and ~1 GB), the next missing library is started by a later solve."""
-    directory = cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
-    lock = directory / "compile.lock"
+def _claim(name: str) -> bool:
+    """Take the cache's compile lock for library ``name`` (written in it): one compile at a
+    time on this machine (each takes one to two minutes of one core and ~1 GB), the next
+    missing library is started by a later solve."""
+    lock = cache_dir() / "compile.lock"
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             lock.unlink(missing_ok=True)
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
     except FileExistsError:
         return False
+    os.write(fd, name.encode())
     os.close(fd)
     return True
 
 
+def _live_job() -> str | None:
+    """The library the compile under way is building (None: no compile, or a dead one's lock)."""
+    lock = cache_dir() / "compile.lock"
+    try:
+        if time.time() - lock.stat().st_mtime > STALE_LOCK_S:
+            return None
+        return lock.read_text().strip() or None
+    except OSError:
+        return None
+
+
 def _spawn(key: Key, name: str, wait: bool) -> None:
     """Compile in a child process (detached and outliving this one unless ``wait``; its output
-    goes to ``name.log``), so that this process never changes directory or blocks on gcc."""
+    goes to ``name.log``), so that this process never changes directory or blocks on gcc. The
+    job is ``name.key``, the key as JSON."""
     directory = cache_dir()
     job = directory / f"{name}.key"
-    job.write_bytes(pickle.dumps(key))
+    _write_record(job, key)
     with open(directory / f"{name}.log", "wb") as log:
         child = subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log,
                                  stderr=log, stdin=subprocess.DEVNULL, start_new_session=not wait)
@@ -169,16 +281,169 @@ def _spawn(key: Key, name: str, wait: bool) -> None:
         child.wait()
 
 
+def _write_record(path: Path, key: Key, **facts) -> None:
+    """Write a ``.key`` file: the key as JSON and ``facts`` about its compile."""
+    path.write_text(json.dumps({"key": key_data(key), **facts}, indent=1))
+
+
+def problem_keys(problem) -> list[Key]:
+    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
+    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+    from . import design_search as ds
+    from .spec import parse_problem
+    problems = [problem]
+    if problem.vp.mode == "free":  # design_search.free_torque starts from this twin's gait
+        twin = problem.resolved()
+        twin["vp"]["mode"] = "exact"
+        problems.append(parse_problem(twin, "exact VP twin"))
+    elif names := ds.scanned_parameters(problem):  # every scan point has the first's structure
+        problems.append(ds.fixed_design(problem, ds.scan_values(problem, names)[0]))
+    return list(dict.fromkeys(key for p in problems for key in _strategy_keys(p)))
+
+
+def _strategy_keys(problem) -> list[Key]:
+    """One structure per take-off strategy ``api.solve_start`` may try: the candidate ones, and
+    with the MPCC every guard its polish may hold."""
+    from . import solve as sv
+    strategies = sv.candidate_strategies(problem, sv.default_iterate(problem))
+    if "mpcc" in strategies:
+        strategies += [g for g in sv.GUARD_PREFERENCE if g not in strategies]
+    return [sv.key_for(problem, s) for s in strategies]
+
+
+def file_keys(path: str | Path) -> list[Key]:
+    """Every NLP structure a solve of a problem file, or a sweep of a sweep file (each case's),
+    may build, without repeats."""
+    from .spec import SWEEP_KEYS, load_problem, read_yaml
+    from .sweep import load_sweep
+    data = read_yaml(path)
+    sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
+    problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]
+    return list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+
+
+def build(keys: list, log=print) -> int:
+    """``tslip-opt cache build``: compile every missing library of ``keys`` now, one after the
+    other (after a compile under way), saying how each went; how many failed."""
+    compiler = _compiler()[0]
+    if shutil.which(compiler) is None:
+        raise UsageError(f"no C compiler: `{compiler}` is not on PATH (set CC)")
+    private_cache_dir()
+    return sum(not _build_one(key, f"[{i}/{len(keys)}]", log) for i, key in enumerate(keys, 1))
+
+
+def _build_one(key: Key, label: str, log) -> bool:
+    """Compile one library and wait (an earlier failure is retried: it was asked for)."""
+    name, path = digest(key), library_file(key)
+    if path.exists():
+        log(f"{label} cached: {describe(key)}")
+        return True
+    if not _claim(name):
+        log(f"{label} waiting for the compile under way ({_live_job() or 'a lock'}) ...")
+        while not _claim(name):
+            time.sleep(POLL_S)
+    if path.exists():  # the compile under way was this one
+        (cache_dir() / "compile.lock").unlink(missing_ok=True)
+        log(f"{label} compiled meanwhile: {describe(key)}")
+        return True
+    failed = cache_dir() / f"{name}.failed"
+    failed.unlink(missing_ok=True)
+    log(f"{label} compiling {describe(key)} (about {expected_compile_s(cache_dir()):.0f} s) ...")
+    t0 = time.time()
+    _spawn(key, name, wait=True)
+    if path.exists():
+        log(f"{label} done in {time.time() - t0:.0f} s: {path.name}")
+        return True
+    log(f"{label} FAILED: {_first_line(failed)} (log: {failed.with_suffix('.log')})")
+    return False
+
+
+def _first_line(path: Path) -> str:
+    """The first non-empty line of a text file (a compiler's message)."""
+    try:
+        return next((line for line in path.read_text().splitlines() if line.strip()), "no message")
+    except OSError:
+        return "no message"
+
+
+def _ago(t: float, now: float) -> str:
+    """How long ago ``t`` was, in the largest whole unit."""
+    seconds = max(now - t, 0.0)
+    for unit, length in (("d", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= length:
+            return f"{seconds // length:.0f} {unit} ago"
+    return f"{seconds:.0f} s ago"
+
+
+def size_text(size: int) -> str:
+    """A file size for people: bytes, kB or MB."""
+    for unit, length in (("MB", 1e6), ("kB", 1e3)):
+        if size >= length:
+            return f"{size / length:.1f} {unit}"
+    return f"{size} B"
+
+
+def _structure(record: dict | None) -> str:
+    """The structure a ``.key`` record describes, if it is one of this version's."""
+    try:
+        return describe(key_from_data(record["key"]))
+    except (KeyError, TypeError, ValueError):
+        return "structure unknown"
+
+
+def listing() -> list[str]:
+    """``tslip-opt cache list``: the libraries (size, age, last use, structure), the compile
+    under way or a dead one's lock, and the failed compiles with their message's first line."""
+    directory, now = private_cache_dir(), time.time()
+    records = _records(directory)
+    lines = [f"cache {directory}"]
+    for so in sorted(directory.glob("tslip_*.so")):
+        record, info = records.get(so.stem), so.stat()
+        built = _ago(record["compiled_at"], now) if "compiled_at" in (record or {}) else "?"
+        lines.append(f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
+                     f"{_ago(info.st_mtime, now)}  {_structure(record)}")
+    if len(lines) == 1:
+        lines.append("  no compiled libraries")
+    lock = directory / "compile.lock"
+    if lock.exists():
+        name = _live_job()
+        lines.append(f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
+                     f"{_structure(records.get(name))}" if name else
+                     "a dead compile's lock (removed by the next compile)")
+    for failed in sorted(directory.glob("tslip_*.failed")):
+        lines.append(f"failed: {failed.stem}: {_first_line(failed)} "
+                     f"({_structure(records.get(failed.stem))})")
+    return lines
+
+
+def clear() -> tuple[list[tuple[Path, int]], str | None]:
+    """``tslip-opt cache clear``: remove the libraries and compile leftovers, except those of a
+    compile under way; the removed files with their sizes, and that compile's library."""
+    directory = private_cache_dir()
+    live = _live_job()
+    removed = []
+    for path in sorted(directory.glob("tslip_*")) + [directory / "compile.lock"]:
+        kept = live is not None and (path.name.startswith(live) or path.name == "compile.lock")
+        if kept or not path.is_file():
+            continue
+        size = path.stat().st_size
+        path.unlink()
+        removed.append((path, size))
+    return removed, live
+
+
 def compile_structure(key: Key) -> None:
     """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
-    (written under a temporary name and renamed: readers never see a partial library). Runs in
-    the child process of ``_spawn``, which holds the compile lock."""
+    (written under a temporary name and renamed: readers never see a partial library); its
+    ``.key`` file records how long that took. Runs in the child process of ``_spawn``, which
+    holds the compile lock."""
     import casadi as ca
 
     from .transcription import build_nlp
     name = digest(key)
-    directory = cache_dir()
+    directory = private_cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
+    t0 = time.time()
     try:
         nlp = build_nlp(key)
         solver = ca.nlpsol("tslip", "ipopt", nlp.problem, {"print_time": False})
@@ -194,16 +459,19 @@ def compile_structure(key: Key) -> None:
             (directory / f"{name}.failed").write_text(run.stderr[-5000:])
             return
         os.replace(partial, directory / f"{name}.so")
+        _write_record(directory / f"{name}.key", key, compile_s=round(time.time() - t0, 1),
+                      compiled_at=time.time())
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        for leftover in (source, partial, directory / f"{name}.key", directory / "compile.lock"):
+        for leftover in (source, partial, directory / "compile.lock"):
             leftover.unlink(missing_ok=True)
 
 
 if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
-    job_key = pickle.loads(Path(sys.argv[1]).read_bytes())
+    private_cache_dir()  # refused before the job is read
+    job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
     compile_structure(job_key)
     if library_file(job_key).exists():  # the log is kept only when something went wrong
         (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
