@@ -141,7 +141,7 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
             continue
         law = torque_law(sol)
         sol = sol.with_status("success" if passed else "not_certified",
-                              f"certified; take-off by {raw.iterate.takeoff}" if passed else "; ".join(cert.failures),
+                              _certified_message(raw) if passed else "; ".join(cert.failures),
                               verification=cert.to_dict(), attempts=tuple(attempts),
                               trajectory=sample_trajectory(step, law, problem.vp.frame),
                               analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
@@ -171,6 +171,14 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
         message += ("; every take-off guard converged to a point of local infeasibility from this start, so "
                     "the MPCC was not run (its solutions end on one of these guards; solver.takeoff: mpcc runs it)")
     return Solution(problem, best).with_status(status, message, attempts=attempts)
+
+
+def _certified_message(raw: sv.RawSolve) -> str:
+    """The message of a certified gait (saying so when IPOPT stopped at its acceptable level)."""
+    acceptable = (f"; IPOPT stopped at its acceptable level (constraints within "
+                  f"{sv.ACCEPTABLE_VIOLATION_FACTOR:g} x solver.tolerance)"
+                  if raw.ipopt_status == sv.ACCEPTABLE else "")
+    return f"certified; take-off by {raw.iterate.takeoff}{acceptable}"
 
 
 def _newton_first(problem, thorough: bool, guard: str) -> bool:

@@ -483,10 +483,27 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
     return _raw_solve(nlp, problem, takeoff, p, bounds, library is not None, x, g, float(res["f"]),
                       status if finite else "nan_or_inf_in_evaluation",
-                      converged=bool(stats.get("success")) and status == "Solve_Succeeded" and finite,
+                      converged=finite and _converged(status, g, bounds, problem.solver.tolerance),
                       iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
                       method="ipopt", hessian=options["hessian_approximation"],
                       out_of_budget=limits.out_of_iterations)
+
+
+#: IPOPT's acceptable level is accepted as converged (and the certificate then decides) when no
+#: constraint is violated by more than this multiple of ``solver.tolerance``: IPOPT stops there
+#: where the constraint Jacobian is nearly rank-deficient (3e-10 against 1e-10 has been seen),
+#: while its own acceptable constraint violation (1e-2) is far too loose for a duty-factor target
+ACCEPTABLE_VIOLATION_FACTOR = 100.0
+ACCEPTABLE = "Solved_To_Acceptable_Level"
+
+
+def _converged(status: str, g, bounds, tolerance: float) -> bool:
+    """Did IPOPT converge: ``Solve_Succeeded``, or its acceptable level with every constraint
+    within ``ACCEPTABLE_VIOLATION_FACTOR`` x ``tolerance``?"""
+    if status == "Solve_Succeeded":
+        return True
+    worst = float(np.max(_excess(g, bounds[2], bounds[3]), initial=0.0))
+    return status == ACCEPTABLE and worst <= ACCEPTABLE_VIOLATION_FACTOR * tolerance
 
 
 def _raw_solve(nlp: NLP, problem, takeoff: str, p, bounds, compiled: bool, x, g, f: float, status: str,
