@@ -63,8 +63,12 @@ def _cmd_simulate(args) -> int:
         print(f"duty factor       {step.t_takeoff / step_time:.4f}")
         print(f"step              {step.step_length:.4f} m in {step_time:.4f} s "
               f"-> {step.step_length / step_time:.4f} m/s")
-        gap = step.next_td_state - X0
-        print(f"next TD - this TD {np.array2string(gap, precision=4)} (x, y, phi, vx, vy, omega)")
+        nxt = step.next_td_state
+        gap = nxt - X0  # the angles in the paper's degrees, as everywhere else
+        gap[2] = cv.pitch_to_trunk_deg(nxt[2]) - cv.pitch_to_trunk_deg(X0[2])
+        gap[5] = cv.pitch_rate_to_trunk_rate_deg(nxt[5]) - cv.pitch_rate_to_trunk_rate_deg(X0[5])
+        print(f"next TD - this TD {np.array2string(gap, precision=4)} (x m, y m, trunk angle deg, "
+              "vx m/s, vy m/s, trunk rate deg/s)")
     return EXIT_OK if step.ok else EXIT_FAILED
 
 
@@ -78,8 +82,21 @@ def _gait_lines(d: dict) -> list[str]:
             f"{d['touchdown']['trunk_angle_deg']:.3f} deg",
             f"damping           {d['model']['damping']:.2f} "
             f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}",
-            f"objective         {d['solver']['objective']:.6g}"
-            + (f"   hip net work {hip['net']:.3f} J" if hip else "")]
+            *_objective_lines(d, hip)]
+
+
+def _objective_lines(d: dict, hip: dict | None) -> list[str]:
+    """The objective's physical value (from the certified step) with its unit, and apart from
+    it the NLP's value, which adds smoothing and penalties (older files: the NLP's only)."""
+    record, nlp = d.get("objective") or {}, d["solver"]["objective"]
+    net = f"; hip net work {hip['net']:.3f} J" if hip else ""
+    if record.get("value") is None:
+        return [f"objective         {nlp:.6g} (the NLP's value){net}"]
+    terms = " + ".join(f"{t['weight']:g} x {t['name']} [{t['unit']}]" if t["weight"] != 1
+                       else f"{t['name']} [{t['unit']}]" for t in record["terms"])
+    return [f"objective         {record['value']:.6g} = {terms}{net}",
+            f"                  (the NLP's value {nlp:.6g} adds the smoothing of |power| and "
+            f"any torque-jump penalty)"]
 
 
 def _run_lines(d: dict) -> list[str]:

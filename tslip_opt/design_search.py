@@ -80,13 +80,11 @@ def _guards(problem) -> tuple[str, ...]:
 
 
 def objective_value(solution) -> float:
-    """The weighted objective of a certified gait, each term re-evaluated on its re-simulated
-    step (no smoothing); the NLP's value for terms the analysis does not evaluate."""
-    values = solution.analysis.get("objectives", {})
-    terms = solution.problem.objective
-    if all(term.name in values for term in terms):
-        return float(sum(term.weight * values[term.name] for term in terms))
-    return float(solution.raw.objective)
+    """The weighted objective of a certified gait (``Solution.objective_value``: each term
+    re-evaluated on its re-simulated step); the NLP's value for terms the analysis does not
+    evaluate."""
+    value = solution.objective_value()
+    return float(solution.raw.objective) if value is None else value
 
 
 def scan_values(problem, names) -> list[dict]:

@@ -65,6 +65,29 @@ class Solution:
     def success(self) -> bool:
         return self.status == "success"
 
+    def objective_value(self) -> float | None:
+        """The weighted objective of the gait, each term re-evaluated on the certified step
+        (analysis, no smoothing); None when a term has no such value (``target_least_squares``)
+        or the gait was not analysed."""
+        values = self.analysis.get("objectives", {})
+        terms = self.problem.objective
+        if not all(term.name in values for term in terms):
+            return None
+        return float(sum(term.weight * values[term.name] for term in terms))
+
+    def objective_record(self) -> dict:
+        """``objective`` of solution.json: the physical value and its terms, apart from the NLP's
+        value, which adds the smoothing of |power| and, without the exact VP torque, the
+        penalty on torque jumps."""
+        from .transcription import OBJECTIVE_REGISTRY
+        value = self.objective_value()
+        values = self.analysis.get("objectives", {})
+        return {"value": value, "nlp_value": self.raw.objective,
+                "nlp_minus_value": None if value is None else self.raw.objective - value,
+                "terms": [{"name": t.name, "weight": t.weight, "value": values.get(t.name),
+                           "unit": OBJECTIVE_REGISTRY[t.name].description}
+                          for t in self.problem.objective]}
+
     def with_status(self, status: str, message: str, **changes) -> "Solution":
         """A copy with a new status and message (and any other fields given)."""
         return replace(self, status=status, message=message, **changes)
@@ -109,6 +132,7 @@ class Solution:
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "stability": self.stability,
             "optimisation": self.optimisation,
+            "objective": self.objective_record(),
             "problem": pr.resolved(),
             "problem_digest": pr.digest(),
             "tslip_opt_version": __version__,  # a sweep keeps a failure only of this version

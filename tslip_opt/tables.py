@@ -51,7 +51,7 @@ def solution_tables(data: dict, markdown: bool = False) -> str:
                              for k in ENERGY_ROWS], markdown))
     cot = data.get("cost_of_transport") or {}
     if cot:
-        parts.append(_table("Hip cost of transport (W / (m g L))", ["kind", "value"],
+        parts.append(_table("Hip cost of transport (hip work per step / (m g step length), -)", ["kind", "value"],
                             [[k, v] for k, v in cot.items()], markdown))
     metrics = data.get("metrics") or {}
     if metrics:
