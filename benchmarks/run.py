@@ -35,14 +35,15 @@ sys.path.insert(0, str(ROOT))
 from tslip_opt import __version__  # noqa: E402
 from tslip_opt import api  # noqa: E402
 from tslip_opt import solution as solution_io  # noqa: E402
-from tslip_opt import solve as sv  # noqa: E402
+from tslip_opt import solver as sv  # noqa: E402
 from tslip_opt.api import solve  # noqa: E402
 from tslip_opt.iterate import Iterate  # noqa: E402
 from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
 from tslip_opt.simulate import VPTorque, simulate_step  # noqa: E402
 from tslip_opt.results import iterate_from_file, read_solution_json  # noqa: E402
 from tslip_opt.solution import Solution  # noqa: E402
-from tslip_opt.sweep import load_sweep, run_chain, continuation_order  # noqa: E402
+from tslip_opt.sweep_run import run_chain  # noqa: E402
+from tslip_opt.sweep_spec import continuation_order, load_sweep  # noqa: E402
 from tslip_opt.transcription import build_nlp, state_scale  # noqa: E402
 from tslip_opt.verify import PERIODICITY_TOL, certify  # noqa: E402
 

@@ -31,12 +31,20 @@ def test_public_names():
         tslip_opt.nonexistent  # noqa: B018
 
 
-def test_modules_named_like_functions_stay_modules():
-    """``tslip_opt.solve`` is the function of the API and still the solver module."""
-    from tslip_opt import compare as compare_module
-    from tslip_opt import solve as solver_module
-    assert solver_module is sys.modules["tslip_opt.solve"] and callable(solver_module)
-    assert solver_module.candidate_strategies and compare_module.objective_column
+def test_public_functions_stay_functions_after_every_module_is_imported():
+    """No module of the package shadows a public function of the same name."""
+    import importlib
+    import pkgutil
+    import types
+
+    for module in pkgutil.iter_modules(tslip_opt.__path__):
+        if module.name != "__main__":  # runs the command line
+            importlib.import_module(f"tslip_opt.{module.name}")
+    from tslip_opt.api import solve
+    from tslip_opt.ranking import compare
+    assert tslip_opt.solve is solve and tslip_opt.compare is compare
+    for name in tslip_opt.__all__:
+        assert not isinstance(getattr(tslip_opt, name), types.ModuleType), name
 
 
 def test_load_problem_from_a_file_or_a_mapping():

@@ -13,7 +13,7 @@ import pytest
 from tslip_opt.cli import main
 from tslip_opt.errors import SpecError
 from tslip_opt.spec import SWEEP_KEYS, parse_problem
-from tslip_opt.sweep import SweepSpec
+from tslip_opt.sweep_spec import SweepSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 VPA = ROOT / "problems" / "ostrich_vpa.yaml"
@@ -70,7 +70,7 @@ def test_sweep_keys_are_checked_with_the_closest_name(tmp_path, capsys, extra, m
     path = tmp_path / "s.yaml"
     path.write_text(SWEEP.format(base=VPA) + extra)
     if message is None:  # valid: a free mapping (solver.ipopt) takes any key
-        from tslip_opt.sweep import load_sweep
+        from tslip_opt.sweep_spec import load_sweep
         assert len(load_sweep(path).cases) == 2
         return
     assert message in one_line_error(["sweep", path, "-o", tmp_path / "o", "--quiet"], capsys)

@@ -5,7 +5,7 @@ import time
 import pytest
 
 from tslip_opt import codegen
-from tslip_opt import solve as sv
+from tslip_opt import solver as sv
 from tslip_opt.errors import SpecError
 
 from .conftest import problem

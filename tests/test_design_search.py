@@ -148,7 +148,7 @@ def free_problem(speed, radius, frame, **solver):
 def test_free_torque_nlp_contains_the_vp_gait(radius, frame):
     """At zero correction the free torque is the VP torque: the VP gait satisfies every
     constraint of the free-torque NLP (the reference is a relaxation of the design)."""
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     from tslip_opt.simulate import CorrectedVPTorque, VPTorque, leg_state
     vp = solve(parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": radius, "frame": frame},
                               "analysis": {"stability": False}}))

@@ -71,7 +71,7 @@ def test_results_commands_run_without_casadi(solution_dir, sweep_dir, tmp_path):
     assert exported.returncode == 0, exported.stderr
     for run in (shown, report, compared, exported):
         loaded = run.stdout.rsplit("loaded modules:", 1)[1].split()
-        assert not {"tslip_opt.model", "tslip_opt.solve", "tslip_opt.transcription"} & set(loaded)
+        assert not {"tslip_opt.model", "tslip_opt.solver", "tslip_opt.transcription"} & set(loaded)
 
 
 def test_casadi_block_is_effective(tmp_path):

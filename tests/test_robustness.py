@@ -244,7 +244,7 @@ def test_nan_in_the_model_evaluation_is_reported():
 
     import numpy as np
 
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     problem = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4}})
     start = sv.default_iterate(problem)
     X = start.X.copy()

@@ -69,7 +69,7 @@ def test_pure_slip_has_one_non_structural_multiplier(slip_gait):
 
 
 def test_pure_slip_nlp_is_square_without_the_redundant_rows(slip_gait):
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     pr = slip_gait.problem
     assert sv.conservative(pr) and sv.structural_multipliers(pr) == 3
     assert sv.degrees_of_freedom_of(pr, "leg_length") == 0

@@ -199,7 +199,7 @@ def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     NEIGHBOUR_ITERATIONS; a solve cut off there says so (IPOPT alone: ``solver.square``)."""
     from dataclasses import replace
 
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     from tslip_opt.api import NEIGHBOUR_ITERATIONS
     pr = problem(8.0, 0.4, "body", solver={"square": "ipopt"})
     sol = solve(pr, start=replace(sv.default_iterate(pr), takeoff="apex"), thorough=False)
@@ -231,7 +231,7 @@ def test_a_neighbour_start_on_a_square_nlp_tries_newton_with_each_guard_before_i
 def test_strategy_order_prefers_the_start_guard_then_the_hint():
     from dataclasses import replace
 
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     pr = problem(4.0, 0.4, "body")
     guess = sv.default_iterate(pr)
     assert sv.candidate_strategies(pr, guess) == ["leg_length", "grf", "apex", "mpcc"]
@@ -243,7 +243,7 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     """Duty fixed, damping and touch-down angle free: the NLP is square, so from a neighbour the
     Newton steps are set by the constraint Jacobian alone and IPOPT's limited-memory mode gives
     the same gait."""
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     start = solved["vpa_4"].raw.iterate
     ipopt = {"square": "ipopt"}
     auto = problem(4.5, 0.4, "body", solver=ipopt)
@@ -261,7 +261,7 @@ def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
     """A square NLP from a solved neighbour: Newton's method on the constraints lands on IPOPT's
     gait in a few steps, and it certifies; a problem with something left to optimise is not
     square; a root outside the bounds (the damping capped below the gait's) is refused."""
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     start = solved["vpa_4"].raw.iterate
     case = problem(4.5, 0.4, "body")
     newton = sv.solve_newton(case, start.takeoff, start)
@@ -283,7 +283,7 @@ def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
 def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_falls():
     """g(x) = x - 2 (one equality row): the root x = 2 counts inside [0, 3], not inside [0, 1];
     arctan from x0 = 3, where Newton's method overshoots further at every step, is given up."""
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
 
     def line(x, p):
         return x - 2.0, np.eye(1)
@@ -317,7 +317,7 @@ def test_start_violation_is_zero_at_a_gait_and_grows_away_from_it(solved):
     """How far a start is from being a gait of a problem (what the sweep compares its neighbours'
     gaits with the built-in guess by): nothing at a gait of that problem, its speed mismatch at
     another speed's gait (test_codegen: the same on a compiled library)."""
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     gait = solved["vpa_4"].raw.iterate
     assert sv.start_violation(solved["vpa_4"].problem, gait.takeoff, gait) < 1e-7
     faster = problem(6.0, 0.4, "body")

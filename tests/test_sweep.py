@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from tslip_opt.cli import main
-from tslip_opt.compare import compare
-from tslip_opt.sweep import (_next_ready, continuation_order, load_sweep, neighbour_starts, neighbours,
-                             run_sweep)
+from tslip_opt.ranking import compare
+from tslip_opt.sweep_run import _next_ready, neighbour_starts, run_sweep
+from tslip_opt.sweep_spec import continuation_order, load_sweep, neighbours
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
@@ -283,7 +283,8 @@ grid:
     code = f"""
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from tslip_opt.sweep import _schedule, load_sweep
+from tslip_opt.sweep_run import _schedule
+from tslip_opt.sweep_spec import load_sweep
 with ThreadPoolExecutor(max_workers=2) as pool:
     results = _schedule(pool, load_sweep({str(tmp_path / "s.yaml")!r}), Path({str(tmp_path / "out")!r}), 2, False)
 print(" ".join(r["status"] for r in results))

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design_search
-from . import solve as sv
+from . import solver as sv
 from .results import iterate_from_file
 from .solution import Solution
 from .spec import initial_guess_path
@@ -78,7 +78,7 @@ def _stability(solution: Solution) -> dict:
 
 # IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
 # about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried);
-# a multiple of solve.CHECK_EVERY, where budgets are checked
+# a multiple of solver.CHECK_EVERY, where budgets are checked
 NEIGHBOUR_ITERATIONS = 30
 
 

@@ -49,7 +49,7 @@ def _cmd_simulate(args) -> int:
     X0 = touchdown_state(problem)
     if problem.initial_guess.from_:  # the touch-down state and design of a previous solution
         from .api import initial_iterate
-        from .solve import design_params
+        from .solver import design_params
         start = initial_iterate(problem, args.file)
         X0, P = start.X[0], design_params(problem, start.D)
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
@@ -153,7 +153,9 @@ def _cmd_show(args) -> int:
 def _cmd_sweep(args) -> int:
     import os
 
-    from .sweep import load_sweep, run_sweep, summary_rows
+    from .sweep_run import run_sweep
+    from .sweep_spec import load_sweep
+    from .sweep_summary import summary_rows
 
     sweep = load_sweep(args.file)
     directory = Path(args.output) if args.output else sweep.output_directory()
@@ -172,7 +174,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import compare, format_comparison, write_comparison
+    from .ranking import compare, format_comparison, write_comparison
 
     table = compare(args.paths, args.objective, args.by, maximize=args.maximize)
     print(format_comparison(table, args.objective, args.by))

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import solve as sv
+from . import solver as sv
 from .model import GUARD_NAMES
 from .spec import parse_problem
 

@@ -15,7 +15,7 @@ from .errors import SpecError
 from .files import atomic_write
 from .results import (PHASE_NAMES, TRAJECTORY_COLUMNS, SavedSolution, case_directory, is_sweep,
                       load, read_sweep_rows, trajectory_labels)
-from .sweep import rows_to_csv, solution_row
+from .sweep_summary import rows_to_csv, solution_row
 
 FORMATS = ("csv", "mat", "npz")
 _UNIT_SUFFIX = {"-": "", "m/s": "_m_s", "rad/s": "_rad_s", "deg/s": "_deg_s", "N m": "_N_m"}

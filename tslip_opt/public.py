@@ -34,9 +34,11 @@ class SweepResult:
 
 def run_sweep(source, output: str | Path | None = None, jobs: int = 1,
               progress: bool = False) -> SweepResult:
-    """Run a sweep file (or a ``sweep.Sweep`` already loaded) into ``output`` (default: the
+    """Run a sweep file (or a ``sweep_spec.Sweep`` already loaded) into ``output`` (default: the
     file's ``output.directory``) with ``jobs`` local processes; resumes like the CLI."""
-    from .sweep import Sweep, load_sweep, run_sweep as run, summary_rows
+    from .sweep_run import run_sweep as run
+    from .sweep_spec import Sweep, load_sweep
+    from .sweep_summary import summary_rows
 
     if jobs < 1:
         raise SpecError(f"`jobs` = {jobs}: must be at least 1")

@@ -625,7 +625,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     """Report of a sweep directory: the paper's figure set, ranking, findings table, failures."""
     from tqdm import tqdm
 
-    from .compare import compare
+    from .ranking import compare
     directory = Path(directory)
     rows = read_sweep_rows(directory)
     out_html = Path(out_html) if out_html else directory / "report" / "report.html"

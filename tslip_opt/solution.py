@@ -19,7 +19,7 @@ from .files import atomic_write, write_json
 from .iterate import RawSolve
 from .model import PARAM_INDEX
 from .results import SCHEMA_VERSION, trajectory_labels
-from .solve import design_params
+from .solver import design_params
 
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 

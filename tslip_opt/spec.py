@@ -460,7 +460,7 @@ def parse_problem(data: Any, source: str = "problem") -> Problem:
         raise SpecError(format_validation_error(exc, Problem, source)) from None
 
 
-#: The required keys of a sweep file (``sweep.SweepSpec``): a file with them is not a problem.
+#: The required keys of a sweep file (``sweep_spec.SweepSpec``): a file with them is not a problem.
 SWEEP_KEYS = ("base", "grid")
 
 

@@ -6,7 +6,7 @@ discretised map (8th-order Runge-Kutta) with the event times as implicit functio
 Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
 from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
 shift is excluded by construction. Conserved quantities put unit multipliers into the map that
-are structure, not stability (``solve.structural_multipliers``: one in the world frame, two with
+are structure, not stability (``solver.structural_multipliers``: one in the world frame, two with
 the VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
 from .simulate import simulate_step
-from .solve import structural_multipliers
+from .solver import structural_multipliers
 from .transcription import INTEGRATORS
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
@@ -97,7 +97,7 @@ def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS)
 
 
 def floquet(jac: np.ndarray, neutral: int) -> dict:
-    """Multipliers, the ``neutral`` structural ones excluded (``solve.structural_multipliers``:
+    """Multipliers, the ``neutral`` structural ones excluded (``solver.structural_multipliers``:
     the ones closest to 1), spectral radius of the rest and verdict."""
     mult = np.linalg.eigvals(jac)
     order = np.argsort(np.abs(mult - 1.0))

@@ -1,29 +1,10 @@
-"""Sweeps: a base problem and a grid over any problem keys, solved with continuation
-(each case warm-starts from a solved neighbour), resumable, locally parallel or on Dask.
-
-Sweep file::
-
-    base: ostrich_vpa.yaml           # a problem file (relative to the sweep file) or a mapping
-    grid:
-      product: {gait.speed: [4, 6], vp.radius: [-0.4, 0.4]}   # every combination
-      zip: {}                        # lists of equal length, varied together (one grid axis)
-    overrides:                       # per-case changes, applied in order where `when` matches
-      - when: {vp.radius: {max: -0.001}}      # a value, or {min: .., max: ..}
-        set: {vp.frame: world}
-    output: {directory: results/my_sweep}
-
-Results: ``DIR/cases/<case-id>/solution.json`` (+ ``trajectory.npz``), ``DIR/summary.csv``
-and ``DIR/summary.json``, one row per case.
-"""
+"""Running a sweep: each case solved from its solved grid neighbours, then the built-in guess
+(continuation chains), resumable (``resume_plan``), one sweep per directory (``SweepLock``),
+serially, on local processes or on a Dask cluster, with a progress bar."""
 from __future__ import annotations
 
-import copy
-import csv
 import ctypes
-import io
-import json
 import os
-import re
 import signal
 import sys
 import threading
@@ -31,214 +12,15 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import cache
-from itertools import product as iproduct
 from pathlib import Path
-from typing import Any
-
-from pydantic import Field, ValidationError, field_validator
 
 from . import __version__
 from .errors import SpecError, UsageError
-from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
-                   parse_problem, quoted, read_yaml, set_path)
+from .results import case_directory
+from .sweep_spec import Case, Sweep, continuation_order, neighbours
+from .sweep_summary import write_summary
 
-MAX_CASES = 5000
 LOCK_NAME = ".sweep.lock"
-
-
-class GridSpec(Frozen):
-    """Grid axes: each ``product`` key is an axis; all ``zip`` keys together form one axis."""
-
-    product: dict[str, list[Any]] = Field(default_factory=dict)
-    zip: dict[str, list[Any]] = Field(default_factory=dict)
-
-    @field_validator("product", "zip")
-    @classmethod
-    def _non_empty_lists(cls, value):
-        for key, values in value.items():
-            if not values:
-                raise ValueError(f"grid key `{key}` has an empty list of values")
-        return value
-
-
-class Override(Frozen):
-    """Set some keys for the cases whose values match ``when`` (value or {min, max})."""
-
-    when: dict[str, Any]
-    set: dict[str, Any]
-
-
-class SweepOutput(Frozen):
-    directory: str | None = None
-
-
-class SweepSpec(Frozen):
-    """A sweep: base problem, grid, per-case overrides, output directory."""
-
-    base: str | dict[str, Any]
-    grid: GridSpec
-    overrides: tuple[Override, ...] = ()
-    output: SweepOutput = SweepOutput()
-
-
-@dataclass(frozen=True)
-class Case:
-    """One grid point: its id, grid index (per axis), grid values (dotted key -> value), problem."""
-
-    case_id: str
-    index: tuple
-    values: dict
-    problem: Problem
-
-    @property
-    def digest(self) -> str:
-        return self.problem.digest()
-
-
-@dataclass(frozen=True)
-class Sweep:
-    spec: SweepSpec
-    cases: tuple
-    axes: tuple  # ((key, ...), ...) per axis
-    source: str
-
-    def output_directory(self) -> Path:
-        if self.spec.output.directory:
-            return Path(self.spec.output.directory)
-        return Path("results") / Path(self.source).stem
-
-
-def _matches(condition, value) -> bool:
-    if isinstance(condition, dict) and set(condition) <= {"min", "max"}:
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            return False  # a non-number never matches a range; validation names it later
-        return ((condition.get("min") is None or value >= condition["min"]) and
-                (condition.get("max") is None or value <= condition["max"]))
-    return value == condition
-
-
-def _value_text(value) -> str:
-    """Short text of a grid value for case ids (objective lists by their names)."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return f"{value:g}"
-    if isinstance(value, list) and all(isinstance(v, dict) and "name" in v for v in value):
-        return "+".join(str(v["name"]) for v in value)
-    return str(value)
-
-
-def _case_id(values: dict) -> str:
-    parts = []
-    for key, value in values.items():
-        short = key.split(".")[-1]
-        text = _value_text(value)
-        parts.append(f"{short}={text}")
-    return re.sub(r"[^A-Za-z0-9=._+-]", "-", "_".join(parts)) or "case"
-
-
-def _lookup(data: dict, dotted: str):
-    node = data
-    for k in dotted.split("."):
-        if not isinstance(node, dict) or k not in node:
-            return None
-        node = node[k]
-    return node
-
-
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file and every case's problem; one-line ``SpecError`` on bad input."""
-    path = Path(path)
-    raw = read_yaml(path)
-    if not isinstance(raw, dict):
-        raise SpecError(f"{path}: a sweep file is a mapping with {quoted(SWEEP_KEYS)}")
-    if "gait" in raw and not any(k in raw for k in SWEEP_KEYS):
-        raise SpecError(f"{path}: this is a problem file (it has `gait`), not a sweep: "
-                        f"run `tslip-opt solve {path}`")
-    try:
-        spec = SweepSpec.model_validate(raw)
-    except ValidationError as exc:
-        raise SpecError(format_validation_error(exc, SweepSpec, str(path))) from None
-    _check_keys(spec, path)
-    if isinstance(spec.base, str):
-        base_path = Path(spec.base) if Path(spec.base).is_absolute() else path.parent / spec.base
-        base = read_yaml(base_path)
-        if not isinstance(base, dict):
-            raise SpecError(f"{base_path}: the base problem must be a mapping")
-    else:
-        base = dict(spec.base)
-    axes = [(key,) for key in spec.grid.product]
-    values = [[(v,) for v in spec.grid.product[key]] for key in spec.grid.product]
-    if spec.grid.zip:
-        lengths = {len(v) for v in spec.grid.zip.values()}
-        if len(lengths) != 1:
-            raise SpecError(f"{path}: `grid.zip` lists must have equal lengths, got {sorted(lengths)}")
-        axes.append(tuple(spec.grid.zip))
-        values.append(list(zip(*spec.grid.zip.values())))
-    if not axes:
-        raise SpecError(f"{path}: `grid` needs at least one key under `product` or `zip`")
-    n_cases = 1
-    for v in values:
-        n_cases *= len(v)
-    if n_cases > MAX_CASES:
-        raise SpecError(f"{path}: `grid` has {n_cases} cases; at most {MAX_CASES} are allowed")
-    cases, seen = [], set()
-    for index in iproduct(*[range(len(v)) for v in values]):
-        case_values = {}
-        for axis, i in enumerate(index):
-            case_values.update(zip(axes[axis], values[axis][i]))
-        data = copy.deepcopy(base)
-        for key, value in case_values.items():
-            set_path(data, key, value)
-        for ov in spec.overrides:
-            if all(_matches(cond, _lookup(data, key)) for key, cond in ov.when.items()):
-                for key, value in ov.set.items():
-                    set_path(data, key, value)
-        case_id = _case_id(case_values)
-        if case_id in seen:
-            raise SpecError(f"{path}: two grid points share the id {case_id!r}")
-        seen.add(case_id)
-        problem = parse_problem(data, f"{path} (case {case_id})")
-        cases.append(Case(case_id, tuple(index), case_values, problem))
-    return Sweep(spec, tuple(cases), tuple(axes), str(path))
-
-
-def _check_keys(spec: SweepSpec, path: Path) -> None:
-    """Every dotted key of the grid and the overrides names a problem key (one-line
-    ``SpecError`` with the closest name otherwise), before any case is built."""
-    sections = {"grid.product": spec.grid.product, "grid.zip": spec.grid.zip}
-    for i, ov in enumerate(spec.overrides):
-        sections.update({f"overrides.{i}.when": ov.when, f"overrides.{i}.set": ov.set})
-    for section, keys in sections.items():
-        for key in keys:
-            check_dotted_key(key, f"{path}: `{section}`")
-
-
-def continuation_order(cases) -> list:
-    """Breadth-first order over the grid from its centre: every case after the first has a grid
-    neighbour earlier in the order, to warm-start from; the centre is the likeliest to exist."""
-    if not cases:
-        return []
-    dims = [max(c.index[a] for c in cases) for a in range(len(cases[0].index))]
-    centre = min(cases, key=lambda c: sum((i - d / 2) ** 2 for i, d in zip(c.index, dims)))
-    order, seen, queue = [], {centre.case_id}, [centre]
-    while queue:
-        case = queue.pop(0)
-        order.append(case)
-        for nb in neighbours(case, cases):
-            if nb.case_id not in seen:
-                seen.add(nb.case_id)
-                queue.append(nb)
-    return order + [c for c in cases if c.case_id not in seen]
-
-
-def neighbours(case, cases) -> list:
-    """Cases one grid step away from ``case`` (along one axis)."""
-    return [c for c in cases if sum(abs(a - b) for a, b in zip(c.index, case.index)) == 1]
-
-
-# --- running ------------------------------------------------------------------------------------
-
-def case_dir(directory: Path, case: Case) -> Path:
-    return Path(directory) / "cases" / case.case_id
 
 
 def _earlier(directory: Path, case: Case) -> dict | None:
@@ -246,7 +28,7 @@ def _earlier(directory: Path, case: Case) -> dict | None:
     (missing, partial, foreign, or of another problem: the case is solved again)."""
     from .results import read_solution_json
     try:
-        data = read_solution_json(case_dir(directory, case) / "solution.json")
+        data = read_solution_json(case_directory(directory, case.case_id) / "solution.json")
     except SpecError:
         return None
     return data if data.get("problem_digest") == case.digest else None
@@ -259,7 +41,7 @@ def _certified_iterate(directory: Path, case: Case):
     if data is None or data["status"] != "success":
         return None
     try:
-        return iterate_from_solution(data, case_dir(directory, case) / "solution.json")
+        return iterate_from_solution(data, case_directory(directory, case.case_id) / "solution.json")
     except SpecError:  # a corrupt `nlp` section: solve the case again
         return None
 
@@ -272,7 +54,7 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
     never run). A kept failure would only repeat (the paper grid's infeasible cases)."""
     plan = {}
     for case in sweep.cases:
-        data, folder = _earlier(directory, case), case_dir(directory, case)
+        data, folder = _earlier(directory, case), case_directory(directory, case.case_id)
         if data is not None and data["status"] == "success":
             plan[case.case_id] = "certified"
         elif (data is not None and not retry_failed and data["status"] != "timeout"
@@ -301,7 +83,7 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     from .api import solve
     from .files import write_json
     from .solution import write_solution
-    out = case_dir(directory, case)
+    out = case_directory(directory, case.case_id)
     t0 = time.perf_counter()
     deadline = t0 + case.problem.solver.max_wall_time_s  # one limit for all retries of the case
     tried = []
@@ -345,7 +127,7 @@ FAR_START = 4.0
 
 def _start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
     """The largest constraint violation at ``start`` of the NLP it is solved first with."""
-    from .solve import candidate_strategies, start_violation
+    from .solver import candidate_strategies, start_violation
     return start_violation(problem, candidate_strategies(problem, start, thorough, prefer)[0], start)
 
 
@@ -379,7 +161,7 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
 
 
 def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished) -> list[dict]:
-    from .solve import default_iterate
+    from .solver import default_iterate
     results, solved = [], {}
     for case in chain:
         cached = _certified_iterate(directory, case)
@@ -649,94 +431,3 @@ def _run_dask(sweep, directory, jobs, address, progress, engine):
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-# --- summaries -------------------------------------------------------------------------------------
-
-SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability",
-                    "optimisation")
-FREE_TORQUE = "free torque"  # the ``design`` of a gait with the VP focus released (vp.mode: free)
-
-
-def _design_kind(problem: dict) -> str:
-    """What a solved case is, for rankings: a ``grid`` design, an ``optimised`` one (free VP
-    radius or angle) or the ``free torque`` reference."""
-    if _lookup(problem, "vp.mode") == "free":
-        return FREE_TORQUE
-    free = _lookup(problem, "free.vp_radius") or _lookup(problem, "free.vp_angle_deg")
-    return "optimised" if free else "grid"
-
-
-def flatten(data: dict, prefix: str = "") -> dict:
-    """Nested dict -> {"a.b.c": scalar}; lists are skipped."""
-    out = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(flatten(value, name + "."))
-        elif not isinstance(value, list):
-            out[name] = value
-    return out
-
-
-def solution_row(data: dict) -> dict:
-    """One summary row of a solution.json document (design, status, all scalar results)."""
-    problem = data.get("problem", {})
-    row = {"status": data.get("status"), "message": data.get("message"),
-           "takeoff_condition": data.get("takeoff_condition"),
-           "gait.speed": _lookup(problem, "gait.speed"), "vp.radius": _lookup(data, "vp.radius"),
-           "vp.frame": _lookup(problem, "vp.frame"), "vp.angle_deg": _lookup(data, "vp.angle_deg"),
-           "vp.mode": _lookup(problem, "vp.mode"),
-           "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
-           "design": _design_kind(problem),
-           "damping": _lookup(data, "model.damping"), "touchdown_angle_deg": _lookup(data, "touchdown.leg_angle_deg"),
-           "duty_factor": _lookup(data, "gait.duty_factor"),
-           "solver.iterations": _lookup(data, "solver.iterations"),
-           "solver.solve_time_s": _lookup(data, "solver.solve_time_s"),
-           "verification.periodicity_residual": _lookup(data, "verification.periodicity_residual")}
-    for section in SUMMARY_SECTIONS:
-        row.update(flatten(data.get(section) or {}, section + "."))
-    return row
-
-
-def summary_rows(sweep: Sweep, directory: Path) -> list[dict]:
-    """One row per case, from the files on disk (so interrupted and resumed sweeps agree)."""
-    rows = []
-    for case in sweep.cases:
-        base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
-        folder = case_dir(directory, case)
-        data = None
-        for name in ("solution.json", "error.json"):
-            try:
-                data = json.loads((folder / name).read_text())
-                break
-            except (OSError, ValueError):
-                continue
-        if data is None:
-            rows.append({**base, "status": "not_run"})
-        elif data.get("problem_digest") != case.digest:
-            rows.append({**base, "status": "stale", "message": "result of a different problem"})
-        elif "nlp" not in data:
-            rows.append({**base, "status": data.get("status"), "message": data.get("message")})
-        else:
-            rows.append({**base, **solution_row(data)})
-    return rows
-
-
-def rows_to_csv(rows: list[dict]) -> str:
-    columns = []
-    for row in rows:
-        columns += [k for k in row if k not in columns]
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
-    writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
-
-
-def write_summary(sweep: Sweep, directory: Path) -> list[dict]:
-    from .files import atomic_write, write_json
-    rows = summary_rows(sweep, directory)
-    atomic_write(Path(directory) / "summary.csv", rows_to_csv(rows).encode())
-    write_json(Path(directory) / "summary.json", {"sweep": sweep.source, "cases": rows})
-    return rows

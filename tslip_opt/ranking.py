@@ -7,7 +7,7 @@ from .errors import SpecError
 from .files import atomic_write
 from .results import is_sweep, read_solution_json, read_sweep_rows
 from .spec import OBJECTIVES
-from .sweep import FREE_TORQUE, rows_to_csv, solution_row
+from .sweep_summary import FREE_TORQUE, rows_to_csv, solution_row
 
 
 def load_rows(paths) -> list[dict]:

@@ -1,0 +1,99 @@
+"""Sweep summaries: one row per case (design, status and every scalar result of its
+solution.json), written as ``DIR/summary.csv`` and ``DIR/summary.json``; CasADi-free."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from .results import case_directory
+from .sweep_spec import Sweep, lookup
+
+SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability",
+                    "optimisation")
+FREE_TORQUE = "free torque"  # the ``design`` of a gait with the VP focus released (vp.mode: free)
+
+
+def _design_kind(problem: dict) -> str:
+    """What a solved case is, for rankings: a ``grid`` design, an ``optimised`` one (free VP
+    radius or angle) or the ``free torque`` reference."""
+    if lookup(problem, "vp.mode") == "free":
+        return FREE_TORQUE
+    free = lookup(problem, "free.vp_radius") or lookup(problem, "free.vp_angle_deg")
+    return "optimised" if free else "grid"
+
+
+def flatten(data: dict, prefix: str = "") -> dict:
+    """Nested dict -> {"a.b.c": scalar}; lists are skipped."""
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        elif not isinstance(value, list):
+            out[name] = value
+    return out
+
+
+def solution_row(data: dict) -> dict:
+    """One summary row of a solution.json document (design, status, all scalar results)."""
+    problem = data.get("problem", {})
+    row = {"status": data.get("status"), "message": data.get("message"),
+           "takeoff_condition": data.get("takeoff_condition"),
+           "gait.speed": lookup(problem, "gait.speed"), "vp.radius": lookup(data, "vp.radius"),
+           "vp.frame": lookup(problem, "vp.frame"), "vp.angle_deg": lookup(data, "vp.angle_deg"),
+           "vp.mode": lookup(problem, "vp.mode"),
+           "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
+           "design": _design_kind(problem),
+           "damping": lookup(data, "model.damping"), "touchdown_angle_deg": lookup(data, "touchdown.leg_angle_deg"),
+           "duty_factor": lookup(data, "gait.duty_factor"),
+           "solver.iterations": lookup(data, "solver.iterations"),
+           "solver.solve_time_s": lookup(data, "solver.solve_time_s"),
+           "verification.periodicity_residual": lookup(data, "verification.periodicity_residual")}
+    for section in SUMMARY_SECTIONS:
+        row.update(flatten(data.get(section) or {}, section + "."))
+    return row
+
+
+def summary_rows(sweep: Sweep, directory: Path) -> list[dict]:
+    """One row per case, from the files on disk (so interrupted and resumed sweeps agree)."""
+    rows = []
+    for case in sweep.cases:
+        base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
+        folder = case_directory(directory, case.case_id)
+        data = None
+        for name in ("solution.json", "error.json"):
+            try:
+                data = json.loads((folder / name).read_text())
+                break
+            except (OSError, ValueError):
+                continue
+        if data is None:
+            rows.append({**base, "status": "not_run"})
+        elif data.get("problem_digest") != case.digest:
+            rows.append({**base, "status": "stale", "message": "result of a different problem"})
+        elif "nlp" not in data:
+            rows.append({**base, "status": data.get("status"), "message": data.get("message")})
+        else:
+            rows.append({**base, **solution_row(data)})
+    return rows
+
+
+def rows_to_csv(rows: list[dict]) -> str:
+    columns = []
+    for row in rows:
+        columns += [k for k in row if k not in columns]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def write_summary(sweep: Sweep, directory: Path) -> list[dict]:
+    from .files import atomic_write, write_json
+    rows = summary_rows(sweep, directory)
+    atomic_write(Path(directory) / "summary.csv", rows_to_csv(rows).encode())
+    write_json(Path(directory) / "summary.json", {"sweep": sweep.source, "cases": rows})
+    return rows
