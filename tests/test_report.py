@@ -128,7 +128,7 @@ def test_solution_figures_are_returned_not_written(solved, tmp_path):
     import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
 
-    from tslip_opt.report import SOLUTION_FIGURES, plotted
+    from tslip_opt.figures import SOLUTION_FIGURES, plotted
     from tslip_opt.results import load
     write_solution(tmp_path / "sol", solved["vpa_4"])
     saved = load(tmp_path / "sol")
@@ -144,7 +144,8 @@ def test_sweep_figures_are_returned_not_written(small_sweep):
     import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
 
-    from tslip_opt.report import SWEEP_FIGURES, SweepView, plotted
+    from tslip_opt.figures import plotted
+    from tslip_opt.sweep_figures import SWEEP_FIGURES, SweepView
     from tslip_opt.results import read_sweep_rows
     view = SweepView(small_sweep, tuple(read_sweep_rows(small_sweep)))
     before = sorted(small_sweep.rglob("*"))

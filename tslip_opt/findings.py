@@ -7,6 +7,8 @@ from typing import Callable
 
 import numpy as np
 
+from .sweep_summary import number
+
 AGREE, DISAGREE, NOT_COVERED = "agree", "disagree", "not covered"
 
 
@@ -17,32 +19,24 @@ class Claim:
     check: Callable  # rows -> (verdict, evidence)
 
 
-def _num(row, col):
-    v = row.get(col)
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return np.nan
-
-
 def _certified(rows):
     return [r for r in rows if r.get("status") == "success"]
 
 
 def _is_vpa(r):
-    return _num(r, "vp.radius") > 0
+    return number(r, "vp.radius") > 0
 
 
 def _is_vpb(r):
-    return _num(r, "vp.radius") < 0
+    return number(r, "vp.radius") < 0
 
 
 def _speeds(rows):
-    return sorted({_num(r, "gait.speed") for r in rows})
+    return sorted({number(r, "gait.speed") for r in rows})
 
 
 def _at(rows, speed):
-    return [r for r in rows if _num(r, "gait.speed") == speed]
+    return [r for r in rows if number(r, "gait.speed") == speed]
 
 
 def _pitch_direction(rows):
@@ -73,22 +67,22 @@ def _monotone_groups(groups, rising: str, missing: str):
 
 def _excursion_radius(rows):
     groups = [(f"{side} at {speed:g} m/s",
-               [(abs(_num(r, "vp.radius")), _num(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)])
+               [(abs(number(r, "vp.radius")), number(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)])
               for speed in _speeds(rows) for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb))]
     return _monotone_groups(groups, "rising with |r_VP|", "needs two or more radii on one side at one speed")
 
 
 def _excursion_speed(rows):
-    radii = sorted({_num(r, "vp.radius") for r in rows} - {0.0})
-    groups = [(f"r = {radius:g} m", [(_num(r, "gait.speed"), _num(r, "metrics.trunk_excursion_deg"))
-                                     for r in rows if _num(r, "vp.radius") == radius]) for radius in radii]
+    radii = sorted({number(r, "vp.radius") for r in rows} - {0.0})
+    groups = [(f"r = {radius:g} m", [(number(r, "gait.speed"), number(r, "metrics.trunk_excursion_deg"))
+                                     for r in rows if number(r, "vp.radius") == radius]) for radius in radii]
     return _monotone_groups(groups, "rising with speed", "needs two or more speeds at one radius")
 
 
 def _left_skew(rows):
     if not rows:
         return NOT_COVERED, "no certified gait"
-    phases = [_num(r, "metrics.peak_vertical_grf_phase") for r in rows]
+    phases = [number(r, "metrics.peak_vertical_grf_phase") for r in rows]
     left = sum(p < 0.5 for p in phases)
     return (AGREE if left == len(rows) else DISAGREE), (
         f"peak in the first half of stance in {left}/{len(rows)} gaits (phase {min(phases):.2f}-{max(phases):.2f})")
@@ -98,8 +92,8 @@ def _peak_grf(rows):
     speeds = _speeds(rows)
     if len(speeds) < 2:
         return NOT_COVERED, "needs two or more speeds"
-    peaks = [_num(r, "metrics.peak_vertical_grf_bw") for r in rows]
-    means = [np.mean([_num(r, "metrics.peak_vertical_grf_bw") for r in _at(rows, s)]) for s in speeds]
+    peaks = [number(r, "metrics.peak_vertical_grf_bw") for r in rows]
+    means = [np.mean([number(r, "metrics.peak_vertical_grf_bw") for r in _at(rows, s)]) for s in speeds]
     in_range = all(2 <= p <= 5 for p in peaks)
     rising = all(b > a for a, b in zip(means, means[1:]))
     return (AGREE if in_range and rising else DISAGREE), (
@@ -109,7 +103,7 @@ def _peak_grf(rows):
 def _early_takeoff(rows):
     if not rows:
         return NOT_COVERED, "no certified gait"
-    lengths = [_num(r, "metrics.leg_length_takeoff") for r in rows]
+    lengths = [number(r, "metrics.leg_length_takeoff") for r in rows]
     inside = sum(0.92 <= v <= 0.96 for v in lengths)
     return (AGREE if inside == len(rows) else DISAGREE), (
         f"take-off leg length {min(lengths):.3f}-{max(lengths):.3f} l0; 4-8 % shorter in {inside}/{len(rows)}")
@@ -118,15 +112,15 @@ def _early_takeoff(rows):
 def _hip_balances_leg(rows):
     if not rows:
         return NOT_COVERED, "no certified gait"
-    ok = sum(_num(r, "work.hip.net") > 0 and abs(_num(r, "work.hip.net") + _num(r, "work.leg.net"))
-             <= 1e-6 * _num(r, "work.hip.positive") + 1e-9 for r in rows)
+    ok = sum(number(r, "work.hip.net") > 0 and abs(number(r, "work.hip.net") + number(r, "work.leg.net"))
+             <= 1e-6 * number(r, "work.hip.positive") + 1e-9 for r in rows)
     return (AGREE if ok == len(rows) else DISAGREE), f"hip net work > 0 and = -(leg net work) in {ok}/{len(rows)}"
 
 
 def _spring_loses(rows):
     if not rows:
         return NOT_COVERED, "no certified gait"
-    lost = [_num(r, "work.spring_energy_lost_at_takeoff") for r in rows]
+    lost = [number(r, "work.spring_energy_lost_at_takeoff") for r in rows]
     n = sum(v > 1e-6 for v in lost)
     return (AGREE if n == len(rows) else DISAGREE), (
         f"spring energy lost at take-off {min(lost):.3g}-{max(lost):.3g} J; > 0 in {n}/{len(rows)}")
@@ -136,8 +130,8 @@ def _best_side(rows, speeds, column, want, pick_a=_is_vpa, pick_b=_is_vpb, label
     """Compare the best (lowest) ``column`` of two designs at each speed; ``want`` is the label expected to win."""
     covered, wins, notes = 0, 0, []
     for s in speeds:
-        a = [_num(r, column) for r in _at(rows, s) if pick_a(r)]
-        b = [_num(r, column) for r in _at(rows, s) if pick_b(r)]
+        a = [number(r, column) for r in _at(rows, s) if pick_a(r)]
+        b = [number(r, column) for r in _at(rows, s) if pick_b(r)]
         if not a or not b:
             continue
         covered += 1
@@ -150,13 +144,13 @@ def _best_side(rows, speeds, column, want, pick_a=_is_vpa, pick_b=_is_vpb, label
 
 
 def _r1(rows):
-    small_vpb = lambda r: _is_vpb(r) and abs(_num(r, "vp.radius")) < 0.3  # noqa: E731
+    small_vpb = lambda r: _is_vpb(r) and abs(number(r, "vp.radius")) < 0.3  # noqa: E731
     return _best_side(rows, [4.0, 6.0], "objectives.positive_hip_work", "VPB<30cm",
                       pick_a=_is_vpa, pick_b=small_vpb, label=("VPA", "VPB<30cm"))
 
 
 def _leg_abs(r):
-    return _num(r, "work.leg.positive") - _num(r, "work.leg.negative")
+    return number(r, "work.leg.positive") - number(r, "work.leg.negative")
 
 
 def _r2(rows):
@@ -169,8 +163,8 @@ def _r2(rows):
             continue
         covered += 1
         less_leg = min(map(_leg_abs, vpbl)) < min(map(_leg_abs, other))
-        more_torque = max(_num(r, "metrics.peak_hip_torque_abs_Nm") for r in vpbl) > max(
-            _num(r, "metrics.peak_hip_torque_abs_Nm") for r in other)
+        more_torque = max(number(r, "metrics.peak_hip_torque_abs_Nm") for r in vpbl) > max(
+            number(r, "metrics.peak_hip_torque_abs_Nm") for r in other)
         agree += less_leg and more_torque
         notes.append(f"{s:g} m/s: leg work VPBL {min(map(_leg_abs, vpbl)):.4g} vs {min(map(_leg_abs, other)):.4g} J")
     if not covered:
@@ -190,8 +184,8 @@ def _r3(rows):
 def _mean_fluct(rows, column, want):
     covered, wins, notes = 0, 0, []
     for s in _speeds(rows):
-        a = [_num(r, column) for r in _at(rows, s) if _is_vpa(r)]
-        b = [_num(r, column) for r in _at(rows, s) if _is_vpb(r)]
+        a = [number(r, column) for r in _at(rows, s) if _is_vpa(r)]
+        b = [number(r, column) for r in _at(rows, s) if _is_vpb(r)]
         if a and b:
             covered += 1
             wins += (np.mean(a) < np.mean(b)) == (want == "VPA")
@@ -259,7 +253,7 @@ def optimum_rules(rows: list[dict]) -> list[dict]:
     for r in _certified(rows):
         if r.get("design") != "optimised":
             continue
-        speed, radius, region = _num(r, "gait.speed"), _num(r, "vp.radius"), r.get("metrics.vp_region")
+        speed, radius, region = number(r, "gait.speed"), number(r, "vp.radius"), r.get("metrics.vp_region")
         for rule, speeds, objective, expect, test in RULES_FOR_OPTIMA:
             if speed in speeds and r.get("objective") == objective:
                 out.append({"rule": rule, "speed": speed, "objective": objective, "optimal_radius": radius,

@@ -1,0 +1,224 @@
+"""Figures of a sweep (the paper's figure set): its certified cases' results against speed and
+VP radius, GRF profiles and trunk pitch from the cases' trajectories, the stability map."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .figures import Figures, min_span, pyplot, radius_color
+from .results import case_directory
+from .sweep_summary import number
+
+
+@dataclass(frozen=True)
+class SweepView:
+    """A sweep's summary rows as its figures read them (``directory`` holds the cases' files)."""
+
+    directory: Path
+    rows: tuple
+
+    @property
+    def ok(self) -> list:
+        return [r for r in self.rows if r.get("status") == "success"]
+
+    @property
+    def failed(self) -> list:
+        return [r for r in self.rows if r.get("status") != "success"]
+
+    @property
+    def speeds(self) -> list:
+        return sorted({number(r, "grid.gait.speed") if "grid.gait.speed" in r else number(r, "gait.speed")
+                       for r in self.rows})
+
+    @property
+    def radii(self) -> list:
+        return sorted({v for r in self.rows for v in (number(r, "vp.radius"), number(r, "grid.vp.radius"))
+                       if np.isfinite(v)})
+
+    @staticmethod
+    def speed_of(r) -> float:
+        return number(r, "gait.speed") if np.isfinite(number(r, "gait.speed")) else number(r, "grid.gait.speed")
+
+    @staticmethod
+    def radius_of(r) -> float:
+        return number(r, "vp.radius") if np.isfinite(number(r, "vp.radius")) else number(r, "grid.vp.radius")
+
+
+def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:
+    """``key`` of the certified cases against speed, one line per VP radius (``by_speed``), or
+    against the VP radius, one line per speed; failed cases as crosses along the bottom."""
+    x_of, group_of = ((view.speed_of, view.radius_of) if by_speed
+                      else (view.radius_of, view.speed_of))
+    for group in view.radii if by_speed else view.speeds:
+        pts = sorted((x_of(r), number(r, key)) for r in view.ok if group_of(r) == group)
+        if pts:
+            x, y = zip(*pts)
+            style = (dict(label=f"r = {group:+.1f} m", color=radius_color(group)) if by_speed
+                     else dict(label=f"{group:g} m/s"))
+            ax.plot(x, y, marker="o", **style)
+    min_span(ax)
+    for r in view.failed:
+        ax.plot(x_of(r), ax.get_ylim()[0], "x", color="0.5")
+    ax.set_xlabel("speed (m/s)" if by_speed else "VP radius (m)")
+
+
+def _panels(view: SweepView, shape: tuple, figsize: tuple, panels, by_speed: bool,
+            legend: int | None, legend_size: int = 7, sharex: bool = False):
+    """A figure of ``_versus`` panels: (title, y label, summary column) per panel, in order;
+    the legend in panel ``legend`` (None: no legend)."""
+    fig, axes = pyplot().subplots(*shape, figsize=figsize, sharex=sharex, squeeze=False)
+    for ax, (title, ylabel, key) in zip(axes.ravel(), panels):
+        ax.set_title(title)
+        ax.set_ylabel(ylabel)
+        _versus(view, ax, key, by_speed)
+    if legend is not None:
+        axes.ravel()[legend].legend(fontsize=legend_size)
+    return fig
+
+
+def duty_figure(view: SweepView):
+    """Duty factor and peak vertical GRF against speed."""
+    return _panels(view, (1, 2), (9, 3.2), [
+        ("", "duty factor", "metrics.duty_factor"),
+        ("", "peak vertical GRF (BW)", "metrics.peak_vertical_grf_bw")], True, legend=1)
+
+
+def peak_grf_figure(view: SweepView):
+    """Peak vertical GRF and the stance fraction where it occurs, against speed."""
+    return _panels(view, (1, 2), (9, 3.2), [
+        ("", "peak |GRF| vertical (BW)", "metrics.peak_vertical_grf_bw"),
+        ("", "peak vertical GRF phase (stance fraction)", "metrics.peak_vertical_grf_phase")],
+        True, legend=None)
+
+
+def work_vs_radius_figure(view: SweepView):
+    """Positive, negative and net leg and hip work against the VP radius."""
+    panels = [(f"{element} work, {part}", "work per step (J)", f"work.{element}.{part}")
+              for element in ("leg", "hip") for part in ("positive", "negative", "net")]
+    return _panels(view, (2, 3), (11, 5.5), panels, False, legend=0, sharex=True)
+
+
+def energy_fluctuations_figure(view: SweepView):
+    """Fluctuations of the CoM energies over a step against speed."""
+    panels = [(name.replace("_", " "), "fluctuation (J)", f"energy.{name}.fluctuation")
+              for name in ("kinetic_linear", "kinetic_angular", "potential", "total_com")]
+    return _panels(view, (1, 4), (12, 3.2), panels, True, legend=3, legend_size=6)
+
+
+def cot_figure(view: SweepView):
+    """Net, positive and absolute hip cost of transport against the VP radius."""
+    panels = [(f"hip CoT, {kind}", "cost of transport (-)", f"cost_of_transport.{kind}")
+              for kind in ("net", "positive", "absolute")]
+    return _panels(view, (1, 3), (11, 3.2), panels, False, legend=0)
+
+
+def grf_profiles_figure(view: SweepView):
+    """Vertical GRF over stance per speed for the VP radii closest to -0.4 and +0.4 m."""
+    speeds = view.speeds
+    fig, axes = pyplot().subplots(1, max(len(speeds), 1), figsize=(2.6 * max(len(speeds), 1), 3),
+                                sharey=True, squeeze=False)
+    for ax, speed in zip(axes[0], speeds):
+        ax.set_title(f"{speed:g} m/s")
+        for target in (-0.4, 0.4):
+            cands = [r for r in view.ok if view.speed_of(r) == speed
+                     and np.sign(view.radius_of(r)) == np.sign(target)]
+            if not cands:
+                continue
+            r = min(cands, key=lambda r: abs(view.radius_of(r) - target))
+            tr = _trajectory(view.directory, r)
+            if tr is None:
+                continue
+            st = tr["phase"] < 2
+            ax.plot(tr["t"][st] / tr["t"][st].max(),
+                    tr["grf"][st, 1] / _body_weight(view.directory, r),
+                    label=f"r = {view.radius_of(r):+.2f} m", color=radius_color(view.radius_of(r)))
+        ax.set_xlabel("stance (fraction)")
+    axes[0][0].set_ylabel("vertical GRF (BW)")
+    axes[0][-1].legend(fontsize=7)
+    return fig
+
+
+def trunk_pitch_figure(view: SweepView):
+    """Trunk angle over the step at the middle speed, trunk excursion and mean pitch rate in
+    stance against the VP radius."""
+    fig, axes = pyplot().subplots(1, 3, figsize=(11, 3.2))
+    speeds = view.speeds
+    speed_mid = speeds[len(speeds) // 2] if speeds else None
+    for r in view.ok:
+        tr = _trajectory(view.directory, r) if view.speed_of(r) == speed_mid else None
+        if tr is not None:
+            axes[0].plot(tr["t"] / tr["t"].max(), tr["trunk_angle_deg"],
+                         label=f"r = {view.radius_of(r):+.1f}",
+                         color=radius_color(view.radius_of(r)))
+    axes[0].set_title(f"trunk angle over the step, {speed_mid:g} m/s" if speed_mid
+                      else "trunk angle")
+    axes[0].set_xlabel("step (fraction)")
+    axes[0].set_ylabel("trunk angle (deg)")
+    for ax, ylabel, key in (
+            (axes[1], "trunk excursion in stance (deg)", "metrics.trunk_excursion_deg"),
+            (axes[2], "mean pitch rate in stance (deg/s)", "metrics.mean_pitch_rate_stance_deg_s")):
+        ax.set_ylabel(ylabel)
+        _versus(view, ax, key, by_speed=False)
+    axes[1].legend(fontsize=7)
+    return fig
+
+
+def stability_map_figure(view: SweepView):
+    """Spectral radius of every certified gait over speed and VP radius (stable ones ringed)."""
+    fig, ax = pyplot().subplots(figsize=(6, 3.6))
+    pts = [(view.speed_of(r), view.radius_of(r), number(r, "stability.spectral_radius"))
+           for r in view.ok if np.isfinite(number(r, "stability.spectral_radius"))]
+    if pts:
+        x, y, c = map(np.array, zip(*pts))
+        sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120,
+                        edgecolors="k", label="spectral radius")
+        if (c < 1).any():
+            ax.scatter(x[c < 1], y[c < 1], marker="o", facecolors="none", edgecolors="lime", s=260,
+                       lw=2, label="stable")
+        fig.colorbar(sc, ax=ax, label="log10 spectral radius")
+    for r in view.failed:
+        ax.plot(view.speed_of(r), view.radius_of(r), "x", color="0.4", ms=9)
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("VP radius (m)")
+    ax.set_title("orbital stability (x: not certified)")
+    return fig
+
+
+#: the figures of a sweep's report: name -> (title, function of a SweepView -> Figure)
+SWEEP_FIGURES = {
+    "duty_and_peak_grf": ("Duty factor and peak vertical GRF vs speed (x: not certified)",
+                          duty_figure),
+    "grf_profiles": ("Vertical GRF profiles per speed, VP +-40 cm", grf_profiles_figure),
+    "peak_grf_phase": ("Peak GRF magnitude and phase vs speed", peak_grf_figure),
+    "trunk_pitch": ("Trunk pitch: over the step, excursion and mean rate vs VP radius",
+                    trunk_pitch_figure),
+    "work_vs_radius": ("Leg and hip work vs VP radius per speed", work_vs_radius_figure),
+    "energy_fluctuations": ("CoM energy fluctuations vs speed per design",
+                            energy_fluctuations_figure),
+    "stability_map": ("Stability map over speed and VP radius", stability_map_figure),
+    "cost_of_transport": ("Cost of transport vs VP radius and speed", cot_figure)}
+
+
+def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
+    """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``."""
+    view = SweepView(Path(directory), tuple(rows))
+    for name, (title, figure) in SWEEP_FIGURES.items():
+        figs.add(name, title, figure(view))
+
+
+def _trajectory(directory: Path, row: dict):
+    """A case's dense trajectory, or None when it has none (or one from an older version)."""
+    path = case_directory(directory, row["case_id"]) / "trajectory.npz"
+    if not path.exists():
+        return None
+    with np.load(path) as f:
+        data = {k: f[k] for k in f.files}
+    return data if {"trunk_angle_deg", "grf", "phase", "t"} <= set(data) else None
+
+
+def _body_weight(directory: Path, row: dict) -> float:
+    data = json.loads((case_directory(directory, row["case_id"]) / "solution.json").read_text())
+    return data["model"]["mass"] * data["model"]["gravity"]
