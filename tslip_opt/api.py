@@ -4,17 +4,33 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from . import design_search
 from . import solver as sv
+from .analysis import analyze
 from .results import iterate_from_file
 from .solution import Solution
 from .spec import initial_guess_path
-from .analysis import analyze
 from .stability import stability
+from .statuses import Status
 from .verify import certify, sample_trajectory, torque_law
+
+
+class Attempt(NamedTuple):
+    """One strategy tried by ``solve_start`` (written to solution.json as a list of these five)."""
+
+    strategy: str  # a take-off guard or "mpcc", "<guard> (newton)" for Newton's method
+    status: str  # the NLP solver's own status (IPOPT's, or what Newton's method found)
+    certified: bool
+    iterations: int
+    seconds: float  # the NLP solver's time
+
+
+# IPOPT statuses of a model that evaluated to NaN or inf
+INVALID_EVALUATION = ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
 
 
 def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
@@ -131,8 +147,8 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
         sol = Solution(problem, raw)
         cert, step = certify(sol) if raw.converged else (None, None)
         passed = cert is not None and cert.passed
-        attempts.append((strategy if method == "ipopt" else f"{strategy} (newton)", raw.ipopt_status, passed,
-                         raw.iterations, round(raw.solve_time_s, 4)))
+        attempts.append(Attempt(strategy if method == "ipopt" else f"{strategy} (newton)",
+                                raw.ipopt_status, passed, raw.iterations, round(raw.solve_time_s, 4)))
         if cert is None:
             if method == "ipopt":  # a Newton pass that fails only hands the start on to IPOPT
                 failed.append(raw)
@@ -140,7 +156,7 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
                 break
             continue
         law = torque_law(sol)
-        sol = sol.with_status("success" if passed else "not_certified",
+        sol = sol.with_status(Status.SUCCESS if passed else Status.NOT_CERTIFIED,
                               f"certified; take-off by {raw.iterate.takeoff}" if passed else "; ".join(cert.failures),
                               verification=cert.to_dict(), attempts=tuple(attempts),
                               trajectory=sample_trajectory(step, law, problem.vp.frame),
@@ -153,16 +169,16 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
     if rejected:
         best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
         solver = "Newton's method" if best.raw.method == "newton" else "IPOPT"
-        return best.with_status("not_certified", f"{solver} converged but the certificate failed: {best.message}",
+        return best.with_status(Status.NOT_CERTIFIED, f"{solver} converged but the certificate failed: {best.message}",
                                 attempts=attempts)
     best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
     timed_out = time.perf_counter() >= deadline or any(
         r.ipopt_status in ("Maximum_WallTime_Exceeded", "User_Requested_Stop") for r in failed)
-    status = ("timeout" if timed_out else
-              "invalid_evaluation" if best.ipopt_status in ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
-              else "not_converged")
+    status = (Status.TIMEOUT if timed_out else
+              Status.INVALID_EVALUATION if best.ipopt_status in INVALID_EVALUATION
+              else Status.NOT_CONVERGED)
     message = _failure_message(best, problem)
-    if status == "invalid_evaluation":
+    if status == Status.INVALID_EVALUATION:
         message = ("the model evaluated to NaN or inf (IPOPT status "
                    f"{best.ipopt_status}); check the initial guess and the physical parameters")
     if timed_out:
@@ -188,5 +204,5 @@ def _all_guards_infeasible(attempts) -> bool:
     feasible point of one of the fixed-guard NLPs just judged infeasible from here. The MPCC
     stays the last resort where a fixed guard fails otherwise (iterations, restoration, the
     certificate)."""
-    infeasible = {a[0] for a in attempts if a[1] == "Infeasible_Problem_Detected"}
+    infeasible = {a.strategy for a in attempts if a.status == "Infeasible_Problem_Detected"}
     return infeasible >= set(sv.GUARD_NAMES)

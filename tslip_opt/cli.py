@@ -10,6 +10,7 @@ import yaml
 
 from . import __version__
 from .errors import SpecError, TslipError
+from .statuses import Status
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_INTERRUPTED = 130  # the shell's convention for a process ended by SIGINT (128 + 2)
@@ -103,7 +104,7 @@ def _summary_lines(d: dict) -> list[str]:
     """Short human summary of a solution.json dict. Without a certified gait it says so first
     and shows the closest iterate indented under a label, so that its numbers are not read as
     a result."""
-    if d["status"] == "success":
+    if d["status"] == Status.SUCCESS:
         return [f"status            {d['status']}: {d['message']}", *_gait_lines(d), *_run_lines(d)]
     return [f"NO GAIT: {d['status']}: {d['message']}", *_run_lines(d),
             "closest iterate (not a gait):", *[f"  {line}" for line in _gait_lines(d)]]
@@ -165,10 +166,10 @@ def _cmd_sweep(args) -> int:
     run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet,
               retry_failed=args.retry_failed, log=print)
     rows = summary_rows(sweep, directory)
-    ok = sum(r["status"] == "success" for r in rows)
+    ok = sum(r["status"] == Status.SUCCESS for r in rows)
     print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
     for r in rows:
-        if r["status"] != "success":
+        if r["status"] != Status.SUCCESS:
             print(f"  {r['case_id']}: {r['status']}: {r.get('message') or ''}")
     return EXIT_OK if ok == len(rows) else EXIT_FAILED
 

@@ -18,10 +18,3 @@ class UsageError(TslipError):
 
     exit_code = 2
 
-
-class SolveError(TslipError, RuntimeError):
-    """The optimisation could not run or did not produce a gait."""
-
-
-class VerificationError(TslipError, RuntimeError):
-    """A solution could not be re-simulated or loaded for verification."""

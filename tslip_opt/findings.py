@@ -7,6 +7,7 @@ from typing import Callable
 
 import numpy as np
 
+from .statuses import Status
 from .sweep_summary import number
 
 AGREE, DISAGREE, NOT_COVERED = "agree", "disagree", "not covered"
@@ -20,7 +21,7 @@ class Claim:
 
 
 def _certified(rows):
-    return [r for r in rows if r.get("status") == "success"]
+    return [r for r in rows if r.get("status") == Status.SUCCESS]
 
 
 def _is_vpa(r):

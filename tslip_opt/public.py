@@ -8,7 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SpecError
-from .spec import Problem, load_problem as load_problem_file, parse_problem
+from .spec import Problem, parse_problem
+from .spec import load_problem as load_problem_file
+from .statuses import Status
 
 
 def load_problem(source: str | Path | Mapping) -> Problem:
@@ -29,7 +31,7 @@ class SweepResult:
     @property
     def certified(self) -> tuple:
         """The rows of the cases with a certified gait."""
-        return tuple(row for row in self.rows if row.get("status") == "success")
+        return tuple(row for row in self.rows if row.get("status") == Status.SUCCESS)
 
 
 def run_sweep(source, output: str | Path | None = None, jobs: int = 1,

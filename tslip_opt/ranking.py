@@ -7,6 +7,7 @@ from .errors import SpecError
 from .files import atomic_write
 from .results import is_sweep, read_solution_json, read_sweep_rows
 from .spec import OBJECTIVES
+from .statuses import Status
 from .sweep_summary import FREE_TORQUE, rows_to_csv, solution_row
 
 
@@ -50,7 +51,7 @@ def compare(paths, objective: str, by: str | None = None, maximize: bool = False
         raise SpecError(f"`--by` = {by!r}: no such column")
     groups: dict = {}
     for row in rows:
-        if row.get("status") != "success" or not isinstance(row.get(column), (int, float)):
+        if row.get("status") != Status.SUCCESS or not isinstance(row.get(column), (int, float)):
             continue
         groups.setdefault(row.get(by) if by else "all", []).append(
             {**row, "objective_name": row.get("objective"), "objective": row[column]})
@@ -64,7 +65,7 @@ def compare(paths, objective: str, by: str | None = None, maximize: bool = False
         return (0, key, "") if isinstance(key, (int, float)) else (1, 0, str(key))
 
     return {"column": column, "groups": dict(sorted(groups.items(), key=order)),
-            "failed": [r for r in rows if r.get("status") != "success"]}
+            "failed": [r for r in rows if r.get("status") != Status.SUCCESS]}
 
 
 def _percent_of_free_torque(rows: list[dict], objective: str) -> None:

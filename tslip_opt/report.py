@@ -12,6 +12,7 @@ from .figures import SOLUTION_FIGURES, Figures, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
 from .results import SavedSolution, load, read_sweep_rows
+from .statuses import Status
 from .sweep_figures import sweep_figures
 from .tables import solution_tables, solver_outcome
 
@@ -154,7 +155,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
               ("figures",),
               ("table", f"Ranking by {objective} per speed", ["speed", "rank", "case", "vp.radius", "frame", objective],
                rank_rows)]
-    ok = sum(r.get("status") == "success" for r in rows)
+    ok = sum(r.get("status") == Status.SUCCESS for r in rows)
     manifest = _write_pages(out_html, f"tslip-opt sweep: {ok} of {len(rows)} cases certified", blocks, figs)
     manifest["findings"] = found
     return manifest

@@ -141,7 +141,7 @@ def grf(X, tau, p, damper, leg=None):
 
 def stance_rhs(t, X, p, law):
     """State derivative in stance for a torque law ``law(t, X, p)``."""
-    X = X.tolist()  # one state: plain floats are several times faster than numpy scalars
+    X = X.tolist()  # one state: plain floats are faster than numpy scalars
     leg = leg_state(X, p)  # shared by the torque law and the GRF
     tau = float(law(t, X, p, leg))
     force = grf(X, tau, p, law.damper, leg)
@@ -188,8 +188,8 @@ def foot_height(X, p):
 class DenseOutput:
     """A stance phase's DOP853 dense output (``solve_ivp``'s ``sol``) with its segments' Horner
     coefficients stacked, so that any number of times is evaluated in one vectorised pass (the
-    same formula as scipy's, which calls each segment's polynomial in turn: ~40 us a segment,
-    and the analysis evaluates ~170 segment groups a step)."""
+    same formula as scipy's, which calls each segment's polynomial in turn, and the analysis
+    evaluates many segment groups a step)."""
 
     ts: np.ndarray  # segment boundaries, ascending
     t_old: np.ndarray  # (segments,) start of each segment
@@ -367,10 +367,3 @@ def _fail(step: Step, status: str, message: str) -> Step:
     step.status, step.message = status, message
     return step
 
-
-def return_map(td_state, P, law) -> np.ndarray:
-    """Touch-down state -> next touch-down state (next foot's frame); raises if the step fails."""
-    step = simulate_step(td_state, P, law)
-    if not step.ok:
-        raise RuntimeError(f"step failed: {step.status}: {step.message}")
-    return step.next_td_state

@@ -20,6 +20,7 @@ from .iterate import RawSolve
 from .model import PARAM_INDEX
 from .results import SCHEMA_VERSION, trajectory_labels
 from .solver import design_params
+from .statuses import Status
 
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 
@@ -30,10 +31,10 @@ class Solution:
 
     problem: Any  # spec.Problem
     raw: RawSolve
-    status: str = "unverified"
+    status: Status = Status.UNVERIFIED
     message: str = ""
     verification: dict = field(default_factory=dict)
-    attempts: tuple = ()  # (strategy, ipopt status, certified?, iterations, IPOPT s) of every strategy tried
+    attempts: tuple = ()  # an ``api.Attempt`` of every strategy tried
     starts: tuple = ()  # in a sweep: (start label, attempts) of every start tried, this one last
     trajectory: dict = field(default_factory=dict)  # dense re-simulated step (arrays), see verify
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
@@ -63,9 +64,9 @@ class Solution:
 
     @property
     def success(self) -> bool:
-        return self.status == "success"
+        return self.status == Status.SUCCESS
 
-    def with_status(self, status: str, message: str, **changes) -> "Solution":
+    def with_status(self, status: Status, message: str, **changes) -> "Solution":
         """A copy with a new status and message (and any other fields given)."""
         return replace(self, status=status, message=message, **changes)
 
@@ -125,7 +126,7 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
     if solution.trajectory:
         import io
         buffer = io.BytesIO()
-        # float64 samples: compressing saves 15 % at 10x the time
+        # float64 samples: compressing saves little space and takes much longer
         np.savez(buffer, **solution.trajectory, **trajectory_labels(solution.trajectory))
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory

@@ -204,7 +204,7 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
 
 
 # IPOPT iterations between two checks of a solve's budgets (each check is a Python call from
-# IPOPT, ~75 us: checking every iteration cost 5 % of the solve)
+# IPOPT: checking every iteration costs a noticeable part of the solve)
 CHECK_EVERY = 5
 
 

@@ -237,7 +237,7 @@ class AnalysisSpec(Frozen):
     """Post-processing of a certified gait beyond work and energy."""
 
     stability: Annotated[bool, Field(strict=True)] = Field(
-        True, description="Floquet analysis of the return map (~50 ms a gait; off for big sweeps)")
+        True, description="Floquet analysis of the return map (a return-map Jacobian per gait; off for big sweeps)")
 
 
 class OutputSpec(Frozen):

@@ -10,6 +10,7 @@ import numpy as np
 
 from .figures import Figures, min_span, pyplot, radius_color
 from .results import case_directory
+from .statuses import Status
 from .sweep_summary import number
 
 
@@ -22,11 +23,11 @@ class SweepView:
 
     @property
     def ok(self) -> list:
-        return [r for r in self.rows if r.get("status") == "success"]
+        return [r for r in self.rows if r.get("status") == Status.SUCCESS]
 
     @property
     def failed(self) -> list:
-        return [r for r in self.rows if r.get("status") != "success"]
+        return [r for r in self.rows if r.get("status") != Status.SUCCESS]
 
     @property
     def speeds(self) -> list:

@@ -17,6 +17,7 @@ from pathlib import Path
 from . import __version__
 from .errors import SpecError, UsageError
 from .results import case_directory
+from .statuses import Status
 from .sweep_spec import Case, Sweep, continuation_order, neighbours
 from .sweep_summary import write_summary
 
@@ -38,7 +39,7 @@ def _certified_iterate(directory: Path, case: Case):
     """The warm-start iterate of an already certified case with the identical problem, else None."""
     from .results import iterate_from_solution
     data = _earlier(directory, case)
-    if data is None or data["status"] != "success":
+    if data is None or data["status"] != Status.SUCCESS:
         return None
     try:
         return iterate_from_solution(data, case_directory(directory, case.case_id) / "solution.json")
@@ -55,9 +56,9 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
     plan = {}
     for case in sweep.cases:
         data, folder = _earlier(directory, case), case_directory(directory, case.case_id)
-        if data is not None and data["status"] == "success":
+        if data is not None and data["status"] == Status.SUCCESS:
             plan[case.case_id] = "certified"
-        elif (data is not None and not retry_failed and data["status"] != "timeout"
+        elif (data is not None and not retry_failed and data["status"] != Status.TIMEOUT
               and data.get("tslip_opt_version") == __version__):
             plan[case.case_id] = "failed"
         elif any((folder / name).exists() for name in ("solution.json", "error.json")):
@@ -167,7 +168,7 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
         cached = _certified_iterate(directory, case)
         if cached is not None:
             solved[case.case_id] = cached
-            result = {"case_id": case.case_id, "status": "success", "start": "resumed", "wall_time_s": 0.0}
+            result = {"case_id": case.case_id, "status": Status.SUCCESS, "start": "resumed", "wall_time_s": 0.0}
         else:
             starts = neighbour_starts(case, all_cases, solved, directory, finished)
             starts.append(("default guess", default_iterate(case.problem)))
@@ -268,7 +269,7 @@ def _progress_bar(total: int, enabled: bool):
 
 
 def _advance(bar, result, counts):
-    counts[result["status"] == "success"] += 1
+    counts[result["status"] == Status.SUCCESS] += 1
     bar.set_postfix_str(f"{result['case_id']}: {result['status']} | certified {counts[True]}, "
                         f"failed {counts[False]}")
     bar.update(1)
@@ -345,14 +346,14 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
                 for result in future.result():
                     results.append(result)
                     _advance(bar, result, counts)
-                    if result["status"] == "success":
+                    if result["status"] == Status.SUCCESS:
                         certified.add(case.case_id)
                 finished.append(case.case_id)
     return results
 
 
 def _start_method() -> str:
-    """``fork`` when it is safe, for workers that start 0.2 s sooner with the sweep already
+    """``fork`` when it is safe, for workers that start sooner with the sweep already
     imported: on Linux, one thread, and CasADi not loaded (the CLI's parent never loads it; a
     process that has solved something may hold IPOPT/BLAS state a child must not inherit).
     Otherwise ``spawn``: a fresh interpreter per worker."""

@@ -8,8 +8,17 @@ import numpy as np
 
 from . import conventions as cv
 from .model import FOCUS_FORCE_FLOOR, PARAM_INDEX
-from .simulate import (CorrectedVPTorque, ProfileTorque, Step, VPTorque, axial_forces, leg_state, scaled_guards, simulate_step,
-                       vp_position)
+from .simulate import (
+    CorrectedVPTorque,
+    ProfileTorque,
+    Step,
+    VPTorque,
+    axial_forces,
+    leg_state,
+    scaled_guards,
+    simulate_step,
+    vp_position,
+)
 from .simulate import grf as sim_grf
 from .transcription import state_scale
 
@@ -20,7 +29,7 @@ FOCUS_TOL = 1e-6  # exact mode: |sin| of the angle between the GRF and foot->VP
 DENSE_POINTS = 400  # per stance phase
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Certificate:
     """What the re-simulation found; ``failures`` says, in physical terms, what did not hold."""
 
@@ -72,8 +81,13 @@ def certify(solution) -> tuple[Certificate, Step]:
     failures = []
     if not step.ok:
         failures.append(f"re-simulation failed: {step.message}")
-        return Certificate(False, tuple(failures), np.inf, (), {}, nlp_guard, step.takeoff_condition,
-                           step.takeoff_active, False, {}, np.nan, np.nan, {}, step.status), step
+        return Certificate(
+            passed=False, failures=tuple(failures), periodicity_residual=np.inf, state_error=(),
+            phase_errors_s={}, takeoff_condition_nlp=nlp_guard,
+            takeoff_condition_simulated=step.takeoff_condition,
+            takeoff_active_simulated=step.takeoff_active, same_takeoff_guard=False, guard_minima={},
+            vp_focus_residual=np.nan, flight_clearance_min_m=np.nan, simulated_phases_s={},
+            simulation_status=step.status), step
     err = (step.next_td_state - X0) / scale
     residual = float(np.max(np.abs(err)))
     sim_phases = {"compression_s": step.t_midstance, "decompression_s": step.t_takeoff - step.t_midstance,
@@ -115,9 +129,14 @@ def certify(solution) -> tuple[Certificate, Step]:
             failures.append(f"GRF misses the VP by sin = {focus:.2e}")
     if step.flight_clearance_min < -1e-9:
         failures.append(f"foot below ground in flight ({step.flight_clearance_min:.2e} m)")
-    cert = Certificate(not failures, tuple(failures), residual, tuple(float(e) for e in err), phase_err,
-                       nlp_guard, step.takeoff_condition, step.takeoff_active, same, minima, focus,
-                       float(step.flight_clearance_min), sim_phases, step.status)
+    cert = Certificate(
+        passed=not failures, failures=tuple(failures), periodicity_residual=residual,
+        state_error=tuple(float(e) for e in err), phase_errors_s=phase_err,
+        takeoff_condition_nlp=nlp_guard, takeoff_condition_simulated=step.takeoff_condition,
+        takeoff_active_simulated=step.takeoff_active, same_takeoff_guard=same,
+        guard_minima=minima, vp_focus_residual=focus,
+        flight_clearance_min_m=float(step.flight_clearance_min), simulated_phases_s=sim_phases,
+        simulation_status=step.status)
     return cert, step
 
 
