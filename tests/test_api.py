@@ -79,3 +79,18 @@ def test_readme_python_example_runs(tmp_path):
                                                          ["speed=5", "success"]]
     assert (tmp_path / "results" / "speeds" / "summary.csv").exists()
     assert lines[-1] == "{4.0: 'speed=4', 5.0: 'speed=5'}"
+
+
+def test_two_threads_solve_at_once_with_the_serial_results():
+    """The process's cached solvers are shared: solves from two threads take turns
+    (``solver.SOLVER_LOCK``) and find exactly the gaits of serial solves."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    base = tslip_opt.load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
+    problems = [base, base.replace({"gait.speed": 6.0, "gait.touchdown_angle_deg": 53.3})]
+    serial = [tslip_opt.solve(p).raw.objective for p in problems]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        threaded = list(pool.map(tslip_opt.solve, problems))
+    assert [s.status for s in threaded] == ["success", "success"]
+    assert [s.raw.objective for s in threaded] == pytest.approx(serial, rel=0, abs=1e-12)
+    assert serial[0] != pytest.approx(serial[1])  # two different gaits

@@ -106,7 +106,14 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
     parameters the gait equations leave free) is searched over every take-off branch and
     checked against a scan (``design_search.search``); a ``free`` torque is started from the
     gait of the exact VP torque it contains (``design_search.free_torque``); otherwise the
-    result is ``solve_start``'s."""
+    result is ``solve_start``'s. Safe from several threads: their solves take turns
+    (``solver.SOLVER_LOCK``)."""
+    with sv.SOLVER_LOCK:
+        return _solve(problem, source, start, deadline, thorough, prefer)
+
+
+def _solve(problem, source, start, deadline, thorough, prefer) -> Solution:
+    """``solve`` with the process's solvers held."""
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     if problem.vp.mode == "free":

@@ -276,6 +276,13 @@ class _Limits(ca.Callback):
         return self.max_iterations is not None and (self.calls - 1) * CHECK_EVERY >= self.max_iterations
 
 
+# The CasADi solvers, functions and Jacobian buffers this module caches are the process's and
+# may not run in two threads at once (two threads in one IPOPT instance crash the process):
+# ``api.solve`` and the sweep's chains hold this lock while they use them. Re-entrant: a chain
+# holds it across its solves, each of which takes it again.
+SOLVER_LOCK = threading.RLock()
+
+
 @lru_cache(maxsize=64)
 def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, "_Limits"]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on

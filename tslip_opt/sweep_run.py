@@ -147,17 +147,12 @@ def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path,
     return starts
 
 
-# The CasADi solvers and functions a process caches may not run in two threads at once (two
-# threads in one IPOPT instance crash the process): one chain at a time per process, also in a
-# Dask worker that runs several tasks on threads
-_SOLVING = threading.Lock()
-
-
 def run_chain(chain: list, all_cases: list, directory: str, events=None, finished=()) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
     (``neighbour_starts``), then from the built-in guess. Chains run one at a time per process
-    (``_SOLVING``)."""
-    with _SOLVING:
+    (``solver.SOLVER_LOCK``, also in a Dask worker that runs several tasks on threads)."""
+    from .solver import SOLVER_LOCK  # here: the sweep's own process never imports CasADi
+    with SOLVER_LOCK:
         return _solve_chain(chain, all_cases, Path(directory), events, finished)
 
 
