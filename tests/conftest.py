@@ -48,7 +48,11 @@ def problem(speed, radius, frame, **extra):
     return parse_problem(data)
 
 
-PAPER_CASES = {"vpa_4": (4.0, 0.4, "body"), "vpa_10": (10.0, 0.4, "body"), "vpb_6": (6.0, -0.4, "world")}
+PAPER_CASES = {
+    "vpa_4": (4.0, 0.4, "body"),
+    "vpa_10": (10.0, 0.4, "body"),
+    "vpb_6": (6.0, -0.4, "world"),
+}
 
 
 @pytest.fixture(scope="session")

@@ -26,7 +26,9 @@ def test_energy_balance_and_part_sums(solved, name):
         assert w["positive"] >= 0 >= w["negative"]
         assert w["positive"] + w["negative"] == pytest.approx(w["net"], rel=1e-12, abs=1e-12)
     assert work["damper"]["positive"] <= 1e-9  # a damper never gives energy back
-    assert work["leg"]["net"] == pytest.approx(work["spring"]["net"] + work["damper"]["net"], rel=1e-9)
+    assert work["leg"]["net"] == pytest.approx(
+        work["spring"]["net"] + work["damper"]["net"], rel=1e-9
+    )
     # the spring's net work is minus the energy still stored at take-off, lost with the massless leg
     assert work["spring"]["net"] == pytest.approx(-work["spring_energy_lost_at_takeoff"], abs=1e-6)
 
@@ -93,9 +95,16 @@ def test_split_integrals_of_analytic_functions():
     assert parts[0] == pytest.approx([2.0, -2.0], abs=1e-12)
     # cos(3t) + 1/2 < 0 on three intervals of length 2 pi / 9 in [0, 2 pi]
     r = np.arccos(-0.5) / 3
-    roots = np.sort(np.r_[[r + 2 * np.pi * k / 3 for k in range(3)], [2 * np.pi / 3 * (k + 1) - r for k in range(3)]])
+    roots = np.sort(
+        np.r_[
+            [r + 2 * np.pi * k / 3 for k in range(3)],
+            [2 * np.pi / 3 * (k + 1) - r for k in range(3)],
+        ]
+    )
     edges = np.r_[0.0, roots, 2 * np.pi]
-    exact = [np.sin(3 * b) / 3 + b / 2 - np.sin(3 * a) / 3 - a / 2 for a, b in zip(edges[:-1], edges[1:])]
+    exact = [
+        np.sin(3 * b) / 3 + b / 2 - np.sin(3 * a) / 3 - a / 2 for a, b in zip(edges[:-1], edges[1:])
+    ]
     assert parts[1] == pytest.approx([sum(exact[0::2]), sum(exact[1::2])], abs=1e-12)
     assert parts[2] == pytest.approx([(2 * np.pi - 1) ** 2 / 2, -0.5], abs=1e-12)
 
@@ -144,4 +153,6 @@ def test_analysis_is_reproducible_from_the_solution(solved):
     sol = solved["vpb_6"]
     _, step = certify(sol)
     again = analyze(step, torque_law(sol), "world")
-    assert again["work"]["hip"]["net"] == pytest.approx(sol.analysis["work"]["hip"]["net"], rel=1e-12)
+    assert again["work"]["hip"]["net"] == pytest.approx(
+        sol.analysis["work"]["hip"]["net"], rel=1e-12
+    )

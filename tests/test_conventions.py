@@ -9,7 +9,9 @@ from tslip_opt import conventions as cv
 def test_round_trips(deg):
     assert cv.pitch_to_trunk_deg(cv.trunk_deg_to_pitch(deg)) == pytest.approx(deg)
     assert cv.alpha_to_leg_deg(cv.leg_deg_to_alpha(deg)) == pytest.approx(deg)
-    assert cv.pitch_rate_to_trunk_rate_deg(cv.trunk_rate_deg_to_pitch_rate(deg)) == pytest.approx(deg)
+    assert cv.pitch_rate_to_trunk_rate_deg(cv.trunk_rate_deg_to_pitch_rate(deg)) == pytest.approx(
+        deg
+    )
 
 
 def test_meanings():

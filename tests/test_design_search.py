@@ -28,9 +28,14 @@ def grid_gaits():
     for speed in (8.0, 10.0):
         for radius in GRID_RADII:
             for guard in ("leg_length", "grf", "apex"):
-                problem = parse_problem({"gait": {"speed": speed, "duty_factor": {"target": 0.5}},
-                                         "vp": {"radius": radius, "frame": "world"},
-                                         "analysis": {"stability": False}, "solver": {"takeoff": guard}})
+                problem = parse_problem(
+                    {
+                        "gait": {"speed": speed, "duty_factor": {"target": 0.5}},
+                        "vp": {"radius": radius, "frame": "world"},
+                        "analysis": {"stability": False},
+                        "solver": {"takeoff": guard},
+                    }
+                )
                 sol = solve(problem)
                 if sol.success:
                     out[speed, radius, guard] = sol.analysis["objectives"]
@@ -69,7 +74,10 @@ def test_better_optimum_on_the_branch_the_start_is_not_on(optima):
     assert record["local_optima"][0]["value"] < own[0]["value"] - 1e-3
     assert {o["takeoff_condition"] for o in record["local_optima"]} >= {"grf", "leg_length"}
     for entry in record["local_optima"] + record["scan"]:
-        assert set(entry["design"]) == {"vp_radius"} and -0.6 - 1e-9 <= entry["design"]["vp_radius"] <= 0.6 + 1e-9
+        assert (
+            set(entry["design"]) == {"vp_radius"}
+            and -0.6 - 1e-9 <= entry["design"]["vp_radius"] <= 0.6 + 1e-9
+        )
 
 
 def test_solution_json_lists_the_search(optima, tmp_path):
@@ -101,8 +109,12 @@ def test_latin_hypercube_scan_covers_each_stratum_once():
     for name, (lo, hi) in {"vp_radius": (-0.5, 0.5), "leg_stiffness": (5000, 15000)}.items():
         strata = np.floor((np.array([p[name] for p in points]) - lo) / (hi - lo) * len(points))
         assert sorted(strata) == list(range(len(points)))
-    steps = [np.hypot((a["vp_radius"] - b["vp_radius"]) / 1.0, (a["leg_stiffness"] - b["leg_stiffness"]) / 1e4)
-             for a, b in zip(points, points[1:])]
+    steps = [
+        np.hypot(
+            (a["vp_radius"] - b["vp_radius"]) / 1.0, (a["leg_stiffness"] - b["leg_stiffness"]) / 1e4
+        )
+        for a, b in zip(points, points[1:])
+    ]
     assert max(steps) < 1.0  # a chain of near neighbours, not the sampler's random order
 
 
@@ -168,7 +180,9 @@ def test_free_torque_certifies_within_an_iteration_budget():
     record = sol.optimisation
     assert record["check"]["passed"]
     assert record["value"] <= record["vp_gait"]["value"]
-    assert record["value"] == pytest.approx(sol.analysis["objectives"]["positive_hip_work"], rel=1e-12)
+    assert record["value"] == pytest.approx(
+        sol.analysis["objectives"]["positive_hip_work"], rel=1e-12
+    )
 
 
 def test_free_torque_bounds_every_vp_design_of_a_paper_grid_row():
@@ -195,5 +209,10 @@ def test_readme_lists_every_objective():
 
     from .conftest import ROOT
     text = (ROOT / "README.md").read_text()
-    paragraph = text[text.index("Objectives (`objective:`"):].split("\n\n")[0]
-    assert set(re.findall(r"`([a-z_]+)`", paragraph)) - {"objective", "name", "weight", "targets"} == set(OBJECTIVES)
+    paragraph = text[text.index("Objectives (`objective:`") :].split("\n\n")[0]
+    assert set(re.findall(r"`([a-z_]+)`", paragraph)) - {
+        "objective",
+        "name",
+        "weight",
+        "targets",
+    } == set(OBJECTIVES)

@@ -38,7 +38,9 @@ def test_vp_identity_grf_line_passes_through_vp(frame, radius, rng):
         tau = model.vp_torque(X, P)
         force = np.asarray(model.grf(X, tau, P)[0]).ravel()
         w = np.asarray(model.vp_point(X, P)).ravel()  # foot at the origin
-        assert abs(w[0] * force[1] - w[1] * force[0]) <= 1e-9 * np.linalg.norm(w) * np.linalg.norm(force)
+        assert abs(w[0] * force[1] - w[1] * force[0]) <= 1e-9 * np.linalg.norm(w) * np.linalg.norm(
+            force
+        )
         assert abs(float(model.focus_residual(X, tau, P))) < 1e-12
 
 
@@ -104,7 +106,9 @@ def test_braking_pitches_vpa_up_and_vpb_down(frame, rng):
             n += 1
             pitch_acc = float(model.stance_rhs(X, tau, P)[5])
             assert np.sign(pitch_acc) == sign  # + = counter-clockwise = front end rising
-            assert pitch_acc == pytest.approx(-radius * force[0] / P[PARAM_INDEX["inertia"]], rel=1e-9)
+            assert pitch_acc == pytest.approx(
+                -radius * force[0] / P[PARAM_INDEX["inertia"]], rel=1e-9
+            )
         assert n > 10
 
 
@@ -125,7 +129,9 @@ def test_ballistic_flight_matches_parabola():
     model = build_model(Structure())
     X0 = np.array([0.1, 1.0, -0.2, 4.0, 1.5, 0.7])
     g = P[PARAM_INDEX["gravity"]]
-    free_fall = solve_ivp(lambda t, X: [X[3], X[4], X[5], 0, -g, 0], (0, 0.4), X0, rtol=1e-12, atol=1e-12)
+    free_fall = solve_ivp(
+        lambda t, X: [X[3], X[4], X[5], 0, -g, 0], (0, 0.4), X0, rtol=1e-12, atol=1e-12
+    )
     analytic = X0 + np.array([4.0, 1.5, 0.7, 0, -g, 0]) * 0.4 + np.array([0, -g * 0.08, 0, 0, 0, 0])
     np.testing.assert_allclose(free_fall.y[:, -1], analytic, atol=1e-9)
     np.testing.assert_allclose(np.asarray(model.flight(X0, 0.4, P)).ravel(), analytic, atol=1e-12)
@@ -133,7 +139,8 @@ def test_ballistic_flight_matches_parabola():
 
 
 def test_pure_slip_stance_is_symmetric():
-    """r_HC = 0, no damping, no torque: a stance through a vertical-leg midstance is mirror-symmetric."""
+    """r_HC = 0, no damping, no torque: a stance through a vertical-leg midstance is
+    mirror-symmetric."""
     P = params(hip_to_com=0.0, damping=0.0)
     law = sim.zero_torque()
     X_td, t_midstance = symmetric_slip_touchdown(P, law)

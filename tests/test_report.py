@@ -24,7 +24,7 @@ def check_page(manifest):
     page = html_path.read_text()
     images = re.findall(r"src='data:image/(png|gif);base64,([^']+)'", page)
     assert len(images) >= len(manifest["figures"])
-    for kind, data in images:
+    for _kind, data in images:
         img = Image.open(io.BytesIO(base64.b64decode(data)))
         img.load()
         assert img.size[0] > 100 and img.size[1] > 100
@@ -145,8 +145,8 @@ def test_sweep_figures_are_returned_not_written(small_sweep):
     from matplotlib.figure import Figure
 
     from tslip_opt.figures import plotted
-    from tslip_opt.sweep_figures import SWEEP_FIGURES, SweepView
     from tslip_opt.results import read_sweep_rows
+    from tslip_opt.sweep_figures import SWEEP_FIGURES, SweepView
     view = SweepView(small_sweep, tuple(read_sweep_rows(small_sweep)))
     before = sorted(small_sweep.rglob("*"))
     for name, (_, figure) in SWEEP_FIGURES.items():

@@ -19,9 +19,19 @@ from tslip_opt.spec import load_problem, parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("ostrich_*.yaml"))
-POSITIVE = ["model.mass", "model.inertia", "model.leg_stiffness", "model.leg_rest_length",
-            "model.gravity", "gait.speed", "solver.tolerance", "solver.max_wall_time_s"]
-SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+POSITIVE = [
+    "model.mass",
+    "model.inertia",
+    "model.leg_stiffness",
+    "model.leg_rest_length",
+    "model.gravity",
+    "gait.speed",
+    "solver.tolerance",
+    "solver.max_wall_time_s",
+]
+SETTINGS = settings(
+    max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
 
 def resolved(path):
@@ -67,21 +77,34 @@ def get_node(data, dotted):
 
 @st.composite
 def mutated_problem(draw):
-    """(YAML text, key path the error must name) for an always-invalid mutation of a shipped file."""
+    """(YAML text, key path the error must name) for an always-invalid mutation of a shipped
+    file."""
     data = resolved(draw(st.sampled_from(PROBLEMS)))
-    kind = draw(st.sampled_from(["wrong_type", "non_finite", "non_positive", "unknown_key", "missing"]))
+    kind = draw(
+        st.sampled_from(["wrong_type", "non_finite", "non_positive", "unknown_key", "missing"])
+    )
     if kind == "wrong_type":
         path = draw(st.sampled_from(leaves(data)))
         set_path(data, path, draw(st.sampled_from(["abc", [1, 2], {"x": 1}, True])))
     elif kind == "non_finite":
-        path = draw(st.sampled_from([p for p in leaves(data) if not isinstance(get_node(data, p), int)
-                                     or p.startswith(("model", "gait", "vp"))]))
+        path = draw(
+            st.sampled_from(
+                [
+                    p
+                    for p in leaves(data)
+                    if not isinstance(get_node(data, p), int)
+                    or p.startswith(("model", "gait", "vp"))
+                ]
+            )
+        )
         set_path(data, path, draw(st.sampled_from([float("nan"), float("inf"), float("-inf")])))
     elif kind == "non_positive":
         path = draw(st.sampled_from(POSITIVE))
         set_path(data, path, draw(st.sampled_from([0.0, -1.0, -1e6])))
     elif kind == "unknown_key":
-        parent = draw(st.sampled_from([m for m in mappings(data) if not m.startswith("solver.ipopt")]))
+        parent = draw(
+            st.sampled_from([m for m in mappings(data) if not m.startswith("solver.ipopt")])
+        )
         name = draw(st.from_regex(r"[a-z]{3,8}_x", fullmatch=True))
         get_node(data, parent)[name] = 1
         path = f"{parent}.{name}" if parent else name
@@ -115,7 +138,10 @@ def mutated_sweep(draw):
         data["grid"]["product"][key] = []
         return yaml.safe_dump(data), key
     if kind == "huge":
-        data["grid"]["product"] = {"gait.speed": list(range(1, 101)), "vp.radius": [0.01 * i for i in range(100)]}
+        data["grid"]["product"] = {
+            "gait.speed": list(range(1, 101)),
+            "vp.radius": [0.01 * i for i in range(100)],
+        }
         return yaml.safe_dump(data), "grid"
     if kind == "wrong_value":
         key = draw(st.sampled_from(["gait.speed", "vp.radius"]))
@@ -131,7 +157,9 @@ def mutated_sweep(draw):
     return yaml.safe_dump(data), "model.mass"
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(case=mutated_sweep())
 def test_mutated_sweep_files(case, tmp_path_factory, capsys):
     text, key = case
@@ -167,14 +195,28 @@ def test_unreadable_path(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("content", [b"", b"{}", b"[1, 2]", b'{"schema_version": 1}', b"\x00\xff garbage",
-                                     b'{"schema_version": 1, "nlp": {"X": [[1]], "T": [], "D": [], "nc": 0}}'])
+@pytest.mark.parametrize(
+    "content",
+    [
+        b"",
+        b"{}",
+        b"[1, 2]",
+        b'{"schema_version": 1}',
+        b"\x00\xff garbage",
+        b'{"schema_version": 1, "nlp": {"X": [[1]], "T": [], "D": [], "nc": 0}}',
+    ],
+)
 def test_corrupt_or_foreign_solution_files(tmp_path, capsys, content):
     (tmp_path / "solution.json").write_bytes(content)
     problem = tmp_path / "p.yaml"
-    problem.write_text(f"gait: {{speed: 4.0}}\ninitial_guess: {{from: {tmp_path / 'solution.json'}}}\n")
-    for args in (["show", str(tmp_path)], ["report", str(tmp_path)],
-                 ["solve", str(problem), "-o", str(tmp_path / "o")]):
+    problem.write_text(
+        f"gait: {{speed: 4.0}}\ninitial_guess: {{from: {tmp_path / 'solution.json'}}}\n"
+    )
+    for args in (
+        ["show", str(tmp_path)],
+        ["report", str(tmp_path)],
+        ["solve", str(problem), "-o", str(tmp_path / "o")],
+    ):
         assert main(args) == 2
         err = capsys.readouterr().err
         assert "solution" in err and err.count("\n") == 1 and "Traceback" not in err
@@ -185,7 +227,9 @@ IMPOSSIBLE_DUTY = {"gait": {"speed": 10.0, "duty_factor": {"target": 0.95}}, "vp
 
 def test_wall_time_limit_is_honoured():
     # the MPCC needs ~1000 iterations (about 10 s) to find this problem infeasible
-    problem = parse_problem({**IMPOSSIBLE_DUTY, "solver": {"max_wall_time_s": 1.0, "takeoff": "mpcc"}})
+    problem = parse_problem(
+        {**IMPOSSIBLE_DUTY, "solver": {"max_wall_time_s": 1.0, "takeoff": "mpcc"}}
+    )
     t0 = time.perf_counter()
     sol = solve(problem)
     elapsed = time.perf_counter() - t0
@@ -212,13 +256,27 @@ grid:
     vp.radius: [0.2, 0.3, 0.4]
 """)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "tslip_opt", "sweep", str(sweep), "-o", str(out), "--jobs", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "tslip_opt",
+        "sweep",
+        str(sweep),
+        "-o",
+        str(out),
+        "--jobs",
+        "1",
+        "--quiet",
+    ]
     written = {}
     for wait_for_cases, extra_delay in ((1, 0.0), (3, 0.3), (4, 0.05)):
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.time() + 120
-        while time.time() < deadline and len(list(out.glob("cases/*/solution.json"))) < wait_for_cases \
-                and proc.poll() is None:
+        while (
+            time.time() < deadline
+            and len(list(out.glob("cases/*/solution.json"))) < wait_for_cases
+            and proc.poll() is None
+        ):
             time.sleep(0.02)
         time.sleep(extra_delay)
         os.kill(proc.pid, signal.SIGKILL)

@@ -52,7 +52,12 @@ def test_solution_json_has_the_documented_keys(solved, tmp_path):
         assert key in data
         if sub:
             assert sub <= set(data[key]), (key, sub - set(data[key]))
-    assert data["vp"] == {"radius": -0.4, "frame": "world", "angle_deg": pytest.approx(0.0), "mode": "exact"}
+    assert data["vp"] == {
+        "radius": -0.4,
+        "frame": "world",
+        "angle_deg": pytest.approx(0.0),
+        "mode": "exact",
+    }
     traj = np.load(tmp_path / "trajectory.npz")
     assert traj["state"].shape[1] == 6 and len(traj["t"]) == len(traj["hip_torque"])
 
@@ -66,13 +71,23 @@ def test_vpa_hip_torque_is_negative_in_stance(solved):
     assert np.all(traj["hip_torque"][loaded] < 0)
 
 
-@pytest.mark.parametrize("integrator, nodes, min_ratio", [("rk4", (10, 20, 40), 30), ("rk8", (3, 4, 6), 60)])
+@pytest.mark.parametrize(
+    "integrator, nodes, min_ratio", [("rk4", (10, 20, 40), 30), ("rk8", (3, 4, 6), 60)]
+)
 def test_certificate_residual_falls_with_node_count(solved, integrator, nodes, min_ratio):
     base = solved["vpa_4"]
     residuals = []
     for n in nodes:
-        pr = problem(4.0, 0.4, "body", transcription={"nodes": {"compression": n, "decompression": n},
-                                                      "substeps": 1, "integrator": integrator})
+        pr = problem(
+            4.0,
+            0.4,
+            "body",
+            transcription={
+                "nodes": {"compression": n, "decompression": n},
+                "substeps": 1,
+                "integrator": integrator,
+            },
+        )
         sol = solve(pr, start=base.raw.iterate)
         assert sol.raw.converged
         residuals.append(sol.verification["periodicity_residual"])
@@ -86,10 +101,19 @@ def test_constraint_mode_converges_to_exact_gait(solved):
     ref = np.r_[base.raw.iterate.D[:2], base.raw.iterate.T]
     errors = []
     for n in (10, 20, 40):
-        pr = problem(4.0, 0.4, "body", vp={"mode": "constraint"},
-                     transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1})
-        exact = problem(4.0, 0.4, "body",
-                        transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1})
+        pr = problem(
+            4.0,
+            0.4,
+            "body",
+            vp={"mode": "constraint"},
+            transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1},
+        )
+        exact = problem(
+            4.0,
+            0.4,
+            "body",
+            transcription={"nodes": {"compression": n, "decompression": n}, "substeps": 1},
+        )
         sol, ref_n = solve(pr, start=base.raw.iterate), solve(exact, start=base.raw.iterate)
         assert sol.raw.converged and ref_n.raw.converged
         focus_error = sol.verification["vp_focus_residual"]
@@ -120,7 +144,9 @@ def test_warm_start_from_file_needs_fewer_iterations(solved, tmp_path):
                         "vp": {"radius": 0.4, "frame": "body"},
                         "initial_guess": {"from": str(tmp_path / "vpa" / "solution.json")}})
     warm = solve(pr)
-    cold = solve(pr.model_copy(update={"initial_guess": pr.initial_guess.model_copy(update={"from_": None})}))
+    cold = solve(
+        pr.model_copy(update={"initial_guess": pr.initial_guess.model_copy(update={"from_": None})})
+    )
     assert warm.success and cold.success
     assert warm.raw.iterations < cold.raw.iterations
     np.testing.assert_allclose(warm.raw.iterate.D, cold.raw.iterate.D, rtol=1e-6)
@@ -136,8 +162,13 @@ def test_corrupt_warm_start_file_is_a_clear_error(tmp_path, capsys):
     assert "not a valid solution.json" in err and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("free", [("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"),
-                                  ("damping", "vp_radius")])
+@pytest.mark.parametrize(
+    "free",
+    [
+        ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"),
+        ("damping", "vp_radius"),
+    ],
+)
 def test_layout_pack_unpack_round_trip(free):
     lay = Layout(n_stance=7, n_u=7, n_lam=3, n_peak=1, free_design=free)
     rng = np.random.default_rng(0)
@@ -148,7 +179,9 @@ def test_layout_pack_unpack_round_trip(free):
     back = lay.unpack(w)
     fixed = rng.normal(size=5)
     back["D"] = lay.full_design(back["D"], fixed)
-    free_mask = np.isin(["damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"], free)
+    free_mask = np.isin(
+        ["damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness"], free
+    )
     np.testing.assert_array_equal(back["D"], np.where(free_mask, parts["D"], fixed))
     for name, value in parts.items():
         if name != "D":
@@ -180,15 +213,22 @@ def test_freedom_lets_the_objective_improve(solved):
 
 
 def test_least_squares_target_is_hit_when_free(solved):
-    pr = parse_problem({"gait": {"speed": 4.0, "duty_factor": None}, "vp": {"radius": 0.4},
-                        "objective": [{"name": "target_least_squares", "targets": {"duty_factor": 0.47}}]})
+    pr = parse_problem(
+        {
+            "gait": {"speed": 4.0, "duty_factor": None},
+            "vp": {"radius": 0.4},
+            "objective": [{"name": "target_least_squares", "targets": {"duty_factor": 0.47}}],
+        }
+    )
     sol = solve(pr, start=solved["vpa_4"].raw.iterate)
     assert sol.success, sol.message
     assert sol.raw.duty_factor == pytest.approx(0.47, abs=1e-4)
 
 
 def test_relaxed_mode_reports_its_focus_residual(solved):
-    pr = parse_problem({"gait": {"speed": 4.0}, "vp": {"radius": 0.4, "mode": "relaxed", "tolerance": 0.02}})
+    pr = parse_problem(
+        {"gait": {"speed": 4.0}, "vp": {"radius": 0.4, "mode": "relaxed", "tolerance": 0.02}}
+    )
     sol = solve(pr, start=solved["vpa_4"].raw.iterate)
     assert sol.success, sol.message
     assert 0 < sol.verification["vp_focus_residual"] < 0.05
@@ -236,7 +276,11 @@ def test_strategy_order_prefers_the_start_guard_then_the_hint():
     guess = sv.default_iterate(pr)
     assert sv.candidate_strategies(pr, guess) == ["leg_length", "grf", "apex", "mpcc"]
     assert sv.candidate_strategies(pr, guess, prefer="grf") == ["grf", "leg_length", "apex", "mpcc"]
-    assert sv.candidate_strategies(pr, replace(guess, takeoff="apex"), False, "grf") == ["apex", "leg_length", "grf"]
+    assert sv.candidate_strategies(pr, replace(guess, takeoff="apex"), False, "grf") == [
+        "apex",
+        "leg_length",
+        "grf",
+    ]
 
 
 def test_square_problems_skip_the_hessian_with_the_same_result(solved):
@@ -253,7 +297,8 @@ def test_square_problems_skip_the_hessian_with_the_same_result(solved):
     assert fast.converged and ref.converged and fast.iterations == ref.iterations
     assert abs(fast.iterate.X - ref.iterate.X).max() < 1e-9
     ranged = problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}})
-    assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).hessian == "exact"  # something to optimise
+    # something to optimise
+    assert sv.solve_nlp(ranged, start.takeoff, start, warm=True).hessian == "exact"
     assert sv.solve_nlp(auto, start.takeoff, start).hessian == "exact"  # not known to be close
 
 
@@ -266,18 +311,40 @@ def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
     case = problem(4.5, 0.4, "body")
     newton = sv.solve_newton(case, start.takeoff, start)
     ipopt = sv.solve_nlp(case, start.takeoff, start, warm=True)
-    assert newton.method == "newton" and newton.converged and 1 <= newton.iterations <= sv.NEWTON_ITERATIONS
+    assert (
+        newton.method == "newton"
+        and newton.converged
+        and 1 <= newton.iterations <= sv.NEWTON_ITERATIONS
+    )
     assert ipopt.method == "ipopt" and ipopt.converged
-    assert abs(newton.iterate.X - ipopt.iterate.X).max() < 1e-9 and abs(newton.iterate.D - ipopt.iterate.D).max() < 1e-6
-    assert abs(newton.objective - ipopt.objective) < 1e-9 and newton.iterate.takeoff == start.takeoff
+    assert (
+        abs(newton.iterate.X - ipopt.iterate.X).max() < 1e-9
+        and abs(newton.iterate.D - ipopt.iterate.D).max() < 1e-6
+    )
+    assert (
+        abs(newton.objective - ipopt.objective) < 1e-9 and newton.iterate.takeoff == start.takeoff
+    )
     assert certify(Solution(case, newton))[0].passed
     assert sv.square(case, "leg_length") and sv.square(case, "grf")
-    assert not sv.square(problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}), "leg_length")
+    assert not sv.square(
+        problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}), "leg_length"
+    )
     damping = start.D[list(DESIGN_NAMES).index("damping")]
-    capped = problem(4.0, 0.4, "body", model={"damping": 0.5 * damping},
-                     free={"damping": {"min": 0, "max": 0.9 * damping}, "touchdown_angle_deg": {"min": 20, "max": 85}})
+    capped = problem(
+        4.0,
+        0.4,
+        "body",
+        model={"damping": 0.5 * damping},
+        free={
+            "damping": {"min": 0, "max": 0.9 * damping},
+            "touchdown_angle_deg": {"min": 20, "max": 85},
+        },
+    )
     refused = sv.solve_newton(capped, start.takeoff, start)
-    assert not refused.converged and refused.ipopt_status == "Newton's method failed: the root lies outside the bounds"
+    assert (
+        not refused.converged
+        and refused.ipopt_status == "Newton's method failed: the root lies outside the bounds"
+    )
 
 
 def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_falls():
@@ -292,12 +359,18 @@ def test_newton_root_is_accepted_only_inside_the_bounds_and_while_the_residual_f
         return np.arctan(x), np.array([[1.0 / (1.0 + x[0] ** 2)]])
 
     zero = np.array([0.0])
-    x, g, steps, failure = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([3.0]), zero, zero), 1e-12)
+    x, g, steps, failure = sv.newton_root(
+        line, np.array([0.5]), None, (zero, np.array([3.0]), zero, zero), 1e-12
+    )
     assert failure is None and x[0] == 2.0 and abs(g[0]) < 1e-12 and steps == 1
-    outside = sv.newton_root(line, np.array([0.5]), None, (zero, np.array([1.0]), zero, zero), 1e-12)
+    outside = sv.newton_root(
+        line, np.array([0.5]), None, (zero, np.array([1.0]), zero, zero), 1e-12
+    )
     assert outside[3] == "the root lies outside the bounds"
     wide = (np.array([-1e9]), np.array([1e9]), zero, zero)
-    assert sv.newton_root(arctan, np.array([3.0]), None, wide, 1e-12)[3].startswith("the residual grew at step 1")
+    assert sv.newton_root(arctan, np.array([3.0]), None, wide, 1e-12)[3].startswith(
+        "the residual grew at step 1"
+    )
     x, _, _, failure = sv.newton_root(arctan, np.array([0.5]), None, wide, 1e-12)
     assert failure is None and abs(x[0]) < 1e-12
 

@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
 from tslip_opt.cli import main
 from tslip_opt.spec import Problem, load_problem, parse_problem
@@ -87,7 +88,7 @@ def test_defaults_are_filled_and_visible():
 
 def test_problem_is_frozen():
     problem = parse_problem({"gait": {"speed": 4.0}})
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="frozen"):
         problem.gait.speed = 5.0  # type: ignore[misc]
 
 

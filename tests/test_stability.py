@@ -1,4 +1,5 @@
-"""Orbital stability: neutral multipliers of a conservative SLIP, sensitivities vs finite differences."""
+"""Orbital stability: neutral multipliers of a conservative SLIP, sensitivities vs finite
+differences."""
 import numpy as np
 import pytest
 
@@ -68,9 +69,16 @@ def test_optimal_vp_is_no_worse_than_the_grid(solved):
             for r in (-0.4, -0.2, 0.2, 0.4)]
     assert all(g.success for g in grid)
     best = min(grid, key=lambda g: g.analysis["objectives"]["positive_hip_work"])
-    free = problem(4.0, best.problem.vp.radius, "world",
-                   free={"damping": {"min": 0, "max": 20000}, "touchdown_angle_deg": {"min": 20, "max": 85},
-                         "vp_radius": {"min": -0.6, "max": 0.0}})
+    free = problem(
+        4.0,
+        best.problem.vp.radius,
+        "world",
+        free={
+            "damping": {"min": 0, "max": 20000},
+            "touchdown_angle_deg": {"min": 20, "max": 85},
+            "vp_radius": {"min": -0.6, "max": 0.0},
+        },
+    )
     opt = solve(free, start=best.raw.iterate)
     assert opt.success, opt.message
     value = opt.analysis["objectives"]["positive_hip_work"]
@@ -91,7 +99,8 @@ def test_free_torque_gait_certifies_and_needs_less_hip_work_than_a_vp(solved):
 
 
 def test_vpb_minus_60_cm_exists_with_high_damping():
-    """The paper did not find VPB -60 cm gaits; they exist, beyond the paper grid's damping bound."""
+    """The paper did not find VPB -60 cm gaits; they exist, beyond the paper grid's damping
+    bound."""
     from tslip_opt.api import solve
 
     from .conftest import problem

@@ -1,4 +1,5 @@
-"""Sweeps: expansion, continuation, summaries, resume after a kill, failures, parallel engines, compare."""
+"""Sweeps: expansion, continuation, summaries, resume after a kill, failures, parallel engines,
+compare."""
 import csv
 import hashlib
 import json
@@ -68,13 +69,20 @@ def test_latest_solved_neighbour_is_tried_first(tmp_path):
     sweep = load_sweep(small_sweep(tmp_path))
     by_id = {c.case_id: c for c in sweep.cases}
     case = by_id["speed=6_radius=0.2"]  # neighbours: 4 m/s at 0.2, 6 m/s at -0.2 and 0.4
-    solved = {"speed=6_radius=-0.2": "it A", "speed=4_radius=0.2": "it B", "speed=6_radius=0.4": "it C"}
+    solved = {
+        "speed=6_radius=-0.2": "it A",
+        "speed=4_radius=0.2": "it B",
+        "speed=6_radius=0.4": "it C",
+    }
     starts = neighbour_starts(case, list(sweep.cases), solved, tmp_path)
     assert [it for _, it in starts] == ["it C", "it B", "it A"]
     assert starts[0][0] == "neighbour speed=6_radius=0.4"
     # an unsolved neighbour with nothing on disk is no start
     del solved["speed=4_radius=0.2"]
-    assert [it for _, it in neighbour_starts(case, list(sweep.cases), solved, tmp_path)] == ["it C", "it A"]
+    assert [it for _, it in neighbour_starts(case, list(sweep.cases), solved, tmp_path)] == [
+        "it C",
+        "it A",
+    ]
 
 
 def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
@@ -83,7 +91,8 @@ def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
     order = continuation_order(cases)
     around = {c.case_id: neighbours(c, cases) for c in cases}
     centre = order[0]
-    assert _next_ready(order, around, set(), set(), busy=False) is centre  # nothing runs: start somewhere
+    # nothing runs: start somewhere
+    assert _next_ready(order, around, set(), set(), busy=False) is centre
     assert _next_ready(order[1:], around, set(), set(), busy=True) is None  # wait for the centre
     ready = _next_ready(order[1:], around, {centre.case_id}, {centre.case_id}, busy=True)
     assert ready in neighbours(centre, cases)
@@ -95,7 +104,9 @@ def test_parallel_scheduling_waits_for_a_solved_neighbour(tmp_path):
 
 @pytest.mark.parametrize("engine", [{"jobs": 2}, {"dask": "local:2"}])
 def test_parallel_sweep_cases_start_from_neighbours(tmp_path, engine):
-    results = run_sweep(load_sweep(small_sweep(tmp_path)), tmp_path / "out", progress=False, **engine)
+    results = run_sweep(
+        load_sweep(small_sweep(tmp_path)), tmp_path / "out", progress=False, **engine
+    )
     assert len(results) == 6 and all(r["status"] == "success" for r in results)
     assert sum(str(r["start"]).startswith("neighbour") for r in results) == 5  # all but the centre
 
@@ -104,8 +115,22 @@ def test_parallel_sweep_from_a_fresh_process(serial_run, tmp_path):
     """The CLI's parent never loads CasADi, so its workers are forked (``_start_method``)."""
     path, serial_out = serial_run
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
-                          "--quiet"], capture_output=True, text=True)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "tslip_opt",
+            "sweep",
+            str(path),
+            "-o",
+            str(out),
+            "--jobs",
+            "2",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     assert len(_designs(out)) == 6
     _assert_same_gaits(out, _designs(serial_out))
@@ -116,7 +141,9 @@ def test_small_sweep_completes_with_documented_summary(serial_run):
     rows = read_csv(out / "summary.csv")
     assert len(rows) == 6 and all(r["status"] == "success" for r in rows)
     assert DOCUMENTED_COLUMNS <= set(rows[0])
-    assert json.loads((out / "summary.json").read_text())["cases"][0]["case_id"] == rows[0]["case_id"]
+    assert (
+        json.loads((out / "summary.json").read_text())["cases"][0]["case_id"] == rows[0]["case_id"]
+    )
     for r in rows:
         assert (out / "cases" / r["case_id"] / "solution.json").exists()
         assert float(r["metrics.duty_factor"]) == pytest.approx(0.5, abs=1e-6)
@@ -134,14 +161,27 @@ def test_rerun_skips_certified_cases(serial_run, capsys):
 def test_resume_after_kill(tmp_path):
     path = small_sweep(tmp_path)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "tslip_opt",
+        "sweep",
+        str(path),
+        "-o",
+        str(out),
+        "--jobs",
+        "1",
+        "--quiet",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and len(list(out.glob("cases/*/solution.json"))) < 2:
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    finished = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("cases/*/solution.json")}
+    finished = {
+        p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("cases/*/solution.json")
+    }
     assert 2 <= len(finished) < 6, "the kill should land in the middle of the sweep"
     for p in finished:  # atomic writes: every finished file is complete JSON
         json.loads(p.read_text())
@@ -172,8 +212,22 @@ def _children(pid: int) -> list[int]:
 def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
     path = small_sweep(tmp_path)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
-                             "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tslip_opt",
+            "sweep",
+            str(path),
+            "-o",
+            str(out),
+            "--jobs",
+            "2",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not list(out.glob("cases/*/solution.json")):
         time.sleep(0.05)
@@ -186,8 +240,22 @@ def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
         time.sleep(0.05)
     assert not any(Path(f"/proc/{w}").exists() for w in workers), "orphaned workers left running"
     # and the next run takes over the directory and finishes
-    rerun = subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs", "2",
-                            "--quiet"], capture_output=True, text=True)
+    rerun = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "tslip_opt",
+            "sweep",
+            str(path),
+            "-o",
+            str(out),
+            "--jobs",
+            "2",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert rerun.returncode == 0, rerun.stderr
 
 
@@ -209,7 +277,9 @@ grid:
     assert rows["target=0.95"]["status"] not in ("success", "not_run")
     assert rows["target=0.95"]["message"]
     # every start tried is on record: the solved neighbour, then the built-in guess
-    starts = json.loads((out / "cases" / "target=0.95" / "solution.json").read_text())["solver"]["starts"]
+    starts = json.loads((out / "cases" / "target=0.95" / "solution.json").read_text())["solver"][
+        "starts"
+    ]
     assert [s["start"] for s in starts] == ["neighbour target=0.5", "default guess"]
     assert all(s["attempts"] for s in starts)
 
@@ -286,7 +356,8 @@ from pathlib import Path
 from tslip_opt.sweep_run import _schedule
 from tslip_opt.sweep_spec import load_sweep
 with ThreadPoolExecutor(max_workers=2) as pool:
-    results = _schedule(pool, load_sweep({str(tmp_path / "s.yaml")!r}), Path({str(tmp_path / "out")!r}), 2, False)
+    results = _schedule(pool, load_sweep({str(tmp_path / "s.yaml")!r}),
+                        Path({str(tmp_path / "out")!r}), 2, False)
 print(" ".join(r["status"] for r in results))
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,

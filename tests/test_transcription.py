@@ -9,8 +9,16 @@ from tslip_opt.spec import OBJECTIVES
 from tslip_opt.transcription import INTEGRATORS, Key, build_nlp
 
 
-@pytest.mark.parametrize("mode,takeoff,frame", list(itertools.product(
-    ("exact", "constraint", "relaxed", "free"), ("mpcc", "leg_length", "apex", "grf"), ("body", "world"))))
+@pytest.mark.parametrize(
+    "mode,takeoff,frame",
+    list(
+        itertools.product(
+            ("exact", "constraint", "relaxed", "free"),
+            ("mpcc", "leg_length", "apex", "grf"),
+            ("body", "world"),
+        )
+    ),
+)
 def test_blocks_tile_the_constraint_vector(mode, takeoff, frame):
     key = Key(Structure(frame), mode, 4, 5, 3, "rk4", 2, takeoff, neutral_pitch=frame == "world",
               trunk_target=mode == "free", objectives=OBJECTIVES, duty=True)

@@ -21,7 +21,9 @@ def _gauss(fn, a: float, b: float) -> float:
     """Composite 10-point Gauss-Legendre integral of a smooth ``fn`` on [a, b]."""
     if b <= a:
         return 0.0
-    return float(_gauss_pieces(lambda t: fn(t)[None], np.zeros(1, int), np.array([a]), np.array([b]))[0])
+    return float(
+        _gauss_pieces(lambda t: fn(t)[None], np.zeros(1, int), np.array([a]), np.array([b]))[0]
+    )
 
 
 def split_integrals(fn, breaks) -> np.ndarray:
@@ -36,7 +38,9 @@ def split_integrals(fn, breaks) -> np.ndarray:
         ts = np.linspace(a, b, SIGN_SCAN)
         vs = fn(ts)
         rows, cells = np.nonzero(np.sign(vs[:, :-1]) * np.sign(vs[:, 1:]) < 0)
-        roots = _regula_falsi(fn, rows, ts[cells], ts[cells + 1], vs[rows, cells], vs[rows, cells + 1])
+        roots = _regula_falsi(
+            fn, rows, ts[cells], ts[cells + 1], vs[rows, cells], vs[rows, cells + 1]
+        )
         for row in range(n_rows):
             cuts = np.r_[a, np.sort(roots[rows == row]), b]
             pieces += [(row, c0, c1) for c0, c1 in zip(cuts[:-1], cuts[1:])]
@@ -116,7 +120,9 @@ def work_breakdown(step: Step, law) -> dict:
            for name, (pos, neg) in zip(WORK_ELEMENTS, parts)}
     p = step.params
     l_to = leg_state(step.state(step.t_takeoff)[0], p)[2]
-    out["spring_energy_lost_at_takeoff"] = 0.5 * p["leg_stiffness"] * (p["leg_rest_length"] - l_to) ** 2
+    out["spring_energy_lost_at_takeoff"] = (
+        0.5 * p["leg_stiffness"] * (p["leg_rest_length"] - l_to) ** 2
+    )
     out["balance_residual"] = out["hip"]["net"] + out["damper"]["net"] + out["spring"]["net"]
     return out
 
@@ -183,12 +189,21 @@ def grf_profile_metrics(t: np.ndarray, fx: np.ndarray, fy: np.ndarray, stance_ti
     impulse_brake = float(np.trapezoid(np.minimum(fx, 0), t))
     impulse_prop = float(np.trapezoid(np.maximum(fx, 0), t))
     peak_x = prop if prop >= brake else -brake
-    return {"peak_vertical_grf_bw": fy_peak / body_weight, "peak_vertical_grf_phase": phase,
-            "vertical_grf_skew": "left" if phase < 0.5 - 1e-3 else "right" if phase > 0.5 + 1e-3 else "symmetric",
-            "peak_horizontal_grf_bw": peak_x / body_weight,
-            "peak_horizontal_grf_phase": (prop_t if prop >= brake else brake_t) / stance_time,
-            "peak_braking_grf_bw": -brake / body_weight, "peak_propulsive_grf_bw": prop / body_weight,
-            "braking_impulse_Ns": impulse_brake, "propulsive_impulse_Ns": impulse_prop}
+    return {
+        "peak_vertical_grf_bw": fy_peak / body_weight,
+        "peak_vertical_grf_phase": phase,
+        "vertical_grf_skew": "left"
+        if phase < 0.5 - 1e-3
+        else "right"
+        if phase > 0.5 + 1e-3
+        else "symmetric",
+        "peak_horizontal_grf_bw": peak_x / body_weight,
+        "peak_horizontal_grf_phase": (prop_t if prop >= brake else brake_t) / stance_time,
+        "peak_braking_grf_bw": -brake / body_weight,
+        "peak_propulsive_grf_bw": prop / body_weight,
+        "braking_impulse_Ns": impulse_brake,
+        "propulsive_impulse_Ns": impulse_prop,
+    }
 
 
 def vp_region(radius: float, td_state, p, frame: str) -> str:
@@ -223,19 +238,25 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
            "stance_time": t_st, "flight_time": step.t_touchdown - t_st}
     out.update(grf_profile_metrics(ts, force[0], force[1], t_st, bw))
     d_trunk = trunk[-1] - trunk[0]
-    out.update({"trunk_excursion_deg": float(trunk.max() - trunk.min()),
-                "mean_pitch_rate_stance_deg_s": float(d_trunk / t_st),
-                "pitch_direction_stance": "up" if d_trunk < 0 else "down",
-                "trunk_angle_touchdown_deg": float(trunk[0]), "trunk_angle_takeoff_deg": float(trunk[-1]),
-                "max_leg_compression": float((l0 - lengths.min()) / l0),
-                "leg_length_takeoff": float(lengths[-1] / l0),
-                "touchdown_leg_angle_deg": float(cv.alpha_to_leg_deg(p["touchdown_alpha"])),
-                "takeoff_leg_angle_deg": float(cv.alpha_to_leg_deg(alpha_to)),
-                "peak_hip_torque_Nm": float(tau[k_tau]), "peak_hip_torque_abs_Nm": float(abs(tau[k_tau])),
-                "damper_force_touchdown_N": float(axial_forces(S[:, 0], p, law.damper)[1]),
-                "damper_force_takeoff_N": float(axial_forces(S[:, -1], p, law.damper)[1]),
-                "vp_region": vp_region(p["vp_radius"], step.td_state, p, frame),
-                "takeoff_condition": step.takeoff_condition})
+    out.update(
+        {
+            "trunk_excursion_deg": float(trunk.max() - trunk.min()),
+            "mean_pitch_rate_stance_deg_s": float(d_trunk / t_st),
+            "pitch_direction_stance": "up" if d_trunk < 0 else "down",
+            "trunk_angle_touchdown_deg": float(trunk[0]),
+            "trunk_angle_takeoff_deg": float(trunk[-1]),
+            "max_leg_compression": float((l0 - lengths.min()) / l0),
+            "leg_length_takeoff": float(lengths[-1] / l0),
+            "touchdown_leg_angle_deg": float(cv.alpha_to_leg_deg(p["touchdown_alpha"])),
+            "takeoff_leg_angle_deg": float(cv.alpha_to_leg_deg(alpha_to)),
+            "peak_hip_torque_Nm": float(tau[k_tau]),
+            "peak_hip_torque_abs_Nm": float(abs(tau[k_tau])),
+            "damper_force_touchdown_N": float(axial_forces(S[:, 0], p, law.damper)[1]),
+            "damper_force_takeoff_N": float(axial_forces(S[:, -1], p, law.damper)[1]),
+            "vp_region": vp_region(p["vp_radius"], step.td_state, p, frame),
+            "takeoff_condition": step.takeoff_condition,
+        }
+    )
     return out
 
 

@@ -8,7 +8,8 @@ class TslipError(Exception):
 
 
 class SpecError(TslipError, ValueError):
-    """A problem or sweep file is invalid: the message names the key path, value and what is allowed."""
+    """A problem or sweep file is invalid: the message names the key path, the value and what is
+    allowed."""
 
     exit_code = 2
 

@@ -13,8 +13,16 @@ import numpy as np
 
 from .errors import SpecError
 from .files import atomic_write
-from .results import (PHASE_NAMES, TRAJECTORY_COLUMNS, SavedSolution, case_directory, is_sweep,
-                      load, read_sweep_rows, trajectory_labels)
+from .results import (
+    PHASE_NAMES,
+    TRAJECTORY_COLUMNS,
+    SavedSolution,
+    case_directory,
+    is_sweep,
+    load,
+    read_sweep_rows,
+    trajectory_labels,
+)
 from .sweep_summary import rows_to_csv, solution_row
 
 FORMATS = ("csv", "mat", "npz")

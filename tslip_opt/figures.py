@@ -71,7 +71,8 @@ def plotted(fig) -> dict:
 
 
 def min_span(ax, fraction: float = 0.05):
-    """Widen a y axis whose data barely vary (a duty factor held at 0.5) so noise is not magnified."""
+    """Widen a y axis whose data barely vary (a duty factor held at 0.5) so noise is not
+    magnified."""
     lo, hi = ax.get_ylim()
     mid, span = (lo + hi) / 2, max(abs(lo), abs(hi), 1e-12) * fraction
     if hi - lo < span:

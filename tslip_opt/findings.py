@@ -1,9 +1,10 @@
 """The paper's qualitative claims (SPEC section 6, design rules R1-R5) checked against a sweep's
-own certified data. Each check returns a verdict (agree / disagree / not covered) and the numbers."""
+own certified data. Each check returns a verdict (agree / disagree / not covered) and the
+numbers."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -62,21 +63,43 @@ def _monotone_groups(groups, rising: str, missing: str):
     if not groups:
         return NOT_COVERED, missing
     bad = [label for label, pts in groups if not _monotone(pts)]
-    return (AGREE if not bad else DISAGREE), (f"{rising} in {len(groups) - len(bad)}/{len(groups)} groups"
-                                              + (f"; not for {', '.join(bad)}" if bad else ""))
+    return (AGREE if not bad else DISAGREE), (
+        f"{rising} in {len(groups) - len(bad)}/{len(groups)} groups"
+        + (f"; not for {', '.join(bad)}" if bad else "")
+    )
 
 
 def _excursion_radius(rows):
-    groups = [(f"{side} at {speed:g} m/s",
-               [(abs(number(r, "vp.radius")), number(r, "metrics.trunk_excursion_deg")) for r in _at(rows, speed) if pick(r)])
-              for speed in _speeds(rows) for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb))]
-    return _monotone_groups(groups, "rising with |r_VP|", "needs two or more radii on one side at one speed")
+    groups = [
+        (
+            f"{side} at {speed:g} m/s",
+            [
+                (abs(number(r, "vp.radius")), number(r, "metrics.trunk_excursion_deg"))
+                for r in _at(rows, speed)
+                if pick(r)
+            ],
+        )
+        for speed in _speeds(rows)
+        for side, pick in (("VPA", _is_vpa), ("VPB", _is_vpb))
+    ]
+    return _monotone_groups(
+        groups, "rising with |r_VP|", "needs two or more radii on one side at one speed"
+    )
 
 
 def _excursion_speed(rows):
     radii = sorted({number(r, "vp.radius") for r in rows} - {0.0})
-    groups = [(f"r = {radius:g} m", [(number(r, "gait.speed"), number(r, "metrics.trunk_excursion_deg"))
-                                     for r in rows if number(r, "vp.radius") == radius]) for radius in radii]
+    groups = [
+        (
+            f"r = {radius:g} m",
+            [
+                (number(r, "gait.speed"), number(r, "metrics.trunk_excursion_deg"))
+                for r in rows
+                if number(r, "vp.radius") == radius
+            ],
+        )
+        for radius in radii
+    ]
     return _monotone_groups(groups, "rising with speed", "needs two or more speeds at one radius")
 
 
@@ -86,7 +109,9 @@ def _left_skew(rows):
     phases = [number(r, "metrics.peak_vertical_grf_phase") for r in rows]
     left = sum(p < 0.5 for p in phases)
     return (AGREE if left == len(rows) else DISAGREE), (
-        f"peak in the first half of stance in {left}/{len(rows)} gaits (phase {min(phases):.2f}-{max(phases):.2f})")
+        f"peak in the first half of stance in {left}/{len(rows)} gaits "
+        f"(phase {min(phases):.2f}-{max(phases):.2f})"
+    )
 
 
 def _peak_grf(rows):
@@ -94,11 +119,15 @@ def _peak_grf(rows):
     if len(speeds) < 2:
         return NOT_COVERED, "needs two or more speeds"
     peaks = [number(r, "metrics.peak_vertical_grf_bw") for r in rows]
-    means = [np.mean([number(r, "metrics.peak_vertical_grf_bw") for r in _at(rows, s)]) for s in speeds]
+    means = [
+        np.mean([number(r, "metrics.peak_vertical_grf_bw") for r in _at(rows, s)]) for s in speeds
+    ]
     in_range = all(2 <= p <= 5 for p in peaks)
     rising = all(b > a for a, b in zip(means, means[1:]))
     return (AGREE if in_range and rising else DISAGREE), (
-        f"{min(peaks):.2f}-{max(peaks):.2f} BW; mean per speed " + ", ".join(f"{m:.2f}" for m in means))
+        f"{min(peaks):.2f}-{max(peaks):.2f} BW; mean per speed "
+        + ", ".join(f"{m:.2f}" for m in means)
+    )
 
 
 def _early_takeoff(rows):
@@ -107,15 +136,23 @@ def _early_takeoff(rows):
     lengths = [number(r, "metrics.leg_length_takeoff") for r in rows]
     inside = sum(0.92 <= v <= 0.96 for v in lengths)
     return (AGREE if inside == len(rows) else DISAGREE), (
-        f"take-off leg length {min(lengths):.3f}-{max(lengths):.3f} l0; 4-8 % shorter in {inside}/{len(rows)}")
+        f"take-off leg length {min(lengths):.3f}-{max(lengths):.3f} l0; "
+        f"4-8 % shorter in {inside}/{len(rows)}"
+    )
 
 
 def _hip_balances_leg(rows):
     if not rows:
         return NOT_COVERED, "no certified gait"
-    ok = sum(number(r, "work.hip.net") > 0 and abs(number(r, "work.hip.net") + number(r, "work.leg.net"))
-             <= 1e-6 * number(r, "work.hip.positive") + 1e-9 for r in rows)
-    return (AGREE if ok == len(rows) else DISAGREE), f"hip net work > 0 and = -(leg net work) in {ok}/{len(rows)}"
+    ok = sum(
+        number(r, "work.hip.net") > 0
+        and abs(number(r, "work.hip.net") + number(r, "work.leg.net"))
+        <= 1e-6 * number(r, "work.hip.positive") + 1e-9
+        for r in rows
+    )
+    return (
+        AGREE if ok == len(rows) else DISAGREE
+    ), f"hip net work > 0 and = -(leg net work) in {ok}/{len(rows)}"
 
 
 def _spring_loses(rows):
@@ -128,7 +165,8 @@ def _spring_loses(rows):
 
 
 def _best_side(rows, speeds, column, want, pick_a=_is_vpa, pick_b=_is_vpb, label=("VPA", "VPB")):
-    """Compare the best (lowest) ``column`` of two designs at each speed; ``want`` is the label expected to win."""
+    """Compare the best (lowest) ``column`` of two designs at each speed; ``want`` is the label
+    expected to win."""
     covered, wins, notes = 0, 0, []
     for s in speeds:
         a = [number(r, column) for r in _at(rows, s) if pick_a(r)]
@@ -167,7 +205,10 @@ def _r2(rows):
         more_torque = max(number(r, "metrics.peak_hip_torque_abs_Nm") for r in vpbl) > max(
             number(r, "metrics.peak_hip_torque_abs_Nm") for r in other)
         agree += less_leg and more_torque
-        notes.append(f"{s:g} m/s: leg work VPBL {min(map(_leg_abs, vpbl)):.4g} vs {min(map(_leg_abs, other)):.4g} J")
+        notes.append(
+            f"{s:g} m/s: leg work VPBL {min(map(_leg_abs, vpbl)):.4g} "
+            f"vs {min(map(_leg_abs, other)):.4g} J"
+        )
     if not covered:
         return NOT_COVERED, "needs VPBL and other gaits at 4 or 6 m/s"
     return (AGREE if agree == covered else DISAGREE), "; ".join(notes)
@@ -201,7 +242,9 @@ def _r4(rows):
     tot = _mean_fluct(rows, "energy.total_com.fluctuation", "VPA")
     if NOT_COVERED in (lin[0], tot[0]):
         return NOT_COVERED, lin[1]
-    return (AGREE if lin[0] == tot[0] == AGREE else DISAGREE), f"linear kinetic: {lin[1]} | total: {tot[1]}"
+    return (
+        AGREE if lin[0] == tot[0] == AGREE else DISAGREE
+    ), f"linear kinetic: {lin[1]} | total: {tot[1]}"
 
 
 def _r5(rows):
@@ -214,9 +257,21 @@ CLAIMS = (
     Claim("excursion_speed", "trunk excursion grows with speed", _excursion_speed),
     Claim("grf_left_skew", "vertical GRF is left-skewed", _left_skew),
     Claim("peak_grf", "peak vertical GRF is 2-5 BW and rises with speed", _peak_grf),
-    Claim("early_takeoff", "early take-off: leg 4-8 % shorter at take-off than at touch-down", _early_takeoff),
-    Claim("hip_balances_leg", "the hip does net positive work equal to the leg's dissipation", _hip_balances_leg),
-    Claim("spring_loses", "the spring loses a little energy (stored energy left at take-off)", _spring_loses),
+    Claim(
+        "early_takeoff",
+        "early take-off: leg 4-8 % shorter at take-off than at touch-down",
+        _early_takeoff,
+    ),
+    Claim(
+        "hip_balances_leg",
+        "the hip does net positive work equal to the leg's dissipation",
+        _hip_balances_leg,
+    ),
+    Claim(
+        "spring_loses",
+        "the spring loses a little energy (stored energy left at take-off)",
+        _spring_loses,
+    ),
     Claim("R1", "R1: at 4-6 m/s a VPB with r < 30 cm needs less hip work than a VPA", _r1),
     Claim("R2", "R2: at 4-6 m/s a VPBL lowers leg work at the cost of peak hip torque", _r2),
     Claim("R3", "R3: at 8-10 m/s a VPA lowers hip and leg work", _r3),
@@ -231,7 +286,9 @@ def findings(rows: list[dict]) -> list[dict]:
     out = []
     for claim in CLAIMS:
         verdict, evidence = claim.check(data)
-        out.append({"claim": claim.key, "text": claim.text, "verdict": verdict, "evidence": evidence})
+        out.append(
+            {"claim": claim.key, "text": claim.text, "verdict": verdict, "evidence": evidence}
+        )
     return out
 
 
@@ -254,10 +311,22 @@ def optimum_rules(rows: list[dict]) -> list[dict]:
     for r in _certified(rows):
         if r.get("design") != "optimised":
             continue
-        speed, radius, region = number(r, "gait.speed"), number(r, "vp.radius"), r.get("metrics.vp_region")
+        speed, radius, region = (
+            number(r, "gait.speed"),
+            number(r, "vp.radius"),
+            r.get("metrics.vp_region"),
+        )
         for rule, speeds, objective, expect, test in RULES_FOR_OPTIMA:
             if speed in speeds and r.get("objective") == objective:
-                out.append({"rule": rule, "speed": speed, "objective": objective, "optimal_radius": radius,
-                            "region": region, "rule_expects": expect,
-                            "verdict": AGREE if test(radius, region) else DISAGREE})
+                out.append(
+                    {
+                        "rule": rule,
+                        "speed": speed,
+                        "objective": objective,
+                        "optimal_radius": radius,
+                        "region": region,
+                        "rule_expects": expect,
+                        "verdict": AGREE if test(radius, region) else DISAGREE,
+                    }
+                )
     return out

@@ -7,7 +7,8 @@ from .model import PARAM_INDEX, parameter_vector, touchdown_position
 
 
 def step_timing(problem) -> tuple[float, float]:
-    """(stance time, flight time) in s of a symmetric stance sweeping the touch-down angle at speed."""
+    """(stance time, flight time) in s of a symmetric stance sweeping the touch-down angle at
+    speed."""
     P = parameter_vector(problem)
     alpha = P[PARAM_INDEX["touchdown_alpha"]]
     contact_length = 2 * P[PARAM_INDEX["leg_rest_length"]] * abs(np.cos(alpha))
@@ -35,7 +36,9 @@ def stance_profile(problem, n_c: int, n_d: int):
     mg = P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]]
     stance, flight = step_timing(problem)
     duty = stance / (stance + flight)
-    dip = float(np.clip(np.pi / 2 * mg / duty / P[PARAM_INDEX["leg_stiffness"]], 0.05 * l0, 0.3 * l0))
+    dip = float(
+        np.clip(np.pi / 2 * mg / duty / P[PARAM_INDEX["leg_stiffness"]], 0.05 * l0, 0.3 * l0)
+    )
     t = np.r_[np.linspace(0, stance / 2, n_c + 1), np.linspace(stance / 2, stance, n_d + 1)[1:]]
     s = np.pi * t / stance
     x0 = l0 * np.cos(alpha)

@@ -23,7 +23,7 @@ class Iterate:
     U: np.ndarray | None = None  # hip torque at nodes (N m), non-exact modes
     takeoff: str | None = None  # take-off guard of the gait this came from, if known
 
-    def resampled(self, nc: int, nd: int) -> "Iterate":
+    def resampled(self, nc: int, nd: int) -> Iterate:
         """The same trajectory on other node counts (linear in phase-normalised time)."""
         nd0 = len(self.X) - 1 - self.nc
 

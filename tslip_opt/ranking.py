@@ -26,7 +26,8 @@ def load_rows(paths) -> list[dict]:
 
 
 def objective_column(rows: list[dict], objective: str) -> str:
-    """The column that measures ``objective``: a registered objective or any (suffix of a) column."""
+    """The column that measures ``objective``: a registered objective or any (suffix of a)
+    column."""
     if objective in OBJECTIVES:
         if objective == "target_least_squares":
             raise SpecError("`--objective target_least_squares` depends on each problem's targets; "
@@ -39,8 +40,10 @@ def objective_column(rows: list[dict], objective: str) -> str:
     if len(matches) == 1:
         return matches[0]
     hint = f"; did you mean one of {', '.join(matches)}" if matches else ""
-    raise SpecError(f"`--objective` = {objective!r}: not a registered objective ({', '.join(OBJECTIVES)}) "
-                    f"nor a summary column{hint}")
+    raise SpecError(
+        f"`--objective` = {objective!r}: not a registered objective ({', '.join(OBJECTIVES)}) "
+        f"nor a summary column{hint}"
+    )
 
 
 def compare(paths, objective: str, by: str | None = None, maximize: bool = False) -> dict:
@@ -72,12 +75,18 @@ def _percent_of_free_torque(rows: list[dict], objective: str) -> None:
     """Add ``percent_of_free_torque`` to each row of a group that holds free-torque gaits
     optimised for ``objective`` (``problems/free_torque.yaml``): 100 x the best of them over the
     row's value, how close the design comes to the optimal hip torque (100 %: as good)."""
-    free = [r["objective"] for r in rows if r.get("design") == FREE_TORQUE and r.get("objective_name") == objective]
+    free = [
+        r["objective"]
+        for r in rows
+        if r.get("design") == FREE_TORQUE and r.get("objective_name") == objective
+    ]
     if not free:
         return
     reference = min(free)
     for r in rows:
-        r["percent_of_free_torque"] = 100.0 * reference / r["objective"] if r["objective"] > 0 else None
+        r["percent_of_free_torque"] = (
+            100.0 * reference / r["objective"] if r["objective"] > 0 else None
+        )
 
 
 def format_comparison(table: dict, objective: str, by: str | None) -> str:
@@ -86,27 +95,43 @@ def format_comparison(table: dict, objective: str, by: str | None) -> str:
     for group, rows in table["groups"].items():
         lines.append(f"{by or 'all'} = {group}")
         percent = any("percent_of_free_torque" in r for r in rows)
-        lines.append(f"  {'rank':>4}  {'case':<28} {'design':<11} {'vp.radius':>9} {'frame':<6} {objective:>14}"
-                     + ("  % of free-torque optimum" if percent else ""))
+        lines.append(
+            f"  {'rank':>4}  {'case':<28} {'design':<11} {'vp.radius':>9} {'frame':<6} "
+            f"{objective:>14}"
+            + ("  % of free-torque optimum" if percent else "")
+        )
         for i, r in enumerate(rows, 1):
             radius, share = r.get("vp.radius"), r.get("percent_of_free_torque")
-            lines.append(f"  {i:>4}  {str(r.get('case_id'))[:28]:<28} {r.get('design', ''):<11} "
-                         f"{radius if radius is None else f'{radius:.3f}':>9} {str(r.get('vp.frame')):<6} "
-                         f"{r['objective']:>14.6g}" + (f"  {share:24.1f}" if share is not None else ""))
+            lines.append(
+                f"  {i:>4}  {str(r.get('case_id'))[:28]:<28} {r.get('design', ''):<11} "
+                f"{radius if radius is None else f'{radius:.3f}':>9} {str(r.get('vp.frame')):<6} "
+                f"{r['objective']:>14.6g}" + (f"  {share:24.1f}" if share is not None else "")
+            )
         grid = [r for r in rows if r.get("design") == "grid"]
         optimised = [r for r in rows if r.get("design") == "optimised"]
         if grid:
-            lines.append(f"  winner (grid): {grid[0].get('case_id')} with {grid[0]['objective']:.6g}")
+            lines.append(
+                f"  winner (grid): {grid[0].get('case_id')} with {grid[0]['objective']:.6g}"
+            )
         if optimised:
             searched = optimised[0].get("optimisation.summary")
-            lines.append(f"  optimised design: {optimised[0].get('case_id')} at r_VP = "
-                         f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}"
-                         + (f" ({searched})" if searched else ""))
+            lines.append(
+                f"  optimised design: {optimised[0].get('case_id')} at r_VP = "
+                f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}"
+                + (f" ({searched})" if searched else "")
+            )
     if table["failed"]:
-        lines.append(f"not ranked (not certified): {', '.join(str(r.get('case_id')) for r in table['failed'])}")
+        lines.append(
+            "not ranked (not certified): "
+            + ", ".join(str(r.get("case_id")) for r in table["failed"])
+        )
     return "\n".join(lines)
 
 
 def write_comparison(path: str | Path, table: dict) -> None:
-    rows = [{"group": g, "rank": i, **r} for g, rs in table["groups"].items() for i, r in enumerate(rs, 1)]
+    rows = [
+        {"group": g, "rank": i, **r}
+        for g, rs in table["groups"].items()
+        for i, r in enumerate(rs, 1)
+    ]
     atomic_write(path, rows_to_csv(rows).encode())

@@ -28,29 +28,44 @@ def solution_figures(saved: SavedSolution, figs: Figures) -> None:
 def _summary_table(data: dict) -> list[tuple]:
     v = data.get("verification") or {}
     g, s = data["gait"], data["solver"]
-    rows = [("status", data["status"]), ("message", data["message"]),
-            ("certificate", "passed" if v.get("passed") else "failed"),
-            ("periodicity residual", v.get("periodicity_residual")),
-            ("take-off condition", data.get("takeoff_condition")),
-            ("speed (m/s)", g["speed"]), ("duty factor", g["duty_factor"]),
-            ("step length (m)", g["step_length"]), ("step time (s)", g["step_time"]),
-            ("touch-down leg angle (deg)", data["touchdown"]["leg_angle_deg"]),
-            ("damping", data["model"]["damping"]),
-            ("VP", f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}"),
-            ("solver", f"{solver_outcome(s)}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
-            ("objective", s["objective"])]
+    rows = [
+        ("status", data["status"]),
+        ("message", data["message"]),
+        ("certificate", "passed" if v.get("passed") else "failed"),
+        ("periodicity residual", v.get("periodicity_residual")),
+        ("take-off condition", data.get("takeoff_condition")),
+        ("speed (m/s)", g["speed"]),
+        ("duty factor", g["duty_factor"]),
+        ("step length (m)", g["step_length"]),
+        ("step time (s)", g["step_time"]),
+        ("touch-down leg angle (deg)", data["touchdown"]["leg_angle_deg"]),
+        ("damping", data["model"]["damping"]),
+        (
+            "VP",
+            f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}",
+        ),
+        ("solver", f"{solver_outcome(s)}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
+        ("objective", s["objective"]),
+    ]
     st = data.get("stability") or {}
     if "spectral_radius" in st:
-        rows.append(("orbital stability", f"{'stable' if st['stable'] else 'unstable'}, spectral radius "
-                                          f"{st['spectral_radius']:.4g} ({st['method']})"))
+        rows.append(
+            (
+                "orbital stability",
+                f"{'stable' if st['stable'] else 'unstable'}, spectral radius "
+                f"{st['spectral_radius']:.4g} ({st['method']})",
+            )
+        )
     return rows
 
 
-# --- pages ---------------------------------------------------------------------------------------------
+# --- pages ---------------------------------------------------------------------------------
 
 def _html_table(header, rows) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row) + "</tr>" for row in rows)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row) + "</tr>" for row in rows
+    )
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
@@ -66,16 +81,25 @@ def _fmt(value) -> str:
     return "" if value is None else str(value)
 
 
-STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-         "table{border-collapse:collapse;margin:1em 0;font-size:12px}td,th{border:1px solid #ccc;padding:3px 6px}"
-         "th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:1em;font-size:11px;overflow:auto}"
-         ".agree{color:#1a7f37}.disagree{color:#b2182b}")
+STYLE = (
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+    "table{border-collapse:collapse;margin:1em 0;font-size:12px}"
+    "td,th{border:1px solid #ccc;padding:3px 6px}"
+    "th{background:#eee}img{max-width:100%}"
+    "pre{background:#f6f6f6;padding:1em;font-size:11px;overflow:auto}"
+    ".agree{color:#1a7f37}.disagree{color:#b2182b}"
+)
 
 
 def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dict:
     """blocks: ("table", heading, header, rows) | ("pre", heading, text) | ("figures",)."""
-    h, md = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"], [f"# {title}", ""]
+    h, md = (
+        [
+            f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"
+        ],
+        [f"# {title}", ""],
+    )
     for block in blocks:
         if block[0] == "table":
             _, heading, header, rows = block
@@ -100,7 +124,11 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
     h.append("</body></html>")
     atomic_write(out_html, "\n".join(h).encode())
     atomic_write(out_html.with_suffix(".md"), "\n".join(md).encode())
-    manifest = {"html": str(out_html), "markdown": str(out_html.with_suffix(".md")), "figures": figs.items}
+    manifest = {
+        "html": str(out_html),
+        "markdown": str(out_html.with_suffix(".md")),
+        "figures": figs.items,
+    }
     atomic_write(figs.directory / "figures.json", json.dumps(manifest, indent=2).encode())
     return manifest
 
@@ -114,14 +142,31 @@ def report_solution(directory: str | Path, out_html: str | Path | None = None) -
         solution_figures(saved, figs)
     data = saved.data
     v = data.get("verification") or {}
-    blocks = [("table", "Summary", ["quantity", "value"], _summary_table(data)),
-              ("figures",),
-              ("pre", "Work, energy and gait metrics", solution_tables(data) or "(not re-simulated)"),
-              ("table", "Certificate", ["check", "value"],
-               [(k, json.dumps(val) if isinstance(val, (dict, list)) else val) for k, val in v.items()]),
-              ("table", "Solver", ["item", "value"],
-               [(k, json.dumps(val) if isinstance(val, (dict, list)) else val) for k, val in data["solver"].items()])]
-    title = f"tslip-opt gait: {data['gait']['speed']:g} m/s, r_VP = {data['vp']['radius']:+.3f} m ({data['status']})"
+    blocks = [
+        ("table", "Summary", ["quantity", "value"], _summary_table(data)),
+        ("figures",),
+        ("pre", "Work, energy and gait metrics", solution_tables(data) or "(not re-simulated)"),
+        (
+            "table",
+            "Certificate",
+            ["check", "value"],
+            [
+                (k, json.dumps(val) if isinstance(val, (dict, list)) else val)
+                for k, val in v.items()
+            ],
+        ),
+        (
+            "table",
+            "Solver",
+            ["item", "value"],
+            [
+                (k, json.dumps(val) if isinstance(val, (dict, list)) else val)
+                for k, val in data["solver"].items()
+            ],
+        ),
+    ]
+    title = (f"tslip-opt gait: {data['gait']['speed']:g} m/s, "
+             f"r_VP = {data['vp']['radius']:+.3f} m ({data['status']})")
     return _write_pages(out_html, title, blocks, figs)
 
 
@@ -144,18 +189,43 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
         bar.update(1)
         found = findings(rows)
         bar.update(1)
-    status_rows = [(r["case_id"], r.get("status"), r.get("takeoff_condition"), r.get("message")) for r in rows]
+    status_rows = [
+        (r["case_id"], r.get("status"), r.get("takeoff_condition"), r.get("message")) for r in rows
+    ]
     optima = optimum_rules(rows)
-    blocks = [("table", "Findings: the paper's claims against this sweep's certified gaits",
-               ["claim", "verdict", "what the data show"], [(f["text"], f["verdict"], f["evidence"]) for f in found]),
-              ("table", "Optimal VP designs against the paper's rules R1-R3",
-               ["rule", "speed (m/s)", "objective", "optimal r_VP (m)", "region", "rule expects", "verdict"],
-               [tuple(o.values()) for o in optima]),
-              ("table", "Cases", ["case", "status", "take-off", "message"], status_rows),
-              ("figures",),
-              ("table", f"Ranking by {objective} per speed", ["speed", "rank", "case", "vp.radius", "frame", objective],
-               rank_rows)]
+    blocks = [
+        (
+            "table",
+            "Findings: the paper's claims against this sweep's certified gaits",
+            ["claim", "verdict", "what the data show"],
+            [(f["text"], f["verdict"], f["evidence"]) for f in found],
+        ),
+        (
+            "table",
+            "Optimal VP designs against the paper's rules R1-R3",
+            [
+                "rule",
+                "speed (m/s)",
+                "objective",
+                "optimal r_VP (m)",
+                "region",
+                "rule expects",
+                "verdict",
+            ],
+            [tuple(o.values()) for o in optima],
+        ),
+        ("table", "Cases", ["case", "status", "take-off", "message"], status_rows),
+        ("figures",),
+        (
+            "table",
+            f"Ranking by {objective} per speed",
+            ["speed", "rank", "case", "vp.radius", "frame", objective],
+            rank_rows,
+        ),
+    ]
     ok = sum(r.get("status") == Status.SUCCESS for r in rows)
-    manifest = _write_pages(out_html, f"tslip-opt sweep: {ok} of {len(rows)} cases certified", blocks, figs)
+    manifest = _write_pages(
+        out_html, f"tslip-opt sweep: {ok} of {len(rows)} cases certified", blocks, figs
+    )
     manifest["findings"] = found
     return manifest

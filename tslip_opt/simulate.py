@@ -1,4 +1,5 @@
-"""Reference simulator: one TSLIP step with scipy ``solve_ivp`` and event detection (SPEC sections 1-2).
+"""Reference simulator: one TSLIP step with scipy ``solve_ivp`` and event detection (SPEC
+sections 1-2).
 
 Written independently of the CasADi model (plain numpy) so that it can certify NLP solutions.
 One step is TD -> midstance -> take-off -> TD; the foot is at the origin during stance and the
@@ -10,8 +11,8 @@ integrator step are caught by a dense-output scan with root refinement.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -29,7 +30,8 @@ def _params(P) -> dict:
 
 
 def _lib(x):
-    """``math`` for one state (plain floats: fast inside the ODE solver), numpy for arrays of states."""
+    """``math`` for one state (plain floats: fast inside the ODE solver), numpy for arrays of
+    states."""
     return math if isinstance(x, float) else np
 
 
@@ -122,7 +124,9 @@ class CorrectedVPTorque(ProfileTorque):
     frame: str = "body"
 
     def __call__(self, t, X, p, leg=None):
-        return VPTorque(self.frame, self.damper)(t, X, p, leg) + np.interp(t, self.times, self.values)
+        return VPTorque(self.frame, self.damper)(t, X, p, leg) + np.interp(
+            t, self.times, self.values
+        )
 
 
 def zero_torque(damper="bilinear") -> ProfileTorque:
@@ -181,7 +185,9 @@ def flight_state(X, t, p):
 
 def foot_height(X, p):
     """Height of the foot with the leg held at the touch-down angle (m)."""
-    return X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+    return (
+        X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+    )
 
 
 @dataclass(frozen=True, eq=False)  # compared by identity, like scipy's OdeSolution
@@ -201,11 +207,19 @@ class DenseOutput:
     def of(cls, sol):
         """The stacked form of ``sol``, or ``sol`` itself if it is not DOP853's dense output."""
         parts = getattr(sol, "interpolants", None)
-        if (parts is None or not all(hasattr(q, a) for q in parts for a in ("F", "y_old", "t_old", "h"))
-                or not np.all(np.diff(sol.ts) > 0)):
+        if (
+            parts is None
+            or not all(hasattr(q, a) for q in parts for a in ("F", "y_old", "t_old", "h"))
+            or not np.all(np.diff(sol.ts) > 0)
+        ):
             return sol
-        return cls(np.asarray(sol.ts), np.array([q.t_old for q in parts]), np.array([q.h for q in parts]),
-                   np.array([q.y_old for q in parts]), np.array([q.F for q in parts]))
+        return cls(
+            np.asarray(sol.ts),
+            np.array([q.t_old for q in parts]),
+            np.array([q.h for q in parts]),
+            np.array([q.y_old for q in parts]),
+            np.array([q.F for q in parts]),
+        )
 
     def __call__(self, t):
         """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
@@ -247,7 +261,11 @@ class Step:
         """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty((len(t), 6))
-        comp, dec, fl = t <= self.t_midstance, (t > self.t_midstance) & (t <= self.t_takeoff), t > self.t_takeoff
+        comp, dec, fl = (
+            t <= self.t_midstance,
+            (t > self.t_midstance) & (t <= self.t_takeoff),
+            t > self.t_takeoff,
+        )
         if comp.any():
             out[comp] = self.segments[0](t[comp]).T
         if dec.any():
@@ -267,7 +285,7 @@ def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
         neg = np.nonzero(values[1:-1, j] < 0)[0]
         if neg.size:
             k = neg[0] + 1
-            fn = lambda t: guard_fn(t, sol(t))[j]  # noqa: E731
+            fn = lambda t, j=j: guard_fn(t, sol(t))[j]  # noqa: E731
             if values[k - 1, j] > 0:
                 root = brentq(fn, ts[k - 1], ts[k], xtol=1e-14)
             else:  # already non-positive at the previous sample (the phase start): cross there
@@ -311,8 +329,11 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
     t_ms = float(comp.t_events[0][0])
     hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2))
     if hidden is not None:
-        return _fail(step, "early_takeoff",
-                     f"guard {GUARD_NAMES[hidden[1]]} crossed zero before midstance at {hidden[0]:.6f} s")
+        return _fail(
+            step,
+            "early_takeoff",
+            f"guard {GUARD_NAMES[hidden[1]]} crossed zero before midstance at {hidden[0]:.6f} s",
+        )
     step.t_midstance = t_ms
     X_ms = comp_sol(t_ms)
 
@@ -356,7 +377,11 @@ def _flight(step: Step, X_to, p) -> Step:
     inside = hs[1:k + 1]
     step.flight_clearance_min = float(inside.min()) if inside.size else float("nan")
     X_td = flight_state(X_to, t_fl, p)
-    foot_x = X_td[0] - p["hip_to_com"] * np.cos(X_td[2]) - p["leg_rest_length"] * np.cos(p["touchdown_alpha"])
+    foot_x = (
+        X_td[0]
+        - p["hip_to_com"] * np.cos(X_td[2])
+        - p["leg_rest_length"] * np.cos(p["touchdown_alpha"])
+    )
     step.t_touchdown = step.t_takeoff + t_fl
     step.step_length = float(foot_x)
     step.next_td_state = X_td - np.array([foot_x, 0, 0, 0, 0, 0])

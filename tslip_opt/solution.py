@@ -27,7 +27,8 @@ ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 
 @dataclass(frozen=True)
 class Solution:
-    """A solved (or failed) gait: the problem, the NLP result and, once verified, its certificate."""
+    """A solved (or failed) gait: the problem, the NLP result and, once verified, its
+    certificate."""
 
     problem: Any  # spec.Problem
     raw: RawSolve
@@ -60,13 +61,15 @@ class Solution:
         """Time since touch-down of every stance node (s)."""
         it = self.raw.iterate
         nd = len(it.X) - 1 - it.nc
-        return np.r_[np.linspace(0, it.T[0], it.nc + 1), it.T[0] + np.linspace(0, it.T[1], nd + 1)[1:]]
+        return np.r_[
+            np.linspace(0, it.T[0], it.nc + 1), it.T[0] + np.linspace(0, it.T[1], nd + 1)[1:]
+        ]
 
     @property
     def success(self) -> bool:
         return self.status == Status.SUCCESS
 
-    def with_status(self, status: Status, message: str, **changes) -> "Solution":
+    def with_status(self, status: Status, message: str, **changes) -> Solution:
         """A copy with a new status and message (and any other fields given)."""
         return replace(self, status=status, message=message, **changes)
 
@@ -80,32 +83,45 @@ class Solution:
             "schema_version": SCHEMA_VERSION,
             "status": self.status,
             "message": self.message,
-            "model": {"mass": pr.model.mass, "inertia": pr.model.inertia,
-                      "leg_stiffness": float(P[PARAM_INDEX["leg_stiffness"]]),
-                      "leg_rest_length": pr.model.leg_rest_length, "hip_to_com": pr.model.hip_to_com,
-                      "trunk_angle_nominal_deg": pr.model.trunk_angle_deg, "damper": pr.model.damper,
-                      "damping": float(P[PARAM_INDEX["damping"]]), "gravity": pr.model.gravity},
-            "vp": {"radius": float(P[PARAM_INDEX["vp_radius"]]), "frame": pr.vp.frame,
-                   "angle_deg": float(cv.beta_to_vp_deg(P[PARAM_INDEX["vp_beta"]])), "mode": pr.vp.mode},
-            "touchdown": {"leg_angle_deg": float(cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]])),
-                          "x": float(X0[0]), "y": float(X0[1]),
-                          "trunk_angle_deg": float(cv.pitch_to_trunk_deg(X0[2])),
-                          "vx": float(X0[3]), "vy": float(X0[4]),
-                          "trunk_rate_deg_s": float(cv.pitch_rate_to_trunk_rate_deg(X0[5]))},
-            "phases": {"compression_s": float(it.T[0]), "decompression_s": float(it.T[1]),
-                       "flight_s": float(it.T[2])},
+            "model": {
+                "mass": pr.model.mass,
+                "inertia": pr.model.inertia,
+                "leg_stiffness": float(P[PARAM_INDEX["leg_stiffness"]]),
+                "leg_rest_length": pr.model.leg_rest_length,
+                "hip_to_com": pr.model.hip_to_com,
+                "trunk_angle_nominal_deg": pr.model.trunk_angle_deg,
+                "damper": pr.model.damper,
+                "damping": float(P[PARAM_INDEX["damping"]]),
+                "gravity": pr.model.gravity,
+            },
+            "vp": {
+                "radius": float(P[PARAM_INDEX["vp_radius"]]),
+                "frame": pr.vp.frame,
+                "angle_deg": float(cv.beta_to_vp_deg(P[PARAM_INDEX["vp_beta"]])),
+                "mode": pr.vp.mode,
+            },
+            "touchdown": {
+                "leg_angle_deg": float(cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]])),
+                "x": float(X0[0]),
+                "y": float(X0[1]),
+                "trunk_angle_deg": float(cv.pitch_to_trunk_deg(X0[2])),
+                "vx": float(X0[3]),
+                "vy": float(X0[4]),
+                "trunk_rate_deg_s": float(cv.pitch_rate_to_trunk_rate_deg(X0[5])),
+            },
+            "phases": {
+                "compression_s": float(it.T[0]),
+                "decompression_s": float(it.T[1]),
+                "flight_s": float(it.T[2]),
+            },
             "takeoff_condition": it.takeoff,
-            "gait": {"speed": pr.gait.speed, "step_length": pr.gait.speed * step_time,
-                     "step_time": step_time, "duty_factor": float((it.T[0] + it.T[1]) / step_time)},
-            "solver": {"iterations": raw.iterations, "solve_time_s": raw.solve_time_s,
-                       "build_time_s": raw.build_time_s, "ipopt_status": raw.ipopt_status,
-                       "converged": raw.converged, "objective": raw.objective,
-                       "takeoff_strategy": raw.key.takeoff, "history": [list(h) for h in raw.history],
-                       "compiled": raw.compiled, "hessian": raw.hessian, "method": raw.method,
-                       "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
-                       "attempts": [list(a) for a in self.attempts],
-                       "starts": [{"start": label, "attempts": [list(a) for a in attempts]}
-                                  for label, attempts in self.starts]},
+            "gait": {
+                "speed": pr.gait.speed,
+                "step_length": pr.gait.speed * step_time,
+                "step_time": step_time,
+                "duty_factor": float((it.T[0] + it.T[1]) / step_time),
+            },
+            "solver": _solver_record(raw, self.attempts, self.starts),
             "verification": self.verification,
             **{key: self.analysis.get(key, {}) for key in ANALYSIS_KEYS},
             "stability": self.stability,
@@ -113,9 +129,35 @@ class Solution:
             "problem": pr.resolved(),
             "problem_digest": pr.digest(),
             "tslip_opt_version": __version__,  # a sweep keeps a failure only of this version
-            "nlp": {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
-                    "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff},
+            "nlp": _nlp_record(it),
         }
+
+
+def _solver_record(raw: RawSolve, attempts: tuple, starts: tuple) -> dict:
+    """The "solver" section of solution.json: how the NLP was solved, and what was tried."""
+    return {
+        "iterations": raw.iterations,
+        "solve_time_s": raw.solve_time_s,
+        "build_time_s": raw.build_time_s,
+        "ipopt_status": raw.ipopt_status,
+        "converged": raw.converged,
+        "objective": raw.objective,
+        "takeoff_strategy": raw.key.takeoff,
+        "history": [list(h) for h in raw.history],
+        "compiled": raw.compiled,
+        "hessian": raw.hessian,
+        "method": raw.method,
+        "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
+        "attempts": [list(a) for a in attempts],
+        "starts": [{"start": label, "attempts": [list(a) for a in tried]}
+                   for label, tried in starts],
+    }
+
+
+def _nlp_record(it) -> dict:
+    """The "nlp" section of solution.json: the solved iterate, to warm-start from."""
+    return {"nc": it.nc, "X": it.X.tolist(), "T": it.T.tolist(), "D": it.D.tolist(),
+            "U": None if it.U is None else np.asarray(it.U).tolist(), "takeoff": it.takeoff}
 
 
 def write_solution(directory: str | Path, solution: Solution) -> Path:

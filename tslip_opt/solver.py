@@ -17,7 +17,7 @@ from . import conventions as cv
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
 from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
-from .transcription import (DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp)
+from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp
 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
 
@@ -284,7 +284,7 @@ SOLVER_LOCK = threading.RLock()
 
 
 @lru_cache(maxsize=64)
-def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, "_Limits"]:
+def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, _Limits]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)

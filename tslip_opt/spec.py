@@ -72,7 +72,9 @@ class ModelSpec(Frozen):
     leg_rest_length: Positive = Field(description="leg rest length, m")
     hip_to_com: NonNegative = Field(description="hip to CoM distance along the trunk axis, m")
     trunk_angle_deg: _num(ge=-90, le=180) = Field(
-        description="nominal trunk angle, deg from the upward vertical towards the running direction")
+        description="nominal trunk angle, deg from the upward vertical towards the running "
+        "direction"
+    )
     damper: Literal["bilinear", "linear"] = "bilinear"
     damping: NonNegative | None = Field(
         None, description="leg damping, N s/m^2 (bilinear) or N s/m (linear); default from speed")
@@ -117,7 +119,10 @@ class DutyFactor(Frozen):
         """(lower, upper) bounds of the duty factor."""
         if self.target is not None:
             return (self.target, self.target)
-        return (self.min if self.min is not None else 0.01, self.max if self.max is not None else 0.99)
+        return (
+            self.min if self.min is not None else 0.01,
+            self.max if self.max is not None else 0.99,
+        )
 
 
 class GaitSpec(Frozen):
@@ -217,7 +222,8 @@ class SolverSpec(Frozen):
     max_iterations: _int(ge=1, le=100000) = 1000
     max_wall_time_s: _num(gt=0) = 300.0
     takeoff: Literal[TAKEOFF_STRATEGIES] = "auto"  # type: ignore[valid-type]
-    # auto: IPOPT's limited-memory mode when the NLP is square (nothing left to optimise), else exact
+    # auto: IPOPT's limited-memory mode when the NLP is square (nothing left to optimise), else
+    # exact
     hessian: Literal["auto", "exact", "limited-memory"] = "auto"
     # newton: a square NLP started from a solved neighbour is solved by Newton's method on its
     # constraints (IPOPT if Newton does not converge inside the bounds); ipopt: always IPOPT
@@ -237,7 +243,10 @@ class AnalysisSpec(Frozen):
     """Post-processing of a certified gait beyond work and energy."""
 
     stability: Annotated[bool, Field(strict=True)] = Field(
-        True, description="Floquet analysis of the return map (a return-map Jacobian per gait; off for big sweeps)")
+        True,
+        description="Floquet analysis of the return map (a return-map Jacobian per gait; off for "
+        "big sweeps)",
+    )
 
 
 class OutputSpec(Frozen):
@@ -267,7 +276,11 @@ class Problem(Frozen):
         if not isinstance(data, dict) or not isinstance(data.get("gait"), dict):
             return data
         speed = data["gait"].get("speed")
-        if not isinstance(speed, (int, float)) or isinstance(speed, bool) or not math.isfinite(speed):
+        if (
+            not isinstance(speed, (int, float))
+            or isinstance(speed, bool)
+            or not math.isfinite(speed)
+        ):
             return data
         frac = min(max((speed - 4.0) / 6.0, 0.0), 1.0)
         gait = dict(data["gait"])
@@ -275,7 +288,9 @@ class Problem(Frozen):
         data = {**data, "gait": gait}
         model = data.get("model", {})
         if isinstance(model, dict) and model.get("damping") is None:
-            damping = 2400.0 - 1200.0 * frac if model.get("damper", "bilinear") == "bilinear" else 600.0
+            damping = (
+                2400.0 - 1200.0 * frac if model.get("damper", "bilinear") == "bilinear" else 600.0
+            )
             data["model"] = {**model, "damping": round(damping, 3)}
         return data
 
@@ -304,7 +319,7 @@ class Problem(Frozen):
         text = json.dumps(self.resolved(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
-    def replace(self, changes: dict[str, Any]) -> "Problem":
+    def replace(self, changes: dict[str, Any]) -> Problem:
         """A new problem with the dotted keys of ``changes`` set (``{"gait.speed": 6.0}``),
         validated like a problem file: an unknown key or a bad value is the same one-line
         ``SpecError``. The changes apply to the resolved problem, so defaults already filled in
@@ -445,7 +460,11 @@ def format_validation_error(exc: ValidationError, model_cls, source: str) -> str
     if err["type"] == "missing":
         return f"{source}: `{path}`: required key is missing"
     msg = err["msg"].removeprefix("Value error, ")
-    shown = json.dumps(value) if isinstance(value, (int, float, str, bool)) or value is None else type(value).__name__
+    shown = (
+        json.dumps(value)
+        if isinstance(value, (int, float, str, bool)) or value is None
+        else type(value).__name__
+    )
     return f"{source}: `{path}` = {shown}: {msg}"
 
 

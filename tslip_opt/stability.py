@@ -67,7 +67,9 @@ def _event_map(structure, guard: str, steps: int) -> ca.Function:
     Xs = ca.MX.sym("X", NX)
     hs = ca.MX.sym("h")
     rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
-    one = ca.Function("rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)])
+    one = ca.Function(
+        "rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)]
+    )
     many = one.fold(steps)
     X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
     X_ms = many(X0, Ts[0] / steps, ca.repmat(Ps, 1, steps))
@@ -121,12 +123,17 @@ def stability(solution, law) -> dict:
     out = {"section": ["pitch", "vx", "vy", "pitch_rate"], "method": "finite differences",
            "jacobian": jac_fd.tolist(), "fd_step_change": fd_change, **floquet(jac_fd, neutral)}
     if exact:
-        jac_s, residual = jacobian_sensitivity(z, solution.phases, P, structure_of(solution.problem),
-                                               solution.raw.iterate.takeoff)
-        out.update({"method": "finite differences and CasADi sensitivities",
-                    "jacobian_sensitivity": jac_s.tolist(),
-                    "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
-                    "sensitivity_event_residual": residual,
-                    "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"]})
+        jac_s, residual = jacobian_sensitivity(
+            z, solution.phases, P, structure_of(solution.problem), solution.raw.iterate.takeoff
+        )
+        out.update(
+            {
+                "method": "finite differences and CasADi sensitivities",
+                "jacobian_sensitivity": jac_s.tolist(),
+                "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
+                "sensitivity_event_residual": residual,
+                "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"],
+            }
+        )
     return out
 

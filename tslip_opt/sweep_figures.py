@@ -31,21 +31,39 @@ class SweepView:
 
     @property
     def speeds(self) -> list:
-        return sorted({number(r, "grid.gait.speed") if "grid.gait.speed" in r else number(r, "gait.speed")
-                       for r in self.rows})
+        return sorted(
+            {
+                number(r, "grid.gait.speed") if "grid.gait.speed" in r else number(r, "gait.speed")
+                for r in self.rows
+            }
+        )
 
     @property
     def radii(self) -> list:
-        return sorted({v for r in self.rows for v in (number(r, "vp.radius"), number(r, "grid.vp.radius"))
-                       if np.isfinite(v)})
+        return sorted(
+            {
+                v
+                for r in self.rows
+                for v in (number(r, "vp.radius"), number(r, "grid.vp.radius"))
+                if np.isfinite(v)
+            }
+        )
 
     @staticmethod
     def speed_of(r) -> float:
-        return number(r, "gait.speed") if np.isfinite(number(r, "gait.speed")) else number(r, "grid.gait.speed")
+        return (
+            number(r, "gait.speed")
+            if np.isfinite(number(r, "gait.speed"))
+            else number(r, "grid.gait.speed")
+        )
 
     @staticmethod
     def radius_of(r) -> float:
-        return number(r, "vp.radius") if np.isfinite(number(r, "vp.radius")) else number(r, "grid.vp.radius")
+        return (
+            number(r, "vp.radius")
+            if np.isfinite(number(r, "vp.radius"))
+            else number(r, "grid.vp.radius")
+        )
 
 
 def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:

@@ -42,7 +42,9 @@ def _certified_iterate(directory: Path, case: Case):
     if data is None or data["status"] != Status.SUCCESS:
         return None
     try:
-        return iterate_from_solution(data, case_directory(directory, case.case_id) / "solution.json")
+        return iterate_from_solution(
+            data, case_directory(directory, case.case_id) / "solution.json"
+        )
     except SpecError:  # a corrupt `nlp` section: solve the case again
         return None
 
@@ -112,10 +114,23 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
                  "wall_time_s": time.perf_counter() - t0}, sol.raw.iterate if sol.success else None)
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
         (out / "solution.json").unlink(missing_ok=True)
-        write_json(out / "error.json", {"status": "error", "message": f"{type(exc).__name__}: {exc}",
-                                        "problem_digest": case.digest})
-        return ({"case_id": case.case_id, "status": "error", "start": None,
-                 "wall_time_s": time.perf_counter() - t0}, None)
+        write_json(
+            out / "error.json",
+            {
+                "status": "error",
+                "message": f"{type(exc).__name__}: {exc}",
+                "problem_digest": case.digest,
+            },
+        )
+        return (
+            {
+                "case_id": case.case_id,
+                "status": "error",
+                "start": None,
+                "wall_time_s": time.perf_counter() - t0,
+            },
+            None,
+        )
 
 
 # A neighbour's gait whose largest constraint violation in this case's NLP exceeds this (in the
@@ -129,10 +144,15 @@ FAR_START = 4.0
 def _start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
     """The largest constraint violation at ``start`` of the NLP it is solved first with."""
     from .solver import candidate_strategies, start_violation
-    return start_violation(problem, candidate_strategies(problem, start, thorough, prefer)[0], start)
+
+    return start_violation(
+        problem, candidate_strategies(problem, start, thorough, prefer)[0], start
+    )
 
 
-def neighbour_starts(case: Case, all_cases: list, solved: dict, directory: Path, finished=()) -> list:
+def neighbour_starts(
+    case: Case, all_cases: list, solved: dict, directory: Path, finished=()
+) -> list:
     """(label, iterate) of the solved grid neighbours of ``case``, the latest finished first:
     this chain's (``solved``, in solve order) and those on disk from other workers and earlier
     runs (``finished``: case ids in the order they finished, if known). The latest finished is
@@ -163,7 +183,12 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
         cached = _certified_iterate(directory, case)
         if cached is not None:
             solved[case.case_id] = cached
-            result = {"case_id": case.case_id, "status": Status.SUCCESS, "start": "resumed", "wall_time_s": 0.0}
+            result = {
+                "case_id": case.case_id,
+                "status": Status.SUCCESS,
+                "start": "resumed",
+                "wall_time_s": 0.0,
+            }
         else:
             starts = neighbour_starts(case, all_cases, solved, directory, finished)
             starts.append(("default guess", default_iterate(case.problem)))
@@ -254,7 +279,9 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
 def _remove_partial_writes(directory: Path) -> None:
     """Delete temporary files left by a killed sweep (the real files are written by rename)."""
     for tmp in Path(directory).glob("cases/*/.*"):
-        if tmp.is_file() and any(tmp.name.startswith(f".{n}.") for n in ("solution.json", "trajectory.npz", "error.json")):
+        if tmp.is_file() and any(
+            tmp.name.startswith(f".{n}.") for n in ("solution.json", "trajectory.npz", "error.json")
+        ):
             tmp.unlink(missing_ok=True)
 
 
@@ -279,7 +306,9 @@ def _run_serial(sweep, directory, progress):
             _advance(self.bar, result, self.counts)
 
     with _progress_bar(len(sweep.cases), progress) as bar:
-        return run_chain(continuation_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar))
+        return run_chain(
+            continuation_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar)
+        )
 
 
 def _run_processes(sweep, directory, jobs, progress):
@@ -322,7 +351,9 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
-    around = {case.case_id: neighbours(case, cases) for case in cases}  # once: each task gets its own
+    around = {
+        case.case_id: neighbours(case, cases) for case in cases
+    }  # once: each task gets its own
     waiting, running, finished, certified = continuation_order(cases), {}, [], set()
     results, counts = [], {True: 0, False: 0}
     with _progress_bar(len(cases), progress) as bar:
@@ -333,8 +364,16 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
                     break
                 waiting.remove(case)
                 # the task carries its grid neighbours only, not every case of the sweep
-                running[executor.submit(run_chain, [case], around[case.case_id], str(directory), None,
-                                        tuple(finished))] = case
+                running[
+                    executor.submit(
+                        run_chain,
+                        [case],
+                        around[case.case_id],
+                        str(directory),
+                        None,
+                        tuple(finished),
+                    )
+                ] = case
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 case = running.pop(future)
@@ -352,7 +391,11 @@ def _start_method() -> str:
     imported: on Linux, one thread, and CasADi not loaded (the CLI's parent never loads it; a
     process that has solved something may hold IPOPT/BLAS state a child must not inherit).
     Otherwise ``spawn``: a fresh interpreter per worker."""
-    safe = sys.platform.startswith("linux") and threading.active_count() == 1 and "casadi" not in sys.modules
+    safe = (
+        sys.platform.startswith("linux")
+        and threading.active_count() == 1
+        and "casadi" not in sys.modules
+    )
     return "fork" if safe else "spawn"
 
 

@@ -28,8 +28,17 @@ from typing import Any
 from pydantic import Field, ValidationError, field_validator
 
 from .errors import SpecError
-from .spec import (SWEEP_KEYS, Frozen, Problem, check_dotted_key, format_validation_error,
-                   parse_problem, quoted, read_yaml, set_path)
+from .spec import (
+    SWEEP_KEYS,
+    Frozen,
+    Problem,
+    check_dotted_key,
+    format_validation_error,
+    parse_problem,
+    quoted,
+    read_yaml,
+    set_path,
+)
 
 MAX_CASES = 5000
 
@@ -134,7 +143,8 @@ def lookup(data: dict, dotted: str):
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file and every case's problem; one-line ``SpecError`` on bad input."""
+    """Read and validate a sweep file and every case's problem; one-line ``SpecError`` on bad
+    input."""
     path = Path(path)
     raw = read_yaml(path)
     if not isinstance(raw, dict):
@@ -159,7 +169,9 @@ def load_sweep(path: str | Path) -> Sweep:
     if spec.grid.zip:
         lengths = {len(v) for v in spec.grid.zip.values()}
         if len(lengths) != 1:
-            raise SpecError(f"{path}: `grid.zip` lists must have equal lengths, got {sorted(lengths)}")
+            raise SpecError(
+                f"{path}: `grid.zip` lists must have equal lengths, got {sorted(lengths)}"
+            )
         axes.append(tuple(spec.grid.zip))
         values.append(list(zip(*spec.grid.zip.values())))
     if not axes:

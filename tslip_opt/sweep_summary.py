@@ -49,18 +49,24 @@ def flatten(data: dict, prefix: str = "") -> dict:
 def solution_row(data: dict) -> dict:
     """One summary row of a solution.json document (design, status, all scalar results)."""
     problem = data.get("problem", {})
-    row = {"status": data.get("status"), "message": data.get("message"),
-           "takeoff_condition": data.get("takeoff_condition"),
-           "gait.speed": lookup(problem, "gait.speed"), "vp.radius": lookup(data, "vp.radius"),
-           "vp.frame": lookup(problem, "vp.frame"), "vp.angle_deg": lookup(data, "vp.angle_deg"),
-           "vp.mode": lookup(problem, "vp.mode"),
-           "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
-           "design": _design_kind(problem),
-           "damping": lookup(data, "model.damping"), "touchdown_angle_deg": lookup(data, "touchdown.leg_angle_deg"),
-           "duty_factor": lookup(data, "gait.duty_factor"),
-           "solver.iterations": lookup(data, "solver.iterations"),
-           "solver.solve_time_s": lookup(data, "solver.solve_time_s"),
-           "verification.periodicity_residual": lookup(data, "verification.periodicity_residual")}
+    row = {
+        "status": data.get("status"),
+        "message": data.get("message"),
+        "takeoff_condition": data.get("takeoff_condition"),
+        "gait.speed": lookup(problem, "gait.speed"),
+        "vp.radius": lookup(data, "vp.radius"),
+        "vp.frame": lookup(problem, "vp.frame"),
+        "vp.angle_deg": lookup(data, "vp.angle_deg"),
+        "vp.mode": lookup(problem, "vp.mode"),
+        "objective": "+".join(str(t.get("name")) for t in problem.get("objective") or []),
+        "design": _design_kind(problem),
+        "damping": lookup(data, "model.damping"),
+        "touchdown_angle_deg": lookup(data, "touchdown.leg_angle_deg"),
+        "duty_factor": lookup(data, "gait.duty_factor"),
+        "solver.iterations": lookup(data, "solver.iterations"),
+        "solver.solve_time_s": lookup(data, "solver.solve_time_s"),
+        "verification.periodicity_residual": lookup(data, "verification.periodicity_residual"),
+    }
     for section in SUMMARY_SECTIONS:
         row.update(flatten(data.get(section) or {}, section + "."))
     return row

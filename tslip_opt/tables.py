@@ -2,7 +2,15 @@
 from __future__ import annotations
 
 WORK_ROWS = ("spring", "damper", "leg", "hip")
-ENERGY_ROWS = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential", "total_com", "spring")
+ENERGY_ROWS = (
+    "kinetic_x",
+    "kinetic_y",
+    "kinetic_linear",
+    "kinetic_angular",
+    "potential",
+    "total_com",
+    "spring",
+)
 
 
 def solver_outcome(solver: dict) -> str:
@@ -18,8 +26,12 @@ def _table(title: str, header: list[str], rows: list[list]) -> str:
     widths = [max(len(str(r[i])) for r in cells) for i in range(len(header))]
     lines = [title, "  ".join(str(h).ljust(w) for h, w in zip(header, widths))]
     lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
-              for row in cells[1:]]
+    lines += [
+        "  ".join(
+            str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths))
+        )
+        for row in cells[1:]
+    ]
     return "\n".join(lines)
 
 
@@ -34,21 +46,42 @@ def solution_tables(data: dict) -> str:
     parts = []
     work = data.get("work") or {}
     if work:
-        parts.append(_table("Work per step (J, on the body)", ["element", "positive", "negative", "net"],
-                            [[k, work[k]["positive"], work[k]["negative"], work[k]["net"]] for k in WORK_ROWS]))
-        parts.append(_table("Energy balance (J)", ["quantity", "value"],
-                            [["spring energy lost at take-off", work["spring_energy_lost_at_takeoff"]],
-                             ["hip + damper + spring net (residual)", work["balance_residual"]]]))
+        parts.append(
+            _table(
+                "Work per step (J, on the body)",
+                ["element", "positive", "negative", "net"],
+                [[k, work[k]["positive"], work[k]["negative"], work[k]["net"]] for k in WORK_ROWS],
+            )
+        )
+        parts.append(
+            _table(
+                "Energy balance (J)",
+                ["quantity", "value"],
+                [
+                    ["spring energy lost at take-off", work["spring_energy_lost_at_takeoff"]],
+                    ["hip + damper + spring net (residual)", work["balance_residual"]],
+                ],
+            )
+        )
     energy = data.get("energy") or {}
     if energy:
-        parts.append(_table("CoM energies over the step (J)", ["energy", "min", "max", "mean", "fluctuation"],
-                            [[k] + [energy[k][c] for c in ("min", "max", "mean", "fluctuation")]
-                             for k in ENERGY_ROWS]))
+        parts.append(
+            _table(
+                "CoM energies over the step (J)",
+                ["energy", "min", "max", "mean", "fluctuation"],
+                [
+                    [k] + [energy[k][c] for c in ("min", "max", "mean", "fluctuation")]
+                    for k in ENERGY_ROWS
+                ],
+            )
+        )
     cot = data.get("cost_of_transport") or {}
     if cot:
         parts.append(_table("Hip cost of transport (W / (m g L))", ["kind", "value"],
                             [[k, v] for k, v in cot.items()]))
     metrics = data.get("metrics") or {}
     if metrics:
-        parts.append(_table("Gait metrics", ["metric", "value"], [[k, v] for k, v in metrics.items()]))
+        parts.append(
+            _table("Gait metrics", ["metric", "value"], [[k, v] for k, v in metrics.items()])
+        )
     return "\n\n".join(parts)

@@ -57,7 +57,11 @@ def torque_law(solution):
     pr = solution.problem
     if pr.vp.mode == "exact":
         return VPTorque(pr.vp.frame, pr.model.damper)
-    profile = (tuple(solution.node_times), tuple(np.asarray(solution.raw.iterate.U)), pr.model.damper)
+    profile = (
+        tuple(solution.node_times),
+        tuple(np.asarray(solution.raw.iterate.U)),
+        pr.model.damper,
+    )
     if pr.vp.mode == "free":
         return CorrectedVPTorque(*profile, frame=pr.vp.frame)
     return ProfileTorque(*profile)
@@ -65,7 +69,9 @@ def torque_law(solution):
 
 def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
     """Dense times over the simulated stance (both phases, including the event times)."""
-    return np.unique(np.r_[np.linspace(0, step.t_midstance, n), np.linspace(step.t_midstance, step.t_takeoff, n)])
+    return np.unique(
+        np.r_[np.linspace(0, step.t_midstance, n), np.linspace(step.t_midstance, step.t_takeoff, n)]
+    )
 
 
 def certify(solution) -> tuple[Certificate, Step]:
@@ -90,8 +96,11 @@ def certify(solution) -> tuple[Certificate, Step]:
             simulation_status=step.status), step
     err = (step.next_td_state - X0) / scale
     residual = float(np.max(np.abs(err)))
-    sim_phases = {"compression_s": step.t_midstance, "decompression_s": step.t_takeoff - step.t_midstance,
-                  "flight_s": step.t_touchdown - step.t_takeoff}
+    sim_phases = {
+        "compression_s": step.t_midstance,
+        "decompression_s": step.t_takeoff - step.t_midstance,
+        "flight_s": step.t_touchdown - step.t_takeoff,
+    }
     phase_err = {k: float(v - T[i]) for i, (k, v) in enumerate(sim_phases.items())}
     if residual > PERIODICITY_TOL:
         worst = ("x", "y", "pitch", "vx", "vy", "pitch rate")[int(np.argmax(np.abs(err)))]
@@ -99,11 +108,15 @@ def certify(solution) -> tuple[Certificate, Step]:
                         f"(> {PERIODICITY_TOL:g}, worst: {worst})")
     for name, e in phase_err.items():
         if abs(e) > PHASE_TOL_S:
-            failures.append(f"{name.removesuffix('_s')} lasts {sim_phases[name]:.6f} s in simulation, "
-                            f"{sim_phases[name] - e:.6f} s in the NLP")
+            failures.append(
+                f"{name.removesuffix('_s')} lasts {sim_phases[name]:.6f} s in simulation, "
+                f"{sim_phases[name] - e:.6f} s in the NLP"
+            )
     same = step.takeoff_condition == nlp_guard or nlp_guard in step.takeoff_active
     if not same:
-        failures.append(f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP")
+        failures.append(
+            f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP"
+        )
 
     p = step.params
     mg = p["mass"] * p["gravity"]
@@ -123,7 +136,9 @@ def certify(solution) -> tuple[Certificate, Step]:
     if solution.problem.vp.mode != "free":
         w = vp_position(S, p, solution.problem.vp.frame).T
         cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
-        sines = np.abs(cross) / (np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg))
+        sines = np.abs(cross) / (
+            np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg)
+        )
         focus = float(sines.max())
         if solution.problem.vp.mode == "exact" and focus > FOCUS_TOL:
             failures.append(f"GRF misses the VP by sin = {focus:.2e}")
@@ -149,27 +164,42 @@ def sample_trajectory(step: Step, law, frame: str, flight_points: int = 100) -> 
     if not step.ok:
         return {}
     p = step.params
-    ts = np.r_[dense_stance(step), np.linspace(step.t_takeoff, step.t_touchdown, flight_points + 1)[1:]]
+    ts = np.r_[
+        dense_stance(step), np.linspace(step.t_takeoff, step.t_touchdown, flight_points + 1)[1:]
+    ]
     states = step.state(ts)
     phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
     stance = phase < 2
     S = states.T
     hip, _, length, e, ldot, leg_rate = leg_state(S, p)
     alpha_td = p["touchdown_alpha"]
-    leg = np.where(stance, hip, p["leg_rest_length"] * np.array([[np.cos(alpha_td)], [np.sin(alpha_td)]]))
+    leg = np.where(
+        stance, hip, p["leg_rest_length"] * np.array([[np.cos(alpha_td)], [np.sin(alpha_td)]])
+    )
     tau = np.where(stance, law(ts, S, p), 0.0)
     spring, damper = (np.where(stance, f, 0.0) for f in axial_forces(S, p, law.damper))
     n = np.array([-e[1], e[0]])
     hip_part = np.where(stance, tau / length * n, 0.0)
     zero = np.zeros_like(ts)
-    return {"t": ts, "phase": phase, "state": states, "trunk_angle_deg": cv.pitch_to_trunk_deg(S[2]),
-            "trunk_rate_deg_s": cv.pitch_rate_to_trunk_rate_deg(S[5]),
-            "hip": hip.T, "vp": vp_position(S, p, frame).T, "leg": leg.T,
-            "hip_torque": tau, "grf": (spring * e + damper * e + hip_part).T,
-            "grf_spring": (spring * e).T, "grf_damper": (damper * e).T, "grf_hip": hip_part.T,
-            "spring_force": spring, "damper_force": damper,
-            "leg_length": np.where(stance, length, p["leg_rest_length"]),
-            "leg_angle_deg": cv.alpha_to_leg_deg(np.arctan2(leg[1], leg[0])),
-            "spring_power": np.where(stance, spring * ldot, zero),
-            "damper_power": np.where(stance, damper * ldot, zero),
-            "hip_power": np.where(stance, tau * (leg_rate - S[5]), zero)}
+    return {
+        "t": ts,
+        "phase": phase,
+        "state": states,
+        "trunk_angle_deg": cv.pitch_to_trunk_deg(S[2]),
+        "trunk_rate_deg_s": cv.pitch_rate_to_trunk_rate_deg(S[5]),
+        "hip": hip.T,
+        "vp": vp_position(S, p, frame).T,
+        "leg": leg.T,
+        "hip_torque": tau,
+        "grf": (spring * e + damper * e + hip_part).T,
+        "grf_spring": (spring * e).T,
+        "grf_damper": (damper * e).T,
+        "grf_hip": hip_part.T,
+        "spring_force": spring,
+        "damper_force": damper,
+        "leg_length": np.where(stance, length, p["leg_rest_length"]),
+        "leg_angle_deg": cv.alpha_to_leg_deg(np.arctan2(leg[1], leg[0])),
+        "spring_power": np.where(stance, spring * ldot, zero),
+        "damper_power": np.where(stance, damper * ldot, zero),
+        "hip_power": np.where(stance, tau * (leg_rate - S[5]), zero),
+    }
