@@ -31,12 +31,20 @@ def test_public_names():
         tslip_opt.nonexistent  # noqa: B018
 
 
-def test_modules_named_like_functions_stay_modules():
-    """``tslip_opt.solve`` is the function of the API and still the solver module."""
-    from tslip_opt import compare as compare_module
-    from tslip_opt import solve as solver_module
-    assert solver_module is sys.modules["tslip_opt.solve"] and callable(solver_module)
-    assert solver_module.candidate_strategies and compare_module.objective_column
+def test_public_functions_stay_functions_after_every_module_is_imported():
+    """No module of the package shadows a public function of the same name."""
+    import importlib
+    import pkgutil
+    import types
+
+    for module in pkgutil.iter_modules(tslip_opt.__path__):
+        if module.name != "__main__":  # runs the command line
+            importlib.import_module(f"tslip_opt.{module.name}")
+    from tslip_opt.api import solve
+    from tslip_opt.ranking import compare
+    assert tslip_opt.solve is solve and tslip_opt.compare is compare
+    for name in tslip_opt.__all__:
+        assert not isinstance(getattr(tslip_opt, name), types.ModuleType), name
 
 
 def test_load_problem_from_a_file_or_a_mapping():
@@ -71,3 +79,18 @@ def test_readme_python_example_runs(tmp_path):
                                                          ["speed=5", "success"]]
     assert (tmp_path / "results" / "speeds" / "summary.csv").exists()
     assert lines[-1] == "{4.0: 'speed=4', 5.0: 'speed=5'}"
+
+
+def test_two_threads_solve_at_once_with_the_serial_results():
+    """The process's cached solvers are shared: solves from two threads take turns
+    (``solver.SOLVER_LOCK``) and find exactly the gaits of serial solves."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    base = tslip_opt.load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
+    problems = [base, base.replace({"gait.speed": 6.0, "gait.touchdown_angle_deg": 53.3})]
+    serial = [tslip_opt.solve(p).raw.objective for p in problems]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        threaded = list(pool.map(tslip_opt.solve, problems))
+    assert [s.status for s in threaded] == ["success", "success"]
+    assert [s.raw.objective for s in threaded] == pytest.approx(serial, rel=0, abs=1e-12)
+    assert serial[0] != pytest.approx(serial[1])  # two different gaits

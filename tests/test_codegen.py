@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import pytest
 
 from tslip_opt import codegen
-from tslip_opt import solve as sv
+from tslip_opt import solver as sv
 from tslip_opt.errors import SpecError, UsageError
 
 from .conftest import problem
@@ -327,7 +327,7 @@ def test_a_sweep_needs_every_case_structure(tmp_path):
 
 
 def test_design_searches_and_free_torques_need_their_helper_structures():
-    from tslip_opt.sweep import load_sweep
+    from tslip_opt.sweep_spec import load_sweep
 
     from .conftest import ROOT
     first = {name: load_sweep(ROOT / "problems" / f"{name}.yaml").cases[0].problem

@@ -19,7 +19,7 @@ def test_objective_record_is_the_physical_value_apart_from_the_nlp_value():
 
 
 def test_acceptable_level_counts_only_with_the_constraints_met():
-    from tslip_opt import solve as sv
+    from tslip_opt import solver as sv
     tol, lbg, ubg = 1e-10, np.zeros(3), np.array([0.0, 0.0, np.inf])
     bounds = (None, None, lbg, ubg)
     near = np.array([3e-10, -2e-10, 5.0])  # the pure-SLIP case's 3e-10 against 1e-10

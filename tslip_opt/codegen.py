@@ -304,7 +304,7 @@ def problem_keys(problem) -> list[Key]:
 def _strategy_keys(problem) -> list[Key]:
     """One structure per take-off strategy ``api.solve_start`` may try: the candidate ones, and
     with the MPCC every guard its polish may hold."""
-    from . import solve as sv
+    from . import solver as sv
     strategies = sv.candidate_strategies(problem, sv.default_iterate(problem))
     if "mpcc" in strategies:
         strategies += [g for g in sv.GUARD_PREFERENCE if g not in strategies]
@@ -315,7 +315,7 @@ def file_keys(path: str | Path) -> list[Key]:
     """Every NLP structure a solve of a problem file, or a sweep of a sweep file (each case's),
     may build, without repeats."""
     from .spec import SWEEP_KEYS, load_problem, read_yaml
-    from .sweep import load_sweep
+    from .sweep_spec import load_sweep
     data = read_yaml(path)
     sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
     problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]

@@ -8,7 +8,8 @@ class TslipError(Exception):
 
 
 class SpecError(TslipError, ValueError):
-    """A problem or sweep file is invalid: the message names the key path, value and what is allowed."""
+    """A problem or sweep file is invalid: the message names the key path, the value and what is
+    allowed."""
 
     exit_code = 2
 
@@ -18,10 +19,3 @@ class UsageError(TslipError):
 
     exit_code = 2
 
-
-class SolveError(TslipError, RuntimeError):
-    """The optimisation could not run or did not produce a gait."""
-
-
-class VerificationError(TslipError, RuntimeError):
-    """A solution could not be re-simulated or loaded for verification."""

@@ -8,7 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SpecError
-from .spec import Problem, load_problem as load_problem_file, parse_problem
+from .spec import Problem, parse_problem
+from .spec import load_problem as load_problem_file
+from .statuses import Status
 
 
 def load_problem(source: str | Path | Mapping) -> Problem:
@@ -29,14 +31,16 @@ class SweepResult:
     @property
     def certified(self) -> tuple:
         """The rows of the cases with a certified gait."""
-        return tuple(row for row in self.rows if row.get("status") == "success")
+        return tuple(row for row in self.rows if row.get("status") == Status.SUCCESS)
 
 
 def run_sweep(source, output: str | Path | None = None, jobs: int = 1,
               progress: bool = False) -> SweepResult:
-    """Run a sweep file (or a ``sweep.Sweep`` already loaded) into ``output`` (default: the
+    """Run a sweep file (or a ``sweep_spec.Sweep`` already loaded) into ``output`` (default: the
     file's ``output.directory``) with ``jobs`` local processes; resumes like the CLI."""
-    from .sweep import Sweep, load_sweep, run_sweep as run, summary_rows
+    from .sweep_run import run_sweep as run
+    from .sweep_spec import Sweep, load_sweep
+    from .sweep_summary import summary_rows
 
     if jobs < 1:
         raise SpecError(f"`jobs` = {jobs}: must be at least 1")

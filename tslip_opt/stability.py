@@ -6,7 +6,7 @@ discretised map (8th-order Runge-Kutta) with the event times as implicit functio
 Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
 from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
 shift is excluded by construction. Conserved quantities put unit multipliers into the map that
-are structure, not stability (``solve.structural_multipliers``: one in the world frame, two with
+are structure, not stability (``solver.structural_multipliers``: one in the world frame, two with
 the VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
 from .simulate import simulate_step
-from .solve import structural_multipliers
+from .solver import structural_multipliers
 from .transcription import INTEGRATORS
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
@@ -67,7 +67,9 @@ def _event_map(structure, guard: str, steps: int) -> ca.Function:
     Xs = ca.MX.sym("X", NX)
     hs = ca.MX.sym("h")
     rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
-    one = ca.Function("rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)])
+    one = ca.Function(
+        "rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)]
+    )
     many = one.fold(steps)
     X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
     X_ms = many(X0, Ts[0] / steps, ca.repmat(Ps, 1, steps))
@@ -97,7 +99,7 @@ def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS)
 
 
 def floquet(jac: np.ndarray, neutral: int) -> dict:
-    """Multipliers, the ``neutral`` structural ones excluded (``solve.structural_multipliers``:
+    """Multipliers, the ``neutral`` structural ones excluded (``solver.structural_multipliers``:
     the ones closest to 1), spectral radius of the rest and verdict."""
     mult = np.linalg.eigvals(jac)
     order = np.argsort(np.abs(mult - 1.0))
@@ -121,12 +123,17 @@ def stability(solution, law) -> dict:
     out = {"section": ["pitch", "vx", "vy", "pitch_rate"], "method": "finite differences",
            "jacobian": jac_fd.tolist(), "fd_step_change": fd_change, **floquet(jac_fd, neutral)}
     if exact:
-        jac_s, residual = jacobian_sensitivity(z, solution.phases, P, structure_of(solution.problem),
-                                               solution.raw.iterate.takeoff)
-        out.update({"method": "finite differences and CasADi sensitivities",
-                    "jacobian_sensitivity": jac_s.tolist(),
-                    "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
-                    "sensitivity_event_residual": residual,
-                    "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"]})
+        jac_s, residual = jacobian_sensitivity(
+            z, solution.phases, P, structure_of(solution.problem), solution.raw.iterate.takeoff
+        )
+        out.update(
+            {
+                "method": "finite differences and CasADi sensitivities",
+                "jacobian_sensitivity": jac_s.tolist(),
+                "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
+                "sensitivity_event_residual": residual,
+                "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"],
+            }
+        )
     return out
 

@@ -17,7 +17,7 @@ from . import conventions as cv
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
 from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
-from .transcription import (DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp)
+from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp
 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
 
@@ -204,7 +204,7 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
 
 
 # IPOPT iterations between two checks of a solve's budgets (each check is a Python call from
-# IPOPT, ~75 us: checking every iteration cost 5 % of the solve)
+# IPOPT: checking every iteration costs a noticeable part of the solve)
 CHECK_EVERY = 5
 
 
@@ -276,8 +276,15 @@ class _Limits(ca.Callback):
         return self.max_iterations is not None and (self.calls - 1) * CHECK_EVERY >= self.max_iterations
 
 
+# The CasADi solvers, functions and Jacobian buffers this module caches are the process's and
+# may not run in two threads at once (two threads in one IPOPT instance crash the process):
+# ``api.solve`` and the sweep's chains hold this lock while they use them. Re-entrant: a chain
+# holds it across its solves, each of which takes it again.
+SOLVER_LOCK = threading.RLock()
+
+
 @lru_cache(maxsize=64)
-def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, "_Limits"]:
+def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, _Limits]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
