@@ -102,6 +102,7 @@ def step_figure(saved: SavedSolution):
     fig, ax = plt.subplots(figsize=(9, 3.2))
     picks = np.unique(np.r_[np.linspace(0, st.sum() - 1, 6).astype(int),
                             np.linspace(st.sum(), len(X) - 1, 3).astype(int)])
+    scale = grf_arrow_scale(tr["grf"][st] / bw, saved.data["model"]["leg_rest_length"])
     for k in picks:
         com, hip = X[k, :2], tr["hip"][k]
         stance = phase[k] < 2
@@ -111,8 +112,11 @@ def step_figure(saved: SavedSolution):
         ax.plot([hip[0], front[0]], [hip[1], front[1]], color="k", lw=3, solid_capstyle="round")
         ax.plot([foot[0], hip[0]], [foot[1], hip[1]], color="0.35" if stance else "0.7", lw=1.5)
         if stance:
-            f = tr["grf"][k] / bw * 0.08
+            f = tr["grf"][k] / bw * scale
             ax.annotate("", xy=foot + f, xytext=foot, arrowprops=dict(arrowstyle="->", color=color))
+            reach = np.linalg.norm(tr["vp"][k] - foot)  # the GRF's line of action up to the VP
+            ax.plot(*np.c_[foot, foot + f / max(np.linalg.norm(f), 1e-12) * reach], ":",
+                    color=color, lw=0.8)
     ax.plot(X[picks, 0], X[picks, 1], "o", color="k", ms=4, label="CoM")
     ax.plot(tr["vp"][picks, 0], tr["vp"][picks, 1], "*", color=color, ms=8, label="VP")
     ax.axhline(0, color="0.3", lw=0.8)
@@ -120,8 +124,18 @@ def step_figure(saved: SavedSolution):
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("Step: trunk (black), leg, VP (star), GRF (arrows, 0.08 m per BW)")
+    ax.set_title(f"Step: trunk (black), leg, VP (star), GRF (arrows, {scale:.2g} m per BW; "
+                 "dotted: its line of action, through the VP when focused)")
     return fig
+
+
+def grf_arrow_scale(grf_bw, leg_length: float) -> float:
+    """Metres per body weight that draw the largest GRF half a leg long, rounded to 1, 2 or 5
+    times a power of ten so that the scale can be stated."""
+    peak = float(np.max(np.linalg.norm(grf_bw, axis=1))) if len(grf_bw) else 1.0
+    raw = 0.5 * leg_length / max(peak, 1e-9)
+    power = 10.0 ** np.floor(np.log10(raw))
+    return float(max(m for m in (1, 2, 5, 10) if m * power <= raw * 1.0001) * power)
 
 
 def grf_figure(saved: SavedSolution):
@@ -198,7 +212,8 @@ def hip_figure(saved: SavedSolution):
 
 
 def energy_figure(saved: SavedSolution):
-    """CoM energies over the step (kinetic x, potential and total about their means)."""
+    """CoM energies over the step: kinetic x, potential and total about their means (large,
+    slowly varying) above; kinetic y, angular and spring energy as they are below."""
     plt = pyplot()
     tr, st, _, _ = _look(saved)
     X, model = tr["state"], saved.data["model"]
@@ -210,14 +225,18 @@ def energy_figure(saved: SavedSolution):
                 "spring": np.where(st, k * (l0 - tr["leg_length"]) ** 2 / 2, 0.0)}
     energies["total CoM"] = (energies["kinetic x"] + energies["kinetic y"]
                              + energies["kinetic angular"] + energies["potential"])
-    fig, ax = plt.subplots(figsize=(9, 3.4))
-    _shade_stance(ax, tr["t"], tr["phase"])
-    for name, values in energies.items():
-        about_mean = name in ("potential", "total CoM", "kinetic x")
-        ax.plot(tr["t"], values - (values.mean() if about_mean else 0), label=name)
-    ax.set_xlabel("time since touch-down (s), stance shaded")
-    ax.set_ylabel("energy (J; kinetic x, potential, total about their mean)")
-    ax.legend(ncol=3, fontsize=7)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    for ax, names, about_mean in ((top, ("kinetic x", "potential", "total CoM"), True),
+                                  (bottom, ("kinetic y", "kinetic angular", "spring"), False)):
+        _shade_stance(ax, tr["t"], tr["phase"])
+        for name in names:
+            values = energies[name]
+            mean = f" (mean {values.mean():.0f} J)" if about_mean else ""
+            ax.plot(tr["t"], values - (values.mean() if about_mean else 0), label=name + mean)
+        ax.legend(ncol=3, fontsize=7)
+    top.set_ylabel("about its mean (J)")
+    bottom.set_ylabel("energy (J)")
+    bottom.set_xlabel("time since touch-down (s), stance shaded")
     return fig
 
 

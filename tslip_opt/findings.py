@@ -296,7 +296,7 @@ def findings(rows: list[dict]) -> list[dict]:
 
 RULES_FOR_OPTIMA = (
     # (rule, speeds, objective, expectation text, test on (radius, region))
-    ("R1", (4.0, 6.0), "positive_hip_work", "VPB with |r| < 30 cm",
+    ("R1", (4.0, 6.0), "positive_hip_work", "VPB with |r_VP| < 30 cm",
      lambda r, region: r < 0 and abs(r) < 0.3),
     ("R2", (4.0, 6.0), "absolute_leg_work", "VPBL", lambda r, region: region == "VPBL"),
     ("R3", (8.0, 10.0), "positive_hip_work", "VPA", lambda r, region: r > 0),
@@ -327,6 +327,7 @@ def optimum_rules(rows: list[dict]) -> list[dict]:
                         "region": region,
                         "rule_expects": expect,
                         "verdict": AGREE if test(radius, region) else DISAGREE,
+                        "searched": r.get("optimisation.summary") or "one local optimum",
                     }
                 )
     return out

@@ -33,19 +33,21 @@ def _summary_table(data: dict) -> list[tuple]:
         ("message", data["message"]),
         ("certificate", "passed" if v.get("passed") else "failed"),
         ("periodicity residual", v.get("periodicity_residual")),
-        ("take-off condition", data.get("takeoff_condition")),
+        ("take-off condition", data.get("takeoff_condition") if data["status"] == Status.SUCCESS
+         else "none (no gait)"),
         ("speed (m/s)", g["speed"]),
         ("duty factor", g["duty_factor"]),
         ("step length (m)", g["step_length"]),
         ("step time (s)", g["step_time"]),
         ("touch-down leg angle (deg)", data["touchdown"]["leg_angle_deg"]),
-        ("damping", data["model"]["damping"]),
+        (f"damping ({'N s/m^2' if data['model']['damper'] == 'bilinear' else 'N s/m'}, "
+         f"{data['model']['damper']} damper)", data["model"]["damping"]),
         (
             "VP",
             f"r = {data['vp']['radius']:.3f} m, {data['vp']['frame']} frame, {data['vp']['mode']}",
         ),
         ("solver", f"{solver_outcome(s)}, {s['iterations']} iterations, {s['solve_time_s']:.3f} s"),
-        ("objective", s["objective"]),
+        ("objective", _objective_text(data)),
     ]
     st = data.get("stability") or {}
     if "spectral_radius" in st:
@@ -69,9 +71,18 @@ def _html_table(header, rows) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def _objective_text(data: dict) -> str:
+    """The objective's physical value with its unit (the NLP's value for older files)."""
+    record = data.get("objective") or {}
+    if record.get("value") is None:
+        return f"{data['solver']['objective']:.6g} (the NLP's value)"
+    units = "; ".join(f"{t['name']}: {t['unit']}" for t in record["terms"])
+    return f"{record['value']:.6g} ({units}; the NLP's value {record['nlp_value']:.6g})"
+
+
 def _md_table(header, rows) -> str:
     lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_fmt(c).replace("|", "/") for c in row) + " |" for row in rows]
+    lines += ["| " + " | ".join(_fmt(c).replace("|", "\\|") for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
@@ -189,9 +200,9 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
         bar.update(1)
         found = findings(rows)
         bar.update(1)
-    status_rows = [
-        (r["case_id"], r.get("status"), r.get("takeoff_condition"), r.get("message")) for r in rows
-    ]
+    status_rows = [(r["case_id"], r.get("status"),  # a failed case has no take-off guard
+                    r.get("takeoff_condition") if r.get("status") == Status.SUCCESS else "",
+                    r.get("message")) for r in rows]
     optima = optimum_rules(rows)
     blocks = [
         (
@@ -211,6 +222,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
                 "region",
                 "rule expects",
                 "verdict",
+                "searched",
             ],
             [tuple(o.values()) for o in optima],
         ),

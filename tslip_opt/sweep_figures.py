@@ -40,14 +40,7 @@ class SweepView:
 
     @property
     def radii(self) -> list:
-        return sorted(
-            {
-                v
-                for r in self.rows
-                for v in (number(r, "vp.radius"), number(r, "grid.vp.radius"))
-                if np.isfinite(v)
-            }
-        )
+        return sorted({v for v in map(self.radius_of, self.rows) if np.isfinite(v)})
 
     @staticmethod
     def speed_of(r) -> float:
@@ -59,29 +52,54 @@ class SweepView:
 
     @staticmethod
     def radius_of(r) -> float:
-        return (
-            number(r, "vp.radius")
-            if np.isfinite(number(r, "vp.radius"))
-            else number(r, "grid.vp.radius")
-        )
+        """The case's VP radius (m), to the micrometre (optimised radii at a bound agree)."""
+        value = number(r, "vp.radius")
+        return round(value if np.isfinite(value) else number(r, "grid.vp.radius"), 6)
 
 
 def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:
     """``key`` of the certified cases against speed, one line per VP radius (``by_speed``), or
-    against the VP radius, one line per speed; failed cases as crosses along the bottom."""
+    against the VP radius, one line per speed; a value that is the same in every case is said
+    in words, not drawn as a finding; the cases without a gait in a strip of their own."""
     x_of, group_of = ((view.speed_of, view.radius_of) if by_speed
                       else (view.radius_of, view.speed_of))
-    for group in view.radii if by_speed else view.speeds:
-        pts = sorted((x_of(r), number(r, key)) for r in view.ok if group_of(r) == group)
-        if pts:
-            x, y = zip(*pts)
-            style = (dict(label=f"r = {group:+.1f} m", color=radius_color(group)) if by_speed
-                     else dict(label=f"{group:g} m/s"))
-            ax.plot(x, y, marker="o", **style)
-    min_span(ax)
-    for r in view.failed:
-        ax.plot(x_of(r), ax.get_ylim()[0], "x", color="0.5")
+    values = [v for v in (number(r, key) for r in view.ok) if np.isfinite(v)]
+    if len(values) > 1 and np.ptp(values) <= 1e-9 * max(1.0, abs(values[0])):
+        ax.text(0.5, 0.5, f"{values[0]:.4g} in every certified case", ha="center", va="center",
+                transform=ax.transAxes, color="0.3")
+    else:
+        for group in view.radii if by_speed else view.speeds:
+            pts = sorted((x_of(r), number(r, key)) for r in view.ok if group_of(r) == group)
+            if pts:
+                x, y = zip(*pts)
+                style = (dict(label=f"r = {group:+.2g} m", color=radius_color(group)) if by_speed
+                         else dict(label=f"{group:g} m/s"))
+                ax.plot(x, y, marker="o", **style)
+        min_span(ax)
+    no_gait_strip(ax, [x_of(r) for r in view.failed], view.failed)
     ax.set_xlabel("speed (m/s)" if by_speed else "VP radius (m)")
+
+
+def no_gait_reason(row: dict) -> str:
+    """A few words on why a case has no gait, for legends."""
+    message = row.get("message") or ""
+    if "ended at its bound" in message:
+        return "a design value at its bound"
+    return str(row.get("status") or "not run").replace("_", " ")
+
+
+def no_gait_strip(ax, xs: list, rows: list) -> None:
+    """The cases without a certified gait as hollow markers in a shaded strip below the data,
+    with a legend entry that says why (never drawn as data points)."""
+    if not rows:
+        return
+    lo, hi = ax.get_ylim()
+    band = 0.14 * (hi - lo)
+    ax.set_ylim(lo - band, hi)
+    ax.axhspan(lo - band, lo, color="0.93", zorder=0, lw=0)
+    reasons = ", ".join(sorted({no_gait_reason(r) for r in rows}))
+    ax.plot(xs, [lo - band / 2] * len(xs), "o", mfc="none", mec="0.35", ls="none",
+            label=f"no gait found ({reasons})")
 
 
 def _panels(view: SweepView, shape: tuple, figsize: tuple, panels, by_speed: bool,
@@ -193,22 +211,27 @@ def stability_map_figure(view: SweepView):
     if pts:
         x, y, c = map(np.array, zip(*pts))
         sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120,
-                        edgecolors="k", label="spectral radius")
+                        edgecolors="k", label="certified gait (colour: spectral radius)")
         if (c < 1).any():
             ax.scatter(x[c < 1], y[c < 1], marker="o", facecolors="none", edgecolors="lime", s=260,
-                       lw=2, label="stable")
+                       lw=2, label="ring: stable (spectral radius < 1)")
         fig.colorbar(sc, ax=ax, label="log10 spectral radius")
-    for r in view.failed:
-        ax.plot(view.speed_of(r), view.radius_of(r), "x", color="0.4", ms=9)
+    if view.failed:
+        reasons = ", ".join(sorted({no_gait_reason(r) for r in view.failed}))
+        xy = [(view.speed_of(r), view.radius_of(r)) for r in view.failed]
+        ax.scatter(*zip(*xy), marker="o", facecolors="none", edgecolors="0.4", s=120,
+                   linestyle="--", label=f"no gait found ({reasons})")
     ax.set_xlabel("speed (m/s)")
     ax.set_ylabel("VP radius (m)")
-    ax.set_title("orbital stability (x: not certified)")
+    ax.set_title("orbital stability of the certified gaits")
+    if pts or view.failed:
+        ax.legend(fontsize=7, loc="best")
     return fig
 
 
 #: the figures of a sweep's report: name -> (title, function of a SweepView -> Figure)
 SWEEP_FIGURES = {
-    "duty_and_peak_grf": ("Duty factor and peak vertical GRF vs speed (x: not certified)",
+    "duty_and_peak_grf": ("Duty factor and peak vertical GRF vs speed",
                           duty_figure),
     "grf_profiles": ("Vertical GRF profiles per speed, VP +-40 cm", grf_profiles_figure),
     "peak_grf_phase": ("Peak GRF magnitude and phase vs speed", peak_grf_figure),
