@@ -14,7 +14,8 @@ def rows():
            "stability.spectral_radius": 0.8 if r > 0 else 1.5}
           for v in (4.0, 6.0) for r in (-0.2, 0.2)]
     failed = {"case_id": "speed=6_radius=-0.6", "status": "not_converged", "grid.gait.speed": 6.0,
-              "grid.vp.radius": -0.6, "message": "hint: damping ended at its bound free.damping.max"}
+              "grid.vp.radius": -0.6,
+              "message": "hint: damping ended at its bound free.damping.max"}
     return SweepView(Path("."), tuple(ok + [failed]))
 
 
