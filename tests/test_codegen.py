@@ -11,7 +11,7 @@ from tslip_opt import codegen
 from tslip_opt import solver as sv
 from tslip_opt.errors import SpecError, UsageError
 
-from .conftest import problem
+from .conftest import ROOT, problem
 
 
 @pytest.fixture
@@ -116,7 +116,6 @@ def test_an_unwritable_cache_falls_back_to_the_graph(solved, tmp_path, monkeypat
 def test_cli_rejects_a_bad_compile_mode_in_one_line(monkeypatch, capsys):
     from tslip_opt.cli import main
 
-    from .conftest import ROOT
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "fast")
     assert main(["solve", str(ROOT / "problems" / "ostrich_vpa.yaml")]) == 2
     err = capsys.readouterr().err
@@ -351,3 +350,13 @@ def test_mode_always_does_not_wait_for_another_process_compiling_it(fake_spawn, 
     assert codegen.library(key) is None and not fake_spawn
     assert capsys.readouterr().err.endswith(
         "in the background (about 120 s); this run uses CasADi's virtual machine\n")
+
+
+def test_sweep_refuses_a_group_writable_cache_before_any_case(cache, capsys, monkeypatch, tmp_path):
+    from tslip_opt.cli import main
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    cache.chmod(0o777)
+    out = tmp_path / "never_written"
+    assert main(["sweep", str(ROOT / "problems" / "paper_sweep.yaml"), "-o", str(out), "--quiet"]) == 2
+    assert "is writable by group or others" in capsys.readouterr().err
+    assert not out.exists()

@@ -171,9 +171,13 @@ def _cmd_show(args) -> int:
 def _cmd_sweep(args) -> int:
     import os
 
+    from .codegen import mode, private_cache_dir
     from .sweep_run import run_sweep
     from .sweep_spec import load_sweep
     from .sweep_summary import summary_rows
+
+    if mode() != "never":  # an unsafe cache is bad input now, not an error in every case
+        private_cache_dir()
 
     sweep = load_sweep(args.file)
     directory = Path(args.output) if args.output else sweep.output_directory()
