@@ -360,3 +360,20 @@ def test_sweep_refuses_a_group_writable_cache_before_any_case(cache, capsys, mon
     assert main(["sweep", str(ROOT / "problems" / "paper_sweep.yaml"), "-o", str(out), "--quiet"]) == 2
     assert "is writable by group or others" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_digest_is_the_graph_not_the_source(cache):
+    """The library's name hashes the NLP's CasADi graph: the same in another process, another
+    for another graph (another integrator), and not touched by anything else in the Key."""
+    import subprocess
+    import sys
+    from dataclasses import replace
+
+    key = sv.key_for(problem(4.0, 0.4, "body"), "leg_length")
+    here = codegen.digest(key)
+    code = ("from tslip_opt import codegen, solver as sv; from tests.conftest import problem; "
+            "print(codegen.digest(sv.key_for(problem(4.0, 0.4, 'body'), 'leg_length')))")
+    there = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           cwd=ROOT).stdout.strip()
+    assert here == there
+    assert codegen.digest(replace(key, integrator="rk4")) != here

@@ -114,19 +114,23 @@ def _cpu_identity() -> str:
     return "\n".join(first.values()) or f"{platform.machine()} {platform.processor()}"
 
 
+#: the layout of what ``_generate`` writes (raise it when that changes: every library is rebuilt)
+GENERATED_FORMAT = 2
+
+
 @lru_cache(maxsize=256)
 def digest(key: Key) -> str:
-    """Hash of everything the generated code depends on: the structure, the formulation's
-    source and integrator coefficients, CasADi's version, the compiler command and the CPU."""
+    """Hash of everything the generated code depends on: the NLP's own CasADi graph (its
+    objective and constraints, serialised: the same graph gives the same library, whatever
+    the source that built it looks like), CasADi's version, the generator's format, the
+    compiler command and the CPU."""
     import casadi as ca
 
-    from .transcription import INTEGRATORS
-    here = Path(__file__).parent
-    h = hashlib.sha256(repr(key).encode())
-    for name in ("conventions.py", "model.py", "transcription.py"):  # what build_nlp runs
-        h.update((here / name).read_bytes())
-    h.update(repr(INTEGRATORS[key.integrator]).encode())  # the rk8 coefficients come from scipy
-    h.update(ca.__version__.encode())
+    from .transcription import build_nlp
+    problem = build_nlp(key).problem
+    graph = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
+    h = hashlib.sha256(graph.serialize().encode())
+    h.update(f"{ca.__version__} {GENERATED_FORMAT}".encode())
     h.update(" ".join(_compiler()).encode())
     h.update(_cpu_identity().encode())
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
