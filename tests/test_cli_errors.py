@@ -133,8 +133,10 @@ def test_check_rejects_a_foreign_initial_guess_file(tmp_path, capsys):
     (tmp_path / "solution.json").write_text('{"schema_version": 1}')
     path = tmp_path / "p.yaml"
     path.write_text("gait: {speed: 4.0}\ninitial_guess: {from: solution.json}\n")  # beside p.yaml
-    err = one_line_error(["check", path], capsys)
-    assert f"{tmp_path / 'solution.json'}: corrupt solution.json" in err
+    for command in ("check", "solve"):  # named alike by both, the problem file first
+        err = one_line_error([command, path], capsys)
+        assert err.startswith(f"tslip-opt: error: {path}: `initial_guess.from` = 'solution.json': ")
+        assert f"{tmp_path / 'solution.json'}: corrupt solution.json" in err
 
 
 def test_check_accepts_an_initial_guess_beside_the_problem_file(tmp_path, capsys):

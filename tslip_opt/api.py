@@ -11,9 +11,8 @@ import numpy as np
 from . import design_search
 from . import solver as sv
 from .analysis import analyze
-from .results import iterate_from_file
+from .results import initial_guess
 from .solution import Solution
-from .spec import initial_guess_path
 from .stability import stability
 from .statuses import Status
 from .verify import certify, sample_trajectory, torque_law
@@ -36,8 +35,8 @@ INVALID_EVALUATION = ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
 def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
     """The first iterate: ``initial_guess.from`` (relative to the working directory or the
     problem file) or the built-in guess."""
-    path = initial_guess_path(problem, source)
-    return sv.default_iterate(problem) if path is None else iterate_from_file(path)
+    given = initial_guess(problem, source)
+    return sv.default_iterate(problem) if given is None else given
 
 
 def _failure_message(raw: sv.RawSolve, problem) -> str:

@@ -17,13 +17,11 @@ EXIT_INTERRUPTED = 130  # the shell's convention for a process ended by SIGINT (
 
 
 def _cmd_check(args) -> int:
-    from .spec import initial_guess_path, load_problem
+    from .results import initial_guess
+    from .spec import load_problem
 
     problem = load_problem(args.file)
-    guess = initial_guess_path(problem, args.file)
-    if guess is not None:  # read as `solve` reads it: a corrupt or foreign file is rejected now
-        from .results import iterate_from_file
-        iterate_from_file(guess)
+    initial_guess(problem, args.file)  # read as `solve` reads it: a bad file is rejected now
     print(yaml.safe_dump(problem.resolved(), sort_keys=False), end="")
     print(f"# ok: {args.file} is valid (digest {problem.digest()})", file=sys.stderr)
     return EXIT_OK

@@ -78,6 +78,21 @@ def iterate_from_file(path: str | Path) -> Iterate:
     return iterate_from_solution(read_solution_json(path), path)
 
 
+def initial_guess(problem, source: str | Path | None = None) -> Iterate | None:
+    """The iterate of the problem's ``initial_guess.from`` file (None when it names none); a
+    missing, corrupt or foreign file is a one-line ``SpecError`` naming the problem file and
+    the key (``check`` and ``solve`` read it through here)."""
+    from .spec import initial_guess_path
+    path = initial_guess_path(problem, source)
+    if path is None:
+        return None
+    try:
+        return iterate_from_file(path)
+    except SpecError as exc:
+        raise SpecError(f"{source or 'problem'}: `initial_guess.from` = "
+                        f"{problem.initial_guess.from_!r}: {exc}") from None
+
+
 def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
     """Warm-start iterate of a solution.json document already read from ``path``."""
     nlp = data["nlp"]
