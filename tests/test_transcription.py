@@ -1,5 +1,6 @@
 """Structure of the transcription: labelled blocks cover every constraint row exactly once."""
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -7,6 +8,8 @@ import pytest
 from tslip_opt.model import Structure
 from tslip_opt.spec import OBJECTIVES
 from tslip_opt.transcription import INTEGRATORS, Key, build_nlp
+
+from .transcription_cases import LAYOUT_CASES, LAYOUT_FILE, layout
 
 
 @pytest.mark.parametrize(
@@ -30,6 +33,15 @@ def test_blocks_tile_the_constraint_vector(mode, takeoff, frame):
     labels = [nlp.row_label(r) for r in range(nlp.blocks[-1].stop)]
     assert len(set(labels)) == len(labels)  # every row has its own physical label
     assert nlp.problem["x"].numel() == nlp.layout.size == len(nlp.scale)
+
+
+@pytest.mark.parametrize("case", LAYOUT_CASES)
+def test_block_layout_is_unchanged(case):
+    """Names, phases, nodes, components and rows of every constraint block, as stored (by
+    ``python tests/transcription_cases.py layout``) before the builder was split: a change that
+    reorders, drops or adds rows fails here (regenerate the file only for an intended change)."""
+    expected = json.loads(LAYOUT_FILE.read_text())[case]
+    assert layout(case) == expected
 
 
 @pytest.mark.parametrize("name", sorted(INTEGRATORS))
