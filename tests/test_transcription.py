@@ -1,4 +1,5 @@
 """Structure of the transcription: labelled blocks cover every constraint row exactly once."""
+import dataclasses
 import itertools
 import json
 
@@ -7,9 +8,9 @@ import pytest
 
 from tslip_opt.model import Structure
 from tslip_opt.spec import OBJECTIVES
-from tslip_opt.transcription import INTEGRATORS, Key, build_nlp
+from tslip_opt.transcription import INTEGRATORS, Key, ProblemBound, build_nlp
 
-from .transcription_cases import LAYOUT_CASES, LAYOUT_FILE, layout
+from .transcription_cases import LAYOUT_CASES, LAYOUT_FILE, layout, problem_and_key
 
 
 @pytest.mark.parametrize(
@@ -60,3 +61,15 @@ def test_integrator_orders(name):
     n = 2 if method.order > 4 else 8
     observed = np.log2(error(n) / error(2 * n))
     assert abs(observed - method.order) < 0.6
+
+
+
+def test_problem_bounds_are_resolved_per_case():
+    """The duty factor's and the relaxed VP focus's bounds are the problem's own numbers."""
+    problem, key = problem_and_key("duty_range")
+    problem = problem.replace({"vp.mode": "relaxed", "vp.tolerance": 0.03})
+    blocks = {b.name: b for b in build_nlp(dataclasses.replace(key, vp_mode="relaxed")).blocks}
+    assert blocks["duty_factor"].bounds(problem) == (0.4, 0.6)
+    assert blocks["vp_focus"].bounds(problem) == (-0.03, 0.03)
+    with pytest.raises(ValueError, match="duty_min"):
+        ProblemBound("duty_minimum")

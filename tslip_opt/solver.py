@@ -146,7 +146,7 @@ def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
 
 def _bounds(problem, nlp: NLP):
     """Scaled variable bounds and constraint bounds of a problem."""
-    lay, key = nlp.layout, nlp.key
+    lay = nlp.layout
     sl = lay.slices
     P = parameter_vector(problem)
     l0, v = P[PARAM_INDEX["leg_rest_length"]], problem.gait.speed
@@ -162,21 +162,10 @@ def _bounds(problem, nlp: NLP):
     lbx[sl["U"]], ubx[sl["U"]] = -5 * mgl0, 5 * mgl0
     lbx[sl["lam"]], ubx[sl["lam"]] = 0.0, 1.0
     lbx[sl["peak"]], ubx[sl["peak"]] = 0.0, np.inf
-    named = {"duty_min": problem.gait.duty_factor.bounds[0] if key.duty else 0,
-             "duty_max": problem.gait.duty_factor.bounds[1] if key.duty else 1,
-             "vp_tolerance": problem.vp.tolerance, "-vp_tolerance": -problem.vp.tolerance}
     n_g = nlp.blocks[-1].stop
     lbg, ubg = np.empty(n_g), np.empty(n_g)
-    def rows(bound, block):
-        if isinstance(bound, str):
-            return named[bound]
-        if isinstance(bound, tuple):  # one value per component, repeated over the nodes
-            return np.tile(bound, len(block.nodes))
-        return bound
-
     for b in nlp.blocks:
-        lbg[b.start:b.stop] = rows(b.lower, b)
-        ubg[b.start:b.stop] = rows(b.upper, b)
+        lbg[b.start:b.stop], ubg[b.start:b.stop] = b.bounds(problem)
     return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
 
 

@@ -65,6 +65,40 @@ class Key:
         return self.nc + self.nd + 1
 
 
+#: The numbers of a problem that a constraint bound may be: they change between the cases of
+#: one structure without a rebuild (the duty factor's bounds, the relaxed VP mode's tolerance).
+PROBLEM_NUMBERS = {
+    "duty_min": lambda problem: problem.gait.duty_factor.bounds[0],
+    "duty_max": lambda problem: problem.gait.duty_factor.bounds[1],
+    "vp_tolerance": lambda problem: problem.vp.tolerance,
+}
+
+
+@dataclass(frozen=True)
+class ProblemBound:
+    """A constraint bound set by the problem, not by the structure: ``sign`` times the number
+    ``quantity`` (a name of ``PROBLEM_NUMBERS``) of each case."""
+
+    quantity: str
+    sign: int = 1
+
+    def __post_init__(self):
+        if self.quantity not in PROBLEM_NUMBERS or self.sign not in (1, -1):
+            raise ValueError(f"ProblemBound({self.quantity!r}, {self.sign}): expected a quantity "
+                             f"of {sorted(PROBLEM_NUMBERS)} and a sign of 1 or -1")
+
+    def __neg__(self) -> ProblemBound:
+        return ProblemBound(self.quantity, -self.sign)
+
+    def value(self, problem) -> float:
+        """The bound's value for ``problem`` (a ``spec.Problem``)."""
+        return self.sign * PROBLEM_NUMBERS[self.quantity](problem)
+
+
+DUTY_MIN, DUTY_MAX = ProblemBound("duty_min"), ProblemBound("duty_max")
+VP_TOLERANCE = ProblemBound("vp_tolerance")
+
+
 @dataclass(frozen=True)
 class Block:
     """A labelled constraint block: rows ``start:stop`` of g, one row per ``(node, component)``."""
@@ -75,8 +109,8 @@ class Block:
     components: tuple
     start: int
     stop: int
-    lower: float | str | tuple  # a number, one per component, or the name of a per-case bound
-    upper: float | str | tuple
+    lower: float | tuple | ProblemBound  # a number, one per component, or set per case
+    upper: float | tuple | ProblemBound
 
     def label(self, row: int) -> str:
         """Physical label of one row: name, phase, node and component."""
@@ -85,6 +119,18 @@ class Block:
         comp = self.components[i % len(self.components)]
         where = f"{self.phase} node {node}" if node is not None else self.phase
         return f"{self.name}{f'[{comp}]' if comp else ''} ({where})"
+
+    def bounds(self, problem) -> tuple:
+        """Lower and upper bounds of the block's rows for ``problem``: each a number (every
+        row) or an array (one per row)."""
+        return self._rows(self.lower, problem), self._rows(self.upper, problem)
+
+    def _rows(self, bound, problem):
+        if isinstance(bound, ProblemBound):
+            return bound.value(problem)
+        if isinstance(bound, tuple):  # one value per component, repeated over the nodes
+            return np.tile(bound, len(self.nodes))
+        return bound
 
 
 @dataclass(frozen=True)
@@ -431,7 +477,7 @@ def build_nlp(key: Key) -> NLP:
         if key.vp_mode == "constraint":
             add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
         elif key.vp_mode == "relaxed":
-            add("vp_focus", "stance", range(n_s), ("",), focus, "-vp_tolerance", "vp_tolerance")
+            add("vp_focus", "stance", range(n_s), ("",), focus, -VP_TOLERANCE, VP_TOLERANCE)
 
     # --- flight and periodicity ------------------------------------------------------------
     X_to = X[:, n_s - 1]
@@ -459,7 +505,7 @@ def build_nlp(key: Key) -> NLP:
         add("mean_trunk_angle", "stance", [None], ("",), mean_pitch - p[param_slices["anchor_pitch"]], 0, 0)
     duty = (Tc + Td) / step_time
     if key.duty:
-        add("duty_factor", "stance", [None], ("",), duty, "duty_min", "duty_max")
+        add("duty_factor", "stance", [None], ("",), duty, DUTY_MIN, DUTY_MAX)
 
     # --- objective ------------------------------------------------------------------------------
     forces = [model.grf(X[:, k], taus[k], P)[0] for k in range(n_s)]
