@@ -5,11 +5,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "tslip_opt"
 MAX_LINES = 80
 #: functions left long on purpose: (module, function name) -> why
-EXEMPT = {
-    # its source is hashed into the key of the compiled NLP libraries: an edit forces every
-    # library to be compiled again (issue 16 has it split into per-concern builders)
-    ("transcription", "build_nlp"): "compiled-library hash",
-}
+EXEMPT: dict[tuple[str, str], str] = {}
 
 
 def long_functions(source: str, limit: int = MAX_LINES) -> list[tuple[str, int]]:

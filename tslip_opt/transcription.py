@@ -16,6 +16,7 @@ multipliers, MPCC only), ``peak`` (epigraph of the peak hip torque, when that ob
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -345,31 +346,99 @@ def _flight_clearance_fractions(n: int) -> np.ndarray:
     return np.arange(1, n + 1) / (n + 1)
 
 
-@lru_cache(maxsize=64)
-def build_nlp(key: Key) -> NLP:
-    """Build the NLP of one structure (cached: each structure is built once per process)."""
-    import time
+class Constraints:
+    """The constraint vector g under construction: labelled blocks appended in row order."""
 
-    t0 = time.perf_counter()
-    model = build_model(key.structure)
-    exact, free = key.vp_mode == "exact", key.vp_mode == "free"
-    n_s = key.n_stance
-    layout = Layout(n_stance=n_s, n_u=0 if exact else n_s, n_lam=3 if key.takeoff == "mpcc" else 0,
-                    n_peak=1 if "peak_hip_torque" in key.objectives else 0, free_design=key.free_design)
-    n_obj, n_tgt = len(key.objectives), len(TARGET_NAMES)
-    param_sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": n_obj,
-                   "targets": n_tgt, "target_mask": n_tgt, "model": NP, "design": len(DESIGN_NAMES)}
-    param_slices, start = {}, 0
+    def __init__(self):
+        self.blocks: list[Block] = []
+        self.rows: list = []  # one MX column per block
+        self.size = 0
+
+    def add(self, name: str, phase: str, nodes, components, expr, lower, upper) -> None:
+        """Append ``expr`` (one row per ``(node, component)``, node-major) as a labelled block
+        with the bounds ``lower``, ``upper`` (see ``Block``)."""
+        expr = ca.vec(expr)
+        self.rows.append(expr)
+        block = Block(name, phase, tuple(nodes), tuple(components), self.size,
+                      self.size + int(expr.numel()), lower, upper)
+        if len(block.nodes) * len(block.components) != block.stop - block.start:
+            raise AssertionError(f"block {name}: labels do not cover its "
+                                 f"{block.stop - block.start} rows")
+        self.blocks.append(block)
+        self.size = block.stop
+
+    def g(self):
+        return ca.vertcat(*self.rows)
+
+
+@dataclass(frozen=True)
+class Symbols:
+    """What every builder reads: the structure, its model, the symbols ``w`` (scaled decision
+    vector) and ``p`` (NLP parameters) and the physical quantities made of them."""
+
+    key: Key
+    model: object
+    layout: Layout
+    param_slices: dict
+    w: ca.MX
+    p: ca.MX
+    X: ca.MX  # stance states, column k = node k
+    Tc: ca.MX  # compression, decompression and flight durations (s)
+    Td: ca.MX
+    Tf: ca.MX
+    D: ca.MX  # all design values (DESIGN_NAMES order): the free ones variables
+    U: ca.MX | None  # hip torque at the stance nodes (non-exact VP modes)
+    lam: ca.MX | None  # take-off guard multipliers (MPCC)
+    peak: ca.MX | None  # epigraph of the peak hip torque
+    P0: ca.MX  # model parameters (NLP parameters)
+    P: ca.MX  # model parameters with the design values D
+    speed: ca.MX
+    l0: ca.MX
+    mg: ca.MX
+    v0: ca.MX
+
+    @property
+    def exact(self) -> bool:
+        return self.key.vp_mode == "exact"
+
+    @property
+    def free(self) -> bool:
+        return self.key.vp_mode == "free"
+
+    @property
+    def n_s(self) -> int:
+        return self.key.n_stance
+
+    def param(self, name: str):
+        """The NLP parameter ``name`` (of NLP_PARAMS)."""
+        return self.p[self.param_slices[name]]
+
+
+def _param_slices(key: Key) -> dict:
+    """Where each entry of NLP_PARAMS is in the NLP parameter vector."""
+    n_tgt = len(TARGET_NAMES)
+    sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": len(key.objectives),
+             "targets": n_tgt, "target_mask": n_tgt, "model": NP, "design": len(DESIGN_NAMES)}
+    out, start = {}, 0
     for name in NLP_PARAMS:
-        param_slices[name] = slice(start, start + param_sizes[name])
-        start += param_sizes[name]
-    p = ca.MX.sym("p", start)
+        out[name] = slice(start, start + sizes[name])
+        start += sizes[name]
+    return out
+
+
+def _symbols(key: Key) -> Symbols:
+    """The decision variables and parameters of a structure (module docstring's layout)."""
+    exact, n_s = key.vp_mode == "exact", key.n_stance
+    layout = Layout(n_stance=n_s, n_u=0 if exact else n_s, n_lam=3 if key.takeoff == "mpcc" else 0,
+                    n_peak=1 if "peak_hip_torque" in key.objectives else 0,
+                    free_design=key.free_design)
+    param_slices = _param_slices(key)
+    p = ca.MX.sym("p", list(param_slices.values())[-1].stop)
     w = ca.MX.sym("w", layout.size)
     # scaling uses nominal magnitudes (not the case's numbers) so the graph is case-independent
-    sc = nominal_scale(layout)
-    wp = w * ca.DM(sc)
+    wp = w * ca.DM(nominal_scale(layout))
     sl = layout.slices
-    X = ca.reshape(wp[sl["X"]], NX, n_s)  # column k = node k
+    X = ca.reshape(wp[sl["X"]], NX, n_s)
     Tc, Td, Tf = wp[sl["T"]][0], wp[sl["T"]][1], wp[sl["T"]][2]
     # design values: the free ones are decision variables, the fixed ones NLP parameters (so
     # that no derivative is ever taken with respect to them)
@@ -379,163 +448,240 @@ def build_nlp(key: Key) -> NLP:
     U = wp[sl["U"]] if not exact else None
     lam = wp[sl["lam"]] if key.takeoff == "mpcc" else None
     peak = wp[sl["peak"]] if layout.n_peak else None
-
     P0 = p[param_slices["model"]]
     P = with_design(P0, D)
     speed = p[param_slices["speed"]]
     mass, l0, g = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
-    mg = mass * g
-    v0 = ca.sqrt(g * l0)
+    return Symbols(key=key, model=build_model(key.structure), layout=layout,
+                   param_slices=param_slices, w=w, p=p, X=X, Tc=Tc, Td=Td, Tf=Tf, D=D, U=U,
+                   lam=lam, peak=peak, P0=P0, P=P, speed=speed, l0=l0, mg=mass * g,
+                   v0=ca.sqrt(g * l0))
+
+
+def _quadrature_names(objectives: tuple) -> tuple:
+    """The stance integrals (QUADRATURE_NAMES order) that the ``objectives`` read."""
+    return tuple(q for q in QUADRATURE_NAMES
+                 if any(q in OBJECTIVE_REGISTRY[name].quadratures for name in objectives))
+
+
+def _shooting(s: Symbols, con: Constraints) -> tuple:
+    """Continuity over compression and decompression; returns the stance integrals (summed)
+    and the states at the interior substeps."""
+    key, n_s = s.key, s.n_s
+    interval = _interval_function(s.model, key.integrator, key.substeps, s.exact,
+                                  _quadrature_names(key.objectives), s.free)
+    h = ca.vertcat(ca.repmat(s.Tc / key.nc, key.nc, 1), ca.repmat(s.Td / key.nd, key.nd, 1)).T
+    u0 = s.U[:-1].T if not s.exact else ca.MX.zeros(1, n_s - 1)
+    u1 = s.U[1:].T if not s.exact else ca.MX.zeros(1, n_s - 1)
+    X_end, Q, X_inner = interval.map(n_s - 1)(s.X[:, :-1], u0, u1, h, ca.repmat(s.D, 1, n_s - 1),
+                                              ca.repmat(s.P0, 1, n_s - 1))
     xs = ca.DM(NOMINAL_STATE_SCALE)
+    gaps = (X_end - s.X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
+    con.add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
+    con.add("continuity", "decompression", range(key.nc, n_s - 1), STATE_NAMES,
+            gaps[:, key.nc:], 0, 0)
+    return ca.sum2(Q), X_inner
 
-    blocks, g_rows = [], []
 
-    def add(name, phase, nodes, components, expr, lower, upper):
-        start_row = sum(int(r.numel()) for r in g_rows)
-        expr = ca.vec(expr)
-        g_rows.append(expr)
-        block = Block(name, phase, tuple(nodes), tuple(components), start_row,
-                      start_row + int(expr.numel()), lower, upper)
-        if len(block.nodes) * len(block.components) != block.stop - block.start:
-            raise AssertionError(f"block {name}: labels do not cover its {block.stop - block.start} rows")
-        blocks.append(block)
+def _touchdown(s: Symbols, con: Constraints):
+    """The foot on the ground at the touch-down leg angle, moving down; returns the TD state."""
+    X_td = s.X[:, 0]
+    con.add("touchdown_geometry", "compression", [0], ("x", "y"),
+            (X_td[0:2] - touchdown_position(X_td[2], s.P)) / s.l0, 0, 0)
+    foot_vy = X_td[4] - s.P[PARAM_INDEX["hip_to_com"]] * ca.cos(X_td[2]) * X_td[5]
+    con.add("descending_at_touchdown", "compression", [0], ("",), foot_vy / s.v0, -ca.inf, 0)
+    return X_td
 
-    # --- shooting: continuity over compression and decompression --------------------------
-    quad_names = tuple(q for q in QUADRATURE_NAMES
-                       if any(q in OBJECTIVE_REGISTRY[name].quadratures for name in key.objectives))
-    interval = _interval_function(model, key.integrator, key.substeps, exact, quad_names, free)
-    h = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1)).T
-    u0 = U[:-1].T if not exact else ca.MX.zeros(1, n_s - 1)
-    u1 = U[1:].T if not exact else ca.MX.zeros(1, n_s - 1)
-    X_end, Q, X_inner = interval.map(n_s - 1)(X[:, :-1], u0, u1, h, ca.repmat(D, 1, n_s - 1),
-                                              ca.repmat(P0, 1, n_s - 1))
-    gaps = (X_end - X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
-    add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
-    add("continuity", "decompression", range(key.nc, n_s - 1), STATE_NAMES, gaps[:, key.nc:], 0, 0)
-    quad = ca.sum2(Q)
 
-    # --- touch-down --------------------------------------------------------------------------
-    X_td = X[:, 0]
-    add("touchdown_geometry", "compression", [0], ("x", "y"),
-        (X_td[0:2] - touchdown_position(X_td[2], P)) / l0, 0, 0)
-    foot_vy = X_td[4] - P[PARAM_INDEX["hip_to_com"]] * ca.cos(X_td[2]) * X_td[5]
-    add("descending_at_touchdown", "compression", [0], ("",), foot_vy / v0, -ca.inf, 0)
+def _stance_torques(s: Symbols) -> list:
+    """The hip torque at every stance node: the exact VP torque, the free one plus the VP
+    torque (``free``), or the free one."""
+    model, X, P, U = s.model, s.X, s.P, s.U
+    return [model.vp_torque(X[:, k], P) if s.exact else
+            U[k] + model.vp_torque(X[:, k], P) if s.free else U[k] for k in range(s.n_s)]
 
-    # --- stance: torques, guards, midstance ----------------------------------------------------
-    taus = [model.vp_torque(X[:, k], P) if exact else
-            U[k] + model.vp_torque(X[:, k], P) if free else U[k] for k in range(n_s)]
+
+def _stance_guards(s: Symbols, con: Constraints, taus: list):
+    """Compression descending to midstance, the take-off guards (leg length, apex, GRF) kept
+    positive inside the stance, a minimum decompression time; returns the scaled guards
+    (3 x nodes: leg length / l0, vy / v0, GRF_y / (m g) or the exact mode's GRF factor)."""
+    key, model, X, P, n_s = s.key, s.model, s.X, s.P, s.n_s
     guard = []
     for k in range(n_s):
         gk = model.guards(X[:, k], taus[k], P)
-        g3 = model.grf_guard_factor(X[:, k], P) / P[PARAM_INDEX["leg_stiffness"]] if exact else gk[2] / mg
-        guard.append(ca.vertcat(gk[0] / l0, gk[1] / v0, g3))
+        g3 = (model.grf_guard_factor(X[:, k], P) / P[PARAM_INDEX["leg_stiffness"]] if s.exact
+              else gk[2] / s.mg)
+        guard.append(ca.vertcat(gk[0] / s.l0, gk[1] / s.v0, g3))
     guard = ca.horzcat(*guard)
-    add("compression_descending", "compression", range(1, key.nc), ("vy",),
-        guard[1, 1:key.nc], -ca.inf, 0)
-    add("midstance", "compression", [key.nc], ("vy",), guard[1, key.nc], 0, 0)
-    add("guard_leg_length", "stance", range(1, n_s - 1), ("",), guard[0, 1:n_s - 1], 0, ca.inf)
-    grf_floor = 0.0 if exact else GRF_MARGIN
-    add("guard_grf", "stance", [0], ("",), guard[2, 0], 0, ca.inf)
-    add("guard_grf", "stance", range(1, n_s - 1), ("",), guard[2, 1:n_s - 1], grf_floor, ca.inf)
-    add("guard_apex", "decompression", range(key.nc + 1, n_s - 1), ("",),
-        guard[1, key.nc + 1:n_s - 1], 0, ca.inf)
-    add("decompression_min_duration", "decompression", [None], ("",),
-        (Td - MIN_DECOMPRESSION_RATIO * Tc) / 0.1, 0, ca.inf)
-    if not exact and key.substeps > 1:
-        # a free torque can make GRF_y dip between nodes: hold the guards at every substep too
-        S = key.substeps
-        inner_rows = []
-        for k in range(n_s - 1):
-            for i in range(1, S):
-                Xi = X_inner[:, k * (S - 1) + i - 1]
-                tau_i = U[k] + (U[k + 1] - U[k]) * i / S + (model.vp_torque(Xi, P) if free else 0)
-                gi = model.guards(Xi, tau_i, P)
-                inner_rows.append(ca.vertcat(gi[0] / l0, gi[2] / mg))
-        add("guards_between_nodes", "stance", [k for k in range(n_s - 1) for _ in range(1, S)],
+    con.add("compression_descending", "compression", range(1, key.nc), ("vy",),
+            guard[1, 1:key.nc], -ca.inf, 0)
+    con.add("midstance", "compression", [key.nc], ("vy",), guard[1, key.nc], 0, 0)
+    con.add("guard_leg_length", "stance", range(1, n_s - 1), ("",), guard[0, 1:n_s - 1], 0,
+            ca.inf)
+    grf_floor = 0.0 if s.exact else GRF_MARGIN
+    con.add("guard_grf", "stance", [0], ("",), guard[2, 0], 0, ca.inf)
+    con.add("guard_grf", "stance", range(1, n_s - 1), ("",), guard[2, 1:n_s - 1], grf_floor,
+            ca.inf)
+    con.add("guard_apex", "decompression", range(key.nc + 1, n_s - 1), ("",),
+            guard[1, key.nc + 1:n_s - 1], 0, ca.inf)
+    con.add("decompression_min_duration", "decompression", [None], ("",),
+            (s.Td - MIN_DECOMPRESSION_RATIO * s.Tc) / 0.1, 0, ca.inf)
+    return guard
+
+
+def _guards_between_nodes(s: Symbols, con: Constraints, X_inner) -> None:
+    """A free torque can make GRF_y dip between nodes: with substeps, hold the leg-length and
+    GRF guards at every substep too (non-exact VP modes)."""
+    if s.exact or s.key.substeps == 1:
+        return
+    model, P, U, S = s.model, s.P, s.U, s.key.substeps
+    inner_rows = []
+    for k in range(s.n_s - 1):
+        for i in range(1, S):
+            Xi = X_inner[:, k * (S - 1) + i - 1]
+            tau_i = U[k] + (U[k + 1] - U[k]) * i / S + (model.vp_torque(Xi, P) if s.free else 0)
+            gi = model.guards(Xi, tau_i, P)
+            inner_rows.append(ca.vertcat(gi[0] / s.l0, gi[2] / s.mg))
+    con.add("guards_between_nodes", "stance", [k for k in range(s.n_s - 1) for _ in range(1, S)],
             ("leg_length", "grf"), ca.horzcat(*inner_rows), (0.0, GRF_MARGIN), ca.inf)
-    g_to = guard[:, n_s - 1]
-    if key.takeoff == "mpcc":
-        add("takeoff_guards", "decompression", [n_s - 1], GUARD_NAMES, g_to, 0, ca.inf)
-        add("takeoff_multipliers_sum", "decompression", [n_s - 1], ("",), ca.sum1(lam) - 1, 0, 0)
-        add("takeoff_complementarity", "decompression", [n_s - 1], GUARD_NAMES,
-            lam * g_to - p[param_slices["mpcc_epsilon"]], -ca.inf, 0)
+
+
+def _takeoff(s: Symbols, con: Constraints, guard):
+    """Take-off: the key's guard reaches zero (the others stay >= 0), or the MPCC (every guard
+    >= 0, multipliers summing to 1, relaxed complementarity); returns the take-off guards."""
+    g_to, node = guard[:, s.n_s - 1], [s.n_s - 1]
+    if s.key.takeoff == "mpcc":
+        con.add("takeoff_guards", "decompression", node, GUARD_NAMES, g_to, 0, ca.inf)
+        con.add("takeoff_multipliers_sum", "decompression", node, ("",), ca.sum1(s.lam) - 1, 0, 0)
+        con.add("takeoff_complementarity", "decompression", node, GUARD_NAMES,
+                s.lam * g_to - s.param("mpcc_epsilon"), -ca.inf, 0)
     else:
-        j = GUARD_NAMES.index(key.takeoff)
-        add(f"takeoff_{key.takeoff}", "decompression", [n_s - 1], ("",), g_to[j], 0, 0)
+        j = GUARD_NAMES.index(s.key.takeoff)
+        con.add(f"takeoff_{s.key.takeoff}", "decompression", node, ("",), g_to[j], 0, 0)
         others = [i for i in range(3) if i != j]
-        add("takeoff_other_guards", "decompression", [n_s - 1], tuple(GUARD_NAMES[i] for i in others),
-            g_to[others], 0, ca.inf)
-    if exact or free:  # the VP torque is part of the torque: keep it away from its singularity
+        con.add("takeoff_other_guards", "decompression", node,
+                tuple(GUARD_NAMES[i] for i in others), g_to[others], 0, ca.inf)
+    return g_to
+
+
+def _vp(s: Symbols, con: Constraints) -> None:
+    """Where the VP torque is part of the torque (exact, free), keep it away from its
+    singularity; with a free torque, focus the GRF on the VP (constraint, relaxed)."""
+    model, X, P, n_s = s.model, s.X, s.P, s.n_s
+    if s.exact or s.free:
         margin = []
         for k in range(n_s):
             wv = model.vp_point(X[:, k], P)
             e = model.kinematics(X[:, k], P)[0]
             margin.append(ca.dot(wv, e) / (ca.norm_2(wv) * ca.norm_2(e)))
-        add("vp_singularity_margin", "stance", range(n_s), ("",), ca.horzcat(*margin), VP_MARGIN, ca.inf)
-    if not exact and not free:
-        focus = ca.horzcat(*[model.focus_residual(X[:, k], U[k], P) for k in range(n_s)])
-        if key.vp_mode == "constraint":
-            add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
-        elif key.vp_mode == "relaxed":
-            add("vp_focus", "stance", range(n_s), ("",), focus, -VP_TOLERANCE, VP_TOLERANCE)
+        con.add("vp_singularity_margin", "stance", range(n_s), ("",), ca.horzcat(*margin),
+                VP_MARGIN, ca.inf)
+        return
+    focus = ca.horzcat(*[model.focus_residual(X[:, k], s.U[k], P) for k in range(n_s)])
+    if s.key.vp_mode == "constraint":
+        con.add("vp_focus", "stance", range(n_s), ("",), focus, 0, 0)
+    else:
+        con.add("vp_focus", "stance", range(n_s), ("",), focus, -VP_TOLERANCE, VP_TOLERANCE)
 
-    # --- flight and periodicity ------------------------------------------------------------
-    X_to = X[:, n_s - 1]
-    X_next = model.flight(X_to, Tf, P)
-    step_time = Tc + Td + Tf
-    clearance = [model.foot_height(model.flight(X_to, s * Tf, P), P) / l0
-                 for s in _flight_clearance_fractions(key.flight_samples)]
-    add("foot_clearance", "flight", range(1, key.flight_samples + 1), ("",), ca.vertcat(*clearance), 0, ca.inf)
-    period = (X_next - X_td) / xs
-    add("average_speed", "flight", [None], ("",), (X_next[0] - X_td[0] - speed * step_time) / l0, 0, 0)
+
+def _flight_and_periodicity(s: Symbols, con: Constraints, X_td) -> tuple:
+    """Ballistic flight with the foot above ground, the average speed, the touch-down state
+    repeated after the step; returns the take-off state and the step time."""
+    key, model, P, l0 = s.key, s.model, s.P, s.l0
+    X_to = s.X[:, s.n_s - 1]
+    X_next = model.flight(X_to, s.Tf, P)
+    step_time = s.Tc + s.Td + s.Tf
+    clearance = [model.foot_height(model.flight(X_to, f * s.Tf, P), P) / l0
+                 for f in _flight_clearance_fractions(key.flight_samples)]
+    con.add("foot_clearance", "flight", range(1, key.flight_samples + 1), ("",),
+            ca.vertcat(*clearance), 0, ca.inf)
+    period = (X_next - X_td) / ca.DM(NOMINAL_STATE_SCALE)
+    con.add("average_speed", "flight", [None], ("",),
+            (X_next[0] - X_td[0] - s.speed * step_time) / l0, 0, 0)
     # with a world-frame VP, J omega + m r_VP vx is conserved over the step, so the pitch-rate row
     # repeats the vx row and the TD pitch is free: drop the row and anchor the pitch instead
     # without damping and hip torque (the pure SLIP) the energy is conserved too, so periodic y
     # and vx make vy periodic (its sign is fixed by descending_at_touchdown): drop that row too
-    rows = [i for i in (1, 2, 3, 4, 5) if not (i == 5 and key.neutral_pitch or i == 4 and key.conservative)]
-    add("periodicity", "flight", [None], tuple(STATE_NAMES[i] for i in rows), period[rows], 0, 0)
+    rows = [i for i in (1, 2, 3, 4, 5)
+            if not (i == 5 and key.neutral_pitch or i == 4 and key.conservative)]
+    con.add("periodicity", "flight", [None], tuple(STATE_NAMES[i] for i in rows), period[rows],
+            0, 0)
+    return X_to, step_time
 
-    # mean trunk pitch over the step (trapezoid in stance, exact in flight)
+
+def _gait_targets(s: Symbols, con: Constraints, X_td, X_to, step_time) -> tuple:
+    """The touch-down pitch anchor or the mean trunk angle, the duty factor's bounds; returns
+    the mean pitch over the step (trapezoid in stance, exact in flight) and the duty factor."""
+    key, Tc, Td, Tf = s.key, s.Tc, s.Td, s.Tf
     hs = ca.vertcat(ca.repmat(Tc / key.nc, key.nc, 1), ca.repmat(Td / key.nd, key.nd, 1))
-    phi = X[2, :].T
-    mean_pitch = (ca.dot(hs, (phi[:-1] + phi[1:]) / 2) + Tf * (X_to[2] + X_to[5] * Tf / 2)) / step_time
+    phi = s.X[2, :].T
+    mean_pitch = (ca.dot(hs, (phi[:-1] + phi[1:]) / 2)
+                  + Tf * (X_to[2] + X_to[5] * Tf / 2)) / step_time
     if key.anchor_pitch and not key.trunk_target:
-        add("pitch_anchor", "compression", [0], ("phi",), X_td[2] - p[param_slices["anchor_pitch"]], 0, 0)
+        con.add("pitch_anchor", "compression", [0], ("phi",), X_td[2] - s.param("anchor_pitch"),
+                0, 0)
     elif key.trunk_target:
-        add("mean_trunk_angle", "stance", [None], ("",), mean_pitch - p[param_slices["anchor_pitch"]], 0, 0)
+        con.add("mean_trunk_angle", "stance", [None], ("",),
+                mean_pitch - s.param("anchor_pitch"), 0, 0)
     duty = (Tc + Td) / step_time
     if key.duty:
-        add("duty_factor", "stance", [None], ("",), duty, DUTY_MIN, DUTY_MAX)
+        con.add("duty_factor", "stance", [None], ("",), duty, DUTY_MIN, DUTY_MAX)
+    return mean_pitch, duty
 
-    # --- objective ------------------------------------------------------------------------------
-    forces = [model.grf(X[:, k], taus[k], P)[0] for k in range(n_s)]
+
+def _objective(s: Symbols, con: Constraints, taus: list, quad, mean_pitch, duty, step_time):
+    """The weighted objectives (the peak torque's epigraph rows appended to ``con``) and, for
+    a free torque, a small penalty on its jumps between nodes."""
+    mg, l0, P, peak = s.mg, s.l0, s.P, s.peak
+    forces = [s.model.grf(s.X[:, k], taus[k], P)[0] for k in range(s.n_s)]
     grf_y = ca.vertcat(*[f[1] for f in forces]) / mg
     sharp = 50.0
     peak_grf = ca.log(ca.sum1(ca.exp(sharp * (grf_y - ca.mmax(grf_y))))) / sharp + ca.mmax(grf_y)
     if peak is not None:
         tau_vec = ca.vertcat(*taus)
-        add("peak_hip_torque_epigraph", "stance", range(n_s), ("above", "below"),
-            ca.vertcat(peak - tau_vec.T, peak + tau_vec.T) / (mg * l0), 0, ca.inf)
-    targets = p[param_slices["targets"]]
+        con.add("peak_hip_torque_epigraph", "stance", range(s.n_s), ("above", "below"),
+                ca.vertcat(peak - tau_vec.T, peak + tau_vec.T) / (mg * l0), 0, ca.inf)
+    targets = s.param("targets")
     measured = ca.vertcat(duty, cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]),
                           cv.pitch_to_trunk_deg(mean_pitch), peak_grf)
-    dev = p[param_slices["target_mask"]] * (measured - targets) / ca.DM(TARGET_SCALES)
-    step_length = speed * step_time
+    dev = s.param("target_mask") * (measured - targets) / ca.DM(TARGET_SCALES)
+    step_length = s.speed * step_time
+    quad_names = _quadrature_names(s.key.objectives)
     terms = dict(zip(quad_names, ca.vertsplit(quad)) if quad_names else (),
                  mgL=mg * step_length, mgl0=mg * l0, step_time=step_time,
                  peak=peak if peak is not None else ca.mmax(ca.fabs(ca.vertcat(*taus))),
                  target_lsq=ca.sumsqr(dev))
-    weights = p[param_slices["w_objectives"]]
-    values = [OBJECTIVE_REGISTRY[name].compute(terms) for name in key.objectives]
+    weights = s.param("w_objectives")
+    values = [OBJECTIVE_REGISTRY[name].compute(terms) for name in s.key.objectives]
     f = sum(weights[i] * v for i, v in enumerate(values)) if values else ca.MX(0)
-    if not exact:
+    if not s.exact:
         # a small penalty on torque jumps between nodes keeps the free-torque optimum smooth
         # (otherwise bang-bang, grazing GRF_y = 0), so that it can be re-simulated and certified
-        f = f + TORQUE_SMOOTHING * ca.sumsqr(ca.diff(U) / (mg * l0)) * n_s
-    g_all = ca.vertcat(*g_rows)
-    outputs = ca.Function("outputs", [w, p], [duty, g_to], ["w", "p"], ["duty", "takeoff_guards"])
-    return NLP(key=key, layout=layout, problem={"x": w, "p": p, "f": f, "g": g_all}, scale=sc,
-               blocks=tuple(blocks), n_params=start, param_slices=param_slices, outputs=outputs,
+        f = f + TORQUE_SMOOTHING * ca.sumsqr(ca.diff(s.U) / (mg * l0)) * s.n_s
+    return f
+
+
+@lru_cache(maxsize=64)
+def build_nlp(key: Key) -> NLP:
+    """Build the NLP of one structure (cached: each structure is built once per process): a
+    sequence of builders, each appending its labelled constraint blocks in row order."""
+    t0 = time.perf_counter()
+    s = _symbols(key)
+    con = Constraints()
+    quad, X_inner = _shooting(s, con)
+    X_td = _touchdown(s, con)
+    taus = _stance_torques(s)
+    guard = _stance_guards(s, con, taus)
+    _guards_between_nodes(s, con, X_inner)
+    g_to = _takeoff(s, con, guard)
+    _vp(s, con)
+    X_to, step_time = _flight_and_periodicity(s, con, X_td)
+    mean_pitch, duty = _gait_targets(s, con, X_td, X_to, step_time)
+    f = _objective(s, con, taus, quad, mean_pitch, duty, step_time)
+    outputs = ca.Function("outputs", [s.w, s.p], [duty, g_to], ["w", "p"], ["duty", "takeoff_guards"])
+    return NLP(key=key, layout=s.layout, problem={"x": s.w, "p": s.p, "f": f, "g": con.g()},
+               scale=nominal_scale(s.layout), blocks=tuple(con.blocks), n_params=s.p.numel(),
+               param_slices=s.param_slices, outputs=outputs,
                build_time_s=time.perf_counter() - t0)
 
 
