@@ -50,7 +50,8 @@ def mode() -> str:
     """The compile mode from ``TSLIP_OPT_COMPILE``."""
     value = os.environ.get("TSLIP_OPT_COMPILE", "auto")
     if value not in MODES:
-        raise SpecError(f"environment variable TSLIP_OPT_COMPILE = {value!r}: allowed are {', '.join(MODES)}")
+        raise SpecError(f"environment variable TSLIP_OPT_COMPILE = {value!r}: "
+                        f"allowed are {', '.join(MODES)}")
     return value
 
 
@@ -95,7 +96,8 @@ def key_from_data(data: dict) -> Key:
 
 
 def _compiler() -> list[str]:
-    return shlex.split(os.environ.get("CC", "cc")) + shlex.split(os.environ.get("TSLIP_OPT_CFLAGS", DEFAULT_CFLAGS))
+    flags = os.environ.get("TSLIP_OPT_CFLAGS", DEFAULT_CFLAGS)
+    return shlex.split(os.environ.get("CC", "cc")) + shlex.split(flags)
 
 
 @lru_cache(maxsize=1)

@@ -3,7 +3,8 @@
 Internal (used by every computation):
 - trunk pitch ``phi``: mathematical angle (counter-clockwise from +x) of the unit trunk axis
   hip -> CoM, so ``a = (cos phi, sin phi)`` and "pitching up" means ``phi`` increases.
-- leg angle ``alpha``: mathematical angle of the unit leg vector foot -> hip, ``e = (cos alpha, sin alpha)``.
+- leg angle ``alpha``: mathematical angle of the unit leg vector foot -> hip,
+  ``e = (cos alpha, sin alpha)``.
 - VP direction ``beta``: mathematical angle of the CoM -> VP direction.
 
 User-facing (YAML, reports, plots; SPEC section 1), in degrees:
@@ -40,7 +41,8 @@ def trunk_rate_deg_to_pitch_rate(theta_c_rate_deg_s):
 
 
 def leg_deg_to_alpha(theta_l_deg):
-    """Paper leg angle (deg from the ground behind the foot) -> internal leg angle ``alpha`` (rad)."""
+    """Paper leg angle (deg from the ground behind the foot) -> internal leg angle ``alpha``
+    (rad)."""
     return np.pi - theta_l_deg * DEG
 
 

@@ -9,11 +9,10 @@ decision variable without rebuilding the model.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
-
-import numpy as np
+from functools import cache
 
 import casadi as ca
+import numpy as np
 
 from . import conventions as cv
 
@@ -125,10 +124,11 @@ class Model:
     energies: ca.Function  # (X, P) -> (kinetic_x, kinetic_y, kinetic_angular, potential, spring) J
     kinematics: ca.Function  # (X, P) -> (hip, length, length_rate, leg_alpha, leg_rate)
     foot_height: ca.Function  # (X, P) -> flight foot height with the leg at the touch-down angle
-    focus_residual: ca.Function  # (X, tau, P) -> (p_VP - p_F) x GRF / (|p_VP - p_F| (|GRF| + 0.1 m g))
+    # (X, tau, P) -> (p_VP - p_F) x GRF / (|p_VP - p_F| (|GRF| + 0.1 m g))
+    focus_residual: ca.Function
 
 
-@lru_cache(maxsize=None)
+@cache
 def build_model(structure: Structure = Structure()) -> Model:
     """Build (once per structure) the CasADi functions of the TSLIP model."""
     X, P = ca.SX.sym("X", NX), ca.SX.sym("P", NP)
@@ -191,9 +191,10 @@ def build_model(structure: Structure = Structure()) -> Model:
 
 
 def touchdown_position(pitch, P):
-    """CoM position (x, y) at touch-down with the foot at the origin (works on numbers and SX/MX)."""
+    """CoM position (x, y) at touch-down with the foot at the origin (numbers and SX/MX)."""
     p = _unpack(P)
-    hip = p["leg_rest_length"] * ca.vertcat(ca.cos(p["touchdown_alpha"]), ca.sin(p["touchdown_alpha"]))
+    alpha = p["touchdown_alpha"]
+    hip = p["leg_rest_length"] * ca.vertcat(ca.cos(alpha), ca.sin(alpha))
     return hip + p["hip_to_com"] * ca.vertcat(ca.cos(pitch), ca.sin(pitch))
 
 

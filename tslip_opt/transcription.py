@@ -24,21 +24,32 @@ import casadi as ca
 import numpy as np
 
 from . import conventions as cv
-from .model import (GUARD_NAMES, NP, NX, PARAM_INDEX, PARAM_NAMES, STATE_NAMES, Structure,
-                    build_model, touchdown_position)
+from .model import (
+    GUARD_NAMES,
+    NP,
+    NX,
+    PARAM_INDEX,
+    PARAM_NAMES,
+    STATE_NAMES,
+    Structure,
+    build_model,
+    touchdown_position,
+)
 
 DESIGN_NAMES = ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness")
 DESIGN_SPEC_NAMES = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
-MIN_DECOMPRESSION_RATIO = 0.2  # decompression lasts at least this fraction of compression (arms the apex guard)
+# decompression lasts at least this fraction of compression (arms the apex guard)
+MIN_DECOMPRESSION_RATIO = 0.2
 # with a free torque the optimum can graze GRF_y = 0 for a while, which a re-simulation reads as
 # take-off: keep GRF_y above this fraction of body weight inside the stance (non-exact modes)
 GRF_MARGIN = 1e-3
 TORQUE_SMOOTHING = 1e-2  # weight of the torque-jump penalty (non-exact VP modes)
-VP_MARGIN = 0.05  # cos of the angle between foot->VP and the leg stays above this (VP torque singular at 0)
+# cos of the angle between foot->VP and the leg stays above this (the VP torque is singular at 0)
+VP_MARGIN = 0.05
 
 # NLP parameter vector layout (numbers that change between cases without a rebuild)
-NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "target_mask", "model",
-              "design")
+NLP_PARAMS = ("speed", "anchor_pitch", "mpcc_epsilon", "w_objectives", "targets", "target_mask",
+              "model", "design")
 
 
 @dataclass(frozen=True)
@@ -57,7 +68,8 @@ class Key:
     trunk_target: bool  # mean trunk angle constrained (replaces the TD pitch anchor)
     objectives: tuple  # objective names, in order of their weights
     duty: bool  # duty factor constrained
-    free_design: tuple = DESIGN_NAMES  # design values that are decision variables (others: parameters)
+    # design values that are decision variables (the others: parameters)
+    free_design: tuple = DESIGN_NAMES
     anchor_pitch: bool = False  # the touch-down pitch is held at the anchor (unless trunk_target)
     conservative: bool = False  # energy conserved over a step (the pure SLIP): drop the vy row
 
@@ -142,7 +154,7 @@ class Layout:
     n_u: int
     n_lam: int
     n_peak: int
-    free_design: tuple = DESIGN_NAMES  # the D block holds these design values, in DESIGN_NAMES order
+    free_design: tuple = DESIGN_NAMES  # the D block's design values, in DESIGN_NAMES order
 
     @property
     def design_index(self) -> list[int]:
@@ -217,7 +229,8 @@ NOMINAL_STATE_SCALE = state_scale(1.0, 9.81, 5.0)
 
 
 #: Stance integrals the objectives may need (each computed only when an objective uses it).
-QUADRATURE_NAMES = ("hip_positive", "hip_absolute", "hip_net", "damper_net", "torque_squared", "leg_absolute")
+QUADRATURE_NAMES = ("hip_positive", "hip_absolute", "hip_net", "damper_net", "torque_squared",
+                    "leg_absolute")
 
 
 @dataclass(frozen=True)
@@ -259,7 +272,8 @@ INTEGRATORS = {
 
 def _interval_function(model, integrator: str, substeps: int, exact: bool, quadratures: tuple,
                        vp_base: bool = False) -> ca.Function:
-    """One shooting interval: (X, u0, u1, h, D, P0) -> (X_end, quadratures, interior substep states).
+    """One shooting interval: (X, u0, u1, h, D, P0) -> (X_end, quadratures, interior substep
+    states).
 
     The design values ``D`` (decision variables) and the other model parameters ``P0`` (NLP
     parameters) are separate inputs so that derivatives are taken with respect to ``D`` only.
@@ -325,20 +339,23 @@ OBJECTIVE_REGISTRY: dict[str, ObjectiveDef] = {
                                       lambda t: t["hip_absolute"] / t["mgL"], ("hip_absolute",)),
     "hip_cot_net": ObjectiveDef("net hip work / (m g step length)",
                                 lambda t: t["hip_net"] / t["mgL"], ("hip_net",)),
-    "hip_torque_squared": ObjectiveDef("time integral of the hip torque squared / ((m g l0)^2 step time)",
-                                       lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"]),
-                                     ("torque_squared",)),
+    "hip_torque_squared": ObjectiveDef(
+        "time integral of the hip torque squared / ((m g l0)^2 step time)",
+        lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"]), ("torque_squared",)),
     "damper_work": ObjectiveDef("work dissipated by the damper per distance / (m g)",
                                 lambda t: -t["damper_net"] / t["mgL"], ("damper_net",)),
-    "absolute_leg_work": ObjectiveDef("absolute work of the leg (spring + damper) per distance / (m g)",
-                                      lambda t: t["leg_absolute"] / t["mgL"], ("leg_absolute",)),
-    "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)", lambda t: t["peak"] / t["mgl0"]),
+    "absolute_leg_work": ObjectiveDef(
+        "absolute work of the leg (spring + damper) per distance / (m g)",
+        lambda t: t["leg_absolute"] / t["mgL"], ("leg_absolute",)),
+    "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)",
+                                    lambda t: t["peak"] / t["mgl0"]),
     "target_least_squares": ObjectiveDef(
         "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
         "mean trunk angle, peak vertical GRF)", lambda t: t["target_lsq"]),
 }
 
-TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg", "peak_vertical_grf_bw")
+TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg",
+                "peak_vertical_grf_bw")
 TARGET_SCALES = (0.05, 5.0, 5.0, 0.5)  # deviations of this size cost 1
 
 
@@ -451,7 +468,8 @@ def _symbols(key: Key) -> Symbols:
     P0 = p[param_slices["model"]]
     P = with_design(P0, D)
     speed = p[param_slices["speed"]]
-    mass, l0, g = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]], P[PARAM_INDEX["gravity"]]
+    mass, l0 = P[PARAM_INDEX["mass"]], P[PARAM_INDEX["leg_rest_length"]]
+    g = P[PARAM_INDEX["gravity"]]
     return Symbols(key=key, model=build_model(key.structure), layout=layout,
                    param_slices=param_slices, w=w, p=p, X=X, Tc=Tc, Td=Td, Tf=Tf, D=D, U=U,
                    lam=lam, peak=peak, P0=P0, P=P, speed=speed, l0=l0, mg=mass * g,
@@ -678,7 +696,8 @@ def build_nlp(key: Key) -> NLP:
     X_to, step_time = _flight_and_periodicity(s, con, X_td)
     mean_pitch, duty = _gait_targets(s, con, X_td, X_to, step_time)
     f = _objective(s, con, taus, quad, mean_pitch, duty, step_time)
-    outputs = ca.Function("outputs", [s.w, s.p], [duty, g_to], ["w", "p"], ["duty", "takeoff_guards"])
+    outputs = ca.Function("outputs", [s.w, s.p], [duty, g_to], ["w", "p"],
+                          ["duty", "takeoff_guards"])
     return NLP(key=key, layout=s.layout, problem={"x": s.w, "p": s.p, "f": f, "g": con.g()},
                scale=nominal_scale(s.layout), blocks=tuple(con.blocks), n_params=s.p.numel(),
                param_slices=s.param_slices, outputs=outputs,
