@@ -41,6 +41,12 @@ def small_sweep(tmp_path, extra=""):
     return path
 
 
+def sweep_command(path, out, jobs: int) -> list[str]:
+    """``tslip-opt sweep`` of ``path`` into ``out`` with ``jobs`` workers, in a fresh process."""
+    return [sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs",
+            str(jobs), "--quiet"]
+
+
 def read_csv(path):
     with open(path) as fh:
         return list(csv.DictReader(fh))
@@ -116,18 +122,7 @@ def test_parallel_sweep_from_a_fresh_process(serial_run, tmp_path):
     path, serial_out = serial_run
     out = tmp_path / "out"
     run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "tslip_opt",
-            "sweep",
-            str(path),
-            "-o",
-            str(out),
-            "--jobs",
-            "2",
-            "--quiet",
-        ],
+        sweep_command(path, out, 2),
         capture_output=True,
         text=True,
     )
@@ -161,18 +156,7 @@ def test_rerun_skips_certified_cases(serial_run, capsys):
 def test_resume_after_kill(tmp_path):
     path = small_sweep(tmp_path)
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "tslip_opt",
-        "sweep",
-        str(path),
-        "-o",
-        str(out),
-        "--jobs",
-        "1",
-        "--quiet",
-    ]
+    cmd = sweep_command(path, out, 1)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and len(list(out.glob("cases/*/solution.json"))) < 2:
@@ -213,18 +197,7 @@ def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
     path = small_sweep(tmp_path)
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "tslip_opt",
-            "sweep",
-            str(path),
-            "-o",
-            str(out),
-            "--jobs",
-            "2",
-            "--quiet",
-        ],
+        sweep_command(path, out, 2),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -241,18 +214,7 @@ def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
     assert not any(Path(f"/proc/{w}").exists() for w in workers), "orphaned workers left running"
     # and the next run takes over the directory and finishes
     rerun = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "tslip_opt",
-            "sweep",
-            str(path),
-            "-o",
-            str(out),
-            "--jobs",
-            "2",
-            "--quiet",
-        ],
+        sweep_command(path, out, 2),
         capture_output=True,
         text=True,
     )
