@@ -1,0 +1,206 @@
+"""Pseudo-arclength continuation of a square system F(u, p) = 0 (n equations, n unknowns u, a
+scalar parameter p): tangent predictor, Newton corrector on F plus the arclength condition,
+adaptive step, fold location. NumPy only, so it can be tested on closed-form systems.
+
+Points are ``y = (u, p / p_scale)``: u in its own (already scaled) units and p divided by a
+characteristic size, so that the arclength norm weighs both alike.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SquareSystem:
+    """F(u, p) = 0; ``evaluate(u, p)`` -> (F (n,), dF/du (n, n), dF/dp (n,)); ``p_scale``: the
+    characteristic size of p in the arclength norm (u is taken as already scaled)."""
+
+    evaluate: Callable
+    p_scale: float = 1.0
+
+    def extended(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F and its Jacobian [dF/du, dF/dp * p_scale] (n x n+1) at the scaled point ``y``."""
+        F, Fu, Fp = self.evaluate(y[:-1], y[-1] * self.p_scale)
+        return np.asarray(F, float), np.column_stack([Fu, np.asarray(Fp, float) * self.p_scale])
+
+    def point(self, u, p) -> np.ndarray:
+        """The scaled point of (u, p)."""
+        return np.r_[np.asarray(u, float), p / self.p_scale]
+
+    def parameter(self, y: np.ndarray) -> float:
+        """p of the scaled point ``y``."""
+        return float(y[-1] * self.p_scale)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Step control of a branch: arclength steps (scaled units), corrector tolerance (max |F|)
+    and iterations, growth after a fast corrector, the largest tangent turn of an accepted step."""
+
+    step: float
+    min_step: float
+    max_step: float
+    tolerance: float = 1e-10
+    max_iterations: int = 8
+    fast_iterations: int = 3  # a corrector this fast lets the step grow
+    grow: float = 1.5
+    shrink: float = 0.5
+    max_turn_deg: float = 30.0
+
+
+@dataclass(frozen=True)
+class Corrected:
+    """A corrector's result: its point, iterations and why it failed (None: converged)."""
+
+    y: np.ndarray
+    iterations: int
+    failure: str | None
+
+
+def tangent(A: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    """Unit null vector of the n x (n+1) Jacobian ``A``, oriented along ``previous`` (kept
+    between steps so the branch does not turn back at a fold); without one, from the SVD."""
+    if previous is None:
+        t = np.linalg.svd(A)[2][-1]
+    else:
+        t = np.linalg.solve(np.vstack([A, previous]), np.r_[np.zeros(len(A)), 1.0])
+    t = t / np.linalg.norm(t)
+    return -t if previous is not None and t @ previous < 0 else t
+
+
+def correct(system: SquareSystem, y_pred: np.ndarray, t: np.ndarray, settings: Settings,
+            mask: np.ndarray | None = None) -> Corrected:
+    """Newton's method on F(y) = 0 and t . (y - y_pred) = 0 (the point on the hyperplane
+    through the predictor normal to the tangent). Converged when max |F| <= tolerance; fails
+    when the residual does not fall, is not finite, or the iterations run out."""
+    y, last = np.array(y_pred, float), np.inf
+    for k in range(settings.max_iterations + 1):
+        F, A = system.extended(y)
+        size = float(np.max(np.abs(F)))
+        if not size < last:
+            return Corrected(y, k, f"corrector residual did not fall at iteration {k} ({size:.2e})")
+        if size <= settings.tolerance:
+            return Corrected(y, k, None)
+        if k == settings.max_iterations:
+            break
+        try:
+            y = y - np.linalg.solve(np.vstack([A, t]), np.r_[F, t @ (y - y_pred)])
+        except np.linalg.LinAlgError:
+            return Corrected(y, k, f"singular bordered Jacobian at iteration {k}")
+        last = size
+    return Corrected(y, settings.max_iterations, f"corrector residual {size:.2e} after "
+                     f"{settings.max_iterations} iterations")
+
+
+@dataclass(frozen=True)
+class Step:
+    """An accepted continuation step: the new point, its tangent, the arclength used and the
+    step to try next."""
+
+    y: np.ndarray
+    t: np.ndarray
+    length: float
+    next_length: float
+    iterations: int
+
+
+def advance(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
+            settings: Settings) -> Step | str:
+    """One predictor-corrector step from (``y``, ``t``) of arclength ``length``, halved and
+    retried on a failed corrector or a tangent turning more than ``max_turn_deg``: the step, or
+    why the branch ends here (the step fell below ``min_step``)."""
+    reason = "no step tried"
+    while length >= settings.min_step:
+        c = correct(system, y + length * t, t, settings)
+        if c.failure is None:
+            t_new = tangent(system.extended(c.y)[1], t)
+            turn = np.degrees(np.arccos(np.clip(t_new @ t, -1.0, 1.0)))
+            if turn <= settings.max_turn_deg:
+                grow = settings.grow if c.iterations <= settings.fast_iterations else 1.0
+                return Step(c.y, t_new, length, min(length * grow, settings.max_step), c.iterations)
+            reason = f"tangent turned {turn:.1f} deg"
+        else:
+            reason = c.failure
+        length *= settings.shrink
+    return f"step below the minimum {settings.min_step:.3g} ({reason})"
+
+
+@dataclass(frozen=True)
+class Fold:
+    """A located fold: its point and tangent, and a bound on the error of its parameter."""
+
+    y: np.ndarray
+    t: np.ndarray
+    p_error: float
+
+
+def locate_fold(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
+                settings: Settings, p_tol: float = 1e-7, max_steps: int = 60) -> Fold:
+    """The fold between ``y`` (tangent ``t``) and the accepted point ``length`` ahead, whose
+    tangents' p-components have opposite signs: the arclength s where that component is zero,
+    by regula falsi (Illinois) on s. Near the fold |p(s) - p_fold| <= max |t_p| |s - s_fold|
+    p_scale, so the search stops once that bound is below ``p_tol``."""
+    sa, fa = 0.0, t[-1]
+    sb, fb = length, _on_segment(system, y, t, length, settings)[1][-1]
+    kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
+    for _ in range(max_steps):
+        s = (sa * fb - sb * fa) / (fb - fa)
+        yc, tc = _on_segment(system, y, t, s, settings)
+        bound = abs(tc[-1]) * max(s - sa, sb - s) * system.p_scale
+        if bound <= p_tol:
+            break
+        if np.sign(tc[-1]) == np.sign(fa):
+            sa, fa, fb = s, tc[-1], fb / 2 if kept == "b" else fb
+            kept = "b"
+        else:
+            sb, fb, fa = s, tc[-1], fa / 2 if kept == "a" else fa
+            kept = "a"
+    return Fold(yc, tc, bound)
+
+
+def _on_segment(system, y, t, s, settings) -> tuple[np.ndarray, np.ndarray]:
+    """The branch point on the hyperplane at arclength ``s`` along ``t`` from ``y``, and its
+    tangent (oriented along ``t``)."""
+    c = correct(system, y + s * t, t, settings)
+    if c.failure is not None:
+        raise RuntimeError(f"fold location: {c.failure}")
+    return c.y, tangent(system.extended(c.y)[1], t)
+
+
+@dataclass(frozen=True)
+class Event:
+    """What ``trace`` found: ``kind`` "point" (an accepted point), "fold" (a located fold;
+    ``detail``: its parameter error bound) or "end" (``detail``: why the branch ends)."""
+
+    kind: str
+    y: np.ndarray
+    t: np.ndarray
+    detail: str | float | None = None
+
+
+def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings,
+          max_points: int):
+    """Walk the branch from the point ``y`` along the tangent ``t``: yields up to
+    ``max_points`` "point" events, a "fold" event before the point past each fold, and an
+    "end" event when the step control gives up. The caller stops the walk by leaving the loop
+    (e.g. at a point that fails its certificate)."""
+    length = settings.step
+    for _ in range(max_points):
+        step = advance(system, y, t, length, settings)
+        if isinstance(step, str):
+            yield Event("end", y, t, step)
+            return
+        if step.t[-1] * t[-1] < 0:
+            fold = locate_fold(system, y, t, step.length, settings)
+            yield Event("fold", fold.y, fold.t, fold.p_error)
+        y, t, length = step.y, step.t, step.next_length
+        yield Event("point", y, t)
+
+
+def start_tangent(system: SquareSystem, y: np.ndarray, direction: int) -> np.ndarray:
+    """The tangent at ``y`` whose p-component has the sign of ``direction`` (+1 up, -1 down)."""
+    t = tangent(system.extended(y)[1])
+    return t if t[-1] * direction >= 0 else -t
