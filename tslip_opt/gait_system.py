@@ -1,0 +1,146 @@
+"""The square gait NLP of a problem as F(u, lambda) = 0 for continuation (``arclength``): F the
+NLP's equality rows with the take-off guard held fixed (inequalities and bounds are checked by
+the certificate, not imposed), u the free decision variables (the NLP's scaled units), lambda
+one numeric problem key (``PARAMETERS``, in its YAML units) that the NLP takes as a parameter
+or as the bound of an equality row (the duty-factor target)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import solve as sv
+from .arclength import SquareSystem
+from .errors import SpecError, TslipError
+from .iterate import Iterate
+from .transcription import Key, build_nlp
+
+#: continuation parameters: dotted key -> (its ``free`` entry, which must be unset, or None;
+#: characteristic size in the key's units, which weighs it in the arclength norm like the
+#: NLP's nominal scale of the same quantity)
+PARAMETERS = {
+    "gait.speed": (None, 1.0),
+    "gait.duty_factor.target": (None, 0.05),
+    "gait.touchdown_angle_deg": ("touchdown_angle_deg", 57.3),
+    "model.damping": ("damping", 1000.0),
+    "model.leg_stiffness": ("leg_stiffness", 1000.0),
+    "model.hip_to_com": (None, 0.1),
+    "vp.radius": ("vp_radius", 0.1),
+    "vp.angle_deg": ("vp_angle_deg", 57.3),
+}
+
+
+def parameter_value(problem, key: str) -> float:
+    """The value of the continuation parameter ``key`` in ``problem``; a ``SpecError`` naming
+    it and the allowed keys when it is not one the NLP takes as a number."""
+    allowed = ", ".join(PARAMETERS)
+    if key not in PARAMETERS:
+        raise SpecError(f"--parameter `{key}` cannot be continued; allowed: {allowed}")
+    free = PARAMETERS[key][0]
+    if free is not None and getattr(problem.free, free) is not None:
+        raise SpecError(f"--parameter `{key}` is a free design variable of this problem "
+                        f"(free.{free}); fix it to continue in it")
+    value = problem.resolved()
+    for part in key.split("."):
+        value = value.get(part) if isinstance(value, dict) else None
+    if not isinstance(value, (int, float)):
+        raise SpecError(f"--parameter `{key}` has no number in this problem ({value!r}); "
+                        f"allowed: {allowed}")
+    return float(value)
+
+
+@lru_cache(maxsize=16)
+def _derivatives(key: Key) -> ca.Function:
+    """(x, p) -> (g, dg/dx, dg/dp) of one NLP structure (CasADi graph, built once)."""
+    nlp = build_nlp(key).problem
+    x, p, g = nlp["x"], nlp["p"], nlp["g"]
+    return ca.Function("gait_derivatives", [x, p], [g, ca.jacobian(g, x), ca.jacobian(g, p)])
+
+
+def _posed_numbers(problem, takeoff: str, start: Iterate):
+    """(structure key, bounds, scaled start vector, NLP parameters) of a problem."""
+    key, _, bounds, x0, p = sv._posed(problem, takeoff, start)
+    return key, bounds, x0, p
+
+
+@dataclass(frozen=True)
+class GaitSystem:
+    """The square gait system of ``problem`` in the parameter ``key`` near ``lam0``. The NLP
+    parameters and the equality rows' right-hand side are affine in lambda (``p0 + (lambda -
+    lam0) dp``, checked on construction), so dF/dlambda is exact."""
+
+    problem: object
+    key: str
+    takeoff: str
+    nlp_key: Key
+    lam0: float
+    free: np.ndarray  # indices of the free decision variables (u)
+    eq: np.ndarray  # indices of the equality rows (F)
+    x_base: np.ndarray  # the scaled decision vector, fixed entries included
+    p0: np.ndarray
+    dp: np.ndarray
+    b0: np.ndarray  # right-hand side of the equality rows at lam0
+    db: np.ndarray
+
+    def problem_at(self, lam: float):
+        """The validated problem with the parameter at ``lam``."""
+        return self.problem.replace({self.key: float(lam)})
+
+    def x_of(self, u: np.ndarray) -> np.ndarray:
+        """The scaled decision vector with the free variables ``u``."""
+        x = self.x_base.copy()
+        x[self.free] = u
+        return x
+
+    def evaluate(self, u, lam):
+        """F, dF/du, dF/dlambda at (``u``, ``lam``)."""
+        p = self.p0 + (lam - self.lam0) * self.dp
+        g, gx, gp = (np.asarray(v) for v in _derivatives(self.nlp_key)(self.x_of(u), p))
+        g = g.ravel()
+        F = g[self.eq] - (self.b0 + (lam - self.lam0) * self.db)
+        return F, gx[np.ix_(self.eq, self.free)], gp[self.eq] @ self.dp - self.db
+
+    def iterate(self, u, lam) -> Iterate:
+        """The gait of (``u``, ``lam``) in physical units (as ``solve`` reads a solved point)."""
+        nlp = build_nlp(self.nlp_key)
+        parts = nlp.layout.unpack(self.x_of(u) * nlp.scale)
+        D = nlp.layout.full_design(parts["D"], sv.design_vector(self.problem_at(lam)))
+        return Iterate(X=parts["X"], T=parts["T"], D=D, nc=self.nlp_key.nc,
+                       U=parts["U"] if nlp.layout.n_u else None, takeoff=self.takeoff)
+
+    @property
+    def u0(self) -> np.ndarray:
+        return self.x_base[self.free]
+
+    def square(self) -> SquareSystem:
+        """The ``arclength`` form (lambda weighed by the key's characteristic size)."""
+        return SquareSystem(self.evaluate, PARAMETERS[self.key][1])
+
+
+def gait_system(problem, key: str, takeoff: str, start: Iterate) -> GaitSystem:
+    """The square gait system of ``problem`` (take-off guard ``takeoff`` held fixed) in the
+    parameter ``key``, at the gait ``start``. A ``TslipError`` if the NLP is not square (an
+    objective left to optimise: continuing its KKT system is not supported)."""
+    lam0 = parameter_value(problem, key)
+    dof = sv.degrees_of_freedom_of(problem, takeoff)
+    if dof != 0:
+        raise TslipError(f"continuation needs a square gait NLP (nothing left to optimise); this "
+                         f"one has {dof} degrees of freedom: fix design variables or impose a "
+                         f"duty-factor target (continuing the KKT system is not supported)")
+    h = PARAMETERS[key][1] * 1e-2
+    posed = [_posed_numbers(problem.replace({key: lam0 + k * h}), takeoff, start)
+             for k in (0, 1, 2)]
+    if len({pz[0] for pz in posed}) != 1:
+        raise TslipError(f"the NLP structure changes with `{key}` at {lam0:g}: start the "
+                         f"continuation away from that value")
+    nlp_key, (lbx, ubx, lbg, ubg), x0, p0 = posed[0]
+    eq = np.flatnonzero(lbg == ubg)
+    ps, bs = [pz[3] for pz in posed], [pz[1][2][eq] for pz in posed]
+    for values in (ps, bs):
+        if not np.allclose(values[2] - 2 * values[1] + values[0], 0.0, atol=1e-9):
+            raise TslipError(f"the NLP's numbers are not affine in `{key}`")
+    return GaitSystem(problem=problem, key=key, takeoff=takeoff, nlp_key=nlp_key, lam0=lam0,
+                      free=np.flatnonzero(lbx < ubx), eq=eq, x_base=x0, p0=p0,
+                      dp=(ps[1] - ps[0]) / h, b0=bs[0], db=(bs[1] - bs[0]) / h)
