@@ -1,0 +1,226 @@
+"""Continuation of a certified gait in one problem parameter (``continue_branch``): a branch of
+gaits by pseudo-arclength continuation of the square gait system (``gait_system``,
+``arclength``), every point re-solved by Newton's method at its parameter and certified like
+``solve``'s gaits; folds located, guard switches and other ends of the branch reported."""
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import solve as sv
+from .analysis import analyze
+from .api import _stability
+from .api import solve as solve_problem
+from .arclength import Settings, SquareSystem, start_tangent, trace
+from .errors import TslipError
+from .files import atomic_write, write_json
+from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
+from .iterate import Iterate
+from .model import STATE_NAMES
+from .solution import Solution, write_solution
+from .transcription import build_nlp
+from .verify import certify, sample_trajectory, torque_law
+
+#: default first step of each parameter (its units): a few hundred points span its range
+DEFAULT_STEPS = {"gait.speed": 0.1, "gait.duty_factor.target": 0.01,
+                 "gait.touchdown_angle_deg": 0.5, "model.damping": 100.0,
+                 "model.leg_stiffness": 500.0, "model.hip_to_com": 0.01, "vp.radius": 0.02,
+                 "vp.angle_deg": 1.0}
+DIRECTIONS = {"up": 1, "down": -1}
+
+
+def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
+    """Newton's method on the square gait system of ``problem`` (guard ``takeoff``) from
+    ``start``, then the certificate, analysis and Floquet multipliers, as ``solve`` does:
+    ``success`` only when Newton converged and the certificate passed."""
+    raw = sv.solve_newton(problem, takeoff, start)
+    sol = Solution(problem, raw)
+    if not raw.converged:
+        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw))
+    cert, step = certify(sol)
+    law = torque_law(sol)
+    sol = sol.with_status("success" if cert.passed else "not_certified",
+                          f"certified; take-off by {takeoff}" if cert.passed
+                          else "; ".join(cert.failures),
+                          verification=cert.to_dict(),
+                          trajectory=sample_trajectory(step, law, problem.vp.frame),
+                          analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
+    if cert.passed and problem.analysis.stability:
+        sol = sol.with_status(sol.status, sol.message, stability=_stability(sol))
+    return sol
+
+
+def _outside_bounds(problem, raw) -> str:
+    """Which bounds of the states, durations and design values the last point of ``raw`` lies
+    outside, in physical units (e.g. the CoM at midstance below 0.2 l0: the leg compressed
+    beyond the NLP's box)."""
+    nlp = build_nlp(raw.key)
+    lbx, ubx, _, _ = sv._bounds(problem, nlp)
+    it = raw.iterate
+    names = [f"{s} at stance node {k}" for k in range(len(it.X)) for s in STATE_NAMES]
+    names += ["compression time", "decompression time", "flight time"]
+    names += [f"design {n}" for n in nlp.layout.free_design]
+    values = np.r_[it.X.ravel(), it.T, it.D[nlp.layout.design_index]]  # the layout's first blocks
+    lo, hi = (b[:len(values)] * nlp.scale[:len(values)] for b in (lbx, ubx))
+    out = [f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
+           for i in np.flatnonzero((values < lo) | (values > hi))[:3]]
+    return f" ({'; '.join(out)})" if out else ""
+
+
+def guard_switch(sol: Solution) -> bool:
+    """Does the failure of ``sol`` show a take-off guard switch: Newton's root leaves a guard's
+    inequality, or the re-simulation takes off by another guard or crosses a guard in stance?"""
+    if not sol.raw.converged:
+        return any(label.startswith(("guard_", "takeoff_other_guards"))
+                   for label, _ in sol.raw.violations)
+    return any(f.startswith(("take-off by", "guard ")) for f in sol.verification["failures"])
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """One point of a branch: its parameter value, its solved and certified gait, and
+    ``special`` ("fold" with ``parameter_error``, its bound) when it is a located fold."""
+
+    parameter: float
+    solution: Solution
+    special: str | None = None
+    parameter_error: float | None = None
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A continued branch: its points in parameter order along the branch (the start among
+    them), why each direction ended, and its special points."""
+
+    key: str
+    points: tuple
+    ends: dict  # direction -> why it ended
+    special_points: tuple  # dicts: type, parameter, index, ...
+
+
+def _walk(system: GaitSystem, square: SquareSystem, direction: int, settings: Settings,
+          max_points: int, to: float | None, progress) -> tuple[list, str]:
+    """The points of one direction of the branch and why it ended."""
+    y = square.point(system.u0, system.lam0)
+    points = []
+    for event in trace(square, y, start_tangent(square, y, direction), settings, max_points):
+        if event.kind == "end":
+            return points, event.detail
+        lam = square.parameter(event.y)
+        past = to is not None and (lam - to) * direction > 0
+        problem = system.problem_at(to if past else lam)
+        if sv.key_for(problem, system.takeoff) != system.nlp_key:
+            return points, f"the NLP structure changes at {system.key} = {lam:.6g}"
+        sol = certified_point(problem, system.takeoff,
+                              system.iterate(event.y[:-1], to if past else lam))
+        fold = event.kind == "fold" and not past
+        points.append(BranchPoint(to if past else lam, sol, "fold" if fold else None,
+                                  event.detail if fold else None))
+        if progress is not None:
+            progress(points[-1])
+        if not sol.success:
+            return points, f"{system.key} = {points[-1].parameter:.6g}: {sol.status}: {sol.message}"
+        if past:
+            return points, f"reached {system.key} = {to:g}"
+    return points, f"{max_points} points reached"
+
+
+def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings:
+    """Step control whose first step changes the parameter by about ``step``."""
+    t = start_tangent(square, square.point(system.u0, system.lam0), 1)
+    first = step / square.p_scale / max(abs(t[-1]), 1e-3)
+    return Settings(step=first, min_step=first / 256, max_step=4 * first,
+                    tolerance=system.problem.solver.tolerance)
+
+
+def continue_branch(problem, key: str, *, to: float | None = None, step: float | None = None,
+                    max_points: int = 50, directions=("up", "down"), start: Solution | None = None,
+                    progress=None) -> Branch:
+    """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
+    problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
+    direction; towards ``to`` only (and ending there) when given. ``progress``: called with each
+    new ``BranchPoint``."""
+    lam0 = parameter_value(problem, key)
+    start = start if start is not None else solve_problem(problem)
+    if not start.success:
+        raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
+    takeoff = start.raw.iterate.takeoff
+    system = gait_system(problem, key, takeoff, start.raw.iterate)
+    square = system.square()
+    settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
+    if to is not None:
+        directions = ("up",) if to > lam0 else ("down",)
+    arms, ends = {}, {}
+    for name in directions:
+        arms[name], ends[name] = _walk(system, square, DIRECTIONS[name], settings, max_points,
+                                       to, progress)
+    points = (*reversed(arms.get("down", [])), BranchPoint(lam0, start), *arms.get("up", []))
+    return Branch(key, points, ends, _special_points(points))
+
+
+def _special_points(points) -> tuple:
+    """Folds (located) and guard switches (bracketed by the last certified point and the first
+    point whose failure shows another guard: not located, continuing on it not done)."""
+    out = [{"type": "fold", "parameter": p.parameter, "index": i,
+            "parameter_error": p.parameter_error, "status": p.solution.status}
+           for i, p in enumerate(points) if p.special == "fold"]
+    for i, p in enumerate(points):
+        if p.solution.success or not guard_switch(p.solution):
+            continue
+        j = i + 1 if i + 1 < len(points) and points[i + 1].solution.success else i - 1
+        if 0 <= j < len(points):
+            out.append({"type": "guard_switch", "parameter": points[j].parameter, "index": j,
+                        "bracket": sorted([points[j].parameter, p.parameter]), "located": False,
+                        "reason": p.solution.message})
+    return tuple(sorted(out, key=lambda s: s["index"]))
+
+
+def point_record(point: BranchPoint, index: int) -> dict:
+    """The ``branch.json`` entry of one point (the solution's path relative to the branch
+    directory)."""
+    sol = point.solution
+    d = sol.to_dict()
+    hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
+    return {"index": index, "parameter": point.parameter, "status": sol.status,
+            "message": sol.message, "special": point.special,
+            "takeoff_condition": sol.raw.iterate.takeoff,
+            "design": sv.design_spec_values(sol.raw.iterate.D),
+            "duty_factor": d["gait"]["duty_factor"],
+            "touchdown_vy": d["touchdown"]["vy"],
+            "hip_work_positive_J": hip.get("positive"), "hip_cot_positive": cot.get("positive"),
+            "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
+            "spectral_radius": sol.stability.get("spectral_radius"),
+            "multipliers": sol.stability.get("multipliers"),
+            "solution": f"points/{index:04d}/solution.json"}
+
+
+CSV_COLUMNS = ("index", "parameter", "status", "special", "takeoff_condition", "duty_factor",
+               "touchdown_vy", "hip_work_positive_J", "hip_cot_positive", "peak_vertical_grf_bw",
+               "spectral_radius", "solution")
+
+
+def write_branch(directory: str | Path, branch: Branch) -> Path:
+    """Write ``branch.json``, ``branch.csv`` and ``points/NNNN/solution.json`` (+ trajectory)
+    of every point into ``directory``."""
+    directory = Path(directory)
+    records = [point_record(p, i) for i, p in enumerate(branch.points)]
+    for p, record in zip(branch.points, records):
+        write_solution(directory / Path(record["solution"]).parent, p.solution)
+    write_json(directory / "branch.json", {
+        "parameter": branch.key, "ends": branch.ends, "points": records,
+        "special_points": list(branch.special_points), "written": time.strftime("%FT%TZ",
+                                                                                 time.gmtime())})
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(records)
+    atomic_write(directory / "branch.csv", buffer.getvalue().encode())
+    return directory
+
+
+__all__ = ["continue_branch", "write_branch", "Branch", "BranchPoint", "PARAMETERS"]
