@@ -22,7 +22,8 @@ __version__ = "0.1.0"
 _EXPORTS = {"load_problem": ("public", "load_problem"), "load": ("results", "load"),
             "Problem": ("spec", "Problem"), "Solution": ("solution", "Solution"),
             "SavedSolution": ("results", "SavedSolution"), "SweepResult": ("public", "SweepResult"),
-            "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError")}
+            "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError"),
+            "continue_branch": ("continuation", "continue_branch")}
 #: public functions named like a module of the package: the module is made callable as them
 _CALLABLE_MODULES = {"solve": ("api", "solve"), "sweep": ("public", "run_sweep"),
                      "compare": ("compare", "compare")}

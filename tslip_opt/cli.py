@@ -140,6 +140,31 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _cmd_continue(args) -> int:
+    from .continuation import continue_branch, write_branch
+    from .spec import load_problem, output_directory
+
+    problem = load_problem(args.file)
+    directory = (Path(args.output) if args.output else
+                 output_directory(problem, args.file).with_name(
+                     f"{Path(args.file).stem}_continue_{args.parameter}"))
+
+    def progress(point):
+        special = f"  {point.special}" if point.special else ""
+        print(f"{args.parameter} = {point.parameter:.8g}  {point.solution.status}{special}",
+              file=sys.stderr)
+
+    branch = continue_branch(problem, args.parameter, to=args.to, step=args.step,
+                             max_points=args.max_points, progress=progress)
+    write_branch(directory, branch)
+    for direction, why in branch.ends.items():
+        print(f"{direction:<5} ended: {why}")
+    for s in branch.special_points:
+        print(f"{s['type']:<12} at {args.parameter} = {s['parameter']:.8g} (point {s['index']})")
+    print(f"written           {directory}/branch.json ({len(branch.points)} points)")
+    return EXIT_OK
+
+
 def _refuse_sweep_directory(directory: str) -> None:
     """``show`` of a sweep's directory: say what to run instead of "cannot read solution file"."""
     folder = Path(directory)
@@ -260,6 +285,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
+    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
+                       "(pseudo-arclength; folds located) and write the branch")
+    p.add_argument("file")
+    p.add_argument("--parameter", required=True, help="the problem key to continue in, e.g. "
+                   "gait.touchdown_angle_deg")
+    p.add_argument("--to", type=float, help="continue towards this value only, ending there")
+    p.add_argument("--step", type=float, help="first step, in the parameter's units")
+    p.add_argument("--max-points", type=int, default=50, help="points per direction (default 50)")
+    p.add_argument("-o", "--output", help="output directory (default: "
+                   "results/<file stem>_continue_<parameter>)")
+    p.set_defaults(run=_cmd_continue)
     p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")
