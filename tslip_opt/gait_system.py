@@ -15,7 +15,8 @@ from . import solve as sv
 from .arclength import SquareSystem
 from .errors import SpecError, TslipError
 from .iterate import Iterate
-from .transcription import Key, build_nlp
+from .model import PARAM_NAMES
+from .transcription import DESIGN_NAMES, Key, build_nlp
 
 #: continuation parameters: dotted key -> (its ``free`` entry, which must be unset, or None;
 #: characteristic size in the key's units, which weighs it in the arclength norm like the
@@ -95,12 +96,29 @@ class GaitSystem:
         return x
 
     def evaluate(self, u, lam):
-        """F, dF/du, dF/dlambda at (``u``, ``lam``)."""
-        p = self.p0 + (lam - self.lam0) * self.dp
-        g, gx, gp = (np.asarray(v) for v in _derivatives(self.nlp_key)(self.x_of(u), p))
-        g = g.ravel()
-        F = g[self.eq] - (self.b0 + (lam - self.lam0) * self.db)
-        return F, gx[np.ix_(self.eq, self.free)], gp[self.eq] @ self.dp - self.db
+        """F, dF/du, dF/dlambda at (``u``, ``lam``). dF/dlambda is CasADi's, except where
+        lambda moves a model entry that is not a design value: the shooting intervals take
+        those without derivatives (``transcription._interval_function``), so there it is a
+        central difference (step 1e-6 of the key's characteristic size)."""
+        x, p = self.x_of(u), self.p0 + (lam - self.lam0) * self.dp
+        g, gx, gp = (np.asarray(v) for v in _derivatives(self.nlp_key)(x, p))
+        F = g.ravel()[self.eq] - (self.b0 + (lam - self.lam0) * self.db)
+        if self.exact_dp:
+            Fp = gp[self.eq] @ self.dp - self.db
+        else:
+            h = 1e-6 * PARAMETERS[self.key][1]
+            g_at = [np.asarray(_derivatives(self.nlp_key)(x, p + s * h * self.dp)[0]).ravel()
+                    for s in (1, -1)]
+            Fp = (g_at[0] - g_at[1])[self.eq] / (2 * h) - self.db
+        return F, gx[np.ix_(self.eq, self.free)], Fp
+
+    @property
+    def exact_dp(self) -> bool:
+        """Does lambda move only NLP parameters that CasADi differentiates (not a model entry
+        outside the design values)?"""
+        model = build_nlp(self.nlp_key).param_slices["model"]
+        plain = [model.start + i for i, n in enumerate(PARAM_NAMES) if n not in DESIGN_NAMES]
+        return not np.any(self.dp[plain])
 
     def iterate(self, u, lam) -> Iterate:
         """The gait of (``u``, ``lam``) in physical units (as ``solve`` reads a solved point)."""

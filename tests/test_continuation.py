@@ -1,0 +1,221 @@
+"""Continuation: the generic pseudo-arclength core on closed-form systems, the gait system's
+derivatives against finite differences, and the pure SLIP's fold in the touch-down angle
+against an independent computation of its symmetric gaits."""
+import json
+import time
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve, minimize_scalar
+
+from tslip_opt.arclength import Settings, SquareSystem, correct, start_tangent, trace
+from tslip_opt.errors import SpecError, TslipError
+from tslip_opt.spec import load_problem
+
+from .conftest import ROOT
+
+ANGLE = "gait.touchdown_angle_deg"
+SETTINGS = Settings(step=0.1, min_step=1e-5, max_step=0.3)
+
+
+def _events(system, u, p, direction, points):
+    y = system.point(u, p)
+    return list(trace(system, y, start_tangent(system, y, direction), SETTINGS, points))
+
+
+def test_fold_of_u_squared_plus_p_is_located_and_passed():
+    """u^2 + p = 0 from (1, -1) upwards: one fold at p = 0 (u = 0), then the u < 0 branch."""
+    system = SquareSystem(lambda u, p: (u**2 + p, np.diag(2 * u), np.ones(1)))
+    events = _events(system, [1.0], -1.0, +1, 20)
+    folds = [e for e in events if e.kind == "fold"]
+    assert len(folds) == 1
+    assert abs(system.parameter(folds[0].y)) <= max(folds[0].detail, 1e-12) < 1e-7
+    after = [e for e in events if e.kind == "point"][-1]
+    assert after.y[0] < -1 and np.max(np.abs(after.y[0] ** 2 + system.parameter(after.y))) < 1e-10
+
+
+def test_two_unknown_ellipse_has_both_folds_at_their_closed_form_values():
+    """u1 = 2 u2 and u1^2 + u2^2 + (p / 3)^2 = 1: the ellipse 5 u2^2 + p^2 / 9 = 1, folds at
+    p = +-3 (p_scale 3 weighs p like u)."""
+    def evaluate(u, p):
+        F = np.array([u[0] - 2 * u[1], u[0]**2 + u[1]**2 + (p / 3) ** 2 - 1])
+        return F, np.array([[1.0, -2.0], [2 * u[0], 2 * u[1]]]), np.array([0.0, 2 * p / 9])
+    system = SquareSystem(evaluate, p_scale=3.0)
+    u2 = np.sqrt(0.1)
+    events = _events(system, [2 * u2, u2], 3 * np.sqrt(0.5), -1, 80)
+    folds = [system.parameter(e.y) for e in events if e.kind == "fold"]
+    assert folds[:2] == pytest.approx([-3.0, 3.0], abs=1e-7)
+
+
+def test_corrector_reports_why_it_fails():
+    system = SquareSystem(lambda u, p: (u**2 + p**2 + 1, np.diag(2 * u), 2 * np.array([p])))
+    c = correct(system, np.array([0.3, 0.2]), np.array([0.0, 1.0]), SETTINGS)
+    assert c.failure is not None and "residual" in c.failure
+
+
+def test_a_step_that_cannot_be_corrected_ends_the_branch_below_the_minimum_step():
+    """No solution past p = 0 (u^2 = -p) and the corrector pinned to p by a tangent of pure
+    p (u frozen out of the arclength condition by a huge p_scale): the step control gives up."""
+    system = SquareSystem(lambda u, p: (u**2 + p, np.diag(2 * u), np.ones(1)), p_scale=1e9)
+    y = system.point([1e-3], -1e-6)
+    end = list(trace(system, y, np.array([0.0, 1.0]), Settings(1e-14, 1e-16, 1e-13), 50))[-1]
+    assert end.kind == "end" and "below the minimum" in end.detail
+
+
+@pytest.fixture(scope="module")
+def slip():
+    return load_problem(ROOT / "problems" / "slip.yaml")
+
+
+def _fd_check(problem, key):
+    """dF/dlambda and a column of dF/du against central differences; CasADi's dF/dlambda
+    except for the hip offset (a model entry the shooting intervals do not differentiate)."""
+    from tslip_opt import solve as sv
+    from tslip_opt.gait_system import gait_system
+    system = gait_system(problem, key, "leg_length", sv.default_iterate(problem))
+    assert system.exact_dp == (key != "model.hip_to_com")
+    u, lam = system.u0, system.lam0
+    F, Fu, Fp = system.evaluate(u, lam)
+    h = 1e-5 * system.square().p_scale
+    fd = (system.evaluate(u, lam + h)[0] - system.evaluate(u, lam - h)[0]) / (2 * h)
+    assert np.max(np.abs(Fp)) > 1e-6  # the parameter enters the equations
+    assert np.max(np.abs(fd - Fp)) < 1e-6 * max(1.0, np.max(np.abs(Fp)))
+    e = np.zeros_like(u)
+    e[5] = 1e-6
+    fd_u = (system.evaluate(u + e, lam)[0] - system.evaluate(u - e, lam)[0]) / 2e-6
+    assert np.max(np.abs(fd_u - Fu[:, 5])) < 1e-6 * max(1.0, np.max(np.abs(Fu[:, 5])))
+
+
+@pytest.mark.parametrize("key", [ANGLE, "gait.speed", "model.leg_stiffness"])
+def test_gait_system_derivatives_match_finite_differences_on_the_slip(slip, key):
+    _fd_check(slip, key)
+
+
+@pytest.mark.parametrize("key", ["vp.radius", "gait.duty_factor.target", "model.hip_to_com"])
+def test_gait_system_derivatives_match_finite_differences_on_the_ostrich(key):
+    """Damping and touch-down angle free, duty factor 0.5: square; the duty target enters as
+    the right-hand side of its equality row."""
+    _fd_check(load_problem(ROOT / "problems" / "ostrich_vpa.yaml"), key)
+
+
+def test_bad_or_free_or_non_square_parameter_is_refused(slip):
+    from tslip_opt.continuation import continue_branch
+    with pytest.raises(SpecError, match=r"`gait\.sped`.*allowed: gait\.speed"):
+        continue_branch(slip, "gait.sped")
+    vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
+    with pytest.raises(SpecError, match="free design variable"):
+        continue_branch(vpa, "model.damping")
+    with pytest.raises(SpecError, match="no number"):
+        continue_branch(slip, "gait.duty_factor.target")
+    from tslip_opt import solve as sv
+    from tslip_opt.gait_system import gait_system
+    optimise = slip.replace({"free.touchdown_angle_deg": {"min": 40.0, "max": 70.0}})
+    with pytest.raises(TslipError, match="square gait NLP.*1 degrees of freedom"):
+        gait_system(optimise, "gait.speed", "leg_length", sv.default_iterate(optimise))
+
+
+# --- the pure SLIP's fold: an independent computation of its symmetric gaits -----------------
+
+def _symmetric_residual(z, vy, model, speed):
+    """A symmetric SLIP gait at touch-down vertical speed ``vy``: the leg vertical at midstance
+    (x = 0 when vy = 0) and the mean speed; z = (vx, leg angle alpha from the ground behind)."""
+    m, k, l0, g = model
+    vx, alpha = z
+
+    def rhs(t, s):
+        length = np.hypot(s[0], s[1])
+        force = k * (l0 - length) / m
+        return [s[2], s[3], force * s[0] / length, force * s[1] / length - g]
+
+    def midstance(t, s):
+        return s[3]
+    midstance.terminal, midstance.direction = True, 1
+    out = solve_ivp(rhs, (0, 2), [-l0 * np.cos(alpha), l0 * np.sin(alpha), vx, vy],
+                    events=midstance, method="DOP853", rtol=1e-12, atol=1e-12)
+    t_mid, x_mid = out.t_events[0][0], out.y_events[0][0][0]
+    flight = -2 * vy / g
+    return [x_mid, (2 * l0 * np.cos(alpha) + vx * flight) / (2 * t_mid + flight) - speed]
+
+
+def independent_fold(problem) -> tuple[float, float]:
+    """(smallest touch-down angle of the symmetric SLIP gaits in deg, its touch-down vy)."""
+    mo = problem.model
+    model = (mo.mass, mo.leg_stiffness, mo.leg_rest_length, mo.gravity)
+
+    def angle(vy):
+        z = fsolve(_symmetric_residual, (5.0, np.deg2rad(53)), args=(vy, model,
+                                                                     problem.gait.speed),
+                   xtol=1e-13)
+        return np.rad2deg(z[1])
+    best = minimize_scalar(angle, bracket=(-3.6, -3.3, -3.0), tol=1e-10)
+    return float(best.fun), float(best.x)
+
+
+@pytest.fixture(scope="module")
+def branch(slip):
+    from tslip_opt.continuation import continue_branch
+    return continue_branch(slip, ANGLE, step=0.5, max_points=10, directions=("down",))
+
+
+def test_slip_fold_in_the_touchdown_angle_agrees_with_the_independent_symmetric_gaits(branch,
+                                                                                        slip):
+    folds = [s for s in branch.special_points if s["type"] == "fold"]
+    assert len(folds) == 1 and folds[0]["status"] == "success"
+    assert folds[0]["parameter_error"] < 1e-6
+    angle, vy = independent_fold(slip)
+    assert angle == pytest.approx(52.93, abs=0.01)
+    assert folds[0]["parameter"] == pytest.approx(angle, abs=1e-6)
+    gait = branch.points[folds[0]["index"]].solution.to_dict()
+    assert gait["touchdown"]["vy"] == pytest.approx(vy, abs=1e-3)
+    assert gait["gait"]["duty_factor"] == pytest.approx(0.28, abs=0.01)
+
+
+def test_every_branch_point_is_certified_until_the_one_that_ends_it(branch):
+    """Points in branch order: the last computed (index 0, the branch turned back up past 55
+    deg at higher vertical speed) fails and ends it with the reason; all others certified."""
+    assert branch.points[-1].parameter == 55.0 and branch.points[-1].solution.success
+    assert all(p.solution.success for p in branch.points[1:])
+    assert not branch.points[0].solution.success
+    assert branch.points[0].solution.status in branch.ends["down"]
+    vys = [p.solution.touchdown_state[4] for p in branch.points]
+    assert np.all(np.diff(vys) > 0)  # one branch through the fold: vy changes monotonically
+
+
+def test_two_distinct_certified_gaits_just_above_the_fold_and_none_just_below(branch):
+    from tslip_opt.api import solve_start
+    from tslip_opt.continuation import certified_point
+    i = next(s["index"] for s in branch.special_points if s["type"] == "fold")
+    fold = branch.points[i]
+    inside = fold.solution.problem.replace({ANGLE: fold.parameter + 0.05})
+    gaits = [certified_point(inside, "leg_length", branch.points[j].solution.raw.iterate)
+             for j in (i - 1, i + 1)]
+    assert all(g.success for g in gaits), [g.message for g in gaits]
+    assert abs(gaits[0].touchdown_state[4] - gaits[1].touchdown_state[4]) > 0.3
+    outside = fold.solution.problem.replace({ANGLE: fold.parameter - 0.05})
+    below = solve_start(outside, fold.solution.raw.iterate, time.perf_counter() + 20,
+                        thorough=False)
+    assert not below.success
+
+
+def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
+    from tslip_opt.cli import main
+    out = tmp_path / "branch"
+    assert main(["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", ANGLE,
+                 "--to", "54", "--step", "0.4", "-o", str(out)]) == 0
+    data = json.loads((out / "branch.json").read_text())
+    points = data["points"]
+    assert points[0]["parameter"] == 54.0 and points[-1]["parameter"] == 55.0
+    assert "reached" in data["ends"]["down"] and data["special_points"] == []
+    for p in points:
+        assert p["status"] == "success" and p["takeoff_condition"] == "leg_length"
+        assert p["spectral_radius"] > 0 and 0 < p["duty_factor"] < 1
+        saved = json.loads((out / p["solution"]).read_text())
+        assert saved["touchdown"]["leg_angle_deg"] == pytest.approx(p["parameter"], abs=1e-9)
+        assert p["design"]["touchdown_angle_deg"] == pytest.approx(p["parameter"], abs=1e-9)
+    assert len((out / "branch.csv").read_text().splitlines()) == len(points) + 1
+    capsys.readouterr()
+    assert main(["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", "vp.radios",
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "`vp.radios`" in err[0] and "vp.radius" in err[0]
