@@ -17,7 +17,7 @@ from .analysis import analyze
 from .api import _stability
 from .api import solve as solve_problem
 from .arclength import Settings, SquareSystem, start_tangent, trace
-from .errors import TslipError
+from .errors import SpecError, TslipError
 from .files import atomic_write, write_json
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
@@ -41,7 +41,10 @@ def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
     raw = sv.solve_newton(problem, takeoff, start)
     sol = Solution(problem, raw)
     if not raw.converged:
-        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw))
+        worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:2]
+                          if amount > problem.solver.tolerance)
+        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw)
+                               + (f" (violated: {worst})" if worst else ""))
     cert, step = certify(sol)
     law = torque_law(sol)
     sol = sol.with_status("success" if cert.passed else "not_certified",
@@ -103,30 +106,55 @@ class Branch:
     special_points: tuple  # dicts: type, parameter, index, ...
 
 
+#: values where a branch ends: r_VP = 0 (the switch between world-frame VPB and body-frame VPA
+#: gaits, with a Jordan pair of unit multipliers there), and where the NLP's structure changes
+#: (no damping or no hip offset: the conservative pure SLIP)
+SWITCH_VALUES = {"vp.radius": 0.0, "model.damping": 0.0, "model.hip_to_com": 0.0}
+
+
+def _problem_at(system: GaitSystem, previous: float, lam: float):
+    """The problem at ``lam``, or why the branch cannot go there from ``previous`` (a switch
+    value in between, a value outside the key's allowed range, another NLP structure)."""
+    key, switch = system.key, SWITCH_VALUES.get(system.key)
+    if switch is not None and (previous - switch) * (lam - switch) <= 0:
+        at = None if key == "vp.radius" else sv.key_for(system.problem_at(switch), system.takeoff)
+        if at != system.nlp_key:
+            return (f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
+                    f"changes there): continue from a problem on its other side")
+    try:
+        problem = system.problem_at(lam)
+    except SpecError as exc:
+        return f"{key} = {lam:.6g} leaves its allowed range ({exc})"
+    if sv.key_for(problem, system.takeoff) != system.nlp_key:
+        return f"the NLP structure changes at {key} = {lam:.6g}"
+    return problem
+
+
 def _walk(system: GaitSystem, square: SquareSystem, direction: int, settings: Settings,
           max_points: int, to: float | None, progress) -> tuple[list, str]:
     """The points of one direction of the branch and why it ended."""
     y = square.point(system.u0, system.lam0)
-    points = []
+    points, previous = [], system.lam0
     for event in trace(square, y, start_tangent(square, y, direction), settings, max_points):
         if event.kind == "end":
             return points, event.detail
         lam = square.parameter(event.y)
         past = to is not None and (lam - to) * direction > 0
-        problem = system.problem_at(to if past else lam)
-        if sv.key_for(problem, system.takeoff) != system.nlp_key:
-            return points, f"the NLP structure changes at {system.key} = {lam:.6g}"
-        sol = certified_point(problem, system.takeoff,
-                              system.iterate(event.y[:-1], to if past else lam))
+        lam = to if past else lam
+        problem = _problem_at(system, previous, lam)
+        if isinstance(problem, str):
+            return points, problem
+        sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
         fold = event.kind == "fold" and not past
-        points.append(BranchPoint(to if past else lam, sol, "fold" if fold else None,
+        points.append(BranchPoint(lam, sol, "fold" if fold else None,
                                   event.detail if fold else None))
         if progress is not None:
             progress(points[-1])
         if not sol.success:
-            return points, f"{system.key} = {points[-1].parameter:.6g}: {sol.status}: {sol.message}"
+            return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
         if past:
             return points, f"reached {system.key} = {to:g}"
+        previous = lam
     return points, f"{max_points} points reached"
 
 
