@@ -35,6 +35,17 @@ def test_fold_of_u_squared_plus_p_is_located_and_passed():
     assert after.y[0] < -1 and np.max(np.abs(after.y[0] ** 2 + system.parameter(after.y))) < 1e-10
 
 
+def test_zero_of_a_test_function_on_the_branch_is_located():
+    """On u^2 + p = 0 the test function u - 1/2 vanishes at p = -1/4."""
+    from tslip_opt.arclength import locate_zero
+    system = SquareSystem(lambda u, p: (u**2 + p, np.diag(2 * u), np.ones(1)))
+    y = system.point([1.0], -1.0)
+    t = start_tangent(system, y, +1)
+    hit = locate_zero(system, y, t, 0.8, SETTINGS, lambda yc, tc: yc[0] - 0.5)
+    assert system.parameter(hit.y) == pytest.approx(-0.25, abs=max(hit.p_error, 1e-12))
+    assert hit.p_error < 1e-7
+
+
 def test_two_unknown_ellipse_has_both_folds_at_their_closed_form_values():
     """u1 = 2 u2 and u1^2 + u2^2 + (p / 3)^2 = 1: the ellipse 5 u2^2 + p^2 / 9 = 1, folds at
     p = +-3 (p_scale 3 weighs p like u)."""

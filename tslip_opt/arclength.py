@@ -129,44 +129,52 @@ def advance(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
 
 
 @dataclass(frozen=True)
-class Fold:
-    """A located fold: its point and tangent, and a bound on the error of its parameter."""
+class Located:
+    """A located zero of a test function on the branch: its point and tangent, and a bound on
+    the error of its parameter."""
 
     y: np.ndarray
     t: np.ndarray
     p_error: float
 
 
-def locate_fold(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
-                settings: Settings, p_tol: float = 1e-7, max_steps: int = 60) -> Fold:
-    """The fold between ``y`` (tangent ``t``) and the accepted point ``length`` ahead, whose
-    tangents' p-components have opposite signs: the arclength s where that component is zero,
-    by regula falsi (Illinois) on s. Near the fold |p(s) - p_fold| <= max |t_p| |s - s_fold|
-    p_scale, so the search stops once that bound is below ``p_tol``."""
-    sa, fa = 0.0, t[-1]
-    sb, fb = length, _on_segment(system, y, t, length, settings)[1][-1]
+def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
+                settings: Settings, test, p_tol: float = 1e-7, max_steps: int = 60) -> Located:
+    """The zero of ``test(y, t)`` on the branch between ``y`` (tangent ``t``) and the point on
+    the hyperplane ``length`` ahead, where its signs differ: regula falsi (Illinois) on the
+    arclength s, each s a corrected point. |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in
+    the bracket, so the search stops once |t_p| p_scale times the bracket is below ``p_tol``."""
+    sa, fa = 0.0, test(y, t)
+    sb, fb = length, test(*on_segment(system, y, t, length, settings))
     kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
     for _ in range(max_steps):
         s = (sa * fb - sb * fa) / (fb - fa)
-        yc, tc = _on_segment(system, y, t, s, settings)
-        bound = abs(tc[-1]) * max(s - sa, sb - s) * system.p_scale
-        if bound <= p_tol:
-            break
-        if np.sign(tc[-1]) == np.sign(fa):
-            sa, fa, fb = s, tc[-1], fb / 2 if kept == "b" else fb
+        yc, tc = on_segment(system, y, t, s, settings)
+        fc = test(yc, tc)
+        if np.sign(fc) == np.sign(fa):
+            sa, fa, fb = s, fc, fb / 2 if kept == "b" else fb
             kept = "b"
         else:
-            sb, fb, fa = s, tc[-1], fa / 2 if kept == "a" else fa
+            sb, fb, fa = s, fc, fa / 2 if kept == "a" else fa
             kept = "a"
-    return Fold(yc, tc, bound)
+        bound = abs(tc[-1]) * (sb - sa) * system.p_scale
+        if bound <= p_tol or fc == 0:
+            break
+    return Located(yc, tc, bound)
 
 
-def _on_segment(system, y, t, s, settings) -> tuple[np.ndarray, np.ndarray]:
+def locate_fold(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
+                settings: Settings, p_tol: float = 1e-7) -> Located:
+    """The fold (the tangent's p-component zero) between ``y`` and the point ``length`` ahead."""
+    return locate_zero(system, y, t, length, settings, lambda yc, tc: tc[-1], p_tol)
+
+
+def on_segment(system, y, t, s, settings) -> tuple[np.ndarray, np.ndarray]:
     """The branch point on the hyperplane at arclength ``s`` along ``t`` from ``y``, and its
     tangent (oriented along ``t``)."""
     c = correct(system, y + s * t, t, settings)
     if c.failure is not None:
-        raise RuntimeError(f"fold location: {c.failure}")
+        raise RuntimeError(f"locating a point on the branch: {c.failure}")
     return c.y, tangent(system.extended(c.y)[1], t)
 
 
