@@ -142,25 +142,33 @@ def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: floa
                 settings: Settings, test, p_tol: float = 1e-7, max_steps: int = 60) -> Located:
     """The zero of ``test(y, t)`` on the branch between ``y`` (tangent ``t``) and the point on
     the hyperplane ``length`` ahead, where its signs differ: regula falsi (Illinois) on the
-    arclength s, each s a corrected point. |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in
-    the bracket, so the search stops once |t_p| p_scale times the bracket is below ``p_tol``."""
-    sa, fa = 0.0, test(y, t)
-    sb, fb = length, test(*on_segment(system, y, t, length, settings))
+    arclength s, each s a corrected point. Returned: the bracket's end on the side of ``y``
+    (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the
+    bracket, so the search stops once max |t_p| p_scale times the bracket is below ``p_tol``."""
+    a = (0.0, test(y, t), y, t)
+    b = (length, *_tested(system, y, t, length, settings, test))
     kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
     for _ in range(max_steps):
-        s = (sa * fb - sb * fa) / (fb - fa)
-        yc, tc = on_segment(system, y, t, s, settings)
-        fc = test(yc, tc)
-        if np.sign(fc) == np.sign(fa):
-            sa, fa, fb = s, fc, fb / 2 if kept == "b" else fb
+        s = (a[0] * b[1] - b[0] * a[1]) / (b[1] - a[1])
+        c = (s, *_tested(system, y, t, s, settings, test))
+        if c[1] == 0:
+            return Located(c[2], c[3], 0.0)
+        if np.sign(c[1]) == np.sign(a[1]):
+            a, b = c, b if kept != "b" else (b[0], b[1] / 2, *b[2:])
             kept = "b"
         else:
-            sb, fb, fa = s, fc, fa / 2 if kept == "a" else fa
+            b, a = c, a if kept != "a" else (a[0], a[1] / 2, *a[2:])
             kept = "a"
-        bound = abs(tc[-1]) * (sb - sa) * system.p_scale
-        if bound <= p_tol or fc == 0:
+        bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
+        if bound <= p_tol:
             break
-    return Located(yc, tc, bound)
+    return Located(a[2], a[3], bound)
+
+
+def _tested(system, y, t, s, settings, test) -> tuple:
+    """(test value, point, tangent) at arclength ``s`` along ``t`` from ``y``."""
+    yc, tc = on_segment(system, y, t, s, settings)
+    return test(yc, tc), yc, tc
 
 
 def locate_fold(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import csv
 import io
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,8 @@ from . import solve as sv
 from .analysis import analyze
 from .api import _stability
 from .api import solve as solve_problem
-from .arclength import Settings, SquareSystem, start_tangent, trace
+from .arclength import (Settings, SquareSystem, locate_zero, on_segment, start_tangent,
+                        trace)
 from .errors import SpecError, TslipError
 from .files import atomic_write, write_json
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
@@ -93,6 +94,7 @@ class BranchPoint:
     solution: Solution
     special: str | None = None
     parameter_error: float | None = None
+    note: str | None = None  # what the special point is (e.g. which guards switch)
 
 
 @dataclass(frozen=True)
@@ -130,32 +132,94 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     return problem
 
 
-def _walk(system: GaitSystem, square: SquareSystem, direction: int, settings: Settings,
-          max_points: int, to: float | None, progress) -> tuple[list, str]:
+@dataclass(frozen=True)
+class _Walk:
+    """What one direction of a branch walks with: its system, step control, point budget,
+    ``to``, progress callback and how many guard switches it may still follow."""
+
+    system: GaitSystem
+    settings: Settings
+    max_points: int
+    to: float | None
+    progress: object
+    switches: int = 3
+
+
+def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
     """The points of one direction of the branch and why it ended."""
+    system, square = walk.system, walk.system.square()
     y = square.point(system.u0, system.lam0)
-    points, previous = [], system.lam0
-    for event in trace(square, y, start_tangent(square, y, direction), settings, max_points):
+    t = start_tangent(square, y, direction)
+    points, previous = [], (y, t)
+    for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
             return points, event.detail
         lam = square.parameter(event.y)
-        past = to is not None and (lam - to) * direction > 0
-        lam = to if past else lam
-        problem = _problem_at(system, previous, lam)
+        past = walk.to is not None and (lam - walk.to) * direction > 0
+        lam = walk.to if past else lam
+        problem = _problem_at(system, square.parameter(previous[0]), lam)
         if isinstance(problem, str):
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
+        if not sol.success and not sol.raw.converged and guard_switch(sol):
+            more, why = _switch(walk, previous, event.y, len(points))
+            return points + more, why
         fold = event.kind == "fold" and not past
         points.append(BranchPoint(lam, sol, "fold" if fold else None,
                                   event.detail if fold else None))
-        if progress is not None:
-            progress(points[-1])
+        if walk.progress is not None:
+            walk.progress(points[-1])
         if not sol.success:
             return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
         if past:
-            return points, f"reached {system.key} = {to:g}"
-        previous = lam
-    return points, f"{max_points} points reached"
+            return points, f"reached {system.key} = {walk.to:g}"
+        if event.kind == "point":
+            previous = (event.y, event.t)
+    return points, f"{walk.max_points} points reached"
+
+
+def _switch(walk: _Walk, previous, y_fail, done: int) -> tuple[list, str]:
+    """A take-off guard that the corrected point ``y_fail`` violates: the point where it
+    reaches zero, located on the segment from ``previous`` (point, tangent) and certified on
+    the old guard; at take-off (a corner: two guards vanish together) the branch goes on with
+    that guard held instead, inside the stance (grazing) it ends there."""
+    system, square = walk.system, walk.system.square()
+    y0, t0 = previous
+    values = system.guards(y_fail[:-1], square.parameter(y_fail))
+    row = int(np.argmin(values))
+    label = system.guard_label(row)
+    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
+                      lambda y, t: system.guards(y[:-1], square.parameter(y))[row])
+    lam = square.parameter(hit.y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
+    corner = label.startswith("takeoff_other_guards")
+    new = label.split("[")[1].split("]")[0] if corner else None
+    note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
+            f"grazing: {label} reaches zero inside the stance")
+    point = BranchPoint(lam, sol, "guard_switch", hit.p_error, note)
+    if walk.progress is not None:
+        walk.progress(point)
+    if not sol.success or not corner or walk.switches == 0:
+        why = "the switch point is not certified" if not sol.success else note
+        return [point], f"{system.key} = {lam:.6g}: guard switch, {why}"
+    start = replace(sol.raw.iterate, takeoff=new)
+    following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
+                        max_points=walk.max_points - done - 1, switches=walk.switches - 1)
+    more, why = _walk(following, _direction_keeping(following, system.takeoff))
+    return [point, *more], why
+
+
+def _direction_keeping(walk: _Walk, old: str) -> int:
+    """The direction (+1 up, -1 down in the parameter) in which the branch of the new guard
+    leaves a corner with the old guard ``old`` positive: the new branch may go on in the same
+    direction as the old one or turn back (the corner then ends the family on that side)."""
+    system, square = walk.system, walk.system.square()
+    y = square.point(system.u0, system.lam0)
+    t = start_tangent(square, y, 1)
+    row = next(i for i in range(len(system.guard_rows))
+               if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]"))
+    ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
+    return 1 if system.guards(ahead[:-1], square.parameter(ahead))[row] > 0 else -1
 
 
 def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings:
@@ -183,28 +247,29 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
     settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
     if to is not None:
         directions = ("up",) if to > lam0 else ("down",)
+    walk = _Walk(system, settings, max_points, to, progress)
     arms, ends = {}, {}
     for name in directions:
-        arms[name], ends[name] = _walk(system, square, DIRECTIONS[name], settings, max_points,
-                                       to, progress)
+        arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
     points = (*reversed(arms.get("down", [])), BranchPoint(lam0, start), *arms.get("up", []))
     return Branch(key, points, ends, _special_points(points))
 
 
 def _special_points(points) -> tuple:
-    """Folds (located) and guard switches (bracketed by the last certified point and the first
-    point whose failure shows another guard: not located, continuing on it not done)."""
-    out = [{"type": "fold", "parameter": p.parameter, "index": i,
-            "parameter_error": p.parameter_error, "status": p.solution.status}
-           for i, p in enumerate(points) if p.special == "fold"]
+    """The located folds and guard switches, and the guard switches only bracketed: between the
+    last certified point and a point whose certificate shows another guard (the re-simulation
+    takes off by it first, or crosses it in stance): not located, not continued."""
+    out = [{"type": p.special, "parameter": p.parameter, "index": i, "located": True,
+            "parameter_error": p.parameter_error, "status": p.solution.status, "note": p.note}
+           for i, p in enumerate(points) if p.special is not None]
     for i, p in enumerate(points):
-        if p.solution.success or not guard_switch(p.solution):
+        if p.solution.success or not p.solution.raw.converged or not guard_switch(p.solution):
             continue
         j = i + 1 if i + 1 < len(points) and points[i + 1].solution.success else i - 1
         if 0 <= j < len(points):
             out.append({"type": "guard_switch", "parameter": points[j].parameter, "index": j,
                         "bracket": sorted([points[j].parameter, p.parameter]), "located": False,
-                        "reason": p.solution.message})
+                        "note": p.solution.message})
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 
@@ -215,7 +280,7 @@ def point_record(point: BranchPoint, index: int) -> dict:
     d = sol.to_dict()
     hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
     return {"index": index, "parameter": point.parameter, "status": sol.status,
-            "message": sol.message, "special": point.special,
+            "message": sol.message, "special": point.special, "note": point.note,
             "takeoff_condition": sol.raw.iterate.takeoff,
             "design": sv.design_spec_values(sol.raw.iterate.D),
             "duty_factor": d["gait"]["duty_factor"],

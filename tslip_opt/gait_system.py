@@ -84,6 +84,8 @@ class GaitSystem:
     dp: np.ndarray
     b0: np.ndarray  # right-hand side of the equality rows at lam0
     db: np.ndarray
+    guard_rows: np.ndarray  # rows of the take-off guards' inequalities (>= guard_lower)
+    guard_lower: np.ndarray
 
     def problem_at(self, lam: float):
         """The validated problem with the parameter at ``lam``."""
@@ -111,6 +113,17 @@ class GaitSystem:
                     for s in (1, -1)]
             Fp = (g_at[0] - g_at[1])[self.eq] / (2 * h) - self.db
         return F, gx[np.ix_(self.eq, self.free)], Fp
+
+    def guards(self, u, lam) -> np.ndarray:
+        """The take-off guards' inequality rows at (``u``, ``lam``) less their lower bounds
+        (>= 0 inside; the fixed guard's own row is an equality, not among them)."""
+        p = self.p0 + (lam - self.lam0) * self.dp
+        g = np.asarray(_derivatives(self.nlp_key)(self.x_of(u), p)[0]).ravel()
+        return g[self.guard_rows] - self.guard_lower
+
+    def guard_label(self, i: int) -> str:
+        """The physical label of guard row ``i`` (e.g. ``takeoff_other_guards[grf] (...)``)."""
+        return build_nlp(self.nlp_key).row_label(int(self.guard_rows[i]))
 
     @property
     def exact_dp(self) -> bool:
@@ -159,6 +172,10 @@ def gait_system(problem, key: str, takeoff: str, start: Iterate) -> GaitSystem:
     for values in (ps, bs):
         if not np.allclose(values[2] - 2 * values[1] + values[0], 0.0, atol=1e-9):
             raise TslipError(f"the NLP's numbers are not affine in `{key}`")
+    guard_rows = np.array([i for b in build_nlp(nlp_key).blocks if b.name.startswith("guard_")
+                           or b.name == "takeoff_other_guards" for i in range(b.start, b.stop)],
+                          dtype=int)
     return GaitSystem(problem=problem, key=key, takeoff=takeoff, nlp_key=nlp_key, lam0=lam0,
                       free=np.flatnonzero(lbx < ubx), eq=eq, x_base=x0, p0=p0,
-                      dp=(ps[1] - ps[0]) / h, b0=bs[0], db=(bs[1] - bs[0]) / h)
+                      dp=(ps[1] - ps[0]) / h, b0=bs[0], db=(bs[1] - bs[0]) / h,
+                      guard_rows=guard_rows, guard_lower=lbg[guard_rows])
