@@ -230,3 +230,27 @@ def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
                  "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "`vp.radios`" in err[0] and "vp.radius" in err[0]
+
+
+def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
+    """VPB (world frame) at 10 m/s, duty 0.5, damping and touch-down angle free, from r_VP =
+    -0.4 m down: the GRF take-off branch turns at a fold and then meets the leg-length guard at
+    take-off (a corner); the branch goes on with that guard: both sides certified, the switch
+    point has both guards zero at take-off."""
+    from tslip_opt.continuation import continue_branch
+    from tslip_opt.spec import parse_problem
+    vpb = parse_problem({"gait": {"speed": 10.0, "duty_factor": {"target": 0.5}},
+                         "vp": {"radius": -0.4, "frame": "world"},
+                         "free": {"damping": {"min": 0, "max": 20000},
+                                  "touchdown_angle_deg": {"min": 20, "max": 85}}})
+    branch = continue_branch(vpb, "vp.radius", step=0.02, max_points=9, directions=("down",))
+    switch = next(s for s in branch.special_points if s["type"] == "guard_switch")
+    assert switch["located"] and switch["parameter_error"] < 1e-6
+    assert switch["note"].startswith("grf -> leg_length")
+    i = switch["index"]
+    corner = branch.points[i].solution
+    assert corner.success and max(abs(corner.raw.takeoff_guards[k]) for k in (0, 2)) < 1e-8
+    before, after = branch.points[i + 1].solution, branch.points[i - 1].solution
+    assert before.success and before.raw.iterate.takeoff == "grf"
+    assert after.success and after.raw.iterate.takeoff == "leg_length"
+    assert [s["type"] for s in branch.special_points] == ["guard_switch", "fold"]

@@ -175,7 +175,7 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
             return points, f"reached {system.key} = {walk.to:g}"
         if event.kind == "point":
             previous = (event.y, event.t)
-    return points, f"{walk.max_points} points reached"
+    return points, "the point budget (--max-points) is used up"
 
 
 def _switch(walk: _Walk, previous, y_fail, done: int) -> tuple[list, str]:
