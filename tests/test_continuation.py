@@ -182,6 +182,33 @@ def test_slip_fold_in_the_touchdown_angle_agrees_with_the_independent_symmetric_
     assert gait["gait"]["duty_factor"] == pytest.approx(0.28, abs=0.01)
 
 
+def _apex_slope(problem, vy):
+    """|d(apex height)/d(apex height)| of the SLIP's apex map at the symmetric gait of
+    touch-down vertical speed ``vy``: the gait's one non-structural multiplier."""
+    from .test_slip import slip_apex_map
+    mo = problem.model
+    model = (mo.mass, mo.leg_stiffness, mo.leg_rest_length, mo.gravity)
+    vx, alpha = fsolve(_symmetric_residual, (5.0, np.deg2rad(54)),
+                       args=(vy, model, problem.gait.speed), xtol=1e-13)
+    y = mo.leg_rest_length * np.sin(alpha)
+    energy = mo.mass * (mo.gravity * y + (vx**2 + vy**2) / 2)
+    apex, h = y + vy**2 / (2 * mo.gravity), 1e-5
+    maps = [slip_apex_map(apex + s * h, energy, *model, alpha) for s in (1, -1)]
+    return abs(maps[0] - maps[1]) / (2 * h), np.rad2deg(alpha)
+
+
+def test_slip_stability_change_is_located_where_the_apex_map_slope_is_one(branch, slip):
+    from scipy.optimize import brentq
+    change = [s for s in branch.special_points if s["type"] == "stability"]
+    assert len(change) == 1 and change[0]["note"].startswith("through +1")
+    point = branch.points[change[0]["index"]]
+    st = point.solution.stability
+    assert st["sensitivity_spectral_radius"] == pytest.approx(1.0, abs=1e-6)
+    vy = brentq(lambda v: _apex_slope(slip, v)[0] - 1, -2.2, -1.5, xtol=1e-12)
+    assert point.parameter == pytest.approx(_apex_slope(slip, vy)[1], abs=1e-6)
+    assert point.solution.touchdown_state[4] == pytest.approx(vy, abs=1e-6)
+
+
 def test_every_branch_point_is_certified_until_the_one_that_ends_it(branch):
     """Points in branch order: the last computed (index 0, the branch turned back up past 55
     deg at higher vertical speed) fails and ends it with the reason; all others certified."""
@@ -253,4 +280,4 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
     before, after = branch.points[i + 1].solution, branch.points[i - 1].solution
     assert before.success and before.raw.iterate.takeoff == "grf"
     assert after.success and after.raw.iterate.takeoff == "leg_length"
-    assert [s["type"] for s in branch.special_points] == ["guard_switch", "fold"]
+    assert [s["type"] for s in branch.special_points][:2] == ["guard_switch", "fold"]

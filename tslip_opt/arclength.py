@@ -139,13 +139,14 @@ class Located:
 
 
 def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
-                settings: Settings, test, p_tol: float = 1e-7, max_steps: int = 60) -> Located:
-    """The zero of ``test(y, t)`` on the branch between ``y`` (tangent ``t``) and the point on
-    the hyperplane ``length`` ahead, where its signs differ: regula falsi (Illinois) on the
-    arclength s, each s a corrected point. Returned: the bracket's end on the side of ``y``
-    (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the
+                settings: Settings, test, p_tol: float = 1e-7, max_steps: int = 60,
+                start: float = 0.0) -> Located:
+    """The zero of ``test(y, t)`` on the branch between the points on the hyperplanes
+    ``start`` and ``length`` ahead of ``y`` along ``t``, where its signs differ: regula falsi
+    (Illinois) on the arclength s, each s a corrected point. Returned: the bracket's end on
+    the side of ``start`` (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the
     bracket, so the search stops once max |t_p| p_scale times the bracket is below ``p_tol``."""
-    a = (0.0, test(y, t), y, t)
+    a = (start, *_tested(system, y, t, start, settings, test))
     b = (length, *_tested(system, y, t, length, settings, test))
     kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
     for _ in range(max_steps):

@@ -143,6 +143,7 @@ class _Walk:
     to: float | None
     progress: object
     switches: int = 3
+    first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
 
 
 def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
@@ -150,7 +151,7 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
     system, square = walk.system, walk.system.square()
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, direction)
-    points, previous = [], (y, t)
+    points, previous, last = [], (y, t), (y, walk.first)
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
             return points, event.detail
@@ -171,11 +172,64 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
             walk.progress(points[-1])
         if not sol.success:
             return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
+        crossing = _stability_change(walk, previous, (last[0], event.y), (last[1], sol))
+        if crossing is not None:
+            points.insert(len(points) - 1, crossing)
+        last = (event.y, sol)
         if past:
             return points, f"reached {system.key} = {walk.to:g}"
         if event.kind == "point":
             previous = (event.y, event.t)
     return points, "the point budget (--max-points) is used up"
+
+
+def _radius(sol: Solution) -> float | None:
+    """The spectral radius of a certified gait: from the CasADi sensitivities when there are
+    (exact VP mode; smooth in the parameter), else from finite differences."""
+    st = sol.stability
+    return st.get("sensitivity_spectral_radius", st.get("spectral_radius"))
+
+
+def _stability_change(walk: _Walk, previous, ys, sols) -> BranchPoint | None:
+    """The point between two consecutive certified points ``ys`` (gaits ``sols``) where the
+    spectral radius crosses 1, located on the segment from ``previous`` (each trial point
+    solved, certified and analysed), with the crossing multiplier's kind; None without one."""
+    radii = [None if s is None else _radius(s) for s in sols]
+    if None in radii or (radii[0] - 1) * (radii[1] - 1) >= 0:
+        return None
+    system, square = walk.system, walk.system.square()
+    y0, t0 = previous
+
+    def gait(y):
+        lam = square.parameter(y)
+        sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
+        if not sol.success or _radius(sol) is None:
+            raise TslipError(f"locating a stability change: {sol.status}: {sol.message}")
+        return sol
+
+    hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
+                      lambda y, t: _radius(gait(y)) - 1, start=float(t0 @ (ys[0] - y0)))
+    sol = gait(hit.y)
+    outside = sols[0] if radii[0] > 1 else sols[1]
+    point = BranchPoint(square.parameter(hit.y), sol, "stability", hit.p_error,
+                        _crossing(outside.stability))
+    if walk.progress is not None:
+        walk.progress(point)
+    return point
+
+
+def _crossing(stability: dict) -> str:
+    """Which way the largest non-structural multiplier crosses the unit circle, read at the
+    neighbour outside it (at the crossing itself it cannot be told from the structural unit
+    multipliers when it crosses through +1)."""
+    excluded = [complex(*m) for m in stability["excluded_neutral"]]
+    rest = [complex(*m) for m in stability["multipliers"]]
+    for m in excluded:
+        rest.remove(m)
+    mu = max(rest, key=abs)
+    kind = ("a complex pair (Neimark-Sacker)" if abs(mu.imag) > 1e-6 else
+            "through +1" if mu.real > 0 else "through -1 (period doubling)")
+    return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
 
 
 def _switch(walk: _Walk, previous, y_fail, done: int) -> tuple[list, str]:
@@ -247,7 +301,7 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
     settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
     if to is not None:
         directions = ("up",) if to > lam0 else ("down",)
-    walk = _Walk(system, settings, max_points, to, progress)
+    walk = _Walk(system, settings, max_points, to, progress, first=start)
     arms, ends = {}, {}
     for name in directions:
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
