@@ -281,3 +281,20 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
     assert before.success and before.raw.iterate.takeoff == "grf"
     assert after.success and after.raw.iterate.takeoff == "leg_length"
     assert [s["type"] for s in branch.special_points][:2] == ["guard_switch", "fold"]
+
+
+def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
+    from tslip_opt.continuation import INTERRUPTED, continue_branch, write_branch
+    seen = []
+
+    def interrupt_at_the_second(point):
+        seen.append(point)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+    branch = continue_branch(slip, ANGLE, step=0.5, max_points=10,
+                             progress=interrupt_at_the_second)
+    assert branch.interrupted and branch.ends == {"up": INTERRUPTED}  # "down" not started
+    assert [p.parameter for p in branch.points[1:]] == [p.parameter for p in seen]
+    assert all(p.solution.success for p in branch.points)
+    data = json.loads((write_branch(tmp_path, branch) / "branch.json").read_text())
+    assert len(data["points"]) == 3 and data["ends"]["up"] == INTERRUPTED

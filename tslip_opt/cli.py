@@ -162,6 +162,9 @@ def _cmd_continue(args) -> int:
     for s in branch.special_points:
         print(f"{s['type']:<12} at {args.parameter} = {s['parameter']:.8g} (point {s['index']})")
     print(f"written           {directory}/branch.json ({len(branch.points)} points)")
+    if branch.interrupted:
+        print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return EXIT_OK
 
 

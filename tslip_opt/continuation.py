@@ -107,6 +107,10 @@ class Branch:
     ends: dict  # direction -> why it ended
     special_points: tuple  # dicts: type, parameter, index, ...
 
+    @property
+    def interrupted(self) -> bool:
+        return INTERRUPTED in self.ends.values()
+
 
 #: values where a branch ends: r_VP = 0 (the switch between world-frame VPB and body-frame VPA
 #: gaits, with a Jordan pair of unit multipliers there), and where the NLP's structure changes
@@ -146,12 +150,25 @@ class _Walk:
     first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
 
 
+INTERRUPTED = "interrupted (Ctrl-C)"
+
+
 def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
-    """The points of one direction of the branch and why it ended."""
+    """The points of one direction of the branch and why it ended (Ctrl-C ends it too, the
+    points computed kept)."""
+    points = []
+    try:
+        return _walk_into(walk, direction, points)
+    except KeyboardInterrupt:
+        return points, INTERRUPTED
+
+
+def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
+    """``_walk``, appending to ``points`` as it goes."""
     system, square = walk.system, walk.system.square()
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, direction)
-    points, previous, last = [], (y, t), (y, walk.first)
+    previous, last = (y, t), (y, walk.first)
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
             return points, event.detail
@@ -163,8 +180,7 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
         if not sol.success and not sol.raw.converged and guard_switch(sol):
-            more, why = _switch(walk, previous, event.y, len(points))
-            return points + more, why
+            return points, _switch(walk, previous, event.y, points)
         fold = event.kind == "fold" and not past
         points.append(BranchPoint(lam, sol, "fold" if fold else None,
                                   event.detail if fold else None))
@@ -232,11 +248,12 @@ def _crossing(stability: dict) -> str:
     return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
 
 
-def _switch(walk: _Walk, previous, y_fail, done: int) -> tuple[list, str]:
+def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     """A take-off guard that the corrected point ``y_fail`` violates: the point where it
     reaches zero, located on the segment from ``previous`` (point, tangent) and certified on
     the old guard; at take-off (a corner: two guards vanish together) the branch goes on with
-    that guard held instead, inside the stance (grazing) it ends there."""
+    that guard held instead, inside the stance (grazing) it ends there. Appends to ``points``
+    and says why the branch ended."""
     system, square = walk.system, walk.system.square()
     y0, t0 = previous
     values = system.guards(y_fail[:-1], square.parameter(y_fail))
@@ -250,17 +267,17 @@ def _switch(walk: _Walk, previous, y_fail, done: int) -> tuple[list, str]:
     new = label.split("[")[1].split("]")[0] if corner else None
     note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
             f"grazing: {label} reaches zero inside the stance")
-    point = BranchPoint(lam, sol, "guard_switch", hit.p_error, note)
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note))
     if walk.progress is not None:
-        walk.progress(point)
+        walk.progress(points[-1])
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
-        return [point], f"{system.key} = {lam:.6g}: guard switch, {why}"
+        return f"{system.key} = {lam:.6g}: guard switch, {why}"
     start = replace(sol.raw.iterate, takeoff=new)
     following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
-                        max_points=walk.max_points - done - 1, switches=walk.switches - 1)
-    more, why = _walk(following, _direction_keeping(following, system.takeoff))
-    return [point, *more], why
+                        max_points=walk.max_points - len(points), switches=walk.switches - 1,
+                        first=None)
+    return _walk_into(following, _direction_keeping(following, system.takeoff), points)[1]
 
 
 def _direction_keeping(walk: _Walk, old: str) -> int:
@@ -305,6 +322,8 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
     arms, ends = {}, {}
     for name in directions:
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
+        if ends[name] == INTERRUPTED:
+            break
     points = (*reversed(arms.get("down", [])), BranchPoint(lam0, start), *arms.get("up", []))
     return Branch(key, points, ends, _special_points(points))
 
