@@ -144,8 +144,9 @@ def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: floa
     """The zero of ``test(y, t)`` on the branch between the points on the hyperplanes
     ``start`` and ``length`` ahead of ``y`` along ``t``, where its signs differ: regula falsi
     (Illinois) on the arclength s, each s a corrected point. Returned: the bracket's end on
-    the side of ``start`` (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the
-    bracket, so the search stops once max |t_p| p_scale times the bracket is below ``p_tol``."""
+    the side of ``start`` (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds|
+    |s - s*| and s* lies in the bracket, so the search stops once max |t_p| p_scale times the
+    bracket is below ``p_tol``."""
     a = (start, *_tested(system, y, t, start, settings, test))
     b = (length, *_tested(system, y, t, length, settings, test))
     kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
