@@ -284,7 +284,8 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
 
 
 def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
-    from tslip_opt.continuation import INTERRUPTED, continue_branch, write_branch
+    from tslip_opt.branch_files import write_branch
+    from tslip_opt.continuation import INTERRUPTED, continue_branch
     seen = []
 
     def interrupt_at_the_second(point):
@@ -296,5 +297,34 @@ def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
     assert branch.interrupted and branch.ends == {"up": INTERRUPTED}  # "down" not started
     assert [p.parameter for p in branch.points[1:]] == [p.parameter for p in seen]
     assert all(p.solution.success for p in branch.points)
-    data = json.loads((write_branch(tmp_path, branch) / "branch.json").read_text())
+    data = json.loads((write_branch(tmp_path, branch, slip) / "branch.json").read_text())
     assert len(data["points"]) == 3 and data["ends"]["up"] == INTERRUPTED
+
+
+def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
+    """Two points down, then the same command with a larger budget goes on from the outermost
+    point through the fold; the first points' files are kept; a corrupt branch.json is a
+    one-line error (exit 2)."""
+    from tslip_opt.cli import main
+    out = tmp_path / "branch"
+    command = ["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", ANGLE, "--to",
+               "52", "--step", "0.5", "-o", str(out)]
+    assert main([*command, "--max-points", "2"]) == 0
+    first = json.loads((out / "branch.json").read_text())
+    assert "budget" in first["ends"]["down"] and len(first["points"]) == 3
+    kept = (out / first["points"][0]["solution"]).read_bytes()
+    assert main([*command, "--max-points", "5"]) == 0
+    data = json.loads((out / "branch.json").read_text())
+    points = data["points"]
+    assert len(points) == 3 + 5 + 2  # the stability change and the fold located on the way
+    assert points[-3:] == [{**p, "index": p["index"] + 7} for p in first["points"]]
+    assert (out / points[-3]["solution"]).read_bytes() == kept
+    folds = [s for s in data["special_points"] if s["type"] == "fold"]
+    assert len(folds) == 1 and points[folds[0]["index"]]["special"] == "fold"
+    assert folds[0]["parameter"] == pytest.approx(52.933034, abs=1e-6)
+    assert all(p["status"] == "success" for p in points)
+    (out / "branch.json").write_text('{"points": [')
+    capsys.readouterr()
+    assert main([*command, "--max-points", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "branch.json: not a readable branch" in err[0]

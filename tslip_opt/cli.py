@@ -141,10 +141,13 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_continue(args) -> int:
-    from .continuation import continue_branch, write_branch
+    from .branch_files import read_branch, resume_branch, write_branch
+    from .continuation import INTERRUPTED, continue_branch
+    from .gait_system import parameter_value
     from .spec import load_problem, output_directory
 
     problem = load_problem(args.file)
+    parameter_value(problem, args.parameter)  # a bad key is bad input before any solve
     directory = (Path(args.output) if args.output else
                  output_directory(problem, args.file).with_name(
                      f"{Path(args.file).stem}_continue_{args.parameter}"))
@@ -154,15 +157,23 @@ def _cmd_continue(args) -> int:
         print(f"{args.parameter} = {point.parameter:.8g}  {point.solution.status}{special}",
               file=sys.stderr)
 
-    branch = continue_branch(problem, args.parameter, to=args.to, step=args.step,
-                             max_points=args.max_points, progress=progress)
-    write_branch(directory, branch)
-    for direction, why in branch.ends.items():
+    options = {"to": args.to, "step": args.step, "max_points": args.max_points,
+               "progress": progress}
+    if (directory / "branch.json").exists():
+        saved = read_branch(directory, problem, args.parameter)
+        if not saved.resumable:
+            print(f"nothing to resume in {directory}: every direction has ended")
+        data = resume_branch(saved, problem, args.parameter, **options).data
+    else:
+        branch = continue_branch(problem, args.parameter, **options)
+        write_branch(directory, branch, problem)
+        data = read_branch(directory, problem, args.parameter).data
+    for direction, why in data["ends"].items():
         print(f"{direction:<5} ended: {why}")
-    for s in branch.special_points:
+    for s in data["special_points"]:
         print(f"{s['type']:<12} at {args.parameter} = {s['parameter']:.8g} (point {s['index']})")
-    print(f"written           {directory}/branch.json ({len(branch.points)} points)")
-    if branch.interrupted:
+    print(f"written           {directory}/branch.json ({len(data['points'])} points)")
+    if INTERRUPTED in data["ends"].values():
         print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_OK
@@ -297,7 +308,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, help="first step, in the parameter's units")
     p.add_argument("--max-points", type=int, default=50, help="points per direction (default 50)")
     p.add_argument("-o", "--output", help="output directory (default: "
-                   "results/<file stem>_continue_<parameter>)")
+                   "results/<file stem>_continue_<parameter>); a branch already there is "
+                   "resumed where it was interrupted or ran out of points")
     p.set_defaults(run=_cmd_continue)
     p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")

@@ -4,11 +4,7 @@ gaits by pseudo-arclength continuation of the square gait system (``gait_system`
 ``solve``'s gaits; folds located, guard switches and other ends of the branch reported."""
 from __future__ import annotations
 
-import csv
-import io
-import time
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -19,11 +15,10 @@ from .api import solve as solve_problem
 from .arclength import (Settings, SquareSystem, locate_zero, on_segment, start_tangent,
                         trace)
 from .errors import SpecError, TslipError
-from .files import atomic_write, write_json
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import STATE_NAMES
-from .solution import Solution, write_solution
+from .solution import Solution
 from .transcription import build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
@@ -95,17 +90,27 @@ class BranchPoint:
     special: str | None = None
     parameter_error: float | None = None
     note: str | None = None  # what the special point is (e.g. which guards switch)
+    heading: int = 0  # the sign of d(parameter)/d(arclength) here, walking outwards (0: start)
 
 
 @dataclass(frozen=True)
 class Branch:
-    """A continued branch: its points in parameter order along the branch (the start among
-    them), why each direction ended, and its special points."""
+    """A continued branch: its start, the points of each direction in the order walked, and
+    why each direction ended."""
 
     key: str
-    points: tuple
+    start: BranchPoint
+    arms: dict  # "up"/"down" -> tuple of BranchPoints, outwards from the start
     ends: dict  # direction -> why it ended
-    special_points: tuple  # dicts: type, parameter, index, ...
+
+    @property
+    def points(self) -> tuple:
+        """The points in order along the branch: "down" reversed, the start, "up"."""
+        return (*reversed(self.arms.get("down", ())), self.start, *self.arms.get("up", ()))
+
+    @property
+    def special_points(self) -> tuple:
+        return special_points(self.points)
 
     @property
     def interrupted(self) -> bool:
@@ -151,6 +156,8 @@ class _Walk:
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
+BUDGET = "the point budget (--max-points) is used up"
+RESUMABLE = (INTERRUPTED, BUDGET)  # ends after which a branch can go on
 
 
 def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
@@ -172,10 +179,10 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
             return points, event.detail
-        lam = square.parameter(event.y)
-        past = walk.to is not None and (lam - walk.to) * direction > 0
+        lam, before = square.parameter(event.y), square.parameter(previous[0])
+        past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
         lam = walk.to if past else lam
-        problem = _problem_at(system, square.parameter(previous[0]), lam)
+        problem = _problem_at(system, before, lam)
         if isinstance(problem, str):
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
@@ -183,7 +190,7 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
             return points, _switch(walk, previous, event.y, points)
         fold = event.kind == "fold" and not past
         points.append(BranchPoint(lam, sol, "fold" if fold else None,
-                                  event.detail if fold else None))
+                                  event.detail if fold else None, heading=_sign(event.t)))
         if walk.progress is not None:
             walk.progress(points[-1])
         if not sol.success:
@@ -196,7 +203,12 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
             return points, f"reached {system.key} = {walk.to:g}"
         if event.kind == "point":
             previous = (event.y, event.t)
-    return points, "the point budget (--max-points) is used up"
+    return points, BUDGET
+
+
+def _sign(t: np.ndarray) -> int:
+    """The sign of a tangent's parameter component (the direction of travel in it)."""
+    return int(np.sign(t[-1]))
 
 
 def _radius(sol: Solution) -> float | None:
@@ -228,7 +240,7 @@ def _stability_change(walk: _Walk, previous, ys, sols) -> BranchPoint | None:
     sol = gait(hit.y)
     outside = sols[0] if radii[0] > 1 else sols[1]
     point = BranchPoint(square.parameter(hit.y), sol, "stability", hit.p_error,
-                        _crossing(outside.stability))
+                        _crossing(outside.stability), _sign(hit.t))
     if walk.progress is not None:
         walk.progress(point)
     return point
@@ -267,7 +279,7 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     new = label.split("[")[1].split("]")[0] if corner else None
     note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
             f"grazing: {label} reaches zero inside the stance")
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note))
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t)))
     if walk.progress is not None:
         walk.progress(points[-1])
     if not sol.success or not corner or walk.switches == 0:
@@ -306,7 +318,8 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
                     progress=None) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
     problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
-    direction; towards ``to`` only (and ending there) when given. ``progress``: called with each
+    direction; a direction ends where it reaches ``to``, and only the one towards it is
+    walked unless ``directions`` is given. ``progress``: called with each
     new ``BranchPoint``."""
     lam0 = parameter_value(problem, key)
     start = start if start is not None else solve_problem(problem)
@@ -316,7 +329,7 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
     system = gait_system(problem, key, takeoff, start.raw.iterate)
     square = system.square()
     settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
-    if to is not None:
+    if to is not None and directions == ("up", "down"):
         directions = ("up",) if to > lam0 else ("down",)
     walk = _Walk(system, settings, max_points, to, progress, first=start)
     arms, ends = {}, {}
@@ -324,12 +337,12 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
         if ends[name] == INTERRUPTED:
             break
-    points = (*reversed(arms.get("down", [])), BranchPoint(lam0, start), *arms.get("up", []))
-    return Branch(key, points, ends, _special_points(points))
+    return Branch(key, BranchPoint(lam0, start), {k: tuple(v) for k, v in arms.items()}, ends)
 
 
-def _special_points(points) -> tuple:
-    """The located folds and guard switches, and the guard switches only bracketed: between the
+def special_points(points) -> tuple:
+    """The special points of ``points`` (in branch order): the located folds, stability
+    changes and guard switches, and the guard switches only bracketed: between the
     last certified point and a point whose certificate shows another guard (the re-simulation
     takes off by it first, or crosses it in stance): not located, not continued."""
     out = [{"type": p.special, "parameter": p.parameter, "index": i, "located": True,
@@ -346,47 +359,4 @@ def _special_points(points) -> tuple:
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 
-def point_record(point: BranchPoint, index: int) -> dict:
-    """The ``branch.json`` entry of one point (the solution's path relative to the branch
-    directory)."""
-    sol = point.solution
-    d = sol.to_dict()
-    hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
-    return {"index": index, "parameter": point.parameter, "status": sol.status,
-            "message": sol.message, "special": point.special, "note": point.note,
-            "takeoff_condition": sol.raw.iterate.takeoff,
-            "design": sv.design_spec_values(sol.raw.iterate.D),
-            "duty_factor": d["gait"]["duty_factor"],
-            "touchdown_vy": d["touchdown"]["vy"],
-            "hip_work_positive_J": hip.get("positive"), "hip_cot_positive": cot.get("positive"),
-            "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
-            "spectral_radius": sol.stability.get("spectral_radius"),
-            "multipliers": sol.stability.get("multipliers"),
-            "solution": f"points/{index:04d}/solution.json"}
-
-
-CSV_COLUMNS = ("index", "parameter", "status", "special", "takeoff_condition", "duty_factor",
-               "touchdown_vy", "hip_work_positive_J", "hip_cot_positive", "peak_vertical_grf_bw",
-               "spectral_radius", "solution")
-
-
-def write_branch(directory: str | Path, branch: Branch) -> Path:
-    """Write ``branch.json``, ``branch.csv`` and ``points/NNNN/solution.json`` (+ trajectory)
-    of every point into ``directory``."""
-    directory = Path(directory)
-    records = [point_record(p, i) for i, p in enumerate(branch.points)]
-    for p, record in zip(branch.points, records):
-        write_solution(directory / Path(record["solution"]).parent, p.solution)
-    write_json(directory / "branch.json", {
-        "parameter": branch.key, "ends": branch.ends, "points": records,
-        "special_points": list(branch.special_points), "written": time.strftime("%FT%TZ",
-                                                                                 time.gmtime())})
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(records)
-    atomic_write(directory / "branch.csv", buffer.getvalue().encode())
-    return directory
-
-
-__all__ = ["continue_branch", "write_branch", "Branch", "BranchPoint", "PARAMETERS"]
+__all__ = ["continue_branch", "Branch", "BranchPoint", "PARAMETERS"]

@@ -1,0 +1,154 @@
+"""A continued branch on disk (``tslip-opt continue``): ``branch.json``, ``branch.csv`` and
+``points/NNNN/solution.json`` (+ trajectory) of every point; reading it back to resume the
+directions that were interrupted or ran out of points."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import solve as sv
+from .continuation import RESUMABLE, Branch, BranchPoint, special_points
+from .errors import SpecError
+from .files import atomic_write, write_json
+from .solution import write_solution
+
+BRANCH_SCHEMA = 1
+CSV_COLUMNS = ("index", "parameter", "status", "special", "takeoff_condition", "duty_factor",
+               "touchdown_vy", "hip_work_positive_J", "hip_cot_positive", "peak_vertical_grf_bw",
+               "spectral_radius", "solution")
+
+
+def point_record(point: BranchPoint, number: int) -> dict:
+    """The ``branch.json`` entry of one point, its solution in ``points/<number>`` (a path
+    relative to the branch directory)."""
+    sol = point.solution
+    d = sol.to_dict()
+    hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
+    return {"parameter": point.parameter, "status": sol.status, "message": sol.message,
+            "special": point.special, "note": point.note, "parameter_error": point.parameter_error,
+            "heading": point.heading, "takeoff_condition": sol.raw.iterate.takeoff,
+            "design": sv.design_spec_values(sol.raw.iterate.D),
+            "duty_factor": d["gait"]["duty_factor"], "touchdown_vy": d["touchdown"]["vy"],
+            "hip_work_positive_J": hip.get("positive"), "hip_cot_positive": cot.get("positive"),
+            "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
+            "spectral_radius": sol.stability.get("spectral_radius"),
+            "multipliers": sol.stability.get("multipliers"),
+            "solution": f"points/{number:04d}/solution.json"}
+
+
+def _records(directory: Path, points, first: int) -> list[dict]:
+    """Write the solutions of ``points``, numbered from ``first``; their records."""
+    records = [point_record(p, first + i) for i, p in enumerate(points)]
+    for p, record in zip(points, records):
+        write_solution(directory / Path(record["solution"]).parent, p.solution)
+    return records
+
+
+def _write(directory: Path, head: dict, records: list, special: list, ends: dict) -> Path:
+    """``branch.json`` and ``branch.csv`` of the point ``records`` in branch order."""
+    records = [{"index": i, **r} for i, r in enumerate({k: v for k, v in r.items() if k != "index"}
+                                                       for r in records)]
+    write_json(directory / "branch.json", {
+        **head, "ends": ends, "points": records, "special_points": special,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(records)
+    atomic_write(directory / "branch.csv", buffer.getvalue().encode())
+    return directory
+
+
+def write_branch(directory: str | Path, branch: Branch, problem) -> Path:
+    """Write a new branch of ``problem`` (its start's problem) into ``directory``."""
+    directory = Path(directory)
+    head = {"schema_version": BRANCH_SCHEMA, "parameter": branch.key,
+            "problem_digest": problem.digest()}
+    records = _records(directory, branch.points, 0)
+    return _write(directory, head, records, list(branch.special_points), branch.ends)
+
+
+@dataclass(frozen=True)
+class SavedBranch:
+    """A ``branch.json`` read back (checked)."""
+
+    directory: Path
+    data: dict
+
+    def outer(self, direction: str) -> dict:
+        """The record of the outermost point of ``direction``."""
+        return self.data["points"][0 if direction == "down" else -1]
+
+    @property
+    def resumable(self) -> tuple:
+        """The directions that were interrupted or ran out of points."""
+        return tuple(d for d, why in self.data["ends"].items() if why in RESUMABLE)
+
+
+def read_branch(directory: str | Path, problem, key: str) -> SavedBranch:
+    """The branch in ``directory`` of ``problem`` in ``key``; a one-line ``SpecError`` when the
+    file is not a readable branch of that problem and key (corrupt, foreign, another run)."""
+    path = Path(directory) / "branch.json"
+    try:
+        data = json.loads(path.read_text())
+        points, ends = data["points"], data["ends"]
+        if data["schema_version"] != BRANCH_SCHEMA or not points or not isinstance(ends, dict):
+            raise ValueError("unexpected schema version or content")
+        for p in points:
+            float(p["parameter"]), p["status"], p["solution"], int(p["heading"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SpecError(f"{path}: not a readable branch of tslip-opt continue ({exc}); remove "
+                        f"it or write elsewhere (-o)") from None
+    if data["parameter"] != key or data.get("problem_digest") != problem.digest():
+        raise SpecError(f"{path}: a branch of another problem or parameter "
+                        f"({data['parameter']}); remove it or write elsewhere (-o)")
+    return SavedBranch(Path(directory), data)
+
+
+def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> Path:
+    """Add the points ``arm`` (outwards) continuing ``direction`` of a saved branch, with why
+    it ended now."""
+    data = saved.data
+    first = 1 + max(int(Path(p["solution"]).parent.name) for p in data["points"])
+    new = _records(saved.directory, arm, first)
+    old_special = list(data["special_points"])
+    if direction == "down":
+        records = [*reversed(new), *data["points"]]
+        shifted = [{**s, "index": s["index"] + len(arm)} for s in old_special]
+        special = [*special_points(tuple(reversed(arm))), *shifted]
+    else:
+        records = [*data["points"], *new]
+        offset = len(data["points"])
+        special = [*old_special,
+                   *({**s, "index": s["index"] + offset} for s in special_points(arm))]
+    head = {k: data[k] for k in ("schema_version", "parameter", "problem_digest")}
+    return _write(saved.directory, head, records, special, {**data["ends"], direction: end})
+
+
+def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBranch:
+    """Go on with every resumable direction of a saved branch from its outermost point (its
+    gait re-solved and certified there), walking the way it was heading; ``options``: those
+    of ``continue_branch`` (step, max_points, to, progress). The extended branch is written
+    after each direction (so a Ctrl-C keeps it) and returned."""
+    from .continuation import DIRECTIONS, INTERRUPTED, certified_point, continue_branch
+    from .results import iterate_from_file
+    for direction in saved.resumable:
+        outer = saved.outer(direction)
+        at = problem.replace({key: outer["parameter"]})
+        start = iterate_from_file(saved.directory / outer["solution"])
+        gait = certified_point(at, start.takeoff, start)
+        if not gait.success:
+            raise SpecError(f"{saved.directory}: the outermost {direction} point is no longer "
+                            f"certified ({gait.message}); start the branch afresh")
+        heading = outer["heading"] or DIRECTIONS[direction]
+        walked = "up" if heading > 0 else "down"
+        branch = continue_branch(at, key, directions=(walked,), start=gait, **options)
+        extend_branch(saved, direction, branch.arms.get(walked, ()), branch.ends[walked])
+        saved = read_branch(saved.directory, problem, key)
+        if branch.ends[walked] == INTERRUPTED:
+            break
+    return saved
