@@ -22,7 +22,7 @@ from .solution import Solution
 from .transcription import build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
-#: default first step of each parameter (its units): a few hundred points span its range
+#: default first step of each parameter, in its units
 DEFAULT_STEPS = {"gait.speed": 0.1, "gait.duty_factor.target": 0.01,
                  "gait.touchdown_angle_deg": 0.5, "model.damping": 100.0,
                  "model.leg_stiffness": 500.0, "model.hip_to_com": 0.01, "vp.radius": 0.02,
@@ -82,8 +82,9 @@ def guard_switch(sol: Solution) -> bool:
 
 @dataclass(frozen=True)
 class BranchPoint:
-    """One point of a branch: its parameter value, its solved and certified gait, and
-    ``special`` ("fold" with ``parameter_error``, its bound) when it is a located fold."""
+    """One point of a branch: its parameter value, its solved and certified gait, and for a
+    located special point its type (``special``: "fold", "stability", "guard_switch") with a
+    bound on its parameter's error."""
 
     parameter: float
     solution: Solution
@@ -319,8 +320,7 @@ def continue_branch(problem, key: str, *, to: float | None = None, step: float |
     """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
     problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
     direction; a direction ends where it reaches ``to``, and only the one towards it is
-    walked unless ``directions`` is given. ``progress``: called with each
-    new ``BranchPoint``."""
+    walked unless ``directions`` is given. ``progress``: called with each new ``BranchPoint``."""
     lam0 = parameter_value(problem, key)
     start = start if start is not None else solve_problem(problem)
     if not start.success:

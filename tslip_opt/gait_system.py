@@ -143,6 +143,7 @@ class GaitSystem:
 
     @property
     def u0(self) -> np.ndarray:
+        """The free variables of the start gait."""
         return self.x_base[self.free]
 
     def square(self) -> SquareSystem:
