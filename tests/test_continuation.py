@@ -328,3 +328,18 @@ def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
     assert main([*command, "--max-points", "5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "branch.json: not a readable branch" in err[0]
+
+
+def test_a_design_variable_reaching_its_bound_is_located_and_ends_the_branch():
+    """Ostrich VPA at 4 m/s (damping and touch-down angle free, duty 0.5): the damping rises
+    with the VP radius; with its bound at 2450 N s/m^2 the branch ends where it reaches it."""
+    from tslip_opt.continuation import continue_branch
+    vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml").replace(
+        {"free.damping": {"min": 0.0, "max": 2450.0}})
+    branch = continue_branch(vpa, "vp.radius", to=1.0, step=0.05, max_points=10)
+    end = branch.points[-1]
+    assert end.special == "bound" and end.solution.success and end.parameter_error < 1e-6
+    assert end.solution.to_dict()["model"]["damping"] == pytest.approx(2450.0, abs=1e-6)
+    assert all(p.solution.to_dict()["model"]["damping"] < 2450 for p in branch.points[:-1])
+    assert "free.damping reaches its bound" in branch.ends["up"]
+    assert [s["type"] for s in branch.special_points] == ["bound"]

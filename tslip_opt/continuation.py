@@ -19,7 +19,7 @@ from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import STATE_NAMES
 from .solution import Solution
-from .transcription import build_nlp
+from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
 #: default first step of each parameter, in its units
@@ -83,7 +83,8 @@ def guard_switch(sol: Solution) -> bool:
 @dataclass(frozen=True)
 class BranchPoint:
     """One point of a branch: its parameter value, its solved and certified gait, and for a
-    located special point its type (``special``: "fold", "stability", "guard_switch") with a
+    located special point its type (``special``: "fold", "stability", "guard_switch",
+    "bound") with a
     bound on its parameter's error."""
 
     parameter: float
@@ -187,6 +188,9 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
         if isinstance(problem, str):
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
+        beyond = None if sol.raw.converged else _design_bound(system, event.y)
+        if beyond is not None:
+            return points, _bound(walk, previous, event.y, beyond, points)
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
         fold = event.kind == "fold" and not past
@@ -259,6 +263,41 @@ def _crossing(stability: dict) -> str:
     kind = ("a complex pair (Neimark-Sacker)" if abs(mu.imag) > 1e-6 else
             "through +1" if mu.real > 0 else "through -1 (period doubling)")
     return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
+
+
+def _design_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
+    """The free design variable that the point ``y`` puts furthest outside its bounds: (its
+    index in the decision vector, the bound it crosses, scaled), or None."""
+    nlp = build_nlp(system.nlp_key)
+    lbx, ubx = sv._bounds(system.problem, nlp)[:2]
+    x, idx = system.x_of(y[:-1]), np.arange(lbx.size)[nlp.layout.slices["D"]]
+    over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
+    if not over.size or over.max() <= 0:
+        return None
+    k = int(idx[np.argmax(over)])
+    return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
+
+
+def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
+    """A free design variable that the corrected point ``y_fail`` takes beyond its bound: the
+    point where it reaches it, located on the segment from ``previous`` and certified, ends
+    the branch (with the variable fixed there the gait NLP would be over-determined)."""
+    system, square = walk.system, walk.system.square()
+    k, bound = beyond
+    y0, t0 = previous
+    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
+                      lambda y, t: system.x_of(y[:-1])[k] - bound)
+    lam = square.parameter(hit.y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
+    nlp = build_nlp(system.nlp_key)
+    name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
+        nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
+    note = f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
+    points.append(BranchPoint(lam, sol, "bound", hit.p_error, note, _sign(hit.t)))
+    if walk.progress is not None:
+        walk.progress(points[-1])
+    return (f"{system.key} = {lam:.6g}: {note}; with it fixed there the gait NLP would be "
+            f"over-determined (not continued)")
 
 
 def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
