@@ -343,3 +343,18 @@ def test_a_design_variable_reaching_its_bound_is_located_and_ends_the_branch():
     assert all(p.solution.to_dict()["model"]["damping"] < 2450 for p in branch.points[:-1])
     assert "free.damping reaches its bound" in branch.ends["up"]
     assert [s["type"] for s in branch.special_points] == ["bound"]
+
+
+def test_vp_region_change_is_located_where_the_vp_crosses_the_leg_line():
+    """Ostrich VPB at 6 m/s (world frame) from r_VP = -0.4 m up: below the foot-hip line at
+    touch-down (VPBL, the analysis' classification) at first, above it (VPB) nearer the CoM."""
+    from tslip_opt.continuation import _vp_side, continue_branch
+    vpb = load_problem(ROOT / "problems" / "ostrich_vpb.yaml")
+    branch = continue_branch(vpb, "vp.radius", to=-0.05, step=0.05, max_points=10)
+    change = [s for s in branch.special_points if s["type"] == "vp_region"]
+    assert len(change) == 1 and change[0]["note"].startswith("VPBL -> VPB")
+    assert change[0]["parameter_error"] < 1e-6
+    i = change[0]["index"]
+    assert abs(_vp_side(branch.points[i].solution)) < 1e-6
+    regions = [p.solution.analysis["metrics"]["vp_region"] for p in branch.points]
+    assert set(regions[:i]) == {"VPBL"} and set(regions[i + 1:]) == {"VPB"}

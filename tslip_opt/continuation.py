@@ -17,7 +17,8 @@ from .arclength import (Settings, SquareSystem, locate_zero, on_segment, start_t
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
-from .model import STATE_NAMES
+from .model import PARAM_NAMES, STATE_NAMES
+from .simulate import leg_state, vp_position
 from .solution import Solution
 from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
 from .verify import certify, sample_trajectory, torque_law
@@ -84,7 +85,7 @@ def guard_switch(sol: Solution) -> bool:
 class BranchPoint:
     """One point of a branch: its parameter value, its solved and certified gait, and for a
     located special point its type (``special``: "fold", "stability", "guard_switch",
-    "bound") with a
+    "bound", "vp_region") with a
     bound on its parameter's error."""
 
     parameter: float
@@ -200,9 +201,10 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
             walk.progress(points[-1])
         if not sol.success:
             return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
-        crossing = _stability_change(walk, previous, (last[0], event.y), (last[1], sol))
-        if crossing is not None:
-            points.insert(len(points) - 1, crossing)
+        ys, sols = (last[0], event.y), (last[1], sol)
+        changes = [c for m in MONITORS if (c := _change(walk, previous, ys, sols, m)) is not None]
+        for change in sorted(changes, key=lambda c: (c.parameter - lam) * c.heading):
+            points.insert(len(points) - 1, change)
         last = (event.y, sol)
         if past:
             return points, f"reached {system.key} = {walk.to:g}"
@@ -223,12 +225,23 @@ def _radius(sol: Solution) -> float | None:
     return st.get("sensitivity_spectral_radius", st.get("spectral_radius"))
 
 
-def _stability_change(walk: _Walk, previous, ys, sols) -> BranchPoint | None:
+@dataclass(frozen=True)
+class Monitor:
+    """A test function watched along a branch: where ``value`` (of a certified gait; None:
+    not defined there) changes sign between two points, a special point ``kind`` is located;
+    ``note(before, after)`` says what changed."""
+
+    kind: str
+    value: object
+    note: object
+
+
+def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | None:
     """The point between two consecutive certified points ``ys`` (gaits ``sols``) where the
-    spectral radius crosses 1, located on the segment from ``previous`` (each trial point
-    solved, certified and analysed), with the crossing multiplier's kind; None without one."""
-    radii = [None if s is None else _radius(s) for s in sols]
-    if None in radii or (radii[0] - 1) * (radii[1] - 1) >= 0:
+    monitor's value changes sign, located on the segment from ``previous`` (each trial point
+    solved and certified); None without a change."""
+    values = [None if s is None else monitor.value(s) for s in sols]
+    if None in values or values[0] * values[1] >= 0:
         return None
     system, square = walk.system, walk.system.square()
     y0, t0 = previous
@@ -236,19 +249,49 @@ def _stability_change(walk: _Walk, previous, ys, sols) -> BranchPoint | None:
     def gait(y):
         lam = square.parameter(y)
         sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
-        if not sol.success or _radius(sol) is None:
-            raise TslipError(f"locating a stability change: {sol.status}: {sol.message}")
+        if not sol.success or monitor.value(sol) is None:
+            raise TslipError(f"locating a {monitor.kind} point: {sol.status}: {sol.message}")
         return sol
 
     hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
-                      lambda y, t: _radius(gait(y)) - 1, start=float(t0 @ (ys[0] - y0)))
-    sol = gait(hit.y)
-    outside = sols[0] if radii[0] > 1 else sols[1]
-    point = BranchPoint(square.parameter(hit.y), sol, "stability", hit.p_error,
-                        _crossing(outside.stability), _sign(hit.t))
+                      lambda y, t: monitor.value(gait(y)), start=float(t0 @ (ys[0] - y0)))
+    point = BranchPoint(square.parameter(hit.y), gait(hit.y), monitor.kind, hit.p_error,
+                        monitor.note(*sols), _sign(hit.t))
     if walk.progress is not None:
         walk.progress(point)
     return point
+
+
+def _stability_value(sol: Solution) -> float | None:
+    """Spectral radius less 1 (> 0: unstable)."""
+    radius = _radius(sol)
+    return None if radius is None else radius - 1
+
+
+def _stability_note(before: Solution, after: Solution) -> str:
+    return _crossing((before if _stability_value(before) > 0 else after).stability)
+
+
+def _vp_side(sol: Solution) -> float | None:
+    """The signed distance (m) of a VPB from the foot-hip line at touch-down (> 0: below it,
+    VPBL; the hip torque is zero at touch-down, so it cannot serve); None for a VPA."""
+    p = dict(zip(PARAM_NAMES, sol.params))
+    if p["vp_radius"] >= 0:
+        return None
+    X = np.asarray(sol.touchdown_state)
+    e = leg_state(X, p)[3]
+    w = vp_position(X, p, sol.problem.vp.frame)  # the foot at the origin
+    return float(e[0] * w[1] - e[1] * w[0])
+
+
+def _vp_note(before: Solution, after: Solution) -> str:
+    name = {True: "VPBL", False: "VPB"}
+    return (f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
+            f"foot-hip line at touch-down)")
+
+
+MONITORS = (Monitor("stability", _stability_value, _stability_note),
+            Monitor("vp_region", _vp_side, _vp_note))
 
 
 def _crossing(stability: dict) -> str:
