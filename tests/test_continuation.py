@@ -46,6 +46,19 @@ def test_zero_of_a_test_function_on_the_branch_is_located():
     assert hit.p_error < 1e-7
 
 
+def test_branch_point_of_two_crossing_lines_is_located_and_is_not_a_fold():
+    """u^2 - p^2 = 0: the lines u = p and u = -p cross at the origin, a simple branch point
+    (the Jacobian vanishes there; the tangent's p-component does not change sign)."""
+    system = SquareSystem(lambda u, p: (u**2 - p**2, np.diag(2 * u), np.array([-2 * p])))
+    events = _events(system, [-1.0], -1.0, +1, 15)
+    kinds = [e.kind for e in events]
+    assert "fold" not in kinds and kinds.count("singular") == 1
+    hit = next(e for e in events if e.kind == "singular")
+    assert abs(system.parameter(hit.y)) < 1e-7 and hit.detail < 1e-7
+    u, p = events[-1].y
+    assert p > 0.5 and u == pytest.approx(p, abs=1e-10)  # past it, still on the line u = p
+
+
 def test_two_unknown_ellipse_has_both_folds_at_their_closed_form_values():
     """u1 = 2 u2 and u1^2 + u2^2 + (p / 3)^2 = 1: the ellipse 5 u2^2 + p^2 / 9 = 1, folds at
     p = +-3 (p_scale 3 weighs p like u)."""

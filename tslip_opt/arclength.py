@@ -149,10 +149,11 @@ def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: floa
     bracket is below ``p_tol``."""
     a = (start, *_tested(system, y, t, start, settings, test))
     b = (length, *_tested(system, y, t, length, settings, test))
-    kept = None  # the end kept in the last step: kept twice, its value is halved (Illinois)
+    kept, bound = None, np.inf  # kept: the end kept in the last step (twice: halve its value)
     for _ in range(max_steps):
-        s = (a[0] * b[1] - b[0] * a[1]) / (b[1] - a[1])
-        c = (s, *_tested(system, y, t, s, settings, test))
+        c = _trial(system, y, t, a, b, settings, test)
+        if c is None:  # no corrected point near the zero (e.g. a singular Jacobian there)
+            break
         if c[1] == 0:
             return Located(c[2], c[3], 0.0)
         if np.sign(c[1]) == np.sign(a[1]):
@@ -164,7 +165,19 @@ def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: floa
         bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
         if bound <= p_tol:
             break
+    bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
     return Located(a[2], a[3], bound)
+
+
+def _trial(system, y, t, a, b, settings, test) -> tuple | None:
+    """The next trial of ``locate_zero`` in the bracket (a, b): the regula falsi point, or the
+    midpoint where the corrector fails there; None where it fails at both."""
+    for s in ((a[0] * b[1] - b[0] * a[1]) / (b[1] - a[1]), (a[0] + b[0]) / 2):
+        try:
+            return (s, *_tested(system, y, t, s, settings, test))
+        except RuntimeError:
+            continue
+    return None
 
 
 def _tested(system, y, t, s, settings, test) -> tuple:
@@ -190,8 +203,9 @@ def on_segment(system, y, t, s, settings) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class Event:
-    """What ``trace`` found: ``kind`` "point" (an accepted point), "fold" (a located fold;
-    ``detail``: its parameter error bound) or "end" (``detail``: why the branch ends)."""
+    """What ``trace`` found: ``kind`` "point" (an accepted point), "fold" or "singular" (a
+    located fold or branch point; ``detail``: its parameter error bound) or "end" (``detail``:
+    why the branch ends)."""
 
     kind: str
     y: np.ndarray
@@ -202,10 +216,11 @@ class Event:
 def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings,
           max_points: int):
     """Walk the branch from the point ``y`` along the tangent ``t``: yields up to
-    ``max_points`` "point" events, a "fold" event before the point past each fold, and an
-    "end" event when the step control gives up. The caller stops the walk by leaving the loop
-    (e.g. at a point that fails its certificate)."""
-    length = settings.step
+    ``max_points`` "point" events, before the point past a fold a "fold" event, before the
+    point past a branch point a "singular" one, and an "end" event when the step control gives
+    up. The caller stops the walk by leaving the loop (e.g. at a point that fails its
+    certificate)."""
+    length, side = settings.step, orientation(system, y, t)
     for _ in range(max_points):
         step = advance(system, y, t, length, settings)
         if isinstance(step, str):
@@ -214,8 +229,23 @@ def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings
         if step.t[-1] * t[-1] < 0:
             fold = locate_fold(system, y, t, step.length, settings)
             yield Event("fold", fold.y, fold.t, fold.p_error)
-        y, t, length = step.y, step.t, step.next_length
+        new_side = orientation(system, step.y, step.t)
+        if new_side * side < 0:
+            hit = locate_zero(system, y, t, step.length, settings,
+                              lambda yc, tc: orientation(system, yc, tc))
+            yield Event("singular", hit.y, hit.t, hit.p_error)
+        y, t, length, side = step.y, step.t, step.next_length, new_side
         yield Event("point", y, t)
+
+
+def orientation(system: SquareSystem, y: np.ndarray, t: np.ndarray) -> float:
+    """det [dF/dy; t] relative to its size (the n-th root of the product of the row norms):
+    its sign changes at a simple branch point, not at a fold (Keller), with t oriented along
+    the branch."""
+    M = np.vstack([system.extended(y)[1], t])
+    sign, log = np.linalg.slogdet(M)
+    norms = np.sum(np.log(np.maximum(np.linalg.norm(M, axis=1), 1e-300)))
+    return float(sign * np.exp((log - norms) / len(M)))
 
 
 def start_tangent(system: SquareSystem, y: np.ndarray, direction: int) -> np.ndarray:

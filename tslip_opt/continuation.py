@@ -84,8 +84,8 @@ def guard_switch(sol: Solution) -> bool:
 @dataclass(frozen=True)
 class BranchPoint:
     """One point of a branch: its parameter value, its solved and certified gait, and for a
-    located special point its type (``special``: "fold", "stability", "guard_switch",
-    "bound", "vp_region") with a
+    located special point its type (``special``: "fold", "singular" (a branch point),
+    "stability", "guard_switch", "bound", "vp_region") with a
     bound on its parameter's error."""
 
     parameter: float
@@ -194,9 +194,9 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
             return points, _bound(walk, previous, event.y, beyond, points)
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
-        fold = event.kind == "fold" and not past
-        points.append(BranchPoint(lam, sol, "fold" if fold else None,
-                                  event.detail if fold else None, heading=_sign(event.t)))
+        special = event.kind if event.kind != "point" and not past else None
+        points.append(BranchPoint(lam, sol, special, event.detail if special else None,
+                                  heading=_sign(event.t)))
         if walk.progress is not None:
             walk.progress(points[-1])
         if not sol.success:
