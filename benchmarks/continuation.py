@@ -40,10 +40,12 @@ def timed_branch(problem, points: int, step: float) -> dict:
 
 
 def main(argv=None) -> int:
+    """Run both branches, write the report and print a line for each."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=200)
     parser.add_argument("--step", type=float, default=0.002, help="first step in vp.radius, m")
-    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "continuation.json"))
+    parser.add_argument("--out",
+                        default=str(ROOT / "benchmarks" / "results" / "continuation.json"))
     args = parser.parse_args(argv)
     problem = load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
     report = {"problem": "problems/ostrich_vpa.yaml, continued in vp.radius (up)",

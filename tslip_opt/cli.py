@@ -141,6 +141,7 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_continue(args) -> int:
+    """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, resume_branch, write_branch
     from .continuation import INTERRUPTED, continue_branch
     from .gait_system import parameter_value
@@ -153,6 +154,7 @@ def _cmd_continue(args) -> int:
                      f"{Path(args.file).stem}_continue_{args.parameter}"))
 
     def progress(point):
+        """One line per point on stderr."""
         special = f"  {point.special}" if point.special else ""
         print(f"{args.parameter} = {point.parameter:.8g}  {point.solution.status}{special}",
               file=sys.stderr)

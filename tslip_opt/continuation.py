@@ -113,10 +113,12 @@ class Branch:
 
     @property
     def special_points(self) -> tuple:
+        """The special points (``special_points``) of the branch."""
         return special_points(self.points)
 
     @property
     def interrupted(self) -> bool:
+        """Did a Ctrl-C end it?"""
         return INTERRUPTED in self.ends.values()
 
 
@@ -247,6 +249,7 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
     y0, t0 = previous
 
     def gait(y):
+        """The certified gait at the branch point ``y`` (the monitor defined there)."""
         lam = square.parameter(y)
         sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
         if not sol.success or monitor.value(sol) is None:
@@ -269,6 +272,7 @@ def _stability_value(sol: Solution) -> float | None:
 
 
 def _stability_note(before: Solution, after: Solution) -> str:
+    """How the spectral radius crosses 1 between ``before`` and ``after``."""
     return _crossing((before if _stability_value(before) > 0 else after).stability)
 
 
@@ -285,6 +289,7 @@ def _vp_side(sol: Solution) -> float | None:
 
 
 def _vp_note(before: Solution, after: Solution) -> str:
+    """Which VP region the branch leaves and enters."""
     name = {True: "VPBL", False: "VPB"}
     return (f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
             f"foot-hip line at touch-down)")
