@@ -2,7 +2,6 @@
 derivatives against finite differences, and the pure SLIP's fold in the touch-down angle
 against an independent computation of its symmetric gaits."""
 import json
-import time
 
 import numpy as np
 import pytest
@@ -234,7 +233,7 @@ def test_every_branch_point_is_certified_until_the_one_that_ends_it(branch):
 
 
 def test_two_distinct_certified_gaits_just_above_the_fold_and_none_just_below(branch):
-    from tslip_opt.api import solve_start
+    from tslip_opt.api import solve
     from tslip_opt.continuation import certified_point
     i = next(s["index"] for s in branch.special_points if s["type"] == "fold")
     fold = branch.points[i]
@@ -244,9 +243,8 @@ def test_two_distinct_certified_gaits_just_above_the_fold_and_none_just_below(br
     assert all(g.success for g in gaits), [g.message for g in gaits]
     assert abs(gaits[0].touchdown_state[4] - gaits[1].touchdown_state[4]) > 0.3
     outside = fold.solution.problem.replace({ANGLE: fold.parameter - 0.05})
-    below = solve_start(outside, fold.solution.raw.iterate, time.perf_counter() + 20,
-                        thorough=False)
-    assert not below.success
+    below = solve(outside, start=fold.solution.raw.iterate)  # every guard, then the MPCC
+    assert not below.success and "Infeasible_Problem_Detected" in below.message
 
 
 def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
