@@ -221,6 +221,18 @@ def test_slip_stability_change_is_located_where_the_apex_map_slope_is_one(branch
     assert point.solution.touchdown_state[4] == pytest.approx(vy, abs=1e-6)
 
 
+def test_slip_fold_agrees_across_two_node_counts(branch, slip):
+    """With 9 shooting intervals per stance phase instead of 6 the fold moves by less than the
+    located precision: the fold is not a discretisation artefact."""
+    from tslip_opt.continuation import continue_branch
+    finer = slip.replace({"transcription.nodes.compression": 9,
+                          "transcription.nodes.decompression": 9})
+    fine = continue_branch(finer, ANGLE, step=0.5, max_points=6, directions=("down",))
+    folds = [next(s for s in b.special_points if s["type"] == "fold") for b in (branch, fine)]
+    assert fine.points[folds[1]["index"]].solution.raw.key.nc == 9
+    assert folds[1]["parameter"] == pytest.approx(folds[0]["parameter"], abs=1e-6)
+
+
 def test_every_branch_point_is_certified_until_the_one_that_ends_it(branch):
     """Points in branch order: the last computed (index 0, the branch turned back up past 55
     deg at higher vertical speed) fails and ends it with the reason; all others certified."""
