@@ -22,7 +22,8 @@ _EXPORTS = {"load_problem": ("public", "load_problem"), "load": ("results", "loa
             "compare": ("ranking", "compare"),
             "Problem": ("spec", "Problem"), "Solution": ("solution", "Solution"),
             "SavedSolution": ("results", "SavedSolution"), "SweepResult": ("public", "SweepResult"),
-            "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError")}
+            "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError"),
+            "continue_branch": ("continuation", "continue_branch")}
 __all__ = sorted(_EXPORTS)
 
 

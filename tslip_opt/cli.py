@@ -139,6 +139,47 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _cmd_continue(args) -> int:
+    """Continue a gait in one parameter, or resume the branch already in the directory."""
+    from .branch_files import read_branch, resume_branch, write_branch
+    from .continuation import INTERRUPTED, continue_branch
+    from .gait_system import parameter_value
+    from .spec import load_problem, output_directory
+
+    problem = load_problem(args.file)
+    parameter_value(problem, args.parameter)  # a bad key is bad input before any solve
+    directory = (Path(args.output) if args.output else
+                 output_directory(problem, args.file).with_name(
+                     f"{Path(args.file).stem}_continue_{args.parameter}"))
+
+    def progress(point):
+        """One line per point on stderr."""
+        special = f"  {point.special}" if point.special else ""
+        print(f"{args.parameter} = {point.parameter:.8g}  {point.solution.status}{special}",
+              file=sys.stderr)
+
+    options = {"to": args.to, "step": args.step, "max_points": args.max_points,
+               "progress": progress}
+    if (directory / "branch.json").exists():
+        saved = read_branch(directory, problem, args.parameter)
+        if not saved.resumable:
+            print(f"nothing to resume in {directory}: every direction has ended")
+        data = resume_branch(saved, problem, args.parameter, **options).data
+    else:
+        branch = continue_branch(problem, args.parameter, **options)
+        write_branch(directory, branch, problem)
+        data = read_branch(directory, problem, args.parameter).data
+    for direction, why in data["ends"].items():
+        print(f"{direction:<5} ended: {why}")
+    for s in data["special_points"]:
+        print(f"{s['type']:<12} at {args.parameter} = {s['parameter']:.8g} (point {s['index']})")
+    print(f"written           {directory}/branch.json ({len(data['points'])} points)")
+    if INTERRUPTED in data["ends"].values():
+        print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
 def _refuse_sweep_directory(directory: str) -> None:
     """``show`` of a sweep's directory: say what to run instead of "cannot read solution file"."""
     folder = Path(directory)
@@ -265,6 +306,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
+    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
+                       "(pseudo-arclength; folds located) and write the branch")
+    p.add_argument("file")
+    p.add_argument("--parameter", required=True, help="the problem key to continue in, e.g. "
+                   "gait.touchdown_angle_deg")
+    p.add_argument("--to", type=float, help="continue towards this value only, ending there")
+    p.add_argument("--step", type=float, help="first step, in the parameter's units")
+    p.add_argument("--max-points", type=int, default=50, help="points per direction (default 50)")
+    p.add_argument("-o", "--output", help="output directory (default: "
+                   "results/<file stem>_continue_<parameter>); a branch already there is "
+                   "resumed where it was interrupted or ran out of points")
+    p.set_defaults(run=_cmd_continue)
     p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")

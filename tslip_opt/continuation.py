@@ -1,0 +1,448 @@
+"""Continuation of a certified gait in one problem parameter (``continue_branch``): a branch of
+gaits by pseudo-arclength continuation of the square gait system (``gait_system``,
+``arclength``), every point re-solved by Newton's method at its parameter and certified like
+``solve``'s gaits; folds located, guard switches and other ends of the branch reported."""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import solver as sv
+from .analysis import analyze
+from .api import _stability
+from .api import solve as solve_problem
+from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
+from .errors import SpecError, TslipError
+from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
+from .iterate import Iterate
+from .model import PARAM_NAMES, STATE_NAMES
+from .simulate import leg_state, vp_position
+from .solution import Solution
+from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
+from .verify import certify, sample_trajectory, torque_law
+
+#: default first step of each parameter, in its units
+DEFAULT_STEPS = {"gait.speed": 0.1, "gait.duty_factor.target": 0.01,
+                 "gait.touchdown_angle_deg": 0.5, "model.damping": 100.0,
+                 "model.leg_stiffness": 500.0, "model.hip_to_com": 0.01, "vp.radius": 0.02,
+                 "vp.angle_deg": 1.0}
+DIRECTIONS = {"up": 1, "down": -1}
+
+
+def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
+    """Newton's method on the square gait system of ``problem`` (guard ``takeoff``) from
+    ``start``, then the certificate, analysis and Floquet multipliers, as ``solve`` does:
+    ``success`` only when Newton converged and the certificate passed."""
+    raw = sv.solve_newton(problem, takeoff, start)
+    sol = Solution(problem, raw)
+    if not raw.converged:
+        worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:2]
+                          if amount > problem.solver.tolerance)
+        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw)
+                               + (f" (violated: {worst})" if worst else ""))
+    cert, step = certify(sol)
+    law = torque_law(sol)
+    sol = sol.with_status("success" if cert.passed else "not_certified",
+                          f"certified; take-off by {takeoff}" if cert.passed
+                          else "; ".join(cert.failures),
+                          verification=cert.to_dict(),
+                          trajectory=sample_trajectory(step, law, problem.vp.frame),
+                          analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
+    if cert.passed and problem.analysis.stability:
+        sol = sol.with_status(sol.status, sol.message, stability=_stability(sol))
+    return sol
+
+
+def _outside_bounds(problem, raw) -> str:
+    """Which bounds of the states, durations and design values the last point of ``raw`` lies
+    outside, in physical units (e.g. the CoM at midstance below 0.2 l0: the leg compressed
+    beyond the NLP's box)."""
+    nlp = build_nlp(raw.key)
+    lbx, ubx, _, _ = sv._bounds(problem, nlp)
+    it = raw.iterate
+    names = [f"{s} at stance node {k}" for k in range(len(it.X)) for s in STATE_NAMES]
+    names += ["compression time", "decompression time", "flight time"]
+    names += [f"design {n}" for n in nlp.layout.free_design]
+    values = np.r_[it.X.ravel(), it.T, it.D[nlp.layout.design_index]]  # the layout's first blocks
+    lo, hi = (b[:len(values)] * nlp.scale[:len(values)] for b in (lbx, ubx))
+    out = [f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
+           for i in np.flatnonzero((values < lo) | (values > hi))[:3]]
+    return f" ({'; '.join(out)})" if out else ""
+
+
+def guard_switch(sol: Solution) -> bool:
+    """Does the failure of ``sol`` show a take-off guard switch: Newton's root leaves a guard's
+    inequality, or the re-simulation takes off by another guard or crosses a guard in stance?"""
+    if not sol.raw.converged:
+        return any(label.startswith(("guard_", "takeoff_other_guards"))
+                   for label, _ in sol.raw.violations)
+    return any(f.startswith(("take-off by", "guard ")) for f in sol.verification["failures"])
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """One point of a branch: its parameter value, its solved and certified gait, and for a
+    located special point its type (``special``: "fold", "singular" (a branch point),
+    "stability", "guard_switch", "bound", "vp_region") with a
+    bound on its parameter's error."""
+
+    parameter: float
+    solution: Solution
+    special: str | None = None
+    parameter_error: float | None = None
+    note: str | None = None  # what the special point is (e.g. which guards switch)
+    heading: int = 0  # the sign of d(parameter)/d(arclength) here, walking outwards (0: start)
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A continued branch: its start, the points of each direction in the order walked, and
+    why each direction ended."""
+
+    key: str
+    start: BranchPoint
+    arms: dict  # "up"/"down" -> tuple of BranchPoints, outwards from the start
+    ends: dict  # direction -> why it ended
+
+    @property
+    def points(self) -> tuple:
+        """The points in order along the branch: "down" reversed, the start, "up"."""
+        return (*reversed(self.arms.get("down", ())), self.start, *self.arms.get("up", ()))
+
+    @property
+    def special_points(self) -> tuple:
+        """The special points (``special_points``) of the branch."""
+        return special_points(self.points)
+
+    @property
+    def interrupted(self) -> bool:
+        """Did a Ctrl-C end it?"""
+        return INTERRUPTED in self.ends.values()
+
+
+#: values where a branch ends: r_VP = 0 (the switch between world-frame VPB and body-frame VPA
+#: gaits, with a Jordan pair of unit multipliers there), and where the NLP's structure changes
+#: (no damping or no hip offset: the conservative pure SLIP)
+SWITCH_VALUES = {"vp.radius": 0.0, "model.damping": 0.0, "model.hip_to_com": 0.0}
+
+
+def _problem_at(system: GaitSystem, previous: float, lam: float):
+    """The problem at ``lam``, or why the branch cannot go there from ``previous`` (a switch
+    value in between, a value outside the key's allowed range, another NLP structure)."""
+    key, switch = system.key, SWITCH_VALUES.get(system.key)
+    if switch is not None and (previous - switch) * (lam - switch) <= 0:
+        at = None if key == "vp.radius" else sv.key_for(system.problem_at(switch), system.takeoff)
+        if at != system.nlp_key:
+            return (f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
+                    f"changes there): continue from a problem on its other side")
+    try:
+        problem = system.problem_at(lam)
+    except SpecError as exc:
+        return f"{key} = {lam:.6g} leaves its allowed range ({exc})"
+    if sv.key_for(problem, system.takeoff) != system.nlp_key:
+        return f"the NLP structure changes at {key} = {lam:.6g}"
+    return problem
+
+
+@dataclass(frozen=True)
+class _Walk:
+    """What one direction of a branch walks with: its system, step control, point budget,
+    ``to``, progress callback and how many guard switches it may still follow."""
+
+    system: GaitSystem
+    settings: Settings
+    max_points: int
+    to: float | None
+    progress: object
+    switches: int = 3
+    first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
+
+
+INTERRUPTED = "interrupted (Ctrl-C)"
+BUDGET = "the point budget (--max-points) is used up"
+RESUMABLE = (INTERRUPTED, BUDGET)  # ends after which a branch can go on
+
+
+def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
+    """The points of one direction of the branch and why it ended (Ctrl-C ends it too, the
+    points computed kept)."""
+    points = []
+    try:
+        return _walk_into(walk, direction, points)
+    except KeyboardInterrupt:
+        return points, INTERRUPTED
+
+
+def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
+    """``_walk``, appending to ``points`` as it goes."""
+    system, square = walk.system, walk.system.square()
+    y = square.point(system.u0, system.lam0)
+    t = start_tangent(square, y, direction)
+    previous, last = (y, t), (y, walk.first)
+    for event in trace(square, y, t, walk.settings, walk.max_points):
+        if event.kind == "end":
+            return points, event.detail
+        lam, before = square.parameter(event.y), square.parameter(previous[0])
+        past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
+        lam = walk.to if past else lam
+        problem = _problem_at(system, before, lam)
+        if isinstance(problem, str):
+            return points, problem
+        sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
+        beyond = None if sol.raw.converged else _design_bound(system, event.y)
+        if beyond is not None:
+            return points, _bound(walk, previous, event.y, beyond, points)
+        if not sol.success and not sol.raw.converged and guard_switch(sol):
+            return points, _switch(walk, previous, event.y, points)
+        special = event.kind if event.kind != "point" and not past else None
+        points.append(BranchPoint(lam, sol, special, event.detail if special else None,
+                                  heading=_sign(event.t)))
+        if walk.progress is not None:
+            walk.progress(points[-1])
+        if not sol.success:
+            return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
+        ys, sols = (last[0], event.y), (last[1], sol)
+        changes = [c for m in MONITORS if (c := _change(walk, previous, ys, sols, m)) is not None]
+        for change in sorted(changes, key=lambda c: (c.parameter - lam) * c.heading):
+            points.insert(len(points) - 1, change)
+        last = (event.y, sol)
+        if past:
+            return points, f"reached {system.key} = {walk.to:g}"
+        if event.kind == "point":
+            previous = (event.y, event.t)
+    return points, BUDGET
+
+
+def _sign(t: np.ndarray) -> int:
+    """The sign of a tangent's parameter component (the direction of travel in it)."""
+    return int(np.sign(t[-1]))
+
+
+def _radius(sol: Solution) -> float | None:
+    """The spectral radius of a certified gait: from the CasADi sensitivities when there are
+    (exact VP mode; smooth in the parameter), else from finite differences."""
+    st = sol.stability
+    return st.get("sensitivity_spectral_radius", st.get("spectral_radius"))
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """A test function watched along a branch: where ``value`` (of a certified gait; None:
+    not defined there) changes sign between two points, a special point ``kind`` is located;
+    ``note(before, after)`` says what changed."""
+
+    kind: str
+    value: object
+    note: object
+
+
+def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | None:
+    """The point between two consecutive certified points ``ys`` (gaits ``sols``) where the
+    monitor's value changes sign, located on the segment from ``previous`` (each trial point
+    solved and certified); None without a change."""
+    values = [None if s is None else monitor.value(s) for s in sols]
+    if None in values or values[0] * values[1] >= 0:
+        return None
+    system, square = walk.system, walk.system.square()
+    y0, t0 = previous
+
+    def gait(y):
+        """The certified gait at the branch point ``y`` (the monitor defined there)."""
+        lam = square.parameter(y)
+        sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
+        if not sol.success or monitor.value(sol) is None:
+            raise TslipError(f"locating a {monitor.kind} point: {sol.status}: {sol.message}")
+        return sol
+
+    hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
+                      lambda y, t: monitor.value(gait(y)), start=float(t0 @ (ys[0] - y0)))
+    point = BranchPoint(square.parameter(hit.y), gait(hit.y), monitor.kind, hit.p_error,
+                        monitor.note(*sols), _sign(hit.t))
+    if walk.progress is not None:
+        walk.progress(point)
+    return point
+
+
+def _stability_value(sol: Solution) -> float | None:
+    """Spectral radius less 1 (> 0: unstable)."""
+    radius = _radius(sol)
+    return None if radius is None else radius - 1
+
+
+def _stability_note(before: Solution, after: Solution) -> str:
+    """How the spectral radius crosses 1 between ``before`` and ``after``."""
+    return _crossing((before if _stability_value(before) > 0 else after).stability)
+
+
+def _vp_side(sol: Solution) -> float | None:
+    """The signed distance (m) of a VPB from the foot-hip line at touch-down (> 0: below it,
+    VPBL; the hip torque is zero at touch-down, so it cannot serve); None for a VPA."""
+    p = dict(zip(PARAM_NAMES, sol.params))
+    if p["vp_radius"] >= 0:
+        return None
+    X = np.asarray(sol.touchdown_state)
+    e = leg_state(X, p)[3]
+    w = vp_position(X, p, sol.problem.vp.frame)  # the foot at the origin
+    return float(e[0] * w[1] - e[1] * w[0])
+
+
+def _vp_note(before: Solution, after: Solution) -> str:
+    """Which VP region the branch leaves and enters."""
+    name = {True: "VPBL", False: "VPB"}
+    return (f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
+            f"foot-hip line at touch-down)")
+
+
+MONITORS = (Monitor("stability", _stability_value, _stability_note),
+            Monitor("vp_region", _vp_side, _vp_note))
+
+
+def _crossing(stability: dict) -> str:
+    """Which way the largest non-structural multiplier crosses the unit circle, read at the
+    neighbour outside it (at the crossing itself it cannot be told from the structural unit
+    multipliers when it crosses through +1)."""
+    excluded = [complex(*m) for m in stability["excluded_neutral"]]
+    rest = [complex(*m) for m in stability["multipliers"]]
+    for m in excluded:
+        rest.remove(m)
+    mu = max(rest, key=abs)
+    kind = ("a complex pair (Neimark-Sacker)" if abs(mu.imag) > 1e-6 else
+            "through +1" if mu.real > 0 else "through -1 (period doubling)")
+    return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
+
+
+def _design_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
+    """The free design variable that the point ``y`` puts furthest outside its bounds: (its
+    index in the decision vector, the bound it crosses, scaled), or None."""
+    nlp = build_nlp(system.nlp_key)
+    lbx, ubx = sv._bounds(system.problem, nlp)[:2]
+    x, idx = system.x_of(y[:-1]), np.arange(lbx.size)[nlp.layout.slices["D"]]
+    over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
+    if not over.size or over.max() <= 0:
+        return None
+    k = int(idx[np.argmax(over)])
+    return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
+
+
+def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
+    """A free design variable that the corrected point ``y_fail`` takes beyond its bound: the
+    point where it reaches it, located on the segment from ``previous`` and certified, ends
+    the branch (with the variable fixed there the gait NLP would be over-determined)."""
+    system, square = walk.system, walk.system.square()
+    k, bound = beyond
+    y0, t0 = previous
+    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
+                      lambda y, t: system.x_of(y[:-1])[k] - bound)
+    lam = square.parameter(hit.y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
+    nlp = build_nlp(system.nlp_key)
+    name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
+        nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
+    note = f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
+    points.append(BranchPoint(lam, sol, "bound", hit.p_error, note, _sign(hit.t)))
+    if walk.progress is not None:
+        walk.progress(points[-1])
+    return (f"{system.key} = {lam:.6g}: {note}; with it fixed there the gait NLP would be "
+            f"over-determined (not continued)")
+
+
+def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
+    """A take-off guard that the corrected point ``y_fail`` violates: the point where it
+    reaches zero, located on the segment from ``previous`` (point, tangent) and certified on
+    the old guard; at take-off (a corner: two guards vanish together) the branch goes on with
+    that guard held instead, inside the stance (grazing) it ends there. Appends to ``points``
+    and says why the branch ended."""
+    system, square = walk.system, walk.system.square()
+    y0, t0 = previous
+    values = system.guards(y_fail[:-1], square.parameter(y_fail))
+    row = int(np.argmin(values))
+    label = system.guard_label(row)
+    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
+                      lambda y, t: system.guards(y[:-1], square.parameter(y))[row])
+    lam = square.parameter(hit.y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
+    corner = label.startswith("takeoff_other_guards")
+    new = label.split("[")[1].split("]")[0] if corner else None
+    note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
+            f"grazing: {label} reaches zero inside the stance")
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t)))
+    if walk.progress is not None:
+        walk.progress(points[-1])
+    if not sol.success or not corner or walk.switches == 0:
+        why = "the switch point is not certified" if not sol.success else note
+        return f"{system.key} = {lam:.6g}: guard switch, {why}"
+    start = replace(sol.raw.iterate, takeoff=new)
+    following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
+                        max_points=walk.max_points - len(points), switches=walk.switches - 1,
+                        first=None)
+    return _walk_into(following, _direction_keeping(following, system.takeoff), points)[1]
+
+
+def _direction_keeping(walk: _Walk, old: str) -> int:
+    """The direction (+1 up, -1 down in the parameter) in which the branch of the new guard
+    leaves a corner with the old guard ``old`` positive: the new branch may go on in the same
+    direction as the old one or turn back (the corner then ends the family on that side)."""
+    system, square = walk.system, walk.system.square()
+    y = square.point(system.u0, system.lam0)
+    t = start_tangent(square, y, 1)
+    row = next(i for i in range(len(system.guard_rows))
+               if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]"))
+    ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
+    return 1 if system.guards(ahead[:-1], square.parameter(ahead))[row] > 0 else -1
+
+
+def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings:
+    """Step control whose first step changes the parameter by about ``step``."""
+    t = start_tangent(square, square.point(system.u0, system.lam0), 1)
+    first = step / square.p_scale / max(abs(t[-1]), 1e-3)
+    return Settings(step=first, min_step=first / 256, max_step=4 * first,
+                    tolerance=system.problem.solver.tolerance)
+
+
+def continue_branch(problem, key: str, *, to: float | None = None, step: float | None = None,
+                    max_points: int = 50, directions=("up", "down"), start: Solution | None = None,
+                    progress=None) -> Branch:
+    """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
+    problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
+    direction; a direction ends where it reaches ``to``, and only the one towards it is
+    walked unless ``directions`` is given. ``progress``: called with each new ``BranchPoint``."""
+    lam0 = parameter_value(problem, key)
+    start = start if start is not None else solve_problem(problem)
+    if not start.success:
+        raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
+    takeoff = start.raw.iterate.takeoff
+    system = gait_system(problem, key, takeoff, start.raw.iterate)
+    square = system.square()
+    settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
+    if to is not None and directions == ("up", "down"):
+        directions = ("up",) if to > lam0 else ("down",)
+    walk = _Walk(system, settings, max_points, to, progress, first=start)
+    arms, ends = {}, {}
+    for name in directions:
+        arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
+        if ends[name] == INTERRUPTED:
+            break
+    return Branch(key, BranchPoint(lam0, start), {k: tuple(v) for k, v in arms.items()}, ends)
+
+
+def special_points(points) -> tuple:
+    """The special points of ``points`` (in branch order): the located folds, stability
+    changes and guard switches, and the guard switches only bracketed: between the
+    last certified point and a point whose certificate shows another guard (the re-simulation
+    takes off by it first, or crosses it in stance): not located, not continued."""
+    out = [{"type": p.special, "parameter": p.parameter, "index": i, "located": True,
+            "parameter_error": p.parameter_error, "status": p.solution.status, "note": p.note}
+           for i, p in enumerate(points) if p.special is not None]
+    for i, p in enumerate(points):
+        if p.solution.success or not p.solution.raw.converged or not guard_switch(p.solution):
+            continue
+        j = i + 1 if i + 1 < len(points) and points[i + 1].solution.success else i - 1
+        if 0 <= j < len(points):
+            out.append({"type": "guard_switch", "parameter": points[j].parameter, "index": j,
+                        "bracket": sorted([points[j].parameter, p.parameter]), "located": False,
+                        "note": p.solution.message})
+    return tuple(sorted(out, key=lambda s: s["index"]))
+
+
+__all__ = ["continue_branch", "Branch", "BranchPoint", "PARAMETERS"]
