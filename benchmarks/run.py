@@ -7,6 +7,7 @@ of the simulator's return map found by scipy least_squares), on the paper's grid
 Writes benchmarks/results/latest.json and latest.md. Every gait of both methods is certified
 by the same re-simulation (tslip_opt.verify tolerances).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,20 +33,22 @@ from scipy.optimize import least_squares
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tslip_opt import __version__  # noqa: E402
-from tslip_opt import api  # noqa: E402
-from tslip_opt import solution as solution_io  # noqa: E402
-from tslip_opt import solver as sv  # noqa: E402
-from tslip_opt.api import solve  # noqa: E402
-from tslip_opt.iterate import Iterate  # noqa: E402
-from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position  # noqa: E402
-from tslip_opt.simulate import VPTorque, simulate_step  # noqa: E402
-from tslip_opt.results import iterate_from_file, read_solution_json  # noqa: E402
-from tslip_opt.solution import Solution  # noqa: E402
-from tslip_opt.sweep_run import run_chain  # noqa: E402
-from tslip_opt.sweep_spec import continuation_order, load_sweep  # noqa: E402
-from tslip_opt.transcription import build_nlp, state_scale  # noqa: E402
-from tslip_opt.verify import PERIODICITY_TOL, certify  # noqa: E402
+from tslip_opt import (
+    __version__,
+    api,
+)
+from tslip_opt import solution as solution_io
+from tslip_opt import solver as sv
+from tslip_opt.api import solve
+from tslip_opt.iterate import Iterate
+from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position
+from tslip_opt.results import iterate_from_file, read_solution_json
+from tslip_opt.simulate import VPTorque, simulate_step
+from tslip_opt.solution import Solution
+from tslip_opt.sweep_run import run_chain
+from tslip_opt.sweep_spec import continuation_order, load_sweep
+from tslip_opt.transcription import build_nlp, state_scale
+from tslip_opt.verify import PERIODICITY_TOL, certify
 
 QUICK_SPEEDS, QUICK_RADII = (4.0, 10.0), (-0.4, 0.4)
 
@@ -53,16 +56,25 @@ QUICK_SPEEDS, QUICK_RADII = (4.0, 10.0), (-0.4, 0.4)
 def machine() -> dict:
     import casadi
     import scipy
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(), "python": platform.python_version(), "casadi": casadi.__version__,
-            "numpy": np.__version__, "scipy": scipy.__version__, "tslip_opt": __version__,
-            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
+
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "casadi": casadi.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "tslip_opt": __version__,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    }
 
 
 def reference_workload_ms(repeats: int = 5) -> float:
     """Milliseconds of a fixed CPU workload (scalar float arithmetic and small numpy arrays, the
     kind of work a sweep does), the fastest of ``repeats``: how fast this shared machine runs at
     the moment, so that runs made at different times can be compared."""
+
     def work():
         s = 0.0
         for i in range(200_000):
@@ -82,8 +94,12 @@ def reference_workload_ms(repeats: int = 5) -> float:
 
 def grid_cases(quick: bool):
     sweep = load_sweep(ROOT / "problems" / "paper_sweep.yaml")
-    cases = [c for c in sweep.cases
-             if not quick or (c.problem.gait.speed in QUICK_SPEEDS and c.problem.vp.radius in QUICK_RADII)]
+    cases = [
+        c
+        for c in sweep.cases
+        if not quick
+        or (c.problem.gait.speed in QUICK_SPEEDS and c.problem.vp.radius in QUICK_RADII)
+    ]
     return sweep, cases
 
 
@@ -121,6 +137,7 @@ def compile_structures(cases) -> dict:
     """Compile (into the user's cache, ``codegen``) every structure the sweep uses; the time of
     those compiled now (a library already in the cache costs nothing)."""
     from tslip_opt import codegen
+
     keys = {sv.key_for(c.problem, t) for c in cases for t in ("leg_length", "grf", "apex", "mpcc")}
     times = {}
     for key in sorted(keys, key=repr):
@@ -133,14 +150,27 @@ def compile_structures(cases) -> dict:
 
 
 def with_stability(cases, on: bool) -> list:
-    return [replace(c, problem=c.problem.model_copy(update={"analysis": c.problem.analysis.model_copy(
-        update={"stability": on})})) for c in cases]
+    return [
+        replace(
+            c,
+            problem=c.problem.model_copy(
+                update={"analysis": c.problem.analysis.model_copy(update={"stability": on})}
+            ),
+        )
+        for c in cases
+    ]
 
 
 # the stages of a sweep, timed where the sweep calls them: (module, function name)
-STAGES = {"ipopt": (sv, "solve_nlp"), "newton": (sv, "solve_newton"), "certify": (api, "certify"),
-          "analysis": (api, "analyze"), "trajectory": (api, "sample_trajectory"), "stability": (api, "_stability"),
-          "files": (solution_io, "write_solution")}
+STAGES = {
+    "ipopt": (sv, "solve_nlp"),
+    "newton": (sv, "solve_newton"),
+    "certify": (api, "certify"),
+    "analysis": (api, "analyze"),
+    "trajectory": (api, "sample_trajectory"),
+    "stability": (api, "_stability"),
+    "files": (solution_io, "write_solution"),
+}
 POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait is certified
 
 
@@ -148,7 +178,10 @@ POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait 
 def stage_clock():
     """Seconds spent in each of ``STAGES`` while the block runs (the functions are wrapped with
     timers for its duration)."""
-    totals, originals = Counter(), {name: getattr(module, attr) for name, (module, attr) in STAGES.items()}
+    totals, originals = (
+        Counter(),
+        {name: getattr(module, attr) for name, (module, attr) in STAGES.items()},
+    )
 
     def timed(name, fn):
         def wrapper(*args, **kwargs):
@@ -157,6 +190,7 @@ def stage_clock():
                 return fn(*args, **kwargs)
             finally:
                 totals[name] += time.perf_counter() - t0
+
         return wrapper
 
     for name, (module, attr) in STAGES.items():
@@ -198,20 +232,32 @@ def tslip_opt_sweep(cases, directory: Path) -> dict:
     # everything but the post-processing of certified gaits: (cached) build, solve, certify and
     # the sweep's own bookkeeping (neighbour starts, results)
     core = total - sum(stages[name] for name in POST_SOLVE)
-    return {"total_s": total, "core_s": core, "stages_s": stages, "certified": certified, "cases": len(cases),
-            "certified_by_newton": by_newton,
-            "solve_s_median":
-            statistics.median(solve_times), "solve_s_max": max(solve_times),
-            "warm_solve_s_median": statistics.median(warm) if warm else float("nan"),
-            "iterations_median": statistics.median(iterations), "iterations_max": max(iterations),
-            "cumulative_s": stamps, "results": [r["status"] for r in results]}
+    return {
+        "total_s": total,
+        "core_s": core,
+        "stages_s": stages,
+        "certified": certified,
+        "cases": len(cases),
+        "certified_by_newton": by_newton,
+        "solve_s_median": statistics.median(solve_times),
+        "solve_s_max": max(solve_times),
+        "warm_solve_s_median": statistics.median(warm) if warm else float("nan"),
+        "iterations_median": statistics.median(iterations),
+        "iterations_max": max(iterations),
+        "cumulative_s": stamps,
+        "results": [r["status"] for r in results],
+    }
 
 
 def repeated_sweep(cases, directory: Path, repeats: int) -> dict:
     """``tslip_opt_sweep`` several times; the run with the median total (all runs' totals kept)."""
     runs = [tslip_opt_sweep(cases, directory) for _ in range(repeats)]
     runs.sort(key=lambda r: r["total_s"])
-    return {**runs[len(runs) // 2], "totals_s": [r["total_s"] for r in runs], "cores_s": [r["core_s"] for r in runs]}
+    return {
+        **runs[len(runs) // 2],
+        "totals_s": [r["total_s"] for r in runs],
+        "cores_s": [r["core_s"] for r in runs],
+    }
 
 
 def certification_times(cases, directory: Path, repeats: int = 5) -> list[float]:
@@ -242,19 +288,35 @@ def cli_sweep(path: Path, out: Path, jobs: int, repeats: int) -> dict:
         if out.exists():
             shutil.rmtree(out)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "tslip_opt", "sweep", str(path), "-o", str(out), "--jobs",
-                        str(jobs), "--quiet"], check=False, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "tslip_opt",
+                "sweep",
+                str(path),
+                "-o",
+                str(out),
+                "--jobs",
+                str(jobs),
+                "--quiet",
+            ],
+            check=False,
+            capture_output=True,
+        )
         times.append(time.perf_counter() - t0)
     return {"median_s": statistics.median(times), "runs_s": times}
 
 
 # --- the classic approach: fixed point of the return map ----------------------------------------
 
+
 def baseline_case(problem, start: Iterate, u_start=None) -> dict:
     """Fixed point of the simulator's return map over (TD pitch, vx, vy, pitch rate, damping,
     touch-down angle) with residuals periodicity, average speed and duty factor, by
     least_squares from the same initial guess as tslip-opt (or ``u_start``, the previous
-    certified case: the same continuation tslip-opt's sweep uses); certified like tslip-opt's gaits."""
+    certified case: the same continuation tslip-opt's sweep uses); certified like tslip-opt's
+    gaits."""
     P0 = parameter_vector(problem)
     world = problem.vp.frame == "world" or problem.vp.radius == 0
     law = VPTorque(problem.vp.frame, problem.model.damper)
@@ -279,17 +341,26 @@ def baseline_case(problem, start: Iterate, u_start=None) -> dict:
             return np.full(6 if not world else 5, 10.0)
         err = ((step.next_td_state - td) / scale)[2:]
         rows = list(err[1:4]) if world else list(err)
-        rows += [step.step_length / step.t_touchdown / v - 1, step.t_takeoff / step.t_touchdown - duty]
+        rows += [
+            step.step_length / step.t_touchdown / v - 1,
+            step.t_takeoff / step.t_touchdown - duty,
+        ]
         return np.array(rows)
 
     u0 = np.r_[X0[2], X0[3:6], start.D[0] / 1000, start.D[1]] if u_start is None else u_start
     t0 = time.perf_counter()
-    res = least_squares(residual, u0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+    res = least_squares(
+        residual, u0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400
+    )
     elapsed = time.perf_counter() - t0
     td, P = unpack(res.x)
     step = simulate_step(td, P, law)
-    ok = step.ok and np.max(np.abs((step.next_td_state - td) / scale)) <= PERIODICITY_TOL and \
-        abs(step.t_takeoff / step.t_touchdown - duty) <= 1e-6 and abs(step.step_length / step.t_touchdown / v - 1) <= 1e-6
+    ok = (
+        step.ok
+        and np.max(np.abs((step.next_td_state - td) / scale)) <= PERIODICITY_TOL
+        and abs(step.t_takeoff / step.t_touchdown - duty) <= 1e-6
+        and abs(step.step_length / step.t_touchdown / v - 1) <= 1e-6
+    )
     return {"time_s": elapsed, "certified": bool(ok), "nfev": int(res.nfev), "u": res.x.tolist()}
 
 
@@ -298,9 +369,14 @@ def baseline_sweep(cases) -> list[dict]:
     last certified one (a grid neighbour or close to one), else from the built-in guess."""
     out, previous = [], None
     for case in continuation_order(cases):
-        r = baseline_case(case.problem, sv.default_iterate(case.problem),
-                          None if previous is None else np.asarray(previous))
-        if not r["certified"] and previous is not None:  # retry from the built-in guess, as tslip-opt does
+        r = baseline_case(
+            case.problem,
+            sv.default_iterate(case.problem),
+            None if previous is None else np.asarray(previous),
+        )
+        if (
+            not r["certified"] and previous is not None
+        ):  # retry from the built-in guess, as tslip-opt does
             retry = baseline_case(case.problem, sv.default_iterate(case.problem))
             retry["time_s"] += r["time_s"]
             r = retry
@@ -309,7 +385,9 @@ def baseline_sweep(cases) -> list[dict]:
     return out
 
 
-SCALING = [("rk4", n, k) for n in (10, 20, 40) for k in (1, 2, 3)] + [("rk8", n, 1) for n in (3, 4, 6, 8, 12)]
+SCALING = [("rk4", n, k) for n in (10, 20, 40) for k in (1, 2, 3)] + [
+    ("rk8", n, 1) for n in (3, 4, 6, 8, 12)
+]
 
 
 def scaling(problem) -> list[dict]:
@@ -317,15 +395,34 @@ def scaling(problem) -> list[dict]:
     rows = []
     for integrator, nodes, substeps in SCALING:
         tr = problem.transcription
-        pr = problem.model_copy(update={"transcription": tr.model_copy(update={
-            "nodes": tr.nodes.model_copy(update={"compression": nodes, "decompression": nodes}),
-            "substeps": substeps, "integrator": integrator})})
+        pr = problem.model_copy(
+            update={
+                "transcription": tr.model_copy(
+                    update={
+                        "nodes": tr.nodes.model_copy(
+                            update={"compression": nodes, "decompression": nodes}
+                        ),
+                        "substeps": substeps,
+                        "integrator": integrator,
+                    }
+                )
+            }
+        )
         t0 = time.perf_counter()
         sol = solve(pr)
-        rows.append({"integrator": integrator, "nodes": nodes, "substeps": substeps,
-                     "steps_per_phase": nodes * substeps, "wall_s": time.perf_counter() - t0,
-                     "solve_s": sol.raw.solve_time_s, "iterations": sol.raw.iterations,
-                     "status": sol.status, "certificate_residual": sol.verification.get("periodicity_residual")})
+        rows.append(
+            {
+                "integrator": integrator,
+                "nodes": nodes,
+                "substeps": substeps,
+                "steps_per_phase": nodes * substeps,
+                "wall_s": time.perf_counter() - t0,
+                "solve_s": sol.raw.solve_time_s,
+                "iterations": sol.raw.iterations,
+                "status": sol.status,
+                "certificate_residual": sol.verification.get("periodicity_residual"),
+            }
+        )
     return rows
 
 
@@ -334,82 +431,143 @@ def _ms(seconds) -> str:
 
 
 def markdown(report: dict) -> str:
-    t, b, m, ref = report["tslip_opt"], report["baseline"], report["machine"], report["reference_workload_ms"]
+    t, b, m, ref = (
+        report["tslip_opt"],
+        report["baseline"],
+        report["machine"],
+        report["reference_workload_ms"],
+    )
     graph, compiled = t["graph"], t.get("compiled")
     modes = [("CasADi graph", graph)] + ([("compiled", compiled)] if compiled else [])
     head = " | ".join(name for name, _ in modes)
-    lines = [f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {graph['cases']} cases)",
-             "", f"Machine: {m['processor']}, {m['cpus']} cores, {m['platform']}, Python {m['python']}, "
-             f"CasADi {m['casadi']}; {m['date']}. Sweeps are in-process, continuation order, "
-             f"median of {report['repeats']} runs; 'whole sweep' = build (cached) + solve + certify + "
-             "analysis + trajectory + files, stability off. Machine speed: a fixed reference workload "
-             f"took {ref['start']:.1f} ms at the start of the run and {ref['end']:.1f} ms at its end "
-             "(compare runs by it: this shared machine's speed varies by tens of per cent).", "",
-             f"| quantity | tslip-opt: {head} | classic (least_squares on the return map) |",
-             "|---|" + "---|" * len(modes) + "---|"]
+    lines = [
+        f"# Benchmark ({'quick' if report['quick'] else 'paper grid'}, {graph['cases']} cases)",
+        "",
+        f"Machine: {m['processor']}, {m['cpus']} cores, {m['platform']}, Python {m['python']}, "
+        f"CasADi {m['casadi']}; {m['date']}. Sweeps are in-process, continuation order, "
+        f"median of {report['repeats']} runs; 'whole sweep' = build (cached) + solve + certify + "
+        "analysis + trajectory + files, stability off. Machine speed: a fixed reference workload "
+        f"took {ref['start']:.1f} ms at the start of the run and {ref['end']:.1f} ms at its end "
+        "(compare runs by it: this shared machine's speed varies by tens of per cent).",
+        "",
+        f"| quantity | tslip-opt: {head} | classic (least_squares on the return map) |",
+        "|---|" + "---|" * len(modes) + "---|",
+    ]
 
     def row(label, fn, base="-"):
         lines.append(f"| {label} | " + " | ".join(fn(r) for _, r in modes) + f" | {base} |")
 
-    row("certified gaits", lambda r: f"{r['certified']} / {r['cases']}", f"{b['certified']} / {b['cases']}")
+    row(
+        "certified gaits",
+        lambda r: f"{r['certified']} / {r['cases']}",
+        f"{b['certified']} / {b['cases']}",
+    )
     row("warm (neighbour) solve, median", lambda r: _ms(r["warm_solve_s_median"]))
-    row("solve per case (last strategy), median / max",
+    row(
+        "solve per case (last strategy), median / max",
         lambda r: f"{_ms(r['solve_s_median'])} / {r['solve_s_max']:.2f} s",
-        f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s")
-    row("iterations of the final solve (Newton steps or IPOPT iterations), median / max",
+        f"{b['time_s_median']:.3f} s / {b['time_s_max']:.2f} s",
+    )
+    row(
+        "iterations of the final solve (Newton steps or IPOPT iterations), median / max",
         lambda r: f"{r['iterations_median']} / {r['iterations_max']}",
-        f"{b['nfev_median']} simulations (median)")
-    row("whole sweep (runs)", lambda r: f"{r['total_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['totals_s'])})",
-        f"{b['total_s']:.2f} s")
-    row("of which (cached) build + solve + certify (runs)",
-        lambda r: f"{r['core_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['cores_s'])})", f"{b['total_s']:.2f} s")
+        f"{b['nfev_median']} simulations (median)",
+    )
+    row(
+        "whole sweep (runs)",
+        lambda r: f"{r['total_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['totals_s'])})",
+        f"{b['total_s']:.2f} s",
+    )
+    row(
+        "of which (cached) build + solve + certify (runs)",
+        lambda r: f"{r['core_s']:.2f} s ({', '.join(f'{x:.2f}' for x in r['cores_s'])})",
+        f"{b['total_s']:.2f} s",
+    )
     per_b = report["per_certified_s"]["baseline"]
-    row("time per certified gait: whole sweep / build + solve + certify",
-        lambda r: f"{r['total_s'] / max(r['certified'], 1):.3f} s / {r['core_s'] / max(r['certified'], 1):.3f} s",
-        f"{per_b:.3f} s")
-    row("ratio per certified gait, like for like (classic / tslip-opt build + solve + certify)",
-        lambda r: f"{per_b * max(r['certified'], 1) / r['core_s']:.1f}x")
-    row("ratio per certified gait, tslip-opt's whole sweep (its analysis and files included)",
-        lambda r: f"{per_b * max(r['certified'], 1) / r['total_s']:.1f}x")
+    row(
+        "time per certified gait: whole sweep / build + solve + certify",
+        lambda r: (
+            f"{r['total_s'] / max(r['certified'], 1):.3f} s / "
+            f"{r['core_s'] / max(r['certified'], 1):.3f} s"
+        ),
+        f"{per_b:.3f} s",
+    )
+    row(
+        "ratio per certified gait, like for like (classic / tslip-opt build + solve + certify)",
+        lambda r: f"{per_b * max(r['certified'], 1) / r['core_s']:.1f}x",
+    )
+    row(
+        "ratio per certified gait, tslip-opt's whole sweep (its analysis and files included)",
+        lambda r: f"{per_b * max(r['certified'], 1) / r['total_s']:.1f}x",
+    )
     best = compiled or graph
-    stages = ", ".join(f"{name} {seconds:.2f} s" for name, seconds in best["stages_s"].items() if seconds)
+    stages = ", ".join(
+        f"{name} {seconds:.2f} s" for name, seconds in best["stages_s"].items() if seconds
+    )
     lines += [
-        "", f"- where the {'compiled' if compiled else 'graph'} sweep's {best['total_s']:.2f} s go: {stages}, "
+        "",
+        f"- where the {'compiled' if compiled else 'graph'} sweep's {best['total_s']:.2f} s go: "
+        f"{stages}, "
         f"the rest (neighbour starts, results, bookkeeping) "
         f"{best['total_s'] - sum(best['stages_s'].values()):.2f} s",
         f"- certified gaits solved by Newton's method (square NLP from a neighbour): "
         f"{best['certified_by_newton']} of {best['certified']}, the others by IPOPT",
         f"- NLP + IPOPT solver build (CasADi graph), cold / cached: {t['build']['cold_s']:.3f} s / "
-        f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: {t['cold']['total_s']:.2f} s",
+        f"{t['build']['cached_s'] * 1e3:.3f} ms; first sweep with cold builds: "
+        f"{t['cold']['total_s']:.2f} s",
         f"- certificate per gait (median of 5 of each gait), median / max over the gaits: "
         f"{_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
         f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
         f"{t['with_stability']['total_s']:.2f} s",
     ]
     if t.get("cli_jobs1"):
-        runs = "; ".join(", ".join(f"{x:.2f}" for x in t[k]["runs_s"]) for k in ("cli_jobs1", "cli_jobs2"))
-        lines.append(f"- fresh `tslip-opt sweep` process (import, build, solve, certify, analysis, files, summary), "
-                     f"--jobs 1 / 2, median of {len(t['cli_jobs1']['runs_s'])}: {t['cli_jobs1']['median_s']:.2f} s / "
-                     f"{t['cli_jobs2']['median_s']:.2f} s (runs: {runs} s)")
+        runs = "; ".join(
+            ", ".join(f"{x:.2f}" for x in t[k]["runs_s"]) for k in ("cli_jobs1", "cli_jobs2")
+        )
+        lines.append(
+            "- fresh `tslip-opt sweep` process (import, build, solve, certify, analysis, files, "
+            "summary), "
+            f"--jobs 1 / 2, median of {len(t['cli_jobs1']['runs_s'])}: "
+            f"{t['cli_jobs1']['median_s']:.2f} s / "
+            f"{t['cli_jobs2']['median_s']:.2f} s (runs: {runs} s)"
+        )
     if t.get("compile"):
         c = t["compile"]
         now = c["compiled_now_s"]
-        lines.append(f"- compiled libraries: {c['ready']} of {c['structures']} structures ready"
-                     + (f"; compiled during this run: {len(now)}, {min(now.values()):.0f}-{max(now.values()):.0f} s each"
-                        if now else " (all from the cache)"))
-    lines += ["", "Scaling with integrator steps per stance phase (4 m/s, VPA +0.4 m, cold start from the "
-              "built-in guess, CasADi graph):", "",
-              "| integrator | nodes | substeps | steps/phase | wall (s) | IPOPT (s) | iterations | residual | status |",
-              "|---|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"- compiled libraries: {c['ready']} of {c['structures']} structures ready"
+            + (
+                f"; compiled during this run: {len(now)}, "
+                f"{min(now.values()):.0f}-{max(now.values()):.0f} s each"
+                if now
+                else " (all from the cache)"
+            )
+        )
+    lines += [
+        "",
+        "Scaling with integrator steps per stance phase (4 m/s, VPA +0.4 m, cold start from the "
+        "built-in guess, CasADi graph):",
+        "",
+        "| integrator | nodes | substeps | steps/phase | wall (s) | IPOPT (s) | iterations "
+        "| residual | status |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in report["scaling"]:
         res = r["certificate_residual"]
-        lines.append(f"| {r['integrator']} | {r['nodes']} | {r['substeps']} | {r['steps_per_phase']} | "
-                     f"{r['wall_s']:.2f} | {r['solve_s']:.3f} | {r['iterations']} | "
-                     f"{res if res is None else f'{res:.1e}'} | {r['status']} |")
+        lines.append(
+            f"| {r['integrator']} | {r['nodes']} | {r['substeps']} | {r['steps_per_phase']} | "
+            f"{r['wall_s']:.2f} | {r['solve_s']:.3f} | {r['iterations']} | "
+            f"{res if res is None else f'{res:.1e}'} | {r['status']} |"
+        )
     cum = best["cumulative_s"]
-    lines += ["", "Sweep time vs number of cases (in-process, continuation order, "
-              f"{'compiled' if compiled else 'graph'}): " +
-              ", ".join(f"{k} cases {cum[k - 1]:.2f} s" for k in sorted({1, len(cum) // 2 or 1, len(cum)}))]
+    lines += [
+        "",
+        "Sweep time vs number of cases (in-process, continuation order, "
+        f"{'compiled' if compiled else 'graph'}): "
+        + ", ".join(
+            f"{k} cases {cum[k - 1]:.2f} s" for k in sorted({1, len(cum) // 2 or 1, len(cum)})
+        ),
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -418,15 +576,23 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="2 speeds x 2 radii, for a smoke test")
     ap.add_argument("--no-cli", action="store_true", help="skip the fresh-process CLI runs")
     ap.add_argument("--no-scaling", action="store_true", help="skip the node-count scaling study")
-    ap.add_argument("--no-compile", action="store_true", help="CasADi graph only (no C compiler runs)")
-    ap.add_argument("--repeats", type=int, default=3, help="runs of each in-process sweep (median kept)")
+    ap.add_argument(
+        "--no-compile", action="store_true", help="CasADi graph only (no C compiler runs)"
+    )
+    ap.add_argument(
+        "--repeats", type=int, default=3, help="runs of each in-process sweep (median kept)"
+    )
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latest.json"))
     args = ap.parse_args(argv)
     _, cases = grid_cases(args.quick)
     core, full = with_stability(cases, False), with_stability(cases, True)
     work = Path(tempfile.mkdtemp(prefix="tslip-bench-"))
-    report = {"quick": args.quick, "machine": machine(), "repeats": args.repeats,
-              "reference_workload_ms": {"start": reference_workload_ms()}}
+    report = {
+        "quick": args.quick,
+        "machine": machine(),
+        "repeats": args.repeats,
+        "reference_workload_ms": {"start": reference_workload_ms()},
+    }
     saved = os.environ.get("TSLIP_OPT_COMPILE")
     try:
         os.environ["TSLIP_OPT_COMPILE"] = "never"
@@ -451,19 +617,29 @@ def main(argv=None) -> int:
             t["cli_jobs2"] = cli_sweep(path, work / "cli2", 2, args.repeats)
         os.environ["TSLIP_OPT_COMPILE"] = "never"
         base = baseline_sweep(cases)
-        b = {"cases": len(base), "certified": sum(r["certified"] for r in base),
-             "total_s": sum(r["time_s"] for r in base),
-             "time_s_median": statistics.median(r["time_s"] for r in base),
-             "time_s_max": max(r["time_s"] for r in base),
-             "nfev_median": statistics.median(r["nfev"] for r in base), "per_case": base}
+        b = {
+            "cases": len(base),
+            "certified": sum(r["certified"] for r in base),
+            "total_s": sum(r["time_s"] for r in base),
+            "time_s_median": statistics.median(r["time_s"] for r in base),
+            "time_s_max": max(r["time_s"] for r in base),
+            "nfev_median": statistics.median(r["nfev"] for r in base),
+            "per_case": base,
+        }
         report.update(tslip_opt=t, baseline=b)
         per_t = t[best]["core_s"] / max(t[best]["certified"], 1)
         per_b = b["total_s"] / b["certified"] if b["certified"] else float("inf")
-        report["per_certified_s"] = {"tslip_opt": per_t, "baseline": per_b, "tslip_opt_mode": best,
-                                     "tslip_opt_whole_sweep": t[best]["total_s"] / max(t[best]["certified"], 1)}
+        report["per_certified_s"] = {
+            "tslip_opt": per_t,
+            "baseline": per_b,
+            "tslip_opt_mode": best,
+            "tslip_opt_whole_sweep": t[best]["total_s"] / max(t[best]["certified"], 1),
+        }
         report["ratio"] = per_b / per_t  # like for like: both solve and certify, nothing else
         report["ratio_whole_sweep"] = per_b / report["per_certified_s"]["tslip_opt_whole_sweep"]
-        reference = next(c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4)
+        reference = next(
+            c for c in cases if c.problem.gait.speed == 4.0 and c.problem.vp.radius == 0.4
+        )
         report["scaling"] = [] if args.no_scaling else scaling(reference.problem)
         report["reference_workload_ms"]["end"] = reference_workload_ms()
     finally:

@@ -1,5 +1,6 @@
 """Compiled NLP functions (codegen): same numbers as the CasADi graph, cached on disk, compiled
 in the background in auto mode, and a clean fallback without a compiler."""
+
 import json
 import os
 import time
@@ -40,7 +41,11 @@ def _far_start_violation(solved):
 
 
 def test_compiled_solve_matches_the_graph(solved, cache, monkeypatch):
-    graph, graph_violation, graph_newton = _warm_solve(solved), _far_start_violation(solved), _newton(solved)
+    graph, graph_violation, graph_newton = (
+        _warm_solve(solved),
+        _far_start_violation(solved),
+        _newton(solved),
+    )
     assert not graph.compiled and not graph_newton.compiled
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     compiled = _warm_solve(solved)
@@ -98,7 +103,9 @@ def test_no_compiler_falls_back_to_the_graph(solved, cache, monkeypatch):
 
 def test_bad_compile_mode_is_one_clear_error(monkeypatch):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "sometimes")
-    with pytest.raises(SpecError, match="TSLIP_OPT_COMPILE = 'sometimes': allowed are auto, always, never"):
+    with pytest.raises(
+        SpecError, match="TSLIP_OPT_COMPILE = 'sometimes': allowed are auto, always, never"
+    ):
         codegen.mode()
 
 
@@ -145,8 +152,10 @@ def test_the_compile_job_is_handed_over_as_json(cache, monkeypatch):
 def test_a_cache_writable_by_others_is_refused(cache, monkeypatch):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
     cache.chmod(0o770)
-    with pytest.raises(UsageError, match=f"cache directory {cache} is writable by group or others "
-                                         f"\\(mode 770\\).*chmod go-w"):
+    with pytest.raises(
+        UsageError,
+        match=f"cache directory {cache} is writable by group or others \\(mode 770\\).*chmod go-w",
+    ):
         codegen.library(_key())
     assert not list(cache.iterdir())  # nothing written there
 
@@ -179,10 +188,12 @@ def test_a_background_compile_is_announced_once_per_structure(fake_spawn, capsys
     assert codegen.library(key) is None and codegen.library(key) is None
     assert capsys.readouterr().err == (
         f"tslip-opt: compiling the NLP for {codegen.describe(key)} in the background (about "
-        f"120 s); this run uses CasADi's virtual machine\n")
+        f"120 s); this run uses CasADi's virtual machine\n"
+    )
     assert fake_spawn == [codegen.digest(key)]  # the second call found its compile under way
-    assert codegen.describe(key).startswith("body-frame exact VP, bilinear damper, take-off "
-                                            "leg_length, ")
+    assert codegen.describe(key).startswith(
+        "body-frame exact VP, bilinear damper, take-off leg_length, "
+    )
 
 
 def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, cache, capsys):
@@ -192,7 +203,8 @@ def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, 
     assert codegen.library(other) is None  # the lock is held by the first compile
     assert capsys.readouterr().err == (
         f"tslip-opt: the NLP for {codegen.describe(other)} waits for another compile in the "
-        f"background; this run uses CasADi's virtual machine\n")
+        f"background; this run uses CasADi's virtual machine\n"
+    )
     library = cache / f"{codegen.digest(other)}.so"
     library.write_bytes(b"")
     codegen._announced.clear()
@@ -216,12 +228,14 @@ def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys)
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     key = _key()
     codegen.library(key)
-    assert capsys.readouterr().err == (f"tslip-opt: compiling the NLP for {codegen.describe(key)} "
-                                       f"(about 120 s) before solving\n")
+    assert capsys.readouterr().err == (
+        f"tslip-opt: compiling the NLP for {codegen.describe(key)} (about 120 s) before solving\n"
+    )
 
 
 def _cache_cli(*args) -> int:
     from tslip_opt.cli import main
+
     return main(["cache", *args])
 
 
@@ -243,7 +257,8 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
         f"  tslip_a.so  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
         f"compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
-        "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)"]
+        "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
+    ]
 
 
 def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
@@ -255,8 +270,9 @@ def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
     out = capsys.readouterr().out
     assert sorted(p.name for p in cache.iterdir()) == sorted(under_way + ("notes.txt",))
     assert f"removed {cache / 'tslip_a.so'} (1 B)" in out
-    assert out.endswith(f"4 files removed from {cache}; kept those of the compile under way "
-                        f"(tslip_b)\n")
+    assert out.endswith(
+        f"4 files removed from {cache}; kept those of the compile under way (tslip_b)\n"
+    )
     os.utime(cache / "compile.lock", (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
     assert _cache_cli("clear") == 0  # a dead compile's files go too
     assert [p.name for p in cache.iterdir()] == ["notes.txt"]
@@ -288,6 +304,7 @@ def fake_compile(cache, monkeypatch):
 
 def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile, capsys):
     from .conftest import ROOT
+
     vpa = str(ROOT / "problems" / "ostrich_vpa.yaml")
     assert _cache_cli("build", vpa) == 0
     assert [k.takeoff for k in fake_compile.keys] == ["leg_length", "grf", "apex", "mpcc"]
@@ -301,6 +318,7 @@ def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile,
 
 def test_cache_build_says_which_compile_failed(fake_compile, capsys):
     from .conftest import ROOT
+
     fake_compile.outcome = ".failed"
     assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
     out = capsys.readouterr().out
@@ -309,6 +327,7 @@ def test_cache_build_says_which_compile_failed(fake_compile, capsys):
 
 def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
     from .conftest import ROOT
+
     monkeypatch.setenv("CC", "no-such-compiler-here")
     assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 2
     assert "no C compiler: `no-such-compiler-here` is not on PATH" in capsys.readouterr().err
@@ -316,21 +335,28 @@ def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys)
 
 def test_a_sweep_needs_every_case_structure(tmp_path):
     sweep = tmp_path / "sweep.yaml"
-    sweep.write_text("base: {gait: {speed: 4.0, duty_factor: {target: 0.5}}, "
-                     "solver: {takeoff: grf}}\n"
-                     "grid: {product: {model.damper: [bilinear, linear], "
-                     "gait.speed: [4.0, 5.0]}}\n")
+    sweep.write_text(
+        "base: {gait: {speed: 4.0, duty_factor: {target: 0.5}}, "
+        "solver: {takeoff: grf}}\n"
+        "grid: {product: {model.damper: [bilinear, linear], "
+        "gait.speed: [4.0, 5.0]}}\n"
+    )
     keys = codegen.file_keys(sweep)
-    assert [(k.structure.damper, k.takeoff) for k in keys] == [("bilinear", "grf"),
-                                                               ("linear", "grf")]
+    assert [(k.structure.damper, k.takeoff) for k in keys] == [
+        ("bilinear", "grf"),
+        ("linear", "grf"),
+    ]
 
 
 def test_design_searches_and_free_torques_need_their_helper_structures():
     from tslip_opt.sweep_spec import load_sweep
 
     from .conftest import ROOT
-    first = {name: load_sweep(ROOT / "problems" / f"{name}.yaml").cases[0].problem
-             for name in ("free_torque", "optimal_vp")}
+
+    first = {
+        name: load_sweep(ROOT / "problems" / f"{name}.yaml").cases[0].problem
+        for name in ("free_torque", "optimal_vp")
+    }
     free = codegen.problem_keys(first["free_torque"])
     assert {k.vp_mode for k in free} == {"free", "exact"}  # the exact-VP twin it starts from
     design = codegen.problem_keys(first["optimal_vp"])
@@ -342,22 +368,27 @@ def test_the_mpcc_needs_the_guards_its_polish_holds():
     assert [k.takeoff for k in keys] == ["mpcc", "leg_length", "grf", "apex"]
 
 
-def test_mode_always_does_not_wait_for_another_process_compiling_it(fake_spawn, cache,
-                                                                      monkeypatch, capsys):
+def test_mode_always_does_not_wait_for_another_process_compiling_it(
+    fake_spawn, cache, monkeypatch, capsys
+):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     key = _key()
     (cache / "compile.lock").write_text(codegen.digest(key))
     assert codegen.library(key) is None and not fake_spawn
     assert capsys.readouterr().err.endswith(
-        "in the background (about 120 s); this run uses CasADi's virtual machine\n")
+        "in the background (about 120 s); this run uses CasADi's virtual machine\n"
+    )
 
 
 def test_sweep_refuses_a_group_writable_cache_before_any_case(cache, capsys, monkeypatch, tmp_path):
     from tslip_opt.cli import main
+
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
     cache.chmod(0o777)
     out = tmp_path / "never_written"
-    assert main(["sweep", str(ROOT / "problems" / "paper_sweep.yaml"), "-o", str(out), "--quiet"]) == 2
+    assert (
+        main(["sweep", str(ROOT / "problems" / "paper_sweep.yaml"), "-o", str(out), "--quiet"]) == 2
+    )
     assert "is writable by group or others" in capsys.readouterr().err
     assert not out.exists()
 
@@ -371,9 +402,12 @@ def test_digest_is_the_graph_not_the_source(cache):
 
     key = sv.key_for(problem(4.0, 0.4, "body"), "leg_length")
     here = codegen.digest(key)
-    code = ("from tslip_opt import codegen, solver as sv; from tests.conftest import problem; "
-            "print(codegen.digest(sv.key_for(problem(4.0, 0.4, 'body'), 'leg_length')))")
-    there = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                           cwd=ROOT).stdout.strip()
+    code = (
+        "from tslip_opt import codegen, solver as sv; from tests.conftest import problem; "
+        "print(codegen.digest(sv.key_for(problem(4.0, 0.4, 'body'), 'leg_length')))"
+    )
+    there = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.strip()
     assert here == there
     assert codegen.digest(replace(key, integrator="rk4")) != here

@@ -16,6 +16,7 @@ is solved as follows:
    (``optimisation.local_optima``) and the scan as a check: a scan gait that beats the reported
    optimum by more than ``CHECK_TOLERANCE`` (relative) is named in the result.
 """
+
 from __future__ import annotations
 
 import time
@@ -34,9 +35,13 @@ CHECK_TOLERANCE = 1e-6
 #: design parameters scanned first (the VP and leg design), then the gait's own balance pair
 SCAN_PREFERENCE = ("vp_radius", "vp_angle_deg", "leg_stiffness", "touchdown_angle_deg", "damping")
 #: where each design parameter lives in a problem file
-SPEC_PATH = {"damping": ("model", "damping"), "touchdown_angle_deg": ("gait", "touchdown_angle_deg"),
-             "vp_radius": ("vp", "radius"), "vp_angle_deg": ("vp", "angle_deg"),
-             "leg_stiffness": ("model", "leg_stiffness")}
+SPEC_PATH = {
+    "damping": ("model", "damping"),
+    "touchdown_angle_deg": ("gait", "touchdown_angle_deg"),
+    "vp_radius": ("vp", "radius"),
+    "vp_angle_deg": ("vp", "angle_deg"),
+    "leg_stiffness": ("model", "leg_stiffness"),
+}
 #: IPOPT iterations of a scan point (feasible points from the built-in guess take 5-40, a
 #: verdict of local infeasibility 25-55; a point that needs more is left out of the scan)
 SCAN_MAX_ITERATIONS = 80
@@ -70,7 +75,7 @@ def scanned_parameters(problem) -> tuple[str, ...]:
         return ()
     free = [name for name in SCAN_PREFERENCE if getattr(problem.free, name) is not None]
     dof = sv.degrees_of_freedom_of(problem, _guards(problem)[0]) if free else 0
-    return tuple(free[:max(dof, 0)])
+    return tuple(free[: max(dof, 0)])
 
 
 def _guards(problem) -> tuple[str, ...]:
@@ -95,14 +100,17 @@ def scan_values(problem, names) -> list[dict]:
         b = bounds[0]
         return [{names[0]: float(v)} for v in np.linspace(b.min, b.max, SCAN_POINTS)]
     from scipy.stats import qmc
+
     unit = qmc.LatinHypercube(d=len(names), seed=0).random(4 * len(names) + 5)
     order, rest = [0], list(range(1, len(unit)))
     while rest:  # a nearest-neighbour chain, so that each point starts from a close one
         nxt = min(rest, key=lambda j: float(np.sum((unit[j] - unit[order[-1]]) ** 2)))
         order.append(nxt)
         rest.remove(nxt)
-    return [{n: float(b.min + u[i] * (b.max - b.min)) for i, (n, b) in enumerate(zip(names, bounds))}
-            for u in unit[order]]
+    return [
+        {n: float(b.min + u[i] * (b.max - b.min)) for i, (n, b) in enumerate(zip(names, bounds))}
+        for u in unit[order]
+    ]
 
 
 def fixed_design(problem, values: dict, takeoff: str | None = None):
@@ -138,9 +146,13 @@ def scan(problem, names, solve_start, deadline: float) -> list[Candidate]:
 
 def _scan_point(case, previous, solve_start, deadline: float):
     """One scan point's gait: from the previous point's gait, else the built-in guess."""
-    starts = ([(previous, False)] if previous is not None else []) + [(sv.default_iterate(case), True)]
+    starts = ([(previous, False)] if previous is not None else []) + [
+        (sv.default_iterate(case), True)
+    ]
     for start, thorough in starts:
-        sol = solve_start(case, start, deadline, thorough, previous.takeoff if previous is not None else None)
+        sol = solve_start(
+            case, start, deadline, thorough, previous.takeoff if previous is not None else None
+        )
         if sol.success:
             break
     return sol
@@ -153,8 +165,11 @@ def branch_seeds(points: list[Candidate]) -> list[Candidate]:
     for guard in GUARD_NAMES:
         branch = [c for c in points if c.takeoff == guard]
         v = [c.value for c in branch]
-        minima = [c for k, c in enumerate(branch)
-                  if (k == 0 or v[k] <= v[k - 1]) and (k == len(v) - 1 or v[k] <= v[k + 1])]
+        minima = [
+            c
+            for k, c in enumerate(branch)
+            if (k == 0 or v[k] <= v[k - 1]) and (k == len(v) - 1 or v[k] <= v[k + 1])
+        ]
         seeds += sorted(minima, key=lambda c: c.value)
     return seeds
 
@@ -172,13 +187,16 @@ def optimise_branches(problem, points, solve_start, deadline: float) -> list[Can
         if sol.success:
             # the result belongs to the problem as posed (with its strategy), not the held copy
             sol = _as_posed(sol, problem)
-            out.append(Candidate(f"branch {seed.takeoff} from {seed.origin}", sol, objective_value(sol)))
+            out.append(
+                Candidate(f"branch {seed.takeoff} from {seed.origin}", sol, objective_value(sol))
+            )
     return out
 
 
 def _as_posed(solution, problem):
     """A solution of a copy of ``problem`` (another take-off strategy) as one of ``problem``."""
     from dataclasses import replace
+
     return replace(solution, problem=problem)
 
 
@@ -204,37 +222,63 @@ def search(problem, first, names, solve_start, deadline: float):
     t0 = time.perf_counter()
     points = scan(problem, names, solve_start, deadline)
     optima = [Candidate("problem", first, objective_value(first))] if first.success else []
-    optima = distinct_optima(optima + optimise_branches(problem, points, solve_start, deadline), names)
+    optima = distinct_optima(
+        optima + optimise_branches(problem, points, solve_start, deadline), names
+    )
     report = _search_record(names, points, optima, time.perf_counter() - t0)
     if not optima:
-        return first.with_status(first.status, first.message + "; " + report["summary"], optimisation=report)
+        return first.with_status(
+            first.status, first.message + "; " + report["summary"], optimisation=report
+        )
     best = optima[0].solution
-    return best.with_status(best.status, f"{best.message}; {report['summary']}", optimisation=report)
+    return best.with_status(
+        best.status, f"{best.message}; {report['summary']}", optimisation=report
+    )
 
 
 def _search_record(names, points: list[Candidate], optima: list[Candidate], seconds: float) -> dict:
     """The ``optimisation`` section of solution.json: what was searched and what was found."""
     branches = sorted({c.takeoff for c in points + optima})
     best = optima[0].value if optima else None
-    beaten = [c for c in points if best is not None and c.value < best - CHECK_TOLERANCE * abs(best)]
-    summary = (f"best of {len(optima)} local optima over {len(branches)} take-off "
-               f"branch{'es' if len(branches) != 1 else ''} ({', '.join(branches) or 'none'}), "
-               f"checked against a scan of {len(points)} certified gaits")
+    beaten = [
+        c for c in points if best is not None and c.value < best - CHECK_TOLERANCE * abs(best)
+    ]
+    summary = (
+        f"best of {len(optima)} local optima over {len(branches)} take-off "
+        f"branch{'es' if len(branches) != 1 else ''} ({', '.join(branches) or 'none'}), "
+        f"checked against a scan of {len(points)} certified gaits"
+    )
     if beaten:
         worst = min(beaten, key=lambda c: c.value)
-        summary += (f"; CHECK FAILED: the scan gait at {worst.design(names)} ({worst.takeoff}) "
-                    f"has {worst.value:.6g} < {best:.6g}")
+        summary += (
+            f"; CHECK FAILED: the scan gait at {worst.design(names)} ({worst.takeoff}) "
+            f"has {worst.value:.6g} < {best:.6g}"
+        )
     return {
         "parameters": list(names),
         "summary": summary,
         "best_value": best,
-        "local_optima": [{"value": c.value, "design": c.design(names), "takeoff_condition": c.takeoff,
-                          "origin": c.origin} for c in optima],
-        "scan": [{"value": c.value, "design": c.design(names), "takeoff_condition": c.takeoff}
-                 for c in points],
-        "check": {"passed": not beaten, "tolerance": CHECK_TOLERANCE,
-                  "better_scan_gaits": [{"value": c.value, "design": c.design(names),
-                                         "takeoff_condition": c.takeoff} for c in beaten]},
+        "local_optima": [
+            {
+                "value": c.value,
+                "design": c.design(names),
+                "takeoff_condition": c.takeoff,
+                "origin": c.origin,
+            }
+            for c in optima
+        ],
+        "scan": [
+            {"value": c.value, "design": c.design(names), "takeoff_condition": c.takeoff}
+            for c in points
+        ],
+        "check": {
+            "passed": not beaten,
+            "tolerance": CHECK_TOLERANCE,
+            "better_scan_gaits": [
+                {"value": c.value, "design": c.design(names), "takeoff_condition": c.takeoff}
+                for c in beaten
+            ],
+        },
         "search_time_s": seconds,
     }
 
@@ -256,15 +300,30 @@ def free_torque(problem, start, solve_start, deadline: float):
     best = min(certified, key=objective_value) if certified else results[0]
     value = objective_value(best) if best.success else None
     if not vp.success:
-        record = {"summary": f"no gait of the exact VP torque to start from ({vp.status})", "value": value}
-        return best.with_status(best.status, f"{best.message}; {record['summary']}", optimisation=record)
+        record = {
+            "summary": f"no gait of the exact VP torque to start from ({vp.status})",
+            "value": value,
+        }
+        return best.with_status(
+            best.status, f"{best.message}; {record['summary']}", optimisation=record
+        )
     vp_value = objective_value(vp)
     passed = value is not None and value <= vp_value + CHECK_TOLERANCE * abs(vp_value)
-    summary = (f"free torque {value:.6g} against {vp_value:.6g} for the exact VP torque of this design"
-               if value is not None else f"no certified free-torque gait (exact VP torque: {vp_value:.6g})")
+    summary = (
+        f"free torque {value:.6g} against {vp_value:.6g} for the exact VP torque of this design"
+        if value is not None
+        else f"no certified free-torque gait (exact VP torque: {vp_value:.6g})"
+    )
     if value is not None and not passed:
         summary += "; CHECK FAILED: the VP gait it started from is better"
-    record = {"summary": summary, "value": value, "check": {"passed": passed, "tolerance": CHECK_TOLERANCE},
-              "vp_gait": {"value": vp_value, "takeoff_condition": vp.raw.iterate.takeoff,
-                          "design": sv.design_spec_values(vp.raw.iterate.D)}}
+    record = {
+        "summary": summary,
+        "value": value,
+        "check": {"passed": passed, "tolerance": CHECK_TOLERANCE},
+        "vp_gait": {
+            "value": vp_value,
+            "takeoff_condition": vp.raw.iterate.takeoff,
+            "design": sv.design_spec_values(vp.raw.iterate.D),
+        },
+    }
     return best.with_status(best.status, f"{best.message}; {summary}", optimisation=record)

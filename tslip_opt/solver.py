@@ -1,5 +1,6 @@
 """Solve transcribed gait NLPs with IPOPT: parameters and bounds per case, cached solvers,
 warm starts, the MPCC homotopy for the take-off guard and fixed-guard polishing."""
+
 from __future__ import annotations
 
 import signal
@@ -50,8 +51,14 @@ def conservative(problem) -> bool:
     """Is the energy conserved over a step? With no damping (fixed at 0) and no hip torque: the
     exact VP torque is zero with the hip and the VP at the CoM (the pure SLIP)."""
     m, vp, free = problem.model, problem.vp, problem.free
-    return (vp.mode == "exact" and m.damping == 0 and free.damping is None and m.hip_to_com == 0
-            and vp.radius == 0 and free.vp_radius is None)
+    return (
+        vp.mode == "exact"
+        and m.damping == 0
+        and free.damping is None
+        and m.hip_to_com == 0
+        and vp.radius == 0
+        and free.vp_radius is None
+    )
 
 
 def anchor_pitch(problem) -> bool:
@@ -64,15 +71,27 @@ def anchor_pitch(problem) -> bool:
 def key_for(problem, takeoff: str) -> Key:
     """The NLP structure of a problem with a given take-off strategy (guard name or "mpcc")."""
     tr = problem.transcription
-    return Key(structure=structure_of(problem), vp_mode=problem.vp.mode, nc=tr.nodes.compression,
-               nd=tr.nodes.decompression, flight_samples=tr.nodes.flight, integrator=tr.integrator,
-               substeps=tr.substeps, takeoff=takeoff, neutral_pitch=neutral_pitch(problem),
-               trunk_target=trunk_target(problem), anchor_pitch=anchor_pitch(problem),
-               conservative=conservative(problem),
-               objectives=tuple(term.name for term in problem.objective),
-               duty=problem.gait.duty_factor is not None,
-               free_design=tuple(name for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)
-                                 if getattr(problem.free, spec_name) is not None))
+    return Key(
+        structure=structure_of(problem),
+        vp_mode=problem.vp.mode,
+        nc=tr.nodes.compression,
+        nd=tr.nodes.decompression,
+        flight_samples=tr.nodes.flight,
+        integrator=tr.integrator,
+        substeps=tr.substeps,
+        takeoff=takeoff,
+        neutral_pitch=neutral_pitch(problem),
+        trunk_target=trunk_target(problem),
+        anchor_pitch=anchor_pitch(problem),
+        conservative=conservative(problem),
+        objectives=tuple(term.name for term in problem.objective),
+        duty=problem.gait.duty_factor is not None,
+        free_design=tuple(
+            name
+            for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)
+            if getattr(problem.free, spec_name) is not None
+        ),
+    )
 
 
 def design_vector(problem) -> np.ndarray:
@@ -105,8 +124,10 @@ def design_internal(name: str, value: float) -> float:
 def design_spec_values(D) -> dict:
     """Design values ``D`` (internal units, DESIGN_NAMES order) by spec name, in spec units."""
     convert = {"touchdown_angle_deg": cv.alpha_to_leg_deg, "vp_angle_deg": cv.beta_to_vp_deg}
-    return {name: float(convert[name](v)) if name in convert else float(v)
-            for name, v in zip(DESIGN_SPEC_NAMES, D)}
+    return {
+        name: float(convert[name](v)) if name in convert else float(v)
+        for name, v in zip(DESIGN_SPEC_NAMES, D)
+    }
 
 
 def design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +149,9 @@ def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
     P = parameter_vector(problem)
     p[sl["speed"]] = problem.gait.speed
     target = problem.gait.trunk_angle_deg
-    p[sl["anchor_pitch"]] = cv.trunk_deg_to_pitch(target) if target is not None else P[PARAM_INDEX["pitch_nominal"]]
+    p[sl["anchor_pitch"]] = (
+        cv.trunk_deg_to_pitch(target) if target is not None else P[PARAM_INDEX["pitch_nominal"]]
+    )
     p[sl["mpcc_epsilon"]] = epsilon
     p[sl["w_objectives"]] = [term.weight for term in problem.objective]
     targets, mask = np.zeros(len(TARGET_NAMES)), np.zeros(len(TARGET_NAMES))
@@ -165,7 +188,7 @@ def _bounds(problem, nlp: NLP):
     n_g = nlp.blocks[-1].stop
     lbg, ubg = np.empty(n_g), np.empty(n_g)
     for b in nlp.blocks:
-        lbg[b.start:b.stop], ubg[b.start:b.stop] = b.bounds(problem)
+        lbg[b.start : b.stop], ubg[b.start : b.stop] = b.bounds(problem)
     return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
 
 
@@ -184,10 +207,18 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
     (a third fewer iterations there; feasible solves unchanged on the paper grid)."""
     s = problem.solver
     hessian = s.hessian if s.hessian != "auto" else "limited-memory" if square_and_warm else "exact"
-    opts = {"tol": s.tolerance, "max_iter": s.max_iterations, "print_level": s.print_level,
-            "sb": "yes", "linear_solver": "mumps", "max_wall_time": s.max_wall_time_s,
-            "constr_viol_tol": s.tolerance, "acceptable_iter": 0, "hessian_approximation": hessian,
-            "expect_infeasible_problem": "yes"}
+    opts = {
+        "tol": s.tolerance,
+        "max_iter": s.max_iterations,
+        "print_level": s.print_level,
+        "sb": "yes",
+        "linear_solver": "mumps",
+        "max_wall_time": s.max_wall_time_s,
+        "constr_viol_tol": s.tolerance,
+        "acceptable_iter": 0,
+        "hessian_approximation": hessian,
+        "expect_infeasible_problem": "yes",
+    }
     opts.update(s.ipopt)
     return opts
 
@@ -208,8 +239,10 @@ def interrupt_on_return():
     User_Requested_Stop (read as a time-out) and the run goes on. In the main thread, under
     Python's default SIGINT handler, the signal is recorded instead, ``_Limits`` stops IPOPT
     at its next check, and KeyboardInterrupt is raised on return."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
         yield  # a worker thread, or SIGINT ignored or handled by the caller: left as it is
         return
     _INTERRUPTED.clear()
@@ -256,13 +289,20 @@ class _Limits(ca.Callback):
 
     def arm(self, wall_s: float, max_iterations: int | None) -> None:
         """Set the budgets of the next solve."""
-        self.deadline, self.max_iterations, self.calls = time.perf_counter() + wall_s, max_iterations, 0
+        self.deadline, self.max_iterations, self.calls = (
+            time.perf_counter() + wall_s,
+            max_iterations,
+            0,
+        )
 
     @property
     def out_of_iterations(self) -> bool:
         """Has the solve reached its iteration budget? (The k-th check is at iteration
         (k - 1) * CHECK_EVERY.)"""
-        return self.max_iterations is not None and (self.calls - 1) * CHECK_EVERY >= self.max_iterations
+        return (
+            self.max_iterations is not None
+            and (self.calls - 1) * CHECK_EVERY >= self.max_iterations
+        )
 
 
 # The CasADi solvers, functions and Jacobian buffers this module caches are the process's and
@@ -273,14 +313,25 @@ SOLVER_LOCK = threading.RLock()
 
 
 @lru_cache(maxsize=64)
-def _solver(key: Key, option_items: tuple, compiled: str | None = None) -> tuple[ca.Function, _Limits]:
+def _solver(
+    key: Key, option_items: tuple, compiled: str | None = None
+) -> tuple[ca.Function, _Limits]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
     nlp = build_nlp(key)
     limits = _Limits()
-    solver = ca.nlpsol("tslip", "ipopt", compiled or nlp.problem,
-                       {"ipopt": dict(option_items), "print_time": False, "error_on_fail": False,
-                        "iteration_callback": limits, "iteration_callback_step": CHECK_EVERY})
+    solver = ca.nlpsol(
+        "tslip",
+        "ipopt",
+        compiled or nlp.problem,
+        {
+            "ipopt": dict(option_items),
+            "print_time": False,
+            "error_on_fail": False,
+            "iteration_callback": limits,
+            "iteration_callback_step": CHECK_EVERY,
+        },
+    )
     return solver, limits
 
 
@@ -306,14 +357,21 @@ def _start_point(problem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
     if lay.n_u and it.U is not None:
         U = it.U
     elif lay.n_u:  # from an exact-mode gait: its VP torque (``free``: no correction to it)
-        U = vp_torque_guess(problem, it.X, D) if problem.vp.mode != "free" else np.zeros(lay.n_stance)
+        U = (
+            vp_torque_guess(problem, it.X, D)
+            if problem.vp.mode != "free"
+            else np.zeros(lay.n_stance)
+        )
     lam = np.full(lay.n_lam, 1 / 3)
     peak = np.full(lay.n_peak, np.max(np.abs(U)) if len(U) else 300.0)
     return np.clip(lay.pack(it.X, it.T, D, U, lam, peak) / nlp.scale, lbx, ubx)
 
 
-_GRAPH_OUTPUTS = {"nlp_f": lambda x, f, g: [f], "nlp_g": lambda x, f, g: [g],
-                  "nlp_jac_g": lambda x, f, g: [g, ca.jacobian(g, x)]}
+_GRAPH_OUTPUTS = {
+    "nlp_f": lambda x, f, g: [f],
+    "nlp_g": lambda x, f, g: [g],
+    "nlp_jac_g": lambda x, f, g: [g, ca.jacobian(g, x)],
+}
 
 
 @lru_cache(maxsize=64)
@@ -333,7 +391,9 @@ def _constraint_jacobian(key: Key, compiled: str | None):
     conversions of CasADi's sparse result cost more than evaluating it)."""
     f = _nlp_function(key, compiled, "nlp_jac_g")
     buffer, run = f.buffer()
-    x, p, g, nonzeros = (np.zeros(n) for n in (f.nnz_in(0), f.nnz_in(1), f.nnz_out(0), f.nnz_out(1)))
+    x, p, g, nonzeros = (
+        np.zeros(n) for n in (f.nnz_in(0), f.nnz_in(1), f.nnz_out(0), f.nnz_out(1))
+    )
     for i, a in enumerate((x, p)):
         buffer.set_arg(i, memoryview(a))
     for i, a in enumerate((g, nonzeros)):
@@ -446,18 +506,38 @@ def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:
     library = codegen.library(key)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"), interrupt_on_return():
-        x, g, steps, failure = newton_root(_constraint_jacobian(key, library), x0, p, bounds,
-                                           problem.solver.tolerance)
+        x, g, steps, failure = newton_root(
+            _constraint_jacobian(key, library), x0, p, bounds, problem.solver.tolerance
+        )
         f = float(_nlp_function(key, library, "nlp_f")(x, p))
-    return _raw_solve(nlp, problem, takeoff, p, bounds, library is not None, x, g, f,
-                      NEWTON_STATUS if failure is None else f"Newton's method failed: {failure}",
-                      converged=failure is None, iterations=steps, solve_time_s=time.perf_counter() - t0,
-                      method="newton", hessian="none")
+    return _raw_solve(
+        nlp,
+        problem,
+        takeoff,
+        p,
+        bounds,
+        library is not None,
+        x,
+        g,
+        f,
+        NEWTON_STATUS if failure is None else f"Newton's method failed: {failure}",
+        converged=failure is None,
+        iterations=steps,
+        solve_time_s=time.perf_counter() - t0,
+        method="newton",
+        hessian="none",
+    )
 
 
-def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
-              max_wall_time_s: float | None = None, max_iterations: int | None = None,
-              warm: bool = False) -> RawSolve:
+def solve_nlp(
+    problem,
+    takeoff: str,
+    start: Iterate,
+    epsilon: float = 0.0,
+    max_wall_time_s: float | None = None,
+    max_iterations: int | None = None,
+    warm: bool = False,
+) -> RawSolve:
     """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
     (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
     ``solver.max_iterations``)."""
@@ -477,12 +557,24 @@ def solve_nlp(problem, takeoff: str, start: Iterate, epsilon: float = 0.0,
     if limits.out_of_iterations:
         status = f"Maximum_Iterations_Exceeded (warm-start budget {max_iterations})"
     finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
-    return _raw_solve(nlp, problem, takeoff, p, bounds, library is not None, x, g, float(res["f"]),
-                      status if finite else "nan_or_inf_in_evaluation",
-                      converged=finite and _converged(status, g, bounds, problem.solver.tolerance),
-                      iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
-                      method="ipopt", hessian=options["hessian_approximation"],
-                      out_of_budget=limits.out_of_iterations)
+    return _raw_solve(
+        nlp,
+        problem,
+        takeoff,
+        p,
+        bounds,
+        library is not None,
+        x,
+        g,
+        float(res["f"]),
+        status if finite else "nan_or_inf_in_evaluation",
+        converged=finite and _converged(status, g, bounds, problem.solver.tolerance),
+        iterations=int(stats.get("iter_count", 0)),
+        solve_time_s=elapsed,
+        method="ipopt",
+        hessian=options["hessian_approximation"],
+        out_of_budget=limits.out_of_iterations,
+    )
 
 
 #: IPOPT's acceptable level is accepted as converged (and the certificate then decides) when no
@@ -502,8 +594,19 @@ def _converged(status: str, g, bounds, tolerance: float) -> bool:
     return status == ACCEPTABLE and worst <= ACCEPTABLE_VIOLATION_FACTOR * tolerance
 
 
-def _raw_solve(nlp: NLP, problem, takeoff: str, p, bounds, compiled: bool, x, g, f: float, status: str,
-               **fields) -> RawSolve:
+def _raw_solve(
+    nlp: NLP,
+    problem,
+    takeoff: str,
+    p,
+    bounds,
+    compiled: bool,
+    x,
+    g,
+    f: float,
+    status: str,
+    **fields,
+) -> RawSolve:
     """The ``RawSolve`` of a solver's final point ``x`` (scaled) with constraint values ``g``
     and objective ``f``; ``fields``: what the solver said."""
     parts = nlp.layout.unpack(x * nlp.scale)
@@ -511,12 +614,27 @@ def _raw_solve(nlp: NLP, problem, takeoff: str, p, bounds, compiled: bool, x, g,
     guards = tuple(np.asarray(guard_values).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
     D = nlp.layout.full_design(parts["D"], design_vector(problem))
-    it = Iterate(X=parts["X"], T=parts["T"], D=D, nc=nlp.key.nc,
-                 U=parts["U"] if nlp.layout.n_u else None, takeoff=guard_name)
-    return RawSolve(key=nlp.key, iterate=it, objective=f, ipopt_status=status, build_time_s=nlp.build_time_s,
-                    violations=violations(nlp, g, bounds[2], bounds[3]),
-                    lam=tuple(parts["lam"]) if nlp.layout.n_lam else None, takeoff_guards=guards,
-                    duty_factor=float(duty), compiled=compiled, **fields)
+    it = Iterate(
+        X=parts["X"],
+        T=parts["T"],
+        D=D,
+        nc=nlp.key.nc,
+        U=parts["U"] if nlp.layout.n_u else None,
+        takeoff=guard_name,
+    )
+    return RawSolve(
+        key=nlp.key,
+        iterate=it,
+        objective=f,
+        ipopt_status=status,
+        build_time_s=nlp.build_time_s,
+        violations=violations(nlp, g, bounds[2], bounds[3]),
+        lam=tuple(parts["lam"]) if nlp.layout.n_lam else None,
+        takeoff_guards=guards,
+        duty_factor=float(duty),
+        compiled=compiled,
+        **fields,
+    )
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
@@ -531,7 +649,9 @@ def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
     last = steps[-1][1]
     if last.converged:
         guard = GUARD_NAMES[int(np.argmax(last.lam))]
-        steps.append((f"polish {guard}", solve_nlp(problem, guard, last.iterate, 0.0, _left(deadline))))
+        steps.append(
+            (f"polish {guard}", solve_nlp(problem, guard, last.iterate, 0.0, _left(deadline)))
+        )
     return _combined(steps)
 
 
@@ -542,16 +662,21 @@ def _left(deadline: float) -> float:
 def _combined(steps) -> RawSolve:
     """The last of a sequence of solves, with the sequence's iterations, time and history."""
     last = steps[-1][1]
-    return replace(last, iterations=sum(r.iterations for _, r in steps),
-                   solve_time_s=sum(r.solve_time_s for _, r in steps),
-                   history=tuple((name, r.ipopt_status, r.iterations) for name, r in steps))
+    return replace(
+        last,
+        iterations=sum(r.iterations for _, r in steps),
+        solve_time_s=sum(r.solve_time_s for _, r in steps),
+        history=tuple((name, r.ipopt_status, r.iterations) for name, r in steps),
+    )
 
 
 # fixed take-off guards to try, most common first (leg at rest length, then vertical GRF zero)
 GUARD_PREFERENCE = ("leg_length", "grf", "apex")
 
 
-def candidate_strategies(problem, start: Iterate, thorough: bool = True, prefer: str | None = None) -> list[str]:
+def candidate_strategies(
+    problem, start: Iterate, thorough: bool = True, prefer: str | None = None
+) -> list[str]:
     """Take-off strategies to try in order: the start's guard when known (a solved neighbour),
     else ``prefer`` (e.g. the guard of a solved neighbour when starting from the built-in
     guess), then the other guards, each held fixed (a smooth NLP: a few iterations when it is
@@ -564,8 +689,14 @@ def candidate_strategies(problem, start: Iterate, thorough: bool = True, prefer:
     return order + ["mpcc"] if thorough else order
 
 
-def run_strategy(problem, strategy: str, start: Iterate, deadline: float, warm_budget: int | None = None,
-                 method: str = "ipopt") -> RawSolve:
+def run_strategy(
+    problem,
+    strategy: str,
+    start: Iterate,
+    deadline: float,
+    warm_budget: int | None = None,
+    method: str = "ipopt",
+) -> RawSolve:
     """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish) by ``method``
     ("ipopt", or "newton": a fixed guard of a square NLP); a ``warm_budget`` (IPOPT iterations)
     marks a start from a solved neighbour."""
@@ -573,5 +704,19 @@ def run_strategy(problem, strategy: str, start: Iterate, deadline: float, warm_b
         return _combined([(f"newton {strategy}", solve_newton(problem, strategy, start))])
     if strategy == "mpcc":
         return solve_mpcc(problem, start, deadline)
-    return _combined([(f"fixed {strategy}", solve_nlp(problem, strategy, start, 0.0, _left(deadline),
-                                                      warm_budget, warm=warm_budget is not None))])
+    return _combined(
+        [
+            (
+                f"fixed {strategy}",
+                solve_nlp(
+                    problem,
+                    strategy,
+                    start,
+                    0.0,
+                    _left(deadline),
+                    warm_budget,
+                    warm=warm_budget is not None,
+                ),
+            )
+        ]
+    )
