@@ -116,8 +116,7 @@ def _solve(problem, source, start, deadline, thorough, prefer) -> Solution:
     if deadline is None:
         deadline = time.perf_counter() + problem.solver.max_wall_time_s
     if problem.vp.mode == "free":
-        given = start if start is not None or problem.initial_guess.from_ is None else initial_iterate(
-            problem, source)
+        given = start if start is not None else initial_guess(problem, source)  # None: no file
         return design_search.free_torque(problem, given, solve_start, deadline)
     start = start if start is not None else initial_iterate(problem, source)
     first = solve_start(problem, start, deadline, thorough, prefer)

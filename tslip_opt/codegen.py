@@ -296,12 +296,9 @@ def problem_keys(problem) -> list[Key]:
     """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
     strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
     from . import design_search as ds
-    from .spec import parse_problem
     problems = [problem]
     if problem.vp.mode == "free":  # design_search.free_torque starts from this twin's gait
-        twin = problem.resolved()
-        twin["vp"]["mode"] = "exact"
-        problems.append(parse_problem(twin, "exact VP twin"))
+        problems.append(ds.exact_twin(problem))
     elif names := ds.scanned_parameters(problem):  # every scan point has the first's structure
         problems.append(ds.fixed_design(problem, ds.scan_values(problem, names)[0]))
     return list(dict.fromkeys(key for p in problems for key in _strategy_keys(p)))

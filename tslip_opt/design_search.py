@@ -20,13 +20,12 @@ is solved as follows:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import solver as sv
 from .model import GUARD_NAMES
-from .spec import parse_problem
 
 #: scan values of a single free design parameter (bounds included)
 SCAN_POINTS = 13
@@ -36,11 +35,11 @@ CHECK_TOLERANCE = 1e-6
 SCAN_PREFERENCE = ("vp_radius", "vp_angle_deg", "leg_stiffness", "touchdown_angle_deg", "damping")
 #: where each design parameter lives in a problem file
 SPEC_PATH = {
-    "damping": ("model", "damping"),
-    "touchdown_angle_deg": ("gait", "touchdown_angle_deg"),
-    "vp_radius": ("vp", "radius"),
-    "vp_angle_deg": ("vp", "angle_deg"),
-    "leg_stiffness": ("model", "leg_stiffness"),
+    "damping": "model.damping",
+    "touchdown_angle_deg": "gait.touchdown_angle_deg",
+    "vp_radius": "vp.radius",
+    "vp_angle_deg": "vp.angle_deg",
+    "leg_stiffness": "model.leg_stiffness",
 }
 #: IPOPT iterations of a scan point (feasible points from the built-in guess take 5-40, a
 #: verdict of local infeasibility 25-55; a point that needs more is left out of the scan)
@@ -113,20 +112,21 @@ def scan_values(problem, names) -> list[dict]:
     ]
 
 
-def fixed_design(problem, values: dict, takeoff: str | None = None):
+def fixed_design(problem, values: dict):
     """The problem with the design parameters ``values`` (spec units) fixed, the stability
-    analysis off, at most ``SCAN_MAX_ITERATIONS`` IPOPT iterations, and (if given) the
-    take-off guard held."""
-    data = problem.resolved()
-    data["solver"]["max_iterations"] = min(SCAN_MAX_ITERATIONS, data["solver"]["max_iterations"])
+    analysis off and at most ``SCAN_MAX_ITERATIONS`` IPOPT iterations."""
+    changes = {"solver.max_iterations": min(SCAN_MAX_ITERATIONS, problem.solver.max_iterations),
+               "analysis.stability": False}
     for name, value in values.items():
-        section, key = SPEC_PATH[name]
-        data[section][key] = value
-        data["free"][name] = None
-    data["analysis"]["stability"] = False
-    if takeoff is not None:
-        data["solver"]["takeoff"] = takeoff
-    return parse_problem(data, "design scan")
+        changes[SPEC_PATH[name]] = value
+        changes[f"free.{name}"] = None
+    return problem.replace(changes)
+
+
+def exact_twin(problem):
+    """The problem with the exact VP torque instead of a ``free`` one, stability analysis off:
+    the gait a free-torque solve starts from (``free_torque``)."""
+    return problem.replace({"vp.mode": "exact", "analysis.stability": False})
 
 
 def scan(problem, names, solve_start, deadline: float) -> list[Candidate]:
@@ -180,24 +180,15 @@ def optimise_branches(problem, points, solve_start, deadline: float) -> list[Can
     for seed in branch_seeds(points):
         if time.perf_counter() >= deadline:
             break
-        data = problem.resolved()
-        data["solver"]["takeoff"] = seed.takeoff
-        held = parse_problem(data, "design search")
+        held = problem.replace({"solver.takeoff": seed.takeoff})
         sol = solve_start(held, seed.solution.raw.iterate, deadline, True, None)
         if sol.success:
             # the result belongs to the problem as posed (with its strategy), not the held copy
-            sol = _as_posed(sol, problem)
+            sol = replace(sol, problem=problem)
             out.append(
                 Candidate(f"branch {seed.takeoff} from {seed.origin}", sol, objective_value(sol))
             )
     return out
-
-
-def _as_posed(solution, problem):
-    """A solution of a copy of ``problem`` (another take-off strategy) as one of ``problem``."""
-    from dataclasses import replace
-
-    return replace(solution, problem=problem)
 
 
 def distinct_optima(candidates: list[Candidate], names) -> list[Candidate]:
@@ -288,10 +279,7 @@ def free_torque(problem, start, solve_start, deadline: float):
     certified gait of the exact VP torque of the same design, which its NLP contains at zero
     correction, and from ``start`` if given; the better certified result, checked to be no
     worse than that VP gait (so that it bounds the design it is compared with)."""
-    twin_data = problem.resolved()
-    twin_data["vp"]["mode"] = "exact"
-    twin_data["analysis"]["stability"] = False
-    twin = parse_problem(twin_data, "exact VP twin")
+    twin = exact_twin(problem)
     vp = solve_start(twin, sv.default_iterate(twin), deadline, True, None)
     starts = [start] if start is not None else []
     starts += [vp.raw.iterate] if vp.success else [sv.default_iterate(problem)] * (start is None)
