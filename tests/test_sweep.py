@@ -221,7 +221,8 @@ def test_workers_end_with_a_killed_parallel_sweep(tmp_path):
     assert rerun.returncode == 0, rerun.stderr
 
 
-def test_impossible_case_is_recorded_and_the_rest_finish(tmp_path):
+def impossible_case_sweep(tmp_path):
+    """A two-case sweep file at 10 m/s: duty 0.5 has a gait, duty 0.95 none."""
     path = tmp_path / "sweep.yaml"
     path.write_text("""
 base:
@@ -232,6 +233,11 @@ grid:
   product:
     gait.duty_factor.target: [0.5, 0.95]
 """)
+    return path
+
+
+def test_impossible_case_is_recorded_and_the_rest_finish(tmp_path):
+    path = impossible_case_sweep(tmp_path)
     out = tmp_path / "out"
     assert main(["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]) == 1
     rows = {r["case_id"]: r for r in read_csv(out / "summary.csv")}
@@ -383,16 +389,7 @@ def test_a_resumed_sweep_keeps_failures_of_this_version_unless_asked(tmp_path, c
     """A failure of the identical problem under this version is kept (it would only repeat),
     listed in the summary with its status, and the run still exits 1; --retry-failed, or a
     failure recorded by another version, solves it again."""
-    path = tmp_path / "sweep.yaml"
-    path.write_text("""
-base:
-  gait: {speed: 10.0}
-  vp: {radius: 0.4}
-  solver: {max_iterations: 60}
-grid:
-  product:
-    gait.duty_factor.target: [0.5, 0.95]
-""")
+    path = impossible_case_sweep(tmp_path)
     out = tmp_path / "out"
     failed = out / "cases" / "target=0.95" / "solution.json"
     args = ["sweep", str(path), "-o", str(out), "--jobs", "1", "--quiet"]
