@@ -61,16 +61,16 @@ def test_sweep_rejects_no_jobs(tmp_path):
         tslip_opt.sweep(ROOT / "problems" / "paper_sweep.yaml", tmp_path, jobs=0)
 
 
-def readme_python_example() -> str:
-    """The code block of the README's "Python API" section."""
-    section = (ROOT / "README.md").read_text().split("### Python API", 1)[1]
-    return section.split("```python\n", 1)[1].split("```", 1)[0]
+def docs_python_example() -> str:
+    """The code block of the docs page "Use it from Python" (docs/guide/python.md)."""
+    page = (ROOT / "docs" / "guide" / "python.md").read_text()
+    return page.split("```python\n", 1)[1].split("```", 1)[0]
 
 
-def test_readme_python_example_runs(tmp_path):
+def test_docs_python_example_runs(tmp_path):
     (tmp_path / "problems").symlink_to(ROOT / "problems")
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    out = subprocess.run([sys.executable, "-c", readme_python_example()], cwd=tmp_path, env=env,
+    out = subprocess.run([sys.executable, "-c", docs_python_example()], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
