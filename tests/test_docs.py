@@ -183,5 +183,5 @@ def test_the_api_reference_has_every_public_name(site):
 
     html = (site / "reference" / "api" / "index.html").read_text()
     for name in tslip_opt.__all__:
-        assert f"<code>tslip_opt.{name}</code>" in html, name
+        assert re.search(rf"<h2[^>]*>\s*tslip_opt\.{name}\s*<", html), name
     assert "validated like a problem file" in html  # Problem.replace's docstring, rendered

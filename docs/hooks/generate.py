@@ -310,17 +310,18 @@ def api_page() -> str:
         "Generated from the docstrings of the public API "
         "(`tslip_opt.__all__`) when these pages were built. `import tslip_opt` imports "
         "neither CasADi nor matplotlib; each name loads its module on first use. See "
-        "[Use it from Python](../guide/python.md) for a worked session.",
+        "[Use it from Python](../guide/python.md) for a worked session; the fields of a "
+        "`Problem` are the [problem-file keys](problem-files.md).",
     ]
     for name, (module, attribute) in sorted(tslip_opt._EXPORTS.items()):
         lines += [
             "",
-            f"## `tslip_opt.{name}`",
-            "",
             f"::: tslip_opt.{module}.{attribute}",
             "    options:",
-            "      show_root_heading: false",
-            "      heading_level: 3",
+            "      show_root_heading: true",
+            f'      heading: "tslip_opt.{name}"',
+            f'      toc_label: "tslip_opt.{name}"',
+            "      heading_level: 2",
         ]
     return "\n".join(lines) + "\n"
 
