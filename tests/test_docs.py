@@ -95,6 +95,30 @@ def test_the_examples_of_a_page_run(page, tmp_path):
     run_page(page, tmp_path)
 
 
+def test_the_readme_example_runs(tmp_path):
+    section = (ROOT / "README.md").read_text().split("## One example", 1)[1].split("\n## ", 1)[0]
+    ((language, code),) = FENCE.findall(section)
+    commands = [line.strip() for line in section.splitlines() if line.startswith("    tslip-opt")]
+    assert language == "yaml" and len(commands) == 1
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    (tmp_path / code.splitlines()[0].removeprefix("# ").strip()).write_text(code)
+    env = {
+        **os.environ,
+        "TSLIP_OPT_COMPILE": "never",
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+    }
+    out = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", commands[0]],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "winner (grid): speed=5" in out.stdout
+
+
 @pytest.fixture(scope="module")
 def site(tmp_path_factory) -> Path:
     """The site, built strictly."""
