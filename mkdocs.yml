@@ -8,6 +8,8 @@ exclude_docs: |
   /hooks/
 hooks:
   - docs/hooks/generate.py
+extra_css:
+  - stylesheets/extra.css
 theme:
   name: material
   font: false            # no web fonts fetched: the site works offline

@@ -227,8 +227,9 @@ def problem_keys_page(schema: dict, resolved: dict) -> str:
             filled = _cell(_lookup(resolved, key)) if "properties" not in node else ""
         except (KeyError, IndexError, TypeError):
             filled = ""
+        meaning = "the section (above)" if "." not in key and "[" not in key else _meaning(row)
         lines.append(
-            f"| `{key}` | {_kind(node, row['nullable'])} | {default} | {filled} | {_meaning(row)} |"
+            f"| `{key}` | {_kind(node, row['nullable'])} | {default} | {filled} | {meaning} |"
         )
     return "\n".join(lines) + "\n"
 

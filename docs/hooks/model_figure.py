@@ -42,15 +42,35 @@ def _arc(ax, centre, radius, start_deg, end_deg, label, offset):
 
 
 def _regions(ax, g):
-    """The vertical through the CoM, split into the VPA, VPB and VPBL regions."""
+    """The vertical through the CoM, split into the VPA, VPB and VPBL regions, labelled on the
+    right."""
     cx, cy, ly = g["com"][0], g["com"][1], g["line_y"]
     for (y0, y1), name, color in (
-        ((cy, cy + 0.45), "VPA  (r_VP > 0)", "tab:blue"),
-        ((ly, cy), "VPB", "tab:orange"),
-        ((-0.02, ly), "VPBL (below the\nhip-foot line)", "tab:purple"),
+        ((cy, cy + 0.45), "VPA (r_VP > 0)", "tab:blue"),
+        ((ly, cy), "VPB (r_VP < 0), above\nthe hip-foot line", "tab:orange"),
+        ((-0.02, ly), "VPBL: VPB below\nthe hip-foot line", "tab:purple"),
     ):
         ax.plot([cx, cx], [y0, y1], color=color, lw=5, alpha=0.35, solid_capstyle="butt")
-        ax.annotate(name, (cx + 0.04, (y0 + y1) / 2), color=color, fontsize=9, va="center")
+        ax.annotate(
+            name,
+            (cx, (y0 + y1) / 2),
+            xytext=(0.22, (y0 + y1) / 2),
+            color=color,
+            fontsize=9,
+            va="center",
+            arrowprops={"arrowstyle": "-", "color": color, "lw": 0.6},
+        )
+
+
+def _hip_torque(ax, hip):
+    """A counter-clockwise arrow round the hip: the positive hip torque."""
+    t = np.radians(np.linspace(200, 320, 30))
+    x, y = hip[0] + 0.13 * np.cos(t), hip[1] + 0.13 * np.sin(t)
+    ax.plot(x[:-1], y[:-1], color="tab:green", lw=1.2)
+    ax.annotate(
+        "", (x[-1], y[-1]), (x[-3], y[-3]), arrowprops={"arrowstyle": "->", "color": "tab:green"}
+    )
+    ax.annotate("τ_H > 0", (hip[0] - 0.3, hip[1] - 0.2), color="tab:green", fontsize=10)
 
 
 def draw():
@@ -79,10 +99,11 @@ def draw():
     _arc(ax, foot, 0.22, 180 - LEG_ANGLE_DEG, 180, "θ_L", np.array([-0.33, 0.06]))
     _arc(ax, hip, 0.2, np.degrees(g["phi"]), 90, "θ_C", np.array([0.06, 0.2]))
     _regions(ax, g)
+    _hip_torque(ax, hip)
     for text, xy in (
         ("foot", foot + [0.03, -0.07]),
         ("hip", hip + [-0.12, 0.03]),
-        ("CoM", com + [-0.02, -0.1]),
+        ("CoM", com + [-0.15, -0.1]),
         ("VP", vpa + [-0.12, 0.0]),
     ):
         ax.annotate(text, xy, fontsize=10)
@@ -95,7 +116,7 @@ def draw():
         "τ_H > 0: counter-clockwise,\ntorque of the trunk on the leg", (-0.95, 1.35), fontsize=9
     )
     ax.set_aspect("equal")
-    ax.set_xlim(-1.0, 0.75)
+    ax.set_xlim(-1.0, 0.95)
     ax.set_ylim(-0.1, 1.5)
     ax.axis("off")
     return fig
