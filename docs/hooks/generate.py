@@ -162,6 +162,16 @@ def _lookup(data, key: str):
     return data
 
 
+def escape(text: str) -> str:
+    """Plain text (a docstring or help string) for a Markdown table cell: reST literals as
+    Markdown code, ``<`` and ``_`` outside code not taken for HTML or emphasis, ``|`` not for
+    a cell border, one line."""
+    parts = text.replace("``", "`").replace("|", "\\|").split("`")
+    for i in range(0, len(parts), 2):  # outside code spans: no HTML, no emphasis
+        parts[i] = parts[i].replace("<", "&lt;").replace("_", "\\_")
+    return "`".join(parts).replace("\n", " ")
+
+
 def _meaning(row: dict) -> str:
     """Description and unit of a key; a numeric key without either fails the build."""
     key, node = row["key"], row["node"]
@@ -173,8 +183,7 @@ def _meaning(row: dict) -> str:
             f"problem key `{key}` has no unit: add a description to the schema "
             f"or an entry to NOTES in {Path(__file__).name}"
         )
-    text = text.replace("``", "`").replace("<", "&lt;").replace("|", "\\|")
-    return text.replace("\n", " ")
+    return escape(text)
 
 
 def _default(key: str, node: dict, sections: dict, required: list) -> str:
@@ -246,7 +255,7 @@ def _actions_table(parser) -> list[str]:
         if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
             continue
         name = ", ".join(action.option_strings) or action.dest
-        meaning = (action.help or "").replace("|", "\\|")
+        meaning = escape(action.help or "")
         if action.choices:
             meaning += " (one of " + ", ".join(f"`{c}`" for c in action.choices) + ")"
         hidden = action.default in (None, False, argparse.SUPPRESS)
@@ -286,7 +295,7 @@ def cli_page() -> str:
             "",
             f"## `{command}`",
             "",
-            text,
+            escape(text),
             "",
             "```text",
             usage,
