@@ -6,7 +6,7 @@
 - ``reference/api.md``: the public API (``tslip_opt._EXPORTS``) from its docstrings
   (mkdocstrings);
 - ``reference/results.md``: the fields of ``solution.json`` and ``branch.json`` from a gait and
-  a branch computed here, checked against the descriptions in ``fields.py``;
+  a branch computed here, checked against the descriptions in ``result_fields.py``;
 - the figures of the first gait (``problems/ostrich_vpa.yaml``, solved here) and the model sketch.
 
 A page names generated text with a marker ``<!-- gen:NAME -->`` (see ``MARKERS``); an unknown
@@ -30,8 +30,8 @@ from mkdocs.exceptions import PluginError
 from mkdocs.structure.files import File
 
 sys.path.insert(0, str(Path(__file__).parent))
-import fields  # noqa: E402
-import model_figure  # noqa: E402
+import model_sketch  # noqa: E402
+import result_fields  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 FIRST_GAIT = ROOT / "problems" / "ostrich_vpa.yaml"
@@ -367,7 +367,7 @@ def fields_table(described: list, sample: dict, what: str) -> list[str]:
     gone = [f[0] for f in described if not f[3] and not any(_matches(f[0], k) for k in keys)]
     if undescribed or gone:
         raise PluginError(
-            f"{what}: fields written but not described in fields.py: "
+            f"{what}: fields written but not described in result_fields.py: "
             f"{undescribed}; described but not written: {gone}"
         )
     rows = ["| field | unit | meaning |", "|---|---|---|"]
@@ -392,7 +392,7 @@ def results_page(solution: dict, branch: dict) -> str:
             "",
             "## `solution.json`",
             "",
-            *fields_table(fields.SOLUTION_FIELDS, solution, "solution.json"),
+            *fields_table(result_fields.SOLUTION_FIELDS, solution, "solution.json"),
             "",
             "## `branch.json`",
             "",
@@ -400,7 +400,7 @@ def results_page(solution: dict, branch: dict) -> str:
             "(../guide/branches.md)) beside `branch.csv` (the same points, one row each) and "
             "`points/NNNN/solution.json` of every point.",
             "",
-            *fields_table(fields.BRANCH_FIELDS, branch, "branch.json"),
+            *fields_table(result_fields.BRANCH_FIELDS, branch, "branch.json"),
             "",
         ]
     )
@@ -482,11 +482,12 @@ def status_rows() -> str:
     from tslip_opt.statuses import Status
 
     values = [s.value for s in Status]
-    if set(values) != set(fields.STATUSES):
+    if set(values) != set(result_fields.STATUSES):
         raise PluginError(
-            f"statuses {values} but fields.STATUSES describes {sorted(fields.STATUSES)}"
+            f"statuses {values}, but result_fields.STATUSES describes "
+            f"{sorted(result_fields.STATUSES)}"
         )
-    return "\n".join(f"| `{v}` | {fields.STATUSES[v]} |" for v in values)
+    return "\n".join(f"| `{v}` | {result_fields.STATUSES[v]} |" for v in values)
 
 
 def trajectory_rows() -> str:
@@ -539,7 +540,7 @@ def on_files(files, config):
         "reference/api.md": api_page(),
         "reference/results.md": results_page(solution, sample_branch()),
     }
-    images = {**gait_figures(), f"{FIGURE_DIR}/tslip-model.svg": model_figure.svg()}
+    images = {**gait_figures(), f"{FIGURE_DIR}/tslip-model.svg": model_sketch.svg()}
     for path, content in {**pages, **images}.items():
         files.append(File.generated(config, path, content=content))
     return files
