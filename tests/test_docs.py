@@ -95,6 +95,12 @@ def test_the_examples_of_a_page_run(page, tmp_path):
     run_page(page, tmp_path)
 
 
+def test_the_readme_links_to_pages_that_exist():
+    links = re.findall(r"\]\((docs/[^)#]+)", (ROOT / "README.md").read_text())
+    assert len(links) > 10
+    assert [link for link in links if not (ROOT / link).is_file()] == []
+
+
 def test_the_readme_example_runs(tmp_path):
     section = (ROOT / "README.md").read_text().split("## One example", 1)[1].split("\n## ", 1)[0]
     ((language, code),) = FENCE.findall(section)
