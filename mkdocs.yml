@@ -46,6 +46,7 @@ plugins:
             separate_signature: true
             members_order: source
             filters: ["!^_"]
+# pages of other branches: uncomment their line below (remove "# ") when they are merged
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -62,14 +63,14 @@ nav:
       - Comparing designs: guide/compare.md
       - Optimal designs: guide/optimal-designs.md
       - Continuation and bifurcation: guide/branches.md
-      # integrator: "- Continuation in depth: guide/continuation.md"
-      # integrator: "- Closed-loop control and perturbations: guide/closed-loop.md"
+      # - Continuation in depth: guide/continuation.md
+      # - Closed-loop control and perturbations: guide/closed-loop.md
       - Exporting to CSV and MATLAB: guide/export.md
       - Running on a Dask cluster: guide/dask.md
       - Compiled libraries and the cache: guide/cache.md
   - Studies:
       - Benchmarks: studies/benchmarks.md
-      # integrator: "- Reproduction of the paper: guide/reproduction.md"
+      # - Reproduction of the paper: guide/reproduction.md
   - Reference:
       - Problem-file keys: reference/problem-files.md
       - Command line: reference/cli.md

@@ -11,15 +11,17 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from .conftest import ROOT
 
 DOCS = ROOT / "docs"
 FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```[ \t]*$", re.M | re.S)
-#: code blocks that run, and code blocks that only show something: ``yaml`` blocks are files
-#: (their first line ``# file: NAME``) that the page's later blocks use; ``sh`` blocks are the
-#: set-up commands (venv and pip install), which .ci/run itself runs; ``text`` is output
-RUN, SHOWN = ("bash", "python"), ("yaml", "sh", "text")
+#: code blocks that run, and code blocks that only show something: a ``yaml`` block whose first
+#: line is ``# file: NAME`` is a file the page's later blocks use (other yaml blocks are snippets
+#: and must parse); ``sh`` blocks are the set-up commands (venv and pip install), which .ci/run
+#: itself runs; ``text`` and ``console`` are output
+RUN, SHOWN = ("bash", "python"), ("yaml", "sh", "text", "console")
 SETUP_LINE = re.compile(r"^(python3 -m venv \.venv|\. \.venv/bin/activate|pip install -e \S+)$")
 #: pages whose code blocks another test runs (and checks the output of): page -> that test file
 RUN_ELSEWHERE = {"guide/python.md": "tests/test_api.py"}
@@ -47,8 +49,8 @@ def test_every_block_is_run_or_only_shown():
     for page in pages():
         for language, code in blocks(page):
             assert language in RUN + SHOWN, f"{page}: a ```{language} block (not run)"
-            if language == "yaml":
-                assert code.startswith("# file: "), f"{page}: a yaml block names no file"
+            if language == "yaml" and not code.startswith("# file: "):
+                yaml.safe_load(code)  # a snippet: it must be YAML at least
             if language == "sh":
                 steps = [s.strip() for line in code.splitlines() for s in line.split("&&")]
                 assert all(SETUP_LINE.match(s) for s in steps), f"{page}: sh block {code!r}"
