@@ -217,3 +217,24 @@ def test_the_api_reference_has_every_public_name(site):
     for name in tslip_opt.__all__:
         assert re.search(rf"<h2[^>]*>\s*tslip_opt\.{name}\s*<", html), name
     assert "validated like a problem file" in html  # Problem.replace's docstring, rendered
+
+
+def test_the_model_sketch_draws_the_paper_conventions():
+    """At touch-down (theta_L < 90 deg) the hip is behind and above the foot; a pronograde
+    trunk (theta_C = 100 deg) puts the CoM ahead of and slightly below the hip."""
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location(
+        "model_sketch", DOCS / "hooks" / "model_sketch.py"
+    )
+    sketch = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sketch)
+    g = sketch.geometry()
+    foot, hip, com = g["foot"], g["hip"], g["com"]
+    assert hip[0] < foot[0] and hip[1] > 0
+    leg_deg = np.degrees(np.arctan2(hip[1], foot[0] - hip[0]))  # from the ground behind the foot
+    assert leg_deg == pytest.approx(sketch.LEG_ANGLE_DEG)
+    assert com[0] > hip[0] and com[1] < hip[1]
+    trunk_deg = np.degrees(np.arctan2(com[0] - hip[0], com[1] - hip[1]))  # from the vertical
+    assert trunk_deg == pytest.approx(sketch.TRUNK_ANGLE_DEG)
+    assert 0 < g["line_y"] < com[1]  # VPB above the hip-foot line lies between it and the CoM
