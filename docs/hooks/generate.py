@@ -570,10 +570,10 @@ def on_page_markdown(markdown, page, config, files):
 
 
 def included(path: str) -> str:
-    """A Markdown file of the repository (e.g. a benchmark's results), its headings one level
-    down so that they sit under the page's own."""
+    """A Markdown file of the repository (e.g. a benchmark's results), its headings two levels
+    down so that they sit under the page's own sections."""
     source = ROOT / path
     if not source.is_file():
         raise PluginError(f"included file {path} does not exist")
     text = source.read_text(encoding="utf-8")
-    return "\n".join("#" + line if line.startswith("#") else line for line in text.splitlines())
+    return "\n".join("##" + line if line.startswith("#") else line for line in text.splitlines())
