@@ -246,8 +246,20 @@ def problem_keys_page(schema: dict, resolved: dict) -> str:
 # --- the command line --------------------------------------------------------------------------
 
 
-def _actions_table(parser) -> list[str]:
-    """Arguments of one (sub)parser as a Markdown table."""
+#: arguments the parser gives no help for: "command argument" -> what they are (a note of an
+#: argument the parser no longer has fails the build)
+ARGUMENT_NOTES = {
+    "tslip-opt check file": "a problem file (YAML)",
+    "tslip-opt solve file": "a problem file (YAML)",
+    "tslip-opt continue file": "a problem file whose gait starts the branch",
+    "tslip-opt sweep file": "a sweep file (YAML: base, grid, overrides, output)",
+    "tslip-opt simulate file": "a problem file (YAML)",
+    "tslip-opt cache build file": "a problem file or a sweep file",
+}
+
+
+def _actions_table(parser, command: str, used: set) -> list[str]:
+    """Arguments of one (sub)parser as a Markdown table (``used``: the argument notes taken)."""
     import argparse
 
     rows = ["| argument | meaning | default |", "|---|---|---|"]
@@ -255,7 +267,9 @@ def _actions_table(parser) -> list[str]:
         if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
             continue
         name = ", ".join(action.option_strings) or action.dest
-        meaning = escape(action.help or "")
+        note = f"{command} {action.dest}"
+        meaning = escape(action.help or ARGUMENT_NOTES.get(note, ""))
+        used.add(note)
         if action.choices:
             meaning += " (one of " + ", ".join(f"`{c}`" for c in action.choices) + ")"
         hidden = action.default in (None, False, argparse.SUPPRESS)
@@ -289,6 +303,7 @@ def cli_page() -> str:
         "pages were built; `tslip-opt COMMAND --help` prints the same. `python -m tslip_opt` "
         "works too.",
     ]
+    used: set = set()
     for command, text, parser in cli_sections(build_parser()):
         usage = parser.format_usage().removeprefix("usage: ").strip()
         lines += [
@@ -301,8 +316,13 @@ def cli_page() -> str:
             usage,
             "```",
             "",
-            *_actions_table(parser),
+            *_actions_table(parser, command, used),
         ]
+    if set(ARGUMENT_NOTES) - used:
+        raise PluginError(
+            f"ARGUMENT_NOTES of arguments the parser no longer has: "
+            f"{sorted(set(ARGUMENT_NOTES) - used)}"
+        )
     return "\n".join(lines) + "\n"
 
 
