@@ -47,6 +47,8 @@ def test_fences_are_found():
 
 def test_every_block_is_run_or_only_shown():
     for page in pages():
+        text = (DOCS / page).read_text(encoding="utf-8")
+        assert not re.search(r"^[ \t]+```", text, re.M), f"{page}: an indented fence (not run)"
         for language, code in blocks(page):
             assert language in RUN + SHOWN, f"{page}: a ```{language} block (not run)"
             if language == "yaml" and not code.startswith("# file: "):
