@@ -198,7 +198,7 @@ def _cmd_show(args) -> int:
     saved = load(args.directory)
     if args.json:
         keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",
-                "metrics", "objectives", "stability")
+                "metrics", "objectives", "stability", "model", "vp", "touchdown")
         print(json.dumps({k: saved.data.get(k) for k in keys}, indent=2))
         return EXIT_OK
     print("\n".join(_summary_lines(saved.data)))

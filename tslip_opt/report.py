@@ -1,5 +1,5 @@
 """Reports: a self-contained HTML page and a Markdown twin, with their figures, for one
-solution or for a whole sweep (with the findings table of ``findings``)."""
+solution or for a whole sweep (with the reproduction table of ``reproduction``)."""
 from __future__ import annotations
 
 import base64
@@ -11,6 +11,7 @@ from .animation import step_animation
 from .figures import SOLUTION_FIGURES, Figures, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
+from .reproduction import reproduction_blocks, write_reproduction
 from .results import SavedSolution, load, read_sweep_rows
 from .statuses import Status
 from .sweep_figures import sweep_figures
@@ -204,14 +205,10 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
                     r.get("takeoff_condition") if r.get("status") == Status.SUCCESS else "",
                     r.get("message")) for r in rows]
     optima = optimum_rules(rows)
+    reproduced = write_reproduction(rows, out_html.parent / "reproduction.json")
     blocks = [
-        (
-            "table",
-            "Findings: the paper's claims against this sweep's certified gaits",
-            ["claim", "verdict", "what the data show"],
-            [(f["text"], f["verdict"], f["evidence"]) for f in found],
-        ),
-        (
+        *reproduction_blocks(rows, reproduced),
+        *[(
             "table",
             "Optimal VP designs against the paper's rules R1-R3",
             [
@@ -225,7 +222,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
                 "searched",
             ],
             [tuple(o.values()) for o in optima],
-        ),
+        )][: bool(optima)],
         ("table", "Cases", ["case", "status", "take-off", "message"], status_rows),
         ("figures",),
         (
@@ -240,4 +237,5 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
         out_html, f"tslip-opt sweep: {ok} of {len(rows)} cases certified", blocks, figs
     )
     manifest["findings"] = found
+    manifest["reproduction"] = str(out_html.parent / "reproduction.json")
     return manifest
