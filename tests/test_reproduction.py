@@ -15,6 +15,7 @@ from tslip_opt.reproduction import (
     branch_data,
     objective_value,
     reproduction_rows,
+    stance_averaged_cot,
 )
 from tslip_opt.sweep_spec import load_sweep, lookup
 
@@ -143,3 +144,16 @@ def test_table_values_equal_show_json(early_sweep, capsys):
     assert "| claim | paper | ours | verdict | reason | section |" in page
     assert "Take-off branches" in page and "Optimal VP designs" not in page
     assert np.isfinite([v["value"] for t in table for v in t["values"]]).all()
+
+
+def test_cot_definitions_reduce_to_ours(early_sweep):
+    """The trajectory's hip power averaged over the step is our CoT; over the stance it is our
+    CoT over the duty factor (the hypothesis row's shortcut)."""
+    rows = json.loads((early_sweep / "summary.json").read_text())["cases"]
+    data = branch_data(rows, early_sweep)
+    assert data.cot and set(data.cot) == {r["case_id"] for r in data.best}
+    for r in data.best:
+        cot = data.cot[r["case_id"]]
+        assert cot["joint_step"] == pytest.approx(r["cost_of_transport.net"], rel=1e-4)
+        assert cot["joint_stance"] == pytest.approx(stance_averaged_cot(r), rel=1e-4)
+        assert cot["joint_stance"] > cot["joint_step"]  # duty factor < 1

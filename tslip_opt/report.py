@@ -205,7 +205,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
                     r.get("takeoff_condition") if r.get("status") == Status.SUCCESS else "",
                     r.get("message")) for r in rows]
     optima = optimum_rules(rows)
-    reproduced = write_reproduction(rows, out_html.parent / "reproduction.json")
+    reproduced = write_reproduction(rows, out_html.parent / "reproduction.json", directory)
     blocks = [
         *reproduction_blocks(rows, reproduced),
         *[(

@@ -11,8 +11,10 @@ against ``tslip-opt show --json``.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -55,11 +57,13 @@ SOLUTION_PATH = {"damping": "model.damping", "duty_factor": "gait.duty_factor"}
 @dataclass(frozen=True)
 class Data:
     """A sweep's rows: ``best`` the preferred certified gait per case, ``branches`` every
-    certified gait, ``rows`` every row (failures too)."""
+    certified gait, ``rows`` every row (failures too); ``cot`` the hip CoT under other
+    definitions per case id (``hip_cot_definitions``), where trajectories were read."""
 
     best: list
     branches: list
     rows: list
+    cot: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -99,14 +103,54 @@ def case_key(row: dict) -> tuple:
     )
 
 
-def branch_data(rows: list[dict]) -> Data:
-    """Certified branches grouped per case; the preferred (lowest objective) one of each."""
+def hip_cot_definitions(trajectory, mass: float, gravity: float, speed: float) -> dict:
+    """The net hip CoT of a saved step under the definitions the paper's P / (m g xdot)
+    (Sec. 4.3.3) may mean: hip power in joint space (ours) or tau times the leg's angular rate
+    (the trunk's pitch rate not subtracted), averaged over the step or over the stance, and the
+    stance mean of P / (m g xdot) instead of the mean power over the mean speed."""
+    t, stance = trajectory["t"], trajectory["phase"] < 2
+    ts, power = t[stance], trajectory["hip_power"][stance]
+    leg_rate = power + trajectory["hip_torque"][stance] * trajectory["state"][stance, 5]
+    step, t_stance, mg = t[-1] - t[0], ts[-1] - ts[0], mass * gravity
+    joint, absolute = np.trapezoid(power, ts), np.trapezoid(leg_rate, ts)
+    ratio = np.trapezoid(power / trajectory["state"][stance, 3], ts) / (mg * t_stance)
+    return {
+        "joint_step": joint / (mg * speed * step),
+        "joint_stance": joint / (mg * speed * t_stance),
+        "leg_rate_step": absolute / (mg * speed * step),
+        "leg_rate_stance": absolute / (mg * speed * t_stance),
+        "mean_ratio_stance": float(ratio),
+    }
+
+
+def _read_cot(directory, rows) -> dict:
+    """``hip_cot_definitions`` of each row whose case has a trajectory.npz (others skipped)."""
+    out = {}
+    for r in rows:
+        folder = Path(directory) / "cases" / str(r["case_id"])
+        try:
+            data = json.loads((folder / "solution.json").read_text())
+            with np.load(folder / "trajectory.npz") as z:
+                traj = {k: z[k] for k in ("t", "phase", "hip_power", "hip_torque", "state")}
+        except (OSError, ValueError, KeyError):
+            continue
+        m = data["model"]
+        out[r["case_id"]] = hip_cot_definitions(
+            traj, m["mass"], m["gravity"], data["gait"]["speed"]
+        )
+    return out
+
+
+def branch_data(rows: list[dict], directory=None) -> Data:
+    """Certified branches grouped per case; the preferred (lowest objective) one of each; with
+    the sweep's ``directory``, the CoT definitions of the preferred gaits from their
+    trajectories."""
     certified = [r for r in rows if r.get("status") == Status.SUCCESS]
     groups: dict = {}
     for r in certified:
         groups.setdefault(case_key(r), []).append(r)
     best = [min(g, key=objective_value) for g in groups.values()]
-    return Data(best, certified, rows)
+    return Data(best, certified, rows, _read_cot(directory, best) if directory else {})
 
 
 def branch_table(data: Data) -> list[tuple]:
@@ -507,6 +551,20 @@ def stance_averaged_cot(row: dict) -> float:
     return number(row, "cost_of_transport.net") / number(row, "metrics.duty_factor")
 
 
+def _cot_against_paper(pts, reason, values=()) -> Outcome:
+    """Per-speed CoT means against the paper's 0.25 -> 0.65 (ends within 20 %: agree, 40 %:
+    partial, and rising)."""
+    ends = abs(pts[0][1] / 0.25 - 1) <= 0.2 and abs(pts[-1][1] / 0.65 - 1) <= 0.2
+    near = abs(pts[0][1] / 0.25 - 1) <= 0.4 and abs(pts[-1][1] / 0.65 - 1) <= 0.4
+    rising = _monotone(pts)
+    return Outcome(
+        AGREE if ends and rising else PARTIAL if near and rising else DISAGREE,
+        ", ".join(f"{s:g} m/s {v:.3g}" for s, v in pts),
+        reason,
+        values,
+    )
+
+
 def _cot_stance(d: Data) -> Outcome:
     rows = d.best
     if len(_speeds(rows)) < 2:
@@ -514,16 +572,28 @@ def _cot_stance(d: Data) -> Outcome:
     pts = [
         (s, float(np.mean([stance_averaged_cot(r) for r in _at(rows, s)]))) for s in _speeds(rows)
     ]
-    ends = abs(pts[0][1] / 0.25 - 1) <= 0.2 and abs(pts[-1][1] / 0.65 - 1) <= 0.2
-    near = abs(pts[0][1] / 0.25 - 1) <= 0.4 and abs(pts[-1][1] / 0.65 - 1) <= 0.4
-    rising = _monotone(pts)
-    return Outcome(
-        AGREE if ends and rising else PARTIAL if near and rising else DISAGREE,
-        ", ".join(f"{s:g} m/s {v:.3g}" for s, v in pts),
+    return _cot_against_paper(
+        pts,
         "hypothesis: the hip power averaged over the stance (our CoT / duty factor); "
         "averaged per stride it equals the step's for a period-1 gait",
         _values(rows, "cost_of_transport.net") + _values(rows, "metrics.duty_factor"),
     )
+
+
+def _cot_definition(name, reason):
+    """The net hip CoT under definition ``name`` of ``hip_cot_definitions`` (trajectories)."""
+
+    def check(d: Data) -> Outcome:
+        rows = [r for r in d.best if r["case_id"] in d.cot]
+        if len(_speeds(rows)) < 2:
+            return _empty("needs trajectories at two or more speeds")
+        pts = [
+            (s, float(np.mean([d.cot[r["case_id"]][name] for r in _at(rows, s)])))
+            for s in _speeds(rows)
+        ]
+        return _cot_against_paper(pts, reason + " (from trajectory.npz)")
+
+    return check
 
 
 def _cot_variants(d: Data) -> Outcome:
@@ -981,6 +1051,29 @@ CLAIMS = (
         _cot_stance,
     ),
     Claim(
+        "cot_leg_rate",
+        "hip CoT (net), power as hip torque times the leg's angular rate",
+        "0.25 -> 0.65",
+        f"{S433}, Fig. 17a",
+        _cot_definition(
+            "leg_rate_step", "hypothesis: tau * (leg angular rate), the trunk's rate not subtracted"
+        ),
+    ),
+    Claim(
+        "cot_leg_rate_stance",
+        "hip CoT (net), tau times the leg's angular rate, averaged over the stance",
+        "0.25 -> 0.65",
+        f"{S433}, Fig. 17a",
+        _cot_definition("leg_rate_stance", "hypothesis: both of the above"),
+    ),
+    Claim(
+        "cot_mean_ratio",
+        "hip CoT (net) as the stance mean of P / (m g xdot)",
+        "0.25 -> 0.65",
+        f"{S433}, Fig. 17a",
+        _cot_definition("mean_ratio_stance", "hypothesis: the mean of the ratio, over the stance"),
+    ),
+    Claim(
         "cot_variants",
         "hip CoT at 10 m/s, positive and absolute",
         "1.7 and 1.6",
@@ -1087,10 +1180,11 @@ CLAIMS = (
 )
 
 
-def reproduction_rows(rows: list[dict]) -> list[dict]:
+def reproduction_rows(rows: list[dict], directory=None) -> list[dict]:
     """The reproduction table of a sweep's summary rows: claim, paper, ours, verdict, reason,
-    section and the values used (case, solution.json key, value)."""
-    data = branch_data(rows)
+    section and the values used (case, solution.json key, value); the rows on other CoT
+    definitions need the sweep's ``directory`` (its trajectories)."""
+    data = branch_data(rows, directory)
     out = []
     for c in CLAIMS:
         o = c.check(data)
@@ -1109,11 +1203,11 @@ def reproduction_rows(rows: list[dict]) -> list[dict]:
     return out
 
 
-def write_reproduction(rows: list[dict], path) -> list[dict]:
+def write_reproduction(rows: list[dict], path, directory=None) -> list[dict]:
     """Write the reproduction table as JSON (atomically) and return its rows."""
     from .files import write_json
 
-    table = reproduction_rows(rows)
+    table = reproduction_rows(rows, directory)
     write_json(path, table)
     return table
 
