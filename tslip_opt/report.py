@@ -11,7 +11,8 @@ from .animation import step_animation
 from .figures import SOLUTION_FIGURES, Figures, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
-from .reproduction import reproduction_blocks, write_reproduction
+from .reproduction import branch_data, reproduction_blocks, write_reproduction
+from .reproduction_figures import reproduction_figures
 from .results import SavedSolution, load, read_sweep_rows
 from .statuses import Status
 from .sweep_figures import sweep_figures
@@ -194,6 +195,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     figs = Figures(out_html)
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
         sweep_figures(directory, rows, figs)
+        reproduction_figures(branch_data(rows, directory), figs)
         bar.update(1)
         ranking = compare([directory], objective, by="gait.speed")
         rank_rows = [(g, i, r["case_id"], r.get("vp.radius"), r.get("vp.frame"), r["objective"])
