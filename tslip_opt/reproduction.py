@@ -92,6 +92,13 @@ def objective_value(row: dict) -> float:
     return float(sum(number(row, f"objectives.{n}") for n in names))
 
 
+def _preference(row: dict) -> tuple:
+    """Sort key of a branch: lowest objective first; an objective the summary does not carry
+    (target least squares) ranks last."""
+    value = objective_value(row)
+    return (bool(np.isnan(value)), value)
+
+
 def case_key(row: dict) -> tuple:
     """The grid point of a row without its take-off axis: its branches share it."""
     return tuple(
@@ -149,7 +156,7 @@ def branch_data(rows: list[dict], directory=None) -> Data:
     groups: dict = {}
     for r in certified:
         groups.setdefault(case_key(r), []).append(r)
-    best = [min(g, key=objective_value) for g in groups.values()]
+    best = [min(g, key=_preference) for g in groups.values()]
     return Data(best, certified, rows, _read_cot(directory, best) if directory else {})
 
 
