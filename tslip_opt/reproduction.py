@@ -232,12 +232,18 @@ def _empty(what="no certified gait") -> Outcome:
     return Outcome(NOT_TESTABLE, "-", what)
 
 
+def printed_line(first: float, last: float, speed: float) -> float:
+    """The paper's 'first -> last from 4 to 10 m/s' as a straight line, at ``speed``."""
+    return first + (last - first) * (speed - 4.0) / 6.0
+
+
 def _ends_trend(rows, key, first, last, falling, scale=1.0, tol=0.15) -> Outcome:
-    """A printed 'first -> last as speed rises' against the per-speed means."""
+    """A printed 'first -> last as speed rises' against the per-speed means: the means at the
+    sweep's lowest and highest speeds against the printed line there, and the direction."""
     if len(_speeds(rows)) < 2:
         return _empty("needs two or more speeds")
     pts, text = _trend(rows, key, scale)
-    ends = [(pts[0][1], first), (pts[-1][1], last)]
+    ends = [(v, printed_line(first, last, s)) for s, v in (pts[0], pts[-1])]
     close = all(abs(v - p) <= tol * abs(p) for v, p in ends)
     near = all(abs(v - p) <= 2 * tol * abs(p) for v, p in ends)
     direction = _monotone(pts, falling)
@@ -464,17 +470,10 @@ def _damper_touchdown(d: Data) -> Outcome:
 
 
 def _body_vpb(d: Data) -> Outcome:
-    tried = [
-        r
-        for r in d.rows
-        if r.get("vp.frame") == "body"
-        and number(r, "vp.radius") < 0
-        or (
-            r.get("grid.vp.radius") is not None
-            and r.get("vp.frame") == "body"
-            and number(r, "grid.vp.radius") < 0
-        )
-    ]
+    def radius(r):  # a failed case's row has only its grid value
+        return number(r, "vp.radius" if "vp.radius" in r else "grid.vp.radius")
+
+    tried = [r for r in d.rows if r.get("vp.frame") == "body" and radius(r) < 0]
     if not tried:
         return _empty(
             "no body-frame VPB case in this sweep (run problems/paper_protocol_vpb_body.yaml)"
@@ -512,7 +511,7 @@ def _spring_share(d: Data) -> Outcome:
     )
 
 
-def _ratio_10_4(rows, key, sign=1.0):
+def _ratio_10_4(rows, key):
     """Per radius certified at 4 and 10 m/s: value(10) / value(4); and the values used."""
     ratios, used = [], []
     for r4 in _at(rows, 4.0):
@@ -561,9 +560,8 @@ def stance_averaged_cot(row: dict) -> float:
 def _cot_against_paper(pts, reason, values=()) -> Outcome:
     """Per-speed CoT means against the paper's 0.25 -> 0.65 (ends within 20 %: agree, 40 %:
     partial, and rising)."""
-    ends = abs(pts[0][1] / 0.25 - 1) <= 0.2 and abs(pts[-1][1] / 0.65 - 1) <= 0.2
-    near = abs(pts[0][1] / 0.25 - 1) <= 0.4 and abs(pts[-1][1] / 0.65 - 1) <= 0.4
-    rising = _monotone(pts)
+    errors = [abs(v / printed_line(0.25, 0.65, s) - 1) for s, v in (pts[0], pts[-1])]
+    ends, near, rising = max(errors) <= 0.2, max(errors) <= 0.4, _monotone(pts)
     return Outcome(
         AGREE if ends and rising else PARTIAL if near and rising else DISAGREE,
         ", ".join(f"{s:g} m/s {v:.3g}" for s, v in pts),
