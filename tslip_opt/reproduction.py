@@ -1222,7 +1222,9 @@ def reproduction_blocks(rows: list[dict], table: list[dict]) -> list[tuple]:
     return [
         (
             "table",
-            "Reproduction: the paper's statements against this sweep's certified gaits",
+            "Reproduction: the paper's statements against this sweep's certified gaits ("
+            + ", ".join(f"{sum(t['verdict'] == v for t in table)} {v}" for v in VERDICTS)
+            + ")",
             ["claim", "paper", "ours", "verdict", "reason", "section"],
             [
                 (t["claim"], t["paper"], t["ours"], t["verdict"], t["reason"], t["section"])
