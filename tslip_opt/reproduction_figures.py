@@ -4,7 +4,7 @@ case drawn over the paper's printed ranges as shaded bands (CasADi-free)."""
 from __future__ import annotations
 
 from .figures import Figures, pyplot, radius_color
-from .reproduction import AVIAN_DUTY_BAND, Data, stance_averaged_cot
+from .reproduction_data import AVIAN_DUTY_BAND, Data, stance_averaged_cot
 from .sweep_summary import number
 
 BAND = {"color": "0.85", "zorder": 0}
