@@ -3,6 +3,7 @@ band it cites, a forced early take-off certifies with a short leg, branches are 
 objective, and every value the table quotes is what ``show --json`` reports."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from tslip_opt.reproduction import (
     branch_data,
     objective_value,
     reproduction_rows,
+    side_by_side,
     stance_averaged_cot,
 )
 from tslip_opt.sweep_spec import load_sweep, lookup
@@ -157,3 +159,14 @@ def test_cot_definitions_reduce_to_ours(early_sweep):
         assert cot["joint_step"] == pytest.approx(r["cost_of_transport.net"], rel=1e-4)
         assert cot["joint_stance"] == pytest.approx(stance_averaged_cot(r), rel=1e-4)
         assert cot["joint_stance"] > cot["joint_step"]  # duty factor < 1
+
+
+def test_side_by_side_has_one_line_per_claim_and_sweep(early_sweep):
+    rows = json.loads((early_sweep / "summary.json").read_text())["cases"]
+    table = reproduction_rows(rows, early_sweep)
+    lines = side_by_side({"first": early_sweep, "again": early_sweep}).splitlines()
+    assert lines[0].endswith("| first | again |") and len(lines) == len(table) + 2
+    for line, row in zip(lines[2:], table):
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+        assert cells[0] == row["claim"].replace("|", "\\|")
+        assert cells[3] == cells[4] == f"{row['ours']} ({row['verdict']})".replace("|", "\\|")

@@ -18,6 +18,7 @@ from .reproduction_data import (
     objective_value,
     stance_averaged_cot,
 )
+from .results import read_sweep_rows
 
 __all__ = [
     "AVIAN_DUTY_BAND",
@@ -27,6 +28,7 @@ __all__ = [
     "objective_value",
     "reproduction_blocks",
     "reproduction_rows",
+    "side_by_side",
     "stance_averaged_cot",
     "write_reproduction",
 ]
@@ -93,3 +95,20 @@ def reproduction_blocks(rows: list[dict], table: list[dict]) -> list[tuple]:
             branch_table(branch_data(rows)),
         ),
     ]
+
+
+def side_by_side(sweeps: dict) -> str:
+    """A Markdown table of the reproduction rows of several sweeps ({label: directory}): claim,
+    paper, section, then ours (verdict) per sweep; how the experiments' table of
+    docs/guide/reproduction.md is made."""
+    tables = {label: reproduction_rows(read_sweep_rows(d), d) for label, d in sweeps.items()}
+    first = next(iter(tables.values()))
+    lines = [
+        "| claim | paper | section | " + " | ".join(tables) + " |",
+        "|" + "---|" * (3 + len(tables)),
+    ]
+    for i, row in enumerate(first):
+        cells = [row["claim"], row["paper"], row["section"]]
+        cells += [f"{t[i]['ours']} ({t[i]['verdict']})" for t in tables.values()]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
