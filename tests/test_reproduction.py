@@ -170,3 +170,15 @@ def test_side_by_side_has_one_line_per_claim_and_sweep(early_sweep):
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
         assert cells[0] == row["claim"].replace("|", "\\|")
         assert cells[3] == cells[4] == f"{row['ours']} ({row['verdict']})".replace("|", "\\|")
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.name for p in (ROOT / "problems").glob("paper_protocol*.yaml"))
+)
+def test_protocol_experiments_validate(name):
+    """Each experiment is a valid sweep that writes to results/<its stem> and tries every take-off
+    condition, or says it is about a single branch question (the body-frame VPB)."""
+    sweep = load_sweep(ROOT / "problems" / name)
+    assert sweep.output_directory() == Path("results") / Path(name).stem
+    takeoffs = {c.problem.solver.takeoff for c in sweep.cases}
+    assert takeoffs == {"leg_length", "apex", "grf"} or name == "paper_protocol_vpb_body.yaml"
