@@ -11,8 +11,8 @@
 #   so vp_angle_deg is free for the VPA cases; a world-frame VPB keeps its VP vertically below the
 #   CoM (theta_VP = -pi) and the trunk angle is free to settle on the target.
 # - Duty factor (stance time / step time of the one-leg model; the paper's footnote defines it per
-#   stride, which for a one-leg model with a flight phase would put 40-60 % outside what a step
-#   can do, so we compare the step's): a target that falls linearly from 0.60 at 4 m/s to 0.40 at
+#   stride, but a stride duty above 0.5 is a step duty above 1, double support, which a one-leg
+#   model cannot have; we compare the step's): a target on a line from 0.60 at 4 m/s to 0.40 at
 #   10 m/s. Why this curve: the paper prints no numbers for its avian band (Fig. 5: fits to
 #   Bishop et al. 2018 up to 5 m/s, extended by Gatesy's curve to 8 m/s), only that its simulated
 #   gaits lie inside it with 40-60 % decreasing with speed (Sec. 3.3); the line spans exactly that

@@ -62,8 +62,9 @@ def _duty_stride(d: Data) -> Outcome:
     return Outcome(
         INCONSISTENT,
         f"step duty {span(duty)} = stride duty {span([v / 2 for v in duty])}",
-        "a stride is two steps: a stride duty of 0.40-0.60 is a step duty of 0.8-1.2, "
-        "which a one-leg model with a flight phase cannot have; we compare the step's",
+        "a stride is two steps: a stride duty of 0.40-0.60 is a step duty of 0.8-1.2, and "
+        "above 1 (double support) a one-leg model cannot go; the 40-60 % must be per step, "
+        "which we compare",
         values_of(d.best, "metrics.duty_factor"),
     )
 
