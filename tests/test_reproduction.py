@@ -182,3 +182,19 @@ def test_protocol_experiments_validate(name):
     assert sweep.output_directory() == Path("results") / Path(name).stem
     takeoffs = {c.problem.solver.takeoff for c in sweep.cases}
     assert takeoffs == {"leg_length", "apex", "grf"} or name == "paper_protocol_vpb_body.yaml"
+
+
+def test_optimum_rules_judge_only_optimised_radii():
+    """A grid radius with only the VP angle free (the protocol's VPA) is no optimal radius."""
+    from tslip_opt.findings import optimum_rules
+
+    optimum = {
+        "status": "success",
+        "design": "optimised",
+        "gait.speed": 4.0,
+        "vp.radius": -0.2,
+        "metrics.vp_region": "VPB",
+        "objective": "positive_hip_work",
+    }
+    assert [o["verdict"] for o in optimum_rules([optimum])] == ["agree"]
+    assert optimum_rules([{**optimum, "grid.vp.radius": -0.2}]) == []

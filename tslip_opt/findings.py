@@ -309,7 +309,9 @@ def optimum_rules(rows: list[dict]) -> list[dict]:
     objective, what the rule expects and whether the optimum agrees."""
     out = []
     for r in _certified(rows):
-        if r.get("design") != "optimised":
+        # an 'optimised' design with its radius on the grid freed only the VP angle (a mean
+        # trunk-angle target in the body frame): no optimal radius to judge
+        if r.get("design") != "optimised" or "grid.vp.radius" in r:
             continue
         speed, radius, region = (
             number(r, "gait.speed"),
