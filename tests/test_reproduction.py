@@ -198,3 +198,31 @@ def test_optimum_rules_judge_only_optimised_radii():
     }
     assert [o["verdict"] for o in optimum_rules([optimum])] == ["agree"]
     assert optimum_rules([{**optimum, "grid.vp.radius": -0.2}]) == []
+
+
+def test_target_residuals_are_gait_minus_target(tmp_path):
+    """The joint-target row reports, per target, the certified gait's value minus its target."""
+    row = {
+        "case_id": "c",
+        "status": "success",
+        "gait.speed": 4.0,
+        "vp.radius": 0.4,
+        "objective": "target_least_squares",
+        "metrics.duty_factor": 0.7,
+        "metrics.touchdown_leg_angle_deg": 57.0,
+    }
+    case = tmp_path / "cases" / "c"
+    case.mkdir(parents=True)
+    targets = {"duty_factor": 0.6, "touchdown_angle_deg": 60.0, "peak_vertical_grf_bw": None}
+    (case / "solution.json").write_text(
+        json.dumps(
+            {"problem": {"objective": [{"name": "target_least_squares", "targets": targets}]}}
+        )
+    )
+    joint = next(t for t in reproduction_rows([row], tmp_path) if t["key"] == "joint_targets")
+    assert joint["ours"] == "duty_factor +0.1; touchdown_angle_deg -3"
+    assert joint["verdict"] == "disagree"  # 0.1 is five times the 0.02 tolerance
+    assert {v["key"] for v in joint["values"]} == {
+        "metrics.duty_factor",
+        "metrics.touchdown_leg_angle_deg",
+    }

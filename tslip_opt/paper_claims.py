@@ -371,6 +371,38 @@ def _cot_definition(name, reason):
     return check
 
 
+# target name -> (summary key, tolerance for agree)
+TARGET_METRICS = {
+    "duty_factor": ("metrics.duty_factor", 0.02),
+    "touchdown_angle_deg": ("metrics.touchdown_leg_angle_deg", 2.0),
+    "peak_vertical_grf_bw": ("metrics.peak_vertical_grf_bw", 0.2),
+}
+
+
+def _target_residuals(d: Data) -> Outcome:
+    """The residual (ours - target) of each target of a target-least-squares fit."""
+    rows = [r for r in d.best if r["case_id"] in d.targets]
+    if not rows:
+        return not_testable(
+            "no target-least-squares gait (run problems/paper_protocol_targets.yaml)"
+        )
+    parts, worst, used = [], 0.0, ()
+    for name, (key, tol) in TARGET_METRICS.items():
+        have = [r for r in rows if name in d.targets[r["case_id"]]]
+        if have:
+            res = [number(r, key) - d.targets[r["case_id"]][name] for r in have]
+            parts.append(f"{name} {span(res, '{:+.3g}', ' to ')}")
+            worst = max(worst, max(abs(v) for v in res) / tol)
+            used += values_of(have, key)
+    verdict = AGREE if worst <= 1 else PARTIAL if worst <= 3 else DISAGREE
+    return Outcome(
+        verdict,
+        "; ".join(parts),
+        "certified gait minus its target (agree: within 0.02 duty, 2 deg, 0.2 BW)",
+        used,
+    )
+
+
 def _cot_variants(d: Data) -> Outcome:
     rows = select(d.best, 10.0)
     if not rows:
@@ -621,6 +653,13 @@ CLAIMS = (
         "equal +/-; leg only 3/-48 (VPA), 4/-52 N s (VPB)",
         f"{S41}, Fig. 9d",
         _impulses,
+    ),
+    Claim(
+        "joint_targets",
+        "the printed duty factor and touch-down angle together (target least squares)",
+        "40-60 % and 60 -> 40 deg at once",
+        f"{S33}, Figs. 5, 7",
+        _target_residuals,
     ),
     Claim(
         "touchdown_angle",

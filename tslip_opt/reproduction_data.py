@@ -62,6 +62,7 @@ class Data:
     branches: list
     rows: list
     cot: dict = field(default_factory=dict)
+    targets: dict = field(default_factory=dict)  # case id -> {target name: value}
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,23 @@ def _read_cot(directory, rows) -> dict:
     return out
 
 
+def _read_targets(directory, rows) -> dict:
+    """The target-least-squares targets each row's problem set (rows without any skipped)."""
+    out = {}
+    for r in rows:
+        try:
+            data = json.loads(
+                (Path(directory) / "cases" / r["case_id"] / "solution.json").read_text()
+            )
+        except (OSError, ValueError):
+            continue
+        terms = [t.get("targets") or {} for t in data.get("problem", {}).get("objective") or []]
+        found = {k: v for t in terms for k, v in t.items() if v is not None}
+        if found:
+            out[r["case_id"]] = found
+    return out
+
+
 def branch_data(rows: list[dict], directory=None) -> Data:
     """Certified branches grouped per case; the preferred (lowest objective) one of each; with
     the sweep's ``directory``, the CoT definitions of the preferred gaits from their
@@ -155,7 +173,9 @@ def branch_data(rows: list[dict], directory=None) -> Data:
     for r in certified:
         groups.setdefault(case_key(r), []).append(r)
     best = [min(g, key=_preference) for g in groups.values()]
-    return Data(best, certified, rows, _read_cot(directory, best) if directory else {})
+    if directory is None:
+        return Data(best, certified, rows)
+    return Data(best, certified, rows, _read_cot(directory, best), _read_targets(directory, best))
 
 
 def branch_table(data: Data) -> list[tuple]:
@@ -201,10 +221,11 @@ def select(rows, speed=None, radius=None, side=None):
     return [r for r in rows if keep(r)]
 
 
-def span(values, fmt="{:.3g}") -> str:
-    return fmt.format(min(values)) + (
-        f"-{fmt.format(max(values))}" if max(values) != min(values) else ""
-    )
+def span(values, fmt="{:.3g}", sep="-") -> str:
+    """'min-max' of ``values`` (one number when they are equal); signed ones read better with
+    ``sep=" to "``."""
+    low, high = fmt.format(min(values)), fmt.format(max(values))
+    return low if low == high else f"{low}{sep}{high}"
 
 
 def speed_trend(rows, key, scale=1.0, fmt="{:.3g}"):
