@@ -226,3 +226,12 @@ def test_target_residuals_are_gait_minus_target(tmp_path):
         "metrics.duty_factor",
         "metrics.touchdown_leg_angle_deg",
     }
+
+
+def test_no_certified_gait_tests_nothing():
+    """A sweep where nothing certified: every row not testable except the paper's own
+    contradiction on potential energy, which needs no data."""
+    failed = [{"case_id": "a", "status": "not_converged", "grid.vp.radius": 0.4}]
+    verdicts = {t["key"]: t["verdict"] for t in reproduction_rows(failed)}
+    assert verdicts.pop("fluct_potential_sources") == "paper-inconsistent"
+    assert set(verdicts.values()) == {"not-testable"}
