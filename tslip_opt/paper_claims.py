@@ -36,6 +36,7 @@ from .sweep_summary import number
 
 
 def _duty(d: Data) -> Outcome:
+    """Per-speed duty factor inside the avian band (where it exists) and falling with speed."""
     rows = d.best
     if not rows:
         return not_testable()
@@ -56,6 +57,7 @@ def _duty(d: Data) -> Outcome:
 
 
 def _duty_stride(d: Data) -> Outcome:
+    """The footnote's per-stride duty factor against the step's: a contradiction, not a test."""
     if not d.best:
         return not_testable()
     duty = [number(r, "metrics.duty_factor") for r in d.best]
@@ -70,6 +72,7 @@ def _duty_stride(d: Data) -> Outcome:
 
 
 def _peak_grf(d: Data) -> Outcome:
+    """Peak vertical GRF of every gait within 2-5 BW and its per-speed mean rising."""
     rows = d.best
     if len(speeds_of(rows)) < 2:
         return not_testable("needs two or more speeds")
@@ -105,6 +108,7 @@ def _range_at_40(key, lo, hi, unit, scale=1.0, note=""):
 
 
 def _horizontal_peak(d: Data) -> Outcome:
+    """Peak horizontal GRF magnitude of the +-40 cm gaits against the (swapped) 0.5-2 BW."""
     rows = [r for r in d.best if np.isclose(abs(number(r, "vp.radius")), 0.4)]
     if not rows:
         return not_testable("no certified +-40 cm gait")
@@ -119,10 +123,12 @@ def _horizontal_peak(d: Data) -> Outcome:
 
 
 def _leg_deflection(d: Data) -> Outcome:
+    """Maximum leg compression, 15 -> 30 % of l0 from 4 to 10 m/s."""
     return ends_trend(d.best, "metrics.max_leg_compression", 0.15, 0.30, False, tol=0.25)
 
 
 def _takeoff_length(rows, what):
+    """How much shorter than l0 the leg of ``rows`` is at take-off, against 4-8 %."""
     if not rows:
         return not_testable(what)
     short = [1 - number(r, "metrics.leg_length_takeoff") for r in rows]
@@ -136,10 +142,13 @@ def _takeoff_length(rows, what):
 
 
 def _early_preferred(d: Data) -> Outcome:
+    """Take-off leg length of the preferred gaits."""
     return _takeoff_length(d.best, "no certified gait")
 
 
 def _early_branches(d: Data) -> Outcome:
+    """Take-off leg length of every certified apex or GRF-zero branch (none where they were
+    tried: a disagreement)."""
     early = [r for r in d.branches if r.get("takeoff_condition") in ("apex", "grf")]
     tried = sum(r.get("grid.solver.takeoff") in ("apex", "grf") for r in d.rows)
     out = _takeoff_length(early, f"no certified early take-off gait ({tried} apex/GRF cases tried)")
@@ -149,10 +158,12 @@ def _early_branches(d: Data) -> Outcome:
 
 
 def _touchdown(d: Data) -> Outcome:
+    """Touch-down leg angle, 60 -> 40 deg from 4 to 10 m/s."""
     return ends_trend(d.best, "metrics.touchdown_leg_angle_deg", 60, 40, True, tol=0.1)
 
 
 def _damping(d: Data) -> Outcome:
+    """Damping coefficient found, 6 -> 1.5 kN s/m^2 from 4 to 10 m/s."""
     return ends_trend(d.best, "damping", 6.0, 1.5, True, scale=1e-3, tol=0.25)
 
 
@@ -175,6 +186,7 @@ def _max_of(key, side, printed, tol, unit, absolute=True):
 
 
 def _trunk_target(d: Data) -> Outcome:
+    """The 10 deg design target (Sec. 3.3) beside the paper's own 18 deg (Sec. 4.2)."""
     if not d.best:
         return not_testable()
     vals = [number(r, "metrics.trunk_excursion_deg") for r in d.best]
@@ -189,6 +201,8 @@ def _trunk_target(d: Data) -> Outcome:
 
 
 def _grf_phase(key, lo, hi, label):
+    """Phase of a GRF peak of the +-40 cm gaits in [lo, hi], read per stance and per step."""
+
     def check(d: Data) -> Outcome:
         rows = [r for r in d.best if np.isclose(abs(number(r, "vp.radius")), 0.4)]
         if not rows:
@@ -211,6 +225,7 @@ def _grf_phase(key, lo, hi, label):
 
 
 def _impulses(d: Data) -> Outcome:
+    """Braking and propulsive impulses of the whole GRF cancel over a periodic step."""
     rows = d.best
     if not rows:
         return not_testable()
@@ -232,6 +247,7 @@ def _impulses(d: Data) -> Outcome:
 
 
 def _damper_touchdown(d: Data) -> Outcome:
+    """The damper force at touch-down of every certified gait is zero."""
     rows = d.branches
     if not rows:
         return not_testable()
@@ -245,6 +261,8 @@ def _damper_touchdown(d: Data) -> Outcome:
 
 
 def _body_vpb(d: Data) -> Outcome:
+    """Body-frame VPB cases: certified periodic gaits and their spectral radii."""
+
     def radius(r):  # a failed case's row has only its grid value
         return number(r, "vp.radius" if "vp.radius" in r else "grid.vp.radius")
 
@@ -270,6 +288,7 @@ def _body_vpb(d: Data) -> Outcome:
 
 
 def _spring_share(d: Data) -> Outcome:
+    """The spring's share of the net energy the leg removes, below 5 %."""
     rows = d.best
     if not rows:
         return not_testable()
@@ -323,6 +342,7 @@ def _fold(key, printed, what, proxy=""):
 
 
 def _cot_trend(d: Data) -> Outcome:
+    """Net hip CoT per step, 0.25 -> 0.65 from 4 to 10 m/s."""
     return ends_trend(d.best, "cost_of_transport.net", 0.25, 0.65, False, tol=0.2)
 
 
@@ -340,6 +360,7 @@ def _cot_against_paper(pts, reason, values=()) -> Outcome:
 
 
 def _cot_stance(d: Data) -> Outcome:
+    """Net hip CoT with the hip power averaged over the stance (the hypothesis)."""
     rows = d.best
     if len(speeds_of(rows)) < 2:
         return not_testable("needs two or more speeds")
@@ -404,6 +425,7 @@ def _target_residuals(d: Data) -> Outcome:
 
 
 def _cot_variants(d: Data) -> Outcome:
+    """The printed positive and absolute CoT at 10 m/s: impossible as printed."""
     rows = select(d.best, 10.0)
     if not rows:
         return not_testable("no certified gait at 10 m/s")
@@ -421,6 +443,7 @@ def _cot_variants(d: Data) -> Outcome:
 
 
 def _hip_positive_only(d: Data) -> Outcome:
+    """No negative hip work for VPA and VPB above the leg axis."""
     rows = [r for r in d.best if r.get("metrics.vp_region") in ("VPA", "VPB", "CoM")]
     if not rows:
         return not_testable("no certified VPA or VPB (above the leg axis) gait")
@@ -437,6 +460,7 @@ def _hip_positive_only(d: Data) -> Outcome:
 
 
 def _cot_minimum(d: Data) -> Outcome:
+    """VP radius of the smallest net CoT per speed, against -10 ... 30 cm."""
     speeds = [s for s in speeds_of(d.best) if len(select(d.best, s)) >= 3]
     if not speeds:
         return not_testable("needs three or more radii at one speed")
@@ -456,6 +480,7 @@ def _cot_minimum(d: Data) -> Outcome:
 
 
 def _vpb_limit(d: Data) -> Outcome:
+    """Largest certified VPB radius per speed, against -52 cm at 10 m/s and -60 cm below."""
     vpb = [r for r in d.branches if number(r, "vp.radius") < 0]
     if not select(vpb, 10.0):
         return not_testable("no certified VPB gait at 10 m/s")
@@ -510,6 +535,7 @@ def _lower(key, want, source_note=""):
 
 
 def _potential_sources(d: Data) -> Outcome:
+    """Which VP type lowers potential-energy fluctuations: the paper says both."""
     means = _side_means(d.best, "energy.potential.fluctuation")
     ours = (
         "; ".join(f"{s:g} m/s: {'VPA' if a < b else 'VPB'}" for s, a, b in means) if means else "-"
@@ -550,6 +576,7 @@ def _work_change(key, side, printed, speed=4.0, radius=0.6):
 
 
 def _vpbl_threshold(d: Data) -> Outcome:
+    """The VPB radius where the VP crosses the hip-foot axis, against about 30 cm."""
     notes, ok, n, used = [], 0, 0, []
     for s in speeds_of(d.best):
         vpb = select(d.best, s, side="VPB")
@@ -592,6 +619,7 @@ def _finding_text(key) -> str:
 
 
 def _finding(key, paper, section) -> Claim:
+    """A row of the reproduction table made of a qualitative claim of ``findings``."""
     return Claim(key, _finding_text(key), paper, section, _from_findings(key))
 
 

@@ -201,15 +201,19 @@ def branch_table(data: Data) -> list[tuple]:
 
 
 def values_of(rows, key) -> tuple:
+    """(case id, solution.json key, value) of ``key`` for each row: what a table row quotes."""
     path = SOLUTION_PATH.get(key, key)
     return tuple((r["case_id"], path, number(r, key)) for r in rows)
 
 
 def speeds_of(rows):
+    """The sorted speeds of ``rows``."""
     return sorted({number(r, "gait.speed") for r in rows})
 
 
 def select(rows, speed=None, radius=None, side=None):
+    """The rows at ``speed``, ``radius`` and on ``side`` (VPA: r > 0, VPB: r < 0), each optional."""
+
     def keep(r):
         rv = number(r, "vp.radius")
         return (
@@ -244,11 +248,13 @@ def range_verdict(values, lo, hi) -> str:
 
 
 def monotone(pts, falling=False) -> bool:
+    """Do the y values of (x, y) points rise (or fall) strictly with x?"""
     ys = [y for _, y in sorted(pts)]
     return all((b < a) if falling else (b > a) for a, b in zip(ys, ys[1:]))
 
 
 def not_testable(what="no certified gait") -> Outcome:
+    """The outcome of a row the sweep has nothing to test with."""
     return Outcome(NOT_TESTABLE, "-", what)
 
 
