@@ -70,7 +70,7 @@ nav:
       - Compiled libraries and the cache: guide/cache.md
   - Studies:
       - Benchmarks: studies/benchmarks.md
-      # - Reproduction of the paper: guide/reproduction.md
+      - Reproduction of the paper: guide/reproduction.md
   - Reference:
       - Problem-file keys: reference/problem-files.md
       - Command line: reference/cli.md
