@@ -381,3 +381,66 @@ def test_vp_region_change_is_located_where_the_vp_crosses_the_leg_line():
     assert abs(_vp_side(branch.points[i].solution)) < 1e-6
     regions = [p.solution.analysis["metrics"]["vp_region"] for p in branch.points]
     assert set(regions[:i]) == {"VPBL"} and set(regions[i + 1:]) == {"VPB"}
+
+
+# --- the `continuation:` section of a problem file --------------------------------------------
+
+@pytest.mark.parametrize(("section", "message"), [
+    ({"parameter": ANGLE, "stpe": 0.5}, "unknown key `continuation.stpe`; did you mean `step`?"),
+    ({"parameter": ANGLE, "max_points": 0}, "`continuation.max_points` = 0: Input should be"),
+    ({"parameter": ANGLE, "directions": "sideways"}, "`continuation.directions` = \"sideways\""),
+    ({"parameter": "vp.radios"}, "`continuation.parameter` = \"vp.radios\": Input should be"),
+    ({"to": 54.0}, "`continuation.parameter`: required key is missing"),
+])
+def test_continuation_section_is_validated_like_the_rest(section, message):
+    from tslip_opt.spec import parse_problem
+    with pytest.raises(SpecError, match="^problem: " + message.replace("(", r"\(")
+                       .replace("?", r"\?").replace(".", r"\.")):
+        parse_problem({"gait": {"speed": 5.0}, "continuation": section})
+
+
+def test_continuation_section_gives_the_settings_the_flags_override_and_the_gait_is_the_same(slip):
+    from tslip_opt.continuation import plan
+    from tslip_opt.gait_system import PARAMETERS
+    from tslip_opt.spec import CONTINUATION_PARAMETERS
+    assert tuple(PARAMETERS) == CONTINUATION_PARAMETERS
+    with_section = slip.replace({"continuation": {"parameter": ANGLE, "to": 54.0,
+                                                  "max_points": 3, "from": "x/solution.json"}})
+    assert with_section.digest() == slip.digest()  # how to walk a branch, not which gait
+    settings = plan(with_section, max_points=7)
+    assert settings == {"parameter": ANGLE, "to": 54.0, "step": None, "max_points": 7,
+                        "directions": "both", "from_": "x/solution.json"}
+    with pytest.raises(SpecError, match="no parameter to continue in"):
+        plan(slip)
+    with pytest.raises(SpecError, match=r"^continuation: `max_points` = -1"):
+        plan(with_section, max_points=-1)
+
+
+def test_cli_continues_from_the_yaml_section_and_its_start_solution(branch, tmp_path):
+    """The SLIP has two gaits at a touch-down angle above the fold: the section's ``from``
+    (relative to the problem file) starts the branch on the gait of higher vertical speed
+    (deeper stance), on the far side of the fold, which the branch from the problem's own solve
+    passed through; ``--max-points`` overrides the section's budget."""
+    import yaml
+
+    from tslip_opt.cli import main
+    from tslip_opt.solution import write_solution
+    far = branch.points[1]  # certified, past the fold
+    fold_vy = next(branch.points[s["index"]].solution.touchdown_state[4]
+                   for s in branch.special_points if s["type"] == "fold")
+    assert far.solution.success and far.solution.touchdown_state[4] < fold_vy - 0.3
+    write_solution(tmp_path / "far", far.solution)
+    data = far.solution.problem.resolved()
+    data["continuation"] = {"parameter": ANGLE, "to": far.parameter + 0.4, "step": 0.2,
+                            "max_points": 5, "from": "far/solution.json"}
+    path = tmp_path / "slip_far.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "branch"
+    assert main(["continue", str(path), "--max-points", "1", "--quiet", "-o", str(out)]) == 0
+    saved = json.loads((out / "branch.json").read_text())
+    assert list(saved["ends"]) == ["up"] and "budget" in saved["ends"]["up"]
+    start, last = saved["points"]
+    assert start["parameter"] == far.parameter and last["parameter"] > far.parameter
+    assert start["touchdown_vy"] == pytest.approx(far.solution.touchdown_state[4], abs=1e-6)
+    assert all(p["status"] == "success" and p["touchdown_vy"] < fold_vy - 0.3
+               for p in saved["points"])

@@ -139,40 +139,72 @@ def _cmd_solve(args) -> int:
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
+def _start_path(settings: dict, args) -> Path | None:
+    """The ``solution.json`` to start from: ``--from`` (relative to the working directory),
+    else ``continuation.from`` (relative to it or to the problem file), else None."""
+    if args.start is not None or settings["from_"] is None:
+        return None if args.start is None else Path(args.start)
+    name = settings["from_"]
+    candidates = [Path(name), Path(args.file).parent / name]
+    found = next((c for c in candidates if c.exists()), None)
+    if found is None:
+        raise SpecError(f"{args.file}: `continuation.from` = {name!r}: no such file (looked for "
+                        f"{' or '.join(map(str, candidates))})")
+    return found
+
+
+def _branch_progress(key: str, total: int, quiet: bool):
+    """A tqdm bar over the points of a branch (on a terminal's stderr), a line for each special
+    point and failure; returns (the callback for ``continue_branch``, the bar)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=f"continue {key}", unit="point", file=sys.stderr,
+               disable=True if quiet else None)  # None: no bar when stderr is not a terminal
+
+    def progress(point):
+        """Advance the bar; a line for a special point or a point that is not certified."""
+        bar.update(1)
+        bar.set_postfix_str(f"{key} = {point.parameter:.6g}")
+        if point.special or not point.solution.success:
+            what = point.special or f"{point.solution.status}: {point.solution.message}"
+            bar.write(f"{key} = {point.parameter:.8g}  {what}", file=sys.stderr)
+    return progress, bar
+
+
 def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, resume_branch, write_branch
-    from .continuation import INTERRUPTED, continue_branch
-    from .gait_system import parameter_value
+    from .continuation import DIRECTION_SETS, INTERRUPTED, continue_branch, plan, start_gait
     from .spec import load_problem, output_directory
 
     problem = load_problem(args.file)
-    parameter_value(problem, args.parameter)  # a bad key is bad input before any solve
+    settings = plan(problem, parameter=args.parameter, to=args.to, step=args.step,
+                    max_points=args.max_points, directions=args.directions)
+    key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
+    start_file = _start_path(settings, args)
     directory = (Path(args.output) if args.output else
                  output_directory(problem, args.file).with_name(
-                     f"{Path(args.file).stem}_continue_{args.parameter}"))
-
-    def progress(point):
-        """One line per point on stderr."""
-        special = f"  {point.special}" if point.special else ""
-        print(f"{args.parameter} = {point.parameter:.8g}  {point.solution.status}{special}",
-              file=sys.stderr)
-
-    options = {"to": args.to, "step": args.step, "max_points": args.max_points,
-               "progress": progress}
-    if (directory / "branch.json").exists():
-        saved = read_branch(directory, problem, args.parameter)
-        if not saved.resumable:
-            print(f"nothing to resume in {directory}: every direction has ended")
-        data = resume_branch(saved, problem, args.parameter, **options).data
-    else:
-        branch = continue_branch(problem, args.parameter, **options)
-        write_branch(directory, branch, problem)
-        data = read_branch(directory, problem, args.parameter).data
+                     f"{Path(args.file).stem}_continue_{key}"))
+    saved = read_branch(directory, problem, key) if (directory / "branch.json").exists() else None
+    if saved is not None and not saved.resumable:
+        print(f"nothing to resume in {directory}: every direction has ended")
+    start = start_gait(problem, start_file) if start_file is not None and not saved else None
+    progress, bar = _branch_progress(
+        key, settings["max_points"] * len(DIRECTION_SETS[settings["directions"]]), args.quiet)
+    options = {"to": settings["to"], "step": settings["step"],
+               "max_points": settings["max_points"], "progress": progress}
+    with bar:
+        if saved is not None:
+            data = resume_branch(saved, problem, key, **options).data
+        else:
+            branch = continue_branch(problem, key, directions=settings["directions"],
+                                     start=start, **options)
+            write_branch(directory, branch, problem)
+            data = read_branch(directory, problem, key).data
     for direction, why in data["ends"].items():
         print(f"{direction:<5} ended: {why}")
     for s in data["special_points"]:
-        print(f"{s['type']:<12} at {args.parameter} = {s['parameter']:.8g} (point {s['index']})")
+        print(f"{s['type']:<12} at {key} = {s['parameter']:.8g} (point {s['index']})")
     print(f"written           {directory}/branch.json ({len(data['points'])} points)")
     if INTERRUPTED in data["ends"].values():
         print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
@@ -289,6 +321,29 @@ def _cmd_cache(args) -> int:
     return EXIT_OK
 
 
+def _add_continue_parser(sub) -> None:
+    """``tslip-opt continue``: its flags are those of the problem's ``continuation:`` section
+    (a flag given overrides the key)."""
+    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
+                       "(pseudo-arclength; folds located) and write the branch")
+    p.add_argument("file")
+    p.add_argument("--parameter", help="the problem key to continue in, e.g. "
+                   "gait.touchdown_angle_deg (default: continuation.parameter)")
+    p.add_argument("--to", type=float, help="continue towards this value only, ending there")
+    p.add_argument("--step", type=float, help="first step, in the parameter's units")
+    p.add_argument("--max-points", type=int, help="points per direction (default 50)")
+    p.add_argument("--directions", choices=("both", "up", "down"),
+                   help="which way to walk (default both; with --to only towards it)")
+    p.add_argument("--from", dest="start", metavar="SOLUTION_JSON",
+                   help="start from this solution (re-solved and certified at the problem) "
+                   "instead of solving the problem")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("-o", "--output", help="output directory (default: "
+                   "results/<file stem>_continue_<parameter>); a branch already there is "
+                   "resumed where it was interrupted or ran out of points")
+    p.set_defaults(run=_cmd_continue)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
@@ -306,18 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
-    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
-                       "(pseudo-arclength; folds located) and write the branch")
-    p.add_argument("file")
-    p.add_argument("--parameter", required=True, help="the problem key to continue in, e.g. "
-                   "gait.touchdown_angle_deg")
-    p.add_argument("--to", type=float, help="continue towards this value only, ending there")
-    p.add_argument("--step", type=float, help="first step, in the parameter's units")
-    p.add_argument("--max-points", type=int, default=50, help="points per direction (default 50)")
-    p.add_argument("-o", "--output", help="output directory (default: "
-                   "results/<file stem>_continue_<parameter>); a branch already there is "
-                   "resumed where it was interrupted or ran out of points")
-    p.set_defaults(run=_cmd_continue)
+    _add_continue_parser(sub)
     p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from pydantic import ValidationError
 
 from . import solver as sv
 from .analysis import analyze
@@ -19,6 +20,7 @@ from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
 from .simulate import leg_state, vp_position
 from .solution import Solution
+from .spec import ContinuationSpec, format_validation_error
 from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
@@ -400,26 +402,68 @@ def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings
                     tolerance=system.problem.solver.tolerance)
 
 
-def continue_branch(problem, key: str, *, to: float | None = None, step: float | None = None,
-                    max_points: int = 50, directions=("up", "down"), start: Solution | None = None,
-                    progress=None) -> Branch:
-    """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
-    problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
-    direction; a direction ends where it reaches ``to``, and only the one towards it is
-    walked unless ``directions`` is given. ``progress``: called with each new ``BranchPoint``."""
+#: ``continuation.directions`` -> the directions walked
+DIRECTION_SETS = {"both": ("up", "down"), "up": ("up",), "down": ("down",)}
+
+
+def plan(problem, **given) -> dict:
+    """The settings of a continuation of ``problem``: those ``given`` (not None), else its
+    ``continuation:`` section's, else the defaults, validated like the section (a one-line
+    ``SpecError`` naming the key); a ``SpecError`` when no parameter is named."""
+    section = problem.continuation.model_dump() if problem.continuation is not None else {}
+    out = {**section, **{k: v for k, v in given.items() if v is not None}}
+    if out.get("parameter") is None:
+        raise SpecError("no parameter to continue in: give --parameter KEY or a "
+                        "`continuation.parameter` in the problem file")
+    parameter_value(problem, out["parameter"])  # names the allowed keys
+    try:
+        return ContinuationSpec.model_validate(out).model_dump()
+    except ValidationError as exc:
+        raise SpecError(format_validation_error(exc, ContinuationSpec, "continuation")) from None
+
+
+def start_gait(problem, path) -> Solution:
+    """The certified gait of ``problem`` solved from the ``solution.json`` at ``path`` (its
+    gait as the start); a ``TslipError`` saying why when it is not certified here."""
+    from .results import iterate_from_file
+    gait = solve_problem(problem, start=iterate_from_file(path))
+    if not gait.success:
+        raise TslipError(f"the start gait of {path} is not certified at this problem "
+                         f"({gait.status}): {gait.message}")
+    return gait
+
+
+def continue_branch(problem, key: str | None = None, *, to: float | None = None,
+                    step: float | None = None, max_points: int | None = None,
+                    directions=None, start: Solution | None = None, progress=None) -> Branch:
+    """Continue the certified gait of ``problem`` (``start``, else the one solved from
+    ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
+    (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per direction; a direction
+    ends where it reaches ``to``, and only the one towards it is walked unless ``directions``
+    ("both", "up", "down" or a tuple of them) says otherwise. Settings not given come from the
+    problem's ``continuation:`` section (``plan``). ``progress``: called with each new
+    ``BranchPoint``."""
+    settings = plan(problem, parameter=key, to=to, step=step, max_points=max_points,
+                    directions=directions if isinstance(directions, str) else None)
+    key, to = settings["parameter"], settings["to"]
     lam0 = parameter_value(problem, key)
-    start = start if start is not None else solve_problem(problem)
+    if start is None:
+        start = (start_gait(problem, settings["from_"]) if settings["from_"] is not None
+                 else solve_problem(problem))
     if not start.success:
         raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
     takeoff = start.raw.iterate.takeoff
     system = gait_system(problem, key, takeoff, start.raw.iterate)
     square = system.square()
-    settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
-    if to is not None and directions == ("up", "down"):
-        directions = ("up",) if to > lam0 else ("down",)
-    walk = _Walk(system, settings, max_points, to, progress, first=start)
+    first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[key]
+    walk = _Walk(system, _settings(square, system, first), settings["max_points"], to,
+                 progress, first=start)
+    names = (tuple(directions) if directions is not None and not isinstance(directions, str)
+             else DIRECTION_SETS[settings["directions"]])
+    if to is not None and names == ("up", "down"):
+        names = ("up",) if to > lam0 else ("down",)
     arms, ends = {}, {}
-    for name in directions:
+    for name in names:
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
         if ends[name] == INTERRUPTED:
             break

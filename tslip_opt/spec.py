@@ -249,6 +249,27 @@ class AnalysisSpec(Frozen):
     )
 
 
+#: the problem keys a branch can be continued in (``gait_system.PARAMETERS`` poses each)
+CONTINUATION_PARAMETERS = ("gait.speed", "gait.duty_factor.target", "gait.touchdown_angle_deg",
+                           "model.damping", "model.leg_stiffness", "model.hip_to_com",
+                           "vp.radius", "vp.angle_deg")
+
+
+class ContinuationSpec(Frozen):
+    """``tslip-opt continue`` of this problem, as its flags say it (a flag given overrides the
+    key): the key continued in, where to stop, the first step in the key's units, the points
+    per direction, the directions and a ``solution.json`` to start from."""
+
+    model_config = ConfigDict(populate_by_name=True)
+    parameter: Literal[CONTINUATION_PARAMETERS]  # type: ignore[valid-type]
+    to: Finite | None = Field(None, description="continue towards this value only, ending there")
+    step: Positive | None = Field(None, description="first step, in the parameter's units")
+    max_points: _int(ge=1, le=100000) = 50
+    directions: Literal["both", "up", "down"] = "both"
+    from_: str | None = Field(None, alias="from", description="a solution.json to start from "
+                              "(re-solved and certified at this problem); default: solve it")
+
+
 class OutputSpec(Frozen):
     """Where results are written."""
 
@@ -268,6 +289,7 @@ class Problem(Frozen):
     initial_guess: InitialGuessSpec = InitialGuessSpec()
     analysis: AnalysisSpec = AnalysisSpec()
     output: OutputSpec = OutputSpec()
+    continuation: ContinuationSpec | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -315,8 +337,10 @@ class Problem(Frozen):
         return self.model_dump(mode="json", by_alias=True)
 
     def digest(self) -> str:
-        """Stable hash of the resolved problem (sweeps skip cases with an identical hash)."""
-        text = json.dumps(self.resolved(), sort_keys=True)
+        """Stable hash of the resolved problem (sweeps skip cases with an identical hash); the
+        ``continuation`` section is left out: it says how to walk a branch, not which gait."""
+        gait = {k: v for k, v in self.resolved().items() if k != "continuation"}
+        text = json.dumps(gait, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, changes: dict[str, Any]) -> Problem:
