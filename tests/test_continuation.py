@@ -353,19 +353,62 @@ def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
     assert len(err) == 1 and "branch.json: not a readable branch" in err[0]
 
 
-def test_a_design_variable_reaching_its_bound_is_located_and_ends_the_branch():
+def test_a_design_variable_reaching_its_bound_is_located_and_then_held_there(tmp_path):
     """Ostrich VPA at 4 m/s (damping and touch-down angle free, duty 0.5): the damping rises
-    with the VP radius; with its bound at 2450 N s/m^2 the branch ends where it reaches it."""
+    with the VP radius; with its bound at 2450 N s/m^2 the bound is located where it reaches
+    it, and the branch goes on with the damping held there and the duty-factor target released
+    (the duty factor then falls below 0.5), each later point saying so in its record; a resumed
+    branch keeps holding it."""
+    import yaml
+
+    from tslip_opt.cli import main
     from tslip_opt.continuation import continue_branch
     vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml").replace(
         {"free.damping": {"min": 0.0, "max": 2450.0}})
     branch = continue_branch(vpa, "vp.radius", to=1.0, step=0.05, max_points=10)
-    end = branch.points[-1]
-    assert end.special == "bound" and end.solution.success and end.parameter_error < 1e-6
-    assert end.solution.to_dict()["model"]["damping"] == pytest.approx(2450.0, abs=1e-6)
-    assert all(p.solution.to_dict()["model"]["damping"] < 2450 for p in branch.points[:-1])
-    assert "free.damping reaches its bound" in branch.ends["up"]
     assert [s["type"] for s in branch.special_points] == ["bound"]
+    i = branch.special_points[0]["index"]
+    end = branch.points[i]
+    assert end.solution.success and end.parameter_error < 1e-6 and end.held is None
+    assert end.note.startswith("free.damping reaches its bound")
+    damping = [p.solution.to_dict()["model"]["damping"] for p in branch.points]
+    duty = [p.solution.to_dict()["gait"]["duty_factor"] for p in branch.points]
+    assert damping[i] == pytest.approx(2450.0, abs=1e-6) and max(damping[:i]) < 2450
+    held = branch.points[i + 1:]
+    assert len(held) >= 2 and all(p.solution.success for p in held)
+    assert all(p.held == {"free.damping": None, "model.damping": 2450.0,
+                          "gait.duty_factor": None} for p in held)
+    assert damping[i + 1:] == [2450.0] * len(held)
+    assert duty[:i + 1] == pytest.approx([0.5] * (i + 1), abs=1e-8)
+    assert np.all(np.diff(duty[i:]) < 0) and duty[-1] < 0.495
+    assert branch.ends["up"] == "reached vp.radius = 1"
+    data = vpa.resolved()
+    data["continuation"] = {"parameter": "vp.radius", "to": 1.0, "step": 0.05}
+    path = tmp_path / "vpa.yaml"
+    path.write_text(yaml.safe_dump(data))
+    command = ["continue", str(path), "--quiet", "-o", str(tmp_path / "b")]
+    assert main([*command, "--max-points", str(i + 2)]) == 0  # stops just past the bound
+    assert main([*command, "--max-points", "2"]) == 0  # resumed: held
+    saved = json.loads((tmp_path / "b" / "branch.json").read_text())
+    records = saved["points"][i + 1:]
+    assert len(records) == 4 and all(r["status"] == "success" for r in records)
+    assert all(r["held"]["model.damping"] == 2450.0 for r in records)
+    assert all(r["design"]["damping"] == 2450.0 for r in records)
+    assert np.all(np.diff([r["duty_factor"] for r in records]) < 0)
+
+
+def test_the_slip_branch_ends_where_its_flight_phase_vanishes(slip):
+    """The pure SLIP from a touch-down angle of 55 deg upwards (steeper legs): the flight time
+    falls to zero near 61 deg, where the running gaits end (the end is a crossing with the
+    zero-flight solutions: located only to its reported parameter error)."""
+    from tslip_opt.continuation import continue_branch
+    branch = continue_branch(slip, ANGLE, step=1.0, max_points=20, directions=("up",))
+    end = branch.points[-1]
+    assert end.special == "flight_vanishes" and "flight phase vanishes" in branch.ends["up"]
+    assert end.solution.success and 60.5 < end.parameter < 61.5
+    flight = [p.solution.phases[2] for p in branch.points if p.special is None]
+    assert flight[0] > 0.15 and np.all(np.diff(flight) < 0)
+    assert end.solution.phases[2] < min(0.002, flight[-1]) and end.parameter_error < 0.1
 
 
 def test_vp_region_change_is_located_where_the_vp_crosses_the_leg_line():

@@ -19,7 +19,7 @@ from .solution import write_solution
 BRANCH_SCHEMA = 1
 CSV_COLUMNS = ("index", "parameter", "status", "special", "takeoff_condition", "duty_factor",
                "touchdown_vy", "hip_work_positive_J", "hip_cot_positive", "peak_vertical_grf_bw",
-               "spectral_radius", "solution")
+               "spectral_radius", "held", "solution")
 
 
 def point_record(point: BranchPoint, number: int) -> dict:
@@ -36,7 +36,7 @@ def point_record(point: BranchPoint, number: int) -> dict:
             "hip_work_positive_J": hip.get("positive"), "hip_cot_positive": cot.get("positive"),
             "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
             "spectral_radius": sol.stability.get("spectral_radius"),
-            "multipliers": sol.stability.get("multipliers"),
+            "multipliers": sol.stability.get("multipliers"), "held": point.held,
             "solution": f"points/{number:04d}/solution.json"}
 
 
@@ -58,7 +58,8 @@ def _write(directory: Path, head: dict, records: list, special: list, ends: dict
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
-    writer.writerows(records)
+    writer.writerows({**r, "held": json.dumps(r["held"]) if r.get("held") else ""}
+                     for r in records)
     atomic_write(directory / "branch.csv", buffer.getvalue().encode())
     return directory
 
@@ -100,6 +101,8 @@ def read_branch(directory: str | Path, problem, key: str) -> SavedBranch:
             raise ValueError("unexpected schema version or content")
         for p in points:
             float(p["parameter"]), p["status"], p["solution"], int(p["heading"])
+            if not isinstance(p.get("held") or {}, dict):
+                raise ValueError(f"`held` of a point is {p['held']!r}, not a mapping")
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise SpecError(f"{path}: not a readable branch of tslip-opt continue ({exc}); remove "
                         f"it or write elsewhere (-o)") from None
@@ -138,7 +141,8 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
     from .results import iterate_from_file
     for direction in saved.resumable:
         outer = saved.outer(direction)
-        at = problem.replace({key: outer["parameter"]})
+        held = outer.get("held")  # past a bound: the design variable held there
+        at = problem.replace({key: outer["parameter"], **(held or {})})
         start = iterate_from_file(saved.directory / outer["solution"])
         gait = certified_point(at, start.takeoff, start)
         if not gait.success:
@@ -146,7 +150,8 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
                             f"certified ({gait.message}); start the branch afresh")
         heading = outer["heading"] or DIRECTIONS[direction]
         walked = "up" if heading > 0 else "down"
-        branch = continue_branch(at, key, directions=(walked,), start=gait, **options)
+        branch = continue_branch(at, key, directions=(walked,), start=gait, held=held,
+                                 **options)
         extend_branch(saved, direction, branch.arms.get(walked, ()), branch.ends[walked])
         saved = read_branch(saved.directory, problem, key)
         if branch.ends[walked] == INTERRUPTED:

@@ -14,6 +14,7 @@ from .analysis import analyze
 from .api import _stability
 from .api import solve as solve_problem
 from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
+from .design_search import SPEC_PATH
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
@@ -95,6 +96,7 @@ class BranchPoint:
     parameter_error: float | None = None
     note: str | None = None  # what the special point is (e.g. which guards switch)
     heading: int = 0  # the sign of d(parameter)/d(arclength) here, walking outwards (0: start)
+    held: dict | None = None  # past a bound: the problem changes holding it (``_hold``)
 
 
 @dataclass(frozen=True)
@@ -159,6 +161,7 @@ class _Walk:
     progress: object
     switches: int = 3
     first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
+    held: dict | None = None  # the problem changes holding a design variable at its bound
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
@@ -174,6 +177,13 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
         return _walk_into(walk, direction, points)
     except KeyboardInterrupt:
         return points, INTERRUPTED
+    except (RuntimeError, TslipError) as exc:  # e.g. no corrected point near a special point
+        return points, f"stopped after {walk.system.key} = {_last(walk, points):.6g}: {exc}"
+
+
+def _last(walk: _Walk, points: list) -> float:
+    """The parameter of the last point of a walk (its start when there is none)."""
+    return points[-1].parameter if points else walk.system.lam0
 
 
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
@@ -192,14 +202,14 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
         if isinstance(problem, str):
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
-        beyond = None if sol.raw.converged else _design_bound(system, event.y)
+        beyond = None if sol.raw.converged else _beyond_bound(system, event.y)
         if beyond is not None:
             return points, _bound(walk, previous, event.y, beyond, points)
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
         special = event.kind if event.kind != "point" and not past else None
         points.append(BranchPoint(lam, sol, special, event.detail if special else None,
-                                  heading=_sign(event.t)))
+                                  heading=_sign(event.t), held=walk.held))
         if walk.progress is not None:
             walk.progress(points[-1])
         if not sol.success:
@@ -260,7 +270,7 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
     hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
                       lambda y, t: monitor.value(gait(y)), start=float(t0 @ (ys[0] - y0)))
     point = BranchPoint(square.parameter(hit.y), gait(hit.y), monitor.kind, hit.p_error,
-                        monitor.note(*sols), _sign(hit.t))
+                        monitor.note(*sols), _sign(hit.t), walk.held)
     if walk.progress is not None:
         walk.progress(point)
     return point
@@ -314,23 +324,32 @@ def _crossing(stability: dict) -> str:
     return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
 
 
-def _design_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
-    """The free design variable that the point ``y`` puts furthest outside its bounds: (its
-    index in the decision vector, the bound it crosses, scaled), or None."""
+def _flight_index(system: GaitSystem) -> int:
+    """The index of the flight time in the decision vector."""
+    return build_nlp(system.nlp_key).layout.slices["T"].start + 2
+
+
+def _beyond_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
+    """The free design variable or the flight time (its bound 0: the flight phase vanishes)
+    that the point ``y`` puts furthest outside its bounds: (its index in the decision vector,
+    the bound it crosses, scaled), or None."""
     nlp = build_nlp(system.nlp_key)
     lbx, ubx = sv._bounds(system.problem, nlp)[:2]
-    x, idx = system.x_of(y[:-1]), np.arange(lbx.size)[nlp.layout.slices["D"]]
+    idx = np.r_[np.arange(lbx.size)[nlp.layout.slices["D"]], _flight_index(system)]
+    x = system.x_of(y[:-1])
     over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
-    if not over.size or over.max() <= 0:
+    if over.max() <= 0:
         return None
     k = int(idx[np.argmax(over)])
     return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
 
 
 def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
-    """A free design variable that the corrected point ``y_fail`` takes beyond its bound: the
-    point where it reaches it, located on the segment from ``previous`` and certified, ends
-    the branch (with the variable fixed there the gait NLP would be over-determined)."""
+    """A free design variable (or the flight time) that the corrected point ``y_fail`` takes
+    beyond its bound: the point where it reaches it, located on the segment from ``previous``
+    and certified. A vanishing flight phase ends the branch; at a design bound the branch goes
+    on with the variable held there (``_hold``) where it can. Appends to ``points`` and says
+    why the branch ended."""
     system, square = walk.system, walk.system.square()
     k, bound = beyond
     y0, t0 = previous
@@ -338,15 +357,44 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: lis
                       lambda y, t: system.x_of(y[:-1])[k] - bound)
     lam = square.parameter(hit.y)
     sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
-    nlp = build_nlp(system.nlp_key)
-    name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
-        nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
-    note = f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
-    points.append(BranchPoint(lam, sol, "bound", hit.p_error, note, _sign(hit.t)))
+    if k == _flight_index(system):
+        kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
+    else:
+        nlp = build_nlp(system.nlp_key)
+        name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
+            nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
+        kind = "bound"
+        note = (f"free.{name} reaches its bound "
+                f"({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})")
+    points.append(BranchPoint(lam, sol, kind, hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
-    return (f"{system.key} = {lam:.6g}: {note}; with it fixed there the gait NLP would be "
-            f"over-determined (not continued)")
+    if name is None:
+        return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
+    following = _hold(walk, sol, name, len(points))
+    if isinstance(following, str):
+        return f"{system.key} = {lam:.6g}: {note}; {following}"
+    return _walk_into(following, _sign(hit.t), points)[1]
+
+
+def _hold(walk: _Walk, sol: Solution, name: str, used: int):
+    """The walk on from the certified gait ``sol`` where the design variable ``free.name``
+    reaches its bound: held at the bound, with the duty-factor target released so the gait
+    system stays square (the duty factor then varies along the branch); or why it cannot go
+    on (the point not certified, no duty-factor target left to release)."""
+    problem, key = sol.problem, walk.system.key
+    if not sol.success:
+        return "the bound point is not certified"
+    duty = problem.gait.duty_factor
+    if walk.held is not None or duty is None or duty.target is None or key.startswith("gait.duty"):
+        return ("with it fixed there the gait NLP would be over-determined (no duty-factor "
+                "target left to release; not continued)")
+    b = getattr(problem.free, name)
+    value = sv.design_spec_values(sol.raw.iterate.D)[name]
+    at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
+    held = {f"free.{name}": None, SPEC_PATH[name]: at, "gait.duty_factor": None}
+    system = gait_system(problem.replace(held), key, walk.system.takeoff, sol.raw.iterate)
+    return replace(walk, system=system, max_points=walk.max_points - used, first=sol, held=held)
 
 
 def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
@@ -368,7 +416,8 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     new = label.split("[")[1].split("]")[0] if corner else None
     note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
             f"grazing: {label} reaches zero inside the stance")
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t)))
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t),
+                              walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
     if not sol.success or not corner or walk.switches == 0:
@@ -378,7 +427,12 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
                         max_points=walk.max_points - len(points), switches=walk.switches - 1,
                         first=None)
-    return _walk_into(following, _direction_keeping(following, system.takeoff), points)[1]
+    try:
+        direction = _direction_keeping(following, system.takeoff)
+    except RuntimeError as exc:
+        return (f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of {new} leaves "
+                f"it ({exc})")
+    return _walk_into(following, direction, points)[1]
 
 
 def _direction_keeping(walk: _Walk, old: str) -> int:
@@ -435,14 +489,16 @@ def start_gait(problem, path) -> Solution:
 
 def continue_branch(problem, key: str | None = None, *, to: float | None = None,
                     step: float | None = None, max_points: int | None = None,
-                    directions=None, start: Solution | None = None, progress=None) -> Branch:
+                    directions=None, start: Solution | None = None, progress=None,
+                    held: dict | None = None) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
     (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per direction; a direction
     ends where it reaches ``to``, and only the one towards it is walked unless ``directions``
     ("both", "up", "down" or a tuple of them) says otherwise. Settings not given come from the
     problem's ``continuation:`` section (``plan``). ``progress``: called with each new
-    ``BranchPoint``."""
+    ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
+    resumed past one)."""
     settings = plan(problem, parameter=key, to=to, step=step, max_points=max_points,
                     directions=directions if isinstance(directions, str) else None)
     key, to = settings["parameter"], settings["to"]
@@ -457,7 +513,7 @@ def continue_branch(problem, key: str | None = None, *, to: float | None = None,
     square = system.square()
     first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[key]
     walk = _Walk(system, _settings(square, system, first), settings["max_points"], to,
-                 progress, first=start)
+                 progress, first=start, held=held)
     names = (tuple(directions) if directions is not None and not isinstance(directions, str)
              else DIRECTION_SETS[settings["directions"]])
     if to is not None and names == ("up", "down"):
@@ -467,7 +523,8 @@ def continue_branch(problem, key: str | None = None, *, to: float | None = None,
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
         if ends[name] == INTERRUPTED:
             break
-    return Branch(key, BranchPoint(lam0, start), {k: tuple(v) for k, v in arms.items()}, ends)
+    return Branch(key, BranchPoint(lam0, start, held=held), {k: tuple(v) for k, v in arms.items()},
+                  ends)
 
 
 def special_points(points) -> tuple:
