@@ -275,6 +275,9 @@ def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
         assert saved["touchdown"]["leg_angle_deg"] == pytest.approx(p["parameter"], abs=1e-9)
         assert p["design"]["touchdown_angle_deg"] == pytest.approx(p["parameter"], abs=1e-9)
     assert len((out / "branch.csv").read_text().splitlines()) == len(points) + 1
+    assert main(["report", str(out)]) == 0  # the bifurcation diagrams of the branch
+    figures = json.loads((out / "report" / "report_files" / "figures.json").read_text())
+    assert "branch_spectral_radius" in [f["name"] for f in figures["figures"]]
     capsys.readouterr()
     assert main(["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", "vp.radios",
                  "-o", str(out)]) == 2

@@ -144,8 +144,22 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
     return manifest
 
 
+def report_branch(directory: str | Path, out_html: str | Path | None = None) -> dict:
+    """Report of a continued branch (``branch.json``): its bifurcation diagrams and tables."""
+    from .branch_report import branch_figures, branch_tables, read_branch_json
+    data = read_branch_json(directory)
+    out_html = Path(out_html) if out_html else Path(directory) / "report" / "report.html"
+    figs = Figures(out_html)
+    branch_figures(data, figs)
+    title = f"tslip-opt branch in {data['parameter']} ({len(data['points'])} points)"
+    return _write_pages(out_html, title, branch_tables(data), figs)
+
+
 def report_solution(directory: str | Path, out_html: str | Path | None = None) -> dict:
-    """Report of one solution directory: figures, HTML page, Markdown twin; returns the manifest."""
+    """Report of one solution directory: figures, HTML page, Markdown twin; returns the
+    manifest (a continued branch's directory: ``report_branch``)."""
+    if (Path(directory) / "branch.json").is_file():
+        return report_branch(directory, out_html)
     saved = load(directory)
     out_html = Path(out_html) if out_html else Path(saved.directory) / "report" / "report.html"
     figs = Figures(out_html)
