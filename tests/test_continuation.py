@@ -161,17 +161,17 @@ def _symmetric_residual(z, vy, model, speed):
     return [x_mid, (2 * l0 * np.cos(alpha) + vx * flight) / (2 * t_mid + flight) - speed]
 
 
-def independent_fold(problem) -> tuple[float, float]:
-    """(smallest touch-down angle of the symmetric SLIP gaits in deg, its touch-down vy)."""
+def independent_fold(problem, vy: float = -3.3, angle_deg: float = 53.0) -> tuple[float, float]:
+    """(smallest touch-down angle of the symmetric SLIP gaits in deg, its touch-down vy),
+    searched near the touch-down vertical speed ``vy`` and angle ``angle_deg``."""
     mo = problem.model
     model = (mo.mass, mo.leg_stiffness, mo.leg_rest_length, mo.gravity)
 
     def angle(vy):
-        z = fsolve(_symmetric_residual, (5.0, np.deg2rad(53)), args=(vy, model,
-                                                                     problem.gait.speed),
-                   xtol=1e-13)
+        z = fsolve(_symmetric_residual, (problem.gait.speed, np.deg2rad(angle_deg)),
+                   args=(vy, model, problem.gait.speed), xtol=1e-13)
         return np.rad2deg(z[1])
-    best = minimize_scalar(angle, bracket=(-3.6, -3.3, -3.0), tol=1e-10)
+    best = minimize_scalar(angle, bracket=(vy - 0.3, vy, vy + 0.3), tol=1e-10)
     return float(best.fun), float(best.x)
 
 

@@ -157,3 +157,32 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
         if branch.ends[walked] == INTERRUPTED:
             break
     return saved
+
+
+FOLD_COLUMNS = ("fold_in_value", "parameter", "parameter_error", "status", "takeoff_condition",
+                "duty_factor", "spectral_radius", "failure", "solution")
+
+
+def write_folds(directory: str | Path, folds, problem, key: str, fold_in: str) -> Path:
+    """Write a curve of folds (``fold_curve``) of ``problem`` in ``key`` along ``fold_in``:
+    ``folds.json``, ``folds.csv`` and ``folds/NN/solution.json`` of every located fold."""
+    directory = Path(directory)
+    records = []
+    for i, fold in enumerate(folds):
+        if fold.point is None:
+            records.append({"fold_in_value": fold.value, "failure": fold.failure})
+            continue
+        record = point_record(fold.point, i)
+        record["solution"] = f"folds/{i:02d}/solution.json"
+        write_solution(directory / "folds" / f"{i:02d}", fold.point.solution)
+        records.append({"fold_in_value": fold.value, "failure": None, **record})
+    write_json(directory / "folds.json", {
+        "schema_version": BRANCH_SCHEMA, "parameter": key, "fold_in": fold_in,
+        "problem_digest": problem.digest(), "folds": records,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, FOLD_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(records)
+    atomic_write(directory / "folds.csv", buffer.getvalue().encode())
+    return directory

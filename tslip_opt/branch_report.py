@@ -38,8 +38,9 @@ MARKERS = {
 
 
 def is_branch(directory: str | Path) -> bool:
-    """Is ``directory`` a continued branch (it has ``branch.json``)?"""
-    return (Path(directory) / "branch.json").is_file()
+    """Is ``directory`` a continued branch or a curve of folds (``branch.json``,
+    ``folds.json``)?"""
+    return any((Path(directory) / name).is_file() for name in ("branch.json", "folds.json"))
 
 
 def read_branch_json(directory: str | Path) -> dict:
@@ -176,3 +177,54 @@ def branch_tables(data: dict) -> list[tuple]:
             points,
         ),
     ]
+
+
+def read_folds_json(directory: str | Path) -> dict:
+    """The ``folds.json`` of ``directory``; a one-line ``SpecError`` when it is not readable."""
+    path = Path(directory) / "folds.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        for f in data["folds"]:
+            float(f["fold_in_value"]), f["failure"]
+        data["parameter"], data["fold_in"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SpecError(f"{path}: not a readable curve of folds of tslip-opt continue "
+                        f"({exc})") from None
+    return data
+
+
+def fold_diagram(data: dict):
+    """The curve of folds: the fold's parameter against the second parameter, the existence
+    boundary of the family (values where the fold was lost marked on the axis)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    found = [f for f in data["folds"] if f["failure"] is None]
+    ax.plot([f["fold_in_value"] for f in found], [f["parameter"] for f in found], "o-",
+            color="k", label="fold")
+    lost = [f["fold_in_value"] for f in data["folds"] if f["failure"] is not None]
+    if lost:
+        ax.plot(lost, [min((f["parameter"] for f in found), default=0.0)] * len(lost), "x",
+                color="#b2182b", label="fold lost")
+    ax.set_xlabel(data["fold_in"])
+    ax.set_ylabel(f"{data['parameter']} at the fold")
+    ax.set_title(f"folds in {data['parameter']} along {data['fold_in']}")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def report_page(directory: str | Path, figs: Figures) -> tuple[str, list]:
+    """(title, blocks) of the report of a branch or a curve of folds, its figures into
+    ``figs``."""
+    if (Path(directory) / "branch.json").is_file():
+        data = read_branch_json(directory)
+        branch_figures(data, figs)
+        title = f"tslip-opt branch in {data['parameter']} ({len(data['points'])} points)"
+        return title, branch_tables(data)
+    data = read_folds_json(directory)
+    figs.add("folds", "Curve of folds (the existence boundary of the family)",
+             fold_diagram(data))
+    rows = [(f["fold_in_value"], f.get("parameter"), f.get("parameter_error"), f.get("status"),
+             f.get("takeoff_condition"), f["failure"]) for f in data["folds"]]
+    header = [data["fold_in"], data["parameter"], "error bound", "status", "take-off", "failure"]
+    return (f"tslip-opt folds in {data['parameter']} along {data['fold_in']}",
+            [("figures",), ("table", "Folds", header, rows)])

@@ -171,6 +171,45 @@ def _branch_progress(key: str, total: int, quiet: bool):
     return progress, bar
 
 
+def _fold_range(args) -> tuple[float, float, float]:
+    """(from, to, step) of ``--fold-in``'s values: numbers, a one-line error otherwise."""
+    try:
+        first, last = float(args.start), float(args.to)
+    except (TypeError, ValueError):
+        raise SpecError(f"--fold-in {args.fold_in} needs --from VALUE --to VALUE (numbers), got "
+                        f"--from {args.start!r} --to {args.to!r}") from None
+    step = args.fold_step if args.fold_step is not None else abs(last - first) / 6
+    if not step > 0:
+        raise SpecError(f"--fold-step = {step!r}: must be positive")
+    return first, last, step
+
+
+def _cmd_fold_curve(args, problem, settings: dict) -> int:
+    """Trace the folds of the family in ``--parameter`` along ``--fold-in`` and write them."""
+    from .branch_files import write_folds
+    from .fold_curve import fold_curve, fold_values
+    from .spec import output_directory
+
+    key = settings["parameter"]
+    first, last, step = _fold_range(args)
+    directory = (Path(args.output) if args.output else output_directory(problem, args.file)
+                 .with_name(f"{Path(args.file).stem}_folds_{key}_in_{args.fold_in}"))
+
+    def progress(fold):
+        """One line per value of the second parameter."""
+        where = (f"fold at {key} = {fold.point.parameter:.8g}" if fold.point is not None
+                 else f"no fold: {fold.failure}")
+        print(f"{args.fold_in} = {fold.value:.6g}  {where}", file=sys.stderr)
+
+    values = fold_values(first, last, step)
+    folds = fold_curve(problem, key, args.fold_in, values, step=settings["step"],
+                       max_points=settings["max_points"], progress=None if args.quiet else progress)
+    write_folds(directory, folds, problem, key, args.fold_in)
+    found = sum(f.point is not None for f in folds)
+    print(f"{found} folds of {len(values)} values; written {directory}/folds.json")
+    return EXIT_OK if found == len(values) else EXIT_FAILED
+
+
 def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, resume_branch, write_branch
@@ -178,9 +217,12 @@ def _cmd_continue(args) -> int:
     from .spec import load_problem, output_directory
 
     problem = load_problem(args.file)
-    settings = plan(problem, parameter=args.parameter, to=args.to, step=args.step,
-                    max_points=args.max_points, directions=args.directions)
+    fold_mode = args.fold_in is not None  # --from and --to are then the values of --fold-in
+    settings = plan(problem, parameter=args.parameter, to=None if fold_mode else args.to,
+                    step=args.step, max_points=args.max_points, directions=args.directions)
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
+    if fold_mode:
+        return _cmd_fold_curve(args, problem, settings)
     start_file = _start_path(settings, args)
     directory = (Path(args.output) if args.output else
                  output_directory(problem, args.file).with_name(
@@ -329,14 +371,19 @@ def _add_continue_parser(sub) -> None:
     p.add_argument("file")
     p.add_argument("--parameter", help="the problem key to continue in, e.g. "
                    "gait.touchdown_angle_deg (default: continuation.parameter)")
-    p.add_argument("--to", type=float, help="continue towards this value only, ending there")
+    p.add_argument("--to", type=float, help="continue towards this value only, ending there "
+                   "(with --fold-in: its last value)")
     p.add_argument("--step", type=float, help="first step, in the parameter's units")
     p.add_argument("--max-points", type=int, help="points per direction (default 50)")
     p.add_argument("--directions", choices=("both", "up", "down"),
                    help="which way to walk (default both; with --to only towards it)")
     p.add_argument("--from", dest="start", metavar="SOLUTION_JSON",
                    help="start from this solution (re-solved and certified at the problem) "
-                   "instead of solving the problem")
+                   "instead of solving the problem; with --fold-in: its first value")
+    p.add_argument("--fold-in", metavar="KEY", help="trace the curve of folds in --parameter "
+                   "as KEY goes from --from to --to (two-parameter fold continuation)")
+    p.add_argument("--fold-step", type=float, help="step of --fold-in's values (default: "
+                   "a sixth of the range)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("-o", "--output", help="output directory (default: "
                    "results/<file stem>_continue_<parameter>); a branch already there is "

@@ -145,20 +145,20 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
 
 
 def report_branch(directory: str | Path, out_html: str | Path | None = None) -> dict:
-    """Report of a continued branch (``branch.json``): its bifurcation diagrams and tables."""
-    from .branch_report import branch_figures, branch_tables, read_branch_json
-    data = read_branch_json(directory)
+    """Report of a continued branch (``branch.json``) or a curve of folds (``folds.json``):
+    its bifurcation diagrams and tables."""
+    from .branch_report import report_page
     out_html = Path(out_html) if out_html else Path(directory) / "report" / "report.html"
     figs = Figures(out_html)
-    branch_figures(data, figs)
-    title = f"tslip-opt branch in {data['parameter']} ({len(data['points'])} points)"
-    return _write_pages(out_html, title, branch_tables(data), figs)
+    title, blocks = report_page(directory, figs)
+    return _write_pages(out_html, title, blocks, figs)
 
 
 def report_solution(directory: str | Path, out_html: str | Path | None = None) -> dict:
     """Report of one solution directory: figures, HTML page, Markdown twin; returns the
-    manifest (a continued branch's directory: ``report_branch``)."""
-    if (Path(directory) / "branch.json").is_file():
+    manifest (a continued branch's or a curve of folds' directory: ``report_branch``)."""
+    from .branch_report import is_branch
+    if is_branch(directory):
         return report_branch(directory, out_html)
     saved = load(directory)
     out_html = Path(out_html) if out_html else Path(saved.directory) / "report" / "report.html"
