@@ -1,6 +1,7 @@
 """Continuation: the generic pseudo-arclength core on closed-form systems, the gait system's
 derivatives against finite differences, and the pure SLIP's fold in the touch-down angle
 against an independent computation of its symmetric gaits."""
+
 import json
 
 import numpy as np
@@ -37,6 +38,7 @@ def test_fold_of_u_squared_plus_p_is_located_and_passed():
 def test_zero_of_a_test_function_on_the_branch_is_located():
     """On u^2 + p = 0 the test function u - 1/2 vanishes at p = -1/4."""
     from tslip_opt.arclength import locate_zero
+
     system = SquareSystem(lambda u, p: (u**2 + p, np.diag(2 * u), np.ones(1)))
     y = system.point([1.0], -1.0)
     t = start_tangent(system, y, +1)
@@ -61,9 +63,11 @@ def test_branch_point_of_two_crossing_lines_is_located_and_is_not_a_fold():
 def test_two_unknown_ellipse_has_both_folds_at_their_closed_form_values():
     """u1 = 2 u2 and u1^2 + u2^2 + (p / 3)^2 = 1: the ellipse 5 u2^2 + p^2 / 9 = 1, folds at
     p = +-3 (p_scale 3 weighs p like u)."""
+
     def evaluate(u, p):
-        F = np.array([u[0] - 2 * u[1], u[0]**2 + u[1]**2 + (p / 3) ** 2 - 1])
+        F = np.array([u[0] - 2 * u[1], u[0] ** 2 + u[1] ** 2 + (p / 3) ** 2 - 1])
         return F, np.array([[1.0, -2.0], [2 * u[0], 2 * u[1]]]), np.array([0.0, 2 * p / 9])
+
     system = SquareSystem(evaluate, p_scale=3.0)
     u2 = np.sqrt(0.1)
     events = _events(system, [2 * u2, u2], 3 * np.sqrt(0.5), -1, 80)
@@ -96,6 +100,7 @@ def _fd_check(problem, key):
     except for the hip offset (a model entry the shooting intervals do not differentiate)."""
     from tslip_opt import solver as sv
     from tslip_opt.gait_system import gait_system
+
     system = gait_system(problem, key, "leg_length", sv.default_iterate(problem))
     assert system.exact_dp == (key != "model.hip_to_com")
     u, lam = system.u0, system.lam0
@@ -124,6 +129,7 @@ def test_gait_system_derivatives_match_finite_differences_on_the_ostrich(key):
 
 def test_bad_or_free_or_non_square_parameter_is_refused(slip):
     from tslip_opt.continuation import continue_branch
+
     with pytest.raises(SpecError, match=r"`gait\.sped`.*allowed: gait\.speed"):
         continue_branch(slip, "gait.sped")
     vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
@@ -133,12 +139,14 @@ def test_bad_or_free_or_non_square_parameter_is_refused(slip):
         continue_branch(slip, "gait.duty_factor.target")
     from tslip_opt import solver as sv
     from tslip_opt.gait_system import gait_system
+
     optimise = slip.replace({"free.touchdown_angle_deg": {"min": 40.0, "max": 70.0}})
     with pytest.raises(TslipError, match="square gait NLP.*1 degrees of freedom"):
         gait_system(optimise, "gait.speed", "leg_length", sv.default_iterate(optimise))
 
 
 # --- the pure SLIP's fold: an independent computation of its symmetric gaits -----------------
+
 
 def _symmetric_residual(z, vy, model, speed):
     """A symmetric SLIP gait at touch-down vertical speed ``vy``: the leg vertical at midstance
@@ -153,9 +161,17 @@ def _symmetric_residual(z, vy, model, speed):
 
     def midstance(t, s):
         return s[3]
+
     midstance.terminal, midstance.direction = True, 1
-    out = solve_ivp(rhs, (0, 2), [-l0 * np.cos(alpha), l0 * np.sin(alpha), vx, vy],
-                    events=midstance, method="DOP853", rtol=1e-12, atol=1e-12)
+    out = solve_ivp(
+        rhs,
+        (0, 2),
+        [-l0 * np.cos(alpha), l0 * np.sin(alpha), vx, vy],
+        events=midstance,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+    )
     t_mid, x_mid = out.t_events[0][0], out.y_events[0][0][0]
     flight = -2 * vy / g
     return [x_mid, (2 * l0 * np.cos(alpha) + vx * flight) / (2 * t_mid + flight) - speed]
@@ -168,9 +184,14 @@ def independent_fold(problem, vy: float = -3.3, angle_deg: float = 53.0) -> tupl
     model = (mo.mass, mo.leg_stiffness, mo.leg_rest_length, mo.gravity)
 
     def angle(vy):
-        z = fsolve(_symmetric_residual, (problem.gait.speed, np.deg2rad(angle_deg)),
-                   args=(vy, model, problem.gait.speed), xtol=1e-13)
+        z = fsolve(
+            _symmetric_residual,
+            (problem.gait.speed, np.deg2rad(angle_deg)),
+            args=(vy, model, problem.gait.speed),
+            xtol=1e-13,
+        )
         return np.rad2deg(z[1])
+
     best = minimize_scalar(angle, bracket=(vy - 0.3, vy, vy + 0.3), tol=1e-10)
     return float(best.fun), float(best.x)
 
@@ -178,11 +199,11 @@ def independent_fold(problem, vy: float = -3.3, angle_deg: float = 53.0) -> tupl
 @pytest.fixture(scope="module")
 def branch(slip):
     from tslip_opt.continuation import continue_branch
+
     return continue_branch(slip, ANGLE, step=0.5, max_points=10, directions=("down",))
 
 
-def test_slip_fold_in_the_touchdown_angle_agrees_with_the_independent_symmetric_gaits(branch,
-                                                                                        slip):
+def test_slip_fold_in_the_touchdown_angle_agrees_with_the_independent_symmetric_gaits(branch, slip):
     folds = [s for s in branch.special_points if s["type"] == "fold"]
     assert len(folds) == 1 and folds[0]["status"] == "success"
     assert folds[0]["parameter_error"] < 1e-6
@@ -198,10 +219,12 @@ def _apex_slope(problem, vy):
     """|d(apex height)/d(apex height)| of the SLIP's apex map at the symmetric gait of
     touch-down vertical speed ``vy``: the gait's one non-structural multiplier."""
     from .test_slip import slip_apex_map
+
     mo = problem.model
     model = (mo.mass, mo.leg_stiffness, mo.leg_rest_length, mo.gravity)
-    vx, alpha = fsolve(_symmetric_residual, (5.0, np.deg2rad(54)),
-                       args=(vy, model, problem.gait.speed), xtol=1e-13)
+    vx, alpha = fsolve(
+        _symmetric_residual, (5.0, np.deg2rad(54)), args=(vy, model, problem.gait.speed), xtol=1e-13
+    )
     y = mo.leg_rest_length * np.sin(alpha)
     energy = mo.mass * (mo.gravity * y + (vx**2 + vy**2) / 2)
     apex, h = y + vy**2 / (2 * mo.gravity), 1e-5
@@ -211,6 +234,7 @@ def _apex_slope(problem, vy):
 
 def test_slip_stability_change_is_located_where_the_apex_map_slope_is_one(branch, slip):
     from scipy.optimize import brentq
+
     change = [s for s in branch.special_points if s["type"] == "stability"]
     assert len(change) == 1 and change[0]["note"].startswith("through +1")
     point = branch.points[change[0]["index"]]
@@ -225,8 +249,10 @@ def test_slip_fold_agrees_across_two_node_counts(branch, slip):
     """With 9 shooting intervals per stance phase instead of 6 the fold moves by less than the
     located precision: the fold is not a discretisation artefact."""
     from tslip_opt.continuation import continue_branch
-    finer = slip.replace({"transcription.nodes.compression": 9,
-                          "transcription.nodes.decompression": 9})
+
+    finer = slip.replace(
+        {"transcription.nodes.compression": 9, "transcription.nodes.decompression": 9}
+    )
     fine = continue_branch(finer, ANGLE, step=0.5, max_points=6, directions=("down",))
     folds = [next(s for s in b.special_points if s["type"] == "fold") for b in (branch, fine)]
     assert fine.points[folds[1]["index"]].solution.raw.key.nc == 9
@@ -247,11 +273,14 @@ def test_every_branch_point_is_certified_until_the_one_that_ends_it(branch):
 def test_two_distinct_certified_gaits_just_above_the_fold_and_none_just_below(branch):
     from tslip_opt.api import solve
     from tslip_opt.continuation import certified_point
+
     i = next(s["index"] for s in branch.special_points if s["type"] == "fold")
     fold = branch.points[i]
     inside = fold.solution.problem.replace({ANGLE: fold.parameter + 0.05})
-    gaits = [certified_point(inside, "leg_length", branch.points[j].solution.raw.iterate)
-             for j in (i - 1, i + 1)]
+    gaits = [
+        certified_point(inside, "leg_length", branch.points[j].solution.raw.iterate)
+        for j in (i - 1, i + 1)
+    ]
     assert all(g.success for g in gaits), [g.message for g in gaits]
     assert abs(gaits[0].touchdown_state[4] - gaits[1].touchdown_state[4]) > 0.3
     outside = fold.solution.problem.replace({ANGLE: fold.parameter - 0.05})
@@ -261,9 +290,25 @@ def test_two_distinct_certified_gaits_just_above_the_fold_and_none_just_below(br
 
 def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
     from tslip_opt.cli import main
+
     out = tmp_path / "branch"
-    assert main(["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", ANGLE,
-                 "--to", "54", "--step", "0.4", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "continue",
+                str(ROOT / "problems" / "slip.yaml"),
+                "--parameter",
+                ANGLE,
+                "--to",
+                "54",
+                "--step",
+                "0.4",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads((out / "branch.json").read_text())
     points = data["points"]
     assert points[0]["parameter"] == 54.0 and points[-1]["parameter"] == 55.0
@@ -279,8 +324,19 @@ def test_cli_writes_the_branch_and_ends_at_to(tmp_path, capsys):
     figures = json.loads((out / "report" / "report_files" / "figures.json").read_text())
     assert "branch_spectral_radius" in [f["name"] for f in figures["figures"]]
     capsys.readouterr()
-    assert main(["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", "vp.radios",
-                 "-o", str(out)]) == 2
+    assert (
+        main(
+            [
+                "continue",
+                str(ROOT / "problems" / "slip.yaml"),
+                "--parameter",
+                "vp.radios",
+                "-o",
+                str(out),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "`vp.radios`" in err[0] and "vp.radius" in err[0]
 
@@ -292,10 +348,17 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
     point has both guards zero at take-off."""
     from tslip_opt.continuation import continue_branch
     from tslip_opt.spec import parse_problem
-    vpb = parse_problem({"gait": {"speed": 10.0, "duty_factor": {"target": 0.5}},
-                         "vp": {"radius": -0.4, "frame": "world"},
-                         "free": {"damping": {"min": 0, "max": 20000},
-                                  "touchdown_angle_deg": {"min": 20, "max": 85}}})
+
+    vpb = parse_problem(
+        {
+            "gait": {"speed": 10.0, "duty_factor": {"target": 0.5}},
+            "vp": {"radius": -0.4, "frame": "world"},
+            "free": {
+                "damping": {"min": 0, "max": 20000},
+                "touchdown_angle_deg": {"min": 20, "max": 85},
+            },
+        }
+    )
     branch = continue_branch(vpb, "vp.radius", step=0.02, max_points=9, directions=("down",))
     switch = next(s for s in branch.special_points if s["type"] == "guard_switch")
     assert switch["located"] and switch["parameter_error"] < 1e-6
@@ -312,14 +375,15 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
 def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
     from tslip_opt.branch_files import write_branch
     from tslip_opt.continuation import INTERRUPTED, continue_branch
+
     seen = []
 
     def interrupt_at_the_second(point):
         seen.append(point)
         if len(seen) == 2:
             raise KeyboardInterrupt
-    branch = continue_branch(slip, ANGLE, step=0.5, max_points=10,
-                             progress=interrupt_at_the_second)
+
+    branch = continue_branch(slip, ANGLE, step=0.5, max_points=10, progress=interrupt_at_the_second)
     assert branch.interrupted and branch.ends == {"up": INTERRUPTED}  # "down" not started
     assert [p.parameter for p in branch.points[1:]] == [p.parameter for p in seen]
     assert all(p.solution.success for p in branch.points)
@@ -332,9 +396,20 @@ def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
     point through the fold; the first points' files are kept; a corrupt branch.json is a
     one-line error (exit 2)."""
     from tslip_opt.cli import main
+
     out = tmp_path / "branch"
-    command = ["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", ANGLE, "--to",
-               "52", "--step", "0.5", "-o", str(out)]
+    command = [
+        "continue",
+        str(ROOT / "problems" / "slip.yaml"),
+        "--parameter",
+        ANGLE,
+        "--to",
+        "52",
+        "--step",
+        "0.5",
+        "-o",
+        str(out),
+    ]
     assert main([*command, "--max-points", "2"]) == 0
     first = json.loads((out / "branch.json").read_text())
     assert "budget" in first["ends"]["down"] and len(first["points"]) == 3
@@ -366,8 +441,10 @@ def test_a_design_variable_reaching_its_bound_is_located_and_then_held_there(tmp
 
     from tslip_opt.cli import main
     from tslip_opt.continuation import continue_branch
+
     vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml").replace(
-        {"free.damping": {"min": 0.0, "max": 2450.0}})
+        {"free.damping": {"min": 0.0, "max": 2450.0}}
+    )
     branch = continue_branch(vpa, "vp.radius", to=1.0, step=0.05, max_points=10)
     assert [s["type"] for s in branch.special_points] == ["bound"]
     i = branch.special_points[0]["index"]
@@ -377,12 +454,14 @@ def test_a_design_variable_reaching_its_bound_is_located_and_then_held_there(tmp
     damping = [p.solution.to_dict()["model"]["damping"] for p in branch.points]
     duty = [p.solution.to_dict()["gait"]["duty_factor"] for p in branch.points]
     assert damping[i] == pytest.approx(2450.0, abs=1e-6) and max(damping[:i]) < 2450
-    held = branch.points[i + 1:]
+    held = branch.points[i + 1 :]
     assert len(held) >= 2 and all(p.solution.success for p in held)
-    assert all(p.held == {"free.damping": None, "model.damping": 2450.0,
-                          "gait.duty_factor": None} for p in held)
-    assert damping[i + 1:] == [2450.0] * len(held)
-    assert duty[:i + 1] == pytest.approx([0.5] * (i + 1), abs=1e-8)
+    assert all(
+        p.held == {"free.damping": None, "model.damping": 2450.0, "gait.duty_factor": None}
+        for p in held
+    )
+    assert damping[i + 1 :] == [2450.0] * len(held)
+    assert duty[: i + 1] == pytest.approx([0.5] * (i + 1), abs=1e-8)
     assert np.all(np.diff(duty[i:]) < 0) and duty[-1] < 0.495
     assert branch.ends["up"] == "reached vp.radius = 1"
     data = vpa.resolved()
@@ -393,7 +472,7 @@ def test_a_design_variable_reaching_its_bound_is_located_and_then_held_there(tmp
     assert main([*command, "--max-points", str(i + 2)]) == 0  # stops just past the bound
     assert main([*command, "--max-points", "2"]) == 0  # resumed: held
     saved = json.loads((tmp_path / "b" / "branch.json").read_text())
-    records = saved["points"][i + 1:]
+    records = saved["points"][i + 1 :]
     assert len(records) == 4 and all(r["status"] == "success" for r in records)
     assert all(r["held"]["model.damping"] == 2450.0 for r in records)
     assert all(r["design"]["damping"] == 2450.0 for r in records)
@@ -405,6 +484,7 @@ def test_the_slip_branch_ends_where_its_flight_phase_vanishes(slip):
     falls to zero near 61 deg, where the running gaits end (the end is a crossing with the
     zero-flight solutions: located only to its reported parameter error)."""
     from tslip_opt.continuation import continue_branch
+
     branch = continue_branch(slip, ANGLE, step=1.0, max_points=20, directions=("up",))
     end = branch.points[-1]
     assert end.special == "flight_vanishes" and "flight phase vanishes" in branch.ends["up"]
@@ -418,6 +498,7 @@ def test_vp_region_change_is_located_where_the_vp_crosses_the_leg_line():
     """Ostrich VPB at 6 m/s (world frame) from r_VP = -0.4 m up: below the foot-hip line at
     touch-down (VPBL, the analysis' classification) at first, above it (VPB) nearer the CoM."""
     from tslip_opt.continuation import _vp_side, continue_branch
+
     vpb = load_problem(ROOT / "problems" / "ostrich_vpb.yaml")
     branch = continue_branch(vpb, "vp.radius", to=-0.05, step=0.05, max_points=10)
     change = [s for s in branch.special_points if s["type"] == "vp_region"]
@@ -426,22 +507,32 @@ def test_vp_region_change_is_located_where_the_vp_crosses_the_leg_line():
     i = change[0]["index"]
     assert abs(_vp_side(branch.points[i].solution)) < 1e-6
     regions = [p.solution.analysis["metrics"]["vp_region"] for p in branch.points]
-    assert set(regions[:i]) == {"VPBL"} and set(regions[i + 1:]) == {"VPB"}
+    assert set(regions[:i]) == {"VPBL"} and set(regions[i + 1 :]) == {"VPB"}
 
 
 # --- the `continuation:` section of a problem file --------------------------------------------
 
-@pytest.mark.parametrize(("section", "message"), [
-    ({"parameter": ANGLE, "stpe": 0.5}, "unknown key `continuation.stpe`; did you mean `step`?"),
-    ({"parameter": ANGLE, "max_points": 0}, "`continuation.max_points` = 0: Input should be"),
-    ({"parameter": ANGLE, "directions": "sideways"}, "`continuation.directions` = \"sideways\""),
-    ({"parameter": "vp.radios"}, "`continuation.parameter` = \"vp.radios\": Input should be"),
-    ({"to": 54.0}, "`continuation.parameter`: required key is missing"),
-])
+
+@pytest.mark.parametrize(
+    ("section", "message"),
+    [
+        (
+            {"parameter": ANGLE, "stpe": 0.5},
+            "unknown key `continuation.stpe`; did you mean `step`?",
+        ),
+        ({"parameter": ANGLE, "max_points": 0}, "`continuation.max_points` = 0: Input should be"),
+        ({"parameter": ANGLE, "directions": "sideways"}, '`continuation.directions` = "sideways"'),
+        ({"parameter": "vp.radios"}, '`continuation.parameter` = "vp.radios": Input should be'),
+        ({"to": 54.0}, "`continuation.parameter`: required key is missing"),
+    ],
+)
 def test_continuation_section_is_validated_like_the_rest(section, message):
     from tslip_opt.spec import parse_problem
-    with pytest.raises(SpecError, match="^problem: " + message.replace("(", r"\(")
-                       .replace("?", r"\?").replace(".", r"\.")):
+
+    with pytest.raises(
+        SpecError,
+        match="^problem: " + message.replace("(", r"\(").replace("?", r"\?").replace(".", r"\."),
+    ):
         parse_problem({"gait": {"speed": 5.0}, "continuation": section})
 
 
@@ -449,15 +540,32 @@ def test_continuation_section_gives_the_settings_the_flags_override_and_the_gait
     from tslip_opt.continuation import plan
     from tslip_opt.gait_system import PARAMETERS
     from tslip_opt.spec import CONTINUATION_PARAMETERS
+
     assert tuple(PARAMETERS) == CONTINUATION_PARAMETERS
-    with_section = slip.replace({"continuation": {"parameter": ANGLE, "to": 54.0,
-                                                  "max_points": 3, "from": "x/solution.json"}})
+    with_section = slip.replace(
+        {
+            "continuation": {
+                "parameter": ANGLE,
+                "to": 54.0,
+                "max_points": 3,
+                "from": "x/solution.json",
+            }
+        }
+    )
     assert with_section.digest() == slip.digest()  # how to walk a branch, not which gait
     settings = plan(with_section, max_points=7)
-    assert settings == {"parameter": ANGLE, "to": 54.0, "step": None, "max_points": 7,
-                        "directions": "both", "from_": "x/solution.json"}
+    assert settings == {
+        "parameter": ANGLE,
+        "to": 54.0,
+        "step": None,
+        "max_points": 7,
+        "directions": "both",
+        "from_": "x/solution.json",
+    }
     with pytest.raises(SpecError, match="no parameter to continue in"):
         plan(slip)
+    other = plan(with_section, parameter="gait.speed")  # the section is about another key
+    assert other["to"] is None and other["max_points"] == 50 and other["from_"] is None
     with pytest.raises(SpecError, match=r"^continuation: `max_points` = -1"):
         plan(with_section, max_points=-1)
 
@@ -471,14 +579,23 @@ def test_cli_continues_from_the_yaml_section_and_its_start_solution(branch, tmp_
 
     from tslip_opt.cli import main
     from tslip_opt.solution import write_solution
+
     far = branch.points[1]  # certified, past the fold
-    fold_vy = next(branch.points[s["index"]].solution.touchdown_state[4]
-                   for s in branch.special_points if s["type"] == "fold")
+    fold_vy = next(
+        branch.points[s["index"]].solution.touchdown_state[4]
+        for s in branch.special_points
+        if s["type"] == "fold"
+    )
     assert far.solution.success and far.solution.touchdown_state[4] < fold_vy - 0.3
     write_solution(tmp_path / "far", far.solution)
     data = far.solution.problem.resolved()
-    data["continuation"] = {"parameter": ANGLE, "to": far.parameter + 0.4, "step": 0.2,
-                            "max_points": 5, "from": "far/solution.json"}
+    data["continuation"] = {
+        "parameter": ANGLE,
+        "to": far.parameter + 0.4,
+        "step": 0.2,
+        "max_points": 5,
+        "from": "far/solution.json",
+    }
     path = tmp_path / "slip_far.yaml"
     path.write_text(yaml.safe_dump(data))
     out = tmp_path / "branch"
@@ -488,5 +605,48 @@ def test_cli_continues_from_the_yaml_section_and_its_start_solution(branch, tmp_
     start, last = saved["points"]
     assert start["parameter"] == far.parameter and last["parameter"] > far.parameter
     assert start["touchdown_vy"] == pytest.approx(far.solution.touchdown_state[4], abs=1e-6)
-    assert all(p["status"] == "success" and p["touchdown_vy"] < fold_vy - 0.3
-               for p in saved["points"])
+    assert all(
+        p["status"] == "success" and p["touchdown_vy"] < fold_vy - 0.3 for p in saved["points"]
+    )
+
+
+@pytest.mark.parametrize(
+    ("system", "start", "walked", "other"),
+    [
+        # u^2 - p^2 = 0: the lines u = p and u = -p cross at the origin
+        (
+            SquareSystem(lambda u, p: (u**2 - p**2, np.diag(2 * u), np.array([-2 * p]))),
+            (-1.0, -1.0),
+            lambda u, p: u - p,
+            lambda u, p: u + p,
+        ),
+        # u^3 - p u = 0: the trivial branch u = 0 and the parabola u^2 = p meet at the origin
+        (
+            SquareSystem(lambda u, p: (u**3 - p * u, np.diag(3 * u**2 - p), -u)),
+            (0.0, -1.0),
+            lambda u, p: u,
+            lambda u, p: u**2 - p,
+        ),
+    ],
+)
+def test_branch_switching_at_a_located_branch_point_lands_on_the_other_branch(
+    system, start, walked, other
+):
+    """Keller's perpendicular switch at the located branch point: the corrected point lies on
+    the other branch (not on the one walked), away from the branch point."""
+    from tslip_opt.arclength import switch_branch
+
+    hit = next(e for e in _events(system, [start[0]], start[1], +1, 15) if e.kind == "singular")
+    y, _ = switch_branch(system, hit.y, hit.t, 0.1, SETTINGS)
+    u, p = y[0], system.parameter(y)
+    assert abs(other(u, p)) < 1e-9 and np.hypot(u, p) > 0.05
+    assert abs(walked(u, p)) > 0.05  # not on the branch walked
+
+
+def test_branch_switching_refuses_a_regular_point():
+    from tslip_opt.arclength import switch_branch
+
+    system = SquareSystem(lambda u, p: (u**2 + p, np.diag(2 * u), np.ones(1)))
+    y = system.point([1.0], -1.0)
+    with pytest.raises(RuntimeError, match="not a branch point"):
+        switch_branch(system, y, start_tangent(system, y, 1), 0.1, SETTINGS)

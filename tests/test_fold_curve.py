@@ -16,14 +16,36 @@ SLIP = ROOT / "problems" / "slip.yaml"
 
 
 def test_slip_folds_along_the_speed_agree_with_the_independent_symmetric_gaits(tmp_path):
-    """From the SLIP at 53.5 deg (just above its fold at 5 m/s), speeds 5, 5.5 and 6 m/s."""
+    """From the SLIP at 53.5 deg (just above its fold at 5 m/s), speeds 5, 5.5 and 6 m/s
+    (without multipliers: a fold does not need them)."""
     import yaml
+
     path = tmp_path / "slip.yaml"
-    path.write_text(yaml.safe_dump(load_problem(SLIP).replace({ANGLE: 53.5}).resolved()))
+    quick = load_problem(SLIP).replace({ANGLE: 53.5, "analysis.stability": False})
+    path.write_text(yaml.safe_dump(quick.resolved()))
     out = tmp_path / "folds"
     command = ["continue", str(path), "--parameter", ANGLE, "--fold-in", "gait.speed"]
-    assert main([*command, "--from", "5", "--to", "6", "--fold-step", "0.5", "--step", "0.4",
-                 "--max-points", "10", "--quiet", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                *command,
+                "--from",
+                "5",
+                "--to",
+                "6",
+                "--fold-step",
+                "0.5",
+                "--step",
+                "0.4",
+                "--max-points",
+                "10",
+                "--quiet",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads((out / "folds.json").read_text())
     assert data["parameter"] == ANGLE and data["fold_in"] == "gait.speed"
     folds = data["folds"]
@@ -34,8 +56,9 @@ def test_slip_folds_along_the_speed_agree_with_the_independent_symmetric_gaits(t
         assert f["parameter_error"] < 1e-6
         saved = json.loads((out / f["solution"]).read_text())
         assert saved["gait"]["speed"] == f["fold_in_value"]
-        angle, vy = independent_fold(slip.replace({"gait.speed": f["fold_in_value"]}),
-                                     f["touchdown_vy"], f["parameter"])
+        angle, vy = independent_fold(
+            slip.replace({"gait.speed": f["fold_in_value"]}), f["touchdown_vy"], f["parameter"]
+        )
         assert f["parameter"] == pytest.approx(angle, abs=1e-6)
         assert f["touchdown_vy"] == pytest.approx(vy, abs=1e-3)
     angles = [f["parameter"] for f in folds]
@@ -47,7 +70,22 @@ def test_slip_folds_along_the_speed_agree_with_the_independent_symmetric_gaits(t
 
 
 def test_fold_in_needs_a_numeric_range(capsys):
-    assert main(["continue", str(SLIP), "--parameter", ANGLE, "--fold-in", "gait.speed",
-                 "--from", "x/solution.json", "--to", "6"]) == 2
+    assert (
+        main(
+            [
+                "continue",
+                str(SLIP),
+                "--parameter",
+                ANGLE,
+                "--fold-in",
+                "gait.speed",
+                "--from",
+                "x/solution.json",
+                "--to",
+                "6",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--fold-in gait.speed needs --from VALUE --to VALUE" in err[0]

@@ -5,6 +5,7 @@ adaptive step, fold location. NumPy only, so it can be tested on closed-form sys
 Points are ``y = (u, p / p_scale)``: u in its own (already scaled) units and p divided by a
 characteristic size, so that the arclength norm weighs both alike.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -71,8 +72,13 @@ def tangent(A: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
     return -t if previous is not None and t @ previous < 0 else t
 
 
-def correct(system: SquareSystem, y_pred: np.ndarray, t: np.ndarray, settings: Settings,
-            mask: np.ndarray | None = None) -> Corrected:
+def correct(
+    system: SquareSystem,
+    y_pred: np.ndarray,
+    t: np.ndarray,
+    settings: Settings,
+    mask: np.ndarray | None = None,
+) -> Corrected:
     """Newton's method on F(y) = 0 and t . (y - y_pred) = 0 (the point on the hyperplane
     through the predictor normal to the tangent). Converged when max |F| <= tolerance; fails
     when the residual does not fall, is not finite, or the iterations run out."""
@@ -91,8 +97,11 @@ def correct(system: SquareSystem, y_pred: np.ndarray, t: np.ndarray, settings: S
         except np.linalg.LinAlgError:
             return Corrected(y, k, f"singular bordered Jacobian at iteration {k}")
         last = size
-    return Corrected(y, settings.max_iterations, f"corrector residual {size:.2e} after "
-                     f"{settings.max_iterations} iterations")
+    return Corrected(
+        y,
+        settings.max_iterations,
+        f"corrector residual {size:.2e} after {settings.max_iterations} iterations",
+    )
 
 
 @dataclass(frozen=True)
@@ -107,8 +116,9 @@ class Step:
     iterations: int
 
 
-def advance(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
-            settings: Settings) -> Step | str:
+def advance(
+    system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float, settings: Settings
+) -> Step | str:
     """One predictor-corrector step from (``y``, ``t``) of arclength ``length``, halved and
     retried on a failed corrector or a tangent turning more than ``max_turn_deg``: the step, or
     why the branch ends here (the step fell below ``min_step``)."""
@@ -138,9 +148,17 @@ class Located:
     p_error: float
 
 
-def locate_zero(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
-                settings: Settings, test, p_tol: float = 1e-7, max_steps: int = 60,
-                start: float = 0.0) -> Located:
+def locate_zero(
+    system: SquareSystem,
+    y: np.ndarray,
+    t: np.ndarray,
+    length: float,
+    settings: Settings,
+    test,
+    p_tol: float = 1e-7,
+    max_steps: int = 60,
+    start: float = 0.0,
+) -> Located:
     """The zero of ``test(y, t)`` on the branch between the points on the hyperplanes
     ``start`` and ``length`` ahead of ``y`` along ``t``, where its signs differ: regula falsi
     (Illinois) on the arclength s, each s a corrected point. Returned: the bracket's end on
@@ -186,8 +204,14 @@ def _tested(system, y, t, s, settings, test) -> tuple:
     return test(yc, tc), yc, tc
 
 
-def locate_fold(system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float,
-                settings: Settings, p_tol: float = 1e-7) -> Located:
+def locate_fold(
+    system: SquareSystem,
+    y: np.ndarray,
+    t: np.ndarray,
+    length: float,
+    settings: Settings,
+    p_tol: float = 1e-7,
+) -> Located:
     """The fold (the tangent's p-component zero) between ``y`` and the point ``length`` ahead."""
     return locate_zero(system, y, t, length, settings, lambda yc, tc: tc[-1], p_tol)
 
@@ -213,8 +237,7 @@ class Event:
     detail: str | float | None = None
 
 
-def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings,
-          max_points: int):
+def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings, max_points: int):
     """Walk the branch from the point ``y`` along the tangent ``t``: yields up to
     ``max_points`` "point" events, before the point past a fold a "fold" event, before the
     point past a branch point a "singular" one, and an "end" event when the step control gives
@@ -231,8 +254,9 @@ def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings
             yield Event("fold", fold.y, fold.t, fold.p_error)
         new_side = orientation(system, step.y, step.t)
         if new_side * side < 0:
-            hit = locate_zero(system, y, t, step.length, settings,
-                              lambda yc, tc: orientation(system, yc, tc))
+            hit = locate_zero(
+                system, y, t, step.length, settings, lambda yc, tc: orientation(system, yc, tc)
+            )
             yield Event("singular", hit.y, hit.t, hit.p_error)
         y, t, length, side = step.y, step.t, step.next_length, new_side
         yield Event("point", y, t)
@@ -252,3 +276,26 @@ def start_tangent(system: SquareSystem, y: np.ndarray, direction: int) -> np.nda
     """The tangent at ``y`` whose p-component has the sign of ``direction`` (+1 up, -1 down)."""
     t = tangent(system.extended(y)[1])
     return t if t[-1] * direction >= 0 else -t
+
+
+def switch_branch(
+    system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float, settings: Settings
+) -> tuple[np.ndarray, np.ndarray]:
+    """The first point (and its tangent) of the other branch through the simple branch point
+    ``y`` (located, e.g. by ``trace``'s "singular" event) whose branch tangent is ``t``: the
+    Jacobian's kernel is two-dimensional there, and the predictor steps ``length`` along its
+    direction orthogonal to ``t`` (Keller's perpendicular switch), then the corrector. A
+    ``RuntimeError`` when the kernel is not two-dimensional or the corrector fails."""
+    s = np.linalg.svd(system.extended(y)[1], compute_uv=False)
+    if s[-1] > 1e-6 * max(1.0, s[0]):
+        raise RuntimeError(
+            f"not a branch point: the Jacobian's kernel is one-dimensional "
+            f"(smallest singular value {s[-1]:.2e} of {s[0]:.2e})"
+        )
+    kernel = np.linalg.svd(system.extended(y)[1])[2][-2:]  # the two smallest: the kernel
+    other = kernel.T @ np.linalg.lstsq(kernel.T, t, rcond=None)[0]  # t's part in the kernel
+    other = kernel[0] - (kernel[0] @ other) * other / (other @ other)
+    if np.linalg.norm(other) < 1e-6:
+        other = kernel[1] - (kernel[1] @ t) * t
+    other /= np.linalg.norm(other)
+    return on_segment(system, y, other, length, settings)

@@ -1,6 +1,7 @@
 """A continued branch on disk (``tslip-opt continue``): ``branch.json``, ``branch.csv`` and
 ``points/NNNN/solution.json`` (+ trajectory) of every point; reading it back to resume the
 directions that were interrupted or ran out of points."""
+
 from __future__ import annotations
 
 import csv
@@ -17,9 +18,21 @@ from .files import atomic_write, write_json
 from .solution import write_solution
 
 BRANCH_SCHEMA = 1
-CSV_COLUMNS = ("index", "parameter", "status", "special", "takeoff_condition", "duty_factor",
-               "touchdown_vy", "hip_work_positive_J", "hip_cot_positive", "peak_vertical_grf_bw",
-               "spectral_radius", "held", "solution")
+CSV_COLUMNS = (
+    "index",
+    "parameter",
+    "status",
+    "special",
+    "takeoff_condition",
+    "duty_factor",
+    "touchdown_vy",
+    "hip_work_positive_J",
+    "hip_cot_positive",
+    "peak_vertical_grf_bw",
+    "spectral_radius",
+    "held",
+    "solution",
+)
 
 
 def point_record(point: BranchPoint, number: int) -> dict:
@@ -28,16 +41,26 @@ def point_record(point: BranchPoint, number: int) -> dict:
     sol = point.solution
     d = sol.to_dict()
     hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
-    return {"parameter": point.parameter, "status": sol.status, "message": sol.message,
-            "special": point.special, "note": point.note, "parameter_error": point.parameter_error,
-            "heading": point.heading, "takeoff_condition": sol.raw.iterate.takeoff,
-            "design": sv.design_spec_values(sol.raw.iterate.D),
-            "duty_factor": d["gait"]["duty_factor"], "touchdown_vy": d["touchdown"]["vy"],
-            "hip_work_positive_J": hip.get("positive"), "hip_cot_positive": cot.get("positive"),
-            "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
-            "spectral_radius": sol.stability.get("spectral_radius"),
-            "multipliers": sol.stability.get("multipliers"), "held": point.held,
-            "solution": f"points/{number:04d}/solution.json"}
+    return {
+        "parameter": point.parameter,
+        "status": sol.status,
+        "message": sol.message,
+        "special": point.special,
+        "note": point.note,
+        "parameter_error": point.parameter_error,
+        "heading": point.heading,
+        "takeoff_condition": sol.raw.iterate.takeoff,
+        "design": sv.design_spec_values(sol.raw.iterate.D),
+        "duty_factor": d["gait"]["duty_factor"],
+        "touchdown_vy": d["touchdown"]["vy"],
+        "hip_work_positive_J": hip.get("positive"),
+        "hip_cot_positive": cot.get("positive"),
+        "peak_vertical_grf_bw": d["metrics"].get("peak_vertical_grf_bw"),
+        "spectral_radius": sol.stability.get("spectral_radius"),
+        "multipliers": sol.stability.get("multipliers"),
+        "held": point.held,
+        "solution": f"points/{number:04d}/solution.json",
+    }
 
 
 def _records(directory: Path, points, first: int) -> list[dict]:
@@ -50,16 +73,24 @@ def _records(directory: Path, points, first: int) -> list[dict]:
 
 def _write(directory: Path, head: dict, records: list, special: list, ends: dict) -> Path:
     """``branch.json`` and ``branch.csv`` of the point ``records`` in branch order."""
-    records = [{"index": i, **r} for i, r in enumerate({k: v for k, v in r.items() if k != "index"}
-                                                       for r in records)]
-    write_json(directory / "branch.json", {
-        **head, "ends": ends, "points": records, "special_points": special,
-        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    records = [
+        {"index": i, **r}
+        for i, r in enumerate({k: v for k, v in r.items() if k != "index"} for r in records)
+    ]
+    write_json(
+        directory / "branch.json",
+        {
+            **head,
+            "ends": ends,
+            "points": records,
+            "special_points": special,
+            "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        },
+    )
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
-    writer.writerows({**r, "held": json.dumps(r["held"]) if r.get("held") else ""}
-                     for r in records)
+    writer.writerows({**r, "held": json.dumps(r["held"]) if r.get("held") else ""} for r in records)
     atomic_write(directory / "branch.csv", buffer.getvalue().encode())
     return directory
 
@@ -67,8 +98,11 @@ def _write(directory: Path, head: dict, records: list, special: list, ends: dict
 def write_branch(directory: str | Path, branch: Branch, problem) -> Path:
     """Write a new branch of ``problem`` (its start's problem) into ``directory``."""
     directory = Path(directory)
-    head = {"schema_version": BRANCH_SCHEMA, "parameter": branch.key,
-            "problem_digest": problem.digest()}
+    head = {
+        "schema_version": BRANCH_SCHEMA,
+        "parameter": branch.key,
+        "problem_digest": problem.digest(),
+    }
     records = _records(directory, branch.points, 0)
     return _write(directory, head, records, list(branch.special_points), branch.ends)
 
@@ -104,11 +138,15 @@ def read_branch(directory: str | Path, problem, key: str) -> SavedBranch:
             if not isinstance(p.get("held") or {}, dict):
                 raise ValueError(f"`held` of a point is {p['held']!r}, not a mapping")
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SpecError(f"{path}: not a readable branch of tslip-opt continue ({exc}); remove "
-                        f"it or write elsewhere (-o)") from None
+        raise SpecError(
+            f"{path}: not a readable branch of tslip-opt continue ({exc}); remove "
+            f"it or write elsewhere (-o)"
+        ) from None
     if data["parameter"] != key or data.get("problem_digest") != problem.digest():
-        raise SpecError(f"{path}: a branch of another problem or parameter "
-                        f"({data['parameter']}); remove it or write elsewhere (-o)")
+        raise SpecError(
+            f"{path}: a branch of another problem or parameter "
+            f"({data['parameter']}); remove it or write elsewhere (-o)"
+        )
     return SavedBranch(Path(directory), data)
 
 
@@ -126,8 +164,10 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
     else:
         records = [*data["points"], *new]
         offset = len(data["points"])
-        special = [*old_special,
-                   *({**s, "index": s["index"] + offset} for s in special_points(arm))]
+        special = [
+            *old_special,
+            *({**s, "index": s["index"] + offset} for s in special_points(arm)),
+        ]
     head = {k: data[k] for k in ("schema_version", "parameter", "problem_digest")}
     return _write(saved.directory, head, records, special, {**data["ends"], direction: end})
 
@@ -139,6 +179,7 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
     after each direction (so a Ctrl-C keeps it) and returned."""
     from .continuation import DIRECTIONS, INTERRUPTED, certified_point, continue_branch
     from .results import iterate_from_file
+
     for direction in saved.resumable:
         outer = saved.outer(direction)
         held = outer.get("held")  # past a bound: the design variable held there
@@ -146,12 +187,13 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
         start = iterate_from_file(saved.directory / outer["solution"])
         gait = certified_point(at, start.takeoff, start)
         if not gait.success:
-            raise SpecError(f"{saved.directory}: the outermost {direction} point is no longer "
-                            f"certified ({gait.message}); start the branch afresh")
+            raise SpecError(
+                f"{saved.directory}: the outermost {direction} point is no longer "
+                f"certified ({gait.message}); start the branch afresh"
+            )
         heading = outer["heading"] or DIRECTIONS[direction]
         walked = "up" if heading > 0 else "down"
-        branch = continue_branch(at, key, directions=(walked,), start=gait, held=held,
-                                 **options)
+        branch = continue_branch(at, key, directions=(walked,), start=gait, held=held, **options)
         extend_branch(saved, direction, branch.arms.get(walked, ()), branch.ends[walked])
         saved = read_branch(saved.directory, problem, key)
         if branch.ends[walked] == INTERRUPTED:
@@ -159,8 +201,17 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
     return saved
 
 
-FOLD_COLUMNS = ("fold_in_value", "parameter", "parameter_error", "status", "takeoff_condition",
-                "duty_factor", "spectral_radius", "failure", "solution")
+FOLD_COLUMNS = (
+    "fold_in_value",
+    "parameter",
+    "parameter_error",
+    "status",
+    "takeoff_condition",
+    "duty_factor",
+    "spectral_radius",
+    "failure",
+    "solution",
+)
 
 
 def write_folds(directory: str | Path, folds, problem, key: str, fold_in: str) -> Path:
@@ -176,10 +227,17 @@ def write_folds(directory: str | Path, folds, problem, key: str, fold_in: str) -
         record["solution"] = f"folds/{i:02d}/solution.json"
         write_solution(directory / "folds" / f"{i:02d}", fold.point.solution)
         records.append({"fold_in_value": fold.value, "failure": None, **record})
-    write_json(directory / "folds.json", {
-        "schema_version": BRANCH_SCHEMA, "parameter": key, "fold_in": fold_in,
-        "problem_digest": problem.digest(), "folds": records,
-        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    write_json(
+        directory / "folds.json",
+        {
+            "schema_version": BRANCH_SCHEMA,
+            "parameter": key,
+            "fold_in": fold_in,
+            "problem_digest": problem.digest(),
+            "folds": records,
+            "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        },
+    )
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, FOLD_COLUMNS, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()

@@ -188,8 +188,9 @@ def read_folds_json(directory: str | Path) -> dict:
             float(f["fold_in_value"]), f["failure"]
         data["parameter"], data["fold_in"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SpecError(f"{path}: not a readable curve of folds of tslip-opt continue "
-                        f"({exc})") from None
+        raise SpecError(
+            f"{path}: not a readable curve of folds of tslip-opt continue ({exc})"
+        ) from None
     return data
 
 
@@ -199,12 +200,22 @@ def fold_diagram(data: dict):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     found = [f for f in data["folds"] if f["failure"] is None]
-    ax.plot([f["fold_in_value"] for f in found], [f["parameter"] for f in found], "o-",
-            color="k", label="fold")
+    ax.plot(
+        [f["fold_in_value"] for f in found],
+        [f["parameter"] for f in found],
+        "o-",
+        color="k",
+        label="fold",
+    )
     lost = [f["fold_in_value"] for f in data["folds"] if f["failure"] is not None]
     if lost:
-        ax.plot(lost, [min((f["parameter"] for f in found), default=0.0)] * len(lost), "x",
-                color="#b2182b", label="fold lost")
+        ax.plot(
+            lost,
+            [min((f["parameter"] for f in found), default=0.0)] * len(lost),
+            "x",
+            color="#b2182b",
+            label="fold lost",
+        )
     ax.set_xlabel(data["fold_in"])
     ax.set_ylabel(f"{data['parameter']} at the fold")
     ax.set_title(f"folds in {data['parameter']} along {data['fold_in']}")
@@ -221,10 +232,20 @@ def report_page(directory: str | Path, figs: Figures) -> tuple[str, list]:
         title = f"tslip-opt branch in {data['parameter']} ({len(data['points'])} points)"
         return title, branch_tables(data)
     data = read_folds_json(directory)
-    figs.add("folds", "Curve of folds (the existence boundary of the family)",
-             fold_diagram(data))
-    rows = [(f["fold_in_value"], f.get("parameter"), f.get("parameter_error"), f.get("status"),
-             f.get("takeoff_condition"), f["failure"]) for f in data["folds"]]
+    figs.add("folds", "Curve of folds (the existence boundary of the family)", fold_diagram(data))
+    rows = [
+        (
+            f["fold_in_value"],
+            f.get("parameter"),
+            f.get("parameter_error"),
+            f.get("status"),
+            f.get("takeoff_condition"),
+            f["failure"],
+        )
+        for f in data["folds"]
+    ]
     header = [data["fold_in"], data["parameter"], "error bound", "status", "take-off", "failure"]
-    return (f"tslip-opt folds in {data['parameter']} along {data['fold_in']}",
-            [("figures",), ("table", "Folds", header, rows)])
+    return (
+        f"tslip-opt folds in {data['parameter']} along {data['fold_in']}",
+        [("figures",), ("table", "Folds", header, rows)],
+    )

@@ -2,6 +2,7 @@
 gaits by pseudo-arclength continuation of the square gait system (``gait_system``,
 ``arclength``), every point re-solved by Newton's method at its parameter and certified like
 ``solve``'s gaits; folds located, guard switches and other ends of the branch reported."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -26,10 +27,16 @@ from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
 #: default first step of each parameter, in its units
-DEFAULT_STEPS = {"gait.speed": 0.1, "gait.duty_factor.target": 0.01,
-                 "gait.touchdown_angle_deg": 0.5, "model.damping": 100.0,
-                 "model.leg_stiffness": 500.0, "model.hip_to_com": 0.01, "vp.radius": 0.02,
-                 "vp.angle_deg": 1.0}
+DEFAULT_STEPS = {
+    "gait.speed": 0.1,
+    "gait.duty_factor.target": 0.01,
+    "gait.touchdown_angle_deg": 0.5,
+    "model.damping": 100.0,
+    "model.leg_stiffness": 500.0,
+    "model.hip_to_com": 0.01,
+    "vp.radius": 0.02,
+    "vp.angle_deg": 1.0,
+}
 DIRECTIONS = {"up": 1, "down": -1}
 
 
@@ -40,18 +47,26 @@ def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
     raw = sv.solve_newton(problem, takeoff, start)
     sol = Solution(problem, raw)
     if not raw.converged:
-        worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:2]
-                          if amount > problem.solver.tolerance)
-        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw)
-                               + (f" (violated: {worst})" if worst else ""))
+        worst = "; ".join(
+            f"{label} by {amount:.2e}"
+            for label, amount in raw.violations[:2]
+            if amount > problem.solver.tolerance
+        )
+        return sol.with_status(
+            "not_converged",
+            raw.ipopt_status
+            + _outside_bounds(problem, raw)
+            + (f" (violated: {worst})" if worst else ""),
+        )
     cert, step = certify(sol)
     law = torque_law(sol)
-    sol = sol.with_status("success" if cert.passed else "not_certified",
-                          f"certified; take-off by {takeoff}" if cert.passed
-                          else "; ".join(cert.failures),
-                          verification=cert.to_dict(),
-                          trajectory=sample_trajectory(step, law, problem.vp.frame),
-                          analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
+    sol = sol.with_status(
+        "success" if cert.passed else "not_certified",
+        f"certified; take-off by {takeoff}" if cert.passed else "; ".join(cert.failures),
+        verification=cert.to_dict(),
+        trajectory=sample_trajectory(step, law, problem.vp.frame),
+        analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
+    )
     if cert.passed and problem.analysis.stability:
         sol = sol.with_status(sol.status, sol.message, stability=_stability(sol))
     return sol
@@ -68,9 +83,11 @@ def _outside_bounds(problem, raw) -> str:
     names += ["compression time", "decompression time", "flight time"]
     names += [f"design {n}" for n in nlp.layout.free_design]
     values = np.r_[it.X.ravel(), it.T, it.D[nlp.layout.design_index]]  # the layout's first blocks
-    lo, hi = (b[:len(values)] * nlp.scale[:len(values)] for b in (lbx, ubx))
-    out = [f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
-           for i in np.flatnonzero((values < lo) | (values > hi))[:3]]
+    lo, hi = (b[: len(values)] * nlp.scale[: len(values)] for b in (lbx, ubx))
+    out = [
+        f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
+        for i in np.flatnonzero((values < lo) | (values > hi))[:3]
+    ]
     return f" ({'; '.join(out)})" if out else ""
 
 
@@ -78,8 +95,9 @@ def guard_switch(sol: Solution) -> bool:
     """Does the failure of ``sol`` show a take-off guard switch: Newton's root leaves a guard's
     inequality, or the re-simulation takes off by another guard or crosses a guard in stance?"""
     if not sol.raw.converged:
-        return any(label.startswith(("guard_", "takeoff_other_guards"))
-                   for label, _ in sol.raw.violations)
+        return any(
+            label.startswith(("guard_", "takeoff_other_guards")) for label, _ in sol.raw.violations
+        )
     return any(f.startswith(("take-off by", "guard ")) for f in sol.verification["failures"])
 
 
@@ -138,8 +156,10 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     if switch is not None and (previous - switch) * (lam - switch) <= 0:
         at = None if key == "vp.radius" else sv.key_for(system.problem_at(switch), system.takeoff)
         if at != system.nlp_key:
-            return (f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
-                    f"changes there): continue from a problem on its other side")
+            return (
+                f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
+                f"changes there): continue from a problem on its other side"
+            )
     try:
         problem = system.problem_at(lam)
     except SpecError as exc:
@@ -208,8 +228,16 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
         special = event.kind if event.kind != "point" and not past else None
-        points.append(BranchPoint(lam, sol, special, event.detail if special else None,
-                                  heading=_sign(event.t), held=walk.held))
+        points.append(
+            BranchPoint(
+                lam,
+                sol,
+                special,
+                event.detail if special else None,
+                heading=_sign(event.t),
+                held=walk.held,
+            )
+        )
         if walk.progress is not None:
             walk.progress(points[-1])
         if not sol.success:
@@ -267,10 +295,24 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
             raise TslipError(f"locating a {monitor.kind} point: {sol.status}: {sol.message}")
         return sol
 
-    hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
-                      lambda y, t: monitor.value(gait(y)), start=float(t0 @ (ys[0] - y0)))
-    point = BranchPoint(square.parameter(hit.y), gait(hit.y), monitor.kind, hit.p_error,
-                        monitor.note(*sols), _sign(hit.t), walk.held)
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (ys[1] - y0)),
+        walk.settings,
+        lambda y, t: monitor.value(gait(y)),
+        start=float(t0 @ (ys[0] - y0)),
+    )
+    point = BranchPoint(
+        square.parameter(hit.y),
+        gait(hit.y),
+        monitor.kind,
+        hit.p_error,
+        monitor.note(*sols),
+        _sign(hit.t),
+        walk.held,
+    )
     if walk.progress is not None:
         walk.progress(point)
     return point
@@ -302,12 +344,16 @@ def _vp_side(sol: Solution) -> float | None:
 def _vp_note(before: Solution, after: Solution) -> str:
     """Which VP region the branch leaves and enters."""
     name = {True: "VPBL", False: "VPB"}
-    return (f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
-            f"foot-hip line at touch-down)")
+    return (
+        f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
+        f"foot-hip line at touch-down)"
+    )
 
 
-MONITORS = (Monitor("stability", _stability_value, _stability_note),
-            Monitor("vp_region", _vp_side, _vp_note))
+MONITORS = (
+    Monitor("stability", _stability_value, _stability_note),
+    Monitor("vp_region", _vp_side, _vp_note),
+)
 
 
 def _crossing(stability: dict) -> str:
@@ -319,8 +365,13 @@ def _crossing(stability: dict) -> str:
     for m in excluded:
         rest.remove(m)
     mu = max(rest, key=abs)
-    kind = ("a complex pair (Neimark-Sacker)" if abs(mu.imag) > 1e-6 else
-            "through +1" if mu.real > 0 else "through -1 (period doubling)")
+    kind = (
+        "a complex pair (Neimark-Sacker)"
+        if abs(mu.imag) > 1e-6
+        else "through +1"
+        if mu.real > 0
+        else "through -1 (period doubling)"
+    )
     return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
 
 
@@ -353,19 +404,27 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: lis
     system, square = walk.system, walk.system.square()
     k, bound = beyond
     y0, t0 = previous
-    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
-                      lambda y, t: system.x_of(y[:-1])[k] - bound)
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (y_fail - y0)),
+        walk.settings,
+        lambda y, t: system.x_of(y[:-1])[k] - bound,
+    )
     lam = square.parameter(hit.y)
     sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
     if k == _flight_index(system):
         kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
     else:
         nlp = build_nlp(system.nlp_key)
-        name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
-            nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
+        name = DESIGN_SPEC_NAMES[
+            DESIGN_NAMES.index(nlp.layout.free_design[k - nlp.layout.slices["D"].start])
+        ]
         kind = "bound"
-        note = (f"free.{name} reaches its bound "
-                f"({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})")
+        note = (
+            f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
+        )
     points.append(BranchPoint(lam, sol, kind, hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
@@ -387,8 +446,10 @@ def _hold(walk: _Walk, sol: Solution, name: str, used: int):
         return "the bound point is not certified"
     duty = problem.gait.duty_factor
     if walk.held is not None or duty is None or duty.target is None or key.startswith("gait.duty"):
-        return ("with it fixed there the gait NLP would be over-determined (no duty-factor "
-                "target left to release; not continued)")
+        return (
+            "with it fixed there the gait NLP would be over-determined (no duty-factor "
+            "target left to release; not continued)"
+        )
     b = getattr(problem.free, name)
     value = sv.design_spec_values(sol.raw.iterate.D)[name]
     at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
@@ -408,30 +469,43 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     values = system.guards(y_fail[:-1], square.parameter(y_fail))
     row = int(np.argmin(values))
     label = system.guard_label(row)
-    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
-                      lambda y, t: system.guards(y[:-1], square.parameter(y))[row])
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (y_fail - y0)),
+        walk.settings,
+        lambda y, t: system.guards(y[:-1], square.parameter(y))[row],
+    )
     lam = square.parameter(hit.y)
     sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
     corner = label.startswith("takeoff_other_guards")
     new = label.split("[")[1].split("]")[0] if corner else None
-    note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
-            f"grazing: {label} reaches zero inside the stance")
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t),
-                              walk.held))
+    note = (
+        f"{system.takeoff} -> {new} (corner: both vanish at take-off)"
+        if corner
+        else f"grazing: {label} reaches zero inside the stance"
+    )
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
     start = replace(sol.raw.iterate, takeoff=new)
-    following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
-                        max_points=walk.max_points - len(points), switches=walk.switches - 1,
-                        first=None)
+    following = replace(
+        walk,
+        system=gait_system(sol.problem, system.key, new, start),
+        max_points=walk.max_points - len(points),
+        switches=walk.switches - 1,
+        first=None,
+    )
     try:
         direction = _direction_keeping(following, system.takeoff)
     except RuntimeError as exc:
-        return (f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of {new} leaves "
-                f"it ({exc})")
+        return (
+            f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of {new} leaves it ({exc})"
+        )
     return _walk_into(following, direction, points)[1]
 
 
@@ -442,8 +516,11 @@ def _direction_keeping(walk: _Walk, old: str) -> int:
     system, square = walk.system, walk.system.square()
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, 1)
-    row = next(i for i in range(len(system.guard_rows))
-               if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]"))
+    row = next(
+        i
+        for i in range(len(system.guard_rows))
+        if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]")
+    )
     ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
     return 1 if system.guards(ahead[:-1], square.parameter(ahead))[row] > 0 else -1
 
@@ -452,8 +529,12 @@ def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings
     """Step control whose first step changes the parameter by about ``step``."""
     t = start_tangent(square, square.point(system.u0, system.lam0), 1)
     first = step / square.p_scale / max(abs(t[-1]), 1e-3)
-    return Settings(step=first, min_step=first / 256, max_step=4 * first,
-                    tolerance=system.problem.solver.tolerance)
+    return Settings(
+        step=first,
+        min_step=first / 256,
+        max_step=4 * first,
+        tolerance=system.problem.solver.tolerance,
+    )
 
 
 #: ``continuation.directions`` -> the directions walked
@@ -462,13 +543,19 @@ DIRECTION_SETS = {"both": ("up", "down"), "up": ("up",), "down": ("down",)}
 
 def plan(problem, **given) -> dict:
     """The settings of a continuation of ``problem``: those ``given`` (not None), else its
-    ``continuation:`` section's, else the defaults, validated like the section (a one-line
-    ``SpecError`` naming the key); a ``SpecError`` when no parameter is named."""
+    ``continuation:`` section's (only when it is about the same parameter), else the
+    defaults, validated like the section (a one-line ``SpecError`` naming the key); a
+    ``SpecError`` when no parameter is named."""
+    given = {k: v for k, v in given.items() if v is not None}
     section = problem.continuation.model_dump() if problem.continuation is not None else {}
-    out = {**section, **{k: v for k, v in given.items() if v is not None}}
+    if given.get("parameter", section.get("parameter")) != section.get("parameter"):
+        section = {}  # e.g. continuing in the speed a problem whose section is about vp.radius
+    out = {**section, **given}
     if out.get("parameter") is None:
-        raise SpecError("no parameter to continue in: give --parameter KEY or a "
-                        "`continuation.parameter` in the problem file")
+        raise SpecError(
+            "no parameter to continue in: give --parameter KEY or a "
+            "`continuation.parameter` in the problem file"
+        )
     parameter_value(problem, out["parameter"])  # names the allowed keys
     try:
         return ContinuationSpec.model_validate(out).model_dump()
@@ -480,17 +567,28 @@ def start_gait(problem, path) -> Solution:
     """The certified gait of ``problem`` solved from the ``solution.json`` at ``path`` (its
     gait as the start); a ``TslipError`` saying why when it is not certified here."""
     from .results import iterate_from_file
+
     gait = solve_problem(problem, start=iterate_from_file(path))
     if not gait.success:
-        raise TslipError(f"the start gait of {path} is not certified at this problem "
-                         f"({gait.status}): {gait.message}")
+        raise TslipError(
+            f"the start gait of {path} is not certified at this problem "
+            f"({gait.status}): {gait.message}"
+        )
     return gait
 
 
-def continue_branch(problem, key: str | None = None, *, to: float | None = None,
-                    step: float | None = None, max_points: int | None = None,
-                    directions=None, start: Solution | None = None, progress=None,
-                    held: dict | None = None) -> Branch:
+def continue_branch(
+    problem,
+    key: str | None = None,
+    *,
+    to: float | None = None,
+    step: float | None = None,
+    max_points: int | None = None,
+    directions=None,
+    start: Solution | None = None,
+    progress=None,
+    held: dict | None = None,
+) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
     (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per direction; a direction
@@ -499,23 +597,42 @@ def continue_branch(problem, key: str | None = None, *, to: float | None = None,
     problem's ``continuation:`` section (``plan``). ``progress``: called with each new
     ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
     resumed past one)."""
-    settings = plan(problem, parameter=key, to=to, step=step, max_points=max_points,
-                    directions=directions if isinstance(directions, str) else None)
+    settings = plan(
+        problem,
+        parameter=key,
+        to=to,
+        step=step,
+        max_points=max_points,
+        directions=directions if isinstance(directions, str) else None,
+    )
     key, to = settings["parameter"], settings["to"]
     lam0 = parameter_value(problem, key)
     if start is None:
-        start = (start_gait(problem, settings["from_"]) if settings["from_"] is not None
-                 else solve_problem(problem))
+        start = (
+            start_gait(problem, settings["from_"])
+            if settings["from_"] is not None
+            else solve_problem(problem)
+        )
     if not start.success:
         raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
     takeoff = start.raw.iterate.takeoff
     system = gait_system(problem, key, takeoff, start.raw.iterate)
     square = system.square()
     first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[key]
-    walk = _Walk(system, _settings(square, system, first), settings["max_points"], to,
-                 progress, first=start, held=held)
-    names = (tuple(directions) if directions is not None and not isinstance(directions, str)
-             else DIRECTION_SETS[settings["directions"]])
+    walk = _Walk(
+        system,
+        _settings(square, system, first),
+        settings["max_points"],
+        to,
+        progress,
+        first=start,
+        held=held,
+    )
+    names = (
+        tuple(directions)
+        if directions is not None and not isinstance(directions, str)
+        else DIRECTION_SETS[settings["directions"]]
+    )
     if to is not None and names == ("up", "down"):
         names = ("up",) if to > lam0 else ("down",)
     arms, ends = {}, {}
@@ -523,8 +640,9 @@ def continue_branch(problem, key: str | None = None, *, to: float | None = None,
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
         if ends[name] == INTERRUPTED:
             break
-    return Branch(key, BranchPoint(lam0, start, held=held), {k: tuple(v) for k, v in arms.items()},
-                  ends)
+    return Branch(
+        key, BranchPoint(lam0, start, held=held), {k: tuple(v) for k, v in arms.items()}, ends
+    )
 
 
 def special_points(points) -> tuple:
@@ -532,17 +650,34 @@ def special_points(points) -> tuple:
     changes and guard switches, and the guard switches only bracketed: between the
     last certified point and a point whose certificate shows another guard (the re-simulation
     takes off by it first, or crosses it in stance): not located, not continued."""
-    out = [{"type": p.special, "parameter": p.parameter, "index": i, "located": True,
-            "parameter_error": p.parameter_error, "status": p.solution.status, "note": p.note}
-           for i, p in enumerate(points) if p.special is not None]
+    out = [
+        {
+            "type": p.special,
+            "parameter": p.parameter,
+            "index": i,
+            "located": True,
+            "parameter_error": p.parameter_error,
+            "status": p.solution.status,
+            "note": p.note,
+        }
+        for i, p in enumerate(points)
+        if p.special is not None
+    ]
     for i, p in enumerate(points):
         if p.solution.success or not p.solution.raw.converged or not guard_switch(p.solution):
             continue
         j = i + 1 if i + 1 < len(points) and points[i + 1].solution.success else i - 1
         if 0 <= j < len(points):
-            out.append({"type": "guard_switch", "parameter": points[j].parameter, "index": j,
-                        "bracket": sorted([points[j].parameter, p.parameter]), "located": False,
-                        "note": p.solution.message})
+            out.append(
+                {
+                    "type": "guard_switch",
+                    "parameter": points[j].parameter,
+                    "index": j,
+                    "bracket": sorted([points[j].parameter, p.parameter]),
+                    "located": False,
+                    "note": p.solution.message,
+                }
+            )
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 

@@ -3,6 +3,7 @@ NLP's equality rows with the take-off guard held fixed (inequalities and bounds 
 the certificate, not imposed), u the free decision variables (the NLP's scaled units), lambda
 one numeric problem key (``PARAMETERS``, in its YAML units) that the NLP takes as a parameter
 or as the bound of an equality row (the duty-factor target)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,14 +42,17 @@ def parameter_value(problem, key: str) -> float:
         raise SpecError(f"--parameter `{key}` cannot be continued; allowed: {allowed}")
     free = PARAMETERS[key][0]
     if free is not None and getattr(problem.free, free) is not None:
-        raise SpecError(f"--parameter `{key}` is a free design variable of this problem "
-                        f"(free.{free}); fix it to continue in it")
+        raise SpecError(
+            f"--parameter `{key}` is a free design variable of this problem "
+            f"(free.{free}); fix it to continue in it"
+        )
     value = problem.resolved()
     for part in key.split("."):
         value = value.get(part) if isinstance(value, dict) else None
     if not isinstance(value, (int, float)):
-        raise SpecError(f"--parameter `{key}` has no number in this problem ({value!r}); "
-                        f"allowed: {allowed}")
+        raise SpecError(
+            f"--parameter `{key}` has no number in this problem ({value!r}); allowed: {allowed}"
+        )
     return float(value)
 
 
@@ -109,8 +113,10 @@ class GaitSystem:
             Fp = gp[self.eq] @ self.dp - self.db
         else:
             h = 1e-6 * PARAMETERS[self.key][1]
-            g_at = [np.asarray(_derivatives(self.nlp_key)(x, p + s * h * self.dp)[0]).ravel()
-                    for s in (1, -1)]
+            g_at = [
+                np.asarray(_derivatives(self.nlp_key)(x, p + s * h * self.dp)[0]).ravel()
+                for s in (1, -1)
+            ]
             Fp = (g_at[0] - g_at[1])[self.eq] / (2 * h) - self.db
         return F, gx[np.ix_(self.eq, self.free)], Fp
 
@@ -138,8 +144,14 @@ class GaitSystem:
         nlp = build_nlp(self.nlp_key)
         parts = nlp.layout.unpack(self.x_of(u) * nlp.scale)
         D = nlp.layout.full_design(parts["D"], sv.design_vector(self.problem_at(lam)))
-        return Iterate(X=parts["X"], T=parts["T"], D=D, nc=self.nlp_key.nc,
-                       U=parts["U"] if nlp.layout.n_u else None, takeoff=self.takeoff)
+        return Iterate(
+            X=parts["X"],
+            T=parts["T"],
+            D=D,
+            nc=self.nlp_key.nc,
+            U=parts["U"] if nlp.layout.n_u else None,
+            takeoff=self.takeoff,
+        )
 
     @property
     def u0(self) -> np.ndarray:
@@ -158,25 +170,48 @@ def gait_system(problem, key: str, takeoff: str, start: Iterate) -> GaitSystem:
     lam0 = parameter_value(problem, key)
     dof = sv.degrees_of_freedom_of(problem, takeoff)
     if dof != 0:
-        raise TslipError(f"continuation needs a square gait NLP (nothing left to optimise); this "
-                         f"one has {dof} degrees of freedom: fix design variables or impose a "
-                         f"duty-factor target (continuing the KKT system is not supported)")
+        raise TslipError(
+            f"continuation needs a square gait NLP (nothing left to optimise); this "
+            f"one has {dof} degrees of freedom: fix design variables or impose a "
+            f"duty-factor target (continuing the KKT system is not supported)"
+        )
     h = PARAMETERS[key][1] * 1e-2
-    posed = [_posed_numbers(problem.replace({key: lam0 + k * h}), takeoff, start)
-             for k in (0, 1, 2)]
+    posed = [
+        _posed_numbers(problem.replace({key: lam0 + k * h}), takeoff, start) for k in (0, 1, 2)
+    ]
     if len({pz[0] for pz in posed}) != 1:
-        raise TslipError(f"the NLP structure changes with `{key}` at {lam0:g}: start the "
-                         f"continuation away from that value")
+        raise TslipError(
+            f"the NLP structure changes with `{key}` at {lam0:g}: start the "
+            f"continuation away from that value"
+        )
     nlp_key, (lbx, ubx, lbg, ubg), x0, p0 = posed[0]
     eq = np.flatnonzero(lbg == ubg)
     ps, bs = [pz[3] for pz in posed], [pz[1][2][eq] for pz in posed]
     for values in (ps, bs):
         if not np.allclose(values[2] - 2 * values[1] + values[0], 0.0, atol=1e-9):
             raise TslipError(f"the NLP's numbers are not affine in `{key}`")
-    guard_rows = np.array([i for b in build_nlp(nlp_key).blocks if b.name.startswith("guard_")
-                           or b.name == "takeoff_other_guards" for i in range(b.start, b.stop)],
-                          dtype=int)
-    return GaitSystem(problem=problem, key=key, takeoff=takeoff, nlp_key=nlp_key, lam0=lam0,
-                      free=np.flatnonzero(lbx < ubx), eq=eq, x_base=x0, p0=p0,
-                      dp=(ps[1] - ps[0]) / h, b0=bs[0], db=(bs[1] - bs[0]) / h,
-                      guard_rows=guard_rows, guard_lower=lbg[guard_rows])
+    guard_rows = np.array(
+        [
+            i
+            for b in build_nlp(nlp_key).blocks
+            if b.name.startswith("guard_") or b.name == "takeoff_other_guards"
+            for i in range(b.start, b.stop)
+        ],
+        dtype=int,
+    )
+    return GaitSystem(
+        problem=problem,
+        key=key,
+        takeoff=takeoff,
+        nlp_key=nlp_key,
+        lam0=lam0,
+        free=np.flatnonzero(lbx < ubx),
+        eq=eq,
+        x_base=x0,
+        p0=p0,
+        dp=(ps[1] - ps[0]) / h,
+        b0=bs[0],
+        db=(bs[1] - bs[0]) / h,
+        guard_rows=guard_rows,
+        guard_lower=lbg[guard_rows],
+    )
