@@ -650,3 +650,49 @@ def test_branch_switching_refuses_a_regular_point():
     y = system.point([1.0], -1.0)
     with pytest.raises(RuntimeError, match="not a branch point"):
         switch_branch(system, y, start_tangent(system, y, 1), 0.1, SETTINGS)
+
+
+def test_cli_ctrl_c_writes_the_points_computed_exits_130_and_resumes(tmp_path, monkeypatch):
+    """A Ctrl-C at the second point of `tslip-opt continue`: the start and the first point are
+    written (exit 130); the same command then goes on from there to its `--to`."""
+    from tslip_opt import cli
+    from tslip_opt.continuation import INTERRUPTED
+
+    made = cli._branch_progress
+
+    def interrupting(key, total, quiet):
+        progress, bar = made(key, total, quiet)
+        seen = []
+
+        def interrupt_at_the_second(point):
+            seen.append(point)
+            progress(point)
+            if len(seen) == 2:
+                raise KeyboardInterrupt
+
+        return interrupt_at_the_second, bar
+
+    out = tmp_path / "b"
+    command = [
+        "continue",
+        str(ROOT / "problems" / "slip.yaml"),
+        "--parameter",
+        ANGLE,
+        "--to",
+        "56",
+        "--step",
+        "0.4",
+        "--quiet",
+        "-o",
+        str(out),
+    ]
+    monkeypatch.setattr(cli, "_branch_progress", interrupting)
+    assert cli.main(command) == cli.EXIT_INTERRUPTED
+    first = json.loads((out / "branch.json").read_text())
+    assert first["ends"] == {"up": INTERRUPTED} and len(first["points"]) == 3
+    monkeypatch.setattr(cli, "_branch_progress", made)
+    assert cli.main(command) == 0
+    data = json.loads((out / "branch.json").read_text())
+    assert data["ends"]["up"] == "reached gait.touchdown_angle_deg = 56"
+    assert data["points"][:3] == first["points"] and data["points"][-1]["parameter"] == 56.0
+    assert all(p["status"] == "success" for p in data["points"])
