@@ -8,13 +8,19 @@ radius at each speed of the paper's grid (duty 0.5, damping and touch-down angle
   body-frame VPA) and the body-frame VPA branch from +0.30 m down to 0 and up to +0.6 m:
   where the stability changes and where the take-off guard switches.
 
-Writes benchmarks/results/vpb_limit.json and .md (CPU heavy: run once).
+- q1, the paper-grid cases not found: the high-damping VPB family of
+  ``problems/vpb_minus60.yaml`` (r_VP = -0.6 m, damping up to 200 kN s/m^2) continued upwards
+  from -0.6 m (``--part minus60``): where its damping falls below the grid's 20 kN s/m^2.
 
-    TSLIP_OPT_COMPILE=never python benchmarks/vpb_limit.py
+Writes benchmarks/results/vpb_limit.json and .md, and vpb_minus60_branches.json and .md
+(CPU heavy: run once).
+
+    TSLIP_OPT_COMPILE=never python benchmarks/vpb_limit.py [--part limits|minus60]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -133,13 +139,54 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main() -> int:
-    rows = [r for v in SPEEDS for r in branches(v)]
-    out = ROOT / "benchmarks" / "results" / "vpb_limit.json"
+def grid_crossing(rows: list, damping: float = 20000.0) -> list:
+    """The VP radii between consecutive certified points of a branch where its damping crosses
+    ``damping`` (the paper grid's bound), as [r_a, r_b] brackets."""
+    ok = [r for r in rows if r["status"] == "success"]
+    return [
+        sorted([a["radius"], b["radius"]])
+        for a, b in zip(ok, ok[1:])
+        if (a["damping"] - damping) * (b["damping"] - damping) < 0
+    ]
+
+
+def minus60() -> list[dict]:
+    """The high-damping VPB family from -0.6 m upwards at each speed."""
+    rows = []
+    for v in SPEEDS:
+        row = run(
+            "VPB up from -0.6 m (damping <= 200 kN s/m^2)",
+            v,
+            vp_problem(v, -0.6, "world", NO_BOUND),
+            to=-0.2,
+            step=0.02,
+            max_points=40,
+        )
+        if "points" in row:
+            row["damping_crosses_20k_between"] = grid_crossing(row["points"])
+        rows.append(row)
+    return rows
+
+
+def write(name: str, rows: list) -> None:
+    """``benchmarks/results/<name>.json`` and ``.md`` of the branch rows."""
+    out = ROOT / "benchmarks" / "results" / f"{name}.json"
     written = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     out.write_text(json.dumps({"written": written, "branches": rows}, indent=2) + "\n")
     out.with_suffix(".md").write_text(table(rows))
     print(table(rows))
+
+
+def main(argv=None) -> int:
+    """Run the part asked for and write its results."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=("all", "limits", "minus60"), default="all")
+    part = parser.parse_args(argv).part
+    if part in ("all", "minus60"):
+        write("vpb_minus60_branches", minus60())
+    if part == "minus60":
+        return 0
+    write("vpb_limit", [r for v in SPEEDS for r in branches(v)])
     return 0
 
 
