@@ -231,8 +231,8 @@ def _cmd_continue(args) -> int:
     if saved is not None and not saved.resumable:
         print(f"nothing to resume in {directory}: every direction has ended")
     start = start_gait(problem, start_file) if start_file is not None and not saved else None
-    progress, bar = _branch_progress(
-        key, settings["max_points"] * len(DIRECTION_SETS[settings["directions"]]), args.quiet)
+    walked = len(DIRECTION_SETS[settings["directions"]]) if settings["to"] is None else 1
+    progress, bar = _branch_progress(key, settings["max_points"] * walked, args.quiet)
     options = {"to": settings["to"], "step": settings["step"],
                "max_points": settings["max_points"], "progress": progress}
     with bar:
