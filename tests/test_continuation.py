@@ -696,3 +696,18 @@ def test_cli_ctrl_c_writes_the_points_computed_exits_130_and_resumes(tmp_path, m
     assert data["ends"]["up"] == "reached gait.touchdown_angle_deg = 56"
     assert data["points"][:3] == first["points"] and data["points"][-1]["parameter"] == 56.0
     assert all(p["status"] == "success" for p in data["points"])
+
+
+def test_the_singular_point_at_r_vp_zero_is_labelled_the_frame_switch_not_a_branch_point():
+    """Ostrich VPA at 4 m/s from its VP radius down: the branch ends at the r_VP = 0 switch
+    point; the singular point located next to it is the structural Jordan pair of unit
+    multipliers there, and its record says so."""
+    from tslip_opt.continuation import continue_branch
+
+    vpa = load_problem(ROOT / "problems" / "ostrich_vpa.yaml")
+    branch = continue_branch(vpa, "vp.radius", step=0.1, max_points=10, directions=("down",))
+    assert "switch point" in branch.ends["down"]
+    special = branch.special_points
+    assert [s["type"] for s in special] == ["singular"] and abs(special[0]["parameter"]) < 1e-4
+    assert "switch point" in special[0]["note"] and "not a branch point" in special[0]["note"]
+    assert all(p.solution.success for p in branch.points)

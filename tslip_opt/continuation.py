@@ -169,6 +169,20 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     return problem
 
 
+def _special_note(key: str, special: str | None, lam: float) -> str | None:
+    """What a located point of ``trace`` is beyond its type: a singular point at a switch
+    value (r_VP = 0: the Jordan pair of unit multipliers where world-frame VPB and body-frame
+    VPA meet) is that degeneracy, not a branch point of the family."""
+    switch = SWITCH_VALUES.get(key)
+    near = switch is not None and abs(lam - switch) <= 1e-3 * PARAMETERS[key][1]
+    if special == "singular" and near:
+        return (
+            f"at the {key} = {switch:g} switch point: the structural degeneracy there, "
+            f"not a branch point of the family"
+        )
+    return None
+
+
 @dataclass(frozen=True)
 class _Walk:
     """What one direction of a branch walks with: its system, step control, point budget,
@@ -234,6 +248,7 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
                 sol,
                 special,
                 event.detail if special else None,
+                _special_note(system.key, special, lam),
                 heading=_sign(event.t),
                 held=walk.held,
             )
