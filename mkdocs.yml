@@ -63,7 +63,7 @@ nav:
       - Comparing designs: guide/compare.md
       - Optimal designs: guide/optimal-designs.md
       - Continuation and bifurcation: guide/branches.md
-      # - Continuation in depth: guide/continuation.md
+      - Continuation in depth: guide/continuation.md
       # - Closed-loop control and perturbations: guide/closed-loop.md
       - Exporting to CSV and MATLAB: guide/export.md
       - Running on a Dask cluster: guide/dask.md

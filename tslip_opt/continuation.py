@@ -2,31 +2,41 @@
 gaits by pseudo-arclength continuation of the square gait system (``gait_system``,
 ``arclength``), every point re-solved by Newton's method at its parameter and certified like
 ``solve``'s gaits; folds located, guard switches and other ends of the branch reported."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
 import numpy as np
+from pydantic import ValidationError
 
 from . import solver as sv
 from .analysis import analyze
 from .api import _stability
 from .api import solve as solve_problem
 from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
+from .design_search import SPEC_PATH
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
 from .simulate import leg_state, vp_position
 from .solution import Solution
+from .spec import ContinuationSpec, format_validation_error
 from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
 #: default first step of each parameter, in its units
-DEFAULT_STEPS = {"gait.speed": 0.1, "gait.duty_factor.target": 0.01,
-                 "gait.touchdown_angle_deg": 0.5, "model.damping": 100.0,
-                 "model.leg_stiffness": 500.0, "model.hip_to_com": 0.01, "vp.radius": 0.02,
-                 "vp.angle_deg": 1.0}
+DEFAULT_STEPS = {
+    "gait.speed": 0.1,
+    "gait.duty_factor.target": 0.01,
+    "gait.touchdown_angle_deg": 0.5,
+    "model.damping": 100.0,
+    "model.leg_stiffness": 500.0,
+    "model.hip_to_com": 0.01,
+    "vp.radius": 0.02,
+    "vp.angle_deg": 1.0,
+}
 DIRECTIONS = {"up": 1, "down": -1}
 
 
@@ -37,18 +47,26 @@ def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
     raw = sv.solve_newton(problem, takeoff, start)
     sol = Solution(problem, raw)
     if not raw.converged:
-        worst = "; ".join(f"{label} by {amount:.2e}" for label, amount in raw.violations[:2]
-                          if amount > problem.solver.tolerance)
-        return sol.with_status("not_converged", raw.ipopt_status + _outside_bounds(problem, raw)
-                               + (f" (violated: {worst})" if worst else ""))
+        worst = "; ".join(
+            f"{label} by {amount:.2e}"
+            for label, amount in raw.violations[:2]
+            if amount > problem.solver.tolerance
+        )
+        return sol.with_status(
+            "not_converged",
+            raw.ipopt_status
+            + _outside_bounds(problem, raw)
+            + (f" (violated: {worst})" if worst else ""),
+        )
     cert, step = certify(sol)
     law = torque_law(sol)
-    sol = sol.with_status("success" if cert.passed else "not_certified",
-                          f"certified; take-off by {takeoff}" if cert.passed
-                          else "; ".join(cert.failures),
-                          verification=cert.to_dict(),
-                          trajectory=sample_trajectory(step, law, problem.vp.frame),
-                          analysis=analyze(step, law, problem.vp.frame) if step.ok else {})
+    sol = sol.with_status(
+        "success" if cert.passed else "not_certified",
+        f"certified; take-off by {takeoff}" if cert.passed else "; ".join(cert.failures),
+        verification=cert.to_dict(),
+        trajectory=sample_trajectory(step, law, problem.vp.frame),
+        analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
+    )
     if cert.passed and problem.analysis.stability:
         sol = sol.with_status(sol.status, sol.message, stability=_stability(sol))
     return sol
@@ -65,9 +83,11 @@ def _outside_bounds(problem, raw) -> str:
     names += ["compression time", "decompression time", "flight time"]
     names += [f"design {n}" for n in nlp.layout.free_design]
     values = np.r_[it.X.ravel(), it.T, it.D[nlp.layout.design_index]]  # the layout's first blocks
-    lo, hi = (b[:len(values)] * nlp.scale[:len(values)] for b in (lbx, ubx))
-    out = [f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
-           for i in np.flatnonzero((values < lo) | (values > hi))[:3]]
+    lo, hi = (b[: len(values)] * nlp.scale[: len(values)] for b in (lbx, ubx))
+    out = [
+        f"{names[i]} = {values[i]:.4g} outside [{lo[i]:.4g}, {hi[i]:.4g}]"
+        for i in np.flatnonzero((values < lo) | (values > hi))[:3]
+    ]
     return f" ({'; '.join(out)})" if out else ""
 
 
@@ -75,8 +95,9 @@ def guard_switch(sol: Solution) -> bool:
     """Does the failure of ``sol`` show a take-off guard switch: Newton's root leaves a guard's
     inequality, or the re-simulation takes off by another guard or crosses a guard in stance?"""
     if not sol.raw.converged:
-        return any(label.startswith(("guard_", "takeoff_other_guards"))
-                   for label, _ in sol.raw.violations)
+        return any(
+            label.startswith(("guard_", "takeoff_other_guards")) for label, _ in sol.raw.violations
+        )
     return any(f.startswith(("take-off by", "guard ")) for f in sol.verification["failures"])
 
 
@@ -93,6 +114,7 @@ class BranchPoint:
     parameter_error: float | None = None
     note: str | None = None  # what the special point is (e.g. which guards switch)
     heading: int = 0  # the sign of d(parameter)/d(arclength) here, walking outwards (0: start)
+    held: dict | None = None  # past a bound: the problem changes holding it (``_hold``)
 
 
 @dataclass(frozen=True)
@@ -134,8 +156,10 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     if switch is not None and (previous - switch) * (lam - switch) <= 0:
         at = None if key == "vp.radius" else sv.key_for(system.problem_at(switch), system.takeoff)
         if at != system.nlp_key:
-            return (f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
-                    f"changes there): continue from a problem on its other side")
+            return (
+                f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
+                f"changes there): continue from a problem on its other side"
+            )
     try:
         problem = system.problem_at(lam)
     except SpecError as exc:
@@ -143,6 +167,20 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     if sv.key_for(problem, system.takeoff) != system.nlp_key:
         return f"the NLP structure changes at {key} = {lam:.6g}"
     return problem
+
+
+def _special_note(key: str, special: str | None, lam: float) -> str | None:
+    """What a located point of ``trace`` is beyond its type: a singular point at a switch
+    value (r_VP = 0: the Jordan pair of unit multipliers where world-frame VPB and body-frame
+    VPA meet) is that degeneracy, not a branch point of the family."""
+    switch = SWITCH_VALUES.get(key)
+    near = switch is not None and abs(lam - switch) <= 1e-3 * PARAMETERS[key][1]
+    if special == "singular" and near:
+        return (
+            f"at the {key} = {switch:g} switch point: the structural degeneracy there, "
+            f"not a branch point of the family"
+        )
+    return None
 
 
 @dataclass(frozen=True)
@@ -157,6 +195,7 @@ class _Walk:
     progress: object
     switches: int = 3
     first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
+    held: dict | None = None  # the problem changes holding a design variable at its bound
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
@@ -172,6 +211,13 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
         return _walk_into(walk, direction, points)
     except KeyboardInterrupt:
         return points, INTERRUPTED
+    except (RuntimeError, TslipError) as exc:  # e.g. no corrected point near a special point
+        return points, f"stopped after {walk.system.key} = {_last(walk, points):.6g}: {exc}"
+
+
+def _last(walk: _Walk, points: list) -> float:
+    """The parameter of the last point of a walk (its start when there is none)."""
+    return points[-1].parameter if points else walk.system.lam0
 
 
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
@@ -190,14 +236,23 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
         if isinstance(problem, str):
             return points, problem
         sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
-        beyond = None if sol.raw.converged else _design_bound(system, event.y)
+        beyond = None if sol.raw.converged else _beyond_bound(system, event.y)
         if beyond is not None:
             return points, _bound(walk, previous, event.y, beyond, points)
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
         special = event.kind if event.kind != "point" and not past else None
-        points.append(BranchPoint(lam, sol, special, event.detail if special else None,
-                                  heading=_sign(event.t)))
+        points.append(
+            BranchPoint(
+                lam,
+                sol,
+                special,
+                event.detail if special else None,
+                _special_note(system.key, special, lam),
+                heading=_sign(event.t),
+                held=walk.held,
+            )
+        )
         if walk.progress is not None:
             walk.progress(points[-1])
         if not sol.success:
@@ -255,10 +310,24 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
             raise TslipError(f"locating a {monitor.kind} point: {sol.status}: {sol.message}")
         return sol
 
-    hit = locate_zero(square, y0, t0, float(t0 @ (ys[1] - y0)), walk.settings,
-                      lambda y, t: monitor.value(gait(y)), start=float(t0 @ (ys[0] - y0)))
-    point = BranchPoint(square.parameter(hit.y), gait(hit.y), monitor.kind, hit.p_error,
-                        monitor.note(*sols), _sign(hit.t))
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (ys[1] - y0)),
+        walk.settings,
+        lambda y, t: monitor.value(gait(y)),
+        start=float(t0 @ (ys[0] - y0)),
+    )
+    point = BranchPoint(
+        square.parameter(hit.y),
+        gait(hit.y),
+        monitor.kind,
+        hit.p_error,
+        monitor.note(*sols),
+        _sign(hit.t),
+        walk.held,
+    )
     if walk.progress is not None:
         walk.progress(point)
     return point
@@ -290,12 +359,16 @@ def _vp_side(sol: Solution) -> float | None:
 def _vp_note(before: Solution, after: Solution) -> str:
     """Which VP region the branch leaves and enters."""
     name = {True: "VPBL", False: "VPB"}
-    return (f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
-            f"foot-hip line at touch-down)")
+    return (
+        f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
+        f"foot-hip line at touch-down)"
+    )
 
 
-MONITORS = (Monitor("stability", _stability_value, _stability_note),
-            Monitor("vp_region", _vp_side, _vp_note))
+MONITORS = (
+    Monitor("stability", _stability_value, _stability_note),
+    Monitor("vp_region", _vp_side, _vp_note),
+)
 
 
 def _crossing(stability: dict) -> str:
@@ -307,44 +380,97 @@ def _crossing(stability: dict) -> str:
     for m in excluded:
         rest.remove(m)
     mu = max(rest, key=abs)
-    kind = ("a complex pair (Neimark-Sacker)" if abs(mu.imag) > 1e-6 else
-            "through +1" if mu.real > 0 else "through -1 (period doubling)")
+    kind = (
+        "a complex pair (Neimark-Sacker)"
+        if abs(mu.imag) > 1e-6
+        else "through +1"
+        if mu.real > 0
+        else "through -1 (period doubling)"
+    )
     return f"{kind} (outside: {mu.real:.6f}{mu.imag:+.6f}i)"
 
 
-def _design_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
-    """The free design variable that the point ``y`` puts furthest outside its bounds: (its
-    index in the decision vector, the bound it crosses, scaled), or None."""
+def _flight_index(system: GaitSystem) -> int:
+    """The index of the flight time in the decision vector."""
+    return build_nlp(system.nlp_key).layout.slices["T"].start + 2
+
+
+def _beyond_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
+    """The free design variable or the flight time (its bound 0: the flight phase vanishes)
+    that the point ``y`` puts furthest outside its bounds: (its index in the decision vector,
+    the bound it crosses, scaled), or None."""
     nlp = build_nlp(system.nlp_key)
     lbx, ubx = sv._bounds(system.problem, nlp)[:2]
-    x, idx = system.x_of(y[:-1]), np.arange(lbx.size)[nlp.layout.slices["D"]]
+    idx = np.r_[np.arange(lbx.size)[nlp.layout.slices["D"]], _flight_index(system)]
+    x = system.x_of(y[:-1])
     over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
-    if not over.size or over.max() <= 0:
+    if over.max() <= 0:
         return None
     k = int(idx[np.argmax(over)])
     return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
 
 
 def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
-    """A free design variable that the corrected point ``y_fail`` takes beyond its bound: the
-    point where it reaches it, located on the segment from ``previous`` and certified, ends
-    the branch (with the variable fixed there the gait NLP would be over-determined)."""
+    """A free design variable (or the flight time) that the corrected point ``y_fail`` takes
+    beyond its bound: the point where it reaches it, located on the segment from ``previous``
+    and certified. A vanishing flight phase ends the branch; at a design bound the branch goes
+    on with the variable held there (``_hold``) where it can. Appends to ``points`` and says
+    why the branch ended."""
     system, square = walk.system, walk.system.square()
     k, bound = beyond
     y0, t0 = previous
-    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
-                      lambda y, t: system.x_of(y[:-1])[k] - bound)
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (y_fail - y0)),
+        walk.settings,
+        lambda y, t: system.x_of(y[:-1])[k] - bound,
+    )
     lam = square.parameter(hit.y)
     sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
-    nlp = build_nlp(system.nlp_key)
-    name = DESIGN_SPEC_NAMES[DESIGN_NAMES.index(
-        nlp.layout.free_design[k - nlp.layout.slices["D"].start])]
-    note = f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
-    points.append(BranchPoint(lam, sol, "bound", hit.p_error, note, _sign(hit.t)))
+    if k == _flight_index(system):
+        kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
+    else:
+        nlp = build_nlp(system.nlp_key)
+        name = DESIGN_SPEC_NAMES[
+            DESIGN_NAMES.index(nlp.layout.free_design[k - nlp.layout.slices["D"].start])
+        ]
+        kind = "bound"
+        note = (
+            f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
+        )
+    points.append(BranchPoint(lam, sol, kind, hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
-    return (f"{system.key} = {lam:.6g}: {note}; with it fixed there the gait NLP would be "
-            f"over-determined (not continued)")
+    if name is None:
+        return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
+    following = _hold(walk, sol, name, len(points))
+    if isinstance(following, str):
+        return f"{system.key} = {lam:.6g}: {note}; {following}"
+    return _walk_into(following, _sign(hit.t), points)[1]
+
+
+def _hold(walk: _Walk, sol: Solution, name: str, used: int):
+    """The walk on from the certified gait ``sol`` where the design variable ``free.name``
+    reaches its bound: held at the bound, with the duty-factor target released so the gait
+    system stays square (the duty factor then varies along the branch); or why it cannot go
+    on (the point not certified, no duty-factor target left to release)."""
+    problem, key = sol.problem, walk.system.key
+    if not sol.success:
+        return "the bound point is not certified"
+    duty = problem.gait.duty_factor
+    if walk.held is not None or duty is None or duty.target is None or key.startswith("gait.duty"):
+        return (
+            "with it fixed there the gait NLP would be over-determined (no duty-factor "
+            "target left to release; not continued)"
+        )
+    b = getattr(problem.free, name)
+    value = sv.design_spec_values(sol.raw.iterate.D)[name]
+    at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
+    held = {f"free.{name}": None, SPEC_PATH[name]: at, "gait.duty_factor": None}
+    system = gait_system(problem.replace(held), key, walk.system.takeoff, sol.raw.iterate)
+    return replace(walk, system=system, max_points=walk.max_points - used, first=sol, held=held)
 
 
 def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
@@ -358,25 +484,44 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     values = system.guards(y_fail[:-1], square.parameter(y_fail))
     row = int(np.argmin(values))
     label = system.guard_label(row)
-    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings,
-                      lambda y, t: system.guards(y[:-1], square.parameter(y))[row])
+    hit = locate_zero(
+        square,
+        y0,
+        t0,
+        float(t0 @ (y_fail - y0)),
+        walk.settings,
+        lambda y, t: system.guards(y[:-1], square.parameter(y))[row],
+    )
     lam = square.parameter(hit.y)
     sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
     corner = label.startswith("takeoff_other_guards")
     new = label.split("[")[1].split("]")[0] if corner else None
-    note = (f"{system.takeoff} -> {new} (corner: both vanish at take-off)" if corner else
-            f"grazing: {label} reaches zero inside the stance")
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t)))
+    note = (
+        f"{system.takeoff} -> {new} (corner: both vanish at take-off)"
+        if corner
+        else f"grazing: {label} reaches zero inside the stance"
+    )
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
     start = replace(sol.raw.iterate, takeoff=new)
-    following = replace(walk, system=gait_system(sol.problem, system.key, new, start),
-                        max_points=walk.max_points - len(points), switches=walk.switches - 1,
-                        first=None)
-    return _walk_into(following, _direction_keeping(following, system.takeoff), points)[1]
+    following = replace(
+        walk,
+        system=gait_system(sol.problem, system.key, new, start),
+        max_points=walk.max_points - len(points),
+        switches=walk.switches - 1,
+        first=None,
+    )
+    try:
+        direction = _direction_keeping(following, system.takeoff)
+    except RuntimeError as exc:
+        return (
+            f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of {new} leaves it ({exc})"
+        )
+    return _walk_into(following, direction, points)[1]
 
 
 def _direction_keeping(walk: _Walk, old: str) -> int:
@@ -386,8 +531,11 @@ def _direction_keeping(walk: _Walk, old: str) -> int:
     system, square = walk.system, walk.system.square()
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, 1)
-    row = next(i for i in range(len(system.guard_rows))
-               if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]"))
+    row = next(
+        i
+        for i in range(len(system.guard_rows))
+        if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]")
+    )
     ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
     return 1 if system.guards(ahead[:-1], square.parameter(ahead))[row] > 0 else -1
 
@@ -396,34 +544,120 @@ def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings
     """Step control whose first step changes the parameter by about ``step``."""
     t = start_tangent(square, square.point(system.u0, system.lam0), 1)
     first = step / square.p_scale / max(abs(t[-1]), 1e-3)
-    return Settings(step=first, min_step=first / 256, max_step=4 * first,
-                    tolerance=system.problem.solver.tolerance)
+    return Settings(
+        step=first,
+        min_step=first / 256,
+        max_step=4 * first,
+        tolerance=system.problem.solver.tolerance,
+    )
 
 
-def continue_branch(problem, key: str, *, to: float | None = None, step: float | None = None,
-                    max_points: int = 50, directions=("up", "down"), start: Solution | None = None,
-                    progress=None) -> Branch:
-    """Continue the certified gait of ``problem`` (``start``, else ``solve(problem)``) in the
-    problem key ``key`` (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per
-    direction; a direction ends where it reaches ``to``, and only the one towards it is
-    walked unless ``directions`` is given. ``progress``: called with each new ``BranchPoint``."""
+#: ``continuation.directions`` -> the directions walked
+DIRECTION_SETS = {"both": ("up", "down"), "up": ("up",), "down": ("down",)}
+
+
+def plan(problem, **given) -> dict:
+    """The settings of a continuation of ``problem``: those ``given`` (not None), else its
+    ``continuation:`` section's (only when it is about the same parameter), else the
+    defaults, validated like the section (a one-line ``SpecError`` naming the key); a
+    ``SpecError`` when no parameter is named."""
+    given = {k: v for k, v in given.items() if v is not None}
+    section = problem.continuation.model_dump() if problem.continuation is not None else {}
+    if given.get("parameter", section.get("parameter")) != section.get("parameter"):
+        section = {}  # e.g. continuing in the speed a problem whose section is about vp.radius
+    out = {**section, **given}
+    if out.get("parameter") is None:
+        raise SpecError(
+            "no parameter to continue in: give --parameter KEY or a "
+            "`continuation.parameter` in the problem file"
+        )
+    parameter_value(problem, out["parameter"])  # names the allowed keys
+    try:
+        return ContinuationSpec.model_validate(out).model_dump()
+    except ValidationError as exc:
+        raise SpecError(format_validation_error(exc, ContinuationSpec, "continuation")) from None
+
+
+def start_gait(problem, path) -> Solution:
+    """The certified gait of ``problem`` solved from the ``solution.json`` at ``path`` (its
+    gait as the start); a ``TslipError`` saying why when it is not certified here."""
+    from .results import iterate_from_file
+
+    gait = solve_problem(problem, start=iterate_from_file(path))
+    if not gait.success:
+        raise TslipError(
+            f"the start gait of {path} is not certified at this problem "
+            f"({gait.status}): {gait.message}"
+        )
+    return gait
+
+
+def continue_branch(
+    problem,
+    key: str | None = None,
+    *,
+    to: float | None = None,
+    step: float | None = None,
+    max_points: int | None = None,
+    directions=None,
+    start: Solution | None = None,
+    progress=None,
+    held: dict | None = None,
+) -> Branch:
+    """Continue the certified gait of ``problem`` (``start``, else the one solved from
+    ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
+    (``gait_system.PARAMETERS``; its YAML units), ``max_points`` per direction; a direction
+    ends where it reaches ``to``, and only the one towards it is walked unless ``directions``
+    ("both", "up", "down" or a tuple of them) says otherwise. Settings not given come from the
+    problem's ``continuation:`` section (``plan``). ``progress``: called with each new
+    ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
+    resumed past one)."""
+    settings = plan(
+        problem,
+        parameter=key,
+        to=to,
+        step=step,
+        max_points=max_points,
+        directions=directions if isinstance(directions, str) else None,
+    )
+    key, to = settings["parameter"], settings["to"]
     lam0 = parameter_value(problem, key)
-    start = start if start is not None else solve_problem(problem)
+    if start is None:
+        start = (
+            start_gait(problem, settings["from_"])
+            if settings["from_"] is not None
+            else solve_problem(problem)
+        )
     if not start.success:
         raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
     takeoff = start.raw.iterate.takeoff
     system = gait_system(problem, key, takeoff, start.raw.iterate)
     square = system.square()
-    settings = _settings(square, system, step if step is not None else DEFAULT_STEPS[key])
-    if to is not None and directions == ("up", "down"):
-        directions = ("up",) if to > lam0 else ("down",)
-    walk = _Walk(system, settings, max_points, to, progress, first=start)
+    first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[key]
+    walk = _Walk(
+        system,
+        _settings(square, system, first),
+        settings["max_points"],
+        to,
+        progress,
+        first=start,
+        held=held,
+    )
+    names = (
+        tuple(directions)
+        if directions is not None and not isinstance(directions, str)
+        else DIRECTION_SETS[settings["directions"]]
+    )
+    if to is not None and names == ("up", "down"):
+        names = ("up",) if to > lam0 else ("down",)
     arms, ends = {}, {}
-    for name in directions:
+    for name in names:
         arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
         if ends[name] == INTERRUPTED:
             break
-    return Branch(key, BranchPoint(lam0, start), {k: tuple(v) for k, v in arms.items()}, ends)
+    return Branch(
+        key, BranchPoint(lam0, start, held=held), {k: tuple(v) for k, v in arms.items()}, ends
+    )
 
 
 def special_points(points) -> tuple:
@@ -431,17 +665,34 @@ def special_points(points) -> tuple:
     changes and guard switches, and the guard switches only bracketed: between the
     last certified point and a point whose certificate shows another guard (the re-simulation
     takes off by it first, or crosses it in stance): not located, not continued."""
-    out = [{"type": p.special, "parameter": p.parameter, "index": i, "located": True,
-            "parameter_error": p.parameter_error, "status": p.solution.status, "note": p.note}
-           for i, p in enumerate(points) if p.special is not None]
+    out = [
+        {
+            "type": p.special,
+            "parameter": p.parameter,
+            "index": i,
+            "located": True,
+            "parameter_error": p.parameter_error,
+            "status": p.solution.status,
+            "note": p.note,
+        }
+        for i, p in enumerate(points)
+        if p.special is not None
+    ]
     for i, p in enumerate(points):
         if p.solution.success or not p.solution.raw.converged or not guard_switch(p.solution):
             continue
         j = i + 1 if i + 1 < len(points) and points[i + 1].solution.success else i - 1
         if 0 <= j < len(points):
-            out.append({"type": "guard_switch", "parameter": points[j].parameter, "index": j,
-                        "bracket": sorted([points[j].parameter, p.parameter]), "located": False,
-                        "note": p.solution.message})
+            out.append(
+                {
+                    "type": "guard_switch",
+                    "parameter": points[j].parameter,
+                    "index": j,
+                    "bracket": sorted([points[j].parameter, p.parameter]),
+                    "located": False,
+                    "note": p.solution.message,
+                }
+            )
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 
