@@ -264,7 +264,7 @@ class ContinuationSpec(Frozen):
     parameter: Literal[CONTINUATION_PARAMETERS]  # type: ignore[valid-type]
     to: Finite | None = Field(None, description="continue towards this value only, ending there")
     step: Positive | None = Field(None, description="first step, in the parameter's units")
-    max_points: _int(ge=1, le=100000) = 50
+    max_points: _int(ge=1, le=100000) = Field(50, description="points per direction, -")
     directions: Literal["both", "up", "down"] = "both"
     from_: str | None = Field(None, alias="from", description="a solution.json to start from "
                               "(re-solved and certified at this problem); default: solve it")

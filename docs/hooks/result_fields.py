@@ -316,4 +316,10 @@ BRANCH_FIELDS: list[Field] = [
     ("points[].spectral_radius", "-", "of the non-structural Floquet multipliers", False),
     ("points[].multipliers", "-", "Floquet multipliers as [real, imaginary]", False),
     ("points[].solution", "-", "path of the point's `solution.json` (relative)", False),
+    (
+        "points[].held",
+        "spec units",
+        "past a `bound` end: the design key held at its bound and its value (else null)",
+        False,
+    ),
 ]
