@@ -110,9 +110,73 @@ def _run_lines(d: dict) -> list[str]:
         lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
                      f"residual {v['periodicity_residual']:.2e}")
     if "spectral_radius" in st:
-        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} (spectral "
+        lines.append(f"stability         {st.get('verdict') or ('stable' if st['stable'] else 'unstable')} (spectral "
                      f"radius {st['spectral_radius']:.4g} of the return map at touch-down)")
+    if st.get("closed_loop"):
+        lines.append(_closed_loop_line(st["closed_loop"]))
     return lines
+
+
+def _closed_loop_line(closed: dict) -> str:
+    """The closed loop of a stability record: verdict, radius, gains."""
+    gains = ", ".join(f"{k} {v:.4g}" for k, v in closed["gains"].items())
+    return (f"closed loop       {closed['verdict']} (spectral radius {closed['spectral_radius']:.4g}; "
+            f"{gains})")
+
+
+def _cmd_stabilize(args) -> int:
+    from .perturb import stabilize
+
+    result = stabilize(args.directory)
+    print(f"open loop         {result['open_loop']['verdict']} (spectral radius "
+          f"{result['open_loop']['spectral_radius']:.4g})")
+    print(_closed_loop_line(result["closed_loop"]))
+    print(f"written           {Path(args.directory) / 'solution.json'} (problem.control, "
+          "stability.closed_loop)")
+    return EXIT_OK if result["closed_loop"]["stable"] else EXIT_FAILED
+
+
+def _add_stabilize_parser(sub) -> None:
+    p = sub.add_parser("stabilize", help="design touch-down-angle gains that minimise the "
+                       "closed-loop spectral radius of a certified gait, written into its solution.json")
+    p.add_argument("directory", help="a solution directory")
+    p.set_defaults(run=_cmd_stabilize)
+
+
+def _cmd_perturb(args) -> int:
+    from .perturb import perturb
+
+    kind, size = next((k, v) for k, v in (("ground_step", args.ground_step), ("push", args.push),
+                                          ("trunk_kick", args.trunk_kick)) if v is not None)
+    if args.steps < 1:
+        raise SpecError(f"--steps {args.steps}: must be at least 1")
+    out = perturb(args.directory, kind, size, args.steps)
+    for loop in ("open_loop", "closed_loop"):
+        run = out[loop]
+        if run is None:
+            print(f"{loop.replace('_', ' '):<17} none (no gains: run `tslip-opt stabilize`)")
+            continue
+        last = f"{run['deviation'][-1]:.2e}" if run["deviation"] else "-"
+        what = (f"fell ({run['fell']})" if run["fell"] else "recovered" if run["recovered"]
+                else "settled elsewhere" if run["settled"] else "not recovered")
+        print(f"{loop.replace('_', ' '):<17} {what}; deviation after {len(run['deviation'])} "
+              f"steps {last}")
+    print(f"written           {Path(args.directory) / 'perturb.json'}")
+    return EXIT_OK
+
+
+def _add_perturb_parser(sub) -> None:
+    p = sub.add_parser("perturb", help="simulate a certified gait's recovery from a perturbation, "
+                       "open and closed loop, into perturb.json")
+    p.add_argument("directory", help="a solution directory")
+    kind = p.add_mutually_exclusive_group(required=True)
+    kind.add_argument("--ground-step", type=float, metavar="DY",
+                      help="permanent ground height change, m (< 0: a step down)")
+    kind.add_argument("--push", type=float, metavar="DVX", help="forward speed change, m/s")
+    kind.add_argument("--trunk-kick", type=float, metavar="DW",
+                      help="trunk angular velocity change, rad/s (positive pitching forward)")
+    p.add_argument("--steps", type=int, default=30, help="steps to simulate (default 30)")
+    p.set_defaults(run=_cmd_perturb)
 
 
 def _summary_lines(d: dict) -> list[str]:
@@ -362,6 +426,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "wait").add_argument("file")
     actions.add_parser("clear", help="remove the libraries and compile leftovers")
     p.set_defaults(run=_cmd_cache)
+    _add_stabilize_parser(sub)
+    _add_perturb_parser(sub)
     return parser
 
 

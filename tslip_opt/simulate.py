@@ -295,8 +295,10 @@ def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
     return best
 
 
-def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
-    """Simulate one step from the touch-down state ``td_state`` (foot at the origin)."""
+def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) -> Step:
+    """Simulate one step from the touch-down state ``td_state`` (foot at the origin); with
+    ``touchdown`` False it ends at take-off (a closed loop chooses the next touch-down angle in
+    flight: ``control``)."""
     p = _params(P)
     X0 = np.asarray(td_state, dtype=float)
     step = Step("ok", "", X0, p, law)
@@ -354,37 +356,45 @@ def simulate_step(td_state, P, law, t_max: float = 2.0) -> Step:
     # are reported as a tie; which one the root finder met first is then meaningless
     g_to = scaled_guards(t_to, X_to, p, law)
     step.takeoff_active = tuple(GUARD_NAMES[j] for j in range(3) if abs(g_to[j]) <= TIE_TOL)
-    return _flight(step, X_to, p)
+    return _flight(step, X_to, p) if touchdown else step
 
 
-def _flight(step: Step, X_to, p) -> Step:
-    """Find touch-down: first downward zero of the foot height after take-off (analytic flight)."""
-    h = lambda t: foot_height(flight_state(X_to, t, p), p)  # noqa: E731
+def flight_to_touchdown(X, p, alpha=None):
+    """The first touch-down after the flight state ``X`` with the leg held at ``alpha`` (default:
+    the parameters' touch-down angle): (flight time s, touch-down state in the new foot's frame,
+    foot x in ``X``'s frame m, lowest foot height strictly inside the flight m), or a message
+    saying why there is none."""
+    alpha = p["touchdown_alpha"] if alpha is None else alpha
+    p = {**p, "touchdown_alpha": alpha}
+    h = lambda t: foot_height(flight_state(X, t, p), p)  # noqa: E731
     g = p["gravity"]
     # upper bound: the CoM term alone (hip term bounded by r_HC) is below the ground offset
-    c = X_to[1] + p["hip_to_com"] - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
-    disc = X_to[4] ** 2 + 2 * g * c
+    c = X[1] + p["hip_to_com"] - p["leg_rest_length"] * np.sin(alpha)
+    disc = X[4] ** 2 + 2 * g * c
     if disc < 0:
-        return _fail(step, "no_touchdown", "foot can never reach the ground")
-    t_up = (X_to[4] + np.sqrt(disc)) / g + 1e-9
+        return "foot can never reach the ground"
+    t_up = (X[4] + np.sqrt(disc)) / g + 1e-9
     ts = np.linspace(0.0, t_up, 2001)
     hs = h(ts)
     down = np.nonzero((hs[:-1] > 0) & (hs[1:] <= 0))[0]
     if not down.size:
-        return _fail(step, "no_touchdown", "the foot does not come down to the ground in flight")
+        return "the foot does not come down to the ground in flight"
     k = down[0]
     t_fl = brentq(h, ts[k], ts[k + 1], xtol=1e-14)
     inside = hs[1:k + 1]
-    step.flight_clearance_min = float(inside.min()) if inside.size else float("nan")
-    X_td = flight_state(X_to, t_fl, p)
-    foot_x = (
-        X_td[0]
-        - p["hip_to_com"] * np.cos(X_td[2])
-        - p["leg_rest_length"] * np.cos(p["touchdown_alpha"])
-    )
+    clearance = float(inside.min()) if inside.size else float("nan")
+    X_td = flight_state(X, t_fl, p)
+    foot_x = X_td[0] - p["hip_to_com"] * np.cos(X_td[2]) - p["leg_rest_length"] * np.cos(alpha)
+    return t_fl, X_td - np.array([foot_x, 0, 0, 0, 0, 0]), float(foot_x), clearance
+
+
+def _flight(step: Step, X_to, p) -> Step:
+    """Find touch-down: first downward zero of the foot height after take-off (analytic flight)."""
+    found = flight_to_touchdown(X_to, p)
+    if isinstance(found, str):
+        return _fail(step, "no_touchdown", found)
+    t_fl, step.next_td_state, step.step_length, step.flight_clearance_min = found
     step.t_touchdown = step.t_takeoff + t_fl
-    step.step_length = float(foot_x)
-    step.next_td_state = X_td - np.array([foot_x, 0, 0, 0, 0, 0])
     return step
 
 

@@ -15,7 +15,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .errors import SpecError
 
@@ -249,6 +256,54 @@ class AnalysisSpec(Frozen):
     )
 
 
+#: A touch-down-law gain: a number, ``free`` (designed by ``tslip-opt stabilize`` within
+#: ``CONTROL_GAIN_BOUNDS``) or ``{min, max}`` (designed within these bounds).
+Gain = Finite | Literal["free"] | Bounds
+#: Default design bounds of a ``free`` gain, in its units.
+CONTROL_GAIN_BOUNDS = {"k_speed": (-40.0, 40.0), "k_height": (-200.0, 200.0),
+                       "k_trunk": (-4.0, 4.0)}
+
+
+class ControlSpec(Frozen):
+    """Touch-down leg-angle law applied at each flight apex (Raibert's foot placement and the
+    paper's trunk term, Sec. 3.2): theta_TD = theta* + k_speed (vx_apex - vx*) + k_height
+    (y_apex - y*) + k_trunk (trunk angle at apex - its gait value), the starred values the
+    gait's own, so that the gait stays a fixed point; ``none``: the open loop."""
+
+    k_speed: Gain = Field(0.0, description="deg of leg angle per m/s of apex speed error")
+    k_height: Gain = Field(0.0, description="deg of leg angle per m of apex height error "
+                                            "(height above the local ground)")
+    k_trunk: Gain = Field(0.0, description="deg of leg angle per deg of apex trunk-angle error")
+
+    @field_validator("k_speed", "k_height", "k_trunk", mode="before")
+    @classmethod
+    def _gain_kind(cls, value):
+        """Say what a gain may be (the union's first member's "not a number" would not)."""
+        if isinstance(value, dict):
+            try:
+                return Bounds.model_validate(value)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                where = "".join(f"`{part}`: " for part in err["loc"])
+                msg = where + err["msg"].removeprefix("Value error, ")
+                raise ValueError(f"design bounds {{min, max}}: {msg}") from None
+        if value == "free" or (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            return value
+        raise ValueError("a gain is a number, `free`, or design bounds {min, max}")
+
+    @property
+    def free_gains(self) -> dict[str, tuple[float, float]]:
+        """The gains left to design, with their bounds."""
+        out = {}
+        for name, default in CONTROL_GAIN_BOUNDS.items():
+            value = getattr(self, name)
+            if value == "free":
+                out[name] = default
+            elif isinstance(value, Bounds):
+                out[name] = (value.min, value.max)
+        return out
+
+
 class OutputSpec(Frozen):
     """Where results are written."""
 
@@ -268,6 +323,18 @@ class Problem(Frozen):
     initial_guess: InitialGuessSpec = InitialGuessSpec()
     analysis: AnalysisSpec = AnalysisSpec()
     output: OutputSpec = OutputSpec()
+    control: ControlSpec | None = Field(None, description="touch-down-angle feedback; "
+                                        "none (default): open loop")
+
+    @field_validator("control", mode="before")
+    @classmethod
+    def _control_none(cls, value):
+        """``control: none`` is the open loop, as an absent section."""
+        if value is None or value == "none":
+            return None
+        if not isinstance(value, (dict, ControlSpec)):
+            raise ValueError("`none` or a mapping of gains (k_speed, k_height, k_trunk)")
+        return value
 
     @model_validator(mode="before")
     @classmethod
@@ -311,8 +378,11 @@ class Problem(Frozen):
                 "leg_stiffness": self.model.leg_stiffness}[name]
 
     def resolved(self) -> dict:
-        """The fully resolved problem as plain data (what ``check`` prints)."""
-        return self.model_dump(mode="json", by_alias=True)
+        """The fully resolved problem as plain data (what ``check`` prints); without a control
+        law the key is left out, so that open-loop problems keep their digests."""
+        return self.model_dump(
+            mode="json", by_alias=True, exclude={"control"} if self.control is None else None
+        )
 
     def digest(self) -> str:
         """Stable hash of the resolved problem (sweeps skip cases with an identical hash)."""

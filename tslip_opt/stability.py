@@ -9,21 +9,34 @@ shift is excluded by construction. Conserved quantities put unit multipliers int
 are structure, not stability (``solver.structural_multipliers``: one in the world frame, two with
 the VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import minimize
 
+from . import conventions as cv
+from .control import (
+    APEX_INDEX,
+    APEX_NAMES,
+    apex_map,
+    closed_loop_map,
+    gains_internal,
+    gait_of,
+    given_gains,
+)
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
 from .simulate import simulate_step
-from .solver import structural_multipliers
+from .solver import conservative, structural_multipliers
 from .transcription import INTEGRATORS
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
 MAP_STEPS = 16  # 8th-order Runge-Kutta steps per stance phase for the CasADi map
+APEX_SCALE = np.array([1.0, 0.1, 1.0, 1.0, 0.1])  # apex (m, rad, m/s, rad/s) and leg angle (rad)
 
 
 def _td_state(z, P):
@@ -42,13 +55,9 @@ def return_map(z, P, law) -> np.ndarray:
 def jacobian_fd(z, P, law, rel_step: float = 1e-6, check: bool = True):
     """Central-difference Jacobian of the return map and, with ``check``, its relative change
     when the step is quartered (NaN without the check)."""
+
     def jac(h):
-        cols = []
-        for i in range(4):
-            dz = np.zeros(4)
-            dz[i] = h * SECTION_SCALE[i]
-            cols.append((return_map(z + dz, P, law) - return_map(z - dz, P, law)) / (2 * dz[i]))
-        return np.column_stack(cols)
+        return _central(lambda w: return_map(w, P, law), z, SECTION_SCALE, h)
 
     fine = jac(rel_step)
     if not check:
@@ -57,45 +66,117 @@ def jacobian_fd(z, P, law, rel_step: float = 1e-6, check: bool = True):
     return fine, float(np.max(np.abs(fine - coarse)) / max(np.max(np.abs(fine)), 1e-12))
 
 
-@lru_cache(maxsize=32)
-def _event_map(structure, guard: str, steps: int) -> ca.Function:
-    """(z, T, P) -> (G, G_T, G_z, out, out_T, out_z) of the discretised return map, built once
-    per structure: G are the event conditions (midstance, take-off guard, touch-down) at the
-    event times T, ``out`` the section coordinates at the next touch-down."""
-    model = build_model(structure)
-    zs, Ts, Ps = ca.MX.sym("z", 4), ca.MX.sym("T", 3), ca.MX.sym("P", len(PARAM_INDEX))
-    Xs = ca.MX.sym("X", NX)
-    hs = ca.MX.sym("h")
+def _stance(model, X0, T_comp, T_dec, P, guard: str, steps: int):
+    """Midstance and take-off states of the discretised stance (8th-order Runge-Kutta, ``steps``
+    a phase) and the take-off guard's value there."""
+    Xs, hs, Ps = ca.MX.sym("X", NX), ca.MX.sym("h"), ca.MX.sym("P", len(PARAM_INDEX))
     rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
     one = ca.Function(
         "rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)]
     )
     many = one.fold(steps)
-    X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
-    X_ms = many(X0, Ts[0] / steps, ca.repmat(Ps, 1, steps))
-    X_to = many(X_ms, Ts[1] / steps, ca.repmat(Ps, 1, steps))
-    X_td = model.flight(X_to, Ts[2], Ps)
+    X_ms = many(X0, T_comp / steps, ca.repmat(P, 1, steps))
+    X_to = many(X_ms, T_dec / steps, ca.repmat(P, 1, steps))
     j = GUARD_NAMES.index(guard)
-    g_to = model.grf_guard_factor(X_to, Ps) if j == 2 else model.guards(X_to, 0, Ps)[j]
+    g_to = model.grf_guard_factor(X_to, P) if j == 2 else model.guards(X_to, 0, P)[j]
+    return X_ms, X_to, g_to
+
+
+def _implicit(name, w, Ts, Ps, G, out) -> ca.Function:
+    """(w, T, P) -> (G, G_T, G_w, out, out_T, out_w): event conditions G(w, T) and outputs with
+    their Jacobians, for ``_implicit_jacobian``."""
+    return ca.Function(
+        name,
+        [w, Ts, Ps],
+        [G, ca.jacobian(G, Ts), ca.jacobian(G, w), out, ca.jacobian(out, Ts), ca.jacobian(out, w)],
+    )
+
+
+@lru_cache(maxsize=32)
+def _event_map(structure, guard: str, steps: int) -> ca.Function:
+    """The discretised return map at touch-down, built once per structure: G are the event
+    conditions (midstance, take-off guard, touch-down) at the event times T, ``out`` the
+    section coordinates at the next touch-down (see ``_implicit``)."""
+    model = build_model(structure)
+    zs, Ts, Ps = ca.MX.sym("z", 4), ca.MX.sym("T", 3), ca.MX.sym("P", len(PARAM_INDEX))
+    X0 = ca.vertcat(touchdown_position(zs[0], Ps), zs)
+    X_ms, X_to, g_to = _stance(model, X0, Ts[0], Ts[1], Ps, guard, steps)
+    X_td = model.flight(X_to, Ts[2], Ps)
     G = ca.vertcat(X_ms[4], g_to, model.foot_height(X_td, Ps))
-    out = X_td[list(SECTION)]
-    return ca.Function("event_map", [zs, Ts, Ps], [G, ca.jacobian(G, Ts), ca.jacobian(G, zs), out,
-                                                   ca.jacobian(out, Ts), ca.jacobian(out, zs)])
+    return _implicit("event_map", zs, Ts, Ps, G, X_td[list(SECTION)])
 
 
-def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS):
-    """Jacobian of the discretised return map by the implicit function theorem: event times
-    T = (compression, decompression, flight) solve G(z, T) = 0 (midstance, take-off guard,
-    touch-down); dP/dz = P_z - P_T G_T^-1 G_z. Returns (Jacobian, event residual norm)."""
-    fG = _event_map(structure, guard, steps)
+@lru_cache(maxsize=32)
+def _apex_event_map(structure, guard: str, steps: int) -> ca.Function:
+    """The discretised apex map G(a, alpha) (``control``): w = (apex coordinates, touch-down
+    angle), T = (apex -> touch-down, compression, decompression), G the touch-down, midstance
+    and take-off conditions, ``out`` the next apex coordinates (see ``_implicit``)."""
+    model = build_model(structure)
+    ws, Ts, Ps = ca.MX.sym("w", 5), ca.MX.sym("T", 3), ca.MX.sym("P", len(PARAM_INDEX))
+    i = PARAM_INDEX["touchdown_alpha"]
+    Pa = ca.vertcat(Ps[:i], ws[4], Ps[i + 1 :])  # the parameters with this touch-down angle
+    X_td = model.flight(ca.vertcat(0, ws[0], ws[1], ws[2], 0, ws[3]), Ts[0], Pa)
+    foot_x = (
+        X_td[0]
+        - Pa[PARAM_INDEX["hip_to_com"]] * ca.cos(X_td[2])
+        - Pa[PARAM_INDEX["leg_rest_length"]] * ca.cos(ws[4])
+    )
+    X0 = ca.vertcat(X_td[0] - foot_x, X_td[1:])
+    X_ms, X_to, g_to = _stance(model, X0, Ts[1], Ts[2], Pa, guard, steps)
+    G = ca.vertcat(model.foot_height(X_td, Pa), X_ms[4], g_to)
+    X_apex = model.flight(X_to, ca.fmax(X_to[4], 0) / Pa[PARAM_INDEX["gravity"]], Pa)
+    return _implicit("apex_map", ws, Ts, Ps, G, X_apex[list(APEX_INDEX)])
+
+
+def _implicit_jacobian(fG: ca.Function, w, T, P):
+    """d out / d w of a map whose event times T solve G(w, T) = 0, by the implicit function
+    theorem: out_w - out_T G_T^-1 G_w after Newton on T. Returns (Jacobian, event residual)."""
     T = np.asarray(T, dtype=float).copy()
     for _ in range(20):  # Newton on the event times of the discretised map
-        g, g_T, g_z, _, o_T, o_z = (np.asarray(v) for v in fG(z, T, P))
+        g, g_T, g_w, _, o_T, o_w = (np.asarray(v) for v in fG(w, T, P))
         dT = np.linalg.solve(g_T, -g.ravel())
         if np.max(np.abs(dT)) < 1e-14:  # converged: this evaluation's derivatives are the answer
             break
         T += dT
-    return o_z - o_T @ np.linalg.solve(g_T, g_z), float(np.max(np.abs(g)))
+    return o_w - o_T @ np.linalg.solve(g_T, g_w), float(np.max(np.abs(g)))
+
+
+def jacobian_sensitivity(z, T, P, structure, guard: str, steps: int = MAP_STEPS):
+    """Jacobian of the discretised return map at touch-down by the implicit function theorem
+    (event times T = compression, decompression, flight). Returns (Jacobian, event residual)."""
+    return _implicit_jacobian(_event_map(structure, guard, steps), z, T, P)
+
+
+def apex_jacobian_sensitivity(gait, structure, guard: str, steps: int = MAP_STEPS):
+    """(A, b, event residual) of the apex map G(a, alpha) at the gait (``control``), from the
+    discretised map's event-aware sensitivities (exact VP torque)."""
+    w = np.r_[gait.apex[list(APEX_INDEX)], gait.alpha]
+    T = (gait.t_apex_to_td, *gait.phases[:2])
+    jac, residual = _implicit_jacobian(_apex_event_map(structure, guard, steps), w, T, gait.P)
+    return jac[:, :4], jac[:, 4], residual
+
+
+def _central(fn, w0, scale, rel_step):
+    """Central-difference Jacobian of ``fn`` at ``w0`` (steps ``rel_step * scale``)."""
+    cols = []
+    for i in range(len(w0)):
+        dw = np.zeros(len(w0))
+        dw[i] = rel_step * scale[i]
+        cols.append((fn(w0 + dw) - fn(w0 - dw)) / (2 * dw[i]))
+    return np.column_stack(cols)
+
+
+def apex_jacobian_fd(gait, rel_step: float = 1e-6):
+    """(A, b) of the apex map by central differences of the reference simulator."""
+    w0 = np.r_[gait.apex[list(APEX_INDEX)], gait.alpha]
+    jac = _central(lambda w: apex_map(w[:4], w[4], gait), w0, APEX_SCALE, rel_step)
+    return jac[:, :4], jac[:, 4]
+
+
+def closed_loop_jacobian_fd(gait, law, rel_step: float = 1e-6) -> np.ndarray:
+    """Jacobian of the simulated closed-loop apex map (the law applied at every apex)."""
+    a0 = gait.apex[list(APEX_INDEX)]
+    return _central(lambda a: closed_loop_map(a, law, gait), a0, APEX_SCALE, rel_step)
 
 
 def floquet(jac: np.ndarray, neutral: int) -> dict:
@@ -106,9 +187,147 @@ def floquet(jac: np.ndarray, neutral: int) -> dict:
     excluded = order[:neutral]
     rest = np.delete(mult, excluded)
     radius = float(np.max(np.abs(rest))) if rest.size else 0.0
-    return {"multipliers": [[float(m.real), float(m.imag)] for m in mult],
-            "excluded_neutral": [[float(mult[i].real), float(mult[i].imag)] for i in excluded],
-            "spectral_radius": radius, "stable": bool(radius < 1.0)}
+    return {
+        "multipliers": [[float(m.real), float(m.imag)] for m in mult],
+        "excluded_neutral": [[float(mult[i].real), float(mult[i].imag)] for i in excluded],
+        "spectral_radius": radius,
+        "stable": bool(radius < 1.0),
+    }
+
+
+def conserved_quantities(problem) -> list[str]:
+    """What each structural unit multiplier conserves (``solver.structural_multipliers``), and
+    why feedback at touch-down cannot move it."""
+    vp, n = problem.vp, structural_multipliers(problem)
+    out = []
+    if n and (vp.radius == 0 and problem.free.vp_radius is None):
+        out.append("the pitch rate is conserved (VP at the CoM): pitch drift cannot be corrected")
+    elif n and vp.frame == "world":
+        out.append(
+            "J omega + m r_VP vx is conserved (world-frame VP) whatever the touch-down "
+            "angle: the gait cannot be asymptotically stable under touch-down-angle "
+            "feedback; a push or a trunk kick moves it to a neighbouring gait for good"
+        )
+    if conservative(problem):
+        out.append("the energy is conserved (pure SLIP)")
+    return out
+
+
+def verdict(problem, radius: float) -> str:
+    """ "stable" / "unstable" of the non-structural multipliers, with the conserved quantities
+    that make the structural ones neutral instead of "unstable"."""
+    word = "stable" if radius < 1.0 else "unstable"
+    quantities = conserved_quantities(problem)
+    if not quantities:
+        return word
+    return f"{word} up to the conserved quantities ({'; '.join(quantities)})"
+
+
+def _loop_record(jac, problem) -> dict:
+    """Floquet multipliers of a loop's apex-section Jacobian with their verdict."""
+    fl = floquet(jac, structural_multipliers(problem))
+    return {**fl, "verdict": verdict(problem, fl["spectral_radius"]), "jacobian": jac.tolist()}
+
+
+def apex_jacobians(solution, gait):
+    """(A, b, method) of the apex map at the gait: event-aware CasADi sensitivities with the
+    exact VP torque, central differences of the simulator otherwise."""
+    if solution.problem.vp.mode == "exact":
+        A, b, _ = apex_jacobian_sensitivity(
+            gait, structure_of(solution.problem), solution.raw.iterate.takeoff
+        )
+        return A, b, "CasADi sensitivities (event-aware)"
+    return (*apex_jacobian_fd(gait), "finite differences")
+
+
+def closed_loop(problem, gait, A, b, gains: dict, check: bool = True) -> dict:
+    """The closed loop at spec ``gains``: multipliers of A + b K^T and, with ``check``, the
+    largest difference from central differences of the simulated closed-loop map."""
+    K = gains_internal(**gains)
+    out = {"gains": gains, **_loop_record(A + np.outer(b, K), problem)}
+    if check:
+        fd = closed_loop_jacobian_fd(gait, gait.law(K))
+        out["fd_difference"] = float(np.max(np.abs(A + np.outer(b, K) - fd)))
+    return out
+
+
+def design_gains(A, b, problem, free: dict, fixed: dict) -> dict:
+    """Spec gains minimising the spectral radius of the non-structural closed-loop multipliers
+    (Nelder-Mead on the non-smooth radius, from the fixed values and the axes of the box; a
+    tiny penalty on the normalised gains prefers the smallest of equally good ones). ``free``:
+    name -> (min, max); ``fixed``: the other gains."""
+    names = list(free)
+    lo, hi = (np.array([free[n][k] for n in names]) for k in (0, 1))
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    neutral = structural_multipliers(problem)
+
+    def gains(u):
+        return {**fixed, **dict(zip(names, (mid + half * np.clip(u, -1, 1)).tolist()))}
+
+    def cost(u):
+        K = gains_internal(**gains(u))
+        return floquet(A + np.outer(b, K), neutral)["spectral_radius"] + 1e-4 * float(u @ u)
+
+    origin = np.clip(-mid / half, -1, 1)
+    starts = [origin] + [
+        origin + d * np.eye(len(names))[i] * 0.5 for i in range(len(names)) for d in (-1, 1)
+    ]
+    best = min(
+        (
+            minimize(
+                cost,
+                np.clip(x, -1, 1),
+                method="Nelder-Mead",
+                bounds=[(-1, 1)] * len(names),
+                options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 4000},
+            )
+            for x in starts
+        ),
+        key=lambda r: r.fun,
+    )
+    return gains(best.x)
+
+
+def _reference(gait) -> dict:
+    """The gait's apex and touch-down angle, the law's reference values (spec units)."""
+    y, pitch, vx, _ = gait.apex[list(APEX_INDEX)]
+    return {
+        "apex_height_m": float(y),
+        "apex_speed_mps": float(vx),
+        "apex_trunk_angle_deg": float(cv.pitch_to_trunk_deg(pitch)),
+        "touchdown_leg_angle_deg": float(cv.alpha_to_leg_deg(gait.alpha)),
+    }
+
+
+def loops(solution, law, gains: dict | None = None, check: bool = True) -> dict:
+    """``open_loop`` and ``closed_loop`` (None without a control law) on the apex section: the
+    closed loop at ``gains`` (spec units), else at the problem's, its free gains designed."""
+    problem = solution.problem
+    gait = gait_of(solution.params, solution.touchdown_state, law)
+    A, b, method = apex_jacobians(solution, gait)
+    open_loop = {
+        "section": list(APEX_NAMES),
+        "method": method,
+        **_loop_record(A, problem),
+        "touchdown_angle_sensitivity": b.tolist(),
+    }
+    control = problem.control
+    if gains is None and control is None:
+        return {"open_loop": open_loop, "closed_loop": None}
+    designed = [] if gains is not None else list(control.free_gains)
+    if gains is None:
+        fixed = {k: v for k, v in given_gains(control).items() if k not in designed}
+        gains = design_gains(A, b, problem, control.free_gains, fixed) if designed else fixed
+    record = closed_loop(problem, gait, A, b, gains, check)
+    record.update(
+        {
+            "designed": designed,
+            "reference": _reference(gait),
+            "law": "theta_TD = theta* + k_speed (vx - vx*) + k_height (y - y*) + "
+            "k_trunk (trunk - trunk*) at each apex (deg, m/s, m)",
+        }
+    )
+    return {"open_loop": open_loop, "closed_loop": record}
 
 
 def stability(solution, law) -> dict:
@@ -120,8 +339,13 @@ def stability(solution, law) -> dict:
     # in exact mode the independent sensitivities check the finite differences; otherwise a
     # second step size does
     jac_fd, fd_change = jacobian_fd(z, P, law, check=not exact)
-    out = {"section": ["pitch", "vx", "vy", "pitch_rate"], "method": "finite differences",
-           "jacobian": jac_fd.tolist(), "fd_step_change": fd_change, **floquet(jac_fd, neutral)}
+    out = {
+        "section": ["pitch", "vx", "vy", "pitch_rate"],
+        "method": "finite differences",
+        "jacobian": jac_fd.tolist(),
+        "fd_step_change": fd_change,
+        **floquet(jac_fd, neutral),
+    }
     if exact:
         jac_s, residual = jacobian_sensitivity(
             z, solution.phases, P, structure_of(solution.problem), solution.raw.iterate.takeoff
@@ -135,5 +359,5 @@ def stability(solution, law) -> dict:
                 "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"],
             }
         )
-    return out
-
+    out["verdict"] = verdict(solution.problem, out["spectral_radius"])
+    return {**out, **loops(solution, law)}

@@ -1,0 +1,200 @@
+"""Closed-loop gaits of saved solutions: gain design (``stabilize``) and perturbation recovery
+(``perturb``), open loop beside closed loop.
+
+A perturbation meets the runner unprepared: it acts at the first apex, after the law has chosen
+the next touch-down angle. A ground step is permanent (the law sees the height above the new
+ground). Deviation: the distance of each touch-down state from the gait's, in characteristic
+units (l0, sqrt(g l0), rad, sqrt(g / l0)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .control import Law, apex_of, gait_of, given_gains, takeoff_state
+from .errors import TslipError
+from .files import write_json
+from .iterate import RawSolve
+from .results import iterate_from_solution, read_solution_json
+from .simulate import flight_to_touchdown, simulate_step
+from .solution import Solution
+from .spec import CONTROL_GAIN_BOUNDS, parse_problem
+from .stability import gains_internal, loops
+from .statuses import Status
+from .verify import dense_stance, torque_law
+
+RECOVERED_TOL = 1e-4  # deviation (characteristic units) below which the gait is recovered
+TRUNK_LIMIT_RAD = math.pi / 4  # fell: trunk this far from the gait's touch-down pitch in stance
+TORQUE_LIMIT = 3.0  # fell: |hip torque| beyond this many times the gait's peak (>= m g l0 / 2)
+KINDS = {
+    "ground_step": "m (height of the new ground; < 0: a step down)",
+    "push": "m/s (forward speed change)",
+    "trunk_kick": "rad/s (trunk angular velocity change, positive pitching forward)",
+}
+
+
+def saved_solution(directory: str | Path) -> Solution:
+    """The certified gait of a result directory (problem, iterate) as a ``Solution``."""
+    path = Path(directory)
+    path = path / "solution.json" if path.is_dir() else path
+    data = read_solution_json(path)
+    if data["status"] != Status.SUCCESS:
+        raise TslipError(f"{path}: no certified gait ({data['status']}): nothing to stabilise")
+    iterate = iterate_from_solution(data, path)
+    raw = RawSolve(
+        key=None,
+        iterate=iterate,
+        objective=math.nan,
+        converged=True,
+        ipopt_status="",
+        iterations=0,
+        solve_time_s=0.0,
+        build_time_s=0.0,
+        violations=(),
+    )
+    return Solution(parse_problem(data["problem"], str(path)), raw, status=Status.SUCCESS)
+
+
+def stabilize(directory: str | Path) -> dict:
+    """Design touch-down-law gains for the gait in ``directory`` (its problem's free gains, all
+    three within ``spec.CONTROL_GAIN_BOUNDS`` when none is free) and write them into its
+    solution.json (``problem.control`` and ``stability.open_loop`` / ``closed_loop``)."""
+    path = Path(directory) / "solution.json"
+    sol = saved_solution(directory)
+    control = sol.problem.control
+    if control is None or not control.free_gains:
+        free = {name: {"min": lo, "max": hi} for name, (lo, hi) in CONTROL_GAIN_BOUNDS.items()}
+        sol = replace(sol, problem=sol.problem.replace({"control": free}))
+    result = loops(sol, torque_law(sol))
+    data = read_solution_json(path)
+    problem = sol.problem.replace({"control": result["closed_loop"]["gains"]})
+    data["problem"], data["problem_digest"] = problem.resolved(), problem.digest()
+    data["stability"] = {**(data.get("stability") or {}), **result}
+    write_json(path, data)
+    return result
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """What hits the runner at the first apex (``KINDS``: size in those units)."""
+
+    kind: str
+    size: float
+
+    def apply(self, apex: np.ndarray) -> np.ndarray:
+        out = apex.copy()
+        if self.kind == "ground_step":
+            out[1] -= self.size  # height above the new ground
+        elif self.kind == "push":
+            out[3] += self.size
+        else:
+            out[5] -= self.size  # internal pitch rate runs opposite to the trunk angle
+        return out
+
+
+def _deviation(X, X0, p) -> float:
+    l0, g = p["leg_rest_length"], p["gravity"]
+    v0 = math.sqrt(g * l0)
+    scale = np.array([l0, l0, 1.0, v0, v0, math.sqrt(g / l0)])
+    return float(np.linalg.norm((X - X0) / scale))
+
+
+def _stance_extremes(step) -> tuple[np.ndarray, float]:
+    """Pitch samples and the peak |hip torque| (N m) over a simulated stance."""
+    ts = dense_stance(step, 100)
+    S = step.state(ts).T
+    return S[2], float(np.max(np.abs(step.law(ts, S, step.params))))
+
+
+def torque_limit(gait) -> float:
+    """The hip torque beyond which the runner counts as fallen (N m): ``TORQUE_LIMIT`` times
+    the gait's peak, at least m g l0 / 2."""
+    p = gait.params
+    peak = _stance_extremes(simulate_step(gait.td_state, gait.P, gait.torque))[1]
+    return max(TORQUE_LIMIT * peak, p["mass"] * p["gravity"] * p["leg_rest_length"] / 2)
+
+
+def _stance_fall(step, X0, limit: float) -> str | None:
+    """Why the stance counts as a fall (trunk or hip torque beyond its limit), or None."""
+    pitch, torque = _stance_extremes(step)
+    pitch_error = float(np.max(np.abs(pitch - X0[2])))
+    if pitch_error > TRUNK_LIMIT_RAD:
+        return f"trunk {math.degrees(pitch_error):.1f} deg from the gait's (limit 45 deg)"
+    if torque > limit:
+        return f"hip torque {torque:.0f} N m beyond the limit {limit:.0f} N m"
+    return None
+
+
+def _one_step(X, gait, law: Law, perturbation: Perturbation | None, limit: float):
+    """The next touch-down state from ``X`` (the law at the apex, then the perturbation), or a
+    string saying how the runner fell."""
+    step = simulate_step(X, gait.P, gait.torque, touchdown=False)
+    if not step.ok:
+        return f"stance failed: {step.message}"
+    fall = _stance_fall(step, gait.td_state, limit)
+    if fall:
+        return fall
+    apex = apex_of(takeoff_state(step), step.params["gravity"])
+    alpha = law.alpha(apex)
+    apex = perturbation.apply(apex) if perturbation else apex
+    if apex[3] <= 0:
+        return f"forward speed {apex[3]:.3f} m/s at the apex"
+    found = flight_to_touchdown(apex, step.params, alpha)
+    return f"no touch-down: {found}" if isinstance(found, str) else found[1]
+
+
+def run(gait, law: Law, perturbation: Perturbation, steps: int, limit: float) -> dict:
+    """``steps`` steps from the gait's touch-down state, perturbed at the first apex:
+    ``deviation`` per touch-down, ``recovered`` (to ``RECOVERED_TOL``), ``fell`` (why, or None),
+    ``settled`` (the last two touch-downs agree: a periodic gait, maybe a neighbouring one)."""
+    p = gait.params
+    X, deviation, fell, last = gait.td_state, [], None, None
+    for k in range(steps):
+        found = _one_step(X, gait, law, perturbation if k == 0 else None, limit)
+        if isinstance(found, str):
+            fell = f"step {k + 1}: {found}"
+            break
+        last, X = X, found
+        deviation.append(_deviation(X, gait.td_state, p))
+    recovered = fell is None and bool(deviation) and deviation[-1] < RECOVERED_TOL
+    settled = fell is None and last is not None and _deviation(X, last, p) < RECOVERED_TOL
+    return {"deviation": deviation, "recovered": recovered, "fell": fell, "settled": settled}
+
+
+def perturb(
+    directory: str | Path, kind: str, size: float, steps: int = 30, write: bool = True
+) -> dict:
+    """Open and closed loop (the gains of ``stability.closed_loop``, or the problem's given
+    ones; none: open loop only) after a perturbation; written to DIR/perturb.json."""
+    sol = saved_solution(directory)
+    data = read_solution_json(Path(directory) / "solution.json")
+    gait = gait_of(sol.params, sol.touchdown_state, torque_law(sol))
+    perturbation, limit = Perturbation(kind, size), torque_limit(gait)
+    closed = (data.get("stability") or {}).get("closed_loop") or {}
+    gains = closed.get("gains") or (
+        given_gains(sol.problem.control) if sol.problem.control else None
+    )
+    out = {
+        "perturbation": {"kind": kind, "size": size, "unit": KINDS[kind], "at": "first apex"},
+        "steps": steps,
+        "units": "deviation: norm of the touch-down state error in l0, sqrt(g l0), rad, sqrt(g/l0)",
+        "limits": {
+            "recovered": RECOVERED_TOL,
+            "trunk_deg": math.degrees(TRUNK_LIMIT_RAD),
+            "hip_torque_N_m": limit,
+        },
+        "open_loop": run(gait, gait.law(), perturbation, steps, limit),
+        "closed_loop": None
+        if gains is None
+        else {
+            "gains": gains,
+            **run(gait, gait.law(gains_internal(**gains)), perturbation, steps, limit),
+        },
+    }
+    if write:
+        write_json(Path(directory) / "perturb.json", out)
+    return out
