@@ -170,8 +170,9 @@ def _slip_fixed_point(deg, energy):
 
 def test_pure_slip_runs_stably_at_a_fixed_angle_of_attack_in_a_band():
     """Seyfarth et al. 2002 (J. Biomech. 35): with 20 kN/m, 80 kg, l0 = 1 m at 5 m/s from a 1 m
-    apex, a fixed angle of attack gives stable running in a narrow band near 67-69 deg, bounded
-    below by the loss of the fixed point (multiplier -> 1) and above by period doubling (-> -1)."""
+    apex, a fixed angle of attack gives stable running in a narrow band of angles, bounded below
+    by the loss of the fixed point (multiplier -> 1) and above by period doubling (-> -1); here
+    the band holds 67 and 68 deg."""
     energy = 80 * 9.81 * 1.0 + 80 * 5.0**2 / 2
     found = {deg: _slip_fixed_point(deg, energy) for deg in (65.0, 66.0, 67.0, 68.0, 69.0, 70.0)}
     stable = [deg for deg, fp in found.items() if fp is not None and abs(fp[1]) < 1]
