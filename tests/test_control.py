@@ -73,15 +73,18 @@ def test_zero_gains_closed_loop_multipliers_equal_open_loop(vpa):
         _sorted(closed["multipliers"]), _sorted(open_loop["multipliers"]), atol=1e-12
     )
     # the apex map is conjugate to the touch-down map: the same multipliers
-    assert np.allclose(_sorted(open_loop["multipliers"]), _sorted(stab["multipliers"]), atol=1e-6)
+    touchdown = st.touchdown_fd(vpa[0], torque_law(vpa[0]), check=False)
+    assert np.allclose(
+        _sorted(open_loop["multipliers"]), _sorted(touchdown["multipliers"]), atol=1e-6
+    )
     assert open_loop["spectral_radius"] > 1 and open_loop["verdict"] == "unstable"
 
 
 def test_event_aware_sensitivities_match_finite_differences_of_the_closed_loop(vpa):
     sol = vpa[0]
     gait = ct.gait_of(sol.params, sol.touchdown_state, torque_law(sol))
-    A, b, method = st.apex_jacobians(sol, gait)
-    assert method.startswith("CasADi")
+    A, b, what = st.apex_jacobians(sol, gait)
+    assert what["method"] == "CasADi sensitivities (event-aware)"
     A_fd, b_fd = st.apex_jacobian_fd(gait)
     assert np.max(np.abs(A - A_fd)) < 1e-6 and np.max(np.abs(b - b_fd)) < 1e-6
     gains = {"k_speed": -6.0, "k_height": 10.0, "k_trunk": 0.3}

@@ -25,10 +25,18 @@ def test_pure_conservative_slip_has_neutral_multipliers():
 
 @pytest.mark.parametrize("name", ["vpa_4", "vpb_6"])
 def test_sensitivities_agree_with_finite_differences(solved, name):
-    st = solved[name].stability
-    assert st["method"] == "finite differences and CasADi sensitivities"
-    assert st["sensitivity_fd_difference"] < 1e-4
-    assert abs(st["sensitivity_spectral_radius"] - st["spectral_radius"]) < 1e-4
+    """The exact mode's event-aware sensitivities (all ``stability`` computes) against central
+    differences of the reference simulator, at touch-down and on the apex section."""
+    from tslip_opt.stability import check_sensitivities
+    from tslip_opt.verify import torque_law
+
+    sol = solved[name]
+    st = sol.stability
+    assert st["method"] == "CasADi sensitivities (event-aware)"
+    check = check_sensitivities(sol, torque_law(sol))
+    assert check["touchdown_difference"] < 1e-6 and check["apex_difference"] < 1e-6
+    assert abs(check["fd_spectral_radius"] - st["spectral_radius"]) < 1e-6
+    assert st["sensitivity_event_residual"] < 1e-8
     assert isinstance(st["stable"], bool)
 
 

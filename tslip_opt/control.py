@@ -106,19 +106,27 @@ def gait_of(P, td_state, torque) -> Gait:
     step = simulate_step(td_state, P, torque)
     if not step.ok:
         raise RuntimeError(f"the gait does not re-simulate: {step.message}")
-    g = step.params["gravity"]
-    X_to = takeoff_state(step)
-    apex = apex_of(X_to, g)
-    t_apex = max(float(X_to[4]) / g, 0.0)
-    phases = np.array(
-        [step.t_midstance, step.t_takeoff - step.t_midstance, step.t_touchdown - step.t_takeoff]
+    phases = (
+        step.t_midstance,
+        step.t_takeoff - step.t_midstance,
+        step.t_touchdown - step.t_takeoff,
     )
+    return gait_from_iterate(P, td_state, takeoff_state(step), phases, torque)
+
+
+def gait_from_iterate(P, td_state, takeoff, phases, torque) -> Gait:
+    """The ``Gait`` of a certified NLP solution from its touch-down and take-off nodes and phase
+    durations (no re-simulation: they agree with the simulator to the certificate's tolerance)."""
+    g = float(P[PARAM_INDEX["gravity"]])
+    X_to = np.asarray(takeoff, dtype=float)
+    t_apex = max(float(X_to[4]) / g, 0.0)
+    phases = np.asarray(phases, dtype=float)
     return Gait(
         np.asarray(P, dtype=float),
         np.asarray(td_state, dtype=float),
         torque,
-        apex,
-        step.t_touchdown - step.t_takeoff - t_apex,
+        apex_of(X_to, g),
+        float(phases[2]) - t_apex,
         phases,
     )
 

@@ -25,6 +25,7 @@ from .control import (
     apex_map,
     closed_loop_map,
     gains_internal,
+    gait_from_iterate,
     gait_of,
     given_gains,
 )
@@ -36,6 +37,9 @@ from .transcription import INTEGRATORS
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
 MAP_STEPS = 16  # 8th-order Runge-Kutta steps per stance phase for the CasADi map
+# event times this close to the discretised map's (s): the Jacobian's error from the offset,
+# ~1e-10 times the map's second derivatives, is far below its discretisation error (~1e-8)
+EVENT_TOL = 1e-10
 APEX_SCALE = np.array([1.0, 0.1, 1.0, 1.0, 0.1])  # apex (m, rad, m/s, rad/s) and leg angle (rad)
 
 
@@ -130,12 +134,14 @@ def _apex_event_map(structure, guard: str, steps: int) -> ca.Function:
 
 def _implicit_jacobian(fG: ca.Function, w, T, P):
     """d out / d w of a map whose event times T solve G(w, T) = 0, by the implicit function
-    theorem: out_w - out_T G_T^-1 G_w after Newton on T. Returns (Jacobian, event residual)."""
+    theorem: out_w - out_T G_T^-1 G_w after Newton on T (times already within ``EVENT_TOL`` of
+    the root, those of a certified gait, need one evaluation). Returns (Jacobian, event
+    residual)."""
     T = np.asarray(T, dtype=float).copy()
     for _ in range(20):  # Newton on the event times of the discretised map
         g, g_T, g_w, _, o_T, o_w = (np.asarray(v) for v in fG(w, T, P))
         dT = np.linalg.solve(g_T, -g.ravel())
-        if np.max(np.abs(dT)) < 1e-14:  # converged: this evaluation's derivatives are the answer
+        if np.max(np.abs(dT)) < EVENT_TOL:  # this evaluation's derivatives are the answer
             break
         T += dT
     return o_w - o_T @ np.linalg.solve(g_T, g_w), float(np.max(np.abs(g)))
@@ -230,14 +236,22 @@ def _loop_record(jac, problem) -> dict:
 
 
 def apex_jacobians(solution, gait):
-    """(A, b, method) of the apex map at the gait: event-aware CasADi sensitivities with the
-    exact VP torque, central differences of the simulator otherwise."""
+    """(A, b, what) of the apex map at the gait: event-aware CasADi sensitivities with the exact
+    VP torque, central differences of the simulator otherwise; ``what``: the method and, for
+    the sensitivities, the event residual of the discretised map."""
     if solution.problem.vp.mode == "exact":
-        A, b, _ = apex_jacobian_sensitivity(
+        A, b, residual = apex_jacobian_sensitivity(
             gait, structure_of(solution.problem), solution.raw.iterate.takeoff
         )
-        return A, b, "CasADi sensitivities (event-aware)"
-    return (*apex_jacobian_fd(gait), "finite differences")
+        return (
+            A,
+            b,
+            {
+                "method": "CasADi sensitivities (event-aware)",
+                "sensitivity_event_residual": residual,
+            },
+        )
+    return (*apex_jacobian_fd(gait), {"method": "finite differences"})
 
 
 def closed_loop(problem, gait, A, b, gains: dict, check: bool = True) -> dict:
@@ -299,18 +313,32 @@ def _reference(gait) -> dict:
     }
 
 
-def loops(solution, law, gains: dict | None = None, check: bool = True) -> dict:
-    """``open_loop`` and ``closed_loop`` (None without a control law) on the apex section: the
-    closed loop at ``gains`` (spec units), else at the problem's, its free gains designed."""
-    problem = solution.problem
-    gait = gait_of(solution.params, solution.touchdown_state, law)
-    A, b, method = apex_jacobians(solution, gait)
-    open_loop = {
+def _open_loop(solution, law, simulated: bool):
+    """The gait (re-simulated, or from the NLP iterate: no simulation), the apex map's A and b,
+    and the open loop's record."""
+    if simulated:
+        gait = gait_of(solution.params, solution.touchdown_state, law)
+    else:
+        it = solution.raw.iterate
+        gait = gait_from_iterate(solution.params, it.X[0], it.X[-1], it.T, law)
+    A, b, what = apex_jacobians(solution, gait)
+    record = {
         "section": list(APEX_NAMES),
-        "method": method,
-        **_loop_record(A, problem),
+        **what,
+        **_loop_record(A, solution.problem),
         "touchdown_angle_sensitivity": b.tolist(),
     }
+    return gait, A, b, record
+
+
+def loops(
+    solution, law, gains: dict | None = None, check: bool = True, simulated: bool = True
+) -> dict:
+    """``open_loop`` and ``closed_loop`` (None without a control law) on the apex section: the
+    closed loop at ``gains`` (spec units), else at the problem's, its free gains designed;
+    ``simulated``: the gait's apex from a re-simulation (else from the NLP iterate)."""
+    problem = solution.problem
+    gait, A, b, open_loop = _open_loop(solution, law, simulated)
     control = problem.control
     if gains is None and control is None:
         return {"open_loop": open_loop, "closed_loop": None}
@@ -330,34 +358,54 @@ def loops(solution, law, gains: dict | None = None, check: bool = True) -> dict:
     return {"open_loop": open_loop, "closed_loop": record}
 
 
-def stability(solution, law) -> dict:
-    """Floquet analysis of a certified solution (see module docstring)."""
-    P = solution.params
+def touchdown_fd(solution, law, check: bool = True) -> dict:
+    """The return map at touch-down by central differences of the simulator, with the
+    step-size check (``check``), its multipliers and verdict."""
     z = solution.touchdown_state[list(SECTION)]
-    neutral = structural_multipliers(solution.problem)
-    exact = solution.problem.vp.mode == "exact"
-    # in exact mode the independent sensitivities check the finite differences; otherwise a
-    # second step size does
-    jac_fd, fd_change = jacobian_fd(z, P, law, check=not exact)
-    out = {
+    jac, change = jacobian_fd(z, solution.params, law, check=check)
+    return {
         "section": ["pitch", "vx", "vy", "pitch_rate"],
         "method": "finite differences",
-        "jacobian": jac_fd.tolist(),
-        "fd_step_change": fd_change,
-        **floquet(jac_fd, neutral),
+        "fd_step_change": change,
+        **_loop_record(jac, solution.problem),
     }
-    if exact:
-        jac_s, residual = jacobian_sensitivity(
-            z, solution.phases, P, structure_of(solution.problem), solution.raw.iterate.takeoff
-        )
-        out.update(
-            {
-                "method": "finite differences and CasADi sensitivities",
-                "jacobian_sensitivity": jac_s.tolist(),
-                "sensitivity_fd_difference": float(np.max(np.abs(jac_s - jac_fd))),
-                "sensitivity_event_residual": residual,
-                "sensitivity_spectral_radius": floquet(jac_s, neutral)["spectral_radius"],
-            }
-        )
-    out["verdict"] = verdict(solution.problem, out["spectral_radius"])
+
+
+def stability(solution, law) -> dict:
+    """Floquet analysis of a certified solution (see module docstring): with the exact VP
+    torque from the apex map's event-aware sensitivities alone (no re-simulation; the top level
+    is the open loop), otherwise by finite differences at touch-down (with the apex map's for
+    a closed loop)."""
+    if solution.problem.vp.mode == "exact":
+        result = loops(solution, law, simulated=False)
+        radius = result["open_loop"]["spectral_radius"]
+        return {**result["open_loop"], "sensitivity_spectral_radius": radius, **result}
+    out = touchdown_fd(solution, law)
+    if solution.problem.control is None:
+        return {**out, "open_loop": out, "closed_loop": None}
     return {**out, **loops(solution, law)}
+
+
+def check_sensitivities(solution, law) -> dict:
+    """The exact-mode sensitivities against central differences of the simulator: the largest
+    Jacobian difference at touch-down and on the apex section (A and b), and the spectral radii
+    of both (tests and benchmarks: ``stability`` computes the sensitivities only)."""
+    z = solution.touchdown_state[list(SECTION)]
+    jac_fd, _ = jacobian_fd(z, solution.params, law, check=False)
+    jac_s, _ = jacobian_sensitivity(
+        z,
+        solution.phases,
+        solution.params,
+        structure_of(solution.problem),
+        solution.raw.iterate.takeoff,
+    )
+    gait = gait_of(solution.params, solution.touchdown_state, law)
+    A, b, _ = apex_jacobians(solution, gait)
+    A_fd, b_fd = apex_jacobian_fd(gait)
+    neutral = structural_multipliers(solution.problem)
+    return {
+        "touchdown_difference": float(np.max(np.abs(jac_s - jac_fd))),
+        "apex_difference": float(max(np.max(np.abs(A - A_fd)), np.max(np.abs(b - b_fd)))),
+        "fd_spectral_radius": floquet(jac_fd, neutral)["spectral_radius"],
+        "sensitivity_spectral_radius": floquet(A, neutral)["spectral_radius"],
+    }
