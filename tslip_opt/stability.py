@@ -1,13 +1,17 @@
-"""Orbital stability of a gait: Floquet multipliers of the step-to-step return map on the
-Poincare section at touch-down, from finite differences of the reference simulator (with a
-step-size convergence check) and, for the exact VP mode, from CasADi sensitivities of the
-discretised map (8th-order Runge-Kutta) with the event times as implicit functions.
+"""Orbital stability of a gait: Floquet multipliers of the step-to-step return map, open loop
+and under the touch-down-angle law of ``control``.
 
-Section coordinates: ``(pitch, vx, vy, pitch rate)`` at touch-down; the CoM position follows
-from the touch-down geometry (foot at the origin), so the trivial multiplier of the forward
-shift is excluded by construction. Conserved quantities put unit multipliers into the map that
-are structure, not stability (``solver.structural_multipliers``: one in the world frame, two with
-the VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius.
+Exact VP mode: CasADi sensitivities of the discretised map (8th-order Runge-Kutta) with the
+event times as implicit functions, on the apex section (height, pitch, vx, pitch rate), whose
+map G(a, alpha) also gives the sensitivity b to the touch-down angle, so that the closed loop's
+Jacobian is A + b K^T; no re-simulation (``check_sensitivities`` compares with central
+differences of the reference simulator). Other modes: central differences of the simulator on
+the touch-down section (pitch, vx, vy, pitch rate; the CoM position follows from the touch-down
+geometry), with a step-size check. The two sections' maps are conjugate by the flight: the same
+multipliers. Conserved quantities put unit multipliers into the map that are structure, not
+stability (``solver.structural_multipliers``: one in the world frame, two with the VP at the
+CoM, one more for the pure SLIP): they are excluded from the spectral radius, and feedback at
+touch-down cannot move them (``conserved_quantities``).
 """
 
 from __future__ import annotations
