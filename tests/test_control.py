@@ -109,10 +109,17 @@ def test_world_frame_vp_keeps_its_conserved_multiplier_under_designed_feedback()
     assert "cannot be asymptotically stable" in closed["verdict"]
 
 
-def test_designed_gains_recover_a_1cm_step_down_the_open_loop_does_not(vpa, tmp_path):
-    directory = tmp_path / "gait"
+@pytest.fixture(scope="module")
+def stabilized(vpa, tmp_path_factory):
+    """The VPA gait's directory after ``tslip-opt stabilize``."""
+    directory = tmp_path_factory.mktemp("stabilized") / "gait"
     shutil.copytree(vpa[1], directory)
     assert main(["stabilize", str(directory)]) == 0
+    return directory
+
+
+def test_designed_gains_recover_a_1cm_step_down_the_open_loop_does_not(stabilized):
+    directory = stabilized
     data = json.loads((directory / "solution.json").read_text())
     gains = data["stability"]["closed_loop"]["gains"]
     assert data["problem"]["control"] == gains
@@ -198,3 +205,22 @@ def test_cli_perturb_and_stabilize_refuse_bad_input(vpa, tmp_path, capsys):
     assert main(["perturb", str(vpa[1]), "--push", "0.1", "--steps", "0"]) == 2
     assert "--steps" in capsys.readouterr().err
     assert main(["stabilize", str(tmp_path)]) == 2  # no solution.json there
+
+
+def test_recovery_figure_and_largest_step_survived(stabilized, tmp_path):
+    from tslip_opt.figures import Figures
+    from tslip_opt.ranking import compare
+    from tslip_opt.report import recovery_figure
+
+    out = pt.perturb(stabilized, "ground_step", -0.01, steps=12, write=False)
+    figs = Figures(tmp_path / "r.html")
+    figs.add("recovery", "recovery", recovery_figure(out))
+    assert (tmp_path / "r_files" / "recovery.png").is_file()
+    assert len(figs.items[0]["series"]) == 3  # open loop, closed loop, the threshold
+
+    rob = pt.robustness(stabilized, steps=15)
+    closed, open_loop = rob["closed_loop"], rob["open_loop"]
+    assert closed["step_down_m"] >= 0.01 and closed["step_up_m"] > 0  # the 1 cm step above
+    assert open_loop == {"step_down_m": 0.0, "step_up_m": 0.0}  # unstable: never comes back
+    table = compare([stabilized], "closed_loop.step_down_m", maximize=True)
+    assert table["column"] == "stability.robustness.closed_loop.step_down_m"

@@ -146,10 +146,12 @@ def _add_stabilize_parser(sub) -> None:
 def _cmd_perturb(args) -> int:
     from .perturb import perturb
 
-    kind, size = next((k, v) for k, v in (("ground_step", args.ground_step), ("push", args.push),
-                                          ("trunk_kick", args.trunk_kick)) if v is not None)
     if args.steps < 1:
         raise SpecError(f"--steps {args.steps}: must be at least 1")
+    if args.largest_step:
+        return _largest_step(args)
+    kind, size = next((k, v) for k, v in (("ground_step", args.ground_step), ("push", args.push),
+                                          ("trunk_kick", args.trunk_kick)) if v is not None)
     out = perturb(args.directory, kind, size, args.steps)
     for loop in ("open_loop", "closed_loop"):
         run = out[loop]
@@ -165,6 +167,19 @@ def _cmd_perturb(args) -> int:
     return EXIT_OK
 
 
+def _largest_step(args) -> int:
+    """``perturb --largest-step``: the largest ground steps survived, into solution.json."""
+    from .perturb import robustness
+
+    out = robustness(args.directory, args.steps)
+    for loop in ("open_loop", "closed_loop"):
+        if loop in out:
+            print(f"{loop.replace('_', ' '):<17} survives a step down of {out[loop]['step_down_m']:.4f} m, "
+                  f"up {out[loop]['step_up_m']:.4f} m (scan to {out['scan_max_m']:.2f} m)")
+    print(f"written           {Path(args.directory) / 'solution.json'} (stability.robustness)")
+    return EXIT_OK
+
+
 def _add_perturb_parser(sub) -> None:
     p = sub.add_parser("perturb", help="simulate a certified gait's recovery from a perturbation, "
                        "open and closed loop, into perturb.json")
@@ -175,6 +190,9 @@ def _add_perturb_parser(sub) -> None:
     kind.add_argument("--push", type=float, metavar="DVX", help="forward speed change, m/s")
     kind.add_argument("--trunk-kick", type=float, metavar="DW",
                       help="trunk angular velocity change, rad/s (positive pitching forward)")
+    kind.add_argument("--largest-step", action="store_true",
+                      help="find the largest ground step down and up survived (scan, then "
+                      "bisection), open and closed loop, into solution.json stability.robustness")
     p.add_argument("--steps", type=int, default=30, help="steps to simulate (default 30)")
     p.set_defaults(run=_cmd_perturb)
 

@@ -198,3 +198,63 @@ def perturb(
     if write:
         write_json(Path(directory) / "perturb.json", out)
     return out
+
+
+SCAN_STEPS_M = tuple(0.0025 * 2 ** (k / 2) for k in range(13))  # 2.5 mm ... 16 cm
+BISECTIONS = 6  # after the scan: the largest survived step to 1/64 of a scan interval
+
+
+def survives(gait, law: Law, height_m: float, steps: int, limit: float) -> bool:
+    """Does the runner come back to a periodic gait (recovered or settled) within ``steps``
+    steps of a permanent ground step ``height_m``, without falling?"""
+    out = run(gait, law, Perturbation("ground_step", height_m), steps, limit)
+    return out["fell"] is None and (out["recovered"] or out["settled"])
+
+
+def largest_step(gait, law: Law, sign: float, steps: int, limit: float) -> float:
+    """The largest ground step (m; ``sign`` -1: down, +1: up) survived: the scan
+    ``SCAN_STEPS_M`` up to its first failure (survival need not be monotone in the size), then
+    bisection between the last size survived and that failure; 0 if the smallest fails."""
+    ok = 0.0
+    for size in SCAN_STEPS_M:
+        if not survives(gait, law, sign * size, steps, limit):
+            bad = size
+            break
+        ok = size
+    else:
+        return ok
+    for _ in range(BISECTIONS):
+        mid = (ok + bad) / 2
+        ok, bad = (mid, bad) if survives(gait, law, sign * mid, steps, limit) else (ok, mid)
+    return ok
+
+
+def robustness(directory: str | Path, steps: int = 30) -> dict:
+    """The largest ground step-down and step-up the gait in ``directory`` survives, open loop
+    and closed loop (the gains of ``stability.closed_loop``), written into its solution.json as
+    ``stability.robustness`` (summary columns such as ``stability.robustness.closed_loop.
+    step_down_m`` for ``compare``)."""
+    path = Path(directory) / "solution.json"
+    sol = saved_solution(directory)
+    gait = gait_of(sol.params, sol.touchdown_state, torque_law(sol))
+    limit = torque_limit(gait)
+    data = read_solution_json(path)
+    gains = ((data.get("stability") or {}).get("closed_loop") or {}).get("gains")
+    laws = {"open_loop": gait.law()}
+    if gains:
+        laws["closed_loop"] = gait.law(gains_internal(**gains))
+    out = {
+        "steps": steps,
+        "survived": "recovered or settled without falling",
+        "scan_max_m": SCAN_STEPS_M[-1],
+        **{
+            name: {
+                "step_down_m": largest_step(gait, law, -1.0, steps, limit),
+                "step_up_m": largest_step(gait, law, 1.0, steps, limit),
+            }
+            for name, law in laws.items()
+        },
+    }
+    data["stability"] = {**(data.get("stability") or {}), "robustness": out}
+    write_json(path, data)
+    return out

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from .animation import step_animation
-from .figures import SOLUTION_FIGURES, Figures, radius_color
+from .figures import SOLUTION_FIGURES, Figures, pyplot, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
 from .results import SavedSolution, load, read_sweep_rows
@@ -58,7 +58,32 @@ def _summary_table(data: dict) -> list[tuple]:
                 f"{st['spectral_radius']:.4g} ({st['method']})",
             )
         )
+    if st.get("closed_loop"):
+        closed = st["closed_loop"]
+        gains = ", ".join(f"{k} {v:.4g}" for k, v in closed["gains"].items())
+        rows.append(("closed loop", f"{closed['verdict']}, spectral radius "
+                                    f"{closed['spectral_radius']:.4g} ({gains})"))
     return rows
+
+
+def recovery_figure(perturbed: dict):
+    """Deviation from the gait per step after a perturbation (``perturb.json``), open and
+    closed loop, on a log scale, with the recovery threshold."""
+    fig, ax = pyplot().subplots(figsize=(6.4, 3.6))
+    for loop, style in (("open_loop", "o--"), ("closed_loop", "s-")):
+        run = perturbed.get(loop)
+        if run and run["deviation"]:
+            end = (f"fell ({run['fell']})" if run["fell"] else "recovered" if run["recovered"]
+                   else "not recovered")
+            ax.semilogy(range(1, len(run["deviation"]) + 1), run["deviation"], style,
+                        label=f"{loop.replace('_', ' ')}: {end}")
+    ax.axhline(perturbed["limits"]["recovered"], color="grey", lw=0.8, label="recovered")
+    p = perturbed["perturbation"]
+    ax.set_title(f"{p['kind'].replace('_', ' ')} {p['size']:g} {p['unit'].split(' ')[0]}")
+    ax.set_xlabel("step")
+    ax.set_ylabel("deviation at touch-down\n(l0, sqrt(g l0), rad, sqrt(g/l0))")
+    ax.legend(fontsize=7)
+    return fig
 
 
 # --- pages ---------------------------------------------------------------------------------
@@ -151,6 +176,10 @@ def report_solution(directory: str | Path, out_html: str | Path | None = None) -
     figs = Figures(out_html)
     if saved.trajectory:
         solution_figures(saved, figs)
+    perturbed = Path(saved.directory) / "perturb.json"
+    if perturbed.is_file():
+        figs.add("recovery", "Recovery from a perturbation (perturb.json)",
+                 recovery_figure(json.loads(perturbed.read_text())))
     data = saved.data
     v = data.get("verification") or {}
     blocks = [
