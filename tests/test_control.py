@@ -94,14 +94,26 @@ def test_event_aware_sensitivities_match_finite_differences_of_the_closed_loop(v
     assert abs(record["spectral_radius"] - open_radius) > 0.1  # the gains moved the multipliers
 
 
-def test_world_frame_vp_keeps_its_conserved_multiplier_under_designed_feedback():
-    from tslip_opt.api import solve
+FREE = {"k_speed": "free", "k_height": "free", "k_trunk": "free"}
 
-    free = {"k_speed": "free", "k_height": "free", "k_trunk": "free"}
-    sol = solve(problem(6.0, -0.4, "world", control=free))
+
+@pytest.fixture(scope="module")
+def vpb(tmp_path_factory):
+    """VPB -0.4 m at 6 m/s (world frame) with every gain free (designed by the solve)."""
+    from tslip_opt.api import solve
+    from tslip_opt.solution import write_solution
+
+    sol = solve(problem(6.0, -0.4, "world", control=FREE))
     assert sol.success, sol.message
+    directory = tmp_path_factory.mktemp("vpb") / "gait"
+    write_solution(directory, sol)
+    return sol, directory
+
+
+def test_world_frame_vp_keeps_its_conserved_multiplier_under_designed_feedback(vpb):
+    sol = vpb[0]
     closed = sol.stability["closed_loop"]
-    assert closed["designed"] == list(free)
+    assert closed["designed"] == list(FREE)
     ((re, im),) = closed["excluded_neutral"]
     assert abs(re - 1) < 1e-6 and abs(im) < 1e-6
     assert closed["spectral_radius"] < 1 < sol.stability["open_loop"]["spectral_radius"]
@@ -224,3 +236,38 @@ def test_recovery_figure_and_largest_step_survived(stabilized, tmp_path):
     assert open_loop == {"step_down_m": 0.0, "step_up_m": 0.0}  # unstable: never comes back
     table = compare([stabilized], "closed_loop.step_down_m", maximize=True)
     assert table["column"] == "stability.robustness.closed_loop.step_down_m"
+
+
+def test_one_gain_set_for_a_sweep_is_the_minimax(vpa, vpb, stabilized, tmp_path):
+    """``stabilize`` of a sweep directory: one gain set for both gaits, each closed loop no
+    better than with its own designed gains, the worst one reported."""
+    sweep = tmp_path / "sweep"
+    for case_id, source in (("vpa", vpa[1]), ("vpb", vpb[1])):
+        shutil.copytree(source, sweep / "cases" / case_id)
+    cases = [
+        {"case_id": "vpa", "status": "success"},
+        {"case_id": "vpb", "status": "success"},
+        {"case_id": "failed", "status": "no_convergence"},
+    ]
+    (sweep / "summary.json").write_text(json.dumps({"cases": cases}))
+    assert main(["stabilize", str(sweep)]) == 0
+    out = json.loads((sweep / "stabilize.json").read_text())
+    assert out["certified"] == 2 and out["stable_closed_loop"] == 2 and out["stable_open_loop"] == 0
+    radius = {row["case_id"]: row["closed_loop_spectral_radius"] for row in out["cases"]}
+    assert out["worst_closed_loop_spectral_radius"] == max(radius.values()) < 1
+    own = {
+        "vpa": json.loads((stabilized / "solution.json").read_text())["stability"],
+        "vpb": vpb[0].stability,
+    }
+    for case_id, stab in own.items():
+        assert radius[case_id] >= stab["closed_loop"]["spectral_radius"] - 1e-6
+
+
+def test_free_gains_never_designed_are_refused(vpa, tmp_path):
+    directory = tmp_path / "gait"
+    shutil.copytree(vpa[1], directory)
+    data = json.loads((directory / "solution.json").read_text())
+    data["problem"]["control"]["k_speed"] = "free"
+    del data["stability"]["closed_loop"]
+    (directory / "solution.json").write_text(json.dumps(data))
+    assert main(["perturb", str(directory), "--push", "0.1"]) == 1

@@ -124,9 +124,26 @@ def _closed_loop_line(closed: dict) -> str:
             f"{gains})")
 
 
+def _stabilize_sweep(directory: str) -> int:
+    """``stabilize`` of a sweep directory: one gain set for every certified gait (minimax)."""
+    from .perturb import stabilize_sweep
+
+    out = stabilize_sweep(directory)
+    gains = ", ".join(f"{k} {v:.4g}" for k, v in out["gains"].items())
+    print(f"one gain set      {gains}")
+    print(f"stable            {out['stable_closed_loop']} of {out['certified']} certified gaits closed "
+          f"loop ({out['stable_open_loop']} open loop); worst closed-loop spectral radius "
+          f"{out['worst_closed_loop_spectral_radius']:.4g}")
+    print(f"written           {Path(directory) / 'stabilize.json'}")
+    return EXIT_OK if out["stable_closed_loop"] == out["certified"] else EXIT_FAILED
+
+
 def _cmd_stabilize(args) -> int:
     from .perturb import stabilize
+    from .results import is_sweep
 
+    if is_sweep(args.directory):
+        return _stabilize_sweep(args.directory)
     result = stabilize(args.directory)
     print(f"open loop         {result['open_loop']['verdict']} (spectral radius "
           f"{result['open_loop']['spectral_radius']:.4g})")
@@ -139,7 +156,8 @@ def _cmd_stabilize(args) -> int:
 def _add_stabilize_parser(sub) -> None:
     p = sub.add_parser("stabilize", help="design touch-down-angle gains that minimise the "
                        "closed-loop spectral radius of a certified gait, written into its solution.json")
-    p.add_argument("directory", help="a solution directory")
+    p.add_argument("directory", help="a solution directory, or a sweep directory: one gain set "
+                   "for all its certified gaits (minimax), into DIR/stabilize.json")
     p.set_defaults(run=_cmd_stabilize)
 
 

@@ -19,11 +19,12 @@ from .control import Law, apex_of, gait_of, given_gains, takeoff_state
 from .errors import TslipError
 from .files import write_json
 from .iterate import RawSolve
-from .results import iterate_from_solution, read_solution_json
+from .results import case_directory, iterate_from_solution, read_solution_json, read_sweep_rows
 from .simulate import flight_to_touchdown, simulate_step
 from .solution import Solution
+from .solver import structural_multipliers
 from .spec import CONTROL_GAIN_BOUNDS, parse_problem
-from .stability import gains_internal, loops
+from .stability import design_gains, floquet, gains_internal, loops, open_loop_of, verdict
 from .statuses import Status
 from .verify import dense_stance, torque_law
 
@@ -59,6 +60,22 @@ def saved_solution(directory: str | Path) -> Solution:
     return Solution(parse_problem(data["problem"], str(path)), raw, status=Status.SUCCESS)
 
 
+def saved_gains(sol: Solution, data: dict, directory) -> dict | None:
+    """The closed loop's gains of a saved gait: those of ``stability.closed_loop``, else the
+    problem's given ones; None without a control law. Free gains never designed are an
+    error (their zero would pass the open loop off as a closed one)."""
+    closed = (data.get("stability") or {}).get("closed_loop") or {}
+    control = sol.problem.control
+    if closed.get("gains") or control is None:
+        return closed.get("gains")
+    if control.free_gains:
+        raise TslipError(
+            f"{directory}: the gains {', '.join(control.free_gains)} are free and "
+            f"were not designed: run `tslip-opt stabilize {directory}`"
+        )
+    return given_gains(control)
+
+
 def stabilize(directory: str | Path) -> dict:
     """Design touch-down-law gains for the gait in ``directory`` (its problem's free gains, all
     three within ``spec.CONTROL_GAIN_BOUNDS`` when none is free) and write them into its
@@ -76,6 +93,48 @@ def stabilize(directory: str | Path) -> dict:
     data["stability"] = {**(data.get("stability") or {}), **result}
     write_json(path, data)
     return result
+
+
+def stabilize_sweep(directory: str | Path) -> dict:
+    """One gain set for every certified gait of a sweep (all three gains within
+    ``spec.CONTROL_GAIN_BOUNDS``): the minimax of the non-structural closed-loop spectral
+    radius over the gaits; per gait, open and closed loop, and the stability margin (1 - radius).
+    Written to DIR/stabilize.json."""
+    cases, systems = [], []
+    for row in read_sweep_rows(directory):
+        if row.get("status") != Status.SUCCESS:
+            continue
+        sol = saved_solution(case_directory(directory, row["case_id"]))
+        _, A, b, open_loop = open_loop_of(sol, torque_law(sol), simulated=False)
+        systems.append((A, b, structural_multipliers(sol.problem)))
+        cases.append((row["case_id"], sol.problem, open_loop["spectral_radius"]))
+    if not cases:
+        raise TslipError(f"{directory}: no certified gait to stabilise")
+    gains = design_gains(systems, dict(CONTROL_GAIN_BOUNDS), {})
+    K = gains_internal(**gains)
+    rows = []
+    for (case_id, problem, open_radius), (A, b, neutral) in zip(cases, systems):
+        radius = floquet(A + np.outer(b, K), neutral)["spectral_radius"]
+        rows.append(
+            {
+                "case_id": case_id,
+                "open_loop_spectral_radius": open_radius,
+                "closed_loop_spectral_radius": radius,
+                "stable": radius < 1,
+                "margin": 1 - radius,
+                "verdict": verdict(problem, radius),
+            }
+        )
+    out = {
+        "gains": gains,
+        "certified": len(rows),
+        "stable_open_loop": sum(r["open_loop_spectral_radius"] < 1 for r in rows),
+        "stable_closed_loop": sum(r["stable"] for r in rows),
+        "worst_closed_loop_spectral_radius": max(r["closed_loop_spectral_radius"] for r in rows),
+        "cases": rows,
+    }
+    write_json(Path(directory) / "stabilize.json", out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -174,10 +233,7 @@ def perturb(
     data = read_solution_json(Path(directory) / "solution.json")
     gait = gait_of(sol.params, sol.touchdown_state, torque_law(sol))
     perturbation, limit = Perturbation(kind, size), torque_limit(gait)
-    closed = (data.get("stability") or {}).get("closed_loop") or {}
-    gains = closed.get("gains") or (
-        given_gains(sol.problem.control) if sol.problem.control else None
-    )
+    gains = saved_gains(sol, data, directory)
     out = {
         "perturbation": {"kind": kind, "size": size, "unit": KINDS[kind], "at": "first apex"},
         "steps": steps,
@@ -239,7 +295,7 @@ def robustness(directory: str | Path, steps: int = 30) -> dict:
     gait = gait_of(sol.params, sol.touchdown_state, torque_law(sol))
     limit = torque_limit(gait)
     data = read_solution_json(path)
-    gains = ((data.get("stability") or {}).get("closed_loop") or {}).get("gains")
+    gains = saved_gains(sol, data, directory)
     laws = {"open_loop": gait.law()}
     if gains:
         laws["closed_loop"] = gait.law(gains_internal(**gains))

@@ -269,22 +269,23 @@ def closed_loop(problem, gait, A, b, gains: dict, check: bool = True) -> dict:
     return out
 
 
-def design_gains(A, b, problem, free: dict, fixed: dict) -> dict:
-    """Spec gains minimising the spectral radius of the non-structural closed-loop multipliers
-    (Nelder-Mead on the non-smooth radius, from the fixed values and the axes of the box; a
-    tiny penalty on the normalised gains prefers the smallest of equally good ones). ``free``:
-    name -> (min, max); ``fixed``: the other gains."""
+def design_gains(systems, free: dict, fixed: dict) -> dict:
+    """Spec gains minimising the largest spectral radius of the non-structural closed-loop
+    multipliers over ``systems`` ((A, b, structural multipliers) of one gait, or of every gait
+    of a sweep: a minimax). Nelder-Mead on the non-smooth radius from the fixed values and the
+    axes of the box; a tiny penalty on the normalised gains prefers the smallest of equally good
+    ones. ``free``: name -> (min, max); ``fixed``: the other gains."""
     names = list(free)
     lo, hi = (np.array([free[n][k] for n in names]) for k in (0, 1))
     mid, half = (lo + hi) / 2, (hi - lo) / 2
-    neutral = structural_multipliers(problem)
 
     def gains(u):
         return {**fixed, **dict(zip(names, (mid + half * np.clip(u, -1, 1)).tolist()))}
 
     def cost(u):
         K = gains_internal(**gains(u))
-        return floquet(A + np.outer(b, K), neutral)["spectral_radius"] + 1e-4 * float(u @ u)
+        worst = max(floquet(A + np.outer(b, K), n)["spectral_radius"] for A, b, n in systems)
+        return worst + 1e-4 * float(u @ u)
 
     origin = np.clip(-mid / half, -1, 1)
     starts = [origin] + [
@@ -317,7 +318,7 @@ def _reference(gait) -> dict:
     }
 
 
-def _open_loop(solution, law, simulated: bool):
+def open_loop_of(solution, law, simulated: bool):
     """The gait (re-simulated, or from the NLP iterate: no simulation), the apex map's A and b,
     and the open loop's record."""
     if simulated:
@@ -342,14 +343,15 @@ def loops(
     closed loop at ``gains`` (spec units), else at the problem's, its free gains designed;
     ``simulated``: the gait's apex from a re-simulation (else from the NLP iterate)."""
     problem = solution.problem
-    gait, A, b, open_loop = _open_loop(solution, law, simulated)
+    gait, A, b, open_loop = open_loop_of(solution, law, simulated)
     control = problem.control
     if gains is None and control is None:
         return {"open_loop": open_loop, "closed_loop": None}
     designed = [] if gains is not None else list(control.free_gains)
     if gains is None:
         fixed = {k: v for k, v in given_gains(control).items() if k not in designed}
-        gains = design_gains(A, b, problem, control.free_gains, fixed) if designed else fixed
+        systems = [(A, b, structural_multipliers(problem))]
+        gains = design_gains(systems, control.free_gains, fixed) if designed else fixed
     record = closed_loop(problem, gait, A, b, gains, check)
     record.update(
         {
