@@ -271,3 +271,30 @@ def test_free_gains_never_designed_are_refused(vpa, tmp_path):
     del data["stability"]["closed_loop"]
     (directory / "solution.json").write_text(json.dumps(data))
     assert main(["perturb", str(directory), "--push", "0.1"]) == 1
+
+
+def test_sweep_stability_map_shows_open_and_closed_loop_side_by_side():
+    from pathlib import Path
+
+    from tslip_opt.sweep_figures import SweepView, stability_map_figure
+
+    rows = [
+        {
+            "case_id": f"v{v}_r{r}",
+            "status": "success",
+            "gait.speed": v,
+            "vp.radius": r,
+            "stability.spectral_radius": 1.5 + r,
+            "stability.closed_loop.spectral_radius": 0.5,
+        }
+        for v in (4.0, 6.0)
+        for r in (-0.2, 0.2)
+    ]
+    titles = [ax.get_title() for ax in stability_map_figure(SweepView(Path("."), tuple(rows))).axes]
+    assert sum("open loop" in t for t in titles) == 1
+    assert sum("closed loop" in t for t in titles) == 1
+    open_only = [{k: v for k, v in row.items() if "closed_loop" not in k} for row in rows]
+    titles = [
+        ax.get_title() for ax in stability_map_figure(SweepView(Path("."), tuple(open_only))).axes
+    ]
+    assert not any("closed loop" in t for t in titles)

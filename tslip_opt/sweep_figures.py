@@ -203,11 +203,27 @@ def trunk_pitch_figure(view: SweepView):
     return fig
 
 
+CLOSED_LOOP_RADIUS = "stability.closed_loop.spectral_radius"
+
+
 def stability_map_figure(view: SweepView):
-    """Spectral radius of every certified gait over speed and VP radius (stable ones ringed)."""
-    fig, ax = pyplot().subplots(figsize=(6, 3.6))
-    pts = [(view.speed_of(r), view.radius_of(r), number(r, "stability.spectral_radius"))
-           for r in view.ok if np.isfinite(number(r, "stability.spectral_radius"))]
+    """Spectral radius of every certified gait over speed and VP radius (stable ones ringed);
+    beside it the closed loop's when the cases have one (``control:``)."""
+    keys = [("stability.spectral_radius", "open loop")]
+    if any(np.isfinite(number(r, CLOSED_LOOP_RADIUS)) for r in view.ok):
+        keys.append((CLOSED_LOOP_RADIUS, "closed loop (touch-down-angle feedback)"))
+    fig, axes = pyplot().subplots(1, len(keys), figsize=(6 * len(keys), 3.6), squeeze=False)
+    for ax, (key, label) in zip(axes[0], keys):
+        _stability_panel(view, fig, ax, key)
+        ax.set_title(f"orbital stability of the certified gaits: {label}" if len(keys) > 1
+                     else "orbital stability of the certified gaits")
+    return fig
+
+
+def _stability_panel(view: SweepView, fig, ax, key: str) -> None:
+    """One stability map: the spectral radius ``key`` of the certified gaits, the failures."""
+    pts = [(view.speed_of(r), view.radius_of(r), number(r, key))
+           for r in view.ok if np.isfinite(number(r, key))]
     if pts:
         x, y, c = map(np.array, zip(*pts))
         sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120,
@@ -223,10 +239,8 @@ def stability_map_figure(view: SweepView):
                    linestyle="--", label=f"no gait found ({reasons})")
     ax.set_xlabel("speed (m/s)")
     ax.set_ylabel("VP radius (m)")
-    ax.set_title("orbital stability of the certified gaits")
     if pts or view.failed:
         ax.legend(fontsize=7, loc="best")
-    return fig
 
 
 #: the figures of a sweep's report: name -> (title, function of a SweepView -> Figure)
