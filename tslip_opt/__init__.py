@@ -9,7 +9,9 @@ reported and exported without the solver.
 
 The Python API, loaded on first use (``import tslip_opt`` itself imports neither CasADi nor
 matplotlib): ``load_problem(path_or_mapping)``, ``solve(problem)``, ``load(directory)``,
-``sweep(path, output=None, jobs=1)``, ``compare(paths, objective, by=None)``, and the types
+``sweep(path, output=None, jobs=1)``, ``compare(paths, objective, by=None)``, the closed loop
+of a saved gait (``stabilize(dir)``, ``stabilize_sweep(dir)``, ``perturb_gait(dir, kind, size)``,
+``largest_ground_steps(dir)``; docs/guide/closed-loop.md), and the types
 ``Problem``, ``Solution``, ``SavedSolution``, ``SweepResult``, ``SpecError``, ``TslipError``.
 """
 import importlib
@@ -23,7 +25,11 @@ _EXPORTS = {"load_problem": ("public", "load_problem"), "load": ("results", "loa
             "Problem": ("spec", "Problem"), "Solution": ("solution", "Solution"),
             "SavedSolution": ("results", "SavedSolution"), "SweepResult": ("public", "SweepResult"),
             "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError"),
-            "continue_branch": ("continuation", "continue_branch")}
+            "continue_branch": ("continuation", "continue_branch"),
+            "stabilize": ("perturb", "stabilize"),
+            "stabilize_sweep": ("perturb", "stabilize_sweep"),
+            "perturb_gait": ("perturb", "perturb"),
+            "largest_ground_steps": ("perturb", "robustness")}
 __all__ = sorted(_EXPORTS)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .control import Law, apex_of, gait_of, given_gains, takeoff_state
-from .errors import TslipError
+from .errors import SpecError, TslipError
 from .files import write_json
 from .iterate import RawSolve
 from .results import case_directory, iterate_from_solution, read_solution_json, read_sweep_rows
@@ -229,6 +229,8 @@ def perturb(
 ) -> dict:
     """Open and closed loop (the gains of ``stability.closed_loop``, or the problem's given
     ones; none: open loop only) after a perturbation; written to DIR/perturb.json."""
+    if kind not in KINDS:
+        raise SpecError(f"perturbation kind {kind!r}: one of {', '.join(KINDS)}")
     sol = saved_solution(directory)
     data = read_solution_json(Path(directory) / "solution.json")
     gait = gait_of(sol.params, sol.touchdown_state, torque_law(sol))
