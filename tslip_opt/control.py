@@ -32,15 +32,6 @@ def gains_internal(k_speed: float, k_height: float, k_trunk: float) -> np.ndarra
     return np.array([-cv.DEG * k_height, k_trunk, -cv.DEG * k_speed, 0.0])
 
 
-def gains_spec(K) -> dict:
-    """The spec's gains of an internal K (inverse of ``gains_internal``)."""
-    return {
-        "k_speed": float(-K[2] / cv.DEG),
-        "k_height": float(-K[0] / cv.DEG),
-        "k_trunk": float(K[1]),
-    }
-
-
 def given_gains(control) -> dict:
     """The spec gains of a ``ControlSpec`` (None: all zero); a free gain counts as 0 until
     designed."""
@@ -71,9 +62,6 @@ class Law:
         """Touch-down angle for the apex (full state)."""
         a = np.asarray(apex, dtype=float)[list(APEX_INDEX)]
         return float(self.alpha_ref + self.K @ (a - self.apex_ref))
-
-    def with_gains(self, K) -> Law:
-        return Law(self.alpha_ref, self.apex_ref, np.asarray(K, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -131,26 +119,19 @@ def gait_from_iterate(P, td_state, takeoff, phases, torque) -> Gait:
     )
 
 
-def apex_step(apex, alpha: float, P, torque):
-    """From an apex (full state, x ignored) with the leg at ``alpha``: down to touch-down,
-    stance, up to the next apex. Returns (touch-down state, step, next apex); a failure raises
-    ``RuntimeError`` saying what happened."""
-    found = flight_to_touchdown(np.asarray(apex, dtype=float), _params(P), alpha)
-    if isinstance(found, str):
-        raise RuntimeError(f"no touch-down: {found}")
-    X_td = found[1]
-    step = simulate_step(X_td, P, torque, touchdown=False)
-    if not step.ok:
-        raise RuntimeError(step.message)
-    return X_td, step, apex_of(takeoff_state(step), step.params["gravity"])
-
-
 def apex_map(a, alpha: float, gait: Gait) -> np.ndarray:
     """Apex coordinates after one step from the apex coordinates ``a`` at touch-down angle
-    ``alpha`` (the open-loop map G(a, alpha) of the apex section)."""
+    ``alpha`` (the open-loop map G(a, alpha) of the apex section): down to touch-down, stance,
+    up to the next apex. A failure raises ``RuntimeError`` saying what happened."""
     apex = np.zeros(6)
     apex[list(APEX_INDEX)] = a
-    return apex_step(apex, alpha, gait.P, gait.torque)[2][list(APEX_INDEX)]
+    found = flight_to_touchdown(apex, gait.params, alpha)
+    if isinstance(found, str):
+        raise RuntimeError(f"no touch-down: {found}")
+    step = simulate_step(found[1], gait.P, gait.torque, touchdown=False)
+    if not step.ok:
+        raise RuntimeError(step.message)
+    return apex_of(takeoff_state(step), step.params["gravity"])[list(APEX_INDEX)]
 
 
 def closed_loop_map(a, law: Law, gait: Gait) -> np.ndarray:
