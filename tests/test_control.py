@@ -298,3 +298,16 @@ def test_sweep_stability_map_shows_open_and_closed_loop_side_by_side():
         ax.get_title() for ax in stability_map_figure(SweepView(Path("."), tuple(open_only))).axes
     ]
     assert not any("closed loop" in t for t in titles)
+
+
+@pytest.mark.parametrize("kind, size", [("trunk_kick", 0.05), ("push", 0.02)])
+def test_world_frame_gait_settles_at_the_speed_its_conserved_quantity_sets(vpb, kind, size):
+    """J omega + m r_VP vx is conserved and the pitch rate averages to zero over a periodic
+    gait, so its mean speed is that quantity / (m r_VP): the closed loop settles on a
+    neighbouring gait, faster by J dw / (m r_VP) after a trunk kick and by the push itself."""
+    out = pt.perturb(vpb[1], kind, size, steps=30, write=False)["closed_loop"]
+    assert out["fell"] is None and out["settled"] and not out["recovered"]
+    J, m, r = 10.0, 80.0, -0.4
+    dw = -size  # the internal pitch rate runs opposite to the trunk angle
+    shift = J * dw / (m * r) if kind == "trunk_kick" else size
+    assert out["speed_mps"][-1] == pytest.approx(6.0 + shift, abs=1e-6)

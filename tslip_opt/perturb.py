@@ -189,39 +189,53 @@ def _stance_fall(step, X0, limit: float) -> str | None:
 
 
 def _one_step(X, gait, law: Law, perturbation: Perturbation | None, limit: float):
-    """The next touch-down state from ``X`` (the law at the apex, then the perturbation), or a
-    string saying how the runner fell."""
+    """(next touch-down state, mean forward speed of the step m/s) from ``X`` (the law at the
+    apex, then the perturbation), or a string saying how the runner fell."""
     step = simulate_step(X, gait.P, gait.torque, touchdown=False)
     if not step.ok:
         return f"stance failed: {step.message}"
     fall = _stance_fall(step, gait.td_state, limit)
     if fall:
         return fall
-    apex = apex_of(takeoff_state(step), step.params["gravity"])
+    g = step.params["gravity"]
+    X_to = takeoff_state(step)
+    apex = apex_of(X_to, g)
     alpha = law.alpha(apex)
     apex = perturbation.apply(apex) if perturbation else apex
     if apex[3] <= 0:
         return f"forward speed {apex[3]:.3f} m/s at the apex"
     found = flight_to_touchdown(apex, step.params, alpha)
-    return f"no touch-down: {found}" if isinstance(found, str) else found[1]
+    if isinstance(found, str):
+        return f"no touch-down: {found}"
+    t_fl, X_td, foot_x, _ = found
+    step_time = step.t_takeoff + max(float(X_to[4]) / g, 0.0) + t_fl
+    return X_td, foot_x / step_time  # the foot advances by the CoM's displacement of the step
 
 
 def run(gait, law: Law, perturbation: Perturbation, steps: int, limit: float) -> dict:
     """``steps`` steps from the gait's touch-down state, perturbed at the first apex:
     ``deviation`` per touch-down, ``recovered`` (to ``RECOVERED_TOL``), ``fell`` (why, or None),
-    ``settled`` (the last two touch-downs agree: a periodic gait, maybe a neighbouring one)."""
+    ``settled`` (the last two touch-downs agree: a periodic gait, maybe a neighbouring one),
+    ``speed_mps`` (mean forward speed of each step)."""
     p = gait.params
-    X, deviation, fell, last = gait.td_state, [], None, None
+    X, deviation, speed, fell, last = gait.td_state, [], [], None, None
     for k in range(steps):
         found = _one_step(X, gait, law, perturbation if k == 0 else None, limit)
         if isinstance(found, str):
             fell = f"step {k + 1}: {found}"
             break
-        last, X = X, found
+        last, (X, mean_speed) = X, found
         deviation.append(_deviation(X, gait.td_state, p))
+        speed.append(mean_speed)
     recovered = fell is None and bool(deviation) and deviation[-1] < RECOVERED_TOL
     settled = fell is None and last is not None and _deviation(X, last, p) < RECOVERED_TOL
-    return {"deviation": deviation, "recovered": recovered, "fell": fell, "settled": settled}
+    return {
+        "deviation": deviation,
+        "recovered": recovered,
+        "fell": fell,
+        "settled": settled,
+        "speed_mps": speed,
+    }
 
 
 def perturb(
