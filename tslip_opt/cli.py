@@ -111,7 +111,7 @@ def _run_lines(d: dict) -> list[str]:
                      f"residual {v['periodicity_residual']:.2e}")
     if "spectral_radius" in st:
         lines.append(f"stability         {st.get('verdict') or ('stable' if st['stable'] else 'unstable')} (spectral "
-                     f"radius {st['spectral_radius']:.4g} of the return map at touch-down)")
+                     f"radius {st['spectral_radius']:.4g} of the step-to-step return map)")
     if st.get("closed_loop"):
         lines.append(_closed_loop_line(st["closed_loop"]))
     return lines
