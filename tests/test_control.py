@@ -311,3 +311,16 @@ def test_world_frame_gait_settles_at_the_speed_its_conserved_quantity_sets(vpb, 
     dw = -size  # the internal pitch rate runs opposite to the trunk angle
     shift = J * dw / (m * r) if kind == "trunk_kick" else size
     assert out["speed_mps"][-1] == pytest.approx(6.0 + shift, abs=1e-6)
+
+
+def test_shipped_closed_loop_problem_frees_every_gain():
+    from tslip_opt.spec import load_problem
+
+    from .conftest import ROOT
+
+    pr = load_problem(ROOT / "problems" / "ostrich_vpa_closed_loop.yaml")
+    assert set(pr.control.free_gains) == set(ct.GAIN_NAMES)
+    assert (
+        pr.replace({"control": "none"}).digest()
+        == load_problem(ROOT / "problems" / "ostrich_vpa.yaml").digest()
+    )  # the same gait problem otherwise
