@@ -324,3 +324,42 @@ def test_shipped_closed_loop_problem_frees_every_gain():
         pr.replace({"control": "none"}).digest()
         == load_problem(ROOT / "problems" / "ostrich_vpa.yaml").digest()
     )  # the same gait problem otherwise
+
+
+def test_largest_steps_of_a_sweep_and_their_figure(stabilized, vpb, tmp_path, monkeypatch):
+    from tslip_opt.figures import Figures
+    from tslip_opt.sweep_figures import robustness_figure
+
+    monkeypatch.setattr(pt, "SCAN_STEPS_M", (0.005, 0.02))  # a coarse scan: the plumbing
+    monkeypatch.setattr(pt, "BISECTIONS", 1)
+    sweep = tmp_path / "sweep"
+    cases = []
+    for case_id, source, speed, radius in (
+        ("vpa", stabilized, 4.0, 0.4),
+        ("vpb", vpb[1], 6.0, -0.4),
+    ):
+        shutil.copytree(source, sweep / "cases" / case_id)
+        cases.append(
+            {"case_id": case_id, "status": "success", "gait.speed": speed, "vp.radius": radius}
+        )
+    (sweep / "summary.json").write_text(json.dumps({"cases": cases}))
+    assert main(["perturb", str(sweep), "--largest-step", "--steps", "15"]) == 0
+    out = json.loads((sweep / "robustness.json").read_text())
+    rows = {row["case_id"]: row for row in out["cases"]}
+    assert (
+        rows["vpa"]["closed_loop.step_down_m"] >= 0.005
+        and rows["vpa"]["open_loop.step_down_m"] == 0
+    )
+    case = json.loads((sweep / "cases" / "vpb" / "solution.json").read_text())
+    assert (
+        case["stability"]["robustness"]["closed_loop"]["step_down_m"]
+        == rows["vpb"]["closed_loop.step_down_m"]
+    )
+    fig = robustness_figure(out)
+    top = max(
+        100 * row[f"closed_loop.{k}"] for row in rows.values() for k in ("step_down_m", "step_up_m")
+    )
+    assert fig.axes[0].get_ylim()[0] == 0 and fig.axes[0].get_ylim()[1] >= top  # nothing cut off
+    figs = Figures(tmp_path / "r.html")
+    figs.add("robustness", "robustness", fig)
+    assert (tmp_path / "r_files" / "robustness.png").is_file()

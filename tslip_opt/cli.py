@@ -186,9 +186,16 @@ def _cmd_perturb(args) -> int:
 
 
 def _largest_step(args) -> int:
-    """``perturb --largest-step``: the largest ground steps survived, into solution.json."""
-    from .perturb import robustness
+    """``perturb --largest-step``: the largest ground steps survived, into solution.json (of a
+    sweep: of every case, and DIR/robustness.json)."""
+    from .perturb import robustness, robustness_sweep
+    from .results import is_sweep
 
+    if is_sweep(args.directory):
+        out = robustness_sweep(args.directory, args.steps)
+        print(f"written           {Path(args.directory) / 'robustness.json'} "
+              f"({len(out['cases'])} certified cases)")
+        return EXIT_OK
     out = robustness(args.directory, args.steps)
     for loop in ("open_loop", "closed_loop"):
         if loop in out:
@@ -201,7 +208,7 @@ def _largest_step(args) -> int:
 def _add_perturb_parser(sub) -> None:
     p = sub.add_parser("perturb", help="simulate a certified gait's recovery from a perturbation, "
                        "open and closed loop, into perturb.json")
-    p.add_argument("directory", help="a solution directory")
+    p.add_argument("directory", help="a solution directory (--largest-step: or a sweep's)")
     kind = p.add_mutually_exclusive_group(required=True)
     kind.add_argument("--ground-step", type=float, metavar="DY",
                       help="permanent ground height change, m (< 0: a step down)")

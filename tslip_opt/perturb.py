@@ -330,3 +330,31 @@ def robustness(directory: str | Path, steps: int = 30) -> dict:
     data["stability"] = {**(data.get("stability") or {}), "robustness": out}
     write_json(path, data)
     return out
+
+
+def robustness_sweep(directory: str | Path, steps: int = 30) -> dict:
+    """``robustness`` of every certified case of a sweep (each written into its solution.json)
+    and a table of them with the case's speed and VP radius, written to DIR/robustness.json
+    (the sweep report's "robustness vs VP radius" figure)."""
+    rows = []
+    for row in read_sweep_rows(directory):
+        if row.get("status") != Status.SUCCESS:
+            continue
+        found = robustness(case_directory(directory, row["case_id"]), steps)
+        rows.append(
+            {
+                "case_id": row["case_id"],
+                "speed": row.get("gait.speed"),
+                "vp_radius": row.get("vp.radius"),
+                **{
+                    f"{loop}.{k}": v
+                    for loop in ("open_loop", "closed_loop")
+                    for k, v in (found.get(loop) or {}).items()
+                },
+            }
+        )
+    if not rows:
+        raise TslipError(f"{directory}: no certified gait")
+    out = {"steps": steps, "scan_max_m": SCAN_STEPS_M[-1], "cases": rows}
+    write_json(Path(directory) / "robustness.json", out)
+    return out

@@ -258,11 +258,42 @@ SWEEP_FIGURES = {
     "cost_of_transport": ("Cost of transport vs VP radius and speed", cot_figure)}
 
 
+def robustness_figure(robustness: dict):
+    """The largest ground step down and up survived (``robustness.json`` of ``tslip-opt perturb
+    SWEEP --largest-step``) against the VP radius, one line per speed, closed loop (open loop
+    dotted where it survives anything, else said in words)."""
+    fig, axes = pyplot().subplots(1, 2, figsize=(9, 3.4), sharey=True)
+    cases = robustness["cases"]
+    panels = ((axes[0], "step_down_m", "step down"), (axes[1], "step_up_m", "step up"))
+    for ax, key, title in panels:
+        for speed in sorted({c["speed"] for c in cases}):
+            pts = sorted((c["vp_radius"], c.get(f"closed_loop.{key}"), c.get(f"open_loop.{key}"))
+                         for c in cases if c["speed"] == speed)
+            r, closed, opened = (np.array(v, dtype=float) for v in zip(*pts))
+            line, = ax.plot(r, 100 * closed, "o-", label=f"{speed:g} m/s, closed loop")
+            if np.nanmax(opened) > 0:
+                ax.plot(r, 100 * opened, "s:", color=line.get_color(), label=f"{speed:g} m/s, open")
+        if not any((c.get(f"open_loop.{key}") or 0) > 0 for c in cases):
+            ax.text(0.02, 0.04, "open loop: no step survived in any case", fontsize=8,
+                    transform=ax.transAxes)
+        ax.set_xlabel("VP radius (m)")
+        ax.set_title(f"largest {title} survived ({robustness['steps']} steps)")
+    axes[0].set_ylabel("ground step (cm)")
+    axes[0].set_ylim(bottom=0)  # after both panels: their axis is shared
+    axes[1].legend(fontsize=7)
+    return fig
+
+
 def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
-    """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``."""
+    """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``, and the robustness
+    figure when ``perturb --largest-step`` has written ``robustness.json``."""
     view = SweepView(Path(directory), tuple(rows))
     for name, (title, figure) in SWEEP_FIGURES.items():
         figs.add(name, title, figure(view))
+    robustness = Path(directory) / "robustness.json"
+    if robustness.is_file():
+        figs.add("robustness", "Robustness vs VP radius: the largest ground step survived",
+                 robustness_figure(json.loads(robustness.read_text())))
 
 
 def _trajectory(directory: Path, row: dict):
