@@ -363,3 +363,25 @@ def test_largest_steps_of_a_sweep_and_their_figure(stabilized, vpb, tmp_path, mo
     figs = Figures(tmp_path / "r.html")
     figs.add("robustness", "robustness", fig)
     assert (tmp_path / "r_files" / "robustness.png").is_file()
+
+
+def test_recovery_motion_is_continuous_in_one_world_frame_and_animates(stabilized, tmp_path):
+    from PIL import Image
+
+    from tslip_opt.animation import recovery_animation
+
+    directory = tmp_path / "gait"
+    shutil.copytree(stabilized, directory)
+    pt.perturb(directory, "ground_step", -0.01, steps=6)
+    with np.load(directory / "perturb.npz") as f:
+        com, foot = f["closed_loop_com"], f["closed_loop_foot"]
+        assert float(f["ground_dy"]) == -0.01
+    assert len(com) == 6 * (pt.STANCE_SAMPLES + 16)
+    assert np.all(np.diff(com[:, 0]) >= 0)  # forward, without jumps between the steps' frames
+    assert np.max(np.hypot(*np.diff(com, axis=0).T)) < 0.15
+    stance = ~np.isnan(foot[:, 0])
+    assert stance.sum() == 6 * pt.STANCE_SAMPLES
+    # the leg at touch-down of the second step reaches from the new ground to the hip
+    assert foot[stance][pt.STANCE_SAMPLES, 1] == pytest.approx(-0.01)
+    recovery_animation(directory / "perturb.npz", tmp_path / "r.gif", frames=12)
+    assert Image.open(tmp_path / "r.gif").n_frames == 12

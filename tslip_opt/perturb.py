@@ -17,10 +17,10 @@ import numpy as np
 
 from .control import Law, apex_of, gait_of, given_gains, takeoff_state
 from .errors import SpecError, TslipError
-from .files import write_json
+from .files import atomic_write, write_json
 from .iterate import RawSolve
 from .results import case_directory, iterate_from_solution, read_solution_json, read_sweep_rows
-from .simulate import flight_to_touchdown, simulate_step
+from .simulate import flight_state, flight_to_touchdown, simulate_step
 from .solution import Solution
 from .solver import structural_multipliers
 from .spec import CONTROL_GAIN_BOUNDS, parse_problem
@@ -28,6 +28,7 @@ from .stability import design_gains, floquet, gains_internal, loops, open_loop_o
 from .statuses import Status
 from .verify import dense_stance, torque_law
 
+STANCE_SAMPLES = 24  # CoM samples per stance in the recorded motion (perturb.npz)
 RECOVERED_TOL = 1e-4  # deviation (characteristic units) below which the gait is recovered
 TRUNK_LIMIT_RAD = math.pi / 4  # fell: trunk this far from the gait's touch-down pitch in stance
 TORQUE_LIMIT = 3.0  # fell: |hip torque| beyond this many times the gait's peak (>= m g l0 / 2)
@@ -189,8 +190,9 @@ def _stance_fall(step, X0, limit: float) -> str | None:
 
 
 def _one_step(X, gait, law: Law, perturbation: Perturbation | None, limit: float):
-    """(next touch-down state, mean forward speed of the step m/s) from ``X`` (the law at the
-    apex, then the perturbation), or a string saying how the runner fell."""
+    """(next touch-down state, mean forward speed of the step m/s, (CoM path in the stance
+    frame, foot advance m)) from ``X`` (the law at the apex, then the perturbation), or a
+    string saying how the runner fell."""
     step = simulate_step(X, gait.P, gait.torque, touchdown=False)
     if not step.ok:
         return f"stance failed: {step.message}"
@@ -208,11 +210,35 @@ def _one_step(X, gait, law: Law, perturbation: Perturbation | None, limit: float
     if isinstance(found, str):
         return f"no touch-down: {found}"
     t_fl, X_td, foot_x, _ = found
-    step_time = step.t_takeoff + max(float(X_to[4]) / g, 0.0) + t_fl
-    return X_td, foot_x / step_time  # the foot advances by the CoM's displacement of the step
+    t_up = max(float(X_to[4]) / g, 0.0)
+    path = np.vstack(  # the CoM over the step in its stance frame: stance, rise, fall
+        [
+            step.state(np.linspace(0.0, step.t_takeoff, STANCE_SAMPLES)),
+            flight_state(X_to, np.linspace(0.0, t_up, 6), step.params).T,
+            flight_state(apex, np.linspace(0.0, t_fl, 10), step.params).T,
+        ]
+    )
+    # the foot advances by the CoM's displacement over the step
+    return X_td, foot_x / (step.t_takeoff + t_up + t_fl), (path, foot_x)
 
 
-def run(gait, law: Law, perturbation: Perturbation, steps: int, limit: float) -> dict:
+def _global_motion(steps_motion, dy: float) -> dict:
+    """The CoM, pitch and foot (NaN in flight) of successive steps in one world frame, the
+    ground stepping by ``dy`` after the first apex."""
+    com, pitch, foot, x_f, h = [], [], [], 0.0, 0.0
+    for k, (path, advance) in enumerate(steps_motion):
+        shift = np.where(np.arange(len(path)) < STANCE_SAMPLES + 6, h, h + (dy if k == 0 else 0))
+        com.append(np.column_stack([path[:, 0] + x_f, path[:, 1] + shift]))
+        pitch.append(path[:, 2])
+        on_ground = np.arange(len(path)) < STANCE_SAMPLES
+        foot.append(np.where(on_ground[:, None], [[x_f, h]], np.nan))
+        x_f, h = x_f + advance, h + (dy if k == 0 else 0)
+    return {"com": np.vstack(com), "pitch": np.concatenate(pitch), "foot": np.vstack(foot)}
+
+
+def run(
+    gait, law: Law, perturbation: Perturbation, steps: int, limit: float, motion: list | None = None
+) -> dict:
     """``steps`` steps from the gait's touch-down state, perturbed at the first apex:
     ``deviation`` per touch-down, ``recovered`` (to ``RECOVERED_TOL``), ``fell`` (why, or None),
     ``settled`` (the last two touch-downs agree: a periodic gait, maybe a neighbouring one),
@@ -224,7 +250,9 @@ def run(gait, law: Law, perturbation: Perturbation, steps: int, limit: float) ->
         if isinstance(found, str):
             fell = f"step {k + 1}: {found}"
             break
-        last, (X, mean_speed) = X, found
+        last, (X, mean_speed, step_motion) = X, found
+        if motion is not None:
+            motion.append(step_motion)
         deviation.append(_deviation(X, gait.td_state, p))
         speed.append(mean_speed)
     recovered = fell is None and bool(deviation) and deviation[-1] < RECOVERED_TOL
@@ -259,17 +287,38 @@ def perturb(
             "trunk_deg": math.degrees(TRUNK_LIMIT_RAD),
             "hip_torque_N_m": limit,
         },
-        "open_loop": run(gait, gait.law(), perturbation, steps, limit),
-        "closed_loop": None
-        if gains is None
-        else {
-            "gains": gains,
-            **run(gait, gait.law(gains_internal(**gains)), perturbation, steps, limit),
-        },
     }
+    laws = {"open_loop": gait.law()}
+    if gains is not None:
+        laws["closed_loop"] = gait.law(gains_internal(**gains))
+    motion = {loop: [] for loop in laws}
+    for loop, law in laws.items():
+        out[loop] = run(gait, law, perturbation, steps, limit, motion[loop])
+    if gains is not None:
+        out["closed_loop"] = {"gains": gains, **out["closed_loop"]}
+    out.setdefault("closed_loop", None)
     if write:
         write_json(Path(directory) / "perturb.json", out)
+        _write_motion(Path(directory) / "perturb.npz", motion, perturbation, gait)
     return out
+
+
+def _write_motion(path: Path, motion: dict, perturbation: Perturbation, gait) -> None:
+    """``perturb.npz``: each loop's CoM (m), pitch (rad) and stance foot (m, NaN in flight) in
+    one world frame, the ground step (height m; at the x of the first apex) and the hip
+    offset, for the recovery animation of the report."""
+    import io
+
+    dy = perturbation.size if perturbation.kind == "ground_step" else 0.0
+    arrays = {"ground_dy": dy, "hip_to_com": gait.params["hip_to_com"]}
+    for loop, steps_motion in motion.items():
+        if steps_motion:
+            for name, value in _global_motion(steps_motion, dy).items():
+                arrays[f"{loop}_{name}"] = value
+            arrays["ground_x"] = float(steps_motion[0][0][STANCE_SAMPLES + 5, 0])
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    atomic_write(path, buffer.getvalue())
 
 
 SCAN_STEPS_M = tuple(0.0025 * 2 ** (k / 2) for k in range(13))  # 2.5 mm ... 16 cm

@@ -7,7 +7,7 @@ import html
 import json
 from pathlib import Path
 
-from .animation import step_animation
+from .animation import recovery_animation, step_animation
 from .figures import SOLUTION_FIGURES, Figures, pyplot, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
@@ -148,8 +148,9 @@ def _write_pages(out_html: Path, title: str, blocks: list, figs: Figures) -> dic
         elif block[0] == "figures":
             for item in figs.items:
                 data = base64.b64encode((out_html.parent / item["file"]).read_bytes()).decode()
+                mime = "gif" if item["file"].endswith(".gif") else "png"
                 h.append(f"<h2>{html.escape(item['title'])}</h2><img alt='{item['name']}' "
-                         f"src='data:image/png;base64,{data}'>")
+                         f"src='data:image/{mime};base64,{data}'>")
                 md += [f"## {item['title']}", "", f"![{item['name']}]({item['file']})", ""]
             if figs.animation is not None:
                 data = base64.b64encode(figs.animation.read_bytes()).decode()
@@ -180,6 +181,11 @@ def report_solution(directory: str | Path, out_html: str | Path | None = None) -
     if perturbed.is_file():
         figs.add("recovery", "Recovery from a perturbation (perturb.json)",
                  recovery_figure(json.loads(perturbed.read_text())))
+    if perturbed.with_suffix(".npz").is_file():
+        gif = figs.directory / "recovery.gif"
+        recovery_animation(perturbed.with_suffix(".npz"), gif)
+        figs.items.append({"name": "recovery_animation", "title": "Animation of the recovery",
+                           "file": f"{figs.directory.name}/{gif.name}", "series": {}})
     data = saved.data
     v = data.get("verification") or {}
     blocks = [
