@@ -64,7 +64,7 @@ nav:
       - Optimal designs: guide/optimal-designs.md
       - Continuation and bifurcation: guide/branches.md
       - Continuation in depth: guide/continuation.md
-      # - Closed-loop control and perturbations: guide/closed-loop.md
+      - Closed-loop control and perturbations: guide/closed-loop.md
       - Exporting to CSV and MATLAB: guide/export.md
       - Running on a Dask cluster: guide/dask.md
       - Compiled libraries and the cache: guide/cache.md

@@ -110,9 +110,116 @@ def _run_lines(d: dict) -> list[str]:
         lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
                      f"residual {v['periodicity_residual']:.2e}")
     if "spectral_radius" in st:
-        lines.append(f"stability         {'stable' if st['stable'] else 'unstable'} (spectral "
-                     f"radius {st['spectral_radius']:.4g} of the return map at touch-down)")
+        lines.append(f"stability         {st.get('verdict') or ('stable' if st['stable'] else 'unstable')} (spectral "
+                     f"radius {st['spectral_radius']:.4g} of the step-to-step return map)")
+    if st.get("closed_loop"):
+        lines.append(_closed_loop_line(st["closed_loop"]))
     return lines
+
+
+def _closed_loop_line(closed: dict) -> str:
+    """The closed loop of a stability record: verdict, radius, gains."""
+    gains = ", ".join(f"{k} {v:.4g}" for k, v in closed["gains"].items())
+    return (f"closed loop       {closed['verdict']} (spectral radius {closed['spectral_radius']:.4g}; "
+            f"{gains})")
+
+
+def _stabilize_sweep(directory: str) -> int:
+    """``stabilize`` of a sweep directory: one gain set for every certified gait (minimax)."""
+    from .perturb import stabilize_sweep
+
+    out = stabilize_sweep(directory)
+    gains = ", ".join(f"{k} {v:.4g}" for k, v in out["gains"].items())
+    print(f"one gain set      {gains}")
+    print(f"stable            {out['stable_closed_loop']} of {out['certified']} certified gaits closed "
+          f"loop ({out['stable_open_loop']} open loop); worst closed-loop spectral radius "
+          f"{out['worst_closed_loop_spectral_radius']:.4g}")
+    print(f"written           {Path(directory) / 'stabilize.json'}")
+    return EXIT_OK if out["stable_closed_loop"] == out["certified"] else EXIT_FAILED
+
+
+def _cmd_stabilize(args) -> int:
+    from .perturb import stabilize
+    from .results import is_sweep
+
+    if is_sweep(args.directory):
+        return _stabilize_sweep(args.directory)
+    result = stabilize(args.directory)
+    print(f"open loop         {result['open_loop']['verdict']} (spectral radius "
+          f"{result['open_loop']['spectral_radius']:.4g})")
+    print(_closed_loop_line(result["closed_loop"]))
+    print(f"written           {Path(args.directory) / 'solution.json'} (problem.control, "
+          "stability.closed_loop)")
+    return EXIT_OK if result["closed_loop"]["stable"] else EXIT_FAILED
+
+
+def _add_stabilize_parser(sub) -> None:
+    p = sub.add_parser("stabilize", help="design touch-down-angle gains that minimise the "
+                       "closed-loop spectral radius of a certified gait, written into its solution.json")
+    p.add_argument("directory", help="a solution directory, or a sweep directory: one gain set "
+                   "for all its certified gaits (minimax), into DIR/stabilize.json")
+    p.set_defaults(run=_cmd_stabilize)
+
+
+def _cmd_perturb(args) -> int:
+    from .perturb import perturb
+
+    if args.steps < 1:
+        raise SpecError(f"--steps {args.steps}: must be at least 1")
+    if args.largest_step:
+        return _largest_step(args)
+    kind, size = next((k, v) for k, v in (("ground_step", args.ground_step), ("push", args.push),
+                                          ("trunk_kick", args.trunk_kick)) if v is not None)
+    out = perturb(args.directory, kind, size, args.steps)
+    for loop in ("open_loop", "closed_loop"):
+        run = out[loop]
+        if run is None:
+            print(f"{loop.replace('_', ' '):<17} none (no gains: run `tslip-opt stabilize`)")
+            continue
+        last = f"{run['deviation'][-1]:.2e}" if run["deviation"] else "-"
+        what = (f"fell ({run['fell']})" if run["fell"] else "recovered" if run["recovered"]
+                else "settled elsewhere" if run["settled"] else "not recovered")
+        print(f"{loop.replace('_', ' '):<17} {what}; deviation after {len(run['deviation'])} "
+              f"steps {last}")
+    print(f"written           {Path(args.directory) / 'perturb.json'}")
+    return EXIT_OK
+
+
+def _largest_step(args) -> int:
+    """``perturb --largest-step``: the largest ground steps survived, into solution.json (of a
+    sweep: of every case, and DIR/robustness.json)."""
+    from .perturb import robustness, robustness_sweep
+    from .results import is_sweep
+
+    if is_sweep(args.directory):
+        out = robustness_sweep(args.directory, args.steps)
+        print(f"written           {Path(args.directory) / 'robustness.json'} "
+              f"({len(out['cases'])} certified cases)")
+        return EXIT_OK
+    out = robustness(args.directory, args.steps)
+    for loop in ("open_loop", "closed_loop"):
+        if loop in out:
+            print(f"{loop.replace('_', ' '):<17} survives a step down of {out[loop]['step_down_m']:.4f} m, "
+                  f"up {out[loop]['step_up_m']:.4f} m (scan to {out['scan_max_m']:.2f} m)")
+    print(f"written           {Path(args.directory) / 'solution.json'} (stability.robustness)")
+    return EXIT_OK
+
+
+def _add_perturb_parser(sub) -> None:
+    p = sub.add_parser("perturb", help="simulate a certified gait's recovery from a perturbation, "
+                       "open and closed loop, into perturb.json")
+    p.add_argument("directory", help="a solution directory (--largest-step: or a sweep's)")
+    kind = p.add_mutually_exclusive_group(required=True)
+    kind.add_argument("--ground-step", type=float, metavar="DY",
+                      help="permanent ground height change, m (< 0: a step down)")
+    kind.add_argument("--push", type=float, metavar="DVX", help="forward speed change, m/s")
+    kind.add_argument("--trunk-kick", type=float, metavar="DW",
+                      help="trunk angular velocity change, rad/s (positive pitching forward)")
+    kind.add_argument("--largest-step", action="store_true",
+                      help="find the largest ground step down and up survived (scan, then "
+                      "bisection), open and closed loop, into solution.json stability.robustness")
+    p.add_argument("--steps", type=int, default=30, help="steps to simulate (default 30)")
+    p.set_defaults(run=_cmd_perturb)
 
 
 def _summary_lines(d: dict) -> list[str]:
@@ -453,6 +560,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "wait").add_argument("file")
     actions.add_parser("clear", help="remove the libraries and compile leftovers")
     p.set_defaults(run=_cmd_cache)
+    _add_stabilize_parser(sub)
+    _add_perturb_parser(sub)
     return parser
 
 
