@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import conventions as cv
+from .objectives import evaluate_all
 from .simulate import Step, axial_forces, grf, leg_state, vp_position
 
 GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(10)
@@ -261,7 +262,7 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
 
 
 def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
-    """The registered objectives (see ``transcription.OBJECTIVE_REGISTRY``) evaluated on the
+    """The registered objectives (``objectives.evaluate_all``) evaluated on the
     re-simulated step, without smoothing, so that designs can be ranked by any of them."""
     p = step.params
     mg, l0 = p["mass"] * p["gravity"], p["leg_rest_length"]
@@ -272,14 +273,9 @@ def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
     # compression and decompression separately: two dense solutions meet at midstance
     torque_sq = sum(_gauss(torque_squared, a, b)
                     for a, b in ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff)))
-    hip = work["hip"]
-    return {"positive_hip_work": hip["positive"] / mgL,
-            "absolute_hip_work": (hip["positive"] - hip["negative"]) / mgL,
-            "hip_cot_net": hip["net"] / mgL,
-            "hip_torque_squared": torque_sq / ((mg * l0) ** 2 * step.t_touchdown),
-            "damper_work": -work["damper"]["net"] / mgL,
-            "absolute_leg_work": (work["leg"]["positive"] - work["leg"]["negative"]) / mgL,
-            "peak_hip_torque": metrics["peak_hip_torque_abs_Nm"] / (mg * l0)}
+    return evaluate_all({"work": work, "mgL": mgL, "mgl0": mg * l0,
+                         "step_time": step.t_touchdown, "torque_squared": torque_sq,
+                         "peak": metrics["peak_hip_torque_abs_Nm"]})
 
 
 def analyze(step: Step, law, frame: str) -> dict:

@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import design_parameters as dp
 from . import design_search
 from . import solver as sv
 from .analysis import analyze
@@ -73,13 +74,13 @@ def _failure_message(raw: sv.RawSolve, problem) -> str:
 def _design_at_bounds(raw: sv.RawSolve, problem) -> list[tuple[str, str]]:
     """Free design parameters (spec names) at a bound in the last iterate: (name, "min"/"max")."""
     out = []
-    for i, name in enumerate(sv.DESIGN_SPEC_NAMES):
-        b = getattr(problem.free, name)
+    for i, p in enumerate(dp.DESIGN):
+        b = getattr(problem.free, p.name)
         if b is None or b.min == b.max:
             continue
-        ends = {side: sv.design_internal(name, getattr(b, side)) for side in ("min", "max")}
+        ends = {side: p.to_internal(getattr(b, side)) for side in ("min", "max")}
         tol = 1e-6 * abs(ends["max"] - ends["min"])
-        out += [(name, side) for side, end in ends.items() if abs(raw.iterate.D[i] - end) <= tol]
+        out += [(p.name, side) for side, end in ends.items() if abs(raw.iterate.D[i] - end) <= tol]
     return out
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import design_parameters as dp
 from . import solver as sv
 from .model import GUARD_NAMES
 
@@ -31,16 +32,9 @@ from .model import GUARD_NAMES
 SCAN_POINTS = 13
 #: a scan gait better than the reported optimum by more than this (relative) fails the check
 CHECK_TOLERANCE = 1e-6
-#: design parameters scanned first (the VP and leg design), then the gait's own balance pair
-SCAN_PREFERENCE = ("vp_radius", "vp_angle_deg", "leg_stiffness", "touchdown_angle_deg", "damping")
-#: where each design parameter lives in a problem file
-SPEC_PATH = {
-    "damping": "model.damping",
-    "touchdown_angle_deg": "gait.touchdown_angle_deg",
-    "vp_radius": "vp.radius",
-    "vp_angle_deg": "vp.angle_deg",
-    "leg_stiffness": "model.leg_stiffness",
-}
+#: design parameters in the order they are scanned: the VP and leg design first, then the
+#: gait's own balance pair (``design_parameters``: scan_priority)
+SCAN_PREFERENCE = tuple(p.name for p in sorted(dp.DESIGN, key=lambda p: p.scan_priority))
 #: IPOPT iterations of a scan point (feasible points from the built-in guess take 5-40, a
 #: verdict of local infeasibility 25-55; a point that needs more is left out of the scan)
 SCAN_MAX_ITERATIONS = 80
@@ -62,7 +56,7 @@ class Candidate:
 
     def design(self, names) -> dict:
         """The candidate's values of the design parameters ``names`` (spec units)."""
-        values = sv.design_spec_values(self.solution.raw.iterate.D)
+        values = dp.file_values(self.solution.raw.iterate.D)
         return {name: values[name] for name in names}
 
 
@@ -118,7 +112,7 @@ def fixed_design(problem, values: dict):
     changes = {"solver.max_iterations": min(SCAN_MAX_ITERATIONS, problem.solver.max_iterations),
                "analysis.stability": False}
     for name, value in values.items():
-        changes[SPEC_PATH[name]] = value
+        changes[dp.BY_NAME[name].path] = value
         changes[f"free.{name}"] = None
     return problem.replace(changes)
 
@@ -311,7 +305,7 @@ def free_torque(problem, start, solve_start, deadline: float):
         "vp_gait": {
             "value": vp_value,
             "takeoff_condition": vp.raw.iterate.takeoff,
-            "design": sv.design_spec_values(vp.raw.iterate.D),
+            "design": dp.file_values(vp.raw.iterate.D),
         },
     }
     return best.with_status(best.status, f"{best.message}; {summary}", optimisation=record)

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from . import conventions as cv
+from . import design_parameters as dp
 
 STATE_NAMES = ("x", "y", "phi", "vx", "vy", "omega")
 NX = len(STATE_NAMES)
@@ -200,13 +201,11 @@ def touchdown_position(pitch, P):
 
 def parameter_vector(problem) -> np.ndarray:
     """Numeric ``P`` (layout ``PARAM_NAMES``) for a ``spec.Problem``, design values as given."""
-    m, vp = problem.model, problem.vp
-    values = dict(mass=m.mass, inertia=m.inertia, leg_stiffness=m.leg_stiffness,
-                  leg_rest_length=m.leg_rest_length, hip_to_com=m.hip_to_com, damping=m.damping,
-                  pitch_nominal=cv.trunk_deg_to_pitch(m.trunk_angle_deg), vp_radius=vp.radius,
-                  vp_beta=cv.vp_deg_to_beta(vp.angle_deg),
-                  touchdown_alpha=cv.leg_deg_to_alpha(problem.gait.touchdown_angle_deg),
+    m = problem.model
+    values = dict(mass=m.mass, inertia=m.inertia, leg_rest_length=m.leg_rest_length,
+                  hip_to_com=m.hip_to_com, pitch_nominal=cv.trunk_deg_to_pitch(m.trunk_angle_deg),
                   gravity=m.gravity)
+    values.update({p.internal: p.internal_value(problem) for p in dp.DESIGN})
     return np.array([values[name] for name in PARAM_NAMES], dtype=float)
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .design_parameters import DESIGN
 from .errors import SpecError
 from .iterate import Iterate
 
@@ -103,7 +104,8 @@ def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
                      nc=int(nlp["nc"]), U=U, takeoff=nlp.get("takeoff"))
     except (KeyError, TypeError, ValueError) as exc:
         raise SpecError(f"{path}: corrupt `nlp` section ({exc})") from None
-    shapes_ok = X.ndim == 2 and X.shape[1] == 6 and it.T.shape == (3,) and it.D.shape == (5,)
+    shapes_ok = (X.ndim == 2 and X.shape[1] == 6 and it.T.shape == (3,)
+                 and it.D.shape == (len(DESIGN),))
     if not shapes_ok or not 1 <= it.nc < len(X) - 1:
         raise SpecError(f"{path}: corrupt `nlp` section (unexpected shapes)")
     return it

@@ -18,6 +18,7 @@ from . import conventions as cv
 from .files import atomic_write, write_json
 from .iterate import RawSolve
 from .model import PARAM_INDEX
+from .objectives import REGISTRY
 from .results import SCHEMA_VERSION, trajectory_labels
 from .solver import design_params
 from .statuses import Status
@@ -83,13 +84,12 @@ class Solution:
         """``objective`` of solution.json: the physical value and its terms, apart from the NLP's
         value, which adds the smoothing of |power| and, without the exact VP torque, the
         penalty on torque jumps."""
-        from .transcription import OBJECTIVE_REGISTRY
         value = self.objective_value()
         values = self.analysis.get("objectives", {})
         return {"value": value, "nlp_value": self.raw.objective,
                 "nlp_minus_value": None if value is None else self.raw.objective - value,
                 "terms": [{"name": t.name, "weight": t.weight, "value": values.get(t.name),
-                           "unit": OBJECTIVE_REGISTRY[t.name].description}
+                           "unit": REGISTRY[t.name].unit}
                           for t in self.problem.objective]}
 
     def with_status(self, status: Status, message: str, **changes) -> Solution:

@@ -15,10 +15,11 @@ import numpy as np
 
 from . import codegen
 from . import conventions as cv
+from . import design_parameters as dp
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
 from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
-from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, NLP, TARGET_NAMES, Key, build_nlp
+from .transcription import DESIGN_NAMES, NLP, TARGET_NAMES, Key, build_nlp
 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
 
@@ -86,18 +87,13 @@ def key_for(problem, takeoff: str) -> Key:
         conservative=conservative(problem),
         objectives=tuple(term.name for term in problem.objective),
         duty=problem.gait.duty_factor is not None,
-        free_design=tuple(
-            name
-            for name, spec_name in zip(DESIGN_NAMES, DESIGN_SPEC_NAMES)
-            if getattr(problem.free, spec_name) is not None
-        ),
+        free_design=tuple(p.internal for p in dp.freed(problem)),
     )
 
 
-def design_vector(problem) -> np.ndarray:
-    """Design values of a problem in internal units (DESIGN_NAMES order)."""
-    P = parameter_vector(problem)
-    return np.array([P[PARAM_INDEX[name]] for name in DESIGN_NAMES])
+# the design vector, its file values and its bounds (``design_parameters``), under the names
+# the later stages call them by
+design_vector, design_spec_values, design_bounds = dp.vector, dp.file_values, dp.bounds
 
 
 def design_params(problem, D) -> np.ndarray:
@@ -113,33 +109,6 @@ def vp_torque_guess(problem, X, D) -> np.ndarray:
     model = build_model(structure_of(problem))
     P = design_params(problem, D)
     return np.array([float(model.vp_torque(x, P)) for x in X])
-
-
-def design_internal(name: str, value: float) -> float:
-    """A design value (spec name and units) in internal units (angles: conventions)."""
-    convert = {"touchdown_angle_deg": cv.leg_deg_to_alpha, "vp_angle_deg": cv.vp_deg_to_beta}
-    return float(convert[name](value)) if name in convert else float(value)
-
-
-def design_spec_values(D) -> dict:
-    """Design values ``D`` (internal units, DESIGN_NAMES order) by spec name, in spec units."""
-    convert = {"touchdown_angle_deg": cv.alpha_to_leg_deg, "vp_angle_deg": cv.beta_to_vp_deg}
-    return {
-        name: float(convert[name](v)) if name in convert else float(v)
-        for name, v in zip(DESIGN_SPEC_NAMES, D)
-    }
-
-
-def design_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the design block: free ones from ``free``, fixed ones at their value."""
-    value = design_vector(problem)
-    lo, hi = value.copy(), value.copy()
-    for i, name in enumerate(DESIGN_SPEC_NAMES):
-        b = getattr(problem.free, name)
-        if b is not None:
-            a, c = design_internal(name, b.min), design_internal(name, b.max)
-            lo[i], hi[i] = min(a, c), max(a, c)
-    return lo, hi
 
 
 def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:

@@ -15,8 +15,17 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
+from . import design_parameters as dp
+from . import objectives
 from .errors import SpecError
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -31,11 +40,10 @@ PRESETS: dict[str, dict[str, Any]] = {
                   hip_to_com=0.1, trunk_angle_deg=5.0, damper="bilinear", gravity=9.81),
 }
 
-#: Objective names (implemented by the registry in ``transcription``).
-OBJECTIVES = ("positive_hip_work", "absolute_hip_work", "hip_cot_net", "hip_torque_squared",
-              "damper_work", "absolute_leg_work", "peak_hip_torque", "target_least_squares")
-#: Design parameters that ``free`` may release to the optimiser.
-DESIGN_PARAMETERS = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
+#: Objective names (the registry in ``objectives``).
+OBJECTIVES = objectives.NAMES
+#: Design parameters that ``free`` may release to the optimiser (``design_parameters``).
+DESIGN_PARAMETERS = dp.NAMES
 TAKEOFF_STRATEGIES = ("auto", "mpcc", "leg_length", "apex", "grf")
 
 # Numbers are strict: "4" (a string) or true (a bool) is a wrong type, not silently converted.
@@ -162,18 +170,23 @@ class Bounds(Frozen):
         return self
 
 
-class FreeSpec(Frozen):
-    """Design parameters the optimiser may change, with bounds; absent ones stay fixed."""
-
-    damping: Bounds | None = None
-    touchdown_angle_deg: Bounds | None = None
-    vp_radius: Bounds | None = None
-    vp_angle_deg: Bounds | None = None
-    leg_stiffness: Bounds | None = None
+def _unit_text(p: dp.DesignParameter) -> str:
+    """The file unit of a design parameter, with the linear damper's where it differs."""
+    return p.unit + (f" ({p.linear_unit} with the linear damper)" if p.linear_unit else "")
 
 
-DEFAULT_FREE = {"damping": {"min": 0.0, "max": 20000.0},
-                "touchdown_angle_deg": {"min": 20.0, "max": 85.0}}
+#: one field per entry of ``design_parameters.DESIGN``
+FreeSpec = create_model(
+    "FreeSpec",
+    __base__=Frozen,
+    __doc__="Design parameters the optimiser may change, with bounds; absent ones stay fixed.",
+    **{p.name: (Bounds | None, Field(None, description=f"bounds of `{p.path}`, {_unit_text(p)}"))
+       for p in dp.DESIGN},
+)
+
+
+DEFAULT_FREE = {p.name: {"min": p.default_bounds[0], "max": p.default_bounds[1]}
+                for p in dp.DESIGN if p.default_bounds is not None}
 
 
 class Targets(Frozen):
@@ -305,10 +318,8 @@ class Problem(Frozen):
         return self
 
     def design_value(self, name: str) -> float:
-        """Current (fixed or initial) value of a design parameter."""
-        return {"damping": self.model.damping, "touchdown_angle_deg": self.gait.touchdown_angle_deg,
-                "vp_radius": self.vp.radius, "vp_angle_deg": self.vp.angle_deg,
-                "leg_stiffness": self.model.leg_stiffness}[name]
+        """Current (fixed or initial) value of a design parameter (a name of ``free``)."""
+        return dp.BY_NAME[name].value(self)
 
     def resolved(self) -> dict:
         """The fully resolved problem as plain data (what ``check`` prints)."""

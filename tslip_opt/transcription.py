@@ -24,6 +24,8 @@ import casadi as ca
 import numpy as np
 
 from . import conventions as cv
+from . import design_parameters as dp
+from . import objectives
 from .model import (
     GUARD_NAMES,
     NP,
@@ -36,8 +38,8 @@ from .model import (
     touchdown_position,
 )
 
-DESIGN_NAMES = ("damping", "touchdown_alpha", "vp_radius", "vp_beta", "leg_stiffness")
-DESIGN_SPEC_NAMES = ("damping", "touchdown_angle_deg", "vp_radius", "vp_angle_deg", "leg_stiffness")
+#: the design block's values (model parameter names, spec names), in ``design_parameters`` order
+DESIGN_NAMES, DESIGN_SPEC_NAMES = dp.INTERNAL_NAMES, dp.NAMES
 # decompression lasts at least this fraction of compression (arms the apex guard)
 MIN_DECOMPRESSION_RATIO = 0.2
 # with a free torque the optimum can graze GRF_y = 0 for a while, which a re-simulation reads as
@@ -228,7 +230,9 @@ def state_scale(l0: float, g: float, speed_ref: float) -> np.ndarray:
 NOMINAL_STATE_SCALE = state_scale(1.0, 9.81, 5.0)
 
 
-#: Stance integrals the objectives may need (each computed only when an objective uses it).
+#: The stance integrals of the objectives (``objectives.Objective.quadrature``; each computed
+#: only when an objective uses it), in the order the shooting intervals integrate them: fixed,
+#: because compiled NLP libraries are named by the graph it makes
 QUADRATURE_NAMES = ("hip_positive", "hip_absolute", "hip_net", "damper_net", "torque_squared",
                     "leg_absolute")
 
@@ -298,12 +302,9 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool, quadr
         if not quadratures:
             return rhs
         power = model.powers(Xs, tau, P)
-        p_hip, p_leg = power[2], power[0] + power[1]
-        q = {"hip_positive": lambda: (p_hip + ca.sqrt(p_hip**2 + delta**2)) / 2,
-             "hip_absolute": lambda: ca.sqrt(p_hip**2 + delta**2), "hip_net": lambda: p_hip,
-             "damper_net": lambda: power[1], "torque_squared": lambda: tau**2,
-             "leg_absolute": lambda: ca.sqrt(p_leg**2 + delta**2)}
-        return ca.vertcat(rhs, *[q[name]() for name in quadratures])
+        at = objectives.StancePower(hip=power[2], leg=power[0] + power[1], damper=power[1],
+                                    torque=tau, abs=lambda x: ca.sqrt(x**2 + delta**2))
+        return ca.vertcat(rhs, *[objectives.QUADRATURES[q].integrand(at) for q in quadratures])
 
     step = INTEGRATORS[integrator].step
     z, interior = ca.vertcat(X, ca.SX.zeros(len(quadratures))), []
@@ -323,36 +324,8 @@ def with_design(P0, D):
                         for i, name in enumerate(PARAM_NAMES)])
 
 
-@dataclass(frozen=True)
-class ObjectiveDef:
-    """A registered objective: what it measures and how it is computed from ``terms``."""
-
-    description: str
-    compute: object  # callable(terms: dict) -> MX scalar (dimensionless)
-    quadratures: tuple = ()  # stance integrals (QUADRATURE_NAMES) that ``compute`` reads
-
-
-OBJECTIVE_REGISTRY: dict[str, ObjectiveDef] = {
-    "positive_hip_work": ObjectiveDef("positive hip work per distance / (m g)",
-                                      lambda t: t["hip_positive"] / t["mgL"], ("hip_positive",)),
-    "absolute_hip_work": ObjectiveDef("absolute hip work per distance / (m g)",
-                                      lambda t: t["hip_absolute"] / t["mgL"], ("hip_absolute",)),
-    "hip_cot_net": ObjectiveDef("net hip work / (m g step length)",
-                                lambda t: t["hip_net"] / t["mgL"], ("hip_net",)),
-    "hip_torque_squared": ObjectiveDef(
-        "time integral of the hip torque squared / ((m g l0)^2 step time)",
-        lambda t: t["torque_squared"] / (t["mgl0"] ** 2 * t["step_time"]), ("torque_squared",)),
-    "damper_work": ObjectiveDef("work dissipated by the damper per distance / (m g)",
-                                lambda t: -t["damper_net"] / t["mgL"], ("damper_net",)),
-    "absolute_leg_work": ObjectiveDef(
-        "absolute work of the leg (spring + damper) per distance / (m g)",
-        lambda t: t["leg_absolute"] / t["mgL"], ("leg_absolute",)),
-    "peak_hip_torque": ObjectiveDef("peak |hip torque| / (m g l0)",
-                                    lambda t: t["peak"] / t["mgl0"]),
-    "target_least_squares": ObjectiveDef(
-        "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
-        "mean trunk angle, peak vertical GRF)", lambda t: t["target_lsq"]),
-}
+#: the objectives (name -> ``objectives.Objective``): NLP expression, quadrature, integrand
+OBJECTIVE_REGISTRY = objectives.REGISTRY
 
 TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg",
                 "peak_vertical_grf_bw")
@@ -478,8 +451,8 @@ def _symbols(key: Key) -> Symbols:
 
 def _quadrature_names(objectives: tuple) -> tuple:
     """The stance integrals (QUADRATURE_NAMES order) that the ``objectives`` read."""
-    return tuple(q for q in QUADRATURE_NAMES
-                 if any(q in OBJECTIVE_REGISTRY[name].quadratures for name in objectives))
+    used = {OBJECTIVE_REGISTRY[name].quadrature for name in objectives}
+    return tuple(q for q in QUADRATURE_NAMES if q in used)
 
 
 def _shooting(s: Symbols, con: Constraints) -> tuple:
@@ -670,7 +643,7 @@ def _objective(s: Symbols, con: Constraints, taus: list, quad, mean_pitch, duty,
                  peak=peak if peak is not None else ca.mmax(ca.fabs(ca.vertcat(*taus))),
                  target_lsq=ca.sumsqr(dev))
     weights = s.param("w_objectives")
-    values = [OBJECTIVE_REGISTRY[name].compute(terms) for name in s.key.objectives]
+    values = [OBJECTIVE_REGISTRY[name].nlp(terms) for name in s.key.objectives]
     f = sum(weights[i] * v for i, v in enumerate(values)) if values else ca.MX(0)
     if not s.exact:
         # a small penalty on torque jumps between nodes keeps the free-torque optimum smooth
@@ -709,7 +682,7 @@ def nominal_scale(layout: Layout) -> np.ndarray:
     parts = {
         "X": np.tile(NOMINAL_STATE_SCALE, layout.n_stance),
         "T": np.full(3, 0.1),
-        "D": np.array([1000.0, 1.0, 0.1, 1.0, 1000.0])[layout.design_index],
+        "D": np.array([p.scale for p in dp.DESIGN])[layout.design_index],
         "U": np.full(layout.n_u, 100.0),
         "lam": np.ones(layout.n_lam),
         "peak": np.full(layout.n_peak, 100.0),
