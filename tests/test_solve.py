@@ -240,7 +240,7 @@ def test_neighbour_starts_get_an_iteration_budget_and_no_mpcc():
     from dataclasses import replace
 
     from tslip_opt import solver as sv
-    from tslip_opt.api import NEIGHBOUR_ITERATIONS
+    from tslip_opt.strategy import NEIGHBOUR_ITERATIONS
     pr = problem(8.0, 0.4, "body", solver={"square": "ipopt"})
     sol = solve(pr, start=replace(sv.default_iterate(pr), takeoff="apex"), thorough=False)
     names = [a[0] for a in sol.attempts]
@@ -272,11 +272,12 @@ def test_strategy_order_prefers_the_start_guard_then_the_hint():
     from dataclasses import replace
 
     from tslip_opt import solver as sv
+    from tslip_opt.strategy import candidate_strategies
     pr = problem(4.0, 0.4, "body")
     guess = sv.default_iterate(pr)
-    assert sv.candidate_strategies(pr, guess) == ["leg_length", "grf", "apex", "mpcc"]
-    assert sv.candidate_strategies(pr, guess, prefer="grf") == ["grf", "leg_length", "apex", "mpcc"]
-    assert sv.candidate_strategies(pr, replace(guess, takeoff="apex"), False, "grf") == [
+    assert candidate_strategies(pr, guess) == ["leg_length", "grf", "apex", "mpcc"]
+    assert candidate_strategies(pr, guess, prefer="grf") == ["grf", "leg_length", "apex", "mpcc"]
+    assert candidate_strategies(pr, replace(guess, takeoff="apex"), False, "grf") == [
         "apex",
         "leg_length",
         "grf",

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import design_parameters as dp
-from . import design_search
+from . import design_search, strategy
 from . import solver as sv
 from .analysis import analyze
 from .results import initial_guess
@@ -92,17 +92,12 @@ def _stability(solution: Solution) -> dict:
         return {"error": f"stability analysis failed: {exc}"}
 
 
-# IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
-# about ten; beyond this the neighbour is a poor start and the next one, or the guess, is tried);
-# a multiple of solver.CHECK_EVERY, where budgets are checked
-NEIGHBOUR_ITERATIONS = 30
-
-
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
-          deadline: float | None = None, thorough: bool = True, prefer: str | None = None) -> Solution:
+          deadline: float | None = None, thorough: bool = True,
+          prefer: str | None = None) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when the NLP
-    solver converged and the re-simulation certificate passed. ``deadline`` (``time.perf_counter``
-    seconds) defaults to now + ``solver.max_wall_time_s``. A design problem (free design
+    solver converged and the re-simulation certificate passed. ``deadline``
+    (``time.perf_counter`` seconds) defaults to now + ``solver.max_wall_time_s``. A design problem (free design
     parameters the gait equations leave free) is searched over every take-off branch and
     checked against a scan (``design_search.search``); a ``free`` torque is started from the
     gait of the exact VP torque it contains (``design_search.free_torque``); otherwise the
@@ -129,54 +124,69 @@ def _solve(problem, source, start, deadline, thorough, prefer) -> Solution:
 
 def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = True,
                 prefer: str | None = None) -> Solution:
-    """Solve and certify a problem from one start. Strategies are tried in
-    ``candidate_strategies`` order (``prefer``: a guard to try first when the start has none)
-    until one certifies; the MPCC is skipped when every fixed guard was judged infeasible
-    (``_all_guards_infeasible``). Without ``thorough`` (a start from a solved neighbour) the
-    MPCC is skipped, each solve gets ``NEIGHBOUR_ITERATIONS``, and a solve that uses them all
-    ends the search: the neighbour is too far from this case's gait for any guard (a guard
-    switch shows instead as a quick infeasibility verdict, and the next guard is tried); on a
-    square NLP Newton's method with each guard comes first (``_newton_first``)."""
-    strategies = sv.candidate_strategies(problem, start, thorough, prefer)
-    budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
-    guards = [s for s in strategies if s in sv.GUARD_NAMES]
-    plan = [(g, "newton") for g in guards] if guards and _newton_first(problem, thorough, guards[0]) else []
-    plan += [(s, "ipopt") for s in strategies]
+    """Solve and certify a problem from one start: the solves of ``strategy.plan`` in turn
+    (``prefer``: a guard to try first when the start has none; not ``thorough``: a start from
+    a solved neighbour) until one certifies. The MPCC is skipped when ``strategy.skip_mpcc``
+    says so, and a solve that used up a neighbour's iteration budget ends the search: the
+    neighbour is too far from this case's gait for any guard (a guard switch shows instead as
+    a quick infeasibility verdict, and the next guard is tried)."""
+    plan = strategy.plan(problem, start, thorough, prefer)
     rejected, failed, attempts, mpcc_skipped = [], [], [], False
-    for strategy, method in plan:
-        if attempts and time.perf_counter() >= deadline:  # the first always runs: a result to report
+    for step in plan.steps:
+        if attempts and time.perf_counter() >= deadline:  # the first always runs: a result
             break
-        if strategy == "mpcc" and _all_guards_infeasible(attempts):
+        if step.strategy == "mpcc" and strategy.skip_mpcc(attempts):
             mpcc_skipped = True
             break
-        raw = sv.run_strategy(problem, strategy, start, deadline, budget, method)
-        sol = Solution(problem, raw)
-        cert, step = certify(sol) if raw.converged else (None, None)
-        passed = cert is not None and cert.passed
-        attempts.append(Attempt(strategy if method == "ipopt" else f"{strategy} (newton)",
-                                raw.ipopt_status, passed, raw.iterations, round(raw.solve_time_s, 4)))
-        if cert is None:
-            if method == "ipopt":  # a Newton pass that fails only hands the start on to IPOPT
+        raw = sv.run_strategy(problem, step.strategy, start, deadline, plan.budget, step.method)
+        sol = _certified(problem, raw, step, attempts)
+        if sol is None:
+            if step.method == "ipopt":  # a Newton pass that fails only hands the start on
                 failed.append(raw)
             if raw.out_of_budget:
                 break
             continue
-        law = torque_law(sol)
-        sol = sol.with_status(Status.SUCCESS if passed else Status.NOT_CERTIFIED,
-                              _certified_message(raw) if passed else "; ".join(cert.failures),
-                              verification=cert.to_dict(), attempts=tuple(attempts),
-                              trajectory=sample_trajectory(step, law, problem.vp.frame),
-                              analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
-                              stability=_stability(sol) if passed and problem.analysis.stability else {})
-        if passed:  # the first certified strategy ends the search
+        if sol.success:  # the first certified strategy ends the search
             return sol
         rejected.append(sol)
-    attempts = tuple(attempts)
     if rejected:
-        best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
-        solver = "Newton's method" if best.raw.method == "newton" else "IPOPT"
-        return best.with_status(Status.NOT_CERTIFIED, f"{solver} converged but the certificate failed: {best.message}",
-                                attempts=attempts)
+        return _best_rejected(rejected, tuple(attempts))
+    return _failure(problem, failed, tuple(attempts), deadline, mpcc_skipped)
+
+
+def _certified(problem, raw: sv.RawSolve, step: strategy.Step, attempts: list) -> Solution | None:
+    """The solution of one solve, re-simulated and analysed when it converged (its attempt
+    appended to ``attempts``); None when it did not converge."""
+    sol = Solution(problem, raw)
+    cert, simulated = certify(sol) if raw.converged else (None, None)
+    passed = cert is not None and cert.passed
+    attempts.append(Attempt(step.label, raw.ipopt_status, passed, raw.iterations,
+                            round(raw.solve_time_s, 4)))
+    if cert is None:
+        return None
+    law, frame = torque_law(sol), problem.vp.frame
+    return sol.with_status(
+        Status.SUCCESS if passed else Status.NOT_CERTIFIED,
+        _certified_message(raw) if passed else "; ".join(cert.failures),
+        verification=cert.to_dict(), attempts=tuple(attempts),
+        trajectory=sample_trajectory(simulated, law, frame),
+        analysis=analyze(simulated, law, frame) if simulated.ok else {},
+        stability=_stability(sol) if passed and problem.analysis.stability else {})
+
+
+def _best_rejected(rejected: list[Solution], attempts: tuple) -> Solution:
+    """Of converged solves that failed the certificate, the most nearly periodic one."""
+    best = min(rejected, key=lambda s: s.verification.get("periodicity_residual", np.inf))
+    solver = "Newton's method" if best.raw.method == "newton" else "IPOPT"
+    return best.with_status(Status.NOT_CERTIFIED,
+                            f"{solver} converged but the certificate failed: {best.message}",
+                            attempts=attempts)
+
+
+def _failure(problem, failed: list, attempts: tuple, deadline: float,
+             mpcc_skipped: bool) -> Solution:
+    """No solve converged: the closest one (smallest largest violation), with a time-out, an
+    invalid evaluation or IPOPT's failure said in physical terms."""
     best = min(failed, key=lambda r: r.violations[0][1] if r.violations else np.inf)
     timed_out = time.perf_counter() >= deadline or any(
         r.ipopt_status in ("Maximum_WallTime_Exceeded", "User_Requested_Stop") for r in failed)
@@ -188,10 +198,12 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
         message = ("the model evaluated to NaN or inf (IPOPT status "
                    f"{best.ipopt_status}); check the initial guess and the physical parameters")
     if timed_out:
-        message = f"wall-time limit solver.max_wall_time_s = {problem.solver.max_wall_time_s:g} s reached; " + message
+        message = (f"wall-time limit solver.max_wall_time_s = {problem.solver.max_wall_time_s:g}"
+                   f" s reached; {message}")
     if mpcc_skipped:
-        message += ("; every take-off guard converged to a point of local infeasibility from this start, so "
-                    "the MPCC was not run (its solutions end on one of these guards; solver.takeoff: mpcc runs it)")
+        message += ("; every take-off guard converged to a point of local infeasibility from "
+                    "this start, so the MPCC was not run (its solutions end on one of these "
+                    "guards; solver.takeoff: mpcc runs it)")
     return Solution(problem, best).with_status(status, message, attempts=attempts)
 
 
@@ -201,22 +213,3 @@ def _certified_message(raw: sv.RawSolve) -> str:
                   f"{sv.ACCEPTABLE_VIOLATION_FACTOR:g} x solver.tolerance)"
                   if raw.ipopt_status == sv.ACCEPTABLE else "")
     return f"certified; take-off by {raw.iterate.takeoff}{acceptable}"
-
-
-def _newton_first(problem, thorough: bool, guard: str) -> bool:
-    """Try Newton's method with each fixed guard before IPOPT? For a start from a solved
-    neighbour (not ``thorough``) on a square NLP, unless ``solver.square: ipopt``: the right
-    guard's root then costs a few Jacobians, and a guard switch is seen without IPOPT's
-    infeasibility verdict on the old guard (15-20 iterations)."""
-    return not thorough and problem.solver.square == "newton" and sv.square(problem, guard)
-
-
-def _all_guards_infeasible(attempts) -> bool:
-    """Did every fixed take-off guard end in IPOPT's local infeasibility verdict? Then the MPCC
-    from the same start is not worth its cost (about as many iterations again): its solution at
-    epsilon -> 0 is a point where one guard ends the stance and the others are positive, i.e. a
-    feasible point of one of the fixed-guard NLPs just judged infeasible from here. The MPCC
-    stays the last resort where a fixed guard fails otherwise (iterations, restoration, the
-    certificate)."""
-    infeasible = {a.strategy for a in attempts if a.status == "Infeasible_Problem_Detected"}
-    return infeasible >= set(sv.GUARD_NAMES)

@@ -308,9 +308,9 @@ def _strategy_keys(problem) -> list[Key]:
     """One structure per take-off strategy ``api.solve_start`` may try: the candidate ones, and
     with the MPCC every guard its polish may hold."""
     from . import solver as sv
-    strategies = sv.candidate_strategies(problem, sv.default_iterate(problem))
-    if "mpcc" in strategies:
-        strategies += [g for g in sv.GUARD_PREFERENCE if g not in strategies]
+    from . import strategy
+    strategies = strategy.candidate_strategies(problem, sv.default_iterate(problem))
+    strategies += strategy.mpcc_guards(strategies)
     return [sv.key_for(problem, s) for s in strategies]
 
 

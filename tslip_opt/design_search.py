@@ -26,6 +26,7 @@ import numpy as np
 
 from . import design_parameters as dp
 from . import solver as sv
+from . import strategy
 from .model import GUARD_NAMES
 
 #: scan values of a single free design parameter (bounds included)
@@ -74,7 +75,7 @@ def scanned_parameters(problem) -> tuple[str, ...]:
 def _guards(problem) -> tuple[str, ...]:
     """The take-off guards the search may end a stance on."""
     choice = problem.solver.takeoff
-    return tuple(sv.GUARD_PREFERENCE) if choice in ("auto", "mpcc") else (choice,)
+    return strategy.GUARD_PREFERENCE if choice in ("auto", "mpcc") else (choice,)
 
 
 def objective_value(solution) -> float:

@@ -639,25 +639,6 @@ def _combined(steps) -> RawSolve:
     )
 
 
-# fixed take-off guards to try, most common first (leg at rest length, then vertical GRF zero)
-GUARD_PREFERENCE = ("leg_length", "grf", "apex")
-
-
-def candidate_strategies(
-    problem, start: Iterate, thorough: bool = True, prefer: str | None = None
-) -> list[str]:
-    """Take-off strategies to try in order: the start's guard when known (a solved neighbour),
-    else ``prefer`` (e.g. the guard of a solved neighbour when starting from the built-in
-    guess), then the other guards, each held fixed (a smooth NLP: a few iterations when it is
-    the right one), then, if ``thorough``, the MPCC homotopy as the last resort."""
-    choice = problem.solver.takeoff
-    if choice != "auto":
-        return [choice]
-    known = [g for g in (start.takeoff, prefer) if g in GUARD_NAMES][:1]
-    order = known + [g for g in GUARD_PREFERENCE if g not in known]
-    return order + ["mpcc"] if thorough else order
-
-
 def run_strategy(
     problem,
     strategy: str,

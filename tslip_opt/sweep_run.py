@@ -83,6 +83,7 @@ def resume_message(plan: dict[str, str]) -> str | None:
 def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]:
     """Solve one case from each start in turn until certified; write its result. Never raises.
     Returns the result record and the certified iterate (None when not certified)."""
+    from . import strategy
     from .api import solve
     from .files import write_json
     from .solution import write_solution
@@ -93,12 +94,12 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
     # from the built-in guess, the take-off guard of the nearest solved neighbour is tried first
     prefer = next((start.takeoff for _, start in starts if start.takeoff), None)
     try:
-        guess = cache(lambda: _start_violation(case.problem, starts[-1][1], True, prefer))
+        guess = cache(lambda: strategy.start_violation(case.problem, starts[-1][1], True, prefer))
         for i, (label, start) in enumerate(starts):
             last = i == len(starts) - 1
             if not last:
-                here = _start_violation(case.problem, start, False, prefer)
-                if here > FAR_START and here > guess():
+                here = strategy.start_violation(case.problem, start, False, prefer)
+                if strategy.too_far(here, guess):
                     tried.append((f"{label} (skipped: constraint violation {here:.3g} there, "
                                   f"{guess():.3g} at the default guess)", ()))
                     continue
@@ -131,23 +132,6 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
             },
             None,
         )
-
-
-# A neighbour's gait whose largest constraint violation in this case's NLP exceeds this (in the
-# NLP's characteristic units: leg lengths, sqrt(g l0), ...) and the built-in guess's is skipped:
-# it is not near this case's gait at all and would only use up its iteration budget. On the
-# paper grid the neighbours that converge start at <= 1.2 (a speed step of 2 m/s); those across
-# the world-frame VP's near-singular placement at -0.6 m start at 15 - 2e4 and never converge.
-FAR_START = 4.0
-
-
-def _start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
-    """The largest constraint violation at ``start`` of the NLP it is solved first with."""
-    from .solver import candidate_strategies, start_violation
-
-    return start_violation(
-        problem, candidate_strategies(problem, start, thorough, prefer)[0], start
-    )
 
 
 def neighbour_starts(

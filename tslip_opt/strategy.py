@@ -1,0 +1,125 @@
+"""The solve strategy: which NLP solves a start gets, in which order and with which budget.
+
+One start (``api.solve_start`` runs the plan, certifying each converged result, and stops at
+the first certified gait):
+
+1. take-off guards: ``solver.takeoff`` when it names one (or ``mpcc``); else the start's own
+   guard when it has one (a solved neighbour's gait), else ``prefer`` (the guard of a solved
+   neighbour when starting from the built-in guess), then the others in ``GUARD_PREFERENCE``
+   order, each held fixed (a smooth NLP: a few iterations when it is the right one);
+2. Newton first: from a solved neighbour (not ``thorough``) on a square NLP, unless
+   ``solver.square: ipopt``, Newton's method with each guard before any IPOPT solve
+   (``newton_first``);
+3. the MPCC homotopy last, from a ``thorough`` start only, and skipped when every fixed guard
+   ended in IPOPT's local-infeasibility verdict (``skip_mpcc``);
+4. the neighbour budget: from a neighbour each IPOPT solve gets ``NEIGHBOUR_ITERATIONS``, and a
+   solve that uses them all ends the start (the neighbour is too far from this gait).
+
+Several starts (a sweep case: its solved neighbours, then the built-in guess): a neighbour
+whose constraint violation is far above the guess's is skipped (``too_far``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import solver as sv
+from .model import GUARD_NAMES
+
+#: fixed take-off guards to try, most common first (leg at rest length, then vertical GRF zero)
+GUARD_PREFERENCE = ("leg_length", "grf", "apex")
+
+#: IPOPT iterations a fixed-guard solve from a neighbour may take (the right guard converges in
+#: about ten; beyond this the neighbour is a poor start and the next one, or the guess, is
+#: tried); a multiple of solver.CHECK_EVERY, where budgets are checked
+NEIGHBOUR_ITERATIONS = 30
+
+#: A neighbour's gait whose largest constraint violation in this case's NLP exceeds this (in the
+#: NLP's characteristic units: leg lengths, sqrt(g l0), ...) and the built-in guess's is skipped:
+#: it is not near this case's gait at all and would only use up its iteration budget. On the
+#: paper grid the neighbours that converge start at <= 1.2 (a speed step of 2 m/s); those across
+#: the world-frame VP's near-singular placement at -0.6 m start at 15 - 2e4 and never converge.
+FAR_START = 4.0
+
+INFEASIBLE = "Infeasible_Problem_Detected"
+
+
+@dataclass(frozen=True)
+class Step:
+    """One solve of a plan: a take-off strategy (a guard, or "mpcc") by a method ("ipopt", or
+    "newton": a fixed guard of a square NLP)."""
+
+    strategy: str
+    method: str = "ipopt"
+
+    @property
+    def label(self) -> str:
+        """How an attempt of this step is named in solution.json."""
+        return self.strategy if self.method == "ipopt" else f"{self.strategy} (newton)"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The solves of one start in order, and the IPOPT iteration budget of each (None: the
+    problem's ``solver.max_iterations``; else a start from a solved neighbour)."""
+
+    steps: tuple[Step, ...]
+    budget: int | None
+
+
+def candidate_strategies(
+    problem, start, thorough: bool = True, prefer: str | None = None
+) -> list[str]:
+    """Take-off strategies to try in order (module docstring, 1 and 3)."""
+    choice = problem.solver.takeoff
+    if choice != "auto":
+        return [choice]
+    known = [g for g in (start.takeoff, prefer) if g in GUARD_NAMES][:1]
+    order = known + [g for g in GUARD_PREFERENCE if g not in known]
+    return order + ["mpcc"] if thorough else order
+
+
+def newton_first(problem, thorough: bool, guard: str) -> bool:
+    """Try Newton's method with each fixed guard before IPOPT? For a start from a solved
+    neighbour (not ``thorough``) on a square NLP, unless ``solver.square: ipopt``: the right
+    guard's root then costs a few Jacobians, and a guard switch is seen without IPOPT's
+    infeasibility verdict on the old guard (15-20 iterations)."""
+    return not thorough and problem.solver.square == "newton" and sv.square(problem, guard)
+
+
+def plan(problem, start, thorough: bool = True, prefer: str | None = None) -> Plan:
+    """The solves of one start (module docstring, 1-4)."""
+    strategies = candidate_strategies(problem, start, thorough, prefer)
+    guards = [s for s in strategies if s in GUARD_NAMES]
+    newton = guards and newton_first(problem, thorough, guards[0])
+    steps = [Step(g, "newton") for g in guards] if newton else []
+    steps += [Step(s) for s in strategies]
+    budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
+    return Plan(tuple(steps), budget)
+
+
+def skip_mpcc(attempts) -> bool:
+    """Skip the MPCC after ``attempts`` (``api.Attempt``s)? When every fixed take-off guard
+    ended in IPOPT's local infeasibility verdict: the MPCC from the same start is then not worth
+    its cost (about as many iterations again), since its solution at epsilon -> 0 is a point
+    where one guard ends the stance and the others are positive, i.e. a feasible point of one
+    of the fixed-guard NLPs just judged infeasible from here. The MPCC stays the last resort
+    where a fixed guard fails otherwise (iterations, restoration, the certificate)."""
+    infeasible = {a.strategy for a in attempts if a.status == INFEASIBLE}
+    return infeasible >= set(GUARD_NAMES)
+
+
+def start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
+    """The largest constraint violation at ``start`` of the NLP its plan solves first."""
+    return sv.start_violation(problem, candidate_strategies(problem, start, thorough, prefer)[0],
+                              start)
+
+
+def too_far(violation: float, guess_violation) -> bool:
+    """Skip a neighbour's gait with constraint ``violation`` in this case's NLP? Above
+    ``FAR_START`` and above the built-in guess's (``guess_violation()``, evaluated only then)."""
+    return violation > FAR_START and violation > guess_violation()
+
+
+def mpcc_guards(strategies) -> list[str]:
+    """The fixed guards an MPCC among ``strategies`` may be polished with, beyond those."""
+    return [g for g in GUARD_PREFERENCE if g not in strategies] if "mpcc" in strategies else []
