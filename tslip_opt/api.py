@@ -97,11 +97,11 @@ def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = 
           prefer: str | None = None) -> Solution:
     """Solve and certify a gait problem; the result's status is ``success`` only when the NLP
     solver converged and the re-simulation certificate passed. ``deadline``
-    (``time.perf_counter`` seconds) defaults to now + ``solver.max_wall_time_s``. A design problem (free design
-    parameters the gait equations leave free) is searched over every take-off branch and
-    checked against a scan (``design_search.search``); a ``free`` torque is started from the
-    gait of the exact VP torque it contains (``design_search.free_torque``); otherwise the
-    result is ``solve_start``'s. Safe from several threads: their solves take turns
+    (``time.perf_counter`` seconds) defaults to now + ``solver.max_wall_time_s``. A design
+    problem (free design parameters the gait equations leave free) is searched over every
+    take-off branch and checked against a scan (``design_search.search``); a ``free`` torque
+    is started from the gait of the exact VP torque it contains (``design_search.free_torque``);
+    otherwise the result is ``solve_start``'s. Safe from several threads: their solves take turns
     (``solver.SOLVER_LOCK``)."""
     with sv.SOLVER_LOCK:
         return _solve(problem, source, start, deadline, thorough, prefer)

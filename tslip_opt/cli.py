@@ -53,7 +53,8 @@ def _cmd_simulate(args) -> int:
         X0, P = start.X[0], design_params(problem, start.D)
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
     print(f"status            {step.status} {step.message}".rstrip())
-    print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX['touchdown_alpha']]):.2f} deg, "
+    leg_deg = cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]])
+    print(f"touch-down        leg {leg_deg:.2f} deg, "
           f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s")
     if step.ok:
         step_time = step.t_touchdown
@@ -197,8 +198,8 @@ def _cmd_show(args) -> int:
     _refuse_sweep_directory(args.directory)
     saved = load(args.directory)
     if args.json:
-        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",
-                "metrics", "objectives", "stability")
+        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy",
+                "cost_of_transport", "metrics", "objectives", "stability")
         print(json.dumps({k: saved.data.get(k) for k in keys}, indent=2))
         return EXIT_OK
     print("\n".join(_summary_lines(saved.data)))
@@ -253,7 +254,8 @@ def _cmd_report(args) -> int:
     from .results import is_sweep
 
     if is_sweep(args.directory):
-        manifest = report_sweep(args.directory, args.output, args.objective, progress=not args.quiet)
+        manifest = report_sweep(args.directory, args.output, args.objective,
+                                progress=not args.quiet)
     else:
         manifest = report_solution(args.directory, args.output)
     print(f"report: {manifest['html']} ({len(manifest['figures'])} figures; Markdown twin "
@@ -289,25 +291,28 @@ def _cmd_cache(args) -> int:
     return EXIT_OK
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
-        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input, "
-        "130 interrupted.")
-    parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
-    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
+def _add_check_parser(subparsers) -> None:
+    p = subparsers.add_parser("check", help="validate a problem file and print it fully resolved")
     p.add_argument("file")
     p.set_defaults(run=_cmd_check)
-    p = sub.add_parser("schema", help="print the JSON Schema of problem files")
+
+
+def _add_schema_parser(subparsers) -> None:
+    p = subparsers.add_parser("schema", help="print the JSON Schema of problem files")
     p.set_defaults(run=_cmd_schema)
-    p = sub.add_parser("solve", help="find the periodic gait, certify it and write the results")
+
+
+def _add_solve_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "solve", help="find the periodic gait, certify it and write the results")
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
-    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
-                       "(pseudo-arclength; folds located) and write the branch")
+
+
+def _add_continue_parser(subparsers) -> None:
+    p = subparsers.add_parser("continue", help="continue a certified gait in one parameter "
+                              "(pseudo-arclength; folds located) and write the branch")
     p.add_argument("file")
     p.add_argument("--parameter", required=True, help="the problem key to continue in, e.g. "
                    "gait.touchdown_angle_deg")
@@ -318,50 +323,104 @@ def build_parser() -> argparse.ArgumentParser:
                    "results/<file stem>_continue_<parameter>); a branch already there is "
                    "resumed where it was interrupted or ran out of points")
     p.set_defaults(run=_cmd_continue)
-    p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
+
+
+def _add_sweep_parser(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")
-    p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")
-    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--dask", help="Dask scheduler address, or local:N for a local cluster of N workers")
+    p.add_argument("-o", "--output",
+                   help="output directory (default: the file's output.directory)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--dask",
+                   help="Dask scheduler address, or local:N for a local cluster of N workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--retry-failed", action="store_true",
                    help="solve again the cases that failed in an earlier run of this version "
                         "(kept otherwise)")
     p.set_defaults(run=_cmd_sweep)
-    p = sub.add_parser("compare", help="rank the certified designs of sweeps or solutions by an objective")
+
+
+def _add_compare_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "compare", help="rank the certified designs of sweeps or solutions by an objective")
     p.add_argument("paths", nargs="+", help="sweep directories and/or solution directories")
     p.add_argument("--objective", required=True,
                    help="a registered objective (e.g. positive_hip_work) or any summary column")
     p.add_argument("--by", default=None, help="group by this column (e.g. gait.speed)")
     p.add_argument("--maximize", action="store_true", help="larger is better")
-    p.add_argument("-o", "--output", help="CSV file to write (default: DIR/compare_<objective>.csv)")
+    p.add_argument("-o", "--output",
+                   help="CSV file to write (default: DIR/compare_<objective>.csv)")
     p.set_defaults(run=_cmd_compare)
-    p = sub.add_parser("report", help="HTML + Markdown report with figures of a solution or a sweep")
+
+
+def _add_report_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "report", help="HTML + Markdown report with figures of a solution or a sweep")
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("-o", "--output", help="HTML file to write (default: DIR/report/report.html)")
-    p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
+    p.add_argument("--objective", default="positive_hip_work",
+                   help="sweeps: rank designs by this")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
-    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat, .npz")
+
+
+def _add_export_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export", help="write a solution's or a sweep's results as CSV, .mat, .npz")
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("--format", required=True, choices=("csv", "mat", "npz"))
     p.add_argument("-o", "--output", help="file to write (a sweep's CSV: a directory; default: "
                    "DIR/export/trajectory.FORMAT, sweep.FORMAT or csv/)")
     p.set_defaults(run=_cmd_export)
-    p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
+
+
+def _add_show_parser(subparsers) -> None:
+    p = subparsers.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(run=_cmd_show)
-    p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
+
+
+def _add_simulate_parser(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="simulate one step from the problem's initial guess")
     p.add_argument("file")
     p.set_defaults(run=_cmd_simulate)
-    p = sub.add_parser("cache", help="list (default), build or clear the compiled NLP libraries")
+
+
+def _add_cache_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "cache", help="list (default), build or clear the compiled NLP libraries")
     actions = p.add_subparsers(dest="action")
     actions.add_parser("list", help="the cached libraries, the compile under way, failed compiles")
     actions.add_parser("build", help="compile every library a problem or sweep file needs, and "
                        "wait").add_argument("file")
     actions.add_parser("clear", help="remove the libraries and compile leftovers")
     p.set_defaults(run=_cmd_cache)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the global options and one subcommand per ``_add_<command>_parser``
+    (in the order of ``tslip-opt --help``)."""
+    parser = argparse.ArgumentParser(
+        prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by "
+        "trajectory optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, "
+        "2 bad input, 130 interrupted.")
+    parser.add_argument("--traceback", action="store_true",
+                        help="show tracebacks of internal errors")
+    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    _add_check_parser(subparsers)
+    _add_schema_parser(subparsers)
+    _add_solve_parser(subparsers)
+    _add_continue_parser(subparsers)
+    _add_sweep_parser(subparsers)
+    _add_compare_parser(subparsers)
+    _add_report_parser(subparsers)
+    _add_export_parser(subparsers)
+    _add_show_parser(subparsers)
+    _add_simulate_parser(subparsers)
+    _add_cache_parser(subparsers)
     return parser
 
 
