@@ -12,6 +12,7 @@ from . import design_parameters as dp
 from . import design_search, strategy
 from . import solver as sv
 from .analysis import analyze
+from .posed import as_posed
 from .results import initial_guess
 from .solution import Solution
 from .stability import stability
@@ -34,10 +35,11 @@ INVALID_EVALUATION = ("nan_or_inf_in_evaluation", "Invalid_Number_Detected")
 
 
 def initial_iterate(problem, source: str | Path | None = None) -> sv.Iterate:
-    """The first iterate: ``initial_guess.from`` (relative to the working directory or the
-    problem file) or the built-in guess."""
-    given = initial_guess(problem, source)
-    return sv.default_iterate(problem) if given is None else given
+    """The first iterate of a problem (or posed problem): ``initial_guess.from`` (relative to
+    the working directory or the problem file) or the built-in guess."""
+    posed = as_posed(problem)
+    given = initial_guess(posed.problem, source)
+    return sv.default_iterate(posed) if given is None else given
 
 
 def _failure_message(raw: sv.RawSolve, problem) -> str:
@@ -114,9 +116,10 @@ def _solve(problem, source, start, deadline, thorough, prefer) -> Solution:
     if problem.vp.mode == "free":
         given = start if start is not None else initial_guess(problem, source)  # None: no file
         return design_search.free_torque(problem, given, solve_start, deadline)
-    start = start if start is not None else initial_iterate(problem, source)
-    first = solve_start(problem, start, deadline, thorough, prefer)
-    names = design_search.scanned_parameters(problem)
+    posed = as_posed(problem)  # once: the start, the solve and the design search's question read it
+    start = start if start is not None else initial_iterate(posed, source)
+    first = solve_start(posed, start, deadline, thorough, prefer)
+    names = design_search.scanned_parameters(posed)
     if not names:
         return first
     return design_search.search(problem, first, names, solve_start, deadline)
@@ -130,7 +133,9 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
     says so, and a solve that used up a neighbour's iteration budget ends the search: the
     neighbour is too far from this case's gait for any guard (a guard switch shows instead as
     a quick infeasibility verdict, and the next guard is tried)."""
-    plan = strategy.plan(problem, start, thorough, prefer)
+    posed = as_posed(problem)  # the problem's numeric form, once for every solve below
+    problem = posed.problem
+    plan = strategy.plan(posed, start, thorough, prefer)
     rejected, failed, attempts, mpcc_skipped = [], [], [], False
     for step in plan.steps:
         if attempts and time.perf_counter() >= deadline:  # the first always runs: a result
@@ -138,7 +143,7 @@ def solve_start(problem, start: sv.Iterate, deadline: float, thorough: bool = Tr
         if step.strategy == "mpcc" and strategy.skip_mpcc(attempts):
             mpcc_skipped = True
             break
-        raw = sv.run_strategy(problem, step.strategy, start, deadline, plan.budget, step.method)
+        raw = sv.run_strategy(posed, step.strategy, start, deadline, plan.budget, step.method)
         sol = _certified(problem, raw, step, attempts)
         if sol is None:
             if step.method == "ipopt":  # a Newton pass that fails only hands the start on

@@ -28,6 +28,7 @@ from . import design_parameters as dp
 from . import solver as sv
 from . import strategy
 from .model import GUARD_NAMES
+from .posed import as_posed
 
 #: scan values of a single free design parameter (bounds included)
 SCAN_POINTS = 13
@@ -64,11 +65,14 @@ class Candidate:
 def scanned_parameters(problem) -> tuple[str, ...]:
     """The free design parameters to scan: as many as the NLP has degrees of freedom, the VP
     and leg design first; () when the gait equations leave nothing free (a square NLP) or
-    the VP torque is not the exact one (its torque controls are free too)."""
+    the VP torque is not the exact one (its torque controls are free too). ``problem``: a
+    problem or a posed problem."""
+    posed = as_posed(problem)
+    problem = posed.problem
     if problem.vp.mode != "exact":
         return ()
     free = [name for name in SCAN_PREFERENCE if getattr(problem.free, name) is not None]
-    dof = sv.degrees_of_freedom_of(problem, _guards(problem)[0]) if free else 0
+    dof = sv.degrees_of_freedom_of(posed, _guards(problem)[0]) if free else 0
     return tuple(free[: max(dof, 0)])
 
 

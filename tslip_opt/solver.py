@@ -14,151 +14,55 @@ import casadi as ca
 import numpy as np
 
 from . import codegen
-from . import conventions as cv
 from . import design_parameters as dp
+from . import posed as posed_mod
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
-from .model import GUARD_NAMES, PARAM_INDEX, build_model, parameter_vector, structure_of
-from .transcription import DESIGN_NAMES, NLP, TARGET_NAMES, Key, build_nlp
+from .model import GUARD_NAMES, build_model, parameter_vector
+from .posed import PosedProblem, as_posed
+from .transcription import NLP, Key, build_nlp
 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
 
 
-def structural_multipliers(problem) -> int:
-    """How many unit Floquet multipliers of the return map at touch-down come from conserved
-    quantities (structure, not stability): with a VP (any mode but ``free``), one in the world
-    frame (J omega + m r_VP vx is conserved), two with the VP at the CoM (omega is conserved:
-    pitch and pitch rate, a Jordan pair that numerics split into 1 +- ~1e-4 i), none in the
-    body frame; one more for the pure SLIP (energy, see ``conservative``)."""
-    vp = problem.vp
-    if vp.mode == "free":
-        return 0
-    at_com = vp.radius == 0 and problem.free.vp_radius is None
-    return (2 if at_com else 1 if vp.frame == "world" else 0) + int(conservative(problem))
-
-
-def neutral_pitch(problem) -> bool:
-    """Is the touch-down pitch a neutral direction (a conserved quantity holds the pitch rate:
-    ``structural_multipliers``)?"""
-    return structural_multipliers(problem) > 0
-
-
-def trunk_target(problem) -> bool:
-    """Is the mean trunk angle constrained? When asked for (``gait.trunk_angle_deg``)."""
-    return problem.gait.trunk_angle_deg is not None
-
-
-def conservative(problem) -> bool:
-    """Is the energy conserved over a step? With no damping (fixed at 0) and no hip torque: the
-    exact VP torque is zero with the hip and the VP at the CoM (the pure SLIP)."""
-    m, vp, free = problem.model, problem.vp, problem.free
-    return (
-        vp.mode == "exact"
-        and m.damping == 0
-        and free.damping is None
-        and m.hip_to_com == 0
-        and vp.radius == 0
-        and free.vp_radius is None
-    )
-
-
-def anchor_pitch(problem) -> bool:
-    """Is the touch-down pitch held at the nominal one? Where it is a neutral direction, and in
-    ``free`` mode with a world-frame VP, whose gaits it is compared with (so that the free
-    torque's NLP has exactly their constraints and contains them all)."""
-    return neutral_pitch(problem) or (problem.vp.mode == "free" and problem.vp.frame == "world")
-
-
-def key_for(problem, takeoff: str) -> Key:
-    """The NLP structure of a problem with a given take-off strategy (guard name or "mpcc")."""
-    tr = problem.transcription
-    return Key(
-        structure=structure_of(problem),
-        vp_mode=problem.vp.mode,
-        nc=tr.nodes.compression,
-        nd=tr.nodes.decompression,
-        flight_samples=tr.nodes.flight,
-        integrator=tr.integrator,
-        substeps=tr.substeps,
-        takeoff=takeoff,
-        neutral_pitch=neutral_pitch(problem),
-        trunk_target=trunk_target(problem),
-        anchor_pitch=anchor_pitch(problem),
-        conservative=conservative(problem),
-        objectives=tuple(term.name for term in problem.objective),
-        duty=problem.gait.duty_factor is not None,
-        free_design=tuple(p.internal for p in dp.freed(problem)),
-    )
-
-
-# the design vector, its file values and its bounds (``design_parameters``), under the names
-# the later stages call them by
+# the structural decisions (``posed``), under the names the later stages call them by
+conservative, structural_multipliers = posed_mod.conservative, posed_mod.structural_multipliers
+# the design vector, its file values and its bounds (``design_parameters``), likewise
 design_vector, design_spec_values, design_bounds = dp.vector, dp.file_values, dp.bounds
 
 
+def key_for(problem, takeoff: str) -> Key:
+    """The NLP structure of a problem (or posed problem) with a given take-off strategy (guard
+    name or "mpcc")."""
+    if isinstance(problem, PosedProblem):
+        return problem.key(takeoff)
+    return posed_mod.structure_key(problem, takeoff)
+
+
 def design_params(problem, D) -> np.ndarray:
-    """Model parameter vector of a problem with the design values ``D`` (internal units)."""
-    P = parameter_vector(problem)
-    P[[PARAM_INDEX[n] for n in DESIGN_NAMES]] = D
-    return P
+    """Model parameter vector of a problem (or posed problem) with the design values ``D``
+    (internal units)."""
+    if isinstance(problem, PosedProblem):
+        return problem.params_with(D)
+    return posed_mod.with_design(parameter_vector(problem), D)
 
 
-def vp_torque_guess(problem, X, D) -> np.ndarray:
+def vp_torque_guess(posed: PosedProblem, X, D) -> np.ndarray:
     """Hip torque at the states ``X`` that focuses the GRF on the VP (N m): the first guess of
     the torque controls of the non-exact modes."""
-    model = build_model(structure_of(problem))
-    P = design_params(problem, D)
+    model = build_model(posed.structure.structure)
+    P = posed.params_with(D)
     return np.array([float(model.vp_torque(x, P)) for x in X])
 
 
 def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
-    """The numeric NLP parameter vector of a problem."""
-    sl = nlp.param_slices
-    p = np.zeros(nlp.n_params)
-    P = parameter_vector(problem)
-    p[sl["speed"]] = problem.gait.speed
-    target = problem.gait.trunk_angle_deg
-    p[sl["anchor_pitch"]] = (
-        cv.trunk_deg_to_pitch(target) if target is not None else P[PARAM_INDEX["pitch_nominal"]]
-    )
-    p[sl["mpcc_epsilon"]] = epsilon
-    p[sl["w_objectives"]] = [term.weight for term in problem.objective]
-    targets, mask = np.zeros(len(TARGET_NAMES)), np.zeros(len(TARGET_NAMES))
-    for term in problem.objective:
-        if term.targets is not None:
-            for i, name in enumerate(TARGET_NAMES):
-                v = getattr(term.targets, name)
-                if v is not None:
-                    targets[i], mask[i] = v, 1.0
-    p[sl["targets"]], p[sl["target_mask"]] = targets, mask
-    p[sl["model"]] = P
-    p[sl["design"]] = design_vector(problem)
-    return p
+    """The numeric NLP parameter vector of a problem (or posed problem)."""
+    return as_posed(problem).nlp_parameters(nlp, epsilon)
 
 
 def _bounds(problem, nlp: NLP):
-    """Scaled variable bounds and constraint bounds of a problem."""
-    lay = nlp.layout
-    sl = lay.slices
-    P = parameter_vector(problem)
-    l0, v = P[PARAM_INDEX["leg_rest_length"]], problem.gait.speed
-    pitch0 = P[PARAM_INDEX["pitch_nominal"]]
-    mgl0 = P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * l0
-    lbx, ubx = np.empty(lay.size), np.empty(lay.size)
-    x_lo = np.array([-2 * l0, 0.2 * l0, pitch0 - np.pi / 2, 0.0, -10.0, -30.0])
-    x_hi = np.array([2 * l0, 3 * l0, pitch0 + np.pi / 2, 4 * v + 5, 10.0, 30.0])
-    lbx[sl["X"]], ubx[sl["X"]] = np.tile(x_lo, lay.n_stance), np.tile(x_hi, lay.n_stance)
-    lbx[sl["T"]], ubx[sl["T"]] = [0.005, 0.005, 0.0], [2.0, 2.0, 3.0]
-    lo, hi = design_bounds(problem)
-    lbx[sl["D"]], ubx[sl["D"]] = lo[lay.design_index], hi[lay.design_index]
-    lbx[sl["U"]], ubx[sl["U"]] = -5 * mgl0, 5 * mgl0
-    lbx[sl["lam"]], ubx[sl["lam"]] = 0.0, 1.0
-    lbx[sl["peak"]], ubx[sl["peak"]] = 0.0, np.inf
-    n_g = nlp.blocks[-1].stop
-    lbg, ubg = np.empty(n_g), np.empty(n_g)
-    for b in nlp.blocks:
-        lbg[b.start : b.stop], ubg[b.start : b.stop] = b.bounds(problem)
-    return lbx / nlp.scale, ubx / nlp.scale, lbg, ubg
+    """Scaled variable bounds and constraint bounds of a problem (or posed problem)."""
+    return as_posed(problem).bounds(nlp)
 
 
 def degrees_of_freedom(lbx, ubx, lbg, ubg) -> int:
@@ -305,30 +209,33 @@ def _solver(
 
 
 def default_iterate(problem) -> Iterate:
-    """The built-in first iterate: synthetic stance, problem's design values, VP torque guess."""
+    """The built-in first iterate of a problem (or posed problem): synthetic stance, the
+    problem's design values, the VP torque guess."""
+    posed = as_posed(problem)
+    problem = posed.problem
     nodes = problem.transcription.nodes
     X, T = stance_profile(problem, nodes.compression, nodes.decompression)
-    D = design_vector(problem)
+    D = posed.design.copy()
     U = None
     if problem.vp.mode != "exact":
-        U = vp_torque_guess(problem, X, D) if problem.vp.mode != "free" else np.zeros(len(X))
+        U = vp_torque_guess(posed, X, D) if problem.vp.mode != "free" else np.zeros(len(X))
     return Iterate(X=X, T=T, D=D, nc=nodes.compression, U=U)
 
 
-def _start_point(problem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
+def _start_point(posed: PosedProblem, nlp: NLP, it: Iterate, lbx, ubx) -> np.ndarray:
     """The scaled decision vector of the iterate ``it`` (resampled to this structure's nodes),
     inside the variable bounds."""
     lay = nlp.layout
     if it.nc != nlp.key.nc or len(it.X) != lay.n_stance:
         it = it.resampled(nlp.key.nc, nlp.key.nd)
-    D = np.clip(it.D, *design_bounds(problem))
+    D = np.clip(it.D, posed.design_lower, posed.design_upper)
     U = ()
     if lay.n_u and it.U is not None:
         U = it.U
     elif lay.n_u:  # from an exact-mode gait: its VP torque (``free``: no correction to it)
         U = (
-            vp_torque_guess(problem, it.X, D)
-            if problem.vp.mode != "free"
+            vp_torque_guess(posed, it.X, D)
+            if posed.problem.vp.mode != "free"
             else np.zeros(lay.n_stance)
         )
     lam = np.full(lay.n_lam, 1 / 3)
@@ -382,13 +289,14 @@ def _constraint_jacobian(key: Key, compiled: str | None):
 
 
 def _posed(problem, takeoff: str, start: Iterate, epsilon: float = 0.0):
-    """The NLP of ``problem`` with guard ``takeoff`` posed at ``start``: (structure key, NLP,
-    (lbx, ubx, lbg, ubg), scaled start vector, parameter vector)."""
-    key = key_for(problem, takeoff)
+    """The NLP of ``problem`` (or a posed problem) with guard ``takeoff`` posed at ``start``:
+    (structure key, NLP, (lbx, ubx, lbg, ubg), scaled start vector, parameter vector)."""
+    posed = as_posed(problem)
+    key = posed.key(takeoff)
     nlp = build_nlp(key)
-    bounds = _bounds(problem, nlp)
-    x0 = _start_point(problem, nlp, start, bounds[0], bounds[1])
-    return key, nlp, bounds, x0, nlp_parameters(problem, nlp, epsilon)
+    bounds = posed.bounds(nlp)
+    x0 = _start_point(posed, nlp, start, bounds[0], bounds[1])
+    return key, nlp, bounds, x0, posed.nlp_parameters(nlp, epsilon)
 
 
 def start_violation(problem, takeoff: str, start: Iterate) -> float:
@@ -451,11 +359,12 @@ def degrees_of_freedom_of(problem, takeoff: str) -> int:
     ``takeoff`` (the same for every guard). It depends only on the structure and on whether
     the duty factor is an equality (no variable bound is ever an equality), so it is counted
     once per pair."""
-    key = key_for(problem, takeoff)
-    duty = problem.gait.duty_factor
+    posed = as_posed(problem)
+    key = posed.key(takeoff)
+    duty = posed.problem.gait.duty_factor
     pair = (key, duty is not None and duty.target is not None)
     if pair not in _DEGREES_OF_FREEDOM:
-        _DEGREES_OF_FREEDOM[pair] = degrees_of_freedom(*_bounds(problem, build_nlp(key)))
+        _DEGREES_OF_FREEDOM[pair] = degrees_of_freedom(*posed.bounds(build_nlp(key)))
     return _DEGREES_OF_FREEDOM[pair]
 
 
@@ -471,7 +380,9 @@ def square(problem, takeoff: str) -> bool:
 def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:
     """Newton's method (``newton_root``) on a square NLP, take-off guard ``takeoff`` held
     fixed, from ``start``: converged, or not, at its last point."""
-    key, nlp, bounds, x0, p = _posed(problem, takeoff, start)
+    posed = as_posed(problem)
+    problem = posed.problem
+    key, nlp, bounds, x0, p = _posed(posed, takeoff, start)
     library = codegen.library(key)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"), interrupt_on_return():
@@ -481,7 +392,7 @@ def solve_newton(problem, takeoff: str, start: Iterate) -> RawSolve:
         f = float(_nlp_function(key, library, "nlp_f")(x, p))
     return _raw_solve(
         nlp,
-        problem,
+        posed,
         takeoff,
         p,
         bounds,
@@ -510,7 +421,9 @@ def solve_nlp(
     """One IPOPT solve of the problem with take-off strategy ``takeoff`` from ``start``
     (``warm``: a solved neighbour's gait; ``max_iterations``: a budget below
     ``solver.max_iterations``)."""
-    key, nlp, bounds, x0, p = _posed(problem, takeoff, start, epsilon)
+    posed = as_posed(problem)
+    problem = posed.problem
+    key, nlp, bounds, x0, p = _posed(posed, takeoff, start, epsilon)
     wall = problem.solver.max_wall_time_s if max_wall_time_s is None else max_wall_time_s
     options = _ipopt_options(problem, warm and degrees_of_freedom(*bounds) == 0)
     library = codegen.library(key)
@@ -528,7 +441,7 @@ def solve_nlp(
     finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
     return _raw_solve(
         nlp,
-        problem,
+        posed,
         takeoff,
         p,
         bounds,
@@ -565,7 +478,7 @@ def _converged(status: str, g, bounds, tolerance: float) -> bool:
 
 def _raw_solve(
     nlp: NLP,
-    problem,
+    posed: PosedProblem,
     takeoff: str,
     p,
     bounds,
@@ -582,7 +495,7 @@ def _raw_solve(
     duty, guard_values = nlp.outputs(x, p)
     guards = tuple(np.asarray(guard_values).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
-    D = nlp.layout.full_design(parts["D"], design_vector(problem))
+    D = nlp.layout.full_design(parts["D"], posed.design)
     it = Iterate(
         X=parts["X"],
         T=parts["T"],
@@ -609,6 +522,7 @@ def _raw_solve(
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:
     """Scholtes homotopy eps -> 0 on the take-off complementarity, then a fixed-guard polish
     with the guard whose multiplier won (exact complementarity, smooth NLP)."""
+    problem = as_posed(problem)
     steps, it = [], start
     for eps in MPCC_EPSILONS:
         steps.append((f"mpcc eps={eps:g}", solve_nlp(problem, "mpcc", it, eps, _left(deadline))))
@@ -649,7 +563,7 @@ def run_strategy(
 ) -> RawSolve:
     """Solve with one strategy (a fixed guard, or the MPCC homotopy with polish) by ``method``
     ("ipopt", or "newton": a fixed guard of a square NLP); a ``warm_budget`` (IPOPT iterations)
-    marks a start from a solved neighbour."""
+    marks a start from a solved neighbour. ``problem``: a problem or a posed problem."""
     if method == "newton":
         return _combined([(f"newton {strategy}", solve_newton(problem, strategy, start))])
     if strategy == "mpcc":

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from . import solver as sv
 from .model import GUARD_NAMES
+from .posed import as_posed
 
 #: fixed take-off guards to try, most common first (leg at rest length, then vertical GRF zero)
 GUARD_PREFERENCE = ("leg_length", "grf", "apex")
@@ -78,19 +79,21 @@ def candidate_strategies(
     return order + ["mpcc"] if thorough else order
 
 
-def newton_first(problem, thorough: bool, guard: str) -> bool:
+def newton_first(posed, thorough: bool, guard: str) -> bool:
     """Try Newton's method with each fixed guard before IPOPT? For a start from a solved
     neighbour (not ``thorough``) on a square NLP, unless ``solver.square: ipopt``: the right
     guard's root then costs a few Jacobians, and a guard switch is seen without IPOPT's
     infeasibility verdict on the old guard (15-20 iterations)."""
-    return not thorough and problem.solver.square == "newton" and sv.square(problem, guard)
+    return not thorough and posed.problem.solver.square == "newton" and sv.square(posed, guard)
 
 
 def plan(problem, start, thorough: bool = True, prefer: str | None = None) -> Plan:
-    """The solves of one start (module docstring, 1-4)."""
+    """The solves of one start (module docstring, 1-4) of a problem or a posed problem."""
+    posed = as_posed(problem)
+    problem = posed.problem
     strategies = candidate_strategies(problem, start, thorough, prefer)
     guards = [s for s in strategies if s in GUARD_NAMES]
-    newton = guards and newton_first(problem, thorough, guards[0])
+    newton = guards and newton_first(posed, thorough, guards[0])
     steps = [Step(g, "newton") for g in guards] if newton else []
     steps += [Step(s) for s in strategies]
     budget = None if thorough else min(NEIGHBOUR_ITERATIONS, problem.solver.max_iterations)
@@ -110,8 +113,8 @@ def skip_mpcc(attempts) -> bool:
 
 def start_violation(problem, start, thorough: bool, prefer: str | None) -> float:
     """The largest constraint violation at ``start`` of the NLP its plan solves first."""
-    return sv.start_violation(problem, candidate_strategies(problem, start, thorough, prefer)[0],
-                              start)
+    first = candidate_strategies(problem, start, thorough, prefer)[0]
+    return sv.start_violation(problem, first, start)
 
 
 def too_far(violation: float, guess_violation) -> bool:
