@@ -10,7 +10,8 @@ reported and exported without the solver.
 The Python API, loaded on first use (``import tslip_opt`` itself imports neither CasADi nor
 matplotlib): ``load_problem(path_or_mapping)``, ``solve(problem)``, ``load(directory)``,
 ``sweep(path, output=None, jobs=1)``, ``compare(paths, objective, by=None)``, and the types
-``Problem``, ``Solution``, ``SavedSolution``, ``SweepResult``, ``SpecError``, ``TslipError``.
+``Problem``, ``Solution`` (what ``solve`` and ``load`` both return; ``SavedSolution`` is
+another name for it), ``SweepResult``, ``SpecError``, ``TslipError``.
 """
 import importlib
 
@@ -21,7 +22,7 @@ _EXPORTS = {"load_problem": ("public", "load_problem"), "load": ("results", "loa
             "solve": ("api", "solve"), "sweep": ("public", "run_sweep"),
             "compare": ("ranking", "compare"),
             "Problem": ("spec", "Problem"), "Solution": ("solution", "Solution"),
-            "SavedSolution": ("results", "SavedSolution"), "SweepResult": ("public", "SweepResult"),
+            "SavedSolution": ("solution", "Solution"), "SweepResult": ("results", "SweepResult"),
             "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError"),
             "continue_branch": ("continuation", "continue_branch")}
 __all__ = sorted(_EXPORTS)

@@ -43,7 +43,7 @@ class Iterate:
 class RawSolve:
     """One IPOPT run: solution in physical units and what IPOPT said."""
 
-    key: Key
+    key: Key | None  # the NLP structure solved; None when read back from a file
     iterate: Iterate
     objective: float
     converged: bool

@@ -12,30 +12,14 @@ from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
-import numpy as np
 
-from . import conventions as cv
-from . import design_parameters as dp
+# the parameter vector layout (``parameters``), under the names the stages import
+from .parameters import NP, PARAM_NAMES
+from .parameters import PARAM_INDEX as PARAM_INDEX
+from .parameters import parameter_vector as parameter_vector
 
 STATE_NAMES = ("x", "y", "phi", "vx", "vy", "omega")
 NX = len(STATE_NAMES)
-
-#: Parameter vector layout (SI units; angles internal radians, see ``conventions``).
-PARAM_NAMES = (
-    "mass",  # kg
-    "inertia",  # trunk pitch inertia about the CoM, kg m^2
-    "leg_stiffness",  # N/m
-    "leg_rest_length",  # m
-    "hip_to_com",  # hip -> CoM distance along the trunk axis, m
-    "damping",  # N s/m^2 (bilinear) or N s/m (linear)
-    "pitch_nominal",  # internal pitch of the nominal trunk pose, rad
-    "vp_radius",  # m, > 0 above the CoM (VPA), < 0 below (VPB)
-    "vp_beta",  # internal VP direction at the nominal pose, rad
-    "touchdown_alpha",  # internal leg angle at touch-down, rad
-    "gravity",  # m/s^2
-)
-NP = len(PARAM_NAMES)
-PARAM_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
 
 FRAMES = ("body", "world")
 DAMPERS = ("bilinear", "linear")
@@ -197,16 +181,6 @@ def touchdown_position(pitch, P):
     alpha = p["touchdown_alpha"]
     hip = p["leg_rest_length"] * ca.vertcat(ca.cos(alpha), ca.sin(alpha))
     return hip + p["hip_to_com"] * ca.vertcat(ca.cos(pitch), ca.sin(pitch))
-
-
-def parameter_vector(problem) -> np.ndarray:
-    """Numeric ``P`` (layout ``PARAM_NAMES``) for a ``spec.Problem``, design values as given."""
-    m = problem.model
-    values = dict(mass=m.mass, inertia=m.inertia, leg_rest_length=m.leg_rest_length,
-                  hip_to_com=m.hip_to_com, pitch_nominal=cv.trunk_deg_to_pitch(m.trunk_angle_deg),
-                  gravity=m.gravity)
-    values.update({p.internal: p.internal_value(problem) for p in dp.DESIGN})
-    return np.array([values[name] for name in PARAM_NAMES], dtype=float)
 
 
 def structure_of(problem) -> Structure:

@@ -15,7 +15,8 @@ import numpy as np
 
 from . import conventions as cv
 from . import design_parameters as dp
-from .model import PARAM_INDEX, parameter_vector, structure_of
+from .model import structure_of
+from .parameters import PARAM_INDEX, parameter_vector, with_design
 from .transcription import NLP, TARGET_NAMES, Key
 
 #: the placeholder take-off strategy of a posed structure (``PosedProblem.key`` sets it)
@@ -90,14 +91,6 @@ def structure_key(problem, takeoff: str) -> Key:
         duty=problem.gait.duty_factor is not None,
         free_design=tuple(p.internal for p in dp.freed(problem)),
     )
-
-
-def with_design(P, D) -> np.ndarray:
-    """A copy of the model parameter vector ``P`` with the design values ``D`` (internal units,
-    design_parameters order)."""
-    P = np.array(P, dtype=float)
-    P[[PARAM_INDEX[n] for n in dp.INTERNAL_NAMES]] = D
-    return P
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

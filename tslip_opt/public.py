@@ -4,13 +4,12 @@ only when something is solved."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SpecError
+from .results import SweepResult
 from .spec import Problem, parse_problem
 from .spec import load_problem as load_problem_file
-from .statuses import Status
 
 
 def load_problem(source: str | Path | Mapping) -> Problem:
@@ -19,19 +18,6 @@ def load_problem(source: str | Path | Mapping) -> Problem:
     if isinstance(source, Mapping):
         return parse_problem(dict(source))
     return load_problem_file(source)
-
-
-@dataclass(frozen=True)
-class SweepResult:
-    """A finished sweep: where its files are and one summary row per case (as summary.json)."""
-
-    directory: Path
-    rows: tuple
-
-    @property
-    def certified(self) -> tuple:
-        """The rows of the cases with a certified gait."""
-        return tuple(row for row in self.rows if row.get("status") == Status.SUCCESS)
 
 
 def run_sweep(source, output: str | Path | None = None, jobs: int = 1,

@@ -14,6 +14,7 @@ import numpy as np
 from .design_parameters import DESIGN
 from .errors import SpecError
 from .iterate import Iterate
+from .statuses import Status
 
 SCHEMA_VERSION = 1
 
@@ -111,31 +112,12 @@ def iterate_from_solution(data: dict, path: str | Path) -> Iterate:
     return it
 
 
-@dataclass(frozen=True)
-class SavedSolution:
-    """A solution read back from its directory: the JSON document and the dense trajectory."""
+def load(directory: str | Path):
+    """The ``solution.Solution`` of a result directory (or its solution.json): the document,
+    ``trajectory.npz``'s arrays when present, the problem and the NLP iterate; the same type as
+    ``api.solve`` returns."""
+    from .solution import read_back
 
-    directory: Path
-    data: dict
-    trajectory: dict
-
-    @property
-    def status(self) -> str:
-        return self.data["status"]
-
-    def section(self, name: str) -> dict:
-        """A section of the solution (``work``, ``energy``, ``metrics``, ...); {} when absent."""
-        return self.data.get(name) or {}
-
-    work = property(lambda self: self.section("work"), doc="Work per element (J per step).")
-    energy = property(lambda self: self.section("energy"), doc="CoM energy statistics (J).")
-    cost_of_transport = property(lambda self: self.section("cost_of_transport"), doc="Hip CoT (-).")
-    metrics = property(lambda self: self.section("metrics"), doc="Scalar gait metrics.")
-    stability = property(lambda self: self.section("stability"), doc="Floquet analysis.")
-
-
-def load(directory: str | Path) -> SavedSolution:
-    """Load ``solution.json`` (and ``trajectory.npz`` when present) from a result directory."""
     directory = Path(directory)
     path = directory / "solution.json" if directory.is_dir() else directory
     data = read_solution_json(path)
@@ -147,7 +129,68 @@ def load(directory: str | Path) -> SavedSolution:
                 trajectory = {k: f[k] for k in f.files if k not in LABEL_KEYS}
         except (OSError, ValueError) as exc:
             raise SpecError(f"{npz}: corrupt trajectory file ({exc})") from None
-    return SavedSolution(path.parent, data, trajectory)
+    return read_back(data, path, trajectory)
+
+
+def __getattr__(name: str):
+    """``SavedSolution``: the type ``load`` returns (``solution.Solution``), under the name the
+    results layer has used for it."""
+    if name == "SavedSolution":
+        from .solution import Solution
+
+        return Solution
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def number(row: dict, key: str) -> float:
+    """A summary row's value as a float, NaN when it is missing or not a number."""
+    try:
+        return float(row.get(key))
+    except (TypeError, ValueError):
+        return np.nan
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A sweep's results: where its files are (``directory``, each case's under
+    ``case_directory``) and one summary row per case (as summary.json: status, design, every
+    scalar result; speeds m/s, radii m)."""
+
+    directory: Path
+    rows: tuple
+
+    @property
+    def certified(self) -> tuple:
+        """The rows of the cases with a certified gait."""
+        return tuple(r for r in self.rows if r.get("status") == Status.SUCCESS)
+
+    @property
+    def failed(self) -> tuple:
+        """The rows of the cases without one."""
+        return tuple(r for r in self.rows if r.get("status") != Status.SUCCESS)
+
+    @property
+    def speeds(self) -> list:
+        """The sweep's speeds (m/s), as solved or as the grid set them."""
+        return sorted({number(r, "grid.gait.speed") if "grid.gait.speed" in r
+                       else number(r, "gait.speed") for r in self.rows})
+
+    @property
+    def radii(self) -> list:
+        """The sweep's VP radii (m, ``radius_of``)."""
+        return sorted({v for v in map(self.radius_of, self.rows) if np.isfinite(v)})
+
+    @staticmethod
+    def speed_of(r) -> float:
+        """A case's speed (m/s)."""
+        speed = number(r, "gait.speed")
+        return speed if np.isfinite(speed) else number(r, "grid.gait.speed")
+
+    @staticmethod
+    def radius_of(r) -> float:
+        """The case's VP radius (m), to the micrometre (optimised radii at a bound agree)."""
+        value = number(r, "vp.radius")
+        return round(value if np.isfinite(value) else number(r, "grid.vp.radius"), 6)
 
 
 def is_sweep(directory: str | Path) -> bool:

@@ -1,5 +1,6 @@
-"""Solutions: the optimised gait in physical terms, its JSON form and writing it atomically
-(``results`` reads it back without CasADi).
+"""Solutions: the optimised gait in physical terms, its JSON form and writing it atomically.
+``Solution`` is what ``api.solve`` returns and what ``results.load`` reads back (NumPy only: no
+CasADi, so saved results are shown, compared and reported without the solver).
 
 ``solution.json`` uses SI units and the paper's degrees (see README); hip torque is the torque
 of the trunk on the leg, counter-clockwise positive. The ``nlp`` section keeps the node
@@ -8,6 +9,7 @@ trajectory so that a later solve can warm-start from the file.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +19,9 @@ from . import __version__
 from . import conventions as cv
 from .files import atomic_write, write_json
 from .iterate import RawSolve
-from .model import PARAM_INDEX
 from .objectives import REGISTRY
-from .results import SCHEMA_VERSION, trajectory_labels
-from .solver import design_params
+from .parameters import PARAM_INDEX, parameter_vector, with_design
+from .results import SCHEMA_VERSION, iterate_from_solution, trajectory_labels
 from .statuses import Status
 
 ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
@@ -29,10 +30,14 @@ ANALYSIS_KEYS = ("work", "energy", "cost_of_transport", "metrics", "objectives")
 @dataclass(frozen=True)
 class Solution:
     """A solved (or failed) gait: the problem, the NLP result and, once verified, its
-    certificate."""
+    certificate, analysis and trajectory; returned by ``api.solve`` and, read back from its
+    files, by ``results.load``. Units: SI and the paper's degrees (solution.json, see README);
+    ``data`` is the solution.json document, ``work`` (J per step), ``energy`` (J),
+    ``cost_of_transport`` (-), ``metrics`` and ``stability`` its sections, ``trajectory`` the
+    arrays of trajectory.npz (``results.TRAJECTORY_COLUMNS`` gives their columns and units)."""
 
     problem: Any  # spec.Problem
-    raw: RawSolve
+    raw: RawSolve  # read back: its iterate and what the solver said (``key`` None)
     status: Status = Status.UNVERIFIED
     message: str = ""
     verification: dict = field(default_factory=dict)
@@ -42,11 +47,27 @@ class Solution:
     analysis: dict = field(default_factory=dict)  # work, energy, cost_of_transport, metrics
     stability: dict = field(default_factory=dict)  # Floquet multipliers (see stability)
     optimisation: dict = field(default_factory=dict)  # design search (see design_search), if any
+    directory: Path | None = None  # where it was read from (``results.load``)
+    document: dict | None = field(default=None, repr=False, compare=False)  # the file read
 
     @property
     def params(self) -> np.ndarray:
         """Model parameter vector with the optimised design values."""
-        return design_params(self.problem, self.raw.iterate.D)
+        return with_design(parameter_vector(self.problem), self.raw.iterate.D)
+
+    @cached_property
+    def data(self) -> dict:
+        """The solution.json document: the file read back, else ``to_dict()``."""
+        return self.to_dict()
+
+    def section(self, name: str) -> dict:
+        """A section of the document (``work``, ``energy``, ``metrics``, ...); {} when absent."""
+        return self.data.get(name) or {}
+
+    work = property(lambda self: self.section("work"), doc="Work per element (J per step).")
+    energy = property(lambda self: self.section("energy"), doc="CoM energy statistics (J).")
+    cost_of_transport = property(lambda self: self.section("cost_of_transport"), doc="Hip CoT (-).")
+    metrics = property(lambda self: self.section("metrics"), doc="Scalar gait metrics.")
 
     @property
     def touchdown_state(self) -> np.ndarray:
@@ -97,7 +118,9 @@ class Solution:
         return replace(self, status=status, message=message, **changes)
 
     def to_dict(self) -> dict:
-        """The JSON form (see module docstring)."""
+        """The JSON form (see module docstring); of a solution read back, the file's."""
+        if self.document is not None:
+            return self.document
         pr, raw, it = self.problem, self.raw, self.raw.iterate
         P = self.params
         X0 = it.X[0]
@@ -196,3 +219,37 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
         np.savez(buffer, **solution.trajectory, **trajectory_labels(solution.trajectory))
         atomic_write(directory / "trajectory.npz", buffer.getvalue())
     return directory
+
+
+def read_back(data: dict, path: Path, trajectory: dict) -> Solution:
+    """The ``Solution`` of a solution.json document read from ``path`` (``results.load``): the
+    document as it is, its problem validated again and the NLP result as far as the file keeps
+    it; a problem or status that does not validate is a one-line ``SpecError``."""
+    from .errors import SpecError
+    from .spec import parse_problem
+
+    problem = parse_problem(data["problem"], f"{path}: `problem`")
+    solver = data["solver"]
+    try:
+        status = Status(data["status"])
+    except ValueError:
+        raise SpecError(f"{path}: `status` = {data['status']!r}: not a solve's status") from None
+    raw = RawSolve(
+        key=None, iterate=iterate_from_solution(data, path), objective=solver.get("objective"),
+        converged=bool(solver.get("converged")), ipopt_status=solver.get("ipopt_status", ""),
+        iterations=solver.get("iterations", 0), solve_time_s=solver.get("solve_time_s", 0.0),
+        build_time_s=solver.get("build_time_s", 0.0),
+        violations=tuple((v["constraint"], v["amount"])
+                         for v in solver.get("largest_violations", ())),
+        history=tuple(tuple(h) for h in solver.get("history", ())),
+        compiled=bool(solver.get("compiled")), hessian=solver.get("hessian", "exact"),
+        method=solver.get("method", "ipopt"))
+    return Solution(
+        problem=problem, raw=raw, status=status, message=data["message"],
+        verification=data["verification"],
+        attempts=tuple(tuple(a) for a in solver.get("attempts", ())),
+        starts=tuple((s["start"], tuple(tuple(a) for a in s["attempts"]))
+                     for s in solver.get("starts", ())),
+        trajectory=trajectory, analysis={k: data.get(k) or {} for k in ANALYSIS_KEYS},
+        stability=data.get("stability") or {}, optimisation=data.get("optimisation") or {},
+        directory=path.parent, document=data)

@@ -18,7 +18,8 @@ from . import design_parameters as dp
 from . import posed as posed_mod
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
-from .model import GUARD_NAMES, build_model, parameter_vector
+from .model import GUARD_NAMES, build_model
+from .parameters import parameter_vector, with_design
 from .posed import PosedProblem, as_posed
 from .transcription import NLP, Key, build_nlp
 
@@ -44,7 +45,7 @@ def design_params(problem, D) -> np.ndarray:
     (internal units)."""
     if isinstance(problem, PosedProblem):
         return problem.params_with(D)
-    return posed_mod.with_design(parameter_vector(problem), D)
+    return with_design(parameter_vector(problem), D)
 
 
 def vp_torque_guess(posed: PosedProblem, X, D) -> np.ndarray:

@@ -3,58 +3,15 @@ VP radius, GRF profiles and trunk pitch from the cases' trajectories, the stabil
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .figures import Figures, min_span, pyplot, radius_color
-from .results import case_directory
-from .statuses import Status
-from .sweep_summary import number
+from .results import SweepResult, case_directory, number
 
-
-@dataclass(frozen=True)
-class SweepView:
-    """A sweep's summary rows as its figures read them (``directory`` holds the cases' files)."""
-
-    directory: Path
-    rows: tuple
-
-    @property
-    def ok(self) -> list:
-        return [r for r in self.rows if r.get("status") == Status.SUCCESS]
-
-    @property
-    def failed(self) -> list:
-        return [r for r in self.rows if r.get("status") != Status.SUCCESS]
-
-    @property
-    def speeds(self) -> list:
-        return sorted(
-            {
-                number(r, "grid.gait.speed") if "grid.gait.speed" in r else number(r, "gait.speed")
-                for r in self.rows
-            }
-        )
-
-    @property
-    def radii(self) -> list:
-        return sorted({v for v in map(self.radius_of, self.rows) if np.isfinite(v)})
-
-    @staticmethod
-    def speed_of(r) -> float:
-        return (
-            number(r, "gait.speed")
-            if np.isfinite(number(r, "gait.speed"))
-            else number(r, "grid.gait.speed")
-        )
-
-    @staticmethod
-    def radius_of(r) -> float:
-        """The case's VP radius (m), to the micrometre (optimised radii at a bound agree)."""
-        value = number(r, "vp.radius")
-        return round(value if np.isfinite(value) else number(r, "grid.vp.radius"), 6)
+#: what the figures of a sweep read (``results.SweepResult``: its directory and summary rows)
+SweepView = SweepResult
 
 
 def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:
@@ -63,13 +20,13 @@ def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:
     in words, not drawn as a finding; the cases without a gait in a strip of their own."""
     x_of, group_of = ((view.speed_of, view.radius_of) if by_speed
                       else (view.radius_of, view.speed_of))
-    values = [v for v in (number(r, key) for r in view.ok) if np.isfinite(v)]
+    values = [v for v in (number(r, key) for r in view.certified) if np.isfinite(v)]
     if len(values) > 1 and np.ptp(values) <= 1e-9 * max(1.0, abs(values[0])):
         ax.text(0.5, 0.5, f"{values[0]:.4g} in every certified case", ha="center", va="center",
                 transform=ax.transAxes, color="0.3")
     else:
         for group in view.radii if by_speed else view.speeds:
-            pts = sorted((x_of(r), number(r, key)) for r in view.ok if group_of(r) == group)
+            pts = sorted((x_of(r), number(r, key)) for r in view.certified if group_of(r) == group)
             if pts:
                 x, y = zip(*pts)
                 style = (dict(label=f"r = {group:+.2g} m", color=radius_color(group)) if by_speed
@@ -160,7 +117,7 @@ def grf_profiles_figure(view: SweepView):
     for ax, speed in zip(axes[0], speeds):
         ax.set_title(f"{speed:g} m/s")
         for target in (-0.4, 0.4):
-            cands = [r for r in view.ok if view.speed_of(r) == speed
+            cands = [r for r in view.certified if view.speed_of(r) == speed
                      and np.sign(view.radius_of(r)) == np.sign(target)]
             if not cands:
                 continue
@@ -184,7 +141,7 @@ def trunk_pitch_figure(view: SweepView):
     fig, axes = pyplot().subplots(1, 3, figsize=(11, 3.2))
     speeds = view.speeds
     speed_mid = speeds[len(speeds) // 2] if speeds else None
-    for r in view.ok:
+    for r in view.certified:
         tr = _trajectory(view.directory, r) if view.speed_of(r) == speed_mid else None
         if tr is not None:
             axes[0].plot(tr["t"] / tr["t"].max(), tr["trunk_angle_deg"],
@@ -207,7 +164,7 @@ def stability_map_figure(view: SweepView):
     """Spectral radius of every certified gait over speed and VP radius (stable ones ringed)."""
     fig, ax = pyplot().subplots(figsize=(6, 3.6))
     pts = [(view.speed_of(r), view.radius_of(r), number(r, "stability.spectral_radius"))
-           for r in view.ok if np.isfinite(number(r, "stability.spectral_radius"))]
+           for r in view.certified if np.isfinite(number(r, "stability.spectral_radius"))]
     if pts:
         x, y, c = map(np.array, zip(*pts))
         sc = ax.scatter(x, y, c=np.log10(c), cmap="coolwarm", vmin=-1, vmax=1, s=120,

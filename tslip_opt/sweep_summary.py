@@ -7,22 +7,13 @@ import io
 import json
 from pathlib import Path
 
-import numpy as np
-
 from .results import case_directory
+from .results import number as number  # (moved to results, beside SweepResult)
 from .sweep_spec import Sweep, lookup
 
 SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability",
                     "optimisation")
 FREE_TORQUE = "free torque"  # the ``design`` of a gait with the VP focus released (vp.mode: free)
-
-
-def number(row: dict, key: str) -> float:
-    """A summary row's value as a float, NaN when it is missing or not a number."""
-    try:
-        return float(row.get(key))
-    except (TypeError, ValueError):
-        return np.nan
 
 
 def _design_kind(problem: dict) -> str:
