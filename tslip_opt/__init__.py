@@ -12,7 +12,8 @@ matplotlib): ``load_problem(path_or_mapping)``, ``solve(problem)``, ``load(direc
 ``sweep(path, output=None, jobs=1)``, ``compare(paths, objective, by=None)``, the closed loop
 of a saved gait (``stabilize(dir)``, ``stabilize_sweep(dir)``, ``perturb_gait(dir, kind, size)``,
 ``largest_ground_steps(dir)``; docs/guide/closed-loop.md), and the types
-``Problem``, ``Solution``, ``SavedSolution``, ``SweepResult``, ``SpecError``, ``TslipError``.
+``Problem``, ``Solution`` (what ``solve`` and ``load`` both return; ``SavedSolution`` is
+another name for it), ``SweepResult``, ``SpecError``, ``TslipError``.
 """
 import importlib
 
@@ -23,7 +24,7 @@ _EXPORTS = {"load_problem": ("public", "load_problem"), "load": ("results", "loa
             "solve": ("api", "solve"), "sweep": ("public", "run_sweep"),
             "compare": ("ranking", "compare"),
             "Problem": ("spec", "Problem"), "Solution": ("solution", "Solution"),
-            "SavedSolution": ("results", "SavedSolution"), "SweepResult": ("public", "SweepResult"),
+            "SavedSolution": ("solution", "Solution"), "SweepResult": ("results", "SweepResult"),
             "SpecError": ("errors", "SpecError"), "TslipError": ("errors", "TslipError"),
             "continue_branch": ("continuation", "continue_branch"),
             "stabilize": ("perturb", "stabilize"),

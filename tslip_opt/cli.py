@@ -1,4 +1,5 @@
 """Command-line interface. Exit codes: 0 ok, 1 run failed, 2 bad input, 130 interrupted."""
+
 from __future__ import annotations
 
 import argparse
@@ -49,39 +50,51 @@ def _cmd_simulate(args) -> int:
     if problem.initial_guess.from_:  # the touch-down state and design of a previous solution
         from .api import initial_iterate
         from .solver import design_params
+
         start = initial_iterate(problem, args.file)
         X0, P = start.X[0], design_params(problem, start.D)
     step = simulate_step(X0, P, VPTorque(problem.vp.frame, problem.model.damper))
     print(f"status            {step.status} {step.message}".rstrip())
-    print(f"touch-down        leg {cv.alpha_to_leg_deg(P[PARAM_INDEX['touchdown_alpha']]):.2f} deg, "
-          f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s")
+    leg_deg = cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]])
+    print(
+        f"touch-down        leg {leg_deg:.2f} deg, "
+        f"trunk {cv.pitch_to_trunk_deg(X0[2]):.2f} deg, v = ({X0[3]:.3f}, {X0[4]:.3f}) m/s"
+    )
     if step.ok:
         step_time = step.t_touchdown
-        print(f"take-off          {step.takeoff_condition} at {step.t_takeoff:.4f} s "
-              f"(midstance {step.t_midstance:.4f} s)")
+        print(
+            f"take-off          {step.takeoff_condition} at {step.t_takeoff:.4f} s "
+            f"(midstance {step.t_midstance:.4f} s)"
+        )
         print(f"duty factor       {step.t_takeoff / step_time:.4f}")
-        print(f"step              {step.step_length:.4f} m in {step_time:.4f} s "
-              f"-> {step.step_length / step_time:.4f} m/s")
+        print(
+            f"step              {step.step_length:.4f} m in {step_time:.4f} s "
+            f"-> {step.step_length / step_time:.4f} m/s"
+        )
         nxt = step.next_td_state
         gap = nxt - X0  # the angles in the paper's degrees, as everywhere else
         gap[2] = cv.pitch_to_trunk_deg(nxt[2]) - cv.pitch_to_trunk_deg(X0[2])
         gap[5] = cv.pitch_rate_to_trunk_rate_deg(nxt[5]) - cv.pitch_rate_to_trunk_rate_deg(X0[5])
-        print(f"next TD - this TD {np.array2string(gap, precision=4)} (x m, y m, trunk angle deg, "
-              "vx m/s, vy m/s, trunk rate deg/s)")
+        print(
+            f"next TD - this TD {np.array2string(gap, precision=4)} (x m, y m, trunk angle deg, "
+            "vx m/s, vy m/s, trunk rate deg/s)"
+        )
     return EXIT_OK if step.ok else EXIT_FAILED
 
 
 def _gait_lines(d: dict) -> list[str]:
     """The gait of a solution.json dict (or, failed, its closest iterate): speed, step, angles."""
     g, hip = d["gait"], (d.get("work") or {}).get("hip")
-    return [f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
-            f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s",
-            f"take-off          {d['takeoff_condition']}",
-            f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
-            f"{d['touchdown']['trunk_angle_deg']:.3f} deg",
-            f"damping           {d['model']['damping']:.2f} "
-            f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}",
-            *_objective_lines(d, hip)]
+    return [
+        f"speed             {g['speed']:.4g} m/s, duty factor {g['duty_factor']:.4f}, "
+        f"step {g['step_length']:.4f} m in {g['step_time']:.4f} s",
+        f"take-off          {d['takeoff_condition']}",
+        f"touch-down angle  {d['touchdown']['leg_angle_deg']:.3f} deg, trunk "
+        f"{d['touchdown']['trunk_angle_deg']:.3f} deg",
+        f"damping           {d['model']['damping']:.2f} "
+        f"{'N s/m^2' if d['model']['damper'] == 'bilinear' else 'N s/m'}",
+        *_objective_lines(d, hip),
+    ]
 
 
 def _objective_lines(d: dict, hip: dict | None) -> list[str]:
@@ -91,11 +104,17 @@ def _objective_lines(d: dict, hip: dict | None) -> list[str]:
     net = f"; hip net work {hip['net']:.3f} J" if hip else ""
     if record.get("value") is None:
         return [f"objective         {nlp:.6g} (the NLP's value){net}"]
-    terms = " + ".join(f"{t['weight']:g} x {t['name']} [{t['unit']}]" if t["weight"] != 1
-                       else f"{t['name']} [{t['unit']}]" for t in record["terms"])
-    return [f"objective         {record['value']:.6g} = {terms}{net}",
-            f"                  (the NLP's value {nlp:.6g} adds the smoothing of |power| and "
-            f"any torque-jump penalty)"]
+    terms = " + ".join(
+        f"{t['weight']:g} x {t['name']} [{t['unit']}]"
+        if t["weight"] != 1
+        else f"{t['name']} [{t['unit']}]"
+        for t in record["terms"]
+    )
+    return [
+        f"objective         {record['value']:.6g} = {terms}{net}",
+        f"                  (the NLP's value {nlp:.6g} adds the smoothing of |power| and "
+        f"any torque-jump penalty)",
+    ]
 
 
 def _run_lines(d: dict) -> list[str]:
@@ -103,15 +122,22 @@ def _run_lines(d: dict) -> list[str]:
     from .tables import solver_outcome
 
     v, s, st = d["verification"], d["solver"], d.get("stability") or {}
-    lines = [f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
-             f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
-             + (" (compiled)" if s.get("compiled") else "")]
+    lines = [
+        f"solver            {s['iterations']} iterations, {s['solve_time_s']:.3f} s solve, "
+        f"{s['build_time_s']:.3f} s build, {solver_outcome(s)}"
+        + (" (compiled)" if s.get("compiled") else "")
+    ]
     if v:
-        lines.append(f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
-                     f"residual {v['periodicity_residual']:.2e}")
+        lines.append(
+            f"certificate       {'passed' if v['passed'] else 'FAILED'}, periodicity "
+            f"residual {v['periodicity_residual']:.2e}"
+        )
     if "spectral_radius" in st:
-        lines.append(f"stability         {st.get('verdict') or ('stable' if st['stable'] else 'unstable')} (spectral "
-                     f"radius {st['spectral_radius']:.4g} of the step-to-step return map)")
+        verdict = st.get("verdict") or ("stable" if st["stable"] else "unstable")
+        lines.append(
+            f"stability         {verdict} (spectral "
+            f"radius {st['spectral_radius']:.4g} of the step-to-step return map)"
+        )
     if st.get("closed_loop"):
         lines.append(_closed_loop_line(st["closed_loop"]))
     return lines
@@ -120,8 +146,10 @@ def _run_lines(d: dict) -> list[str]:
 def _closed_loop_line(closed: dict) -> str:
     """The closed loop of a stability record: verdict, radius, gains."""
     gains = ", ".join(f"{k} {v:.4g}" for k, v in closed["gains"].items())
-    return (f"closed loop       {closed['verdict']} (spectral radius {closed['spectral_radius']:.4g}; "
-            f"{gains})")
+    return (
+        f"closed loop       {closed['verdict']} (spectral radius {closed['spectral_radius']:.4g}; "
+        f"{gains})"
+    )
 
 
 def _stabilize_sweep(directory: str) -> int:
@@ -131,9 +159,11 @@ def _stabilize_sweep(directory: str) -> int:
     out = stabilize_sweep(directory)
     gains = ", ".join(f"{k} {v:.4g}" for k, v in out["gains"].items())
     print(f"one gain set      {gains}")
-    print(f"stable            {out['stable_closed_loop']} of {out['certified']} certified gaits closed "
-          f"loop ({out['stable_open_loop']} open loop); worst closed-loop spectral radius "
-          f"{out['worst_closed_loop_spectral_radius']:.4g}")
+    print(
+        f"stable            {out['stable_closed_loop']} of {out['certified']} certified gaits "
+        f"closed loop ({out['stable_open_loop']} open loop); worst closed-loop spectral radius "
+        f"{out['worst_closed_loop_spectral_radius']:.4g}"
+    )
     print(f"written           {Path(directory) / 'stabilize.json'}")
     return EXIT_OK if out["stable_closed_loop"] == out["certified"] else EXIT_FAILED
 
@@ -145,19 +175,29 @@ def _cmd_stabilize(args) -> int:
     if is_sweep(args.directory):
         return _stabilize_sweep(args.directory)
     result = stabilize(args.directory)
-    print(f"open loop         {result['open_loop']['verdict']} (spectral radius "
-          f"{result['open_loop']['spectral_radius']:.4g})")
+    print(
+        f"open loop         {result['open_loop']['verdict']} (spectral radius "
+        f"{result['open_loop']['spectral_radius']:.4g})"
+    )
     print(_closed_loop_line(result["closed_loop"]))
-    print(f"written           {Path(args.directory) / 'solution.json'} (problem.control, "
-          "stability.closed_loop)")
+    print(
+        f"written           {Path(args.directory) / 'solution.json'} (problem.control, "
+        "stability.closed_loop)"
+    )
     return EXIT_OK if result["closed_loop"]["stable"] else EXIT_FAILED
 
 
 def _add_stabilize_parser(sub) -> None:
-    p = sub.add_parser("stabilize", help="design touch-down-angle gains that minimise the "
-                       "closed-loop spectral radius of a certified gait, written into its solution.json")
-    p.add_argument("directory", help="a solution directory, or a sweep directory: one gain set "
-                   "for all its certified gaits (minimax), into DIR/stabilize.json")
+    p = sub.add_parser(
+        "stabilize",
+        help="design touch-down-angle gains that minimise the "
+        "closed-loop spectral radius of a certified gait, written into its solution.json",
+    )
+    p.add_argument(
+        "directory",
+        help="a solution directory, or a sweep directory: one gain set "
+        "for all its certified gaits (minimax), into DIR/stabilize.json",
+    )
     p.set_defaults(run=_cmd_stabilize)
 
 
@@ -168,8 +208,15 @@ def _cmd_perturb(args) -> int:
         raise SpecError(f"--steps {args.steps}: must be at least 1")
     if args.largest_step:
         return _largest_step(args)
-    kind, size = next((k, v) for k, v in (("ground_step", args.ground_step), ("push", args.push),
-                                          ("trunk_kick", args.trunk_kick)) if v is not None)
+    kind, size = next(
+        (k, v)
+        for k, v in (
+            ("ground_step", args.ground_step),
+            ("push", args.push),
+            ("trunk_kick", args.trunk_kick),
+        )
+        if v is not None
+    )
     out = perturb(args.directory, kind, size, args.steps)
     for loop in ("open_loop", "closed_loop"):
         run = out[loop]
@@ -177,10 +224,19 @@ def _cmd_perturb(args) -> int:
             print(f"{loop.replace('_', ' '):<17} none (no gains: run `tslip-opt stabilize`)")
             continue
         last = f"{run['deviation'][-1]:.2e}" if run["deviation"] else "-"
-        what = (f"fell ({run['fell']})" if run["fell"] else "recovered" if run["recovered"]
-                else "settled elsewhere" if run["settled"] else "not recovered")
-        print(f"{loop.replace('_', ' '):<17} {what}; deviation after {len(run['deviation'])} "
-              f"steps {last}")
+        what = (
+            f"fell ({run['fell']})"
+            if run["fell"]
+            else "recovered"
+            if run["recovered"]
+            else "settled elsewhere"
+            if run["settled"]
+            else "not recovered"
+        )
+        print(
+            f"{loop.replace('_', ' '):<17} {what}; deviation after {len(run['deviation'])} "
+            f"steps {last}"
+        )
     print(f"written           {Path(args.directory) / 'perturb.json'}")
     return EXIT_OK
 
@@ -193,31 +249,50 @@ def _largest_step(args) -> int:
 
     if is_sweep(args.directory):
         out = robustness_sweep(args.directory, args.steps)
-        print(f"written           {Path(args.directory) / 'robustness.json'} "
-              f"({len(out['cases'])} certified cases)")
+        print(
+            f"written           {Path(args.directory) / 'robustness.json'} "
+            f"({len(out['cases'])} certified cases)"
+        )
         return EXIT_OK
     out = robustness(args.directory, args.steps)
     for loop in ("open_loop", "closed_loop"):
         if loop in out:
-            print(f"{loop.replace('_', ' '):<17} survives a step down of {out[loop]['step_down_m']:.4f} m, "
-                  f"up {out[loop]['step_up_m']:.4f} m (scan to {out['scan_max_m']:.2f} m)")
+            print(
+                f"{loop.replace('_', ' '):<17} survives a step down of "
+                f"{out[loop]['step_down_m']:.4f} m, "
+                f"up {out[loop]['step_up_m']:.4f} m (scan to {out['scan_max_m']:.2f} m)"
+            )
     print(f"written           {Path(args.directory) / 'solution.json'} (stability.robustness)")
     return EXIT_OK
 
 
 def _add_perturb_parser(sub) -> None:
-    p = sub.add_parser("perturb", help="simulate a certified gait's recovery from a perturbation, "
-                       "open and closed loop, into perturb.json")
+    p = sub.add_parser(
+        "perturb",
+        help="simulate a certified gait's recovery from a perturbation, "
+        "open and closed loop, into perturb.json",
+    )
     p.add_argument("directory", help="a solution directory (--largest-step: or a sweep's)")
     kind = p.add_mutually_exclusive_group(required=True)
-    kind.add_argument("--ground-step", type=float, metavar="DY",
-                      help="permanent ground height change, m (< 0: a step down)")
+    kind.add_argument(
+        "--ground-step",
+        type=float,
+        metavar="DY",
+        help="permanent ground height change, m (< 0: a step down)",
+    )
     kind.add_argument("--push", type=float, metavar="DVX", help="forward speed change, m/s")
-    kind.add_argument("--trunk-kick", type=float, metavar="DW",
-                      help="trunk angular velocity change, rad/s (positive pitching forward)")
-    kind.add_argument("--largest-step", action="store_true",
-                      help="find the largest ground step down and up survived (scan, then "
-                      "bisection), open and closed loop, into solution.json stability.robustness")
+    kind.add_argument(
+        "--trunk-kick",
+        type=float,
+        metavar="DW",
+        help="trunk angular velocity change, rad/s (positive pitching forward)",
+    )
+    kind.add_argument(
+        "--largest-step",
+        action="store_true",
+        help="find the largest ground step down and up survived (scan, then "
+        "bisection), open and closed loop, into solution.json stability.robustness",
+    )
     p.add_argument("--steps", type=int, default=30, help="steps to simulate (default 30)")
     p.set_defaults(run=_cmd_perturb)
 
@@ -228,8 +303,12 @@ def _summary_lines(d: dict) -> list[str]:
     a result."""
     if d["status"] == Status.SUCCESS:
         return [f"status            {d['status']}: {d['message']}", *_gait_lines(d), *_run_lines(d)]
-    return [f"NO GAIT: {d['status']}: {d['message']}", *_run_lines(d),
-            "closest iterate (not a gait):", *[f"  {line}" for line in _gait_lines(d)]]
+    return [
+        f"NO GAIT: {d['status']}: {d['message']}",
+        *_run_lines(d),
+        "closest iterate (not a gait):",
+        *[f"  {line}" for line in _gait_lines(d)],
+    ]
 
 
 def _cmd_solve(args) -> int:
@@ -255,8 +334,10 @@ def _start_path(settings: dict, args) -> Path | None:
     candidates = [Path(name), Path(args.file).parent / name]
     found = next((c for c in candidates if c.exists()), None)
     if found is None:
-        raise SpecError(f"{args.file}: `continuation.from` = {name!r}: no such file (looked for "
-                        f"{' or '.join(map(str, candidates))})")
+        raise SpecError(
+            f"{args.file}: `continuation.from` = {name!r}: no such file (looked for "
+            f"{' or '.join(map(str, candidates))})"
+        )
     return found
 
 
@@ -265,8 +346,13 @@ def _branch_progress(key: str, total: int, quiet: bool):
     point and failure; returns (the callback for ``continue_branch``, the bar)."""
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc=f"continue {key}", unit="point", file=sys.stderr,
-               disable=True if quiet else None)  # None: no bar when stderr is not a terminal
+    bar = tqdm(
+        total=total,
+        desc=f"continue {key}",
+        unit="point",
+        file=sys.stderr,
+        disable=True if quiet else None,
+    )  # None: no bar when stderr is not a terminal
 
     def progress(point):
         """Advance the bar; a line for a special point or a point that is not certified."""
@@ -275,6 +361,7 @@ def _branch_progress(key: str, total: int, quiet: bool):
         if point.special or not point.solution.success:
             what = point.special or f"{point.solution.status}: {point.solution.message}"
             bar.write(f"{key} = {point.parameter:.8g}  {what}", file=sys.stderr)
+
     return progress, bar
 
 
@@ -283,8 +370,10 @@ def _fold_range(args) -> tuple[float, float, float]:
     try:
         first, last = float(args.start), float(args.to)
     except (TypeError, ValueError):
-        raise SpecError(f"--fold-in {args.fold_in} needs --from VALUE --to VALUE (numbers), got "
-                        f"--from {args.start!r} --to {args.to!r}") from None
+        raise SpecError(
+            f"--fold-in {args.fold_in} needs --from VALUE --to VALUE (numbers), got "
+            f"--from {args.start!r} --to {args.to!r}"
+        ) from None
     step = args.fold_step if args.fold_step is not None else abs(last - first) / 6
     if not step > 0:
         raise SpecError(f"--fold-step = {step!r}: must be positive")
@@ -299,18 +388,33 @@ def _cmd_fold_curve(args, problem, settings: dict) -> int:
 
     key = settings["parameter"]
     first, last, step = _fold_range(args)
-    directory = (Path(args.output) if args.output else output_directory(problem, args.file)
-                 .with_name(f"{Path(args.file).stem}_folds_{key}_in_{args.fold_in}"))
+    directory = (
+        Path(args.output)
+        if args.output
+        else output_directory(problem, args.file).with_name(
+            f"{Path(args.file).stem}_folds_{key}_in_{args.fold_in}"
+        )
+    )
 
     def progress(fold):
         """One line per value of the second parameter."""
-        where = (f"fold at {key} = {fold.point.parameter:.8g}" if fold.point is not None
-                 else f"no fold: {fold.failure}")
+        where = (
+            f"fold at {key} = {fold.point.parameter:.8g}"
+            if fold.point is not None
+            else f"no fold: {fold.failure}"
+        )
         print(f"{args.fold_in} = {fold.value:.6g}  {where}", file=sys.stderr)
 
     values = fold_values(first, last, step)
-    folds = fold_curve(problem, key, args.fold_in, values, step=settings["step"],
-                       max_points=settings["max_points"], progress=None if args.quiet else progress)
+    folds = fold_curve(
+        problem,
+        key,
+        args.fold_in,
+        values,
+        step=settings["step"],
+        max_points=settings["max_points"],
+        progress=None if args.quiet else progress,
+    )
     write_folds(directory, folds, problem, key, args.fold_in)
     found = sum(f.point is not None for f in folds)
     print(f"{found} folds of {len(values)} values; written {directory}/folds.json")
@@ -325,29 +429,44 @@ def _cmd_continue(args) -> int:
 
     problem = load_problem(args.file)
     fold_mode = args.fold_in is not None  # --from and --to are then the values of --fold-in
-    settings = plan(problem, parameter=args.parameter, to=None if fold_mode else args.to,
-                    step=args.step, max_points=args.max_points, directions=args.directions)
+    settings = plan(
+        problem,
+        parameter=args.parameter,
+        to=None if fold_mode else args.to,
+        step=args.step,
+        max_points=args.max_points,
+        directions=args.directions,
+    )
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
     if fold_mode:
         return _cmd_fold_curve(args, problem, settings)
     start_file = _start_path(settings, args)
-    directory = (Path(args.output) if args.output else
-                 output_directory(problem, args.file).with_name(
-                     f"{Path(args.file).stem}_continue_{key}"))
+    directory = (
+        Path(args.output)
+        if args.output
+        else output_directory(problem, args.file).with_name(
+            f"{Path(args.file).stem}_continue_{key}"
+        )
+    )
     saved = read_branch(directory, problem, key) if (directory / "branch.json").exists() else None
     if saved is not None and not saved.resumable:
         print(f"nothing to resume in {directory}: every direction has ended")
     start = start_gait(problem, start_file) if start_file is not None and not saved else None
     walked = len(DIRECTION_SETS[settings["directions"]]) if settings["to"] is None else 1
     progress, bar = _branch_progress(key, settings["max_points"] * walked, args.quiet)
-    options = {"to": settings["to"], "step": settings["step"],
-               "max_points": settings["max_points"], "progress": progress}
+    options = {
+        "to": settings["to"],
+        "step": settings["step"],
+        "max_points": settings["max_points"],
+        "progress": progress,
+    }
     with bar:
         if saved is not None:
             data = resume_branch(saved, problem, key, **options).data
         else:
-            branch = continue_branch(problem, key, directions=settings["directions"],
-                                     start=start, **options)
+            branch = continue_branch(
+                problem, key, directions=settings["directions"], start=start, **options
+            )
             write_branch(directory, branch, problem)
             data = read_branch(directory, problem, key).data
     for direction, why in data["ends"].items():
@@ -365,10 +484,12 @@ def _refuse_sweep_directory(directory: str) -> None:
     """``show`` of a sweep's directory: say what to run instead of "cannot read solution file"."""
     folder = Path(directory)
     if (folder / "summary.json").is_file() or (folder / "cases").is_dir():
-        raise SpecError(f"{directory}: this is a sweep directory (it has summary.json or cases/), "
-                        f"not a solution: run `tslip-opt report {directory}` or `tslip-opt compare "
-                        f"{directory} --objective NAME`, or show one case: `tslip-opt show "
-                        f"{folder / 'cases' / '<case-id>'}`")
+        raise SpecError(
+            f"{directory}: this is a sweep directory (it has summary.json or cases/), "
+            f"not a solution: run `tslip-opt report {directory}` or `tslip-opt compare "
+            f"{directory} --objective NAME`, or show one case: `tslip-opt show "
+            f"{folder / 'cases' / '<case-id>'}`"
+        )
 
 
 def _cmd_show(args) -> int:
@@ -378,8 +499,21 @@ def _cmd_show(args) -> int:
     _refuse_sweep_directory(args.directory)
     saved = load(args.directory)
     if args.json:
-        keys = ("status", "message", "takeoff_condition", "gait", "work", "energy", "cost_of_transport",
-                "metrics", "objectives", "stability", "model", "vp", "touchdown")
+        keys = (
+            "status",
+            "message",
+            "takeoff_condition",
+            "gait",
+            "work",
+            "energy",
+            "cost_of_transport",
+            "metrics",
+            "objectives",
+            "stability",
+            "model",
+            "vp",
+            "touchdown",
+        )
         print(json.dumps({k: saved.data.get(k) for k in keys}, indent=2))
         return EXIT_OK
     print("\n".join(_summary_lines(saved.data)))
@@ -404,8 +538,15 @@ def _cmd_sweep(args) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
-    run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet,
-              retry_failed=args.retry_failed, log=print)
+    run_sweep(
+        sweep,
+        directory,
+        jobs=jobs,
+        dask=args.dask,
+        progress=not args.quiet,
+        retry_failed=args.retry_failed,
+        log=print,
+    )
     rows = summary_rows(sweep, directory)
     ok = sum(r["status"] == Status.SUCCESS for r in rows)
     print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
@@ -434,11 +575,15 @@ def _cmd_report(args) -> int:
     from .results import is_sweep
 
     if is_sweep(args.directory):
-        manifest = report_sweep(args.directory, args.output, args.objective, progress=not args.quiet)
+        manifest = report_sweep(
+            args.directory, args.output, args.objective, progress=not args.quiet
+        )
     else:
         manifest = report_solution(args.directory, args.output)
-    print(f"report: {manifest['html']} ({len(manifest['figures'])} figures; Markdown twin "
-          f"{manifest['markdown']})")
+    print(
+        f"report: {manifest['html']} ({len(manifest['figures'])} figures; Markdown twin "
+        f"{manifest['markdown']})"
+    )
     return EXIT_OK
 
 
@@ -456,112 +601,213 @@ def _cmd_cache(args) -> int:
     if args.action == "build":
         keys = codegen.file_keys(args.file)
         failed = codegen.build(keys, log=lambda line: print(line, flush=True))
-        print(f"{len(keys) - failed} of {len(keys)} libraries of {args.file} ready in "
-              f"{codegen.cache_dir()}")
+        print(
+            f"{len(keys) - failed} of {len(keys)} libraries of {args.file} ready in "
+            f"{codegen.cache_dir()}"
+        )
         return EXIT_FAILED if failed else EXIT_OK
     if args.action == "clear":
         removed, kept = codegen.clear()
         for path, size in removed:
             print(f"removed {path} ({codegen.size_text(size)})")
-        print(f"{len(removed)} files removed from {codegen.cache_dir()}"
-              + (f"; kept those of the compile under way ({kept})" if kept else ""))
+        print(
+            f"{len(removed)} files removed from {codegen.cache_dir()}"
+            + (f"; kept those of the compile under way ({kept})" if kept else "")
+        )
         return EXIT_OK
     print("\n".join(codegen.listing()))
     return EXIT_OK
 
 
-def _add_continue_parser(sub) -> None:
+def _add_continue_parser(subparsers) -> None:
     """``tslip-opt continue``: its flags are those of the problem's ``continuation:`` section
     (a flag given overrides the key)."""
-    p = sub.add_parser("continue", help="continue a certified gait in one parameter "
-                       "(pseudo-arclength; folds located) and write the branch")
+    p = subparsers.add_parser(
+        "continue",
+        help="continue a certified gait in one parameter "
+        "(pseudo-arclength; folds located) and write the branch",
+    )
     p.add_argument("file")
-    p.add_argument("--parameter", help="the problem key to continue in, e.g. "
-                   "gait.touchdown_angle_deg (default: continuation.parameter)")
-    p.add_argument("--to", type=float, help="continue towards this value only, ending there "
-                   "(with --fold-in: its last value)")
+    p.add_argument(
+        "--parameter",
+        help="the problem key to continue in, e.g. "
+        "gait.touchdown_angle_deg (default: continuation.parameter)",
+    )
+    p.add_argument(
+        "--to",
+        type=float,
+        help="continue towards this value only, ending there (with --fold-in: its last value)",
+    )
     p.add_argument("--step", type=float, help="first step, in the parameter's units")
     p.add_argument("--max-points", type=int, help="points per direction (default 50)")
-    p.add_argument("--directions", choices=("both", "up", "down"),
-                   help="which way to walk (default both; with --to only towards it)")
-    p.add_argument("--from", dest="start", metavar="SOLUTION_JSON",
-                   help="start from this solution (re-solved and certified at the problem) "
-                   "instead of solving the problem; with --fold-in: its first value")
-    p.add_argument("--fold-in", metavar="KEY", help="trace the curve of folds in --parameter "
-                   "as KEY goes from --from to --to (two-parameter fold continuation)")
-    p.add_argument("--fold-step", type=float, help="step of --fold-in's values (default: "
-                   "a sixth of the range)")
+    p.add_argument(
+        "--directions",
+        choices=("both", "up", "down"),
+        help="which way to walk (default both; with --to only towards it)",
+    )
+    p.add_argument(
+        "--from",
+        dest="start",
+        metavar="SOLUTION_JSON",
+        help="start from this solution (re-solved and certified at the problem) "
+        "instead of solving the problem; with --fold-in: its first value",
+    )
+    p.add_argument(
+        "--fold-in",
+        metavar="KEY",
+        help="trace the curve of folds in --parameter "
+        "as KEY goes from --from to --to (two-parameter fold continuation)",
+    )
+    p.add_argument(
+        "--fold-step", type=float, help="step of --fold-in's values (default: a sixth of the range)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("-o", "--output", help="output directory (default: "
-                   "results/<file stem>_continue_<parameter>); a branch already there is "
-                   "resumed where it was interrupted or ran out of points")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="output directory (default: "
+        "results/<file stem>_continue_<parameter>); a branch already there is "
+        "resumed where it was interrupted or ran out of points",
+    )
     p.set_defaults(run=_cmd_continue)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="tslip-opt", description="Periodic running gaits of the trunk-SLIP model by trajectory "
-        "optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, 2 bad input, "
-        "130 interrupted.")
-    parser.add_argument("--traceback", action="store_true", help="show tracebacks of internal errors")
-    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("check", help="validate a problem file and print it fully resolved")
+def _add_check_parser(subparsers) -> None:
+    p = subparsers.add_parser("check", help="validate a problem file and print it fully resolved")
     p.add_argument("file")
     p.set_defaults(run=_cmd_check)
-    p = sub.add_parser("schema", help="print the JSON Schema of problem files")
+
+
+def _add_schema_parser(subparsers) -> None:
+    p = subparsers.add_parser("schema", help="print the JSON Schema of problem files")
     p.set_defaults(run=_cmd_schema)
-    p = sub.add_parser("solve", help="find the periodic gait, certify it and write the results")
+
+
+def _add_solve_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "solve", help="find the periodic gait, certify it and write the results"
+    )
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: results/<file stem>)")
     p.set_defaults(run=_cmd_solve)
-    _add_continue_parser(sub)
-    p = sub.add_parser("sweep", help="solve every case of a sweep file with continuation")
+
+
+def _add_sweep_parser(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="solve every case of a sweep file with continuation")
     p.add_argument("file")
     p.add_argument("-o", "--output", help="output directory (default: the file's output.directory)")
-    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--dask", help="Dask scheduler address, or local:N for a local cluster of N workers")
+    p.add_argument(
+        "--jobs", type=int, default=None, help="local worker processes (default: all cores)"
+    )
+    p.add_argument(
+        "--dask", help="Dask scheduler address, or local:N for a local cluster of N workers"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--retry-failed", action="store_true",
-                   help="solve again the cases that failed in an earlier run of this version "
-                        "(kept otherwise)")
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="solve again the cases that failed in an earlier run of this version (kept otherwise)",
+    )
     p.set_defaults(run=_cmd_sweep)
-    p = sub.add_parser("compare", help="rank the certified designs of sweeps or solutions by an objective")
+
+
+def _add_compare_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "compare", help="rank the certified designs of sweeps or solutions by an objective"
+    )
     p.add_argument("paths", nargs="+", help="sweep directories and/or solution directories")
-    p.add_argument("--objective", required=True,
-                   help="a registered objective (e.g. positive_hip_work) or any summary column")
+    p.add_argument(
+        "--objective",
+        required=True,
+        help="a registered objective (e.g. positive_hip_work) or any summary column",
+    )
     p.add_argument("--by", default=None, help="group by this column (e.g. gait.speed)")
     p.add_argument("--maximize", action="store_true", help="larger is better")
-    p.add_argument("-o", "--output", help="CSV file to write (default: DIR/compare_<objective>.csv)")
+    p.add_argument(
+        "-o", "--output", help="CSV file to write (default: DIR/compare_<objective>.csv)"
+    )
     p.set_defaults(run=_cmd_compare)
-    p = sub.add_parser("report", help="HTML + Markdown report with figures of a solution or a sweep")
+
+
+def _add_report_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "report", help="HTML + Markdown report with figures of a solution or a sweep"
+    )
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("-o", "--output", help="HTML file to write (default: DIR/report/report.html)")
     p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
-    p = sub.add_parser("export", help="write a solution's or a sweep's results as CSV, .mat, .npz")
+
+
+def _add_export_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export", help="write a solution's or a sweep's results as CSV, .mat, .npz"
+    )
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("--format", required=True, choices=("csv", "mat", "npz"))
-    p.add_argument("-o", "--output", help="file to write (a sweep's CSV: a directory; default: "
-                   "DIR/export/trajectory.FORMAT, sweep.FORMAT or csv/)")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="file to write (a sweep's CSV: a directory; default: "
+        "DIR/export/trajectory.FORMAT, sweep.FORMAT or csv/)",
+    )
     p.set_defaults(run=_cmd_export)
-    p = sub.add_parser("show", help="print the work, energy and gait tables of a solution")
+
+
+def _add_show_parser(subparsers) -> None:
+    p = subparsers.add_parser("show", help="print the work, energy and gait tables of a solution")
     p.add_argument("directory", help="result directory (or its solution.json)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(run=_cmd_show)
-    p = sub.add_parser("simulate", help="simulate one step from the problem's initial guess")
+
+
+def _add_simulate_parser(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="simulate one step from the problem's initial guess")
     p.add_argument("file")
     p.set_defaults(run=_cmd_simulate)
-    p = sub.add_parser("cache", help="list (default), build or clear the compiled NLP libraries")
+
+
+def _add_cache_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "cache", help="list (default), build or clear the compiled NLP libraries"
+    )
     actions = p.add_subparsers(dest="action")
     actions.add_parser("list", help="the cached libraries, the compile under way, failed compiles")
-    actions.add_parser("build", help="compile every library a problem or sweep file needs, and "
-                       "wait").add_argument("file")
+    actions.add_parser(
+        "build", help="compile every library a problem or sweep file needs, and wait"
+    ).add_argument("file")
     actions.add_parser("clear", help="remove the libraries and compile leftovers")
     p.set_defaults(run=_cmd_cache)
-    _add_stabilize_parser(sub)
-    _add_perturb_parser(sub)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the global options and one subcommand per ``_add_<command>_parser``
+    (in the order of ``tslip-opt --help``)."""
+    parser = argparse.ArgumentParser(
+        prog="tslip-opt",
+        description="Periodic running gaits of the trunk-SLIP model by "
+        "trajectory optimisation, certified by re-simulation. Exit codes: 0 ok, 1 run failed, "
+        "2 bad input, 130 interrupted.",
+    )
+    parser.add_argument(
+        "--traceback", action="store_true", help="show tracebacks of internal errors"
+    )
+    parser.add_argument("--version", action="version", version=f"tslip-opt {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    _add_check_parser(subparsers)
+    _add_schema_parser(subparsers)
+    _add_solve_parser(subparsers)
+    _add_continue_parser(subparsers)
+    _add_sweep_parser(subparsers)
+    _add_compare_parser(subparsers)
+    _add_report_parser(subparsers)
+    _add_export_parser(subparsers)
+    _add_show_parser(subparsers)
+    _add_simulate_parser(subparsers)
+    _add_cache_parser(subparsers)
+    _add_stabilize_parser(subparsers)
+    _add_perturb_parser(subparsers)
     return parser
 
 
@@ -571,6 +817,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         from .codegen import mode
+
         mode()  # a bad TSLIP_OPT_COMPILE is bad input before any work starts
         return args.run(args)
     except SpecError as exc:
@@ -588,6 +835,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - the CLI shows one line, --traceback shows all
         if args.traceback:
             raise
-        print(f"tslip-opt: internal error: {type(exc).__name__}: {exc} (rerun with --traceback)",
-              file=sys.stderr)
+        print(
+            f"tslip-opt: internal error: {type(exc).__name__}: {exc} (rerun with --traceback)",
+            file=sys.stderr,
+        )
         return EXIT_FAILED

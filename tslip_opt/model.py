@@ -12,29 +12,14 @@ from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
-import numpy as np
 
-from . import conventions as cv
+# the parameter vector layout (``parameters``), under the names the stages import
+from .parameters import NP, PARAM_NAMES
+from .parameters import PARAM_INDEX as PARAM_INDEX
+from .parameters import parameter_vector as parameter_vector
 
 STATE_NAMES = ("x", "y", "phi", "vx", "vy", "omega")
 NX = len(STATE_NAMES)
-
-#: Parameter vector layout (SI units; angles internal radians, see ``conventions``).
-PARAM_NAMES = (
-    "mass",  # kg
-    "inertia",  # trunk pitch inertia about the CoM, kg m^2
-    "leg_stiffness",  # N/m
-    "leg_rest_length",  # m
-    "hip_to_com",  # hip -> CoM distance along the trunk axis, m
-    "damping",  # N s/m^2 (bilinear) or N s/m (linear)
-    "pitch_nominal",  # internal pitch of the nominal trunk pose, rad
-    "vp_radius",  # m, > 0 above the CoM (VPA), < 0 below (VPB)
-    "vp_beta",  # internal VP direction at the nominal pose, rad
-    "touchdown_alpha",  # internal leg angle at touch-down, rad
-    "gravity",  # m/s^2
-)
-NP = len(PARAM_NAMES)
-PARAM_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
 
 FRAMES = ("body", "world")
 DAMPERS = ("bilinear", "linear")
@@ -196,18 +181,6 @@ def touchdown_position(pitch, P):
     alpha = p["touchdown_alpha"]
     hip = p["leg_rest_length"] * ca.vertcat(ca.cos(alpha), ca.sin(alpha))
     return hip + p["hip_to_com"] * ca.vertcat(ca.cos(pitch), ca.sin(pitch))
-
-
-def parameter_vector(problem) -> np.ndarray:
-    """Numeric ``P`` (layout ``PARAM_NAMES``) for a ``spec.Problem``, design values as given."""
-    m, vp = problem.model, problem.vp
-    values = dict(mass=m.mass, inertia=m.inertia, leg_stiffness=m.leg_stiffness,
-                  leg_rest_length=m.leg_rest_length, hip_to_com=m.hip_to_com, damping=m.damping,
-                  pitch_nominal=cv.trunk_deg_to_pitch(m.trunk_angle_deg), vp_radius=vp.radius,
-                  vp_beta=cv.vp_deg_to_beta(vp.angle_deg),
-                  touchdown_alpha=cv.leg_deg_to_alpha(problem.gait.touchdown_angle_deg),
-                  gravity=m.gravity)
-    return np.array([values[name] for name in PARAM_NAMES], dtype=float)
 
 
 def structure_of(problem) -> Structure:

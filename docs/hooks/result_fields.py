@@ -210,7 +210,7 @@ SOLUTION_FIELDS: list[Field] = [
         "every registered objective evaluated on the certified step",
         False,
     ),
-    ("stability.section", "-", "coordinates of the Poincare section (apex in exact VP mode)", False),
+    ("stability.section", "-", "Poincare section coordinates (apex in exact VP mode)", False),
     ("stability.method", "-", "how the return-map Jacobian was computed", False),
     ("stability.jacobian", "-", "Jacobian of the return map on that section", False),
     (
