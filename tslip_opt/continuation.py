@@ -10,12 +10,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pydantic import ValidationError
 
+from . import design_parameters as dp
 from . import solver as sv
 from .analysis import analyze
 from .api import _stability
 from .api import solve as solve_problem
 from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
-from .design_search import SPEC_PATH
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
@@ -468,7 +468,7 @@ def _hold(walk: _Walk, sol: Solution, name: str, used: int):
     b = getattr(problem.free, name)
     value = sv.design_spec_values(sol.raw.iterate.D)[name]
     at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
-    held = {f"free.{name}": None, SPEC_PATH[name]: at, "gait.duty_factor": None}
+    held = {f"free.{name}": None, dp.BY_NAME[name].path: at, "gait.duty_factor": None}
     system = gait_system(problem.replace(held), key, walk.system.takeoff, sol.raw.iterate)
     return replace(walk, system=system, max_points=walk.max_points - used, first=sol, held=held)
 
