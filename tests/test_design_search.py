@@ -201,18 +201,3 @@ def test_free_torque_bounds_every_vp_design_of_a_paper_grid_row():
     reference = min(free)
     assert all(100 * reference / v <= 100 for v in vp)
 
-
-def test_docs_list_every_objective():
-    import re
-
-    from tslip_opt.spec import OBJECTIVES
-
-    from .conftest import ROOT
-    text = (ROOT / "docs" / "concepts" / "nlp.md").read_text()
-    paragraph = text[text.index("Objectives (`objective:`") :].split("\n\n")[0]
-    assert set(re.findall(r"`([a-z_]+)`", paragraph)) - {
-        "objective",
-        "name",
-        "weight",
-        "targets",
-    } == set(OBJECTIVES)

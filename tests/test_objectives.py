@@ -1,5 +1,6 @@
-"""The objective registry: the README lists exactly its objectives, the spec accepts each, and
-each objective's NLP expression agrees with its re-evaluation on a certified gait."""
+"""The objective registry: the docs (docs/concepts/nlp.md) list exactly its objectives, the
+spec accepts each, and each objective's NLP expression agrees with its re-evaluation on a
+certified gait."""
 import re
 from pathlib import Path
 
@@ -12,20 +13,21 @@ from tslip_opt.transcription import OBJECTIVE_REGISTRY, QUADRATURE_NAMES
 
 from .conftest import problem
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+#: the page that lists the objectives (the README points to it)
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "concepts" / "nlp.md"
 
 
-def readme_objectives() -> list[str]:
-    """The names in the README's paragraph "Objectives (`objective:` ...): `a`, `b`, ..."."""
-    text = README.read_text(encoding="utf-8")
+def listed_objectives() -> list[str]:
+    """The names in the page's paragraph "Objectives (`objective:` ...): `a`, `b`, ..."."""
+    text = PAGE.read_text(encoding="utf-8")
     paragraph = re.search(r"^Objectives \(`objective:`.*?(?:\n\n|\Z)", text, re.S | re.M)
-    assert paragraph, "the README's objective list is missing"
+    assert paragraph, "the objective list of docs/concepts/nlp.md is missing"
     names = re.findall(r"`([a-z_]+)`", paragraph.group(0))
-    return [n for n in names if n not in ("objective", "targets")]
+    return [n for n in names if n not in ("objective", "name", "weight", "targets")]
 
 
-def test_the_readme_lists_exactly_the_registered_objectives():
-    listed = readme_objectives()
+def test_the_docs_list_exactly_the_registered_objectives():
+    listed = listed_objectives()
     assert sorted(listed) == sorted(objectives.NAMES), listed
     assert "absolute_leg_work" in listed
     assert OBJECTIVES == objectives.NAMES and OBJECTIVE_REGISTRY is objectives.REGISTRY

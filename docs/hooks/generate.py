@@ -532,10 +532,8 @@ MARKERS = {
         ).SOLUTION_FIGURES.items()
     ),
     "objectives": lambda: "\n".join(
-        f"| `{name}` | {entry.description} |"
-        for name, entry in __import__(
-            "tslip_opt.transcription", fromlist=["OBJECTIVE_REGISTRY"]
-        ).OBJECTIVE_REGISTRY.items()
+        f"| `{entry.name}` | {entry.unit} |"
+        for entry in __import__("tslip_opt.objectives", fromlist=["OBJECTIVES"]).OBJECTIVES
     ),
 }
 
