@@ -42,6 +42,7 @@ from tslip_opt import solver as sv
 from tslip_opt.api import solve
 from tslip_opt.iterate import Iterate
 from tslip_opt.model import PARAM_INDEX, parameter_vector, touchdown_position
+from tslip_opt.posed import structure_key
 from tslip_opt.results import iterate_from_file, read_solution_json
 from tslip_opt.simulate import VPTorque, simulate_step
 from tslip_opt.solution import Solution
@@ -121,7 +122,7 @@ def sweep_file(cases, directory: Path, stability: bool) -> Path:
 
 def build_times(problem) -> dict:
     """Cold and cached NLP + solver build of one structure (CasADi graph)."""
-    key = sv.key_for(problem, "leg_length")
+    key = structure_key(problem, "leg_length")
     opts = tuple(sorted(sv._ipopt_options(problem).items()))
     build_nlp.cache_clear()
     sv._solver.cache_clear()
@@ -138,7 +139,8 @@ def compile_structures(cases) -> dict:
     those compiled now (a library already in the cache costs nothing)."""
     from tslip_opt import codegen
 
-    keys = {sv.key_for(c.problem, t) for c in cases for t in ("leg_length", "grf", "apex", "mpcc")}
+    guards = ("leg_length", "grf", "apex", "mpcc")
+    keys = {structure_key(c.problem, t) for c in cases for t in guards}
     times = {}
     for key in sorted(keys, key=repr):
         cached = codegen.library_file(key).exists()
@@ -168,7 +170,7 @@ STAGES = {
     "certify": (api, "certify"),
     "analysis": (api, "analyze"),
     "trajectory": (api, "sample_trajectory"),
-    "stability": (api, "_stability"),
+    "stability": (api, "gait_stability"),
     "files": (solution_io, "write_solution"),
 }
 POST_SOLVE = ("analysis", "trajectory", "stability", "files")  # after the gait is certified

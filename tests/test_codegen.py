@@ -11,6 +11,7 @@ import pytest
 from tslip_opt import codegen
 from tslip_opt import solver as sv
 from tslip_opt.errors import SpecError, UsageError
+from tslip_opt.posed import structure_key
 
 from .conftest import ROOT, problem
 
@@ -130,7 +131,7 @@ def test_cli_rejects_a_bad_compile_mode_in_one_line(monkeypatch, capsys):
 
 
 def _key(**problem_sections):
-    return sv.key_for(problem(4.5, 0.4, "body", **problem_sections), "leg_length")
+    return structure_key(problem(4.5, 0.4, "body", **problem_sections), "leg_length")
 
 
 def test_a_key_round_trips_through_json():
@@ -400,11 +401,12 @@ def test_digest_is_the_graph_not_the_source(cache):
     import sys
     from dataclasses import replace
 
-    key = sv.key_for(problem(4.0, 0.4, "body"), "leg_length")
+    key = structure_key(problem(4.0, 0.4, "body"), "leg_length")
     here = codegen.digest(key)
     code = (
-        "from tslip_opt import codegen, solver as sv; from tests.conftest import problem; "
-        "print(codegen.digest(sv.key_for(problem(4.0, 0.4, 'body'), 'leg_length')))"
+        "from tslip_opt import codegen; from tslip_opt.posed import structure_key; "
+        "from tests.conftest import problem; "
+        "print(codegen.digest(structure_key(problem(4.0, 0.4, 'body'), 'leg_length')))"
     )
     there = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT

@@ -276,7 +276,8 @@ def test_free_gains_never_designed_are_refused(vpa, tmp_path):
 def test_sweep_stability_map_shows_open_and_closed_loop_side_by_side():
     from pathlib import Path
 
-    from tslip_opt.sweep_figures import SweepView, stability_map_figure
+    from tslip_opt.results import SweepResult
+    from tslip_opt.sweep_figures import stability_map_figure
 
     rows = [
         {
@@ -290,12 +291,13 @@ def test_sweep_stability_map_shows_open_and_closed_loop_side_by_side():
         for v in (4.0, 6.0)
         for r in (-0.2, 0.2)
     ]
-    titles = [ax.get_title() for ax in stability_map_figure(SweepView(Path("."), tuple(rows))).axes]
+    view = SweepResult(Path("."), tuple(rows))
+    titles = [ax.get_title() for ax in stability_map_figure(view).axes]
     assert sum("open loop" in t for t in titles) == 1
     assert sum("closed loop" in t for t in titles) == 1
     open_only = [{k: v for k, v in row.items() if "closed_loop" not in k} for row in rows]
     titles = [
-        ax.get_title() for ax in stability_map_figure(SweepView(Path("."), tuple(open_only))).axes
+        ax.get_title() for ax in stability_map_figure(SweepResult(Path("."), tuple(open_only))).axes
     ]
     assert not any("closed loop" in t for t in titles)
 

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from tslip_opt import design_parameters as dp
-from tslip_opt import solver as sv
 from tslip_opt.iterate import Iterate, RawSolve
 from tslip_opt.model import PARAM_INDEX, PARAM_NAMES, parameter_vector
+from tslip_opt.posed import pose, structure_key
 from tslip_opt.results import iterate_from_solution
 from tslip_opt.solution import Solution
 from tslip_opt.spec import FreeSpec, check_dotted_key, parse_problem
-from tslip_opt.transcription import DESIGN_NAMES, Layout, build_nlp, nominal_scale
+from tslip_opt.transcription import Layout, build_nlp, nominal_scale
 
 #: a value of each design parameter away from every default (file units)
 VALUES = {"damping": 1234.5, "touchdown_angle_deg": 63.25, "vp_radius": -0.35,
@@ -25,14 +25,14 @@ def problem(**changes):
 def test_the_table_covers_every_stage_and_each_entry_names_real_keys():
     assert set(VALUES) == set(dp.NAMES)
     assert tuple(FreeSpec.model_fields) == dp.NAMES  # `free:` has one field per entry
-    assert DESIGN_NAMES == dp.INTERNAL_NAMES
+    assert dp.INTERNAL_NAMES == dp.INTERNAL_NAMES
     for p in dp.DESIGN:
         assert p.internal in PARAM_NAMES
         check_dotted_key(p.path, "test")  # raises for a key the problem file does not have
         check_dotted_key(f"free.{p.name}", "test")
     pr = problem()
     D = dp.vector(pr)
-    layout = Layout(n_stance=3, n_u=0, n_lam=0, n_peak=0, free_design=DESIGN_NAMES)
+    layout = Layout(n_stance=3, n_u=0, n_lam=0, n_peak=0, free_design=dp.INTERNAL_NAMES)
     assert np.allclose(nominal_scale(layout)[layout.slices["D"]], [p.scale for p in dp.DESIGN])
     P = parameter_vector(pr)
     assert np.array_equal(D, [P[PARAM_INDEX[p.internal]] for p in dp.DESIGN])
@@ -59,7 +59,7 @@ def _solution_file(pr, D) -> dict:
     """solution.json of an (unsolved) iterate with the design values ``D``."""
     X = np.tile([0.3, 0.9, 1.5, 5.0, -0.5, 0.0], (13, 1))
     it = Iterate(X=X, T=np.array([0.1, 0.1, 0.2]), D=D, nc=6, takeoff="leg_length")
-    raw = RawSolve(key=sv.key_for(pr, "leg_length"), iterate=it, objective=0.0, converged=True,
+    raw = RawSolve(key=structure_key(pr, "leg_length"), iterate=it, objective=0.0, converged=True,
                    ipopt_status="Solve_Succeeded", iterations=1, solve_time_s=0.0,
                    build_time_s=0.0, violations=())
     return Solution(pr, raw).to_dict()
@@ -89,10 +89,10 @@ def test_units_follow_the_damper_law():
 def test_a_runtime_entry_changes_the_nlp_parameters_not_its_structure(p):
     a = problem()
     b = a.replace({p.path: VALUES[p.name] + (0.05 if p.unit == "m" else 1.0)})
-    key = sv.key_for(a, "leg_length")
-    assert sv.key_for(b, "leg_length") == key  # one compiled NLP serves both values
+    key = structure_key(a, "leg_length")
+    assert structure_key(b, "leg_length") == key  # one compiled NLP serves both values
     nlp = build_nlp(key)
-    pa, pb = sv.nlp_parameters(a, nlp), sv.nlp_parameters(b, nlp)
+    pa, pb = pose(a).nlp_parameters(nlp), pose(b).nlp_parameters(nlp)
     design = nlp.param_slices["design"]
     changed = np.flatnonzero(pa[design] != pb[design])
     assert changed.tolist() == [dp.NAMES.index(p.name)]

@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tslip_opt.sweep_figures import SweepView, duty_figure, no_gait_reason, stability_map_figure
+from tslip_opt.results import SweepResult
+from tslip_opt.sweep_figures import duty_figure, no_gait_reason, stability_map_figure
 
 
 def rows():
@@ -16,7 +17,7 @@ def rows():
     failed = {"case_id": "speed=6_radius=-0.6", "status": "not_converged", "grid.gait.speed": 6.0,
               "grid.vp.radius": -0.6,
               "message": "hint: damping ended at its bound free.damping.max"}
-    return SweepView(Path("."), tuple(ok + [failed]))
+    return SweepResult(Path("."), tuple(ok + [failed]))
 
 
 def labels(ax):

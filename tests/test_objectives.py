@@ -12,7 +12,8 @@ from tslip_opt.transcription import OBJECTIVE_REGISTRY, QUADRATURE_NAMES
 
 from .conftest import problem
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+# the objective list is in the NLP concept page (moved there from the README)
+README = Path(__file__).resolve().parents[1] / "docs" / "concepts" / "nlp.md"
 
 
 def readme_objectives() -> list[str]:
@@ -50,7 +51,10 @@ def certified():
     return sol
 
 
-@pytest.mark.parametrize("name", [o.name for o in objectives.OBJECTIVES if o.evaluate])
+@pytest.mark.parametrize(
+    "name",
+    [o.name for o in objectives.OBJECTIVES if o.evaluate and o.name != "target_least_squares"],
+)
 def test_the_nlp_expression_agrees_with_the_re_evaluation(certified, name):
     """The NLP's value of each objective at the certified gait against the analysis's exact
     value on its re-simulated step: apart by the smoothing of |power| (delta = 1e-3 m g
@@ -73,3 +77,32 @@ def test_the_nlp_expression_agrees_with_the_re_evaluation(certified, name):
     else:
         assert nlp_value == pytest.approx(value, abs=2e-3, rel=1e-3)
     assert abs(value) < 1e3  # a dimensionless number of a sensible size
+
+
+def test_target_least_squares_is_evaluated_from_the_targets_on_the_certified_gait(certified):
+    """Targets each one scale off the certified gait's value: the re-evaluation is 4 (one per
+    target), the NLP's close to it (it takes the smoothed peak GRF at the nodes and the
+    trapezoidal mean pitch); a gait without targets has no such value."""
+    from tslip_opt import solver as sv
+    from tslip_opt.analysis import analyze, mean_trunk_angle_deg, targets_of
+    from tslip_opt.verify import certify, torque_law
+
+    _, step = certify(certified)
+    m = certified.analysis["metrics"]
+    off = dict(zip(objectives.TARGET_NAMES, objectives.TARGET_SCALES))
+    targets = {
+        "duty_factor": m["duty_factor"] + off["duty_factor"],
+        "touchdown_angle_deg": m["touchdown_leg_angle_deg"] - off["touchdown_angle_deg"],
+        "mean_trunk_angle_deg": mean_trunk_angle_deg(step) + off["mean_trunk_angle_deg"],
+        "peak_vertical_grf_bw": m["peak_vertical_grf_bw"] - off["peak_vertical_grf_bw"],
+    }
+    term = {"name": "target_least_squares", "weight": 1.0, "targets": targets}
+    pr = certified.problem.replace({"objective": [term]})
+    assert targets_of(pr) == targets
+    value = analyze(step, torque_law(certified), "body", targets_of(pr))["objectives"]
+    assert value["target_least_squares"] == pytest.approx(4.0, rel=1e-9)
+    it = certified.raw.iterate
+    key, _, _, x0, p = sv._posed(pr, it.takeoff, it)
+    nlp_value = float(sv._nlp_function(key, None, "nlp_f")(x0, p))
+    assert nlp_value == pytest.approx(4.0, rel=0.05)
+    assert "target_least_squares" not in certified.analysis["objectives"]

@@ -19,7 +19,7 @@ def test_the_posed_form_is_the_problems():
     lo, hi = dp.bounds(pr)
     assert np.array_equal(p.design_lower, lo) and np.array_equal(p.design_upper, hi)
     for guard in ("leg_length", "grf", "apex", "mpcc"):
-        assert p.key(guard) == posed.structure_key(pr, guard) == sv.key_for(pr, guard)
+        assert p.key(guard) == posed.structure_key(pr, guard)
     D = p.design * 1.01
     assert np.array_equal(p.params_with(D), sv.design_params(pr, D))
     assert posed.as_posed(p) is p
@@ -41,7 +41,7 @@ def test_structural_multipliers_and_their_directions(radius, frame, extra, direc
     pr = problem(5.0, radius, frame, **extra)
     p = posed.pose(pr)
     assert p.structural_directions == directions
-    assert p.structural_multipliers == len(directions) == sv.structural_multipliers(pr)
+    assert p.structural_multipliers == len(directions) == posed.structural_multipliers(pr)
     assert p.structure.neutral_pitch == bool(directions)
 
 

@@ -145,9 +145,9 @@ def test_sweep_figures_are_returned_not_written(small_sweep):
     from matplotlib.figure import Figure
 
     from tslip_opt.figures import plotted
-    from tslip_opt.results import read_sweep_rows
-    from tslip_opt.sweep_figures import SWEEP_FIGURES, SweepView
-    view = SweepView(small_sweep, tuple(read_sweep_rows(small_sweep)))
+    from tslip_opt.results import SweepResult, read_sweep_rows
+    from tslip_opt.sweep_figures import SWEEP_FIGURES
+    view = SweepResult(small_sweep, tuple(read_sweep_rows(small_sweep)))
     before = sorted(small_sweep.rglob("*"))
     for name, (_, figure) in SWEEP_FIGURES.items():
         fig = figure(view)

@@ -200,6 +200,24 @@ def test_optimum_rules_judge_only_optimised_radii():
     assert optimum_rules([{**optimum, "grid.vp.radius": -0.2}]) == []
 
 
+def test_a_case_with_only_the_vp_angle_free_is_a_grid_design():
+    """Freeing the VP angle (to hold a mean trunk angle) leaves the radius given: not a VP
+    optimum; a free radius is one, a free torque the reference."""
+    from tslip_opt.sweep_summary import FREE_TORQUE, solution_row
+
+    def design(problem):
+        return solution_row({"status": "success", "problem": problem})["design"]
+
+    bounds = {"min": -60.0, "max": 60.0}
+    assert design({"vp": {"radius": -0.2}, "free": {"vp_angle_deg": bounds}}) == "grid"
+    assert design({"free": {"vp_radius": {"min": -1, "max": 1}, "vp_angle_deg": bounds}}) == (
+        "optimised"
+    )
+    assert design({"vp": {"mode": "free"}, "free": {"vp_radius": {"min": -1, "max": 1}}}) == (
+        FREE_TORQUE
+    )
+
+
 def test_target_residuals_are_gait_minus_target(tmp_path):
     """The joint-target row reports, per target, the certified gait's value minus its target."""
     row = {

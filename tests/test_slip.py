@@ -69,9 +69,10 @@ def test_pure_slip_has_one_non_structural_multiplier(slip_gait):
 
 
 def test_pure_slip_nlp_is_square_without_the_redundant_rows(slip_gait):
+    from tslip_opt import posed
     from tslip_opt import solver as sv
     pr = slip_gait.problem
-    assert sv.conservative(pr) and sv.structural_multipliers(pr) == 3
+    assert posed.conservative(pr) and posed.pose(pr).structural_multipliers == 3
     assert sv.degrees_of_freedom_of(pr, "leg_length") == 0
     damped = pr.replace({"model.damping": 100.0})
-    assert not sv.conservative(damped) and sv.structural_multipliers(damped) == 2
+    assert not posed.conservative(damped) and posed.pose(damped).structural_multipliers == 2

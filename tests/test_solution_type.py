@@ -45,10 +45,10 @@ def test_a_solved_gait_and_the_same_gait_read_back_are_one_type(tmp_path):
     assert isinstance(work_figure(sol), Figure) and isinstance(grf_figure(back), Figure)
 
 
-def test_a_sweep_result_is_the_figures_view():
-    from tslip_opt import public, sweep_figures
+def test_a_sweep_result_is_what_sweep_returns():
+    from tslip_opt import public
 
-    assert public.SweepResult is SweepResult is sweep_figures.SweepView
+    assert public.SweepResult is SweepResult
     assert tslip_opt.SweepResult is SweepResult
     rows = ({"status": "success", "gait.speed": 4.0, "vp.radius": 0.4},
             {"status": "not_converged", "grid.gait.speed": 6.0, "grid.vp.radius": -0.2})

@@ -4,12 +4,13 @@ import json
 import numpy as np
 import pytest
 
+from tslip_opt import design_parameters as dp
 from tslip_opt.api import solve
 from tslip_opt.cli import main
 from tslip_opt.results import iterate_from_file
 from tslip_opt.solution import Solution, write_solution
 from tslip_opt.spec import OBJECTIVES, parse_problem
-from tslip_opt.transcription import DESIGN_NAMES, OBJECTIVE_REGISTRY, Layout
+from tslip_opt.transcription import OBJECTIVE_REGISTRY, Layout
 from tslip_opt.verify import certify
 
 from .conftest import PAPER_CASES, problem
@@ -330,7 +331,7 @@ def test_newton_on_a_square_nlp_from_a_neighbour_finds_ipopts_gait(solved):
     assert not sv.square(
         problem(4.5, 0.4, "body", gait={"duty_factor": {"min": 0.4, "max": 0.6}}), "leg_length"
     )
-    damping = start.D[list(DESIGN_NAMES).index("damping")]
+    damping = start.D[dp.INTERNAL_NAMES.index("damping")]
     capped = problem(
         4.0,
         0.4,

@@ -3,9 +3,9 @@
 ``python tests/transcription_cases.py layout`` writes ``tests/transcription_layout.json`` (the
 constraint-block layout of every case, which ``test_transcription`` compares against);
 ``python tests/transcription_cases.py digests OUT.json`` records every case's
-``codegen.digest`` and its constraint bounds (lbg, ubg from ``solver._bounds``) for comparing
-a refactor of the builder on one machine (digests depend on the CPU and compiler: they are not
-stored in the repository).
+``codegen.digest`` and its constraint bounds (lbg, ubg from ``posed.PosedProblem.bounds``) for
+comparing a refactor of the builder on one machine (digests depend on the CPU and compiler:
+they are not stored in the repository).
 """
 from __future__ import annotations
 
@@ -82,12 +82,12 @@ def cases() -> dict:
 
 
 def problem_and_key(name: str):
-    from tslip_opt import solver
+    from tslip_opt.posed import structure_key
     from tslip_opt.spec import parse_problem
 
     data, guard = cases()[name]
     problem = parse_problem(data, name)
-    return problem, solver.key_for(problem, guard)
+    return problem, structure_key(problem, guard)
 
 
 def layout(name: str) -> list:
@@ -108,14 +108,15 @@ def _plain(bound):
 
 
 def digests() -> dict:
-    from tslip_opt import codegen, solver
+    from tslip_opt import codegen
+    from tslip_opt.posed import pose
     from tslip_opt.transcription import build_nlp
 
     out = {}
     for name in cases():
         problem, key = problem_and_key(name)
         nlp = build_nlp(key)
-        _, _, lbg, ubg = solver._bounds(problem, nlp)
+        _, _, lbg, ubg = pose(problem).bounds(nlp)
         out[name] = {"digest": codegen.digest(key), "lbg": lbg.tolist(), "ubg": ubg.tolist(),
                      "blocks": [[b.name, b.phase, list(b.nodes), list(b.components), b.start,
                                  b.stop, _plain(b.lower), _plain(b.upper)] for b in nlp.blocks]}

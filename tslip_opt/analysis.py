@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import conventions as cv
-from .objectives import evaluate_all
+from .objectives import evaluate_all, target_deviations
 from .simulate import Step, axial_forces, grf, leg_state, vp_position
 
 GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(10)
@@ -261,9 +261,31 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
     return out
 
 
-def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
+def mean_trunk_angle_deg(step: Step) -> float:
+    """The trunk angle averaged over the whole step (stance and flight), deg: what a
+    ``mean_trunk_angle_deg`` target holds."""
+    phases = ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff),
+              (step.t_takeoff, step.t_touchdown))
+    mean_pitch = sum(_gauss(lambda t: step.state(t)[:, 2], a, b) for a, b in phases)
+    return float(cv.pitch_to_trunk_deg(mean_pitch / step.t_touchdown))
+
+
+def _target_lsq(step: Step, metrics: dict, targets: dict | None) -> dict:
+    """The ``target_lsq`` term of the objectives (none without ``targets``)."""
+    if not targets:
+        return {}
+    measured = {"duty_factor": metrics["duty_factor"],
+                "touchdown_angle_deg": metrics["touchdown_leg_angle_deg"],
+                "mean_trunk_angle_deg": mean_trunk_angle_deg(step),
+                "peak_vertical_grf_bw": metrics["peak_vertical_grf_bw"]}
+    return {"target_lsq": target_deviations(measured, targets)}
+
+
+def objective_values(step: Step, law, work: dict, metrics: dict,
+                     targets: dict | None = None) -> dict:
     """The registered objectives (``objectives.evaluate_all``) evaluated on the
-    re-simulated step, without smoothing, so that designs can be ranked by any of them."""
+    re-simulated step, without smoothing, so that designs can be ranked by any of them
+    (``target_least_squares`` with the problem's ``targets``, by name, given)."""
     p = step.params
     mg, l0 = p["mass"] * p["gravity"], p["leg_rest_length"]
     mgL = mg * step.step_length
@@ -275,14 +297,25 @@ def objective_values(step: Step, law, work: dict, metrics: dict) -> dict:
                     for a, b in ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff)))
     return evaluate_all({"work": work, "mgL": mgL, "mgl0": mg * l0,
                          "step_time": step.t_touchdown, "torque_squared": torque_sq,
-                         "peak": metrics["peak_hip_torque_abs_Nm"]})
+                         "peak": metrics["peak_hip_torque_abs_Nm"],
+                         **_target_lsq(step, metrics, targets)})
 
 
-def analyze(step: Step, law, frame: str) -> dict:
-    """``work``, ``energy``, ``cost_of_transport``, ``metrics`` and ``objectives`` of a step."""
+def targets_of(problem) -> dict:
+    """The targets of a problem's ``target_least_squares`` term, by name (the ones given)."""
+    out = {}
+    for term in problem.objective:
+        if term.targets is not None:
+            out.update({k: v for k, v in term.targets.model_dump().items() if v is not None})
+    return out
+
+
+def analyze(step: Step, law, frame: str, targets: dict | None = None) -> dict:
+    """``work``, ``energy``, ``cost_of_transport``, ``metrics`` and ``objectives`` of a step
+    (``targets``: of the problem's ``target_least_squares``, ``targets_of``)."""
     work = work_breakdown(step, law)
     metrics = gait_metrics(step, law, frame)
-    objectives = objective_values(step, law, work, metrics)
+    objectives = objective_values(step, law, work, metrics, targets)
     cot = {"net": objectives["hip_cot_net"], "positive": objectives["positive_hip_work"],
            "absolute": objectives["absolute_hip_work"]}
     return {"work": work, "energy": energy_stats(step, law), "cost_of_transport": cot,

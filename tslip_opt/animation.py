@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 
 from .figures import pyplot
-from .results import SavedSolution
+from .solution import Solution
 
 
-def step_animation(saved: SavedSolution, path: Path, color: str, frames: int = 40) -> None:
+def step_animation(saved: Solution, path: Path, color: str, frames: int = 40) -> None:
     """Animated GIF of the step (trunk, leg, VP, GRF)."""
     plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter

@@ -11,11 +11,11 @@ import numpy as np
 from . import design_parameters as dp
 from . import design_search, strategy
 from . import solver as sv
-from .analysis import analyze
+from .analysis import analyze, targets_of
 from .posed import as_posed
 from .results import initial_guess
 from .solution import Solution
-from .stability import stability
+from .stability import gait_stability
 from .statuses import Status
 from .verify import certify, sample_trajectory, torque_law
 
@@ -84,14 +84,6 @@ def _design_at_bounds(raw: sv.RawSolve, problem) -> list[tuple[str, str]]:
         tol = 1e-6 * abs(ends["max"] - ends["min"])
         out += [(p.name, side) for side, end in ends.items() if abs(raw.iterate.D[i] - end) <= tol]
     return out
-
-
-def _stability(solution: Solution) -> dict:
-    """Floquet analysis of a certified gait; a perturbed step that fails is reported, not raised."""
-    try:
-        return stability(solution, torque_law(solution))
-    except (RuntimeError, np.linalg.LinAlgError) as exc:
-        return {"error": f"stability analysis failed: {exc}"}
 
 
 def solve(problem, source: str | Path | None = None, start: sv.Iterate | None = None,
@@ -175,8 +167,8 @@ def _certified(problem, raw: sv.RawSolve, step: strategy.Step, attempts: list) -
         _certified_message(raw) if passed else "; ".join(cert.failures),
         verification=cert.to_dict(), attempts=tuple(attempts),
         trajectory=sample_trajectory(simulated, law, frame),
-        analysis=analyze(simulated, law, frame) if simulated.ok else {},
-        stability=_stability(sol) if passed and problem.analysis.stability else {})
+        analysis=analyze(simulated, law, frame, targets_of(problem)) if simulated.ok else {},
+        stability=gait_stability(sol) if passed and problem.analysis.stability else {})
 
 
 def _best_rejected(rejected: list[Solution], attempts: tuple) -> Solution:

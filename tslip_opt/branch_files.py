@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import solver as sv
+from . import design_parameters as dp
 from .continuation import RESUMABLE, Branch, BranchPoint, special_points
 from .errors import SpecError
 from .files import atomic_write, write_json
@@ -50,7 +50,7 @@ def point_record(point: BranchPoint, number: int) -> dict:
         "parameter_error": point.parameter_error,
         "heading": point.heading,
         "takeoff_condition": sol.raw.iterate.takeoff,
-        "design": sv.design_spec_values(sol.raw.iterate.D),
+        "design": dp.file_values(sol.raw.iterate.D),
         "duty_factor": d["gait"]["duty_factor"],
         "touchdown_vy": d["touchdown"]["vy"],
         "hip_work_positive_J": hip.get("positive"),

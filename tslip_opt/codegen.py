@@ -309,9 +309,10 @@ def _strategy_keys(problem) -> list[Key]:
     with the MPCC every guard its polish may hold."""
     from . import solver as sv
     from . import strategy
+    from .posed import structure_key
     strategies = strategy.candidate_strategies(problem, sv.default_iterate(problem))
     strategies += strategy.mpcc_guards(strategies)
-    return [sv.key_for(problem, s) for s in strategies]
+    return [structure_key(problem, s) for s in strategies]
 
 
 def file_keys(path: str | Path) -> list[Key]:

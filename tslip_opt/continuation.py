@@ -12,18 +12,19 @@ from pydantic import ValidationError
 
 from . import design_parameters as dp
 from . import solver as sv
-from .analysis import analyze
-from .api import _stability
+from .analysis import analyze, targets_of
 from .api import solve as solve_problem
 from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
+from .posed import pose, structure_key
 from .simulate import leg_state, vp_position
 from .solution import Solution
 from .spec import ContinuationSpec, format_validation_error
-from .transcription import DESIGN_NAMES, DESIGN_SPEC_NAMES, build_nlp
+from .stability import gait_stability
+from .transcription import build_nlp
 from .verify import certify, sample_trajectory, torque_law
 
 #: default first step of each parameter, in its units
@@ -65,10 +66,10 @@ def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
         f"certified; take-off by {takeoff}" if cert.passed else "; ".join(cert.failures),
         verification=cert.to_dict(),
         trajectory=sample_trajectory(step, law, problem.vp.frame),
-        analysis=analyze(step, law, problem.vp.frame) if step.ok else {},
+        analysis=analyze(step, law, problem.vp.frame, targets_of(problem)) if step.ok else {},
     )
     if cert.passed and problem.analysis.stability:
-        sol = sol.with_status(sol.status, sol.message, stability=_stability(sol))
+        sol = sol.with_status(sol.status, sol.message, stability=gait_stability(sol))
     return sol
 
 
@@ -77,7 +78,7 @@ def _outside_bounds(problem, raw) -> str:
     outside, in physical units (e.g. the CoM at midstance below 0.2 l0: the leg compressed
     beyond the NLP's box)."""
     nlp = build_nlp(raw.key)
-    lbx, ubx, _, _ = sv._bounds(problem, nlp)
+    lbx, ubx, _, _ = pose(problem).bounds(nlp)
     it = raw.iterate
     names = [f"{s} at stance node {k}" for k in range(len(it.X)) for s in STATE_NAMES]
     names += ["compression time", "decompression time", "flight time"]
@@ -154,7 +155,8 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
     value in between, a value outside the key's allowed range, another NLP structure)."""
     key, switch = system.key, SWITCH_VALUES.get(system.key)
     if switch is not None and (previous - switch) * (lam - switch) <= 0:
-        at = None if key == "vp.radius" else sv.key_for(system.problem_at(switch), system.takeoff)
+        takeoff = system.takeoff
+        at = None if key == "vp.radius" else structure_key(system.problem_at(switch), takeoff)
         if at != system.nlp_key:
             return (
                 f"{key} reaches {switch:g}, a switch point (the NLP or the VP's frame "
@@ -164,7 +166,7 @@ def _problem_at(system: GaitSystem, previous: float, lam: float):
         problem = system.problem_at(lam)
     except SpecError as exc:
         return f"{key} = {lam:.6g} leaves its allowed range ({exc})"
-    if sv.key_for(problem, system.takeoff) != system.nlp_key:
+    if structure_key(problem, system.takeoff) != system.nlp_key:
         return f"the NLP structure changes at {key} = {lam:.6g}"
     return problem
 
@@ -400,7 +402,7 @@ def _beyond_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None
     that the point ``y`` puts furthest outside its bounds: (its index in the decision vector,
     the bound it crosses, scaled), or None."""
     nlp = build_nlp(system.nlp_key)
-    lbx, ubx = sv._bounds(system.problem, nlp)[:2]
+    lbx, ubx = pose(system.problem).bounds(nlp)[:2]
     idx = np.r_[np.arange(lbx.size)[nlp.layout.slices["D"]], _flight_index(system)]
     x = system.x_of(y[:-1])
     over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
@@ -433,13 +435,9 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: lis
         kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
     else:
         nlp = build_nlp(system.nlp_key)
-        name = DESIGN_SPEC_NAMES[
-            DESIGN_NAMES.index(nlp.layout.free_design[k - nlp.layout.slices["D"].start])
-        ]
+        name = dp.DESIGN[nlp.layout.design_index[k - nlp.layout.slices["D"].start]].name
         kind = "bound"
-        note = (
-            f"free.{name} reaches its bound ({sv.design_spec_values(sol.raw.iterate.D)[name]:.6g})"
-        )
+        note = f"free.{name} reaches its bound ({dp.file_values(sol.raw.iterate.D)[name]:.6g})"
     points.append(BranchPoint(lam, sol, kind, hit.p_error, note, _sign(hit.t), walk.held))
     if walk.progress is not None:
         walk.progress(points[-1])
@@ -466,7 +464,7 @@ def _hold(walk: _Walk, sol: Solution, name: str, used: int):
             "target left to release; not continued)"
         )
     b = getattr(problem.free, name)
-    value = sv.design_spec_values(sol.raw.iterate.D)[name]
+    value = dp.file_values(sol.raw.iterate.D)[name]
     at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
     held = {f"free.{name}": None, dp.BY_NAME[name].path: at, "gait.duty_factor": None}
     system = gait_system(problem.replace(held), key, walk.system.takeoff, sol.raw.iterate)

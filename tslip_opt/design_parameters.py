@@ -36,6 +36,15 @@ class DesignParameter:
     default_bounds: tuple[float, float] | None = None  # ``free`` bounds when ``free`` is not given
     # when fixed, an NLP parameter: a new value needs no rebuild (the compiled NLP serves it)
     runtime: bool = True
+    # its size in file units in a continuation's arclength norm, where not ``scale`` (the
+    # angles: 1 rad as 57.3 deg)
+    continuation_scale: float | None = None
+
+    @property
+    def file_scale(self) -> float:
+        """Its characteristic size in file units (``continuation_scale``, else ``scale``: the
+        file units are the internal ones)."""
+        return self.scale if self.continuation_scale is None else self.continuation_scale
 
     def units(self, damper: str = "bilinear") -> tuple[str, str]:
         """(file unit, internal unit) with the damper law ``damper``."""
@@ -87,6 +96,7 @@ DESIGN = (
         to_internal=_float(cv.leg_deg_to_alpha),
         from_internal=_float(cv.alpha_to_leg_deg),
         default_bounds=(20.0, 85.0),
+        continuation_scale=57.3,
     ),
     DesignParameter(
         "vp_radius", "vp.radius", "vp.radius", "vp_radius", "m", "m", scale=0.1, scan_priority=0
@@ -102,6 +112,7 @@ DESIGN = (
         scan_priority=1,
         to_internal=_float(cv.vp_deg_to_beta),
         from_internal=_float(cv.beta_to_vp_deg),
+        continuation_scale=57.3,
     ),
     DesignParameter(
         "leg_stiffness",

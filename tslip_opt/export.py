@@ -16,13 +16,13 @@ from .files import atomic_write
 from .results import (
     PHASE_NAMES,
     TRAJECTORY_COLUMNS,
-    SavedSolution,
     case_directory,
     is_sweep,
     load,
     read_sweep_rows,
     trajectory_labels,
 )
+from .solution import Solution
 from .sweep_summary import rows_to_csv, solution_row
 
 FORMATS = ("csv", "mat", "npz")
@@ -92,7 +92,7 @@ def _mat_labels(trajectory: dict) -> dict:
     return {k: v.astype(object) if v.ndim else str(v) for k, v in labels.items()}
 
 
-def _trajectory_of(saved: SavedSolution) -> dict:
+def _trajectory_of(saved: Solution) -> dict:
     if not saved.trajectory:
         raise SpecError(f"{saved.directory}: no trajectory to export (the gait was not "
                         "re-simulated)")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import atomic_write
-from .results import SavedSolution
+from .solution import Solution
 
 VPA_BLUE, VPB_RED, NEUTRAL = "#2166ac", "#b2182b", "#555555"
 
@@ -86,14 +86,14 @@ def _shade_stance(ax, t, phase):
 
 # --- one solution ---------------------------------------------------------------------------------
 
-def _look(saved: SavedSolution) -> tuple:
+def _look(saved: Solution) -> tuple:
     """What every figure of a solution uses: trajectory, stance mask, body weight (N), colour."""
     data = saved.data
     bw = data["model"]["mass"] * data["model"]["gravity"]
     return saved.trajectory, saved.trajectory["phase"] < 2, bw, radius_color(data["vp"]["radius"])
 
 
-def step_figure(saved: SavedSolution):
+def step_figure(saved: Solution):
     """Stick figures of the step: trunk, leg, VP and GRF arrows at six stance and three flight
     instants (a matplotlib Figure)."""
     plt = pyplot()
@@ -138,7 +138,7 @@ def grf_arrow_scale(grf_bw, leg_length: float) -> float:
     return float(max(m for m in (1, 2, 5, 10) if m * power <= raw * 1.0001) * power)
 
 
-def grf_figure(saved: SavedSolution):
+def grf_figure(saved: Solution):
     """Vertical and horizontal GRF over stance with its spring, damper and hip parts (in BW)."""
     plt = pyplot()
     tr, st, bw, color = _look(saved)
@@ -156,7 +156,7 @@ def grf_figure(saved: SavedSolution):
     return fig
 
 
-def trunk_figure(saved: SavedSolution):
+def trunk_figure(saved: Solution):
     """Trunk angle and its rate over the whole step, stance shaded."""
     plt = pyplot()
     tr, _, _, color = _look(saved)
@@ -170,7 +170,7 @@ def trunk_figure(saved: SavedSolution):
     return fig
 
 
-def _stance_panels(saved: SavedSolution, panels):
+def _stance_panels(saved: Solution, panels):
     """A two-panel stance figure; panels: (title, y label, [(key or array, label, style)])."""
     plt = pyplot()
     tr, st, _, _ = _look(saved)
@@ -190,7 +190,7 @@ def _stance_panels(saved: SavedSolution, panels):
 SPRING_STYLE, DAMPER_STYLE = dict(color="0.3", ls="--"), dict(color="tab:orange", ls=":")
 
 
-def leg_figure(saved: SavedSolution):
+def leg_figure(saved: Solution):
     """Leg length and the spring and damper forces along the leg over stance."""
     tr, _, _, color = _look(saved)
     return _stance_panels(saved, [
@@ -200,7 +200,7 @@ def leg_figure(saved: SavedSolution):
             (tr["spring_force"] + tr["damper_force"], "axial total", dict(color=color))])])
 
 
-def hip_figure(saved: SavedSolution):
+def hip_figure(saved: Solution):
     """Hip torque and the hip, spring and damper powers into the body over stance."""
     _, _, _, color = _look(saved)
     return _stance_panels(saved, [
@@ -211,7 +211,7 @@ def hip_figure(saved: SavedSolution):
             ("damper_power", "damper", DAMPER_STYLE)])])
 
 
-def energy_figure(saved: SavedSolution):
+def energy_figure(saved: Solution):
     """CoM energies over the step: kinetic x, potential and total about their means (large,
     slowly varying) above; kinetic y, angular and spring energy as they are below."""
     plt = pyplot()
@@ -240,7 +240,7 @@ def energy_figure(saved: SavedSolution):
     return fig
 
 
-def work_figure(saved: SavedSolution):
+def work_figure(saved: Solution):
     """Positive, negative and net work per step of the spring, damper, leg and hip."""
     plt = pyplot()
     work = saved.work
@@ -258,7 +258,7 @@ def work_figure(saved: SavedSolution):
     return fig
 
 
-#: the figures of a solution's report: name -> (title, function of a SavedSolution -> Figure)
+#: the figures of a solution's report: name -> (title, function of a Solution -> Figure)
 SOLUTION_FIGURES = {
     "stick_figures": ("Stick figures of the step", step_figure),
     "grf": ("Ground reaction force over stance", grf_figure),

@@ -309,8 +309,9 @@ def optimum_rules(rows: list[dict]) -> list[dict]:
     objective, what the rule expects and whether the optimum agrees."""
     out = []
     for r in _certified(rows):
-        # an 'optimised' design with its radius on the grid freed only the VP angle (a mean
-        # trunk-angle target in the body frame): no optimal radius to judge
+        # summaries written before ``sweep_summary`` labelled a case with only the VP angle
+        # free ``grid`` (results/paper_protocol/summary.csv) call it 'optimised': its radius
+        # is on the grid, no optimal radius to judge
         if r.get("design") != "optimised" or "grid.vp.radius" in r:
             continue
         speed, radius, region = (

@@ -12,25 +12,29 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import design_parameters as dp
 from . import solver as sv
 from .arclength import SquareSystem
 from .errors import SpecError, TslipError
 from .iterate import Iterate
 from .model import PARAM_NAMES
-from .transcription import DESIGN_NAMES, Key, build_nlp
+from .spec import CONTINUATION_PARAMETERS
+from .transcription import Key, build_nlp
 
-#: continuation parameters: dotted key -> (its ``free`` entry, which must be unset, or None;
-#: characteristic size in the key's units, which weighs it in the arclength norm like the
-#: NLP's nominal scale of the same quantity)
+#: characteristic sizes of the continuation parameters that are not design parameters (the
+#: design parameters': their table entries' ``file_scale``), in the key's units
+_OTHER_SCALES = {"gait.speed": 1.0, "gait.duty_factor.target": 0.05, "model.hip_to_com": 0.1}
+_DESIGN_BY_PATH = {p.path: p for p in dp.DESIGN}
+#: continuation parameters (``spec.CONTINUATION_PARAMETERS``): dotted key -> (its ``free``
+#: entry, which must be unset, or None; characteristic size in the key's units, which weighs
+#: it in the arclength norm like the NLP's nominal scale of the same quantity)
 PARAMETERS = {
-    "gait.speed": (None, 1.0),
-    "gait.duty_factor.target": (None, 0.05),
-    "gait.touchdown_angle_deg": ("touchdown_angle_deg", 57.3),
-    "model.damping": ("damping", 1000.0),
-    "model.leg_stiffness": ("leg_stiffness", 1000.0),
-    "model.hip_to_com": (None, 0.1),
-    "vp.radius": ("vp_radius", 0.1),
-    "vp.angle_deg": ("vp_angle_deg", 57.3),
+    key: (
+        (_DESIGN_BY_PATH[key].name, _DESIGN_BY_PATH[key].file_scale)
+        if key in _DESIGN_BY_PATH
+        else (None, _OTHER_SCALES[key])
+    )
+    for key in CONTINUATION_PARAMETERS
 }
 
 
@@ -136,14 +140,14 @@ class GaitSystem:
         """Does lambda move only NLP parameters that CasADi differentiates (not a model entry
         outside the design values)?"""
         model = build_nlp(self.nlp_key).param_slices["model"]
-        plain = [model.start + i for i, n in enumerate(PARAM_NAMES) if n not in DESIGN_NAMES]
+        plain = [model.start + i for i, n in enumerate(PARAM_NAMES) if n not in dp.INTERNAL_NAMES]
         return not np.any(self.dp[plain])
 
     def iterate(self, u, lam) -> Iterate:
         """The gait of (``u``, ``lam``) in physical units (as ``solve`` reads a solved point)."""
         nlp = build_nlp(self.nlp_key)
         parts = nlp.layout.unpack(self.x_of(u) * nlp.scale)
-        D = nlp.layout.full_design(parts["D"], sv.design_vector(self.problem_at(lam)))
+        D = nlp.layout.full_design(parts["D"], dp.vector(self.problem_at(lam)))
         return Iterate(
             X=parts["X"],
             T=parts["T"],

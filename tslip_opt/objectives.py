@@ -58,6 +58,20 @@ def _work(element: str, kind: str) -> Callable:
     return value
 
 
+#: the targets of ``target_least_squares`` (``spec.Targets``) and the deviation of each that
+#: costs 1
+TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg",
+                "peak_vertical_grf_bw")
+TARGET_SCALES = (0.05, 5.0, 5.0, 0.5)
+
+
+def target_deviations(measured: dict, targets: dict) -> float:
+    """``target_least_squares`` of a step: the sum of squared scaled deviations of its
+    ``measured`` target quantities from the ``targets`` given (by ``TARGET_NAMES``)."""
+    return sum(((measured[n] - targets[n]) / s) ** 2
+               for n, s in zip(TARGET_NAMES, TARGET_SCALES) if targets.get(n) is not None)
+
+
 OBJECTIVES = (
     Objective("positive_hip_work", "positive hip work per distance / (m g)",
               _per_mgL("hip_positive"), _work("hip", "positive"), "hip_positive",
@@ -83,7 +97,8 @@ OBJECTIVES = (
               lambda t: t["peak"] / t["mgl0"], lambda t: t["peak"] / t["mgl0"]),
     Objective("target_least_squares",
               "sum of squared scaled deviations from the targets (duty factor, touch-down angle, "
-              "mean trunk angle, peak vertical GRF)", lambda t: t["target_lsq"]),
+              "mean trunk angle, peak vertical GRF)", lambda t: t["target_lsq"],
+              lambda t: t.get("target_lsq")),
 )
 REGISTRY = {o.name: o for o in OBJECTIVES}
 NAMES = tuple(REGISTRY)
@@ -93,6 +108,8 @@ QUADRATURES = {o.quadrature: o for o in OBJECTIVES if o.quadrature is not None}
 def evaluate_all(terms: dict) -> dict:
     """Every objective with a numeric evaluation, on the analysis ``terms`` of one step: work
     (the work breakdown), mgL (body weight times step length), mgl0, step_time (s),
-    torque_squared (the stance integral of the hip torque squared, N^2 m^2 s) and peak (the
-    peak |hip torque|, N m)."""
-    return {o.name: float(o.evaluate(terms)) for o in OBJECTIVES if o.evaluate is not None}
+    torque_squared (the stance integral of the hip torque squared, N^2 m^2 s), peak (the
+    peak |hip torque|, N m) and, with targets, target_lsq (``target_deviations``); an
+    objective whose terms are absent (no targets) is left out."""
+    values = {o.name: o.evaluate(terms) for o in OBJECTIVES if o.evaluate is not None}
+    return {name: float(v) for name, v in values.items() if v is not None}

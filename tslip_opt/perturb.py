@@ -19,10 +19,10 @@ from .control import Law, apex_of, gait_of, given_gains, takeoff_state
 from .errors import SpecError, TslipError
 from .files import atomic_write, write_json
 from .iterate import RawSolve
+from .posed import pose
 from .results import case_directory, iterate_from_solution, read_solution_json, read_sweep_rows
 from .simulate import flight_state, flight_to_touchdown, simulate_step
 from .solution import Solution
-from .solver import structural_multipliers
 from .spec import CONTROL_GAIN_BOUNDS, parse_problem
 from .stability import design_gains, floquet, gains_internal, loops, open_loop_of, verdict
 from .statuses import Status
@@ -107,7 +107,7 @@ def stabilize_sweep(directory: str | Path) -> dict:
             continue
         sol = saved_solution(case_directory(directory, row["case_id"]))
         _, A, b, open_loop = open_loop_of(sol, torque_law(sol), simulated=False)
-        systems.append((A, b, structural_multipliers(sol.problem)))
+        systems.append((A, b, pose(sol.problem).structural_multipliers))
         cases.append((row["case_id"], sol.problem, open_loop["spectral_radius"]))
     if not cases:
         raise TslipError(f"{directory}: no certified gait to stabilise")

@@ -16,8 +16,9 @@ import numpy as np
 from . import conventions as cv
 from . import design_parameters as dp
 from .model import structure_of
+from .objectives import TARGET_NAMES
 from .parameters import PARAM_INDEX, parameter_vector, with_design
-from .transcription import NLP, TARGET_NAMES, Key
+from .transcription import NLP, Key
 
 #: the placeholder take-off strategy of a posed structure (``PosedProblem.key`` sets it)
 _ANY_TAKEOFF = "mpcc"

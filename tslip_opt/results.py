@@ -133,8 +133,8 @@ def load(directory: str | Path):
 
 
 def __getattr__(name: str):
-    """``SavedSolution``: the type ``load`` returns (``solution.Solution``), under the name the
-    results layer has used for it."""
+    """``SavedSolution``: the type ``load`` returns (``solution.Solution``), under the name
+    ``report`` still imports it by."""
     if name == "SavedSolution":
         from .solution import Solution
 

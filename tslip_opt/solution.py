@@ -93,8 +93,7 @@ class Solution:
 
     def objective_value(self) -> float | None:
         """The weighted objective of the gait, each term re-evaluated on the certified step
-        (analysis, no smoothing); None when a term has no such value (``target_least_squares``)
-        or the gait was not analysed."""
+        (analysis, no smoothing); None when the gait was not analysed."""
         values = self.analysis.get("objectives", {})
         terms = self.problem.objective
         if not all(term.name in values for term in terms):

@@ -14,8 +14,6 @@ import casadi as ca
 import numpy as np
 
 from . import codegen
-from . import design_parameters as dp
-from . import posed as posed_mod
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
 from .model import GUARD_NAMES, build_model
@@ -24,20 +22,6 @@ from .posed import PosedProblem, as_posed
 from .transcription import NLP, Key, build_nlp
 
 MPCC_EPSILONS = (1e-1, 1e-2, 1e-3, 1e-5)
-
-
-# the structural decisions (``posed``), under the names the later stages call them by
-conservative, structural_multipliers = posed_mod.conservative, posed_mod.structural_multipliers
-# the design vector, its file values and its bounds (``design_parameters``), likewise
-design_vector, design_spec_values, design_bounds = dp.vector, dp.file_values, dp.bounds
-
-
-def key_for(problem, takeoff: str) -> Key:
-    """The NLP structure of a problem (or posed problem) with a given take-off strategy (guard
-    name or "mpcc")."""
-    if isinstance(problem, PosedProblem):
-        return problem.key(takeoff)
-    return posed_mod.structure_key(problem, takeoff)
 
 
 def design_params(problem, D) -> np.ndarray:
@@ -54,16 +38,6 @@ def vp_torque_guess(posed: PosedProblem, X, D) -> np.ndarray:
     model = build_model(posed.structure.structure)
     P = posed.params_with(D)
     return np.array([float(model.vp_torque(x, P)) for x in X])
-
-
-def nlp_parameters(problem, nlp: NLP, epsilon: float = 0.0) -> np.ndarray:
-    """The numeric NLP parameter vector of a problem (or posed problem)."""
-    return as_posed(problem).nlp_parameters(nlp, epsilon)
-
-
-def _bounds(problem, nlp: NLP):
-    """Scaled variable bounds and constraint bounds of a problem (or posed problem)."""
-    return as_posed(problem).bounds(nlp)
 
 
 def degrees_of_freedom(lbx, ubx, lbg, ubg) -> int:

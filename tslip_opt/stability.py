@@ -9,9 +9,9 @@ differences of the reference simulator). Other modes: central differences of the
 the touch-down section (pitch, vx, vy, pitch rate; the CoM position follows from the touch-down
 geometry), with a step-size check. The two sections' maps are conjugate by the flight: the same
 multipliers. Conserved quantities put unit multipliers into the map that are structure, not
-stability (``solver.structural_multipliers``: one in the world frame, two with the VP at the
-CoM, one more for the pure SLIP): they are excluded from the spectral radius, and feedback at
-touch-down cannot move them (``conserved_quantities``).
+stability (the posed problem's ``structural_directions``: one in the world frame, two with the
+VP at the CoM, one more for the pure SLIP): they are excluded from the spectral radius, and
+feedback at touch-down cannot move them (``conserved_quantities``).
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ from .control import (
     given_gains,
 )
 from .model import GUARD_NAMES, NX, PARAM_INDEX, build_model, structure_of, touchdown_position
+from .posed import as_posed
 from .simulate import simulate_step
-from .solver import conservative, structural_multipliers
 from .transcription import INTEGRATORS
+from .verify import torque_law
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
@@ -190,8 +191,8 @@ def closed_loop_jacobian_fd(gait, law, rel_step: float = 1e-6) -> np.ndarray:
 
 
 def floquet(jac: np.ndarray, neutral: int) -> dict:
-    """Multipliers, the ``neutral`` structural ones excluded (``solver.structural_multipliers``:
-    the ones closest to 1), spectral radius of the rest and verdict."""
+    """Multipliers, the ``neutral`` structural ones excluded (the posed problem's
+    ``structural_multipliers``: the ones closest to 1), spectral radius of the rest and verdict."""
     mult = np.linalg.eigvals(jac)
     order = np.argsort(np.abs(mult - 1.0))
     excluded = order[:neutral]
@@ -206,19 +207,19 @@ def floquet(jac: np.ndarray, neutral: int) -> dict:
 
 
 def conserved_quantities(problem) -> list[str]:
-    """What each structural unit multiplier conserves (``solver.structural_multipliers``), and
-    why feedback at touch-down cannot move it."""
-    vp, n = problem.vp, structural_multipliers(problem)
+    """What each structural unit multiplier conserves (the posed problem's
+    ``structural_directions``), and why feedback at touch-down cannot move it."""
+    directions = as_posed(problem).structural_directions
     out = []
-    if n and (vp.radius == 0 and problem.free.vp_radius is None):
+    if "omega" in directions:
         out.append("the pitch rate is conserved (VP at the CoM): pitch drift cannot be corrected")
-    elif n and vp.frame == "world":
+    elif "phi" in directions:
         out.append(
             "J omega + m r_VP vx is conserved (world-frame VP) whatever the touch-down "
             "angle: the gait cannot be asymptotically stable under touch-down-angle "
             "feedback; a push or a trunk kick moves it to a neighbouring gait for good"
         )
-    if conservative(problem):
+    if "energy" in directions:
         out.append("the energy is conserved (pure SLIP)")
     return out
 
@@ -235,7 +236,7 @@ def verdict(problem, radius: float) -> str:
 
 def _loop_record(jac, problem) -> dict:
     """Floquet multipliers of a loop's apex-section Jacobian with their verdict."""
-    fl = floquet(jac, structural_multipliers(problem))
+    fl = floquet(jac, as_posed(problem).structural_multipliers)
     return {**fl, "verdict": verdict(problem, fl["spectral_radius"]), "jacobian": jac.tolist()}
 
 
@@ -350,7 +351,7 @@ def loops(
     designed = [] if gains is not None else list(control.free_gains)
     if gains is None:
         fixed = {k: v for k, v in given_gains(control).items() if k not in designed}
-        systems = [(A, b, structural_multipliers(problem))]
+        systems = [(A, b, as_posed(problem).structural_multipliers)]
         gains = design_gains(systems, control.free_gains, fixed) if designed else fixed
     record = closed_loop(problem, gait, A, b, gains, check)
     record.update(
@@ -392,6 +393,15 @@ def stability(solution, law) -> dict:
     return {**out, **loops(solution, law)}
 
 
+def gait_stability(solution) -> dict:
+    """``stability`` of a certified gait under its own torque law (``solution.stability``); a
+    perturbed step that fails is reported in the record, not raised."""
+    try:
+        return stability(solution, torque_law(solution))
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        return {"error": f"stability analysis failed: {exc}"}
+
+
 def check_sensitivities(solution, law) -> dict:
     """The exact-mode sensitivities against central differences of the simulator: the largest
     Jacobian difference at touch-down and on the apex section (A and b), and the spectral radii
@@ -408,7 +418,7 @@ def check_sensitivities(solution, law) -> dict:
     gait = gait_of(solution.params, solution.touchdown_state, law)
     A, b, _ = apex_jacobians(solution, gait)
     A_fd, b_fd = apex_jacobian_fd(gait)
-    neutral = structural_multipliers(solution.problem)
+    neutral = as_posed(solution.problem).structural_multipliers
     return {
         "touchdown_difference": float(np.max(np.abs(jac_s - jac_fd))),
         "apex_difference": float(max(np.max(np.abs(A - A_fd)), np.max(np.abs(b - b_fd)))),

@@ -10,11 +10,8 @@ import numpy as np
 from .figures import Figures, min_span, pyplot, radius_color
 from .results import SweepResult, case_directory, number
 
-#: what the figures of a sweep read (``results.SweepResult``: its directory and summary rows)
-SweepView = SweepResult
 
-
-def _versus(view: SweepView, ax, key: str, by_speed: bool) -> None:
+def _versus(view: SweepResult, ax, key: str, by_speed: bool) -> None:
     """``key`` of the certified cases against speed, one line per VP radius (``by_speed``), or
     against the VP radius, one line per speed; a value that is the same in every case is said
     in words, not drawn as a finding; the cases without a gait in a strip of their own."""
@@ -59,7 +56,7 @@ def no_gait_strip(ax, xs: list, rows: list) -> None:
             label=f"no gait found ({reasons})")
 
 
-def _panels(view: SweepView, shape: tuple, figsize: tuple, panels, by_speed: bool,
+def _panels(view: SweepResult, shape: tuple, figsize: tuple, panels, by_speed: bool,
             legend: int | None, legend_size: int = 7, sharex: bool = False):
     """A figure of ``_versus`` panels: (title, y label, summary column) per panel, in order;
     the legend in panel ``legend`` (None: no legend)."""
@@ -73,14 +70,14 @@ def _panels(view: SweepView, shape: tuple, figsize: tuple, panels, by_speed: boo
     return fig
 
 
-def duty_figure(view: SweepView):
+def duty_figure(view: SweepResult):
     """Duty factor and peak vertical GRF against speed."""
     return _panels(view, (1, 2), (9, 3.2), [
         ("", "duty factor", "metrics.duty_factor"),
         ("", "peak vertical GRF (BW)", "metrics.peak_vertical_grf_bw")], True, legend=1)
 
 
-def peak_grf_figure(view: SweepView):
+def peak_grf_figure(view: SweepResult):
     """Peak vertical GRF and the stance fraction where it occurs, against speed."""
     return _panels(view, (1, 2), (9, 3.2), [
         ("", "peak |GRF| vertical (BW)", "metrics.peak_vertical_grf_bw"),
@@ -88,28 +85,28 @@ def peak_grf_figure(view: SweepView):
         True, legend=None)
 
 
-def work_vs_radius_figure(view: SweepView):
+def work_vs_radius_figure(view: SweepResult):
     """Positive, negative and net leg and hip work against the VP radius."""
     panels = [(f"{element} work, {part}", "work per step (J)", f"work.{element}.{part}")
               for element in ("leg", "hip") for part in ("positive", "negative", "net")]
     return _panels(view, (2, 3), (11, 5.5), panels, False, legend=0, sharex=True)
 
 
-def energy_fluctuations_figure(view: SweepView):
+def energy_fluctuations_figure(view: SweepResult):
     """Fluctuations of the CoM energies over a step against speed."""
     panels = [(name.replace("_", " "), "fluctuation (J)", f"energy.{name}.fluctuation")
               for name in ("kinetic_linear", "kinetic_angular", "potential", "total_com")]
     return _panels(view, (1, 4), (12, 3.2), panels, True, legend=3, legend_size=6)
 
 
-def cot_figure(view: SweepView):
+def cot_figure(view: SweepResult):
     """Net, positive and absolute hip cost of transport against the VP radius."""
     panels = [(f"hip CoT, {kind}", "cost of transport (-)", f"cost_of_transport.{kind}")
               for kind in ("net", "positive", "absolute")]
     return _panels(view, (1, 3), (11, 3.2), panels, False, legend=0)
 
 
-def grf_profiles_figure(view: SweepView):
+def grf_profiles_figure(view: SweepResult):
     """Vertical GRF over stance per speed for the VP radii closest to -0.4 and +0.4 m."""
     speeds = view.speeds
     fig, axes = pyplot().subplots(1, max(len(speeds), 1), figsize=(2.6 * max(len(speeds), 1), 3),
@@ -135,7 +132,7 @@ def grf_profiles_figure(view: SweepView):
     return fig
 
 
-def trunk_pitch_figure(view: SweepView):
+def trunk_pitch_figure(view: SweepResult):
     """Trunk angle over the step at the middle speed, trunk excursion and mean pitch rate in
     stance against the VP radius."""
     fig, axes = pyplot().subplots(1, 3, figsize=(11, 3.2))
@@ -163,7 +160,7 @@ def trunk_pitch_figure(view: SweepView):
 CLOSED_LOOP_RADIUS = "stability.closed_loop.spectral_radius"
 
 
-def stability_map_figure(view: SweepView):
+def stability_map_figure(view: SweepResult):
     """Spectral radius of every certified gait over speed and VP radius (stable ones ringed);
     beside it the closed loop's when the cases have one (``control:``)."""
     keys = [("stability.spectral_radius", "open loop")]
@@ -177,7 +174,7 @@ def stability_map_figure(view: SweepView):
     return fig
 
 
-def _stability_panel(view: SweepView, fig, ax, key: str) -> None:
+def _stability_panel(view: SweepResult, fig, ax, key: str) -> None:
     """One stability map: the spectral radius ``key`` of the certified gaits, the failures."""
     pts = [(view.speed_of(r), view.radius_of(r), number(r, key))
            for r in view.certified if np.isfinite(number(r, key))]
@@ -200,7 +197,7 @@ def _stability_panel(view: SweepView, fig, ax, key: str) -> None:
         ax.legend(fontsize=7, loc="best")
 
 
-#: the figures of a sweep's report: name -> (title, function of a SweepView -> Figure)
+#: the figures of a sweep's report: name -> (title, function of a SweepResult -> Figure)
 SWEEP_FIGURES = {
     "duty_and_peak_grf": ("Duty factor and peak vertical GRF vs speed",
                           duty_figure),
@@ -244,7 +241,7 @@ def robustness_figure(robustness: dict):
 def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
     """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``, and the robustness
     figure when ``perturb --largest-step`` has written ``robustness.json``."""
-    view = SweepView(Path(directory), tuple(rows))
+    view = SweepResult(Path(directory), tuple(rows))
     for name, (title, figure) in SWEEP_FIGURES.items():
         figs.add(name, title, figure(view))
     robustness = Path(directory) / "robustness.json"

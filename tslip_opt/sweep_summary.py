@@ -17,12 +17,12 @@ FREE_TORQUE = "free torque"  # the ``design`` of a gait with the VP focus releas
 
 
 def _design_kind(problem: dict) -> str:
-    """What a solved case is, for rankings: a ``grid`` design, an ``optimised`` one (free VP
-    radius or angle) or the ``free torque`` reference."""
+    """What a solved case is, for rankings: an ``optimised`` design (free VP radius), a
+    ``grid`` one (its radius given; the VP angle may be freed, e.g. to hold a mean trunk angle
+    in the body frame: no optimum of the VP) or the ``free torque`` reference."""
     if lookup(problem, "vp.mode") == "free":
         return FREE_TORQUE
-    free = lookup(problem, "free.vp_radius") or lookup(problem, "free.vp_angle_deg")
-    return "optimised" if free else "grid"
+    return "optimised" if lookup(problem, "free.vp_radius") else "grid"
 
 
 def flatten(data: dict, prefix: str = "") -> dict:

@@ -38,8 +38,6 @@ from .model import (
     touchdown_position,
 )
 
-#: the design block's values (model parameter names, spec names), in ``design_parameters`` order
-DESIGN_NAMES, DESIGN_SPEC_NAMES = dp.INTERNAL_NAMES, dp.NAMES
 # decompression lasts at least this fraction of compression (arms the apex guard)
 MIN_DECOMPRESSION_RATIO = 0.2
 # with a free torque the optimum can graze GRF_y = 0 for a while, which a re-simulation reads as
@@ -71,7 +69,7 @@ class Key:
     objectives: tuple  # objective names, in order of their weights
     duty: bool  # duty factor constrained
     # design values that are decision variables (the others: parameters)
-    free_design: tuple = DESIGN_NAMES
+    free_design: tuple = dp.INTERNAL_NAMES
     anchor_pitch: bool = False  # the touch-down pitch is held at the anchor (unless trunk_target)
     conservative: bool = False  # energy conserved over a step (the pure SLIP): drop the vy row
 
@@ -156,15 +154,15 @@ class Layout:
     n_u: int
     n_lam: int
     n_peak: int
-    free_design: tuple = DESIGN_NAMES  # the D block's design values, in DESIGN_NAMES order
+    free_design: tuple = dp.INTERNAL_NAMES  # the D block's design values, in table order
 
     @property
     def design_index(self) -> list[int]:
-        """Positions of the D block's entries in DESIGN_NAMES."""
-        return [DESIGN_NAMES.index(name) for name in self.free_design]
+        """Positions of the D block's entries in the table (``dp.INTERNAL_NAMES``)."""
+        return [dp.INTERNAL_NAMES.index(name) for name in self.free_design]
 
     def full_design(self, free_values, fixed) -> np.ndarray:
-        """All design values (DESIGN_NAMES order): the D block's ``free_values`` over ``fixed``."""
+        """All design values (table order): the D block's ``free_values`` over ``fixed``."""
         out = np.array(fixed, dtype=float)
         out[self.design_index] = free_values
         return out
@@ -287,7 +285,7 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool, quadr
     smoothed).
     """
     X, u0, u1, h = ca.SX.sym("X", NX), ca.SX.sym("u0"), ca.SX.sym("u1"), ca.SX.sym("h")
-    D, P0 = ca.SX.sym("D", len(DESIGN_NAMES)), ca.SX.sym("P0", NP)
+    D, P0 = ca.SX.sym("D", len(dp.INTERNAL_NAMES)), ca.SX.sym("P0", NP)
     P = with_design(P0, D)
     # smoothing of |P_hip| and its positive part: 1e-3 of m g sqrt(g l0) (W)
     delta = 1e-3 * P[PARAM_INDEX["mass"]] * P[PARAM_INDEX["gravity"]] * ca.sqrt(
@@ -320,16 +318,13 @@ def _interval_function(model, integrator: str, substeps: int, exact: bool, quadr
 
 def with_design(P0, D):
     """The model parameter vector ``P0`` with its design entries replaced by ``D``."""
-    return ca.vertcat(*[D[DESIGN_NAMES.index(name)] if name in DESIGN_NAMES else P0[i]
+    return ca.vertcat(*[D[dp.INTERNAL_NAMES.index(name)] if name in dp.INTERNAL_NAMES else P0[i]
                         for i, name in enumerate(PARAM_NAMES)])
 
 
 #: the objectives (name -> ``objectives.Objective``): NLP expression, quadrature, integrand
 OBJECTIVE_REGISTRY = objectives.REGISTRY
 
-TARGET_NAMES = ("duty_factor", "touchdown_angle_deg", "mean_trunk_angle_deg",
-                "peak_vertical_grf_bw")
-TARGET_SCALES = (0.05, 5.0, 5.0, 0.5)  # deviations of this size cost 1
 
 
 def _flight_clearance_fractions(n: int) -> np.ndarray:
@@ -376,7 +371,7 @@ class Symbols:
     Tc: ca.MX  # compression, decompression and flight durations (s)
     Td: ca.MX
     Tf: ca.MX
-    D: ca.MX  # all design values (DESIGN_NAMES order): the free ones variables
+    D: ca.MX  # all design values (table order): the free ones variables
     U: ca.MX | None  # hip torque at the stance nodes (non-exact VP modes)
     lam: ca.MX | None  # take-off guard multipliers (MPCC)
     peak: ca.MX | None  # epigraph of the peak hip torque
@@ -406,9 +401,9 @@ class Symbols:
 
 def _param_slices(key: Key) -> dict:
     """Where each entry of NLP_PARAMS is in the NLP parameter vector."""
-    n_tgt = len(TARGET_NAMES)
+    n_tgt = len(objectives.TARGET_NAMES)
     sizes = {"speed": 1, "anchor_pitch": 1, "mpcc_epsilon": 1, "w_objectives": len(key.objectives),
-             "targets": n_tgt, "target_mask": n_tgt, "model": NP, "design": len(DESIGN_NAMES)}
+             "targets": n_tgt, "target_mask": n_tgt, "model": NP, "design": len(dp.INTERNAL_NAMES)}
     out, start = {}, 0
     for name in NLP_PARAMS:
         out[name] = slice(start, start + sizes[name])
@@ -434,7 +429,7 @@ def _symbols(key: Key) -> Symbols:
     # that no derivative is ever taken with respect to them)
     D_free, D_fixed = wp[sl["D"]], p[param_slices["design"]]
     D = ca.vertcat(*[D_free[key.free_design.index(name)] if name in key.free_design else D_fixed[i]
-                     for i, name in enumerate(DESIGN_NAMES)])
+                     for i, name in enumerate(dp.INTERNAL_NAMES)])
     U = wp[sl["U"]] if not exact else None
     lam = wp[sl["lam"]] if key.takeoff == "mpcc" else None
     peak = wp[sl["peak"]] if layout.n_peak else None
@@ -635,7 +630,7 @@ def _objective(s: Symbols, con: Constraints, taus: list, quad, mean_pitch, duty,
     targets = s.param("targets")
     measured = ca.vertcat(duty, cv.alpha_to_leg_deg(P[PARAM_INDEX["touchdown_alpha"]]),
                           cv.pitch_to_trunk_deg(mean_pitch), peak_grf)
-    dev = s.param("target_mask") * (measured - targets) / ca.DM(TARGET_SCALES)
+    dev = s.param("target_mask") * (measured - targets) / ca.DM(objectives.TARGET_SCALES)
     step_length = s.speed * step_time
     quad_names = _quadrature_names(s.key.objectives)
     terms = dict(zip(quad_names, ca.vertsplit(quad)) if quad_names else (),
