@@ -36,6 +36,15 @@ def test_a_solved_gait_and_the_same_gait_read_back_are_one_type(tmp_path):
     assert back.data == as_written(sol.data)  # the document, as written
     assert set(back.trajectory) == set(sol.trajectory)
     assert np.array_equal(back.trajectory["hip_torque"], sol.trajectory["hip_torque"])
+    # a new status of the read-back gait is its document's too (written as it says)
+    changed = back.with_status("not_certified", "stability redone", stability={"stable": False})
+    assert changed.data["status"] == "not_certified"
+    assert changed.data["message"] == "stability redone"
+    assert changed.data["stability"] == {"stable": False} and back.data["status"] == "success"
+    assert changed.data["work"] == back.data["work"]  # the other sections kept
+    write_solution(tmp_path / "again", changed)
+    again = load(tmp_path / "again")
+    assert again.status == "not_certified" and again.stability == {"stable": False}
     assert back.objective_value() == sol.objective_value()
     from matplotlib.figure import Figure
 

@@ -113,8 +113,18 @@ class Solution:
                           for t in self.problem.objective]}
 
     def with_status(self, status: Status, message: str, **changes) -> Solution:
-        """A copy with a new status and message (and any other fields given)."""
-        return replace(self, status=status, message=message, **changes)
+        """A copy with a new status and message (and any other fields given); of a solution
+        read back, its document says the same (``_DOCUMENT_SECTIONS``)."""
+        new = replace(self, status=status, message=message, **changes)
+        if self.document is None:
+            return new
+        fixed = set(changes) - set(_DOCUMENT_SECTIONS) - {"trajectory", "directory"}
+        if fixed:
+            raise ValueError(f"a solution read back keeps its {', '.join(sorted(fixed))}")
+        document = {**self.document, "status": status, "message": message}
+        for name in changes.keys() & _DOCUMENT_SECTIONS.keys():
+            document.update(_DOCUMENT_SECTIONS[name](new))
+        return replace(new, document=document)
 
     def to_dict(self) -> dict:
         """The JSON form (see module docstring); of a solution read back, the file's."""
@@ -179,6 +189,15 @@ class Solution:
         }
 
 
+def _tried_record(attempts: tuple, starts: tuple) -> dict:
+    """What was tried, in the "solver" section of solution.json."""
+    return {
+        "attempts": [list(a) for a in attempts],
+        "starts": [{"start": label, "attempts": [list(a) for a in tried]}
+                   for label, tried in starts],
+    }
+
+
 def _solver_record(raw: RawSolve, attempts: tuple, starts: tuple) -> dict:
     """The "solver" section of solution.json: how the NLP was solved, and what was tried."""
     return {
@@ -194,10 +213,25 @@ def _solver_record(raw: RawSolve, attempts: tuple, starts: tuple) -> dict:
         "hessian": raw.hessian,
         "method": raw.method,
         "largest_violations": [{"constraint": lbl, "amount": amt} for lbl, amt in raw.violations],
-        "attempts": [list(a) for a in attempts],
-        "starts": [{"start": label, "attempts": [list(a) for a in tried]}
-                   for label, tried in starts],
+        **_tried_record(attempts, starts),
     }
+
+
+def _tried(s: Solution) -> dict:
+    return {"solver": {**s.document["solver"], **_tried_record(s.attempts, s.starts)}}
+
+
+#: the document sections of a solution read back that a field changed by ``with_status``
+#: rewrites (field -> solution -> sections)
+_DOCUMENT_SECTIONS = {
+    "verification": lambda s: {"verification": s.verification},
+    "analysis": lambda s: {**{k: s.analysis.get(k, {}) for k in ANALYSIS_KEYS},
+                           "objective": s.objective_record()},
+    "stability": lambda s: {"stability": s.stability},
+    "optimisation": lambda s: {"optimisation": s.optimisation},
+    "attempts": _tried,
+    "starts": _tried,
+}
 
 
 def _nlp_record(it) -> dict:
