@@ -84,7 +84,7 @@ def _guards(problem) -> tuple[str, ...]:
 
 def objective_value(solution) -> float:
     """The weighted objective of a certified gait (``Solution.objective_value``: each term
-    re-evaluated on its re-simulated step); the NLP's value for terms the analysis does not
+    re-evaluated on its re-simulated step); the NLP's value for a gait the analysis did not
     evaluate."""
     value = solution.objective_value()
     return float(solution.raw.objective) if value is None else value

@@ -18,7 +18,7 @@ class Iterate:
 
     X: np.ndarray  # (n_stance, 6) node states; node ``nc`` is midstance
     T: np.ndarray  # phase durations (s)
-    D: np.ndarray  # design values, internal units (DESIGN_NAMES)
+    D: np.ndarray  # design values, internal units (design_parameters order)
     nc: int  # compression intervals
     U: np.ndarray | None = None  # hip torque at nodes (N m), non-exact modes
     takeoff: str | None = None  # take-off guard of the gait this came from, if known

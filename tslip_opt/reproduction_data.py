@@ -93,7 +93,8 @@ def objective_value(row: dict) -> float:
 
 def _preference(row: dict) -> tuple:
     """Sort key of a branch: lowest objective first; an objective the summary does not carry
-    (target least squares) ranks last."""
+    (target least squares in a summary written before the analysis evaluated it) ranks
+    last."""
     value = objective_value(row)
     return (bool(np.isnan(value)), value)
 
