@@ -106,3 +106,14 @@ def test_the_design_search_scans_in_the_tables_priority():
     fixed = ds.fixed_design(problem(), {"vp_radius": 0.1, "leg_stiffness": 20000.0})
     assert (fixed.vp.radius, fixed.model.leg_stiffness) == (0.1, 20000.0)
     assert fixed.free.vp_radius is None and fixed.free.leg_stiffness is None
+
+
+@pytest.mark.parametrize("p", dp.DESIGN, ids=dp.NAMES)
+def test_a_continuation_weighs_an_entry_by_its_nlp_scale_in_file_units(p):
+    """The arclength norm's size of a design parameter is its NLP scale in file units (1 rad
+    as 57.3 deg for the angles): a continuation weighs it as the NLP does."""
+    from tslip_opt.gait_system import PARAMETERS
+
+    size = abs(p.from_internal(p.scale) - p.from_internal(0.0))
+    assert PARAMETERS[p.path] == (p.name, p.file_scale)
+    assert p.file_scale == pytest.approx(size, rel=1e-3)

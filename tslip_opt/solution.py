@@ -218,6 +218,7 @@ def _solver_record(raw: RawSolve, attempts: tuple, starts: tuple) -> dict:
 
 
 def _tried(s: Solution) -> dict:
+    """The "solver" section of a read-back document with what ``s`` says was tried."""
     return {"solver": {**s.document["solver"], **_tried_record(s.attempts, s.starts)}}
 
 
