@@ -36,6 +36,15 @@ def test_a_solved_gait_and_the_same_gait_read_back_are_one_type(tmp_path):
     assert back.data == as_written(sol.data)  # the document, as written
     assert set(back.trajectory) == set(sol.trajectory)
     assert np.array_equal(back.trajectory["hip_torque"], sol.trajectory["hip_torque"])
+    # a new status of the read-back gait is its document's too (written as it says)
+    changed = back.with_status("not_certified", "stability redone", stability={"stable": False})
+    assert changed.data["status"] == "not_certified"
+    assert changed.data["message"] == "stability redone"
+    assert changed.data["stability"] == {"stable": False} and back.data["status"] == "success"
+    assert changed.data["work"] == back.data["work"]  # the other sections kept
+    write_solution(tmp_path / "again", changed)
+    again = load(tmp_path / "again")
+    assert again.status == "not_certified" and again.stability == {"stable": False}
     assert back.objective_value() == sol.objective_value()
     from matplotlib.figure import Figure
 
@@ -45,10 +54,10 @@ def test_a_solved_gait_and_the_same_gait_read_back_are_one_type(tmp_path):
     assert isinstance(work_figure(sol), Figure) and isinstance(grf_figure(back), Figure)
 
 
-def test_a_sweep_result_is_the_figures_view():
-    from tslip_opt import public, sweep_figures
+def test_a_sweep_result_is_what_sweep_returns():
+    from tslip_opt import public
 
-    assert public.SweepResult is SweepResult is sweep_figures.SweepView
+    assert public.SweepResult is SweepResult
     assert tslip_opt.SweepResult is SweepResult
     rows = ({"status": "success", "gait.speed": 4.0, "vp.radius": 0.4},
             {"status": "not_converged", "grid.gait.speed": 6.0, "grid.vp.radius": -0.2})
