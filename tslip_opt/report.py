@@ -13,13 +13,14 @@ from .files import atomic_write
 from .findings import findings, optimum_rules
 from .reproduction import branch_data, reproduction_blocks, write_reproduction
 from .reproduction_figures import reproduction_figures
-from .results import SavedSolution, load, read_sweep_rows
+from .results import load, read_sweep_rows
+from .solution import Solution
 from .statuses import Status
 from .sweep_figures import sweep_figures
 from .tables import solution_tables, solver_outcome
 
 
-def solution_figures(saved: SavedSolution, figs: Figures) -> None:
+def solution_figures(saved: Solution, figs: Figures) -> None:
     """Every figure of ``SOLUTION_FIGURES`` and the animation of the step, into ``figs``."""
     for name, (title, figure) in SOLUTION_FIGURES.items():
         figs.add(name, title, figure(saved))

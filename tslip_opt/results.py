@@ -132,16 +132,6 @@ def load(directory: str | Path):
     return read_back(data, path, trajectory)
 
 
-def __getattr__(name: str):
-    """``SavedSolution``: the type ``load`` returns (``solution.Solution``), under the name
-    ``report`` still imports it by."""
-    if name == "SavedSolution":
-        from .solution import Solution
-
-        return Solution
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def number(row: dict, key: str) -> float:
     """A summary row's value as a float, NaN when it is missing or not a number."""
     try:
