@@ -13,6 +13,7 @@ from .errors import SpecError, TslipError
 from .statuses import Status
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+MAX_LISTED = 50  # failed sweep cases listed one a line; an atlas has hundreds
 EXIT_INTERRUPTED = 130  # the shell's convention for a process ended by SIGINT (128 + 2)
 
 
@@ -285,9 +286,9 @@ def _cmd_sweep(args) -> int:
     import os
 
     from .codegen import mode, private_cache_dir
+    from .results import read_sweep_rows
     from .sweep_run import run_sweep
     from .sweep_spec import load_sweep
-    from .sweep_summary import summary_rows
 
     if mode() != "never":  # an unsafe cache is bad input now, not an error in every case
         private_cache_dir()
@@ -299,12 +300,16 @@ def _cmd_sweep(args) -> int:
         raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
     run_sweep(sweep, directory, jobs=jobs, dask=args.dask, progress=not args.quiet,
               retry_failed=args.retry_failed, log=print)
-    rows = summary_rows(sweep, directory)
+    rows = read_sweep_rows(directory)  # summary.json, or the table (output.table)
     ok = sum(r["status"] == Status.SUCCESS for r in rows)
-    print(f"{ok} of {len(rows)} cases certified; summary in {directory}/summary.csv")
-    for r in rows:
-        if r["status"] != Status.SUCCESS:
-            print(f"  {r['case_id']}: {r['status']}: {r.get('message') or ''}")
+    where = (f"table {directory}/table.npz" if sweep.spec.output.table
+             else f"summary in {directory}/summary.csv")
+    print(f"{ok} of {len(rows)} cases certified; {where}")
+    failed = [r for r in rows if r["status"] != Status.SUCCESS]
+    for r in failed[:MAX_LISTED]:
+        print(f"  {r['case_id']}: {r['status']}: {r.get('message') or ''}")
+    if len(failed) > MAX_LISTED:
+        print(f"  ... and {len(failed) - MAX_LISTED} more without a gait (see the table)")
     return EXIT_OK if ok == len(rows) else EXIT_FAILED
 
 

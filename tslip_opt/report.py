@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from .animation import step_animation
+from .atlas_figures import atlas_figures
 from .figures import SOLUTION_FIGURES, Figures, radius_color
 from .files import atomic_write
 from .findings import findings, optimum_rules
@@ -209,6 +210,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     figs = Figures(out_html)
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
         sweep_figures(directory, rows, figs)
+        atlas_figures(rows, figs)
         reproduction_figures(branch_data(rows, directory), figs)
         bar.update(1)
         ranking = compare([directory], objective, by="gait.speed")

@@ -149,12 +149,17 @@ def load(directory: str | Path) -> SavedSolution:
 
 
 def is_sweep(directory: str | Path) -> bool:
-    """Is ``directory`` a sweep's (it has a ``summary.json``)?"""
-    return (Path(directory) / "summary.json").exists()
+    """Is ``directory`` a sweep's (it has a ``summary.json`` or a ``table.npz``)?"""
+    from .table_file import TABLE_NAME
+    return any((Path(directory) / name).exists() for name in ("summary.json", TABLE_NAME))
 
 
 def read_sweep_rows(directory: str | Path) -> list[dict]:
-    """The summary rows of a sweep directory, one per case; a foreign file is a ``SpecError``."""
+    """The summary rows of a sweep directory, one per case (from its ``table.npz`` when it has
+    one); a foreign file is a ``SpecError``."""
+    from .table_file import TABLE_NAME, read_table
+    if (Path(directory) / TABLE_NAME).exists():
+        return read_table(Path(directory) / TABLE_NAME)
     summary = Path(directory) / "summary.json"
     try:
         return list(json.loads(summary.read_text(encoding="utf-8"))["cases"])

@@ -259,6 +259,10 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
     with SweepLock(directory):
         _remove_partial_writes(directory)
         plan = resume_plan(sweep, directory, retry_failed)
+        task, sink = _table_hooks(sweep)
+        if task is not run_chain:
+            from .sweep_table import keep_table_failures
+            plan = keep_table_failures(plan, sweep, directory, retry_failed)
         message = resume_message(plan)
         if log is not None and message:
             log(message)
@@ -266,14 +270,27 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
         todo = replace(sweep, cases=tuple(c for c in sweep.cases if plan[c.case_id] != "failed"))
         try:
             if dask:
-                results = _run_dask(todo, directory, jobs, dask, progress, engine)
+                results = _run_dask(todo, directory, jobs, dask, progress, engine, task, sink)
             elif jobs > 1 and len(todo.cases) > 1:
-                results = _run_processes(todo, directory, jobs, progress)
+                results = _run_processes(todo, directory, jobs, progress, task, sink)
             else:
-                results = _run_serial(todo, directory, progress)
+                results = _run_serial(todo, directory, progress, task, sink)
         finally:
-            write_summary(sweep, directory)
+            if task is run_chain:
+                write_summary(sweep, directory)
+            else:  # the rows of the cases finished so far, also when interrupted
+                from .sweep_table import write_sweep_table
+                write_sweep_table(sweep, directory, sink)
     return results
+
+
+def _table_hooks(sweep: Sweep) -> tuple:
+    """(the task that runs a chain of cases, the list their results are collected in): for
+    ``output.table`` the rows are made by the workers and written as one table."""
+    if sweep.spec.output.table is None:
+        return run_chain, []
+    from .sweep_table import table_task
+    return table_task(sweep), []
 
 
 def _remove_partial_writes(directory: Path) -> None:
@@ -297,21 +314,23 @@ def _advance(bar, result, counts):
     bar.update(1)
 
 
-def _run_serial(sweep, directory, progress):
+def _run_serial(sweep, directory, progress, task=run_chain, sink=None):
     class _Events:
         def __init__(self, bar):
             self.bar, self.counts = bar, {True: 0, False: 0}
 
         def put(self, result):
             _advance(self.bar, result, self.counts)
+            if sink is not None:
+                sink.append(result)
 
     with _progress_bar(len(sweep.cases), progress) as bar:
-        return run_chain(
+        return task(
             continuation_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar)
         )
 
 
-def _run_processes(sweep, directory, jobs, progress):
+def _run_processes(sweep, directory, jobs, progress, task=run_chain, sink=None):
     """The cases on a pool of ``jobs`` local worker processes (``_schedule``); all workers are
     started at once and import the solver stack while the first case waits for one of them.
     A Ctrl-C is the parent's: the workers ignore SIGINT (``_worker_start``; they start with it
@@ -326,7 +345,7 @@ def _run_processes(sweep, directory, jobs, progress):
             with _sigint_blocked():
                 for _ in range(jobs):  # one trivial task per worker: all are started now
                     pool.submit(os.getpid)
-            return _schedule(pool, sweep, directory, jobs, progress)
+            return _schedule(pool, sweep, directory, jobs, progress, task, sink)
         except KeyboardInterrupt:
             for process in list(pool._processes.values()):  # no public way before Python 3.14
                 process.terminate()
@@ -344,10 +363,11 @@ def _sigint_blocked():
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
-def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
+def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=None) -> list[dict]:
     """Each case a task of ``executor`` (a ``concurrent.futures`` executor), submitted once a
     grid neighbour has finished so that it starts from that gait, in continuation order, at
-    most ``jobs`` at a time: the workers stay busy wherever the hard cases are."""
+    most ``jobs`` at a time: the workers stay busy wherever the hard cases are. ``task`` runs
+    a chain (``run_chain``); the results go into ``sink`` as they come, when given."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
@@ -355,7 +375,7 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
         case.case_id: neighbours(case, cases) for case in cases
     }  # once: each task gets its own
     waiting, running, finished, certified = continuation_order(cases), {}, [], set()
-    results, counts = [], {True: 0, False: 0}
+    results, counts = ([] if sink is None else sink), {True: 0, False: 0}
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
@@ -366,7 +386,7 @@ def _schedule(executor, sweep, directory, jobs, progress) -> list[dict]:
                 # the task carries its grid neighbours only, not every case of the sweep
                 running[
                     executor.submit(
-                        run_chain,
+                        task,
                         [case],
                         around[case.case_id],
                         str(directory),
@@ -449,7 +469,7 @@ def _dask_engine(address: str):
         raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
 
 
-def _run_dask(sweep, directory, jobs, address, progress, engine):
+def _run_dask(sweep, directory, jobs, address, progress, engine, task=run_chain, sink=None):
     """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers; ``engine``:
     ``_dask_engine(address)``), scheduled like the local processes through the client's
     ``concurrent.futures`` executor."""
@@ -465,7 +485,7 @@ def _run_dask(sweep, directory, jobs, address, progress, engine):
         jobs = max(jobs, len(client.scheduler_info().get("workers", {})) or 1)
     try:  # workers may run elsewhere: an absolute result directory
         executor = client.get_executor(pure=False)
-        return _schedule(executor, sweep, Path(directory).resolve(), jobs, progress)
+        return _schedule(executor, sweep, Path(directory).resolve(), jobs, progress, task, sink)
     finally:
         client.close()
         if cluster is not None:

@@ -23,9 +23,9 @@ import re
 from dataclasses import dataclass
 from itertools import product as iproduct
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from .errors import SpecError
 from .spec import (
@@ -66,7 +66,20 @@ class Override(Frozen):
 
 
 class SweepOutput(Frozen):
+    """Where a sweep writes, and what: ``table: npz`` writes one columnar table of every case
+    (``DIR/table.npz``, ``sweep_table``) in place of summary.csv/json; ``case_files:
+    certified`` keeps per-case files for the certified gaits only (a failed case is its row)."""
+
     directory: str | None = None
+    table: Literal["npz"] | None = None
+    case_files: Literal["all", "certified"] = "all"
+
+    @model_validator(mode="after")
+    def _rows_somewhere(self):
+        if self.case_files == "certified" and self.table is None:
+            raise ValueError("`output.case_files: certified` needs `output.table: npz` "
+                             "(the failed cases' rows are kept in the table only)")
+        return self
 
 
 class SweepSpec(Frozen):

@@ -74,26 +74,27 @@ def solution_row(data: dict) -> dict:
 
 def summary_rows(sweep: Sweep, directory: Path) -> list[dict]:
     """One row per case, from the files on disk (so interrupted and resumed sweeps agree)."""
-    rows = []
-    for case in sweep.cases:
-        base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
-        folder = case_directory(directory, case.case_id)
-        data = None
-        for name in ("solution.json", "error.json"):
-            try:
-                data = json.loads((folder / name).read_text())
-                break
-            except (OSError, ValueError):
-                continue
-        if data is None:
-            rows.append({**base, "status": "not_run"})
-        elif data.get("problem_digest") != case.digest:
-            rows.append({**base, "status": "stale", "message": "result of a different problem"})
-        elif "nlp" not in data:
-            rows.append({**base, "status": data.get("status"), "message": data.get("message")})
-        else:
-            rows.append({**base, **solution_row(data)})
-    return rows
+    return [case_row(case, directory) for case in sweep.cases]
+
+
+def case_row(case, directory: Path) -> dict:
+    """A case's summary row, from its files in the sweep ``directory``."""
+    base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
+    folder = case_directory(directory, case.case_id)
+    data = None
+    for name in ("solution.json", "error.json"):
+        try:
+            data = json.loads((folder / name).read_text())
+            break
+        except (OSError, ValueError):
+            continue
+    if data is None:
+        return {**base, "status": "not_run"}
+    if data.get("problem_digest") != case.digest:
+        return {**base, "status": "stale", "message": "result of a different problem"}
+    if "nlp" not in data:
+        return {**base, "status": data.get("status"), "message": data.get("message")}
+    return {**base, **solution_row(data)}
 
 
 def rows_to_csv(rows: list[dict]) -> str:
