@@ -210,3 +210,16 @@ def test_sweep_on_a_dask_scheduler_with_two_worker_processes(tmp_path):
             proc.terminate()
         for proc in procs:
             proc.wait(timeout=20)
+
+
+def test_benchmark_subset_spans_the_whole_atlas(tmp_path):
+    """``benchmarks/atlas.py``'s 500-case subset: every 2nd speed and radius, ends kept."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from atlas import subset_sweep
+
+    sweep = load_sweep(subset_sweep(2, tmp_path, stability=False, quick=False))
+    speeds = sorted({c.values["gait.speed"] for c in sweep.cases})
+    radii = sorted({c.values["vp.radius"] for c in sweep.cases})
+    assert (len(speeds), len(radii), len(sweep.cases)) == (20, 25, 500)
+    assert speeds[0] == 3 and radii[0] == -0.6 and max(speeds) > 11.5 and max(radii) > 0.55
+    assert not any(c.problem.analysis.stability for c in sweep.cases)
