@@ -223,3 +223,24 @@ def test_benchmark_subset_spans_the_whole_atlas(tmp_path):
     assert (len(speeds), len(radii), len(sweep.cases)) == (20, 25, 500)
     assert speeds[0] == 3 and radii[0] == -0.6 and max(speeds) > 11.5 and max(radii) > 0.55
     assert not any(c.problem.analysis.stability for c in sweep.cases)
+
+
+def test_an_interrupted_table_sweep_keeps_the_rows_computed(tmp_path, monkeypatch):
+    """A Ctrl-C after the first case: the table holds its row, the other case is not run."""
+    import tslip_opt.sweep_run as sweep_run
+    from tslip_opt.sweep_run import run_sweep
+
+    solve, calls = sweep_run.solve_case, []
+
+    def solve_then_interrupt(case, directory, starts):
+        calls.append(case.case_id)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return solve(case, directory, starts)
+
+    monkeypatch.setattr(sweep_run, "solve_case", solve_then_interrupt)
+    sweep = load_sweep(tiny_sweep(tmp_path, [-0.4, -0.2]))
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, tmp_path / "out", jobs=1, progress=False)
+    rows = {r["case_id"]: r["status"] for r in read_sweep_rows(tmp_path / "out")}
+    assert rows == {calls[0]: Status.SUCCESS, calls[1]: "not_run"}
