@@ -157,6 +157,8 @@ def test_atlas_maps_put_each_case_in_its_cell(tmp_path):
     figs = Figures(tmp_path / "report.html")
     atlas_figures(rows, figs)
     assert [item["name"] for item in figs.items] == ["atlas"]
+    # cells drawn: every case in the existence map, the 3 certified in the value maps
+    assert sorted(figs.items[0]["series"].values()) == [3, 3, 6]
     assert (tmp_path / figs.items[0]["file"]).stat().st_size > 10_000
 
 

@@ -65,7 +65,13 @@ def _existence(ax, rows, axes) -> None:
                 np.searchsorted(ys, number(r, axes[1])), np.searchsorted(xs, number(r, axes[0]))
             ] = np.nan
     ax.pcolormesh(
-        _edges(xs), _edges(ys), grid, cmap=ListedColormap(["0.75", "tab:green"]), vmin=0, vmax=1
+        _edges(xs),
+        _edges(ys),
+        grid,
+        cmap=ListedColormap(["0.75", "tab:green"]),
+        vmin=0,
+        vmax=1,
+        label="cases run (1: certified gait, 0: none)",
     )
     n_ok = int(np.nansum(grid))
     ax.set_title(f"gait certified: {n_ok} of {len(rows)} cases")
@@ -92,7 +98,7 @@ def _value_map(fig, ax, rows, axes, title, key, label, log) -> None:
     ax.set_facecolor("0.92")  # no certified gait: the background, not a colour of the scale
     if np.isfinite(grid).any():
         style = dict(cmap="coolwarm", vmin=-1, vmax=1) if log else dict(cmap="viridis")
-        mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), **style)
+        mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), label=key, **style)
         fig.colorbar(mesh, ax=ax, label=label)
         if log and np.nanmin(grid) < 0 < np.nanmax(grid):
             ax.contour(xs, ys, np.ma.masked_invalid(grid), levels=[0], colors="k", linewidths=1)

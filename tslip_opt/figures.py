@@ -62,12 +62,21 @@ def plotted(fig) -> dict:
     for ax in fig.axes:
         artists = [(line.get_label(), line.get_ydata()) for line in ax.get_lines()]
         artists += [(bars.get_label(), [b.get_height() for b in bars]) for bars in ax.containers]
-        artists += [(c.get_label(), np.asarray(c.get_offsets())[:, -1:]) for c in ax.collections]
+        artists += [(c.get_label(), _collection_values(c)) for c in ax.collections]
         for label, values in artists:
             if label and not label.startswith("_"):
                 finite = np.isfinite(np.asarray(values, dtype=float))
                 series[f"{ax.get_title() or ax.get_ylabel()}: {label}"] = int(finite.sum())
     return series
+
+
+def _collection_values(collection) -> np.ndarray:
+    """The data of a scatter (its points' y) or of a map's cells (NaN where a cell is masked)."""
+    from matplotlib.collections import QuadMesh
+
+    if isinstance(collection, QuadMesh):
+        return np.ma.filled(np.ma.asarray(collection.get_array(), dtype=float), np.nan).ravel()
+    return np.asarray(collection.get_offsets())[:, -1:]
 
 
 def min_span(ax, fraction: float = 0.05):
