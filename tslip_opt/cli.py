@@ -550,8 +550,11 @@ def _cmd_sweep(args) -> int:
     )
     rows = read_sweep_rows(directory)  # summary.json, or the table (output.table)
     ok = sum(r["status"] == Status.SUCCESS for r in rows)
-    where = (f"table {directory}/table.npz" if sweep.spec.output.table
-             else f"summary in {directory}/summary.csv")
+    where = (
+        f"table {directory}/table.npz"
+        if sweep.spec.output.table
+        else f"summary in {directory}/summary.csv"
+    )
     print(f"{ok} of {len(rows)} cases certified; {where}")
     failed = [r for r in rows if r["status"] != Status.SUCCESS]
     for r in failed[:MAX_LISTED]:
