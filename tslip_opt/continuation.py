@@ -412,25 +412,28 @@ def _beyond_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None
     return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
 
 
+def _locate_certified(walk: _Walk, previous, y_fail, test):
+    """Where ``test`` vanishes on the segment from ``previous`` towards the corrected point
+    ``y_fail``: the located point, its parameter value and its certified gait."""
+    system, square = walk.system, walk.system.square()
+    y0, t0 = previous
+    hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings, test)
+    lam = square.parameter(hit.y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
+    return hit, lam, sol
+
+
 def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
     """A free design variable (or the flight time) that the corrected point ``y_fail`` takes
     beyond its bound: the point where it reaches it, located on the segment from ``previous``
     and certified. A vanishing flight phase ends the branch; at a design bound the branch goes
     on with the variable held there (``_hold``) where it can. Appends to ``points`` and says
     why the branch ended."""
-    system, square = walk.system, walk.system.square()
+    system = walk.system
     k, bound = beyond
-    y0, t0 = previous
-    hit = locate_zero(
-        square,
-        y0,
-        t0,
-        float(t0 @ (y_fail - y0)),
-        walk.settings,
-        lambda y, t: system.x_of(y[:-1])[k] - bound,
+    hit, lam, sol = _locate_certified(
+        walk, previous, y_fail, lambda y, t: system.x_of(y[:-1])[k] - bound
     )
-    lam = square.parameter(hit.y)
-    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
     if k == _flight_index(system):
         kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
     else:
@@ -478,20 +481,12 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     that guard held instead, inside the stance (grazing) it ends there. Appends to ``points``
     and says why the branch ended."""
     system, square = walk.system, walk.system.square()
-    y0, t0 = previous
     values = system.guards(y_fail[:-1], square.parameter(y_fail))
     row = int(np.argmin(values))
     label = system.guard_label(row)
-    hit = locate_zero(
-        square,
-        y0,
-        t0,
-        float(t0 @ (y_fail - y0)),
-        walk.settings,
-        lambda y, t: system.guards(y[:-1], square.parameter(y))[row],
+    hit, lam, sol = _locate_certified(
+        walk, previous, y_fail, lambda y, t: system.guards(y[:-1], square.parameter(y))[row]
     )
-    lam = square.parameter(hit.y)
-    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
     corner = label.startswith("takeoff_other_guards")
     new = label.split("[")[1].split("]")[0] if corner else None
     note = (
