@@ -330,6 +330,7 @@ def test_shipped_closed_loop_problem_frees_every_gain():
 
 def test_largest_steps_of_a_sweep_and_their_figure(stabilized, vpb, tmp_path, monkeypatch):
     from tslip_opt.figures import Figures
+    from tslip_opt.ranking import compare
     from tslip_opt.sweep_figures import robustness_figure
 
     monkeypatch.setattr(pt, "SCAN_STEPS_M", (0.005, 0.02))  # a coarse scan: the plumbing
@@ -357,6 +358,10 @@ def test_largest_steps_of_a_sweep_and_their_figure(stabilized, vpb, tmp_path, mo
         case["stability"]["robustness"]["closed_loop"]["step_down_m"]
         == rows["vpb"]["closed_loop.step_down_m"]
     )
+    table = compare([sweep], "closed_loop.step_down_m", maximize=True)  # a compare column
+    assert table["column"] == "stability.robustness.closed_loop.step_down_m"
+    ranked = [r["case_id"] for group in table["groups"].values() for r in group]
+    assert sorted(ranked) == ["vpa", "vpb"]
     fig = robustness_figure(out)
     top = max(
         100 * row[f"closed_loop.{k}"] for row in rows.values() for k in ("step_down_m", "step_up_m")

@@ -1,6 +1,7 @@
 """Rank certified designs by an objective, per group (``tslip-opt compare``)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from .errors import SpecError
@@ -16,13 +17,38 @@ def load_rows(paths) -> list[dict]:
     rows = []
     for path in map(Path, paths):
         if is_sweep(path):
-            rows += [{"source": str(path), **row} for row in read_sweep_rows(path)]
+            robust = _robustness_columns(path)
+            rows += [
+                {"source": str(path), **row, **robust.get(row["case_id"], {})}
+                for row in read_sweep_rows(path)
+            ]
         elif (path / "solution.json").exists() or path.suffix == ".json":
             data = read_solution_json(path / "solution.json" if path.is_dir() else path)
             rows.append({"source": str(path), "case_id": path.name, **solution_row(data)})
         else:
             raise SpecError(f"{path}: neither a sweep directory (summary.json) nor a solution")
     return rows
+
+
+def _robustness_columns(directory: Path) -> dict[str, dict]:
+    """Per case id, the largest ground steps survived that ``tslip-opt perturb SWEEP_DIR
+    --largest-step`` wrote to ``robustness.json``, as the columns a solution directory has
+    (``stability.robustness.closed_loop.step_down_m``, ...); none without that file."""
+    path = directory / "robustness.json"
+    if not path.exists():
+        return {}
+    try:
+        cases = json.loads(path.read_text(encoding="utf-8"))["cases"]
+        return {
+            c["case_id"]: {
+                f"stability.robustness.{k}": v
+                for k, v in c.items()
+                if k.startswith(("open_loop.", "closed_loop."))
+            }
+            for c in cases
+        }
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SpecError(f"{path}: not a valid robustness.json ({exc})") from None
 
 
 def objective_column(rows: list[dict], objective: str) -> str:
