@@ -175,3 +175,16 @@ def test_a_trajectory_file_without_labels_still_loads_and_exports(solution_dir, 
     with np.load(tmp_path / "old.npz") as f:
         assert list(f["state_units"]) == ["m", "m", "rad", "m/s", "m/s", "rad/s"]
         np.testing.assert_array_equal(f["state"], trajectory["state"])
+
+
+@pytest.mark.parametrize("text", ["{not json", '{"cases": 3}', '{"cases": [{"closed_loop.x": 1}]}'])
+def test_a_corrupt_robustness_file_is_a_one_line_error(tmp_path, text):
+    """``compare`` and the sweep report read a sweep's robustness.json through one reader: a
+    corrupt one is a SpecError naming the file, not a traceback."""
+    from tslip_opt.errors import SpecError
+    from tslip_opt.ranking import compare
+
+    (tmp_path / "summary.json").write_text(json.dumps({"cases": [{"case_id": "a"}]}))
+    (tmp_path / "robustness.json").write_text(text)
+    with pytest.raises(SpecError, match="robustness.json"):
+        compare([tmp_path], "closed_loop.step_down_m", maximize=True)

@@ -1,12 +1,11 @@
 """Rank certified designs by an objective, per group (``tslip-opt compare``)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from .errors import SpecError
 from .files import atomic_write
-from .results import is_sweep, read_solution_json, read_sweep_rows
+from .results import is_sweep, read_robustness, read_solution_json, read_sweep_rows
 from .spec import OBJECTIVES
 from .statuses import Status
 from .sweep_summary import FREE_TORQUE, rows_to_csv, solution_row
@@ -34,21 +33,20 @@ def _robustness_columns(directory: Path) -> dict[str, dict]:
     """Per case id, the largest ground steps survived that ``tslip-opt perturb SWEEP_DIR
     --largest-step`` wrote to ``robustness.json``, as the columns a solution directory has
     (``stability.robustness.closed_loop.step_down_m``, ...); none without that file."""
-    path = directory / "robustness.json"
-    if not path.exists():
+    robustness = read_robustness(directory)
+    if robustness is None:
         return {}
     try:
-        cases = json.loads(path.read_text(encoding="utf-8"))["cases"]
         return {
             c["case_id"]: {
                 f"stability.robustness.{k}": v
                 for k, v in c.items()
                 if k.startswith(("open_loop.", "closed_loop."))
             }
-            for c in cases
+            for c in robustness["cases"]
         }
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SpecError(f"{path}: not a valid robustness.json ({exc})") from None
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise SpecError(f"{directory}/robustness.json: a case without its id ({exc})") from None
 
 
 def objective_column(rows: list[dict], objective: str) -> str:

@@ -205,3 +205,18 @@ def read_sweep_rows(directory: str | Path) -> list[dict]:
 def case_directory(directory: str | Path, case_id: str) -> Path:
     """Where a sweep keeps a case's results."""
     return Path(directory) / "cases" / str(case_id)
+
+
+def read_robustness(directory: str | Path) -> dict | None:
+    """A sweep's ``robustness.json`` (written by ``tslip-opt perturb SWEEP_DIR --largest-step``),
+    or None without one; a corrupt file is a one-line ``SpecError``."""
+    path = Path(directory) / "robustness.json"
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict) or not isinstance(data.get("cases"), list):
+            raise ValueError("no list of cases")
+    except (OSError, ValueError) as exc:
+        raise SpecError(f"{path}: not a valid robustness.json ({exc})") from None
+    return data

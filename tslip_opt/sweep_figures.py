@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .figures import Figures, min_span, pyplot, radius_color
-from .results import SweepResult, case_directory, number
+from .results import SweepResult, case_directory, number, read_robustness
 
 
 def _versus(view: SweepResult, ax, key: str, by_speed: bool) -> None:
@@ -244,10 +244,10 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
     view = SweepResult(Path(directory), tuple(rows))
     for name, (title, figure) in SWEEP_FIGURES.items():
         figs.add(name, title, figure(view))
-    robustness = Path(directory) / "robustness.json"
-    if robustness.is_file():
+    robustness = read_robustness(directory)
+    if robustness is not None:
         figs.add("robustness", "Robustness vs VP radius: the largest ground step survived",
-                 robustness_figure(json.loads(robustness.read_text())))
+                 robustness_figure(robustness))
 
 
 def _trajectory(directory: Path, row: dict):
