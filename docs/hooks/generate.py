@@ -520,8 +520,25 @@ def trajectory_rows() -> str:
     )
 
 
+def vpb_fold_rows() -> str:
+    """The table of the committed curve of folds (``benchmarks/results/vpb_folds.json``):
+    the fold's VP radius at each speed."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "vpb_folds.json").read_text())
+    folds = [f for f in data["folds"] if f["status"] == "success"]
+    if len(folds) != len(data["folds"]):
+        raise PluginError("benchmarks/results/vpb_folds.json has folds that are not certified")
+    return "\n".join(
+        [
+            "| speed (m/s) | " + " | ".join(f"{f['fold_in_value']:g}" for f in folds) + " |",
+            "|---|" + "---|" * len(folds),
+            "| fold r_VP (m) | " + " | ".join(f"{f['parameter']:.5f}" for f in folds) + " |",
+        ]
+    )
+
+
 MARKERS = {
     "trajectory-columns": trajectory_rows,
+    "vpb-folds": vpb_fold_rows,
     "statuses": status_rows,
     "first-gait-problem": lambda: f"```yaml\n{FIRST_GAIT.read_text().rstrip()}\n```",
     "first-gait-show": lambda: fenced(command_output(["show", str(first_gait())])),
