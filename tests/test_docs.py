@@ -462,3 +462,30 @@ def test_the_model_sketch_draws_the_paper_conventions():
     trunk_deg = np.degrees(np.arctan2(com[0] - hip[0], com[1] - hip[1]))  # from the vertical
     assert trunk_deg == pytest.approx(sketch.TRUNK_ANGLE_DEG)
     assert 0 < g["line_y"] < com[1]  # VPB above the hip-foot line lies between it and the CoM
+
+
+@NEEDS_DOCS_EXTRA
+def test_the_study_pages_show_their_committed_results(site):
+    """The reproduction page's verdict counts, the curve of folds and the benchmark tables come
+    from the committed result files."""
+    from collections import Counter
+
+    rows = json.loads(
+        (ROOT / "results" / "paper_protocol" / "report" / "reproduction.json").read_text()
+    )
+    counts = Counter(r["verdict"] for r in rows)
+    html = (site / "guide" / "reproduction" / "index.html").read_text()
+    assert f"Of the {len(rows)} rows of the committed protocol run, {counts['agree']} agree" in html
+    folds = json.loads((ROOT / "benchmarks" / "results" / "vpb_folds.json").read_text())["folds"]
+    html = (site / "guide" / "continuation" / "index.html").read_text()
+    assert all(f"{f['parameter']:.5f}" in html for f in folds) and len(folds) == 9
+    html = (site / "studies" / "benchmarks" / "index.html").read_text()
+    included = re.findall(
+        r"<!-- include: ([\w./-]+) -->", (DOCS / "studies" / "benchmarks.md").read_text()
+    )
+    assert len(included) >= 3
+    for name in included:  # every plain cell of the first data row of each file's first table
+        lines = [line for line in (ROOT / name).read_text().splitlines() if line.startswith("|")]
+        cells = [c.strip() for c in lines[2].strip("|").split("|")]
+        plain = [c for c in cells if re.fullmatch(r"[\w .,/()%-]+", c)]
+        assert plain and all(f"<td>{c}</td>" in html for c in plain), (name, plain)

@@ -7,7 +7,10 @@
   (mkdocstrings);
 - ``reference/results.md``: the fields of ``solution.json`` and ``branch.json`` from a gait and
   a branch computed here, checked against the descriptions in ``result_fields.py``;
-- the figures of the first gait (``problems/ostrich_vpa.yaml``, solved here) and the model sketch.
+- the figures of the first gait (``problems/ostrich_vpa.yaml``, solved here) and the model sketch;
+- from committed results: the verdict counts of the reproduction (``results/paper_protocol``)
+  and the curve of folds (``benchmarks/results/vpb_folds.json``); the benchmark tables are
+  included from ``benchmarks/results/*.md`` (``<!-- include: PATH -->``).
 
 A page names generated text with a marker ``<!-- gen:NAME -->`` (see ``MARKERS``); an unknown
 marker, an undescribed result field or a description of a field no longer written fails the
@@ -536,8 +539,39 @@ def vpb_fold_rows() -> str:
     )
 
 
+def reproduction_counts() -> str:
+    """The verdict counts of the committed protocol run (``results/paper_protocol``: its
+    ``report/reproduction.json`` and ``summary.csv``), in a sentence."""
+    import csv
+    from collections import Counter
+
+    run = ROOT / "results" / "paper_protocol"
+    verdicts = Counter(
+        r["verdict"] for r in json.loads((run / "report" / "reproduction.json").read_text())
+    )
+    with open(run / "summary.csv", newline="") as fh:
+        statuses = [row["status"] for row in csv.DictReader(fh)]
+    words = {
+        "agree": "agree",
+        "partial": "partly agree",
+        "disagree": "disagree",
+        "paper-inconsistent": "show the paper contradicting itself",
+        "not-testable": "cannot be tested on this grid",
+    }
+    if set(verdicts) - set(words):
+        raise PluginError(f"unknown verdicts in reproduction.json: {set(verdicts) - set(words)}")
+    parts = [f"{verdicts[v]} {text}" for v, text in words.items() if verdicts[v]]
+    return (
+        f"Of the {sum(verdicts.values())} rows of the committed protocol run, "
+        + ", ".join(parts[:-1])
+        + f" and {parts[-1]}; {statuses.count('success')} of its "
+        f"{len(statuses)} (case, take-off) solves certify."
+    )
+
+
 MARKERS = {
     "trajectory-columns": trajectory_rows,
+    "reproduction-counts": reproduction_counts,
     "vpb-folds": vpb_fold_rows,
     "statuses": status_rows,
     "first-gait-problem": lambda: f"```yaml\n{FIRST_GAIT.read_text().rstrip()}\n```",
