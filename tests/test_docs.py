@@ -228,6 +228,42 @@ def test_the_commands_named_in_the_prose_are_valid(capsys):
         validate_input_file(ROOT / name)
 
 
+def python_name(dotted: str):
+    """The module or attribute a dotted ``tslip_opt...`` name stands for (ImportError or
+    AttributeError if there is none)."""
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            target = importlib.import_module(".".join(parts[:cut]))
+        except ModuleNotFoundError:
+            continue
+        for part in parts[cut:]:
+            target = getattr(target, part)
+        return target
+    raise ImportError(dotted)
+
+
+def test_the_python_names_in_the_prose_exist():
+    """Every ``tslip_opt.NAME`` the pages name (``tslip_opt.perturb.stabilize(directory)``) is a
+    module or attribute of the package."""
+    spans = [
+        span.strip()
+        for text in sources().values()
+        for span in re.findall(r"(?<!`)`([^`]+)`(?!`)", FENCE.sub("", text))
+    ]
+    names = {m.group(1) for m in map(re.compile(r"^(tslip_opt(?:\.\w+)+)").match, spans) if m}
+    assert len(names) > 10
+    missing = []
+    for name in sorted(names):
+        try:
+            python_name(name)
+        except (ImportError, AttributeError):
+            missing.append(name)
+    assert missing == []
+
+
 def page_env() -> dict:
     """The environment of a page's commands: no compiles, no display, this Python's scripts."""
     return {
