@@ -1,6 +1,8 @@
-"""The documentation site: it builds strictly (a warning is an error), every code block of its
-pages runs, and its generated references list exactly the problem-file keys of the JSON Schema
-and every command of the argument parser."""
+"""The documentation site: it builds strictly (a warning is an error); every code block of its
+pages and of the README runs or is checked (yaml files validated, set-up and cluster commands
+parsed, shown output compared), none hides in an indented block; the commands and names its
+prose gives are valid; its generated references list exactly the problem-file keys of the JSON
+Schema and every command of the argument parser; its study pages show the committed results."""
 
 import importlib.util
 import json
@@ -123,21 +125,19 @@ def validate_input_file(path: Path) -> None:
 
 
 def test_every_yaml_block_is_a_valid_problem_or_sweep_file(tmp_path):
-    (tmp_path / "problems").symlink_to(ROOT / "problems")
     checked = 0
     for name in sources():
+        directory = tmp_path / name.replace("/", "_")  # as run: problems/ beside the files
+        directory.mkdir()
+        (directory / "problems").symlink_to(ROOT / "problems")
         for file_name, code in yaml_files(name).items():
-            path = tmp_path / name.replace("/", "_") / file_name
-            path.parent.mkdir(exist_ok=True)
-            (path.parent / "problems").unlink(missing_ok=True)
-            (path.parent / "problems").symlink_to(ROOT / "problems")
-            path.write_text(code)
-            validate_input_file(path)
+            (directory / file_name).write_text(code)
+            validate_input_file(directory / file_name)
             checked += 1
     assert checked >= 10
 
 
-def test_the_short_protocol_sweep_is_the_protocol(tmp_path):
+def test_the_short_protocol_sweep_is_the_protocol():
     """The reproduction page's runnable sweep has the paper protocol's base problem and
     overrides, only fewer cases."""
     small = yaml.safe_load(yaml_files("guide/reproduction.md")["protocol_small.yaml"])
@@ -203,10 +203,10 @@ def check_command(command: str) -> None:
     elif words[0] == "python":
         parse_benchmark_arguments(ROOT / words[1], words[2:])
     else:
-        distributed = pytest.importorskip("distributed.cli.dask_worker")
+        dask_worker = pytest.importorskip("distributed.cli.dask_worker")
         from distributed.cli import dask_scheduler
 
-        cli = {"worker": distributed.main, "scheduler": dask_scheduler.main}[words[1]]
+        cli = {"worker": dask_worker.main, "scheduler": dask_scheduler.main}[words[1]]
         cli.make_context(" ".join(words[:2]), words[2:])
 
 
