@@ -279,12 +279,18 @@ def start_tangent(system: SquareSystem, y: np.ndarray, direction: int) -> np.nda
 
 
 def switch_branch(
-    system: SquareSystem, y: np.ndarray, t: np.ndarray, length: float, settings: Settings
+    system: SquareSystem,
+    y: np.ndarray,
+    t: np.ndarray,
+    length: float,
+    settings: Settings,
+    side: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The first point (and its tangent) of the other branch through the simple branch point
-    ``y`` (located, e.g. by ``trace``'s "singular" event) whose branch tangent is ``t``: the
-    Jacobian's kernel is two-dimensional there, and the predictor steps ``length`` along its
-    direction orthogonal to ``t`` (Keller's perpendicular switch), then the corrector. A
+    """The first point (and its tangent, pointing away from ``y``) of the other branch through
+    the simple branch point ``y`` (located, e.g. by ``trace``'s "singular" event) whose branch
+    tangent is ``t``: the Jacobian's kernel is two-dimensional there, and the predictor steps
+    ``length`` along its direction orthogonal to ``t`` (Keller's perpendicular switch; ``side``
+    -1: the opposite way, the other half of the new branch), then the corrector. A
     ``RuntimeError`` when the kernel is not two-dimensional or the corrector fails."""
     s = np.linalg.svd(system.extended(y)[1], compute_uv=False)
     if s[-1] > 1e-6 * max(1.0, s[0]):
@@ -297,5 +303,27 @@ def switch_branch(
     other = kernel[0] - (kernel[0] @ other) * other / (other @ other)
     if np.linalg.norm(other) < 1e-6:
         other = kernel[1] - (kernel[1] @ t) * t
-    other /= np.linalg.norm(other)
+    other = side * other / np.linalg.norm(other)
     return on_segment(system, y, other, length, settings)
+
+
+def locate_branch_point(
+    system: SquareSystem, y: np.ndarray, settings: Settings, reach: float, p_tol: float = 1e-7
+) -> Located:
+    """The simple branch point (``orientation``'s sign change) on the branch through ``y``
+    within arclength ``reach`` either side of it (e.g. a branch point known to be near from
+    another test function); a ``RuntimeError`` when there is none there."""
+    t = start_tangent(system, y, 1)
+    side = [orientation(system, *on_segment(system, y, t, s, settings)) for s in (-reach, reach)]
+    if side[0] * side[1] > 0:
+        raise RuntimeError(f"no branch point within arclength {reach:.3g} of the point")
+    return locate_zero(
+        system,
+        y,
+        t,
+        reach,
+        settings,
+        lambda yc, tc: orientation(system, yc, tc),
+        p_tol,
+        start=-reach,
+    )

@@ -74,8 +74,9 @@ def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
     )
 
 
-def certify(solution) -> tuple[Certificate, Step]:
-    """Re-simulate ``solution`` and check periodicity, phases, take-off guard, guards, VP focus."""
+def certify(solution, next_touchdown=None) -> tuple[Certificate, Step]:
+    """Re-simulate ``solution``; check periodicity (to ``next_touchdown``, default its own TD
+    state; a period-2 stride reaches the other's), phases, take-off guard, guards, VP focus."""
     P = solution.params
     law = torque_law(solution)
     X0 = solution.touchdown_state
@@ -94,7 +95,7 @@ def certify(solution) -> tuple[Certificate, Step]:
             takeoff_active_simulated=step.takeoff_active, same_takeoff_guard=False, guard_minima={},
             vp_focus_residual=np.nan, flight_clearance_min_m=np.nan, simulated_phases_s={},
             simulation_status=step.status), step
-    err = (step.next_td_state - X0) / scale
+    err = (step.next_td_state - (X0 if next_touchdown is None else next_touchdown)) / scale
     residual = float(np.max(np.abs(err)))
     sim_phases = {
         "compression_s": step.t_midstance,

@@ -1,0 +1,307 @@
+"""Period-2 (two-stride) gaits: the square gait system of two strides that share one design,
+stride 2 starting where stride 1 ends and stride 1 where stride 2 ends, for switching from a
+period doubling of a period-1 branch onto the branch of period-2 gaits; and their certificate
+(both strides re-simulated: two steps return to the start).
+
+Rows of the two-stride system, built from the one-stride NLP's labelled blocks
+(``transcription.build_nlp``; nothing of it is rebuilt):
+
+- every equality row of each stride except its periodicity and targets (continuity, touch-down
+  geometry, midstance, take-off guard); the touch-down pitch anchor (a gauge of the world
+  frame) of stride 1 only;
+- the periodicity rows across the strides: stride 1's end to stride 2's start with every state
+  but x (the rows the one-stride NLP drops because a conserved quantity makes them redundant,
+  vy of the pure SLIP and the pitch rate of a world-frame VP, are not redundant across two
+  strides: each stride conserves its own value), stride 2's end to stride 1's start with the
+  one-stride NLP's periodicity rows;
+- the targets imposed on the two-stride period as a whole: the mean speed (distance over time
+  of both strides), the duty factor (stance time over the period) and the mean trunk angle
+  (time average over both strides), so the period-1 gait run twice solves it too.
+
+Unknowns: the free decision variables of both strides, the free design values once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import design_parameters as dp
+from .analysis import analyze, targets_of
+from .arclength import Settings, SquareSystem, locate_branch_point, switch_branch, trace
+from .errors import TslipError
+from .gait_system import PARAMETERS, GaitSystem
+from .iterate import Iterate, RawSolve
+from .model import NX, STATE_NAMES, build_model
+from .solution import Solution
+from .transcription import NOMINAL_STATE_SCALE, Key, build_nlp, with_design
+from .verify import certify, sample_trajectory, torque_law
+
+#: target blocks of the one-stride NLP, combined over the two strides: summed (the mean speed's
+#: row is a distance deficit) or time-weighted (the duty factor, the mean trunk angle)
+TARGETS = {"average_speed": "sum", "duty_factor": "time", "mean_trunk_angle": "time"}
+GAUGES = ("pitch_anchor",)  # rows of stride 1 only
+CROSS_1 = (1, 2, 3, 4, 5)  # the states (y, phi, vx, vy, omega) matched from stride 1 to 2
+
+
+def _ends(nlp, w, p):
+    """(touch-down state, state at the next touch-down, step time) of the one-stride decision
+    vector ``w`` (scaled) with the NLP parameters ``p``, physical units."""
+    wp, sl = w * ca.DM(nlp.scale), nlp.layout.slices
+    X = ca.reshape(wp[sl["X"]], NX, nlp.key.n_stance)
+    T, free = wp[sl["T"]], nlp.key.free_design
+    fixed, D_free = p[nlp.param_slices["design"]], wp[sl["D"]]
+    D = ca.vertcat(
+        *[
+            D_free[free.index(name)] if name in free else fixed[i]
+            for i, name in enumerate(dp.INTERNAL_NAMES)
+        ]
+    )
+    P = with_design(p[nlp.param_slices["model"]], D)
+    return X[:, 0], build_model(nlp.key.structure).flight(X[:, -1], T[2], P), ca.sum1(T)
+
+
+def _block_of(nlp, row: int):
+    return next(b for b in nlp.blocks if b.start <= row < b.stop)
+
+
+@lru_cache(maxsize=8)
+def _two_stride_function(key: Key, eq: tuple) -> tuple[ca.Function, np.ndarray]:
+    """(w1, w2, p) -> (G, dG/dw1, dG/dw2, dG/dp) of the two-stride rows (module docstring) of
+    one NLP structure whose equality rows are ``eq``, and the position in ``eq`` of each row's
+    right-hand side (-1: zero)."""
+    nlp = build_nlp(key)
+    x, p = nlp.problem["x"], nlp.problem["p"]
+    g = ca.Function("g", [x, p], [nlp.problem["g"]])
+    ends = ca.Function("ends", [x, p], list(_ends(nlp, x, p)))
+    w1, w2 = ca.MX.sym("w1", x.numel()), ca.MX.sym("w2", x.numel())
+    (g1, g2), (e1, e2) = (g(w, p) for w in (w1, w2)), (ends(w, p) for w in (w1, w2))
+    names = [_block_of(nlp, r).name for r in eq]
+    rows, rhs = [], []
+    for k, gk in enumerate((g1, g2)):
+        for i, (r, name) in enumerate(zip(eq, names)):
+            if name not in TARGETS and name != "periodicity" and (k == 0 or name not in GAUGES):
+                rows.append(gk[r])
+                rhs.append(i)
+    period = next(b for b in nlp.blocks if b.name == "periodicity")
+    cross_2 = [STATE_NAMES.index(c) for c in period.components]
+    scale = ca.DM(NOMINAL_STATE_SCALE)
+    for (a, b), comps in (((e1, e2), CROSS_1), ((e2, e1), cross_2)):
+        gap = (a[1] - b[0]) / scale
+        rows += [gap[c] for c in comps]
+        rhs += [-1] * len(comps)
+    for i, (r, name) in enumerate(zip(eq, names)):
+        if name in TARGETS:
+            rows.append(
+                (g1[r] + g2[r]) / 2
+                if TARGETS[name] == "sum"
+                else (g1[r] * e1[2] + g2[r] * e2[2]) / (e1[2] + e2[2])
+            )
+            rhs.append(i if TARGETS[name] == "time" else -1)
+    G = ca.vertcat(*rows)
+    out = [G, ca.jacobian(G, w1), ca.jacobian(G, w2), ca.jacobian(G, p)]
+    return ca.Function("two_stride", [w1, w2, p], out), np.array(rhs, dtype=int)
+
+
+@dataclass(frozen=True)
+class TwoStrideSystem:
+    """The two-stride gait system of the one-stride ``base`` (same parameter, problem and
+    take-off guard): unknowns u = (stride 1's free variables, stride 2's without the shared
+    design), F(u, lambda) its rows less their right-hand sides."""
+
+    base: GaitSystem
+    second: np.ndarray  # indices (of the decision vector) of stride 2's own unknowns
+    shared: np.ndarray  # over ``base.free``: True where a design value, shared by the strides
+
+    @property
+    def _function(self):
+        return _two_stride_function(self.base.nlp_key, tuple(int(r) for r in self.base.eq))
+
+    def vectors(self, u) -> tuple[np.ndarray, np.ndarray]:
+        """The scaled decision vectors of stride 1 and stride 2."""
+        n = len(self.base.free)
+        x1 = self.base.x_of(u[:n])
+        x2 = x1.copy()
+        x2[self.second] = u[n:]
+        return x1, x2
+
+    def evaluate(self, u, lam):
+        """F, dF/du, dF/dlambda at (``u``, ``lam``)."""
+        base = self.base
+        x1, x2 = self.vectors(u)
+        p = base.p0 + (lam - base.lam0) * base.dp
+        G, J1, J2, Jp = (np.asarray(v) for v in self._function[0](x1, x2, p))
+        rhs_at = self._function[1]
+        known = rhs_at >= 0
+        b = np.zeros(len(rhs_at))
+        b[known] = (base.b0 + (lam - base.lam0) * base.db)[rhs_at[known]]
+        db = np.zeros(len(rhs_at))
+        db[known] = base.db[rhs_at[known]]
+        Fu = np.hstack([J1[:, base.free] + J2[:, base.free] * self.shared, J2[:, self.second]])
+        return G.ravel() - b, Fu, Jp @ base.dp - db
+
+    def square(self) -> SquareSystem:
+        """The ``arclength`` form (lambda weighed by the key's characteristic size)."""
+        return SquareSystem(self.evaluate, PARAMETERS[self.base.key][1])
+
+    def doubled(self, u1) -> np.ndarray:
+        """The unknowns of the period-1 gait ``u1`` (of ``base``) run twice."""
+        return np.r_[u1, self.base.x_of(u1)[self.second]]
+
+    def iterates(self, u, lam) -> tuple[Iterate, Iterate]:
+        """The gaits of the two strides at (``u``, ``lam``), physical units."""
+        return tuple(self.base.iterate(x[self.base.free], lam) for x in self.vectors(u))
+
+
+def two_stride_system(base: GaitSystem) -> TwoStrideSystem:
+    """The two-stride system of ``base``; a ``TslipError`` if it is not square (rows and
+    unknowns counted) or lambda moves a model entry without derivatives."""
+    if not base.exact_dp:
+        raise TslipError(f"period-2 continuation in `{base.key}` is not supported (no exact dF/dp)")
+    design = build_nlp(base.nlp_key).layout.slices["D"]
+    shared = (base.free >= design.start) & (base.free < design.stop)
+    system = TwoStrideSystem(base, base.free[~shared], shared.astype(float))
+    rows, unknowns = len(system._function[1]), len(base.free) + int(np.sum(~shared))
+    if rows != unknowns:
+        raise TslipError(f"the two-stride gait system is not square ({rows} rows, {unknowns})")
+    return system
+
+
+def certified_gait(sol: Solution, takeoff: str, next_touchdown=None) -> Solution:
+    """``sol`` (converged) re-simulated and certified (``next_touchdown``: the touch-down state
+    its step must reach, default its own), with its trajectory and analysis: ``success`` only
+    when the certificate passed."""
+    cert, step = certify(sol, next_touchdown)
+    law, problem = torque_law(sol), sol.problem
+    return sol.with_status(
+        "success" if cert.passed else "not_certified",
+        f"certified; take-off by {takeoff}" if cert.passed else "; ".join(cert.failures),
+        verification=cert.to_dict(),
+        trajectory=sample_trajectory(step, law, problem.vp.frame),
+        analysis=analyze(step, law, problem.vp.frame, targets_of(problem)) if step.ok else {},
+    )
+
+
+def amplitude(strides) -> float:
+    """How far the two strides' touch-down states differ (max over the states, in the NLP's
+    characteristic units): 0 for a period-1 gait run twice."""
+    a, b = (np.asarray(s.touchdown_state) for s in strides)
+    return float(np.max(np.abs(a - b) / NOMINAL_STATE_SCALE))
+
+
+def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution, Solution]:
+    """Both strides of the two-stride point ``y`` (converged by the arclength corrector),
+    each re-simulated to the other's touch-down state and certified."""
+    base = system.base
+    lam = system.square().parameter(y)
+    problem = base.problem_at(lam)
+    its = system.iterates(y[:-1], lam)
+    sols = [
+        Solution(
+            problem,
+            RawSolve(base.nlp_key, it, np.nan, True, "two-stride Newton", 0, 0.0, 0.0, ()),
+        )
+        for it in its
+    ]
+    return tuple(certified_gait(sols[k], base.takeoff, sols[1 - k].touchdown_state) for k in (0, 1))
+
+
+@dataclass(frozen=True)
+class PeriodTwoPoint:
+    """A point of a period-2 branch: its parameter and its two certified strides."""
+
+    parameter: float
+    strides: tuple  # (Solution, Solution)
+    y: np.ndarray  # the point of the two-stride system (scaled)
+
+    @property
+    def success(self) -> bool:
+        return all(s.success for s in self.strides)
+
+    @property
+    def amplitude(self) -> float:
+        return amplitude(self.strides)
+
+    @property
+    def failure(self) -> str:
+        """What failed, stride by stride ("" when both are certified)."""
+        return "; ".join(
+            f"stride {k + 1}: {s.message}" for k, s in enumerate(self.strides) if not s.success
+        )
+
+
+@dataclass(frozen=True)
+class PeriodDoubling:
+    """The branch point of the two-stride system at a period doubling and the period-2 arms
+    leaving it (``sides`` +1 and -1: the same gaits with their strides swapped)."""
+
+    parameter: float
+    parameter_error: float
+    kernel_antisymmetry: float  # |e1 + e2| / |e1 - e2| of the switch direction's strides
+    arms: dict  # side -> tuple of PeriodTwoPoints, outwards
+    ends: dict  # side -> why it ended
+
+
+def period_two_arm(system: TwoStrideSystem, y, t, settings: Settings, max_points: int):
+    """The certified points of the two-stride branch from (``y``, ``t``) and why it ended
+    (a point that fails its certificate ends it, kept)."""
+    square = system.square()
+    points = []
+    for event in trace(square, y, t, settings, max_points - 1):
+        if event.kind == "end":
+            return points, event.detail
+        if event.kind != "point":
+            continue
+        points.append(
+            PeriodTwoPoint(square.parameter(event.y), certified_strides(system, event.y), event.y)
+        )
+        if not points[-1].success:
+            return points, f"not certified: {points[-1].failure}"
+    return points, "the point budget is used up"
+
+
+def period_doubling(
+    base: GaitSystem, settings: Settings, max_points: int, sides=(1, -1)
+) -> PeriodDoubling:
+    """From the period-1 gait of ``base`` at a period doubling (a multiplier through -1): the
+    branch point of its two-stride system (the doubled gait's branch crosses the period-2
+    branch there), located near it, and the period-2 branch continued from it along each of
+    ``sides`` by Keller's switch (the kernel direction that leaves the doubled branch: the -1
+    eigenvector, opposite in the two strides), each point certified over two strides."""
+    system = two_stride_system(base)
+    square = system.square()
+    hit = locate_branch_point(
+        square, square.point(system.doubled(base.u0), base.lam0), settings, settings.step
+    )
+    arms, ends, spread = {}, {}, np.nan
+    for side in sides:
+        try:
+            y, t = _switched(square, hit, settings, side)
+        except RuntimeError as exc:
+            arms[side], ends[side] = (), f"no switch onto the period-2 branch: {exc}"
+            continue
+        first = PeriodTwoPoint(square.parameter(y), certified_strides(system, y), y)
+        d1, d2 = (v - w for v, w in zip(system.vectors(y[:-1]), system.vectors(hit.y[:-1])))
+        spread = float(np.linalg.norm(d1 + d2) / np.linalg.norm(d1 - d2))
+        rest, ends[side] = (
+            period_two_arm(system, y, t, settings, max_points)
+            if first.success
+            else ([], f"not certified: {first.failure}")
+        )
+        arms[side] = (first, *rest)
+    return PeriodDoubling(square.parameter(hit.y), hit.p_error, spread, arms, ends)
+
+
+def _switched(square: SquareSystem, hit, settings: Settings, side: int, tries: int = 4):
+    """Keller's switch at the located branch point ``hit`` (``switch_branch``), its step
+    halved when the corrector fails (the period-2 branch bends away within it)."""
+    length = settings.step
+    for _ in range(tries - 1):
+        try:
+            return switch_branch(square, hit.y, hit.t, length, settings, side)
+        except RuntimeError:
+            length /= 2
+    return switch_branch(square, hit.y, hit.t, length, settings, side)
