@@ -561,6 +561,7 @@ def test_continuation_section_gives_the_settings_the_flags_override_and_the_gait
         "max_points": 7,
         "directions": "both",
         "from_": "x/solution.json",
+        "switch_branches": False,
     }
     with pytest.raises(SpecError, match="no parameter to continue in"):
         plan(slip)

@@ -15,6 +15,7 @@ from . import design_parameters as dp
 from .continuation import RESUMABLE, Branch, BranchPoint, special_points
 from .errors import SpecError
 from .files import atomic_write, write_json
+from .period_two import amplitude
 from .solution import write_solution
 
 BRANCH_SCHEMA = 1
@@ -32,13 +33,15 @@ CSV_COLUMNS = (
     "spectral_radius",
     "held",
     "solution",
+    "branch",
+    "period",
 )
 
 
 def point_record(point: BranchPoint, number: int) -> dict:
     """The ``branch.json`` entry of one point, its solution in ``points/<number>`` (a path
     relative to the branch directory)."""
-    sol = point.solution
+    sol, two = point.solution, point.second
     d = sol.to_dict()
     hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
     return {
@@ -60,6 +63,10 @@ def point_record(point: BranchPoint, number: int) -> dict:
         "multipliers": sol.stability.get("multipliers"),
         "held": point.held,
         "solution": f"points/{number:04d}/solution.json",
+        "branch": point.branch,
+        "period": 1 if point.second is None else 2,
+        "second_stride": None if two is None else f"points/{number:04d}/stride2/solution.json",
+        "period_two_amplitude": None if two is None else amplitude((sol, two)),
     }
 
 
@@ -68,6 +75,8 @@ def _records(directory: Path, points, first: int) -> list[dict]:
     records = [point_record(p, first + i) for i, p in enumerate(points)]
     for p, record in zip(points, records):
         write_solution(directory / Path(record["solution"]).parent, p.solution)
+        if p.second is not None:
+            write_solution(directory / Path(record["second_stride"]).parent, p.second)
     return records
 
 
@@ -102,6 +111,17 @@ def write_branch(directory: str | Path, branch: Branch, problem) -> Path:
         "schema_version": BRANCH_SCHEMA,
         "parameter": branch.key,
         "problem_digest": problem.digest(),
+        "branches": [
+            {
+                "branch": o.branch,
+                "period": o.period,
+                "switched_at": o.switched_at,
+                "side": o.side,
+                "points": len(o.points),
+                "end": o.end,
+            }
+            for o in branch.offshoots
+        ],
     }
     records = _records(directory, branch.points, 0)
     return _write(directory, head, records, list(branch.special_points), branch.ends)
@@ -161,14 +181,19 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
         records = [*reversed(new), *data["points"]]
         shifted = [{**s, "index": s["index"] + len(arm)} for s in old_special]
         special = [*special_points(tuple(reversed(arm))), *shifted]
-    else:
-        records = [*data["points"], *new]
-        offset = len(data["points"])
+    else:  # after the branch walked, before the points of the branches switched onto
+        offset = sum(p.get("branch", 0) == 0 for p in data["points"])
+        records = [*data["points"][:offset], *new, *data["points"][offset:]]
         special = [
-            *old_special,
+            *({**s, "index": s["index"] + len(arm) * (s["index"] >= offset)} for s in old_special),
             *({**s, "index": s["index"] + offset} for s in special_points(arm)),
         ]
-    head = {k: data[k] for k in ("schema_version", "parameter", "problem_digest")}
+        special.sort(key=lambda s: s["index"])
+    head = {
+        k: data[k]
+        for k in ("schema_version", "parameter", "problem_digest", "branches")
+        if k in data
+    }
     return _write(saved.directory, head, records, special, {**data["ends"], direction: end})
 
 

@@ -75,6 +75,8 @@ def segments(points: list, measure: str) -> dict:
     for a, b in zip(points, points[1:]):
         if a["status"] != "success" or b["status"] != "success":
             continue
+        if a.get("branch", 0) != b.get("branch", 0):  # a branch switched onto starts
+            continue
         kinds = {_stable(a), _stable(b)}
         style = "unknown" if None in kinds else "stable" if kinds == {True} else "unstable"
         xs, ys = runs[style]

@@ -437,6 +437,7 @@ def _cmd_continue(args) -> int:
         step=args.step,
         max_points=args.max_points,
         directions=args.directions,
+        switch_branches=args.switch_branches or None,
     )
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
     if fold_mode:
@@ -466,7 +467,12 @@ def _cmd_continue(args) -> int:
             data = resume_branch(saved, problem, key, **options).data
         else:
             branch = continue_branch(
-                problem, key, directions=settings["directions"], start=start, **options
+                problem,
+                key,
+                directions=settings["directions"],
+                start=start,
+                switch_branches=settings["switch_branches"],
+                **options,
             )
             write_branch(directory, branch, problem)
             data = read_branch(directory, problem, key).data
@@ -668,6 +674,12 @@ def _add_continue_parser(subparsers) -> None:
     )
     p.add_argument(
         "--fold-step", type=float, help="step of --fold-in's values (default: a sixth of the range)"
+    )
+    p.add_argument(
+        "--switch-branches",
+        action="store_true",
+        help="at a branch point and a period doubling, walk the branches leaving it too "
+        "(the period-2 gaits at a period doubling)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(

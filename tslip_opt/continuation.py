@@ -12,20 +12,27 @@ from pydantic import ValidationError
 
 from . import design_parameters as dp
 from . import solver as sv
-from .analysis import analyze, targets_of
 from .api import solve as solve_problem
-from .arclength import Settings, SquareSystem, locate_zero, on_segment, start_tangent, trace
+from .arclength import (
+    Settings,
+    SquareSystem,
+    locate_zero,
+    on_segment,
+    start_tangent,
+    switch_branch,
+    trace,
+)
 from .errors import SpecError, TslipError
 from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
+from .period_two import certified_gait, period_doubling
 from .posed import pose, structure_key
 from .simulate import leg_state, vp_position
 from .solution import Solution
 from .spec import ContinuationSpec, format_validation_error
 from .stability import gait_stability
 from .transcription import build_nlp
-from .verify import certify, sample_trajectory, torque_law
 
 #: default first step of each parameter, in its units
 DEFAULT_STEPS = {
@@ -59,16 +66,8 @@ def certified_point(problem, takeoff: str, start: Iterate) -> Solution:
             + _outside_bounds(problem, raw)
             + (f" (violated: {worst})" if worst else ""),
         )
-    cert, step = certify(sol)
-    law = torque_law(sol)
-    sol = sol.with_status(
-        "success" if cert.passed else "not_certified",
-        f"certified; take-off by {takeoff}" if cert.passed else "; ".join(cert.failures),
-        verification=cert.to_dict(),
-        trajectory=sample_trajectory(step, law, problem.vp.frame),
-        analysis=analyze(step, law, problem.vp.frame, targets_of(problem)) if step.ok else {},
-    )
-    if cert.passed and problem.analysis.stability:
+    sol = certified_gait(sol, takeoff)
+    if sol.success and problem.analysis.stability:
         sol = sol.with_status(sol.status, sol.message, stability=gait_stability(sol))
     return sol
 
@@ -116,6 +115,24 @@ class BranchPoint:
     note: str | None = None  # what the special point is (e.g. which guards switch)
     heading: int = 0  # the sign of d(parameter)/d(arclength) here, walking outwards (0: start)
     held: dict | None = None  # past a bound: the problem changes holding it (``_hold``)
+    branch: int = 0  # 0: the branch walked; k: the k-th branch switched onto (``Offshoot``)
+    second: Solution | None = None  # of a period-2 gait: its second stride (``solution``: first)
+    switched_to: tuple = ()  # at a branch point or period doubling: the branches switched onto
+
+
+@dataclass(frozen=True)
+class Offshoot:
+    """A branch switched onto at a special point of the branch walked: its number, period (1:
+    Keller's switch at a branch point; 2: the two-stride gaits at a period doubling), the
+    parameter of the branch point it leaves, its side (+1/-1: the two halves of the new
+    branch), its points outwards and why it ended."""
+
+    branch: int
+    period: int
+    switched_at: float
+    side: int
+    points: tuple
+    end: str
 
 
 @dataclass(frozen=True)
@@ -127,11 +144,14 @@ class Branch:
     start: BranchPoint
     arms: dict  # "up"/"down" -> tuple of BranchPoints, outwards from the start
     ends: dict  # direction -> why it ended
+    offshoots: tuple = ()  # the branches switched onto (``Offshoot``), in the order found
 
     @property
     def points(self) -> tuple:
-        """The points in order along the branch: "down" reversed, the start, "up"."""
-        return (*reversed(self.arms.get("down", ())), self.start, *self.arms.get("up", ()))
+        """The points in order along the branch: "down" reversed, the start, "up"; then those
+        of each branch switched onto, outwards."""
+        main = (*reversed(self.arms.get("down", ())), self.start, *self.arms.get("up", ()))
+        return (*main, *(p for o in self.offshoots for p in o.points))
 
     @property
     def special_points(self) -> tuple:
@@ -198,6 +218,8 @@ class _Walk:
     switches: int = 3
     first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
     held: dict | None = None  # the problem changes holding a design variable at its bound
+    offshoots: list | None = None  # where the branches switched onto go (None: no switching)
+    origin: tuple | None = None  # (point, tangent) to start from, else the system's start
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
@@ -222,12 +244,33 @@ def _last(walk: _Walk, points: list) -> float:
     return points[-1].parameter if points else walk.system.lam0
 
 
+def _start(walk: _Walk, direction: int, points: list):
+    """The point and tangent a walk starts from: the system's start, or its ``origin`` (the
+    first point of a branch switched onto: certified and appended to ``points``); or why it
+    cannot start (that point is not certified)."""
+    system, square = walk.system, walk.system.square()
+    if walk.origin is None:
+        y = square.point(system.u0, system.lam0)
+        return y, start_tangent(square, y, direction), walk.first
+    y, t = walk.origin
+    lam = square.parameter(y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
+    points.append(BranchPoint(lam, sol, heading=_sign(t), held=walk.held))
+    if walk.progress is not None:
+        walk.progress(points[-1])
+    if not sol.success:
+        return f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
+    return y, t, sol
+
+
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     """``_walk``, appending to ``points`` as it goes."""
     system, square = walk.system, walk.system.square()
-    y = square.point(system.u0, system.lam0)
-    t = start_tangent(square, y, direction)
-    previous, last = (y, t), (y, walk.first)
+    begun = _start(walk, direction, points)
+    if isinstance(begun, str):
+        return points, begun
+    y, t, first = begun
+    previous, last = (y, t), (y, first)
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
             return points, event.detail
@@ -244,31 +287,103 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
         special = event.kind if event.kind != "point" and not past else None
-        points.append(
-            BranchPoint(
-                lam,
-                sol,
-                special,
-                event.detail if special else None,
-                _special_note(system.key, special, lam),
-                heading=_sign(event.t),
-                held=walk.held,
-            )
+        point = BranchPoint(
+            lam,
+            sol,
+            special,
+            event.detail if special else None,
+            _special_note(system.key, special, lam),
+            heading=_sign(event.t),
+            held=walk.held,
         )
+        points.append(point)
         if walk.progress is not None:
-            walk.progress(points[-1])
+            walk.progress(point)
+        if special == "singular" and point.note is None and sol.success:
+            points[-1] = _branch_off(walk, point, event)
         if not sol.success:
             return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
         ys, sols = (last[0], event.y), (last[1], sol)
         changes = [c for m in MONITORS if (c := _change(walk, previous, ys, sols, m)) is not None]
         for change in sorted(changes, key=lambda c: (c.parameter - lam) * c.heading):
-            points.insert(len(points) - 1, change)
+            points.insert(len(points) - 1, _period_two_off(walk, change))
         last = (event.y, sol)
         if past:
             return points, f"reached {system.key} = {walk.to:g}"
         if event.kind == "point":
             previous = (event.y, event.t)
     return points, BUDGET
+
+
+def _offshoot(walk: _Walk, period: int, at: float, side: int, points, end: str) -> int:
+    """Record a branch switched onto (its points labelled with its number); its number."""
+    number = len(walk.offshoots) + 1
+    labelled = tuple(replace(p, branch=number) for p in points)
+    walk.offshoots.append(Offshoot(number, period, at, side, labelled, end))
+    return number
+
+
+def _branch_off(walk: _Walk, point: BranchPoint, event) -> BranchPoint:
+    """At the located branch point ``point`` (``event``: its point and tangent) of the branch
+    walked: the other branch through it, by Keller's perpendicular switch, walked out in both
+    its directions (``Offshoot``s, not switching again); ``point`` saying so."""
+    if walk.offshoots is None:
+        return point
+    numbers = []
+    for side in (1, -1):
+        try:
+            y, t = switch_branch(
+                walk.system.square(), event.y, event.t, walk.settings.step, walk.settings, side
+            )
+        except RuntimeError as exc:
+            numbers.append(_offshoot(walk, 1, point.parameter, side, (), f"no switch: {exc}"))
+            continue
+        arm = replace(
+            walk, origin=(y, t), offshoots=None, first=None, max_points=walk.max_points - 1
+        )  # the origin counts as its first point
+        numbers.append(_offshoot(walk, 1, point.parameter, side, *_walk(arm, _sign(t))))
+    note = f"branch point: switched onto branches {numbers[0]} and {numbers[1]}"
+    return replace(point, note=note, switched_to=tuple(numbers))
+
+
+def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
+    """At a located stability change ``point`` through -1 (a period doubling) of the branch
+    walked: the branch of period-2 gaits leaving it (``period_two.period_doubling``), both
+    its halves (the same gaits with the strides swapped) as ``Offshoot``s of two-stride
+    points; ``point`` saying where the two-stride system's branch point is."""
+    if walk.offshoots is None or point.special != "stability" or "through -1" not in point.note:
+        return point
+    sol, system = point.solution, walk.system
+    try:
+        base = gait_system(sol.problem, system.key, system.takeoff, sol.raw.iterate)
+        doubling = period_doubling(base, walk.settings, walk.max_points)
+    except (RuntimeError, TslipError) as exc:
+        number = _offshoot(walk, 2, point.parameter, 1, (), f"no period-2 branch: {exc}")
+        return replace(point, switched_to=(number,))
+    numbers = []
+    for side, arm in doubling.arms.items():
+        before, made = doubling.parameter, []
+        for p in arm:
+            first, second = p.strides
+            if not p.success and first.success:  # the point fails by its second stride
+                first = first.with_status("not_certified", p.failure)
+            made.append(
+                BranchPoint(
+                    p.parameter,
+                    first,
+                    heading=int(np.sign(p.parameter - before)),
+                    held=walk.held,
+                    second=second,
+                )
+            )
+            before = p.parameter
+        numbers.append(_offshoot(walk, 2, doubling.parameter, side, made, doubling.ends[side]))
+    note = (
+        f"{point.note}; the two-stride gaits branch off at {system.key} = "
+        f"{doubling.parameter:.9g} (+-{doubling.parameter_error:.1e}): branches "
+        f"{', '.join(map(str, numbers))} (period 2)"
+    )
+    return replace(point, note=note, switched_to=tuple(numbers))
 
 
 def _sign(t: np.ndarray) -> int:
@@ -596,6 +711,7 @@ def continue_branch(
     start: Solution | None = None,
     progress=None,
     held: dict | None = None,
+    switch_branches: bool | None = None,
 ) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
@@ -604,7 +720,8 @@ def continue_branch(
     ("both", "up", "down" or a tuple of them) says otherwise. Settings not given come from the
     problem's ``continuation:`` section (``plan``). ``progress``: called with each new
     ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
-    resumed past one)."""
+    resumed past one); ``switch_branches``: at a located branch point and at a period doubling,
+    walk the branches that leave it too (``Branch.offshoots``)."""
     settings = plan(
         problem,
         parameter=key,
@@ -612,6 +729,7 @@ def continue_branch(
         step=step,
         max_points=max_points,
         directions=directions if isinstance(directions, str) else None,
+        switch_branches=switch_branches,
     )
     key, to = settings["parameter"], settings["to"]
     lam0 = parameter_value(problem, key)
@@ -635,6 +753,7 @@ def continue_branch(
         progress,
         first=start,
         held=held,
+        offshoots=[] if settings["switch_branches"] else None,
     )
     names = (
         tuple(directions)
@@ -649,7 +768,11 @@ def continue_branch(
         if ends[name] == INTERRUPTED:
             break
     return Branch(
-        key, BranchPoint(lam0, start, held=held), {k: tuple(v) for k, v in arms.items()}, ends
+        key,
+        BranchPoint(lam0, start, held=held),
+        {k: tuple(v) for k, v in arms.items()},
+        ends,
+        tuple(walk.offshoots or ()),
     )
 
 
@@ -667,6 +790,7 @@ def special_points(points) -> tuple:
             "parameter_error": p.parameter_error,
             "status": p.solution.status,
             "note": p.note,
+            **({"switched_to": list(p.switched_to)} if p.switched_to else {}),
         }
         for i, p in enumerate(points)
         if p.special is not None
@@ -689,4 +813,4 @@ def special_points(points) -> tuple:
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 
-__all__ = ["continue_branch", "Branch", "BranchPoint", "PARAMETERS"]
+__all__ = ["continue_branch", "Branch", "BranchPoint", "Offshoot", "PARAMETERS"]

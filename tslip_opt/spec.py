@@ -282,6 +282,8 @@ class ContinuationSpec(Frozen):
     directions: Literal["both", "up", "down"] = "both"
     from_: str | None = Field(None, alias="from", description="a solution.json to start from "
                               "(re-solved and certified at this problem); default: solve it")
+    switch_branches: bool = Field(False, description="at a branch point and a period doubling, "
+                                  "walk the branches leaving it too")
 
 
 #: A touch-down-law gain: a number, ``free`` (designed by ``tslip-opt stabilize`` within

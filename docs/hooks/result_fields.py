@@ -291,7 +291,18 @@ BRANCH_FIELDS: list[Field] = [
     (
         "special_points",
         "-",
-        "located special points: {type, parameter, index, located, parameter_error, status, note}",
+        "located special points: {type, parameter, index, located, parameter_error, status, "
+        "note}; where branches were switched onto there (`--switch-branches`), `switched_to`: "
+        "their numbers",
+        False,
+    ),
+    (
+        "branches",
+        "-",
+        "the branches switched onto (`--switch-branches`; else empty): {branch (its number), "
+        "period (1: at a branch point; 2: the two-stride gaits at a period doubling), "
+        "switched_at (the branch point's parameter), side (+1/-1: the two halves), points, "
+        "end (why it ended)}",
         False,
     ),
     ("written", "UTC", "when the file was written", False),
@@ -324,6 +335,32 @@ BRANCH_FIELDS: list[Field] = [
     ("points[].spectral_radius", "-", "of the non-structural Floquet multipliers", False),
     ("points[].multipliers", "-", "Floquet multipliers as [real, imaginary]", False),
     ("points[].solution", "-", "path of the point's `solution.json` (relative)", False),
+    (
+        "points[].branch",
+        "-",
+        "0: the branch walked; k: the branch switched onto numbered k in `branches`",
+        False,
+    ),
+    (
+        "points[].period",
+        "-",
+        "1, or 2 for a period-2 gait (two strides, one design; `solution`: its first stride, "
+        "whose duty factor and headline numbers the record gives)",
+        False,
+    ),
+    (
+        "points[].second_stride",
+        "-",
+        "period 2: path of the second stride's `solution.json` (relative), else null",
+        False,
+    ),
+    (
+        "points[].period_two_amplitude",
+        "characteristic units",
+        "period 2: the largest difference of the two strides' touch-down states (l0, rad, "
+        "m/s, sqrt(g/l0) scales), else null",
+        False,
+    ),
     (
         "points[].held",
         "spec units",

@@ -1,0 +1,222 @@
+"""Branch switching in the gait continuation: Keller's switch at a branch point of a gait
+system, walked out both ways and written to branch.json; and at a period doubling the switch
+onto the two-stride (period-2) gait system, whose gaits are certified over two strides."""
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from tslip_opt.gait_system import GaitSystem
+from tslip_opt.spec import load_problem
+
+from .conftest import ROOT
+
+ANGLE = "gait.touchdown_angle_deg"
+AT = 55.5  # the branch point of the pitchfork appended to the SLIP's gait system
+SEEN = []  # (lambda, z) of every gait the pitchfork system was asked for
+
+
+@dataclass(frozen=True)
+class PitchforkGaits(GaitSystem):
+    """The SLIP's gait system with one more unknown z and the equation z (lambda - AT) - z^3
+    = 0, decoupled from the gait: its solutions are the gait branch times {z = 0} and {z^2 =
+    lambda - AT}, crossing at lambda = AT (a simple branch point, the gait certified on both
+    branches)."""
+
+    def x_of(self, u):
+        return super().x_of(u[:-1])
+
+    def iterate(self, u, lam):
+        SEEN.append((lam, u[-1]))
+        return super().iterate(u, lam)
+
+    @property
+    def u0(self):
+        return np.r_[super().u0, 0.0]
+
+    def evaluate(self, u, lam):
+        plain = GaitSystem(**{f: getattr(self, f) for f in GaitSystem.__dataclass_fields__})
+        F, Fu, Fp = plain.evaluate(u[:-1], lam)
+        z = u[-1]
+        n = len(F)
+        J = np.zeros((n + 1, n + 1))
+        J[:n, :n], J[n, n] = Fu, lam - AT - 3 * z**2
+        return np.r_[F, z * (lam - AT) - z**3], J, np.r_[Fp, z]
+
+
+@pytest.fixture(scope="module")
+def pitchfork(tmp_path_factory):
+    """The SLIP from 55 deg up through the pitchfork at 55.5 deg, switching there."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.branch_files import write_branch
+
+    made = cont.gait_system
+
+    def with_pitchfork(*args):
+        system = made(*args)
+        return PitchforkGaits(**{f: getattr(system, f) for f in system.__dataclass_fields__})
+
+    slip = load_problem(ROOT / "problems" / "slip.yaml")
+    cont.gait_system = with_pitchfork
+    try:
+        branch = cont.continue_branch(
+            slip, ANGLE, step=0.3, max_points=3, directions=("up",), switch_branches=True
+        )
+    finally:
+        cont.gait_system = made
+    out = tmp_path_factory.mktemp("pitchfork")
+    write_branch(out, branch, slip)
+    return branch, json.loads((out / "branch.json").read_text())
+
+
+def test_branch_point_of_a_gait_system_is_located_and_both_halves_of_the_other_branch_walked(
+    pitchfork,
+):
+    branch, _ = pitchfork
+    singular = [s for s in branch.special_points if s["type"] == "singular"]
+    assert len(singular) == 1 and singular[0]["parameter"] == pytest.approx(AT, abs=1e-6)
+    assert singular[0]["switched_to"] == [1, 2] and "switched onto" in singular[0]["note"]
+    assert [(o.period, o.side) for o in branch.offshoots] == [(1, 1), (1, -1)]
+    for offshoot in branch.offshoots:
+        assert len(offshoot.points) == 3 and offshoot.end.startswith("the point budget")
+        for p in offshoot.points:
+            assert p.solution.success and p.branch == offshoot.branch
+            assert p.parameter > AT + 1e-3  # the other branch lies on the side lambda > AT
+    assert all(p.branch == 0 for p in branch.arms["up"]) and branch.points[-1].branch == 2
+
+
+def test_the_switched_branches_lie_on_the_other_branch_one_half_each_side(pitchfork):
+    """The gaits asked for at the parameter of each point after the switch: z^2 = lambda -
+    AT, once with z > 0 and once with z < 0 (the two halves are mirror images, at the same
+    parameter values); the branch walked keeps z = 0."""
+    branch, _ = pitchfork
+    for a, b in zip(*(o.points for o in branch.offshoots)):
+        assert a.parameter == pytest.approx(b.parameter, abs=1e-9)
+        zs = np.array([z for lam, z in SEEN if abs(lam - a.parameter) < 1e-9])
+        assert np.allclose(zs**2, a.parameter - AT, atol=1e-9)
+        assert set(np.sign(zs)) == {1.0, -1.0}
+    for p in branch.arms["up"]:
+        assert all(abs(z) < 1e-9 for lam, z in SEEN if lam == p.parameter and not p.special)
+
+
+def test_the_switched_branches_are_written_with_their_labels(pitchfork):
+    branch, data = pitchfork
+    assert [p["branch"] for p in data["points"]] == [p.branch for p in branch.points]
+    assert {p["period"] for p in data["points"]} == {1}
+    assert [b["branch"] for b in data["branches"]] == [1, 2]
+    assert all(b["switched_at"] == pytest.approx(AT, abs=1e-6) for b in data["branches"])
+    special = next(s for s in data["special_points"] if s["type"] == "singular")
+    assert special["switched_to"] == [1, 2]
+
+
+# --- period doubling of the VPA at 8 m/s onto the two-stride gaits -----------------------
+
+
+@pytest.fixture(scope="module")
+def doubling(tmp_path_factory):
+    """The body-frame VPA at 8 m/s (duty 0.5, damping and touch-down angle free) from r_VP =
+    0.255 m down through its period doubling near 0.248 m, switching onto period 2 there."""
+    from tslip_opt.branch_files import write_branch
+    from tslip_opt.continuation import continue_branch
+
+    problem = load_problem(ROOT / "problems" / "vp_stability.yaml").replace(
+        {"vp.radius": 0.255, "continuation": None}
+    )
+    branch = continue_branch(
+        problem, "vp.radius", step=0.01, max_points=3, directions=("down",), switch_branches=True
+    )
+    out = tmp_path_factory.mktemp("doubling")
+    write_branch(out, branch, problem)
+    return branch, json.loads((out / "branch.json").read_text())
+
+
+def _pd(branch):
+    return next(s for s in branch.special_points if s["type"] == "stability")
+
+
+def test_period_doubling_switches_onto_certified_two_stride_gaits(doubling):
+    """Both strides certified (each re-simulated reaches the other's touch-down state) and
+    different: neither stride alone is periodic."""
+    from tslip_opt.verify import PERIODICITY_TOL, certify
+
+    branch, _ = doubling
+    pd = _pd(branch)
+    assert "through -1" in pd["note"] and pd["switched_to"] == [1, 2]
+    assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
+    for offshoot in branch.offshoots:
+        assert len(offshoot.points) == 3
+        # the two-stride system's branch point is the period doubling of the multipliers
+        assert offshoot.switched_at == pytest.approx(pd["parameter"], abs=1e-6)
+        for p in offshoot.points:
+            first, second = p.solution, p.second
+            assert first.success and second.success, (first.message, second.message)
+            assert first.verification["periodicity_residual"] <= PERIODICITY_TOL
+            alone = certify(first)[0]  # stride 1 does not return to its own start
+            assert alone.periodicity_residual > 1e3 * PERIODICITY_TOL
+            assert np.allclose(first.raw.iterate.D, second.raw.iterate.D)  # design shared
+            assert p.parameter < pd["parameter"]  # the period-2 gaits lie below r_VP,PD
+
+
+def test_period_two_amplitude_grows_like_the_square_root_of_the_distance_to_the_doubling(
+    doubling,
+):
+    from tslip_opt.period_two import amplitude
+
+    branch, _ = doubling
+    at = branch.offshoots[0].switched_at
+    points = branch.offshoots[0].points
+    a = np.array([amplitude((p.solution, p.second)) for p in points])
+    d = np.array([at - p.parameter for p in points])
+    assert np.all(np.diff(d) > 0) and np.all(np.diff(a) > 0) and a[0] > 1e-3
+    # a ~ c sqrt(lambda_PD - lambda) (1 + O(lambda_PD - lambda)): the log-log slope between
+    # the two points nearest the doubling is 1/2, a^2 / d tends to a positive limit
+    slope = np.log(a[1] / a[0]) / np.log(d[1] / d[0])
+    assert slope == pytest.approx(0.5, abs=0.05), slope
+    ratio = a**2 / d
+    limit = ratio[0] - (ratio[1] - ratio[0]) / (d[1] - d[0]) * d[0]
+    assert 0.9 * ratio[0] < limit < ratio[0], ratio
+
+
+def test_the_two_halves_of_the_period_two_branch_are_its_gaits_with_the_strides_swapped(
+    doubling,
+):
+    branch, _ = doubling
+    for a, b in zip(*(o.points for o in branch.offshoots)):
+        assert a.parameter == pytest.approx(b.parameter, abs=1e-8)
+        assert np.allclose(a.solution.touchdown_state, b.second.touchdown_state, atol=1e-6)
+        assert np.allclose(a.second.touchdown_state, b.solution.touchdown_state, atol=1e-6)
+
+
+def test_the_period_two_points_are_written_with_both_strides(doubling, tmp_path):
+    branch, data = doubling
+    two = [p for p in data["points"] if p["period"] == 2]
+    assert len(two) == 6 and all(p["branch"] in (1, 2) for p in two)
+    assert all(p["second_stride"].endswith("stride2/solution.json") for p in two)
+    assert all(p["period_two_amplitude"] > 1e-3 for p in two)
+    assert [b["period"] for b in data["branches"]] == [2, 2]
+
+
+def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkeypatch):
+    """`--switch-branches` and `continuation.switch_branches` reach ``continue_branch``; by
+    default there is no switching."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.cli import main
+    from tslip_opt.errors import TslipError
+
+    slip = load_problem(ROOT / "problems" / "slip.yaml")
+    assert cont.plan(slip, parameter=ANGLE)["switch_branches"] is False
+    section = slip.replace({"continuation": {"parameter": ANGLE, "switch_branches": True}})
+    assert cont.plan(section)["switch_branches"] is True
+    asked = []
+
+    def stop(problem, key, **options):
+        asked.append(options["switch_branches"])
+        raise TslipError("stopped by the test")
+
+    monkeypatch.setattr(cont, "continue_branch", stop)
+    command = ["continue", str(ROOT / "problems" / "slip.yaml"), "--parameter", ANGLE]
+    for flag in ([], ["--switch-branches"]):
+        assert main([*command, *flag, "--quiet", "-o", str(tmp_path / str(len(flag)))]) != 0
+    assert asked == [False, True]
