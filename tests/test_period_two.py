@@ -179,6 +179,31 @@ def test_period_two_amplitude_grows_like_the_square_root_of_the_distance_to_the_
     assert 0.9 * ratio[0] < limit < ratio[0], ratio
 
 
+def test_period_two_multipliers_join_the_squares_of_the_period_one_ones_at_the_doubling(
+    doubling,
+):
+    """The two-step map's multipliers of a period-2 gait near the doubling: the critical one
+    real, tending to +1 (the period-1 gait's -1, squared), the others near the squares of the
+    period-1 gait's at the doubling (the doubled gait's two-step map is its step map squared)."""
+    branch, _ = doubling
+    pd = branch.points[_pd(branch)["index"]].solution.stability
+    squares = np.array([complex(*m) ** 2 for m in pd["multipliers"]])
+    points = branch.offshoots[0].points
+    critical = []
+    for p in points:
+        st = p.solution.stability
+        assert st["map"] == "two steps" and p.second.stability == st
+        mu = np.array([complex(*m) for m in st["multipliers"]])
+        k = int(np.argmin(np.abs(mu - 1)))
+        assert abs(mu[k].imag) < 1e-9
+        critical.append(mu[k].real)
+    assert np.all(np.diff(np.abs(np.array(critical) - 1)) > 0) and abs(critical[0] - 1) < 5e-3
+    mu = np.array([complex(*m) for m in points[0].solution.stability["multipliers"]])
+    rest = np.delete(mu, np.argmin(np.abs(mu - 1)))
+    near = np.delete(squares, np.argmin(np.abs(squares - 1)))
+    assert all(np.min(np.abs(near - m)) < 5e-3 for m in rest), (rest, near)
+
+
 def test_the_two_halves_of_the_period_two_branch_are_its_gaits_with_the_strides_swapped(
     doubling,
 ):

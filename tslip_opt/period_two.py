@@ -35,8 +35,10 @@ from .arclength import Settings, SquareSystem, locate_branch_point, switch_branc
 from .errors import TslipError
 from .gait_system import PARAMETERS, GaitSystem
 from .iterate import Iterate, RawSolve
-from .model import NX, STATE_NAMES, build_model
+from .model import NX, STATE_NAMES, build_model, structure_of
+from .posed import as_posed
 from .solution import Solution
+from .stability import SECTION, floquet, jacobian_fd, jacobian_sensitivity
 from .transcription import NOMINAL_STATE_SCALE, Key, build_nlp, with_design
 from .verify import certify, sample_trajectory, torque_law
 
@@ -192,9 +194,31 @@ def amplitude(strides) -> float:
     return float(np.max(np.abs(a - b) / NOMINAL_STATE_SCALE))
 
 
+def _step_jacobian(sol: Solution) -> np.ndarray:
+    """The Jacobian of one stride's step at touch-down (pitch, vx, vy, pitch rate at the next
+    touch-down from those at this one): event-aware CasADi sensitivities with the exact VP
+    torque, else central differences of the simulator."""
+    z = sol.touchdown_state[list(SECTION)]
+    if sol.problem.vp.mode == "exact":
+        structure, guard = structure_of(sol.problem), sol.raw.iterate.takeoff
+        return jacobian_sensitivity(z, sol.phases, sol.params, structure, guard)[0]
+    return jacobian_fd(z, sol.params, torque_law(sol), check=False)[0]
+
+
+def two_stride_stability(strides) -> dict:
+    """Floquet multipliers of a period-2 gait: of its two-step return map at stride 1's
+    touch-down (the product of the strides' step Jacobians), the structural ones excluded
+    as for a period-1 gait."""
+    first, second = strides
+    jac = _step_jacobian(second) @ _step_jacobian(first)
+    fl = floquet(jac, as_posed(first.problem).structural_multipliers)
+    return {"section": ["pitch", "vx", "vy", "pitch_rate"], "map": "two steps", **fl}
+
+
 def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution, Solution]:
     """Both strides of the two-stride point ``y`` (converged by the arclength corrector),
-    each re-simulated to the other's touch-down state and certified."""
+    each re-simulated to the other's touch-down state and certified; with the multipliers of
+    the two-step map (``two_stride_stability``) when both are and the problem asks for them."""
     base = system.base
     lam = system.square().parameter(y)
     problem = base.problem_at(lam)
@@ -206,7 +230,14 @@ def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution,
         )
         for it in its
     ]
-    return tuple(certified_gait(sols[k], base.takeoff, sols[1 - k].touchdown_state) for k in (0, 1))
+    sols = [certified_gait(sols[k], base.takeoff, sols[1 - k].touchdown_state) for k in (0, 1)]
+    if not all(s.success for s in sols) or not problem.analysis.stability:
+        return tuple(sols)
+    try:
+        stability = two_stride_stability(sols)
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        stability = {"error": f"stability analysis failed: {exc}"}
+    return tuple(s.with_status(s.status, s.message, stability=stability) for s in sols)
 
 
 @dataclass(frozen=True)

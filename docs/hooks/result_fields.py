@@ -345,7 +345,8 @@ BRANCH_FIELDS: list[Field] = [
         "points[].period",
         "-",
         "1, or 2 for a period-2 gait (two strides, one design; `solution`: its first stride, "
-        "whose duty factor and headline numbers the record gives)",
+        "whose duty factor and headline numbers the record gives; its multipliers: of the "
+        "two-step return map)",
         False,
     ),
     (
