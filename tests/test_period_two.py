@@ -68,13 +68,13 @@ def pitchfork(tmp_path_factory):
         cont.gait_system = made
     out = tmp_path_factory.mktemp("pitchfork")
     write_branch(out, branch, slip)
-    return branch, json.loads((out / "branch.json").read_text())
+    return branch, json.loads((out / "branch.json").read_text()), out
 
 
 def test_branch_point_of_a_gait_system_is_located_and_both_halves_of_the_other_branch_walked(
     pitchfork,
 ):
-    branch, _ = pitchfork
+    branch, _, _ = pitchfork
     singular = [s for s in branch.special_points if s["type"] == "singular"]
     assert len(singular) == 1 and singular[0]["parameter"] == pytest.approx(AT, abs=1e-6)
     assert singular[0]["switched_to"] == [1, 2] and "switched onto" in singular[0]["note"]
@@ -91,7 +91,7 @@ def test_the_switched_branches_lie_on_the_other_branch_one_half_each_side(pitchf
     """The gaits asked for at the parameter of each point after the switch: z^2 = lambda -
     AT, once with z > 0 and once with z < 0 (the two halves are mirror images, at the same
     parameter values); the branch walked keeps z = 0."""
-    branch, _ = pitchfork
+    branch, _, _ = pitchfork
     for a, b in zip(*(o.points for o in branch.offshoots)):
         assert a.parameter == pytest.approx(b.parameter, abs=1e-9)
         zs = np.array([z for lam, z in SEEN if abs(lam - a.parameter) < 1e-9])
@@ -102,13 +102,54 @@ def test_the_switched_branches_lie_on_the_other_branch_one_half_each_side(pitchf
 
 
 def test_the_switched_branches_are_written_with_their_labels(pitchfork):
-    branch, data = pitchfork
+    branch, data, _ = pitchfork
     assert [p["branch"] for p in data["points"]] == [p.branch for p in branch.points]
     assert {p["period"] for p in data["points"]} == {1}
     assert [b["branch"] for b in data["branches"]] == [1, 2]
     assert all(b["switched_at"] == pytest.approx(AT, abs=1e-6) for b in data["branches"])
     special = next(s for s in data["special_points"] if s["type"] == "singular")
     assert special["switched_to"] == [1, 2]
+
+
+def test_resuming_puts_the_new_points_after_the_branch_walked_before_the_switched_ones(
+    pitchfork,
+):
+    """``extend_branch`` of the "up" end: the new records go after the branch walked (not
+    after the switched branches), special points and labels kept in step."""
+    import shutil
+
+    from tslip_opt.branch_files import extend_branch, read_branch
+
+    branch, data, out = pitchfork
+    copy = out.parent / "resumed"
+    shutil.copytree(out, copy)
+    slip = load_problem(ROOT / "problems" / "slip.yaml")
+    arm = branch.arms["up"][-1:]  # a stand-in for the points a resume adds
+    extend_branch(read_branch(copy, slip, ANGLE), "up", arm, "reached the end")
+    new = json.loads((copy / "branch.json").read_text())
+    n = sum(p["branch"] == 0 for p in data["points"])
+    assert [p["branch"] for p in new["points"]] == [0] * (n + 1) + [1] * 3 + [2] * 3
+    assert new["points"][n]["parameter"] == arm[0].parameter
+    assert new["branches"] == data["branches"] and new["ends"]["up"] == "reached the end"
+    singular = next(s for s in new["special_points"] if s["type"] == "singular")
+    assert new["points"][singular["index"]]["special"] == "singular"
+
+
+def test_the_diagram_does_not_join_points_of_different_branches():
+    from tslip_opt.branch_report import segments
+
+    def point(parameter, branch):
+        return {
+            "parameter": parameter,
+            "status": "success",
+            "spectral_radius": 0.5,
+            "branch": branch,
+            "duty_factor": 0.3,
+        }
+
+    runs = segments([point(0, 0), point(1, 0), point(2, 1), point(3, 1)], "duty_factor")
+    xs = runs["stable"][0]
+    assert xs[:2] == [0, 1] and xs[3:5] == [2, 3] and len(xs) == 6  # no run from 1 to 2
 
 
 # --- period doubling of the VPA at 8 m/s onto the two-stride gaits -----------------------
@@ -245,3 +286,32 @@ def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkey
     for flag in ([], ["--switch-branches"]):
         assert main([*command, *flag, "--quiet", "-o", str(tmp_path / str(len(flag)))]) != 0
     assert asked == [False, True]
+
+
+@pytest.mark.parametrize(
+    ("name", "key", "changes", "regular"),
+    [
+        # the pure SLIP: vy and the pitch rate cross the strides (conserved within each)
+        ("slip.yaml", ANGLE, {ANGLE: 55.0}, True),
+        # at its period doubling (located by the multiplier): a branch point
+        ("slip.yaml", ANGLE, {ANGLE: 57.813554828500855}, False),
+        # a world-frame VPB: the touch-down pitch anchor of stride 1 only
+        ("vpb_limit.yaml", "vp.radius", {"continuation": None}, True),
+    ],
+)
+def test_two_stride_system_is_square_solved_by_the_doubled_gait_and_singular_at_the_doubling(
+    name, key, changes, regular
+):
+    from tslip_opt.api import solve
+    from tslip_opt.gait_system import gait_system
+    from tslip_opt.period_two import two_stride_system
+
+    problem = load_problem(ROOT / "problems" / name).replace(changes)
+    gait = solve(problem)
+    base = gait_system(problem, key, gait.raw.iterate.takeoff, gait.raw.iterate)
+    two = two_stride_system(base)
+    square = two.square()
+    F, A = square.extended(square.point(two.doubled(base.u0), base.lam0))
+    assert np.max(np.abs(F)) < 1e-9 and A.shape[0] + 1 == A.shape[1]
+    s = np.linalg.svd(A, compute_uv=False)
+    assert (s[-1] / s[0] > 1e-4) if regular else (s[-1] / s[0] < 1e-9)
