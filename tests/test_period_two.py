@@ -3,6 +3,7 @@ system, walked out both ways and written to branch.json; and at a period doublin
 onto the two-stride (period-2) gait system, whose gaits are certified over two strides."""
 
 import json
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -185,6 +186,9 @@ def test_period_doubling_switches_onto_certified_two_stride_gaits(doubling):
     branch, _ = doubling
     pd = _pd(branch)
     assert "through -1" in pd["note"] and pd["switched_to"] == [1, 2]
+    # Keller's switch leaves the doubled gait opposite in the two strides (the -1 eigenvector)
+    spread = float(re.search(r"\|e1 \+ e2\| / \|e1 - e2\| = ([0-9.e-]+)", pd["note"])[1])
+    assert spread < 0.1
     assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
     for offshoot in branch.offshoots:
         assert len(offshoot.points) == 3

@@ -218,7 +218,9 @@ def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBran
             )
         heading = outer["heading"] or DIRECTIONS[direction]
         walked = "up" if heading > 0 else "down"
-        branch = continue_branch(at, key, directions=(walked,), start=gait, held=held, **options)
+        branch = continue_branch(
+            at, key, directions=(walked,), start=gait, held=held, switch_branches=False, **options
+        )
         extend_branch(saved, direction, branch.arms.get(walked, ()), branch.ends[walked])
         saved = read_branch(saved.directory, problem, key)
         if branch.ends[walked] == INTERRUPTED:

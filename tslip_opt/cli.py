@@ -478,6 +478,11 @@ def _cmd_continue(args) -> int:
             data = read_branch(directory, problem, key).data
     for direction, why in data["ends"].items():
         print(f"{direction:<5} ended: {why}")
+    for b in data.get("branches", []):
+        print(
+            f"branch {b['branch']} (period {b['period']}, switched onto at {key} = "
+            f"{b['switched_at']:.8g}, {b['points']} points) ended: {b['end']}"
+        )
     for s in data["special_points"]:
         print(f"{s['type']:<12} at {key} = {s['parameter']:.8g} (point {s['index']})")
     print(f"written           {directory}/branch.json ({len(data['points'])} points)")

@@ -341,7 +341,10 @@ def _branch_off(walk: _Walk, point: BranchPoint, event) -> BranchPoint:
         arm = replace(
             walk, origin=(y, t), offshoots=None, first=None, max_points=walk.max_points - 1
         )  # the origin counts as its first point
-        numbers.append(_offshoot(walk, 1, point.parameter, side, *_walk(arm, _sign(t))))
+        walked, end = _walk(arm, _sign(t))
+        numbers.append(_offshoot(walk, 1, point.parameter, side, walked, end))
+        if end == INTERRUPTED:  # a Ctrl-C ends the whole branch, not only this one
+            raise KeyboardInterrupt
     note = f"branch point: switched onto branches {numbers[0]} and {numbers[1]}"
     return replace(point, note=note, switched_to=tuple(numbers))
 
@@ -380,8 +383,9 @@ def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
         numbers.append(_offshoot(walk, 2, doubling.parameter, side, made, doubling.ends[side]))
     note = (
         f"{point.note}; the two-stride gaits branch off at {system.key} = "
-        f"{doubling.parameter:.9g} (+-{doubling.parameter_error:.1e}): branches "
-        f"{', '.join(map(str, numbers))} (period 2)"
+        f"{doubling.parameter:.9g} (+-{doubling.parameter_error:.1e}), leaving it opposite "
+        f"in the two strides (|e1 + e2| / |e1 - e2| = {doubling.kernel_antisymmetry:.2g}): "
+        f"branches {', '.join(map(str, numbers))} (period 2)"
     )
     return replace(point, note=note, switched_to=tuple(numbers))
 
