@@ -1,0 +1,107 @@
+"""Where does the period-2 family of the VPA at 8 m/s go? The body-frame VPA (duty 0.5, damping
+and touch-down angle free, ``problems/vp_stability.yaml``) loses stability by a period
+doubling near r_VP = +0.248 m; this locates it on the period-1 branch, switches onto the
+two-stride gaits there (``period_two.period_doubling``, one half: the other is the same gaits
+with the strides swapped) and walks them until the step control, the certificate or the point
+budget ends them, recording the amplitude, the design and the two-step multipliers.
+
+Writes benchmarks/results/period_two.json and .md (a few minutes, CPU heavy: run once).
+
+    TSLIP_OPT_COMPILE=never OPENBLAS_NUM_THREADS=1 python benchmarks/period_two.py
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tslip_opt import design_parameters as dp
+from tslip_opt.continuation import _settings as settings_of
+from tslip_opt.continuation import continue_branch
+from tslip_opt.gait_system import gait_system
+from tslip_opt.period_two import period_doubling
+from tslip_opt.spec import load_problem
+
+KEY = "vp.radius"
+MAX_POINTS = 40
+
+
+def record(point) -> dict:
+    """One period-2 point: its parameter, amplitude, design, each stride's duty factor and
+    the two-step spectral radius."""
+    first, second = point.strides
+    return {
+        "parameter": point.parameter,
+        "certified": point.success,
+        "failure": point.failure or None,
+        "amplitude": point.amplitude,
+        "design": dp.file_values(first.raw.iterate.D),
+        "duty_factors": [s.to_dict()["gait"]["duty_factor"] for s in point.strides],
+        "spectral_radius": first.stability.get("spectral_radius"),
+        "second_stride_certified": second.success,
+    }
+
+
+def main() -> None:
+    problem = load_problem(ROOT / "problems" / "vp_stability.yaml").replace(
+        {KEY: 0.255, "continuation": None}
+    )
+    t0 = time.perf_counter()
+    branch = continue_branch(problem, KEY, step=0.01, max_points=1, directions=("down",))
+    pd = next(p for p in branch.points if p.special == "stability")
+    gait = pd.solution
+    base = gait_system(gait.problem, KEY, gait.raw.iterate.takeoff, gait.raw.iterate)
+    # the step control continue_branch gives this branch (its first step 0.01 m)
+    doubling = period_doubling(base, settings_of(base.square(), base, 0.01), MAX_POINTS, sides=(1,))
+    seconds = time.perf_counter() - t0
+    points = [record(p) for p in doubling.arms[1]]
+    out = {
+        "problem": "problems/vp_stability.yaml at r_VP from 0.255 m",
+        "period_doubling_multiplier": {"parameter": pd.parameter, "note": pd.note},
+        "period_doubling_two_stride_branch_point": {
+            "parameter": doubling.parameter,
+            "parameter_error": doubling.parameter_error,
+            "kernel_antisymmetry": doubling.kernel_antisymmetry,
+        },
+        "end": doubling.ends[1],
+        "points": points,
+        "seconds": seconds,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    results = ROOT / "benchmarks" / "results"
+    (results / "period_two.json").write_text(json.dumps(out, indent=1) + "\n")
+    (results / "period_two.md").write_text(_table(out))
+    print(_table(out))
+
+
+def _table(out: dict) -> str:
+    """The points as a Markdown table."""
+    rows = [
+        "| r_VP (m) | amplitude | damping (N s/m^2) | TD angle (deg) | duty factors | "
+        "two-step spectral radius | certified |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for p in out["points"]:
+        radius = p["spectral_radius"]
+        rows.append(
+            f"| {p['parameter']:.6f} | {p['amplitude']:.4f} | {p['design']['damping']:.1f} | "
+            f"{p['design']['touchdown_angle_deg']:.3f} | "
+            f"{p['duty_factors'][0]:.4f} / {p['duty_factors'][1]:.4f} | "
+            f"{'-' if radius is None else f'{radius:.4f}'} | {p['certified']} |"
+        )
+    bp = out["period_doubling_two_stride_branch_point"]
+    return (
+        f"Period-2 gaits of the VPA at 8 m/s from its period doubling "
+        f"(multiplier: r_VP = {out['period_doubling_multiplier']['parameter']:.9f} m; "
+        f"two-stride branch point: {bp['parameter']:.9f} m). End: {out['end']}. "
+        f"{out['seconds']:.0f} s, written {out['written']}.\n\n" + "\n".join(rows) + "\n"
+    )
+
+
+if __name__ == "__main__":
+    main()
