@@ -37,6 +37,8 @@ def record(point) -> dict:
     first, second = point.strides
     return {
         "parameter": point.parameter,
+        "special": point.special,
+        "parameter_error": point.parameter_error,
         "certified": point.success,
         "failure": point.failure or None,
         "amplitude": point.amplitude,
@@ -82,14 +84,15 @@ def main() -> None:
 def _table(out: dict) -> str:
     """The points as a Markdown table."""
     rows = [
-        "| r_VP (m) | amplitude | damping (N s/m^2) | TD angle (deg) | duty factors | "
+        "| r_VP (m) | special | amplitude | damping (N s/m^2) | TD angle (deg) | duty factors | "
         "two-step spectral radius | certified |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for p in out["points"]:
         radius = p["spectral_radius"]
         rows.append(
-            f"| {p['parameter']:.6f} | {p['amplitude']:.4f} | {p['design']['damping']:.1f} | "
+            f"| {p['parameter']:.6f} | {p['special'] or ''} | {p['amplitude']:.4f} | "
+            f"{p['design']['damping']:.1f} | "
             f"{p['design']['touchdown_angle_deg']:.3f} | "
             f"{p['duty_factors'][0]:.4f} / {p['duty_factors'][1]:.4f} | "
             f"{'-' if radius is None else f'{radius:.4f}'} | {p['certified']} |"

@@ -374,6 +374,8 @@ def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
                 BranchPoint(
                     p.parameter,
                     first,
+                    p.special,
+                    p.parameter_error,
                     heading=int(np.sign(p.parameter - before)),
                     held=walk.held,
                     second=second,

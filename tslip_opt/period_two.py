@@ -242,11 +242,13 @@ def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution,
 
 @dataclass(frozen=True)
 class PeriodTwoPoint:
-    """A point of a period-2 branch: its parameter and its two certified strides."""
+    """A point of a period-2 branch: its parameter and its two certified strides; for a
+    located fold or branch point of the branch its type and parameter error bound."""
 
     parameter: float
     strides: tuple  # (Solution, Solution)
-    y: np.ndarray  # the point of the two-stride system (scaled)
+    special: str | None = None  # "fold" or "singular" (``arclength.trace``'s events)
+    parameter_error: float | None = None
 
     @property
     def success(self) -> bool:
@@ -277,17 +279,22 @@ class PeriodDoubling:
 
 
 def period_two_arm(system: TwoStrideSystem, y, t, settings: Settings, max_points: int):
-    """The certified points of the two-stride branch from (``y``, ``t``) and why it ended
-    (a point that fails its certificate ends it, kept)."""
+    """The certified points of the two-stride branch from (``y``, ``t``), its located folds
+    and branch points among them, and why it ended (a point that fails its certificate ends
+    it, kept)."""
     square = system.square()
     points = []
     for event in trace(square, y, t, settings, max_points - 1):
         if event.kind == "end":
             return points, event.detail
-        if event.kind != "point":
-            continue
+        special = None if event.kind == "point" else event.kind
         points.append(
-            PeriodTwoPoint(square.parameter(event.y), certified_strides(system, event.y), event.y)
+            PeriodTwoPoint(
+                square.parameter(event.y),
+                certified_strides(system, event.y),
+                special,
+                event.detail if special else None,
+            )
         )
         if not points[-1].success:
             return points, f"not certified: {points[-1].failure}"
@@ -314,7 +321,7 @@ def period_doubling(
         except RuntimeError as exc:
             arms[side], ends[side] = (), f"no switch onto the period-2 branch: {exc}"
             continue
-        first = PeriodTwoPoint(square.parameter(y), certified_strides(system, y), y)
+        first = PeriodTwoPoint(square.parameter(y), certified_strides(system, y))
         d1, d2 = (v - w for v, w in zip(system.vectors(y[:-1]), system.vectors(hit.y[:-1])))
         spread = float(np.linalg.norm(d1 + d2) / np.linalg.norm(d1 - d2))
         rest, ends[side] = (
