@@ -270,6 +270,7 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     if isinstance(begun, str):
         return points, begun
     y, t, first = begun
+    walk = replace(walk, origin=None)  # a guard switch or a bound walks on from its own point
     previous, last = (y, t), (y, first)
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":

@@ -42,8 +42,10 @@ from .stability import SECTION, floquet, jacobian_fd, jacobian_sensitivity
 from .transcription import NOMINAL_STATE_SCALE, Key, build_nlp, with_design
 from .verify import certify, sample_trajectory, torque_law
 
-#: target blocks of the one-stride NLP, combined over the two strides: summed (the mean speed's
-#: row is a distance deficit) or time-weighted (the duty factor, the mean trunk angle)
+#: target blocks of the one-stride NLP, combined over the two strides (each combination has the
+#: one-stride row's right-hand side): averaged (the mean speed's row is a distance deficit, so
+#: its mean is that of the two strides together) or time-weighted (the duty factor, the mean
+#: trunk angle)
 TARGETS = {"average_speed": "sum", "duty_factor": "time", "mean_trunk_angle": "time"}
 GAUGES = ("pitch_anchor",)  # rows of stride 1 only
 CROSS_1 = (1, 2, 3, 4, 5)  # the states (y, phi, vx, vy, omega) matched from stride 1 to 2
@@ -67,6 +69,7 @@ def _ends(nlp, w, p):
 
 
 def _block_of(nlp, row: int):
+    """The labelled constraint block that holds ``row`` of g."""
     return next(b for b in nlp.blocks if b.start <= row < b.stop)
 
 
@@ -102,7 +105,7 @@ def _two_stride_function(key: Key, eq: tuple) -> tuple[ca.Function, np.ndarray]:
                 if TARGETS[name] == "sum"
                 else (g1[r] * e1[2] + g2[r] * e2[2]) / (e1[2] + e2[2])
             )
-            rhs.append(i if TARGETS[name] == "time" else -1)
+            rhs.append(i)
     G = ca.vertcat(*rows)
     out = [G, ca.jacobian(G, w1), ca.jacobian(G, w2), ca.jacobian(G, p)]
     return ca.Function("two_stride", [w1, w2, p], out), np.array(rhs, dtype=int)
@@ -116,7 +119,7 @@ class TwoStrideSystem:
 
     base: GaitSystem
     second: np.ndarray  # indices (of the decision vector) of stride 2's own unknowns
-    shared: np.ndarray  # over ``base.free``: True where a design value, shared by the strides
+    shared: np.ndarray  # over ``base.free``: 1.0 where a design value (shared), else 0.0
 
     @property
     def _function(self):
