@@ -437,6 +437,7 @@ def _cmd_continue(args) -> int:
         step=args.step,
         max_points=args.max_points,
         directions=args.directions,
+        switch_branches=args.switch_branches or None,
     )
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
     if fold_mode:
@@ -466,12 +467,22 @@ def _cmd_continue(args) -> int:
             data = resume_branch(saved, problem, key, **options).data
         else:
             branch = continue_branch(
-                problem, key, directions=settings["directions"], start=start, **options
+                problem,
+                key,
+                directions=settings["directions"],
+                start=start,
+                switch_branches=settings["switch_branches"],
+                **options,
             )
             write_branch(directory, branch, problem)
             data = read_branch(directory, problem, key).data
     for direction, why in data["ends"].items():
         print(f"{direction:<5} ended: {why}")
+    for b in data.get("branches", []):
+        print(
+            f"branch {b['branch']} (period {b['period']}, switched onto at {key} = "
+            f"{b['switched_at']:.8g}, {b['points']} points) ended: {b['end']}"
+        )
     for s in data["special_points"]:
         print(f"{s['type']:<12} at {key} = {s['parameter']:.8g} (point {s['index']})")
     print(f"written           {directory}/branch.json ({len(data['points'])} points)")
@@ -668,6 +679,12 @@ def _add_continue_parser(subparsers) -> None:
     )
     p.add_argument(
         "--fold-step", type=float, help="step of --fold-in's values (default: a sixth of the range)"
+    )
+    p.add_argument(
+        "--switch-branches",
+        action="store_true",
+        help="at a branch point and a period doubling, walk the branches leaving it too "
+        "(the period-2 gaits at a period doubling)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
