@@ -12,6 +12,7 @@ Writes benchmarks/results/period_two.json and .md (a few minutes, CPU heavy: run
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -49,7 +50,8 @@ def record(point) -> dict:
     }
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     problem = load_problem(ROOT / "problems" / "vp_stability.yaml").replace(
         {KEY: 0.255, "continuation": None}
     )

@@ -1,8 +1,12 @@
 """Shared fixtures: random valid stance states and parameter vectors."""
 import os
-from pathlib import Path
 
-import numpy as np
+# one BLAS thread (set before numpy loads it): the suite runs serially, and on a loaded 2-core
+# machine a multi-threaded solve of a 163x163 system took 0.14 s against 0.001 s
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 import pytest
 
 from tslip_opt.model import PARAM_INDEX, Structure, parameter_vector
