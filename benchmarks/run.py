@@ -262,6 +262,26 @@ def repeated_sweep(cases, directory: Path, repeats: int) -> dict:
     }
 
 
+def stability_pairs(off, on, directory: Path, pairs: int) -> dict:
+    """The sweep with the stability analysis off, then on, back to back ``pairs`` times (both of
+    a pair see the shared machine of the same moment), after the first run with it on has built
+    the CasADi maps of its structures: each run's total, its stability stage, and the median of
+    the pairs' ratios on / off."""
+    runs = [
+        (tslip_opt_sweep(off, directory / "off"), tslip_opt_sweep(on, directory / "on"))
+        for _ in range(pairs)
+    ]
+    ratios = [b["total_s"] / a["total_s"] for a, b in runs]
+    return {
+        "off_s": [a["total_s"] for a, _ in runs],
+        "on_s": [b["total_s"] for _, b in runs],
+        "stability_stage_s": [b["stages_s"]["stability"] for _, b in runs],
+        "certified": [b["certified"] for _, b in runs],
+        "ratios": ratios,
+        "ratio_median": statistics.median(ratios),
+    }
+
+
 def certification_times(cases, directory: Path, repeats: int = 5) -> list[float]:
     """Time of the certificate alone for each certified gait (warm solve from its own file):
     the median of ``repeats`` certificates of each, so that one slow moment of a shared
@@ -519,9 +539,21 @@ def markdown(report: dict) -> str:
         f"{t['cold']['total_s']:.2f} s",
         f"- certificate per gait (median of 5 of each gait), median / max over the gaits: "
         f"{_ms(t['certify_s_median'])} / {_ms(t['certify_s_max'])}",
-        f"- sweep with the stability analysis on (Floquet multipliers of every certified gait): "
-        f"{t['with_stability']['total_s']:.2f} s",
+        f"- sweep with the stability analysis on (Floquet multipliers of every certified gait), "
+        f"first run (a single run after the stability-off ones; it builds the CasADi apex map of "
+        f"each structure): {t['with_stability']['total_s']:.2f} s, of which stability "
+        f"{t['with_stability']['stages_s']['stability']:.2f} s",
     ]
+    if t.get("stability_pairs"):
+        p = t["stability_pairs"]
+        lines.append(
+            f"- then stability off / on back to back, {len(p['ratios'])} pairs: on / off "
+            f"{p['ratio_median']:.2f}x (median of the pairs; pairs "
+            + ", ".join(f"{a:.2f} / {b:.2f} s" for a, b in zip(p["on_s"], p["off_s"]))
+            + "; stability stage "
+            + ", ".join(f"{x:.2f}" for x in p["stability_stage_s"])
+            + " s)"
+        )
     if t.get("cli_jobs1"):
         runs = "; ".join(
             ", ".join(f"{x:.2f}" for x in t[k]["runs_s"]) for k in ("cli_jobs1", "cli_jobs2")
@@ -609,6 +641,7 @@ def main(argv=None) -> int:
                 t["compiled"] = repeated_sweep(core, work / "compiled", args.repeats)
                 best = "compiled"
         t["with_stability"] = tslip_opt_sweep(full, work / "full")
+        t["stability_pairs"] = stability_pairs(core, full, work / "pairs", args.repeats)
         cert = certification_times(cases, work / best)
         t["certify_s_median"] = statistics.median(cert) if cert else float("nan")
         t["certify_s_max"] = max(cert) if cert else float("nan")

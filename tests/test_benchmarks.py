@@ -20,6 +20,8 @@ def test_quick_benchmark_runs(tmp_path):
     graph = report["tslip_opt"]["graph"]
     assert graph["certified"] == graph["cases"] == 4
     assert report["tslip_opt"]["with_stability"]["certified"] == 4
+    assert report["tslip_opt"]["stability_pairs"]["certified"] == [4]
+    assert report["tslip_opt"]["stability_pairs"]["stability_stage_s"][0] > 0
     assert report["baseline"]["cases"] == 4 and "ratio" in report and "ratio_whole_sweep" in report
     stages = graph["stages_s"]
     assert all(stages[name] > 0 for name in ("ipopt", "certify", "analysis", "trajectory", "files"))

@@ -82,7 +82,7 @@ def _stance(model, X0, T_comp, T_dec, P, guard: str, steps: int):
     rhs = lambda X: model.stance_rhs(X, model.vp_torque(X, Ps), Ps)  # noqa: E731
     one = ca.Function(
         "rk8", [Xs, hs, Ps], [INTEGRATORS["rk8"].step(lambda X, s: rhs(X), Xs, 0.0, 1.0, hs)]
-    )
+    ).expand()  # one step as SX: its derivatives evaluate ~2x faster than the MX graph's
     many = one.fold(steps)
     X_ms = many(X0, T_comp / steps, ca.repmat(P, 1, steps))
     X_to = many(X_ms, T_dec / steps, ca.repmat(P, 1, steps))
@@ -92,13 +92,10 @@ def _stance(model, X0, T_comp, T_dec, P, guard: str, steps: int):
 
 
 def _implicit(name, w, Ts, Ps, G, out) -> ca.Function:
-    """(w, T, P) -> (G, G_T, G_w, out, out_T, out_w): event conditions G(w, T) and outputs with
-    their Jacobians, for ``_implicit_jacobian``."""
-    return ca.Function(
-        name,
-        [w, Ts, Ps],
-        [G, ca.jacobian(G, Ts), ca.jacobian(G, w), out, ca.jacobian(out, Ts), ca.jacobian(out, w)],
-    )
+    """(w, T, P) -> (G, d(G, out)/d(T, w)): event conditions G(w, T) (as many as event times)
+    and the Jacobian of them and the outputs, for ``_implicit_jacobian``. One Jacobian, not
+    four: each alone re-runs the sweep through the stance."""
+    return ca.Function(name, [w, Ts, Ps], [G, ca.jacobian(ca.vertcat(G, out), ca.vertcat(Ts, w))])
 
 
 @lru_cache(maxsize=32)
@@ -143,8 +140,10 @@ def _implicit_jacobian(fG: ca.Function, w, T, P):
     the root, those of a certified gait, need one evaluation). Returns (Jacobian, event
     residual)."""
     T = np.asarray(T, dtype=float).copy()
+    n = len(T)
     for _ in range(20):  # Newton on the event times of the discretised map
-        g, g_T, g_w, _, o_T, o_w = (np.asarray(v) for v in fG(w, T, P))
+        g, jac = (np.asarray(v) for v in fG(w, T, P))
+        g_T, g_w, o_T, o_w = jac[:n, :n], jac[:n, n:], jac[n:, :n], jac[n:, n:]
         dT = np.linalg.solve(g_T, -g.ravel())
         if np.max(np.abs(dT)) < EVENT_TOL:  # this evaluation's derivatives are the answer
             break
