@@ -214,16 +214,27 @@ def test_freedom_lets_the_objective_improve(solved):
 
 
 def test_least_squares_target_is_hit_when_free(solved):
+    """With the duty factor free the touch-down angle is a design freedom (searched over its
+    bounds, ``design_search``); the bounds are those around this gait (about 55 deg: with the
+    default 20-85 deg, 10 of the 13 scan points have no gait and cost three infeasibility
+    verdicts each, ~90 % of the test's time, without testing anything more)."""
     pr = parse_problem(
         {
             "gait": {"speed": 4.0, "duty_factor": None},
             "vp": {"radius": 0.4},
+            "free": {
+                "damping": {"min": 0, "max": 20000},
+                "touchdown_angle_deg": {"min": 52.5, "max": 66.0},
+            },
             "objective": [{"name": "target_least_squares", "targets": {"duty_factor": 0.47}}],
         }
     )
     sol = solve(pr, start=solved["vpa_4"].raw.iterate)
     assert sol.success, sol.message
     assert sol.raw.duty_factor == pytest.approx(0.47, abs=1e-4)
+    assert sol.optimisation["parameters"] == ["touchdown_angle_deg"]
+    assert sol.optimisation["check"]["passed"]
+    assert 52.5 < sol.optimisation["local_optima"][0]["design"]["touchdown_angle_deg"] < 66.0
 
 
 def test_relaxed_mode_reports_its_focus_residual(solved):
