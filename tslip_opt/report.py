@@ -247,7 +247,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
         sweep_figures(directory, rows, figs)
         atlas_figures(rows, figs)
-        reproduction_figures(branch_data(rows, directory), figs)
+        reproduction_figures(branch_data(rows), figs)  # best gaits only: no trajectory read
         bar.update(1)
         ranking = compare([directory], objective, by="gait.speed")
         rank_rows = [(g, i, r["case_id"], r.get("vp.radius"), r.get("vp.frame"), r["objective"])

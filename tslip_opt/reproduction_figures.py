@@ -3,8 +3,13 @@ case drawn over the paper's printed ranges as shaded bands (CasADi-free)."""
 
 from __future__ import annotations
 
+from functools import partial
+
+import numpy as np
+
 from .figures import Figures, pyplot, radius_color
 from .reproduction_data import AVIAN_DUTY_BAND, Data, stance_averaged_cot
+from .sweep_figures import thin_legend
 from .sweep_summary import number
 
 BAND = {"color": "0.85", "zorder": 0}
@@ -12,9 +17,7 @@ BAND = {"color": "0.85", "zorder": 0}
 
 def _scatter(ax, rows, key, scale=1.0, label_prefix="", **style):
     """One point per gait at (speed + a small offset by VP radius, value), coloured by radius."""
-    for radius in sorted({number(r, "vp.radius") for r in rows}):
-        here = [r for r in rows if number(r, "vp.radius") == radius]
-        xs = [number(r, "gait.speed") + 0.15 * radius for r in here]
+    for radius, (here, xs) in _by_radius(rows).items():
         ys = [number(r, key) * scale if isinstance(key, str) else key(r) for r in here]
         ax.scatter(
             xs, ys, color=radius_color(radius), label=f"{label_prefix}r = {radius:+.1f} m", **style
@@ -22,10 +25,11 @@ def _scatter(ax, rows, key, scale=1.0, label_prefix="", **style):
 
 
 def _legend(ax, **style) -> None:
-    """A legend with each label once (one artist per gait carries its series' label)."""
+    """A legend with each label once (one artist per radius carries its series' label), at
+    most ``thin_legend``'s entries."""
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
-    ax.legend(list(unique.values()), list(unique), fontsize=7, **style)
+    thin_legend(ax, 7, list(unique.values()), list(unique), **style)
 
 
 def duty_grf_figure(data: Data):
@@ -69,25 +73,52 @@ def damping_angles_figure(data: Data):
     return fig
 
 
+def _by_radius(rows) -> dict:
+    """The rows per VP radius (sorted), each group with its x positions: speed + 0.15 r."""
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault(number(r, "vp.radius"), []).append(r)
+    return {
+        rv: (here, np.array([number(r, "gait.speed") + 0.15 * rv for r in here]))
+        for rv, here in sorted(groups.items())
+    }
+
+
+def _range_bars(ax, rows, ends, alpha: float, size: float, mark_label: str) -> None:
+    """A min-max bar per gait and a black dot inside it (``ends(row)``: low, high, dot) at
+    speed + 0.15 r, coloured by radius: one line set and one scatter per radius (a bar patch
+    per gait costs seconds per thousand gaits; 5 pt is about the 0.1 m/s the bars were)."""
+    for rv, (here, xs) in _by_radius(rows).items():
+        low, high, mark = np.array([ends(r) for r in here]).T
+        ax.vlines(
+            xs,
+            low,
+            high,
+            colors=radius_color(rv),
+            linewidth=5,
+            alpha=alpha,
+            capstyle="butt",
+            label=f"r = {rv:+.1f} m",
+        )
+        ax.scatter(xs, mark, color="k", s=size, label=mark_label, zorder=3)
+
+
+def _leg_ends(row) -> tuple:
+    """Shortest and rest leg length (l0) and the length at take-off."""
+    low = 1 - number(row, "metrics.max_leg_compression")
+    return low, 1.0, number(row, "metrics.leg_length_takeoff")
+
+
+def _energy_ends(key: str, row) -> tuple:
+    """Minimum, maximum and time mean of the energy ``key`` over the step."""
+    return tuple(number(row, f"energy.{key}.{part}") for part in ("min", "max", "mean"))
+
+
 def leg_length_figure(data: Data):
     """Leg length min-max bars per gait with the take-off length dotted; 4-8 % short shaded."""
     fig, ax = pyplot().subplots(figsize=(8, 4))
     ax.axhspan(0.92, 0.96, **BAND, label="paper: take-off 4-8 % short")
-    for r in data.best:
-        x, rv = number(r, "gait.speed") + 0.15 * number(r, "vp.radius"), number(r, "vp.radius")
-        low = 1 - number(r, "metrics.max_leg_compression")
-        ax.bar(
-            x,
-            1 - low,
-            bottom=low,
-            width=0.1,
-            color=radius_color(rv),
-            alpha=0.5,
-            label=f"r = {rv:+.1f} m",
-        )
-        ax.scatter(
-            [x], [number(r, "metrics.leg_length_takeoff")], color="k", s=10, label="take-off length"
-        )
+    _range_bars(ax, data.best, _leg_ends, 0.5, 10, "take-off length")
     ax.set(
         xlabel="speed (m/s)",
         ylabel="leg length (l0)",
@@ -139,19 +170,7 @@ def energy_figure(data: Data):
     """Energy min-max bars with the time mean dotted, against speed (paper's Fig. 15)."""
     fig, axes = pyplot().subplots(1, len(ENERGIES), figsize=(12, 4))
     for ax, (key, title) in zip(axes, ENERGIES):
-        for r in data.best:
-            x, rv = number(r, "gait.speed") + 0.15 * number(r, "vp.radius"), number(r, "vp.radius")
-            lo, hi = number(r, f"energy.{key}.min"), number(r, f"energy.{key}.max")
-            ax.bar(
-                x,
-                hi - lo,
-                bottom=lo,
-                width=0.1,
-                color=radius_color(rv),
-                alpha=0.6,
-                label=f"r = {rv:+.1f} m",
-            )
-            ax.scatter([x], [number(r, f"energy.{key}.mean")], color="k", s=8, label="mean")
+        _range_bars(ax, data.best, partial(_energy_ends, key), 0.6, 8, "mean")
         ax.set(xlabel="speed (m/s)", ylabel="energy (J)", title=f"{title}: min-max, mean")
     return fig
 

@@ -22,16 +22,58 @@ def _versus(view: SweepResult, ax, key: str, by_speed: bool) -> None:
         ax.text(0.5, 0.5, f"{values[0]:.4g} in every certified case", ha="center", va="center",
                 transform=ax.transAxes, color="0.3")
     else:
-        for group in view.radii if by_speed else view.speeds:
-            pts = sorted((x_of(r), number(r, key)) for r in view.certified if group_of(r) == group)
+        groups, speeds = _groups(view, group_of), view.speeds
+        for group in view.radii if by_speed else speeds:
+            pts = sorted((x_of(r), number(r, key)) for r in groups.get(group, ()))
             if pts:
                 x, y = zip(*pts)
                 style = (dict(label=f"r = {group:+.2g} m", color=radius_color(group)) if by_speed
-                         else dict(label=f"{group:g} m/s"))
+                         else dict(label=f"{group:g} m/s", color=_speed_color(speeds, group)))
                 ax.plot(x, y, marker="o", **style)
         min_span(ax)
     no_gait_strip(ax, [x_of(r) for r in view.failed], view.failed)
     ax.set_xlabel("speed (m/s)" if by_speed else "VP radius (m)")
+
+
+#: legend entries of a panel at most: a dense sweep (an atlas: 50 VP radii) lists every k-th
+#: of its lines (the colours run in order), not one entry each (a legend taller than the figure
+#: collapses the layout)
+LEGEND_ENTRIES = 12
+#: legend entries that explain the marks rather than name a series: never left out
+EXPLAINING = ("no gait", "paper", "ring", "certified")
+
+
+def _groups(view: SweepResult, group_of) -> dict:
+    """The certified rows per value of ``group_of`` (one pass, not one per group)."""
+    out: dict = {}
+    for r in view.certified:
+        out.setdefault(group_of(r), []).append(r)
+    return out
+
+
+def _speed_color(speeds: list, speed: float):
+    """A line colour of a speed of ``speeds``: the default cycle for a few speeds, viridis over
+    many (the cycle's ten colours would repeat)."""
+    if len(speeds) <= 10:
+        return None
+    return pyplot().get_cmap("viridis")(speeds.index(speed) / (len(speeds) - 1))
+
+
+def thin_legend(ax, fontsize: int = 7, handles=None, labels=None, **style) -> None:
+    """A legend (of ``handles`` and ``labels``, else the axes') with at most
+    ``LEGEND_ENTRIES`` data entries: every k-th, in order, the last included; the entries that
+    explain rather than name a series (the no-gait strip, the paper's bands) all stay. Its
+    title says when entries are left out."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    data = [i for i, label in enumerate(labels) if not label.startswith(EXPLAINING)]
+    if len(data) <= LEGEND_ENTRIES:
+        ax.legend(handles, labels, fontsize=fontsize, **style)
+        return
+    step = -(-len(data) // (LEGEND_ENTRIES - 1))
+    keep = sorted(set(data[::step]) | {data[-1]} | (set(range(len(labels))) - set(data)))
+    ax.legend([handles[i] for i in keep], [labels[i] for i in keep], fontsize=fontsize,
+              title=f"every {step}th of {len(data)} entries", title_fontsize=fontsize, **style)
 
 
 def no_gait_reason(row: dict) -> str:
@@ -66,7 +108,7 @@ def _panels(view: SweepResult, shape: tuple, figsize: tuple, panels, by_speed: b
         ax.set_ylabel(ylabel)
         _versus(view, ax, key, by_speed)
     if legend is not None:
-        axes.ravel()[legend].legend(fontsize=legend_size)
+        thin_legend(axes.ravel()[legend], legend_size)
     return fig
 
 
@@ -106,9 +148,21 @@ def cot_figure(view: SweepResult):
     return _panels(view, (1, 3), (11, 3.2), panels, False, legend=0)
 
 
+#: speeds of the GRF profiles at most (one panel each): a dense sweep shows evenly spread ones
+PROFILE_SPEEDS = 6
+
+
+def profile_speeds(speeds: list) -> list:
+    """``speeds`` (sorted), or ``PROFILE_SPEEDS`` of them evenly spread, the ends included."""
+    if len(speeds) <= PROFILE_SPEEDS:
+        return speeds
+    return [speeds[i] for i in np.linspace(0, len(speeds) - 1, PROFILE_SPEEDS).round().astype(int)]
+
+
 def grf_profiles_figure(view: SweepResult):
-    """Vertical GRF over stance per speed for the VP radii closest to -0.4 and +0.4 m."""
-    speeds = view.speeds
+    """Vertical GRF over stance per speed (``profile_speeds``) for the VP radii closest to
+    -0.4 and +0.4 m."""
+    speeds = profile_speeds(view.speeds)
     fig, axes = pyplot().subplots(1, max(len(speeds), 1), figsize=(2.6 * max(len(speeds), 1), 3),
                                 sharey=True, squeeze=False)
     for ax, speed in zip(axes[0], speeds):
@@ -153,7 +207,7 @@ def trunk_pitch_figure(view: SweepResult):
             (axes[2], "mean pitch rate in stance (deg/s)", "metrics.mean_pitch_rate_stance_deg_s")):
         ax.set_ylabel(ylabel)
         _versus(view, ax, key, by_speed=False)
-    axes[1].legend(fontsize=7)
+    thin_legend(axes[1])
     return fig
 
 
