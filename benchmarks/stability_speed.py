@@ -8,6 +8,7 @@ re-simulation), and their agreement with the finite differences.
 
 Writes benchmarks/results/stability_speed.json. Best of ``--repeats`` per gait (the machine is
 shared: the minimum is the least disturbed run); the CasADi maps are built once before timing.
+The reference workload of ``run.py`` at the start and the end says how fast the machine ran.
 """
 
 import argparse
@@ -21,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+from benchmarks.run import reference_workload_ms  # noqa: E402
 from tests.conftest import problem  # noqa: E402
 from tslip_opt.api import solve  # noqa: E402
 from tslip_opt.model import structure_of  # noqa: E402
@@ -65,7 +67,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
-    rows = []
+    rows, reference = [], {"start": reference_workload_ms()}
     for name, case in CASES.items():
         sol = solve(problem(*case, analysis={"stability": False}))
         assert sol.success, sol.message
@@ -80,7 +82,9 @@ def main():
             }
         )
         print(json.dumps(rows[-1]))
+    reference["end"] = reference_workload_ms()  # the machine's speed (benchmarks/run.py)
     summary = {
+        "reference_workload_ms": reference,
         "median_old_ms": float(np.median([r["old_ms"] for r in rows])),
         "median_new_ms": float(np.median([r["new_ms"] for r in rows])),
         "max_fd_difference": max(
