@@ -15,6 +15,7 @@ import numpy as np
 from . import design_parameters as dp
 from . import solver as sv
 from .arclength import SquareSystem
+from .codegen import library as compiled_library
 from .errors import SpecError, TslipError
 from .iterate import Iterate
 from .model import PARAM_NAMES
@@ -68,6 +69,21 @@ def _derivatives(key: Key) -> ca.Function:
     return ca.Function("gait_derivatives", [x, p], [g, ca.jacobian(g, x), ca.jacobian(g, p)])
 
 
+#: the central-difference step of dF/dlambda on a compiled library, relative to the key's
+#: characteristic size (its error on the 4 m/s VPA in vp.radius: 7e-11 at 1e-4, 7e-9 at 1e-6,
+#: of |dF/dlambda| 0.18: rounding dominates below 1e-4)
+COMPILED_DIFFERENCE = 1e-4
+
+
+def _compiled_derivatives(key: Key, library: str, x, p, dp, h: float):
+    """(g, dense dg/dx, dg/dp . dp) from the compiled library: IPOPT's ``nlp_jac_g`` and a
+    central difference of ``nlp_g`` along ``dp`` (step ``h``; the library holds no dg/dp)."""
+    g, gx = sv._constraint_jacobian(key, library)(x, p)
+    g_of = sv._nlp_function(key, library, "nlp_g")
+    ahead, behind = (np.asarray(g_of(x, p + s * h * dp)).ravel() for s in (1, -1))
+    return g, gx, (ahead - behind) / (2 * h)
+
+
 def _posed_numbers(problem, takeoff: str, start: Iterate):
     """(structure key, bounds, scaled start vector, NLP parameters) of a problem."""
     key, _, bounds, x0, p = sv._posed(problem, takeoff, start)
@@ -94,6 +110,8 @@ class GaitSystem:
     db: np.ndarray
     guard_rows: np.ndarray  # rows of the take-off guards' inequalities (>= guard_lower)
     guard_lower: np.ndarray
+    #: the structure's compiled library (None: CasADi's graph; "": IPOPT's functions on it)
+    library: str | None = None
 
     def problem_at(self, lam: float):
         """The validated problem with the parameter at ``lam``."""
@@ -106,11 +124,18 @@ class GaitSystem:
         return x
 
     def evaluate(self, u, lam):
-        """F, dF/du, dF/dlambda at (``u``, ``lam``). dF/dlambda is CasADi's, except where
-        lambda moves a model entry that is not a design value: the shooting intervals take
-        those without derivatives (``transcription._interval_function``), so there it is a
-        central difference (step 1e-6 of the key's characteristic size)."""
+        """F, dF/du, dF/dlambda at (``u``, ``lam``). On a compiled library: its g and dg/dx,
+        and dF/dlambda a central difference (``COMPILED_DIFFERENCE``). On the graph
+        dF/dlambda is CasADi's, except where lambda moves a model entry that is not a design
+        value: the shooting intervals take those without derivatives
+        (``transcription._interval_function``), so there it is a central difference (step
+        1e-6 of the key's characteristic size)."""
         x, p = self.x_of(u), self.p0 + (lam - self.lam0) * self.dp
+        if self.library is not None:
+            h = COMPILED_DIFFERENCE * PARAMETERS[self.key][1]
+            g, gx, gp = _compiled_derivatives(self.nlp_key, self.library, x, p, self.dp, h)
+            F = g[self.eq] - (self.b0 + (lam - self.lam0) * self.db)
+            return F, gx[np.ix_(self.eq, self.free)], gp[self.eq] - self.db
         g, gx, gp = (np.asarray(v) for v in _derivatives(self.nlp_key)(x, p))
         F = g.ravel()[self.eq] - (self.b0 + (lam - self.lam0) * self.db)
         if self.exact_dp:
@@ -128,8 +153,8 @@ class GaitSystem:
         """The take-off guards' inequality rows at (``u``, ``lam``) less their lower bounds
         (>= 0 inside; the fixed guard's own row is an equality, not among them)."""
         p = self.p0 + (lam - self.lam0) * self.dp
-        g = np.asarray(_derivatives(self.nlp_key)(self.x_of(u), p)[0]).ravel()
-        return g[self.guard_rows] - self.guard_lower
+        g = np.asarray(sv._nlp_function(self.nlp_key, self.library, "nlp_g")(self.x_of(u), p))
+        return g.ravel()[self.guard_rows] - self.guard_lower
 
     def guard_label(self, i: int) -> str:
         """The physical label of guard row ``i`` (e.g. ``takeoff_other_guards[grf] (...)``)."""
@@ -218,4 +243,5 @@ def gait_system(problem, key: str, takeoff: str, start: Iterate) -> GaitSystem:
         db=(bs[1] - bs[0]) / h,
         guard_rows=guard_rows,
         guard_lower=lbg[guard_rows],
+        library=compiled_library(nlp_key),
     )
