@@ -6,41 +6,54 @@ method, certified by the re-simulation, analysed, with and without its Floquet m
     python benchmarks/continuation.py --compiled   # graph and cached libraries, side by side
 
 Writes benchmarks/results/continuation.json (--compiled: continuation_compiled.json).
-``--compiled`` times each branch on CasADi's graph and then on the compiled libraries in the
-cache (TSLIP_OPT_COMPILE=always) in the same process, but builds nothing: a structure whose
-library is not in the cache is solved on the graph and listed under ``not_cached``.
-
-The corrector's Jacobians (dF/du, dF/dlambda) are
-evaluated on the CasADi graph whatever ``TSLIP_OPT_COMPILE`` says (the compiled libraries hold
-no dF/dlambda); Newton's check at each point uses the compiled library when there is one.
+``--compiled`` times each branch on CasADi's graph, then on the compiled libraries in the
+cache (TSLIP_OPT_COMPILE=always) with the corrector still on the graph (the code before the
+corrector used the libraries: the baseline), then fully compiled, in the same process; it
+builds nothing: a structure whose library is not in the cache is solved on the graph and
+listed under ``not_cached``. It also profiles the compiled branch with multipliers (cProfile)
+and writes its point files (``write_branch``) into a temporary directory: ``stages`` holds the
+seconds of each stage, the machine's load and the reference workload of benchmarks/run.py
+(the same machine ran it 21-23 ms quiet) say how busy the machine was.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import os
 import platform
+import pstats
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.run import reference_workload_ms
 from tslip_opt import codegen
+from tslip_opt import gait_system as gs
 from tslip_opt.api import solve
+from tslip_opt.branch_files import write_branch
 from tslip_opt.continuation import continue_branch
 from tslip_opt.spec import load_problem
+
+
+def branch_of(problem, points: int, step: float, start=None):
+    """One upward branch in ``vp.radius`` from ``start`` (default: the problem's gait)."""
+    start = start or solve(problem)
+    return continue_branch(
+        problem, "vp.radius", step=step, max_points=points, directions=("up",), start=start
+    )
 
 
 def timed_branch(problem, points: int, step: float) -> dict:
     """Time one upward branch in ``vp.radius`` from the problem's certified gait."""
     start = solve(problem)
     t0 = time.perf_counter()
-    branch = continue_branch(
-        problem, "vp.radius", step=step, max_points=points, directions=("up",), start=start
-    )
+    branch = branch_of(problem, points, step, start)
     elapsed = time.perf_counter() - t0
     computed = branch.arms["up"]
     return {
@@ -62,25 +75,64 @@ def cached_only() -> list:
     return missing
 
 
+#: ``--compiled``'s runs: label -> (TSLIP_OPT_COMPILE, the corrector on the libraries)
+MODES = {
+    "graph": ("never", False),
+    "compiled_corrector_on_graph": ("always", False),
+    "compiled": ("always", True),
+}
+
+
 def runs(problem, args) -> dict:
-    """The timed branches, with and without multipliers; with ``--compiled`` each also on
-    the cached libraries (TSLIP_OPT_COMPILE=always) right after the same one on the graph
-    (never), so both see the same machine load."""
-    modes = ("never", "always") if args.compiled else (codegen.mode(),)
+    """The timed branches, with and without multipliers; with ``--compiled`` each on the
+    graph, on the libraries with the corrector on the graph (the baseline) and fully
+    compiled, one right after the other so that all see the same machine load."""
+    modes = MODES if args.compiled else {"": (codegen.mode(), True)}
+    library = gs.compiled_library
     out = {}
     for name, pr in (
         ("with_multipliers", problem),
         ("without_multipliers", problem.replace({"analysis.stability": False})),
     ):
-        for mode in modes:
+        for label, (mode, corrector) in modes.items():
             os.environ["TSLIP_OPT_COMPILE"] = mode
-            label = (
-                name
-                if not args.compiled
-                else f"{name}_{'graph' if mode == 'never' else 'compiled'}"
-            )
-            out[label] = timed_branch(pr, args.points, args.step)
+            gs.compiled_library = library if corrector else (lambda key: None)
+            out["_".join(filter(None, (name, label)))] = timed_branch(pr, args.points, args.step)
+    gs.compiled_library = library
     return out
+
+
+#: the stages of a branch point: cProfile's function name -> the stage's name
+STAGES = {
+    ("arclength.py", "trace"): "corrector (predictor, Newton, tangent, test functions)",
+    ("solver.py", "solve_newton"): "Newton's check at the parameter",
+    ("verify.py", "certify"): "certificate (re-simulation)",
+    ("verify.py", "sample_trajectory"): "trajectory sampling",
+    ("analysis.py", "analyze"): "analysis (work, energy, CoT)",
+    ("stability.py", "gait_stability"): "multipliers",
+    ("branch_files.py", "write_branch"): "point files (write_branch)",
+}
+
+
+def stages(problem, args) -> dict:
+    """cProfile of one compiled branch with multipliers and of writing its files: the seconds
+    of each stage (``STAGES``) and in all (profiled: slower than the timed runs)."""
+    os.environ["TSLIP_OPT_COMPILE"] = "always"
+    start = solve(problem)
+    profile = cProfile.Profile()
+    with tempfile.TemporaryDirectory() as directory:
+        t0 = time.perf_counter()
+        profile.enable()
+        branch = branch_of(problem, args.points, args.step, start)
+        write_branch(directory, branch, problem)
+        profile.disable()
+        total = time.perf_counter() - t0
+    seconds = {
+        STAGES[(f.rsplit("/", 1)[-1], name)]: row[3]
+        for (f, _, name), row in pstats.Stats(profile).stats.items()
+        if (f.rsplit("/", 1)[-1], name) in STAGES
+    }
+    return {"points": len(branch.points), "seconds_profiled": total, "seconds": seconds}
 
 
 def main(argv=None) -> int:
@@ -102,18 +154,25 @@ def main(argv=None) -> int:
         "machine": platform.platform(),
         "python": platform.python_version(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "load_average_1min": os.getloadavg()[0],
+        "load_average_1min_start": os.getloadavg()[0],
+        "reference_workload_ms_start": reference_workload_ms(),
         **runs(problem, args),
+        "stages": stages(problem, args) if args.compiled else None,
+        "load_average_1min_end": os.getloadavg()[0],
+        "reference_workload_ms_end": reference_workload_ms(),
         "not_cached": sorted(set(not_cached)),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2) + "\n")
     for name, r in report.items():
-        if isinstance(r, dict):
+        if isinstance(r, dict) and "end" in r:
             print(
                 f"{name:<30} {r['points']} points ({r['certified']} certified) in "
                 f"{r['seconds']:.2f} s: {r['ms_per_point']:.1f} ms per point; ended: {r['end']}"
             )
+    if report["stages"]:
+        for stage, seconds in report["stages"]["seconds"].items():
+            print(f"  {stage:<56} {seconds:6.2f} s")
     return 0
 
 

@@ -8,6 +8,7 @@ import csv
 import io
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,11 +64,21 @@ def point_record(point: BranchPoint, number: int) -> dict:
     }
 
 
+#: threads writing point files: each write waits for its fsync (9 ms here), which releases
+#: the GIL, so the waits overlap (41 points: 0.3 s with 16 threads, 0.6-0.8 s with one)
+WRITERS = 16
+
+
 def _records(directory: Path, points, first: int) -> list[dict]:
-    """Write the solutions of ``points``, numbered from ``first``; their records."""
+    """Write the solutions of ``points``, numbered from ``first`` (each atomically, several
+    at once); their records. ``branch.json``, written after them, is what a resume reads."""
     records = [point_record(p, first + i) for i, p in enumerate(points)]
-    for p, record in zip(points, records):
-        write_solution(directory / Path(record["solution"]).parent, p.solution)
+    with ThreadPoolExecutor(WRITERS) as pool:
+        written = pool.map(
+            lambda pr: write_solution(directory / Path(pr[1]["solution"]).parent, pr[0].solution),
+            zip(points, records),
+        )
+        list(written)  # a failed write raises here, before branch.json names its file
     return records
 
 
