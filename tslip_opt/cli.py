@@ -584,8 +584,14 @@ def _cmd_report(args) -> int:
 
     if is_sweep(args.directory):
         manifest = report_sweep(
-            args.directory, args.output, args.objective, progress=not args.quiet
+            args.directory,
+            args.output,
+            args.objective,
+            progress=not args.quiet,
+            fold_curves=args.fold_curve,
         )
+    elif args.fold_curve:
+        raise SpecError(f"--fold-curve: {args.directory} is not a sweep directory")
     else:
         manifest = report_solution(args.directory, args.output)
     print(
@@ -744,6 +750,14 @@ def _add_report_parser(subparsers) -> None:
     p.add_argument("directory", help="a solution directory or a sweep directory")
     p.add_argument("-o", "--output", help="HTML file to write (default: DIR/report/report.html)")
     p.add_argument("--objective", default="positive_hip_work", help="sweeps: rank designs by this")
+    p.add_argument(
+        "--fold-curve",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="sweeps: draw this curve of folds (continue --fold-in) over the grid (repeatable; "
+        "those inside the sweep directory are drawn anyway)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_report)
 

@@ -235,8 +235,11 @@ def report_solution(directory: str | Path, out_html: str | Path | None = None) -
 
 
 def report_sweep(directory: str | Path, out_html: str | Path | None = None,
-                 objective: str = "positive_hip_work", progress: bool = False) -> dict:
-    """Report of a sweep directory: the paper's figure set, ranking, findings table, failures."""
+                 objective: str = "positive_hip_work", progress: bool = False,
+                 fold_curves=()) -> dict:
+    """Report of a sweep directory: the paper's figure set, ranking, findings table, failures;
+    ``fold_curves``: directories of curves of folds to draw over its grid (besides those in
+    the sweep directory itself)."""
     from tqdm import tqdm
 
     from .ranking import compare
@@ -245,7 +248,7 @@ def report_sweep(directory: str | Path, out_html: str | Path | None = None,
     out_html = Path(out_html) if out_html else directory / "report" / "report.html"
     figs = Figures(out_html)
     with tqdm(total=3, disable=not progress, desc="sweep report") as bar:
-        sweep_figures(directory, rows, figs)
+        sweep_figures(directory, rows, figs, fold_curves)
         atlas_figures(rows, figs)
         reproduction_figures(branch_data(rows, directory), figs)
         bar.update(1)

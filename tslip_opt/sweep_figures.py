@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import SpecError
 from .figures import Figures, min_span, pyplot, radius_color
 from .results import SweepResult, case_directory, number, read_robustness
 
@@ -238,9 +239,63 @@ def robustness_figure(robustness: dict):
     return fig
 
 
-def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
-    """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``, and the robustness
-    figure when ``perturb --largest-step`` has written ``robustness.json``."""
+#: the plane of the existence figure: (x, y) problem keys of a curve of folds
+EXISTENCE_PLANE = ("gait.speed", "vp.radius")
+
+
+def fold_curve_points(data: dict, source) -> tuple[list, list]:
+    """(speeds, VP radii) of the located folds of a curve of folds (``folds.json``, read from
+    ``source``) in the (speed, VP radius) plane, either way round; a one-line ``SpecError``
+    when its two parameters are not that plane's."""
+    keys = (data["fold_in"], data["parameter"])
+    if set(keys) != set(EXISTENCE_PLANE):
+        raise SpecError(
+            f"{source}: a curve of folds of {data['parameter']} along {data['fold_in']}; the "
+            f"sweep report draws only curves in {' and '.join(EXISTENCE_PLANE)} "
+            f"(continue --parameter vp.radius --fold-in gait.speed)"
+        )
+    pairs = [(f["fold_in_value"], f["parameter"]) for f in data["folds"] if f["failure"] is None]
+    xy = [p if keys == EXISTENCE_PLANE else p[::-1] for p in pairs]
+    return [x for x, _ in xy], [y for _, y in xy]
+
+
+def existence_figure(view: SweepResult, curves: list):
+    """The sweep's grid in (speed, VP radius), certified cases filled and the others hollow,
+    with each curve of folds (``curves``: (name, folds.json data)) drawn over it: where the
+    continued family ends, against where the sweep found gaits."""
+    fig, ax = pyplot().subplots(figsize=(6.4, 4.2))
+    for rows, style, label in (
+            (view.certified, dict(color="#2166ac"), "certified gait"),
+            (view.failed, dict(mfc="none", mec="0.4"), "no gait found")):
+        if rows:
+            ax.plot([view.speed_of(r) for r in rows], [view.radius_of(r) for r in rows], "o",
+                    ls="none", label=label, **style)
+    for name, data in curves:
+        x, y = fold_curve_points(data, name)
+        ax.plot(x, y, "-", lw=2, color="k" if len(curves) == 1 else None,
+                label=f"fold curve ({name})")
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("VP radius (m)")
+    ax.set_title("existence boundary of the continued family over the sweep grid")
+    ax.legend(fontsize=7, loc="best")
+    return fig
+
+
+def fold_curves_of(directory: Path, given=()) -> list:
+    """The curves of folds of a sweep's report: those in ``given`` (directories with a
+    ``folds.json``) and those in the sweep's own subdirectories (e.g. written there by
+    ``continue --fold-in gait.speed -o SWEEP/folds``): [(name, folds.json data)]."""
+    from .branch_report import read_folds_json
+
+    found = sorted(p.parent for p in Path(directory).glob("*/folds.json"))
+    paths = list(dict.fromkeys(Path(p).resolve() for p in (*given, *found)))
+    return [(p.name, read_folds_json(p)) for p in paths]
+
+
+def sweep_figures(directory: Path, rows: list[dict], figs: Figures, fold_curves=()) -> None:
+    """Every figure of ``SWEEP_FIGURES`` of a sweep's rows, into ``figs``, the robustness
+    figure when ``perturb --largest-step`` has written ``robustness.json``, and the existence
+    figure when there are curves of folds (``fold_curves_of``; ``fold_curves``: directories)."""
     view = SweepResult(Path(directory), tuple(rows))
     for name, (title, figure) in SWEEP_FIGURES.items():
         figs.add(name, title, figure(view))
@@ -248,6 +303,10 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures) -> None:
     if robustness is not None:
         figs.add("robustness", "Robustness vs VP radius: the largest ground step survived",
                  robustness_figure(robustness))
+    curves = fold_curves_of(directory, fold_curves)
+    if curves:
+        figs.add("existence_boundary", "Curve of folds over the sweep's certified/failed grid",
+                 existence_figure(view, curves))
 
 
 def _trajectory(directory: Path, row: dict):
