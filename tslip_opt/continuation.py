@@ -243,6 +243,8 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
             return points, _bound(walk, previous, event.y, beyond, points)
         if not sol.success and not sol.raw.converged and guard_switch(sol):
             return points, _switch(walk, previous, event.y, points)
+        if not sol.success and guard_switch(sol):  # a guard only the certificate shows
+            return points, _certificate_switch(walk, previous, event.y, sol, points)
         special = event.kind if event.kind != "point" and not past else None
         points.append(
             BranchPoint(
@@ -500,10 +502,17 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
-    start = replace(sol.raw.iterate, takeoff=new)
+    return _go_on(walk, replace(sol.raw.iterate, takeoff=new), lam, note, points)
+
+
+def _go_on(walk: _Walk, start: Iterate, lam: float, note: str, points: list) -> str:
+    """The walk on from a located guard switch at ``lam`` with the new guard of ``start`` (a
+    gait of it there) held instead, in the direction that keeps the old guard positive;
+    appends to ``points`` and says why the branch ended."""
+    system = walk.system
     following = replace(
         walk,
-        system=gait_system(sol.problem, system.key, new, start),
+        system=gait_system(system.problem_at(lam), system.key, start.takeoff, start),
         max_points=walk.max_points - len(points),
         switches=walk.switches - 1,
         first=None,
@@ -512,9 +521,67 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
         direction = _direction_keeping(following, system.takeoff)
     except RuntimeError as exc:
         return (
-            f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of {new} leaves it ({exc})"
+            f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of "
+            f"{start.takeoff} leaves it ({exc})"
         )
     return _walk_into(following, direction, points)[1]
+
+
+def _simulated_guard(sol: Solution) -> str | None:
+    """The guard the re-simulation of ``sol`` takes off by when the certificate fails by it
+    (``take-off by X in simulation``), else None (a guard crossed inside the stance)."""
+    v = sol.verification or {}
+    failures = v.get("failures", ())
+    first = any(f.startswith("take-off by") for f in failures)
+    return v.get("takeoff_condition_simulated") if first else None
+
+
+def _certificate_side(walk: _Walk, y) -> float:
+    """+1 where the gait at the branch point ``y`` is certified on the walk's guard, -1 where
+    its certificate shows another guard (``guard_switch``): the test function whose sign
+    change bisection locates; a ``TslipError`` for any other failure there."""
+    system, square = walk.system, walk.system.square()
+    lam = square.parameter(y)
+    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
+    if sol.success:
+        return 1.0
+    if sol.raw.converged and guard_switch(sol):
+        return -1.0
+    raise TslipError(f"locating a guard switch: {sol.status}: {sol.message}")
+
+
+def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points: list) -> str:
+    """A guard that only the certificate shows at the corrected point ``y_fail`` (the NLP's
+    rows hold: the guard is not among them, or crosses between nodes; ``failed``: its gait):
+    the switch located on the segment from ``previous`` by bisection on whether the
+    certificate passes, its certified point recorded as a ``guard_switch``; the branch goes
+    on with the simulated take-off guard held where a gait of it is certified there, else
+    ends. Appends to ``points`` and says why the branch ended."""
+    system = walk.system
+    hit, lam, sol = _locate_certified(
+        walk, previous, y_fail, lambda y, t: _certificate_side(walk, y)
+    )
+    new = _simulated_guard(failed)
+    guards = [f for f in failed.verification["failures"] if f.startswith(("take-off", "guard "))]
+    note = (
+        f"{system.takeoff} -> {new} (shown by the certificate only: its re-simulation takes "
+        f"off by {new} first)"
+        if new is not None
+        else f"grazing, shown by the certificate only: {'; '.join(guards)}"
+    )
+    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held))
+    if walk.progress is not None:
+        walk.progress(points[-1])
+    if not sol.success or new is None or walk.switches == 0:
+        why = "the switch point is not certified" if not sol.success else note
+        return f"{system.key} = {lam:.6g}: guard switch, {why}"
+    gait = certified_point(sol.problem, new, replace(sol.raw.iterate, takeoff=new))
+    if not gait.success:
+        return (
+            f"{system.key} = {lam:.6g}: guard switch, {note}; no gait taking off by {new} "
+            f"there ({gait.status}: {gait.message})"
+        )
+    return _go_on(walk, gait.raw.iterate, lam, note, points)
 
 
 def _direction_keeping(walk: _Walk, old: str) -> int:
