@@ -6,7 +6,7 @@ or as the bound of an equality row (the duty-factor target)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import casadi as ca
@@ -112,6 +112,9 @@ class GaitSystem:
     guard_lower: np.ndarray
     #: the structure's compiled library (None: CasADi's graph; "": IPOPT's functions on it)
     library: str | None = None
+    #: the last ``evaluate``: (u, lambda) -> its result (the corrector's last point is also
+    #: where the tangent and the orientation are taken)
+    last: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def problem_at(self, lam: float):
         """The validated problem with the parameter at ``lam``."""
@@ -124,6 +127,17 @@ class GaitSystem:
         return x
 
     def evaluate(self, u, lam):
+        """F, dF/du, dF/dlambda at (``u``, ``lam``) (``_evaluate``), the last result kept for
+        the next call at the same point (read-only arrays)."""
+        key = (np.asarray(u, float).tobytes(), float(lam))
+        if key not in self.last:
+            self.last.clear()
+            self.last[key] = self._evaluate(u, lam)
+            for a in self.last[key]:
+                a.flags.writeable = False
+        return self.last[key]
+
+    def _evaluate(self, u, lam):
         """F, dF/du, dF/dlambda at (``u``, ``lam``). On a compiled library: its g and dg/dx,
         and dF/dlambda a central difference (``COMPILED_DIFFERENCE``). On the graph
         dF/dlambda is CasADi's, except where lambda moves a model entry that is not a design
