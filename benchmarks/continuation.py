@@ -86,20 +86,29 @@ MODES = {
 def runs(problem, args) -> dict:
     """The timed branches, with and without multipliers; with ``--compiled`` each on the
     graph, on the libraries with the corrector on the graph (the baseline) and fully
-    compiled, one right after the other so that all see the same machine load."""
+    compiled, one right after the other so that all see the same machine load; each
+    ``--repeats`` times, the fastest reported (and every time in ``seconds_each``)."""
     modes = MODES if args.compiled else {"": (codegen.mode(), True)}
     library = gs.compiled_library
-    out = {}
-    for name, pr in (
-        ("with_multipliers", problem),
-        ("without_multipliers", problem.replace({"analysis.stability": False})),
-    ):
-        for label, (mode, corrector) in modes.items():
-            os.environ["TSLIP_OPT_COMPILE"] = mode
-            gs.compiled_library = library if corrector else (lambda key: None)
-            out["_".join(filter(None, (name, label)))] = timed_branch(pr, args.points, args.step)
+    runs = {}
+    for _ in range(args.repeats):  # round robin: every mode sees the same spells of load
+        for name, pr in (
+            ("with_multipliers", problem),
+            ("without_multipliers", problem.replace({"analysis.stability": False})),
+        ):
+            for label, (mode, corrector) in modes.items():
+                os.environ["TSLIP_OPT_COMPILE"] = mode
+                gs.compiled_library = library if corrector else (lambda key: None)
+                run = timed_branch(pr, args.points, args.step)
+                runs.setdefault("_".join(filter(None, (name, label))), []).append(run)
     gs.compiled_library = library
-    return out
+    return {
+        label: {
+            **min(each, key=lambda r: r["seconds"]),
+            "seconds_each": [r["seconds"] for r in each],
+        }
+        for label, each in runs.items()
+    }
 
 
 #: the stages of a branch point: cProfile's function name -> the stage's name
@@ -142,6 +151,9 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=0.002, help="first step in vp.radius, m")
     parser.add_argument(
         "--compiled", action="store_true", help="also on the cached libraries (none built)"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="runs of each branch (the fastest is reported)"
     )
     parser.add_argument("--out", help="default: benchmarks/results/continuation[_compiled].json")
     args = parser.parse_args(argv)
