@@ -124,6 +124,17 @@ STAGES = {
 
 
 def stages(problem, args) -> dict:
+    """``profiled`` of the compiled branch with multipliers, and of the same with the corrector
+    on the graph (the baseline), one right after the other."""
+    library = gs.compiled_library
+    out = {"compiled": profiled(problem, args)}
+    gs.compiled_library = lambda key: None
+    out["compiled_corrector_on_graph"] = profiled(problem, args)
+    gs.compiled_library = library
+    return out
+
+
+def profiled(problem, args) -> dict:
     """cProfile of one compiled branch with multipliers and of writing its files: the seconds
     of each stage (``STAGES``) and in all (profiled: slower than the timed runs)."""
     os.environ["TSLIP_OPT_COMPILE"] = "always"
@@ -182,8 +193,9 @@ def main(argv=None) -> int:
                 f"{name:<30} {r['points']} points ({r['certified']} certified) in "
                 f"{r['seconds']:.2f} s: {r['ms_per_point']:.1f} ms per point; ended: {r['end']}"
             )
-    if report["stages"]:
-        for stage, seconds in report["stages"]["seconds"].items():
+    for label, profile in (report["stages"] or {}).items():
+        print(f"profiled, {label}: {profile['seconds_profiled']:.2f} s")
+        for stage, seconds in profile["seconds"].items():
             print(f"  {stage:<56} {seconds:6.2f} s")
     return 0
 
