@@ -297,13 +297,15 @@ def sweep_figures(directory: Path, rows: list[dict], figs: Figures, fold_curves=
     figure when ``perturb --largest-step`` has written ``robustness.json``, and the existence
     figure when there are curves of folds (``fold_curves_of``; ``fold_curves``: directories)."""
     view = SweepResult(Path(directory), tuple(rows))
+    curves = fold_curves_of(directory, fold_curves)
+    for name, data in curves:  # a curve it cannot draw is an error before any figure is made
+        fold_curve_points(data, name)
     for name, (title, figure) in SWEEP_FIGURES.items():
         figs.add(name, title, figure(view))
     robustness = read_robustness(directory)
     if robustness is not None:
         figs.add("robustness", "Robustness vs VP radius: the largest ground step survived",
                  robustness_figure(robustness))
-    curves = fold_curves_of(directory, fold_curves)
     if curves:
         figs.add("existence_boundary", "Curve of folds over the sweep's certified/failed grid",
                  existence_figure(view, curves))
