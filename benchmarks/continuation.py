@@ -12,7 +12,7 @@ corrector used the libraries: the baseline), then fully compiled, in the same pr
 builds nothing: a structure whose library is not in the cache is solved on the graph and
 listed under ``not_cached``. It also profiles the compiled branch with multipliers (cProfile)
 and writes its point files (``write_branch``) into a temporary directory: ``stages`` holds the
-seconds of each stage, the machine's load and the reference workload of benchmarks/run.py
+CPU seconds of each stage, the machine's load and the reference workload of benchmarks/run.py
 (the same machine ran it 21-23 ms quiet) say how busy the machine was.
 """
 
@@ -136,7 +136,7 @@ def stages(problem, args) -> dict:
 
 def profiled(problem, args) -> dict:
     """cProfile of one compiled branch with multipliers and of writing its files: the seconds
-    of each stage (``STAGES``) and in all (profiled: slower than the timed runs)."""
+    of each stage (``STAGES``, CPU time) and the wall time in all (profiled: slower)."""
     os.environ["TSLIP_OPT_COMPILE"] = "always"
     start = solve(problem)
     profile = cProfile.Profile()
@@ -191,7 +191,8 @@ def main(argv=None) -> int:
         if isinstance(r, dict) and "end" in r:
             print(
                 f"{name:<30} {r['points']} points ({r['certified']} certified) in "
-                f"{r['seconds']:.2f} s: {r['ms_per_point']:.1f} ms per point; ended: {r['end']}"
+                f"{r['seconds']:.2f} s ({r['cpu_seconds']:.2f} s CPU): {r['ms_per_point']:.1f} "
+                f"ms per point; ended: {r['end']}"
             )
     for label, profile in (report["stages"] or {}).items():
         print(f"profiled, {label}: {profile['seconds_profiled']:.2f} s")
