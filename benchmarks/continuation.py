@@ -52,15 +52,16 @@ def branch_of(problem, points: int, step: float, start=None):
 def timed_branch(problem, points: int, step: float) -> dict:
     """Time one upward branch in ``vp.radius`` from the problem's certified gait."""
     start = solve(problem)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     branch = branch_of(problem, points, step, start)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     computed = branch.arms["up"]
     return {
         "points": len(computed),
         "certified": sum(p.solution.success for p in computed),
         "seconds": elapsed,
         "ms_per_point": 1e3 * elapsed / max(len(computed), 1),
+        "cpu_seconds": cpu,  # this process's CPU time: less sensitive to the others' load
         "end": branch.ends["up"],
         "radius_range": [branch.start.parameter, computed[-1].parameter if computed else None],
     }
@@ -106,6 +107,7 @@ def runs(problem, args) -> dict:
         label: {
             **min(each, key=lambda r: r["seconds"]),
             "seconds_each": [r["seconds"] for r in each],
+            "cpu_seconds_each": [r["cpu_seconds"] for r in each],
         }
         for label, each in runs.items()
     }
@@ -139,7 +141,7 @@ def profiled(problem, args) -> dict:
     of each stage (``STAGES``, CPU time) and the wall time in all (profiled: slower)."""
     os.environ["TSLIP_OPT_COMPILE"] = "always"
     start = solve(problem)
-    profile = cProfile.Profile()
+    profile = cProfile.Profile(time.process_time)  # CPU seconds: see timed_branch
     with tempfile.TemporaryDirectory() as directory:
         t0 = time.perf_counter()
         profile.enable()
