@@ -10,10 +10,11 @@ Writes benchmarks/results/continuation.json (--compiled: continuation_compiled.j
 cache (TSLIP_OPT_COMPILE=always) with the corrector still on the graph (the code before the
 corrector used the libraries: the baseline), then fully compiled, in the same process; it
 builds nothing: a structure whose library is not in the cache is solved on the graph and
-listed under ``not_cached``. It also profiles the compiled branch with multipliers (cProfile)
-and writes its point files (``write_branch``) into a temporary directory: ``stages`` holds the
-CPU seconds of each stage, the machine's load and the reference workload of benchmarks/run.py
-(the same machine ran it 21-23 ms quiet) say how busy the machine was.
+listed under ``not_cached``. It also clocks the stages of the compiled branch with
+multipliers, and of its baseline, and writes their point files (``write_branch``) into a
+temporary directory: ``stages`` holds the CPU seconds of each stage (``--profile``: cProfile's
+top too). The machine's load and the reference workload of benchmarks/run.py (the same machine
+ran it in 21-23 ms quiet) say how busy the machine was.
 """
 
 from __future__ import annotations
@@ -27,14 +28,17 @@ import pstats
 import sys
 import tempfile
 import time
+from collections import Counter
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.run import reference_workload_ms
-from tslip_opt import codegen
+from tslip_opt import codegen, continuation
 from tslip_opt import gait_system as gs
+from tslip_opt import solver as sv
 from tslip_opt.api import solve
 from tslip_opt.branch_files import write_branch
 from tslip_opt.continuation import continue_branch
@@ -113,48 +117,77 @@ def runs(problem, args) -> dict:
     }
 
 
-#: the stages of a branch point: cProfile's function name -> the stage's name
+#: the stages of a branch point: (module, the name the continuation calls it by) -> stage
 STAGES = {
-    ("arclength.py", "trace"): "corrector (predictor, Newton, tangent, test functions)",
-    ("solver.py", "solve_newton"): "Newton's check at the parameter",
-    ("verify.py", "certify"): "certificate (re-simulation)",
-    ("verify.py", "sample_trajectory"): "trajectory sampling",
-    ("analysis.py", "analyze"): "analysis (work, energy, CoT)",
-    ("stability.py", "gait_stability"): "multipliers",
-    ("branch_files.py", "write_branch"): "point files (write_branch)",
+    (sv, "solve_newton"): "Newton's check at the parameter",
+    (continuation, "certify"): "certificate (re-simulation)",
+    (continuation, "sample_trajectory"): "trajectory sampling",
+    (continuation, "analyze"): "analysis (work, energy, CoT)",
+    (continuation, "gait_stability"): "multipliers",
 }
+REST = "corrector (predictor, Newton, tangent, test functions) and the rest"
+FILES = "point files (write_branch)"
+
+
+@contextmanager
+def stage_clock():
+    """CPU seconds spent in each of ``STAGES`` while the block runs (the functions wrapped
+    with clocks for its duration; unlike cProfile's, no overhead on the stages' own calls)."""
+    totals, originals = Counter(), {where: getattr(*where) for where in STAGES}
+
+    def clocked(where, fn):
+        def wrapper(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                totals[STAGES[where]] += time.process_time() - c0
+
+        return wrapper
+
+    for where, fn in originals.items():
+        setattr(*where, clocked(where, fn))
+    try:
+        yield totals
+    finally:
+        for (module, name), fn in originals.items():
+            setattr(module, name, fn)
 
 
 def stages(problem, args) -> dict:
-    """``profiled`` of the compiled branch with multipliers, and of the same with the corrector
+    """``clocked`` of the compiled branch with multipliers, and of the same with the corrector
     on the graph (the baseline), one right after the other."""
     library = gs.compiled_library
-    out = {"compiled": profiled(problem, args)}
+    out = {"compiled": clocked(problem, args)}
     gs.compiled_library = lambda key: None
-    out["compiled_corrector_on_graph"] = profiled(problem, args)
+    out["compiled_corrector_on_graph"] = clocked(problem, args)
     gs.compiled_library = library
     return out
 
 
-def profiled(problem, args) -> dict:
-    """cProfile of one compiled branch with multipliers and of writing its files: the seconds
-    of each stage (``STAGES``, CPU time) and the wall time in all (profiled: slower)."""
+def clocked(problem, args) -> dict:
+    """The CPU seconds of each stage of one compiled branch with multipliers (``STAGES``; the
+    corrector is the rest) and of writing its files into a temporary directory."""
     os.environ["TSLIP_OPT_COMPILE"] = "always"
     start = solve(problem)
-    profile = cProfile.Profile(time.process_time)  # CPU seconds: see timed_branch
-    with tempfile.TemporaryDirectory() as directory:
-        t0 = time.perf_counter()
-        profile.enable()
+    with tempfile.TemporaryDirectory() as directory, stage_clock() as seconds:
+        c0 = time.process_time()
         branch = branch_of(problem, args.points, args.step, start)
+        seconds[REST] = time.process_time() - c0 - sum(seconds.values())
+        c0, t0 = time.process_time(), time.perf_counter()
         write_branch(directory, branch, problem)
-        profile.disable()
-        total = time.perf_counter() - t0
-    seconds = {
-        STAGES[(f.rsplit("/", 1)[-1], name)]: row[3]
-        for (f, _, name), row in pstats.Stats(profile).stats.items()
-        if (f.rsplit("/", 1)[-1], name) in STAGES
-    }
-    return {"points": len(branch.points), "seconds_profiled": total, "seconds": seconds}
+        seconds[FILES] = time.process_time() - c0
+    files_wall = time.perf_counter() - t0  # their fsyncs wait without CPU
+    return {"points": len(branch.points), "cpu_seconds": dict(seconds), "files_s": files_wall}
+
+
+def profile_top(problem, args, rows: int = 30) -> None:
+    """cProfile of one compiled branch with multipliers: the functions by cumulative time."""
+    os.environ["TSLIP_OPT_COMPILE"] = "always"
+    start = solve(problem)
+    profile = cProfile.Profile()
+    profile.runcall(branch_of, problem, args.points, args.step, start)
+    pstats.Stats(profile).sort_stats("cumulative").print_stats(rows)
 
 
 def main(argv=None) -> int:
@@ -164,6 +197,9 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=0.002, help="first step in vp.radius, m")
     parser.add_argument(
         "--compiled", action="store_true", help="also on the cached libraries (none built)"
+    )
+    parser.add_argument(
+        "--profile", action="store_true", help="also print cProfile's top of a compiled branch"
     )
     parser.add_argument(
         "--repeats", type=int, default=1, help="runs of each branch (the fastest is reported)"
@@ -196,10 +232,13 @@ def main(argv=None) -> int:
                 f"{r['seconds']:.2f} s ({r['cpu_seconds']:.2f} s CPU): {r['ms_per_point']:.1f} "
                 f"ms per point; ended: {r['end']}"
             )
-    for label, profile in (report["stages"] or {}).items():
-        print(f"profiled, {label}: {profile['seconds_profiled']:.2f} s")
-        for stage, seconds in profile["seconds"].items():
-            print(f"  {stage:<56} {seconds:6.2f} s")
+    for label, clock in (report["stages"] or {}).items():
+        print(f"stages, CPU seconds, {label}:")
+        for stage, seconds in clock["cpu_seconds"].items():
+            print(f"  {stage:<70} {seconds:6.2f} s")
+        print(f"  {FILES + ', wall clock':<70} {clock['files_s']:6.2f} s")
+    if args.profile:
+        profile_top(problem, args)
     return 0
 
 
