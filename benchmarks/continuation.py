@@ -6,48 +6,66 @@ method, certified by the re-simulation, analysed, with and without its Floquet m
     python benchmarks/continuation.py --compiled   # graph and cached libraries, side by side
 
 Writes benchmarks/results/continuation.json (--compiled: continuation_compiled.json).
-``--compiled`` times each branch on CasADi's graph and then on the compiled libraries in the
-cache (TSLIP_OPT_COMPILE=always) in the same process, but builds nothing: a structure whose
-library is not in the cache is solved on the graph and listed under ``not_cached``.
-
-The corrector's Jacobians (dF/du, dF/dlambda) are
-evaluated on the CasADi graph whatever ``TSLIP_OPT_COMPILE`` says (the compiled libraries hold
-no dF/dlambda); Newton's check at each point uses the compiled library when there is one.
+``--compiled`` times each branch on CasADi's graph, then on the compiled libraries in the
+cache (TSLIP_OPT_COMPILE=always) with the corrector still on the graph (the code before the
+corrector used the libraries: the baseline), then fully compiled, in the same process; it
+builds nothing: a structure whose library is not in the cache is solved on the graph and
+listed under ``not_cached``. It also clocks the stages of the compiled branch with
+multipliers, and of its baseline, and writes their point files (``write_branch``) into a
+temporary directory: ``stages`` holds the CPU seconds of each stage (``--profile``: cProfile's
+top too). The machine's load and the reference workload of benchmarks/run.py (the same machine
+ran it in 21-23 ms quiet) say how busy the machine was.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import os
 import platform
+import pstats
 import sys
+import tempfile
 import time
+from collections import Counter
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tslip_opt import codegen
+from benchmarks.run import reference_workload_ms
+from tslip_opt import codegen, continuation
+from tslip_opt import gait_system as gs
+from tslip_opt import solver as sv
 from tslip_opt.api import solve
+from tslip_opt.branch_files import write_branch
 from tslip_opt.continuation import continue_branch
 from tslip_opt.spec import load_problem
+
+
+def branch_of(problem, points: int, step: float, start=None):
+    """One upward branch in ``vp.radius`` from ``start`` (default: the problem's gait)."""
+    start = start or solve(problem)
+    return continue_branch(
+        problem, "vp.radius", step=step, max_points=points, directions=("up",), start=start
+    )
 
 
 def timed_branch(problem, points: int, step: float) -> dict:
     """Time one upward branch in ``vp.radius`` from the problem's certified gait."""
     start = solve(problem)
-    t0 = time.perf_counter()
-    branch = continue_branch(
-        problem, "vp.radius", step=step, max_points=points, directions=("up",), start=start
-    )
-    elapsed = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    branch = branch_of(problem, points, step, start)
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     computed = branch.arms["up"]
     return {
         "points": len(computed),
         "certified": sum(p.solution.success for p in computed),
         "seconds": elapsed,
         "ms_per_point": 1e3 * elapsed / max(len(computed), 1),
+        "cpu_seconds": cpu,  # this process's CPU time: less sensitive to the others' load
         "end": branch.ends["up"],
         "radius_range": [branch.start.parameter, computed[-1].parameter if computed else None],
     }
@@ -62,25 +80,114 @@ def cached_only() -> list:
     return missing
 
 
+#: ``--compiled``'s runs: label -> (TSLIP_OPT_COMPILE, the corrector on the libraries)
+MODES = {
+    "graph": ("never", False),
+    "compiled_corrector_on_graph": ("always", False),
+    "compiled": ("always", True),
+}
+
+
 def runs(problem, args) -> dict:
-    """The timed branches, with and without multipliers; with ``--compiled`` each also on
-    the cached libraries (TSLIP_OPT_COMPILE=always) right after the same one on the graph
-    (never), so both see the same machine load."""
-    modes = ("never", "always") if args.compiled else (codegen.mode(),)
-    out = {}
-    for name, pr in (
-        ("with_multipliers", problem),
-        ("without_multipliers", problem.replace({"analysis.stability": False})),
-    ):
-        for mode in modes:
-            os.environ["TSLIP_OPT_COMPILE"] = mode
-            label = (
-                name
-                if not args.compiled
-                else f"{name}_{'graph' if mode == 'never' else 'compiled'}"
-            )
-            out[label] = timed_branch(pr, args.points, args.step)
+    """The timed branches, with and without multipliers; with ``--compiled`` each on the
+    graph, on the libraries with the corrector on the graph (the baseline) and fully
+    compiled, one right after the other so that all see the same machine load; each
+    ``--repeats`` times, the fastest reported (and every time in ``seconds_each``)."""
+    modes = MODES if args.compiled else {"": (codegen.mode(), True)}
+    library = gs.compiled_library
+    runs = {}
+    for _ in range(args.repeats):  # round robin: every mode sees the same spells of load
+        for name, pr in (
+            ("with_multipliers", problem),
+            ("without_multipliers", problem.replace({"analysis.stability": False})),
+        ):
+            for label, (mode, corrector) in modes.items():
+                os.environ["TSLIP_OPT_COMPILE"] = mode
+                gs.compiled_library = library if corrector else (lambda key: None)
+                run = timed_branch(pr, args.points, args.step)
+                runs.setdefault("_".join(filter(None, (name, label))), []).append(run)
+    gs.compiled_library = library
+    return {
+        label: {
+            **min(each, key=lambda r: r["seconds"]),
+            "seconds_each": [r["seconds"] for r in each],
+            "cpu_seconds_each": [r["cpu_seconds"] for r in each],
+        }
+        for label, each in runs.items()
+    }
+
+
+#: the stages of a branch point: (module, the name the continuation calls it by) -> stage
+STAGES = {
+    (sv, "solve_newton"): "Newton's check at the parameter",
+    (continuation, "certify"): "certificate (re-simulation)",
+    (continuation, "sample_trajectory"): "trajectory sampling",
+    (continuation, "analyze"): "analysis (work, energy, CoT)",
+    (continuation, "gait_stability"): "multipliers",
+}
+REST = "corrector (predictor, Newton, tangent, test functions) and the rest"
+FILES = "point files (write_branch)"
+
+
+@contextmanager
+def stage_clock():
+    """CPU seconds spent in each of ``STAGES`` while the block runs (the functions wrapped
+    with clocks for its duration; unlike cProfile's, no overhead on the stages' own calls)."""
+    totals, originals = Counter(), {where: getattr(*where) for where in STAGES}
+
+    def clocked(where, fn):
+        def wrapper(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                totals[STAGES[where]] += time.process_time() - c0
+
+        return wrapper
+
+    for where, fn in originals.items():
+        setattr(*where, clocked(where, fn))
+    try:
+        yield totals
+    finally:
+        for (module, name), fn in originals.items():
+            setattr(module, name, fn)
+
+
+def stages(problem, args) -> dict:
+    """``clocked`` of the compiled branch with multipliers, and of the same with the corrector
+    on the graph (the baseline), one right after the other."""
+    library = gs.compiled_library
+    out = {"compiled": clocked(problem, args)}
+    gs.compiled_library = lambda key: None
+    out["compiled_corrector_on_graph"] = clocked(problem, args)
+    gs.compiled_library = library
     return out
+
+
+def clocked(problem, args) -> dict:
+    """The CPU seconds of each stage of one compiled branch with multipliers (``STAGES``; the
+    corrector is the rest) and of writing its files into a temporary directory."""
+    os.environ["TSLIP_OPT_COMPILE"] = "always"
+    start = solve(problem)
+    with tempfile.TemporaryDirectory() as directory, stage_clock() as seconds:
+        c0 = time.process_time()
+        branch = branch_of(problem, args.points, args.step, start)
+        seconds[REST] = time.process_time() - c0 - sum(seconds.values())
+        c0, t0 = time.process_time(), time.perf_counter()
+        write_branch(directory, branch, problem)
+        seconds[FILES] = time.process_time() - c0
+    files_wall = time.perf_counter() - t0  # their fsyncs wait without CPU
+    return {"points": len(branch.points), "cpu_seconds": dict(seconds), "files_s": files_wall}
+
+
+def profile_top(problem, args, rows: int = 30) -> None:
+    """cProfile of one compiled branch with multipliers: the functions by cumulative time."""
+    os.environ["TSLIP_OPT_COMPILE"] = "always"
+    start = solve(problem)
+    profile = cProfile.Profile()
+    profile.runcall(branch_of, problem, args.points, args.step, start)
+    pstats.Stats(profile).sort_stats("cumulative").print_stats(rows)
 
 
 def main(argv=None) -> int:
@@ -90,6 +197,12 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=0.002, help="first step in vp.radius, m")
     parser.add_argument(
         "--compiled", action="store_true", help="also on the cached libraries (none built)"
+    )
+    parser.add_argument(
+        "--profile", action="store_true", help="also print cProfile's top of a compiled branch"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="runs of each branch (the fastest is reported)"
     )
     parser.add_argument("--out", help="default: benchmarks/results/continuation[_compiled].json")
     args = parser.parse_args(argv)
@@ -102,18 +215,30 @@ def main(argv=None) -> int:
         "machine": platform.platform(),
         "python": platform.python_version(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "load_average_1min": os.getloadavg()[0],
+        "load_average_1min_start": os.getloadavg()[0],
+        "reference_workload_ms_start": reference_workload_ms(),
         **runs(problem, args),
+        "stages": stages(problem, args) if args.compiled else None,
+        "load_average_1min_end": os.getloadavg()[0],
+        "reference_workload_ms_end": reference_workload_ms(),
         "not_cached": sorted(set(not_cached)),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2) + "\n")
     for name, r in report.items():
-        if isinstance(r, dict):
+        if isinstance(r, dict) and "end" in r:
             print(
                 f"{name:<30} {r['points']} points ({r['certified']} certified) in "
-                f"{r['seconds']:.2f} s: {r['ms_per_point']:.1f} ms per point; ended: {r['end']}"
+                f"{r['seconds']:.2f} s ({r['cpu_seconds']:.2f} s CPU): {r['ms_per_point']:.1f} "
+                f"ms per point; ended: {r['end']}"
             )
+    for label, clock in (report["stages"] or {}).items():
+        print(f"stages, CPU seconds, {label}:")
+        for stage, seconds in clock["cpu_seconds"].items():
+            print(f"  {stage:<70} {seconds:6.2f} s")
+        print(f"  {FILES + ', wall clock':<70} {clock['files_s']:6.2f} s")
+    if args.profile:
+        profile_top(problem, args)
     return 0
 
 

@@ -2,6 +2,7 @@
 system, walked out both ways and written to branch.json; and at a period doubling the switch
 onto the two-stride (period-2) gait system, whose gaits are certified over two strides."""
 
+import dataclasses
 import json
 import re
 from dataclasses import dataclass
@@ -17,6 +18,11 @@ from .conftest import ROOT
 ANGLE = "gait.touchdown_angle_deg"
 AT = 55.5  # the branch point of the pitchfork appended to the SLIP's gait system
 SEEN = []  # (lambda, z) of every gait the pitchfork system was asked for
+
+
+def _fields(system) -> dict:
+    """The constructor arguments of a gait system (its fields set on construction)."""
+    return {f.name: getattr(system, f.name) for f in dataclasses.fields(system) if f.init}
 
 
 @dataclass(frozen=True)
@@ -38,7 +44,7 @@ class PitchforkGaits(GaitSystem):
         return np.r_[super().u0, 0.0]
 
     def evaluate(self, u, lam):
-        plain = GaitSystem(**{f: getattr(self, f) for f in GaitSystem.__dataclass_fields__})
+        plain = GaitSystem(**_fields(self))
         F, Fu, Fp = plain.evaluate(u[:-1], lam)
         z = u[-1]
         n = len(F)
@@ -57,7 +63,7 @@ def pitchfork(tmp_path_factory):
 
     def with_pitchfork(*args):
         system = made(*args)
-        return PitchforkGaits(**{f: getattr(system, f) for f in system.__dataclass_fields__})
+        return PitchforkGaits(**_fields(system))
 
     slip = load_problem(ROOT / "problems" / "slip.yaml")
     cont.gait_system = with_pitchfork

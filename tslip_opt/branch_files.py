@@ -8,6 +8,7 @@ import csv
 import io
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,13 +71,24 @@ def point_record(point: BranchPoint, number: int) -> dict:
     }
 
 
+#: threads writing point files: each write waits for its fsync (9 ms here), which releases
+#: the GIL, so the waits overlap (41 points: 0.3 s with 16 threads, 0.6-0.8 s with one)
+WRITERS = 16
+
+
 def _records(directory: Path, points, first: int) -> list[dict]:
-    """Write the solutions of ``points``, numbered from ``first``; their records."""
+    """Write the solutions of ``points``, numbered from ``first`` (each atomically, several
+    at once); their records. ``branch.json``, written after them, is what a resume reads."""
     records = [point_record(p, first + i) for i, p in enumerate(points)]
-    for p, record in zip(points, records):
-        write_solution(directory / Path(record["solution"]).parent, p.solution)
-        if p.second is not None:
-            write_solution(directory / Path(record["second_stride"]).parent, p.second)
+    files = [(directory / Path(r["solution"]).parent, p.solution) for p, r in zip(points, records)]
+    files += [
+        (directory / Path(r["second_stride"]).parent, p.second)
+        for p, r in zip(points, records)
+        if p.second is not None
+    ]
+    with ThreadPoolExecutor(WRITERS) as pool:
+        list(pool.map(lambda f: write_solution(*f), files))  # a failed write raises here,
+        # before branch.json names its file
     return records
 
 
