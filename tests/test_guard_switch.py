@@ -89,3 +89,17 @@ def test_without_the_blind_row_the_nlp_sees_the_same_corner():
     switch = next(s for s in branch.special_points if s["type"] == "guard_switch")
     assert switch["note"] == "leg_length -> grf (corner: both vanish at take-off)"
     assert switch["parameter"] == pytest.approx(7.09868, abs=1e-5)
+
+
+def test_every_guard_block_of_the_nlp_is_one_a_guard_switch_reads():
+    """Every block of take-off guard inequalities (at the nodes, between nodes with substeps,
+    at take-off) is among ``GUARD_BLOCKS``, so a switch shown by any of them is seen."""
+    from tslip_opt.gait_system import GUARD_BLOCKS
+    from tslip_opt.transcription import build_nlp
+
+    from .transcription_cases import problem_and_key
+
+    names = {b.name for b in build_nlp(problem_and_key("rk4_substeps2_constraint")[1]).blocks}
+    guards = {n for n in names if "guard" in n}
+    assert "guards_between_nodes" in guards
+    assert sorted(n for n in guards if not n.startswith(GUARD_BLOCKS)) == []

@@ -23,7 +23,7 @@ from .arclength import (
     trace,
 )
 from .errors import SpecError, TslipError
-from .gait_system import PARAMETERS, GaitSystem, gait_system, parameter_value
+from .gait_system import GUARD_BLOCKS, PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
 from .period_two import certified_gait, period_doubling
@@ -95,9 +95,7 @@ def guard_switch(sol: Solution) -> bool:
     """Does the failure of ``sol`` show a take-off guard switch: Newton's root leaves a guard's
     inequality, or the re-simulation takes off by another guard or crosses a guard in stance?"""
     if not sol.raw.converged:
-        return any(
-            label.startswith(("guard_", "takeoff_other_guards")) for label, _ in sol.raw.violations
-        )
+        return any(label.startswith(GUARD_BLOCKS) for label, _ in sol.raw.violations)
     return any(f.startswith(("take-off by", "guard ")) for f in sol.verification["failures"])
 
 

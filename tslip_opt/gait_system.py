@@ -26,6 +26,9 @@ from .transcription import Key, build_nlp
 #: design parameters': their table entries' ``file_scale``), in the key's units
 _OTHER_SCALES = {"gait.speed": 1.0, "gait.duty_factor.target": 0.05, "model.hip_to_com": 0.1}
 _DESIGN_BY_PATH = {p.path: p for p in dp.DESIGN}
+#: the NLP's blocks of take-off guard inequalities (at the nodes, between them with substeps,
+#: and at take-off): the rows a guard switch shows in
+GUARD_BLOCKS = ("guard_", "guards_between_nodes", "takeoff_other_guards")
 #: continuation parameters (``spec.CONTINUATION_PARAMETERS``): dotted key -> (its ``free``
 #: entry, which must be unset, or None; characteristic size in the key's units, which weighs
 #: it in the arclength norm like the NLP's nominal scale of the same quantity)
@@ -237,7 +240,7 @@ def gait_system(problem, key: str, takeoff: str, start: Iterate) -> GaitSystem:
         [
             i
             for b in build_nlp(nlp_key).blocks
-            if b.name.startswith("guard_") or b.name == "takeoff_other_guards"
+            if b.name.startswith(GUARD_BLOCKS)
             for i in range(b.start, b.stop)
         ],
         dtype=int,

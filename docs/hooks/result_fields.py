@@ -314,7 +314,8 @@ BRANCH_FIELDS: list[Field] = [
     (
         "points[].special",
         "-",
-        "`fold`, `singular`, `stability`, `guard_switch`, `bound`, `vp_region`, or null",
+        "`fold`, `singular`, `stability`, `guard_switch`, `bound`, `vp_region`, "
+        "`flight_vanishes`, or null",
         False,
     ),
     ("points[].note", "-", "what the special point is (e.g. the multiplier's crossing)", False),
