@@ -54,11 +54,12 @@ def grid_values(rows: list[dict], axes: tuple, value) -> tuple:
 
 
 def _existence(ax, rows, axes) -> None:
-    """Certified (green), no gait (grey), not run (white)."""
+    """Certified (green), skipped by inference (tan), no gait (grey), not run (white)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    xs, ys, grid = grid_values(rows, axes, lambda r: float(r.get("status") == Status.SUCCESS))
+    kind = {Status.SUCCESS: 1.0, Status.SKIPPED: 0.5}
+    xs, ys, grid = grid_values(rows, axes, lambda r: kind.get(r.get("status"), 0.0))
     for r in rows:  # a case never run is left white
         if r.get("status") == "not_run":
             grid[
@@ -68,16 +69,18 @@ def _existence(ax, rows, axes) -> None:
         _edges(xs),
         _edges(ys),
         grid,
-        cmap=ListedColormap(["0.75", "tab:green"]),
+        cmap=ListedColormap(["0.75", "tan", "tab:green"]),
         vmin=0,
         vmax=1,
-        label="cases run (1: certified gait, 0: none)",
+        label="cases run (1: certified gait, 0.5: skipped (inferred), 0: none)",
     )
-    n_ok = int(np.nansum(grid))
-    ax.set_title(f"gait certified: {n_ok} of {len(rows)} cases")
+    n_ok, n_skipped = int(np.sum(grid == 1.0)), int(np.sum(grid == 0.5))
+    skipped = f", {n_skipped} skipped (inferred)" if n_skipped else ""
+    ax.set_title(f"gait certified: {n_ok} of {len(rows)} cases{skipped}")
     ax.legend(
         handles=[
             Patch(color="tab:green", label="certified gait"),
+            Patch(color="tan", label="skipped (inferred)"),
             Patch(color="0.75", label="no gait found"),
         ],
         fontsize=7,

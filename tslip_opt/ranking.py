@@ -144,10 +144,16 @@ def format_comparison(table: dict, objective: str, by: str | None) -> str:
                 f"{optimised[0].get('vp.radius'):.4f} m with {optimised[0]['objective']:.6g}"
                 + (f" ({searched})" if searched else "")
             )
-    if table["failed"]:
+    skipped = [r for r in table["failed"] if r.get("status") == Status.SKIPPED]
+    if len(skipped) < len(table["failed"]):
         lines.append(
             "not ranked (not certified): "
-            + ", ".join(str(r.get("case_id")) for r in table["failed"])
+            + ", ".join(str(r.get("case_id")) for r in table["failed"] if r not in skipped)
+        )
+    if skipped:
+        lines.append(
+            f"not ranked, {len(skipped)} skipped (inferred, not solved): "
+            + ", ".join(str(r.get("case_id")) for r in skipped)
         )
     return "\n".join(lines)
 

@@ -156,8 +156,13 @@ class SweepResult:
 
     @property
     def failed(self) -> tuple:
-        """The rows of the cases without one."""
+        """The rows of the cases without one (also those skipped by inference, not solved)."""
         return tuple(r for r in self.rows if r.get("status") != Status.SUCCESS)
+
+    @property
+    def skipped(self) -> tuple:
+        """The rows of the cases skipped by inference (``sweep_skips``): not solved."""
+        return tuple(r for r in self.rows if r.get("status") == Status.SKIPPED)
 
     @property
     def speeds(self) -> list:

@@ -12,6 +12,9 @@ class Status(str, Enum):
     NOT_CONVERGED = "not_converged"
     TIMEOUT = "timeout"  # the wall-time limit solver.max_wall_time_s was reached
     INVALID_EVALUATION = "invalid_evaluation"  # the model evaluated to NaN or inf
+    # a sweep case not solved: inferred to have no gait from its grid neighbours and its own
+    # cheap verdicts (``sweep_skips``); not a failure of a solve, not a certified gait
+    SKIPPED = "skipped (inferred)"
 
     def __str__(self) -> str:
         return self.value

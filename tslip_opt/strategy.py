@@ -126,3 +126,24 @@ def too_far(violation: float, guess_violation) -> bool:
 def mpcc_guards(strategies) -> list[str]:
     """The fixed guards an MPCC among ``strategies`` may be polished with, beyond those."""
     return [g for g in GUARD_PREFERENCE if g not in strategies] if "mpcc" in strategies else []
+
+
+def cheap_guards(problem, start) -> list[str]:
+    """The fixed take-off guards with a cheap verdict on ``problem`` from ``start``: Newton's
+    method (a few Jacobians each), on a square NLP only ([] otherwise, e.g. a design problem or
+    ``solver.square: ipopt``); most common first."""
+    posed = as_posed(problem)
+    guards = [g for g in candidate_strategies(posed.problem, start, False) if g in GUARD_NAMES]
+    return guards if guards and posed.problem.solver.square == "newton" and sv.square(
+        posed, guards[0]) else []
+
+
+def newton_root(problem, guards, start):
+    """The first of ``guards`` whose Newton's method from ``start`` converges: its root (an
+    iterate), else None (no cheap verdict found a gait)."""
+    posed = as_posed(problem)
+    for guard in guards:
+        raw = sv.solve_newton(posed, guard, start)
+        if raw.converged:
+            return raw.iterate
+    return None

@@ -11,13 +11,23 @@ import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 
 from . import __version__
 from .errors import SpecError, UsageError
 from .results import case_directory
 from .statuses import Status
+from .sweep_skips import (
+    AUDIT_NAME,
+    NO_SKIPS,
+    SKIP_NAME,
+    Skips,
+    audit_record,
+    skip_lines,
+    skip_record,
+    skips_of,
+)
 from .sweep_spec import Case, Sweep, continuation_order, neighbours
 from .sweep_summary import write_summary
 
@@ -63,7 +73,7 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
         elif (data is not None and not retry_failed and data["status"] != Status.TIMEOUT
               and data.get("tslip_opt_version") == __version__):
             plan[case.case_id] = "failed"
-        elif any((folder / name).exists() for name in ("solution.json", "error.json")):
+        elif any((folder / name).exists() for name in ("solution.json", "error.json", SKIP_NAME)):
             plan[case.case_id] = "retry"
         else:
             plan[case.case_id] = "new"
@@ -110,11 +120,11 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
                 break  # (a design search scans from the built-in guess itself: once is enough)
         sol = replace(sol, starts=tuple(tried))
         write_solution(out, sol)
-        (out / "error.json").unlink(missing_ok=True)
+        _remove(out, "error.json", SKIP_NAME, AUDIT_NAME)
         return ({"case_id": case.case_id, "status": sol.status, "start": tried[-1][0],
                  "wall_time_s": time.perf_counter() - t0}, sol.raw.iterate if sol.success else None)
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
-        (out / "solution.json").unlink(missing_ok=True)
+        _remove(out, "solution.json", SKIP_NAME, AUDIT_NAME)
         write_json(
             out / "error.json",
             {
@@ -134,6 +144,64 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
         )
 
 
+def _remove(folder: Path, *names: str) -> None:
+    """Delete these files of a case folder (an earlier run's records the new one replaces)."""
+    for name in names:
+        (folder / name).unlink(missing_ok=True)
+
+
+def solve_or_skip(case: Case, directory: Path, starts: list, guess, edges: list,
+                  skips: Skips) -> tuple[dict, object]:
+    """``solve_case`` from ``starts`` (the solved neighbours) then ``guess`` (the built-in
+    guess), unless ``skips`` infers that the case has no gait (``sweep_skips``: no solved
+    neighbour, some in ``edges``, and Newton's method from the guess finds no root): then the
+    case is skipped, or, when drawn for the audit, solved and the audit recorded. The result
+    says whether the case is an edge (``EDGE``). Never raises."""
+    if not (skips.infer and edges and not starts):
+        result, it = solve_case(case, directory, [*starts, guess])
+        return {**result, EDGE: bool(starts) and result["status"] == Status.NOT_CONVERGED}, it
+    return _infer(case, directory, guess, edges, skips)
+
+
+#: a result's flag: a case without a gait whose grid neighbours may be inferred to have none
+#: either (``solve_or_skip``): one that did not converge from a solved neighbour's gait (nor
+#: from the built-in guess: the edge of a region without gaits), or one skipped by inference.
+#: A failure far from any gait (a grid's centre) starts no inference.
+EDGE = "edge"
+
+
+def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips) -> tuple[dict, object]:
+    """``solve_or_skip`` for a case with no solved neighbour and some ``edges`` around: its
+    cheap verdicts, then the skip, or the full solve (no verdict, a root, or an audit)."""
+    from . import strategy
+    t0 = time.perf_counter()
+    try:
+        guards = strategy.cheap_guards(case.problem, guess[1])
+        root = strategy.newton_root(case.problem, guards, guess[1]) if guards else None
+    except Exception:  # noqa: BLE001 - no cheap verdict: the full solve records what fails
+        guards, root = [], None
+    if not guards or root is not None:  # no cheap verdict, or a root: solved (from the root)
+        start = [("Newton root from the default guess", root)] if root is not None else []
+        result, it = solve_case(case, directory, [*start, guess])
+        return {**result, EDGE: False}, it
+    if skips.audited(case.case_id):  # solved as if not inferred; an edge unless certified
+        result, it = solve_case(case, directory, [guess])
+        audit = audit_record(result["status"])
+        _write_record(case_directory(directory, case.case_id) / AUDIT_NAME, audit)
+        return {**result, "skip_audit": audit["skip_audit"], EDGE: it is None}, it
+    out = case_directory(directory, case.case_id)
+    _remove(out, "solution.json", "trajectory.npz", "error.json", AUDIT_NAME)
+    _write_record(out / SKIP_NAME, skip_record(case, edges, guards, time.perf_counter() - t0))
+    result = {"case_id": case.case_id, "status": Status.SKIPPED, "start": None,
+              "wall_time_s": time.perf_counter() - t0, EDGE: True}
+    return result, None
+
+
+def _write_record(path: Path, data: dict) -> None:
+    from .files import write_json
+    write_json(path, data)
+
+
 def neighbour_starts(
     case: Case, all_cases: list, solved: dict, directory: Path, finished=()
 ) -> list:
@@ -151,16 +219,21 @@ def neighbour_starts(
     return starts
 
 
-def run_chain(chain: list, all_cases: list, directory: str, events=None, finished=()) -> list[dict]:
+def run_chain(chain: list, all_cases: list, directory: str, events=None, finished=(),
+              edges=(), skips: Skips = NO_SKIPS) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
-    (``neighbour_starts``), then from the built-in guess. Chains run one at a time per process
-    (``solver.SOLVER_LOCK``, also in a Dask worker that runs several tasks on threads)."""
+    (``neighbour_starts``), then from the built-in guess, or is skipped by inference
+    (``solve_or_skip``; ``edges``: ids of ``EDGE`` cases finished by other workers).
+    Chains run one at a time per process (``solver.SOLVER_LOCK``, also in a Dask worker that
+    runs several tasks on threads)."""
     from .solver import SOLVER_LOCK  # here: the sweep's own process never imports CasADi
     with SOLVER_LOCK:
-        return _solve_chain(chain, all_cases, Path(directory), events, finished)
+        return _solve_chain(chain, all_cases, Path(directory), events, finished, set(edges),
+                            skips)
 
 
-def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished) -> list[dict]:
+def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished, edges: set,
+                 skips: Skips) -> list[dict]:
     from .solver import default_iterate
     results, solved = [], {}
     for case in chain:
@@ -175,10 +248,13 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
             }
         else:
             starts = neighbour_starts(case, all_cases, solved, directory, finished)
-            starts.append(("default guess", default_iterate(case.problem)))
-            result, it = solve_case(case, directory, starts)
+            around = [nb.case_id for nb in neighbours(case, all_cases) if nb.case_id in edges]
+            guess = ("default guess", default_iterate(case.problem))
+            result, it = solve_or_skip(case, directory, starts, guess, around, skips)
             if it is not None:
                 solved[case.case_id] = it
+            if result.get(EDGE):
+                edges.add(case.case_id)
         results.append(result)
         if events is not None:
             events.put(result)
@@ -244,7 +320,7 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
         _remove_partial_writes(directory)
         plan = resume_plan(sweep, directory, retry_failed)
         task, sink = _table_hooks(sweep)
-        if task is not run_chain:
+        if sweep.spec.output.table is not None:
             from .sweep_table import keep_table_failures
             plan = keep_table_failures(plan, sweep, directory, retry_failed)
         message = resume_message(plan)
@@ -260,19 +336,22 @@ def run_sweep(sweep: Sweep, directory: Path, jobs: int = 1, dask: str | None = N
             else:
                 results = _run_serial(todo, directory, progress, task, sink)
         finally:
-            if task is run_chain:
+            if sweep.spec.output.table is None:
                 write_summary(sweep, directory)
             else:  # the rows of the cases finished so far, also when interrupted
                 from .sweep_table import write_sweep_table
                 write_sweep_table(sweep, directory, sink)
+    for line in skip_lines(results) if log is not None else ():
+        log(line)
     return results
 
 
 def _table_hooks(sweep: Sweep) -> tuple:
-    """(the task that runs a chain of cases, the list their results are collected in): for
-    ``output.table`` the rows are made by the workers and written as one table."""
+    """(the task that runs a chain of cases, with the sweep's ``Skips``; the list their results
+    are collected in): for ``output.table`` the rows are made by the workers and written as one
+    table."""
     if sweep.spec.output.table is None:
-        return run_chain, []
+        return partial(run_chain, skips=skips_of(sweep)), []
     from .sweep_table import table_task
     return table_task(sweep), []
 
@@ -281,7 +360,8 @@ def _remove_partial_writes(directory: Path) -> None:
     """Delete temporary files left by a killed sweep (the real files are written by rename)."""
     for tmp in Path(directory).glob("cases/*/.*"):
         if tmp.is_file() and any(
-            tmp.name.startswith(f".{n}.") for n in ("solution.json", "trajectory.npz", "error.json")
+            tmp.name.startswith(f".{n}.")
+            for n in ("solution.json", "trajectory.npz", "error.json", SKIP_NAME, AUDIT_NAME)
         ):
             tmp.unlink(missing_ok=True)
 
@@ -298,7 +378,7 @@ def _advance(bar, result, counts):
     bar.update(1)
 
 
-def _run_serial(sweep, directory, progress, task=run_chain, sink=None):
+def _run_serial(sweep, directory, progress, task, sink=None):
     class _Events:
         def __init__(self, bar):
             self.bar, self.counts = bar, {True: 0, False: 0}
@@ -314,7 +394,7 @@ def _run_serial(sweep, directory, progress, task=run_chain, sink=None):
         )
 
 
-def _run_processes(sweep, directory, jobs, progress, task=run_chain, sink=None):
+def _run_processes(sweep, directory, jobs, progress, task, sink=None):
     """The cases on a pool of ``jobs`` local worker processes (``_schedule``); all workers are
     started at once and import the solver stack while the first case waits for one of them.
     A Ctrl-C is the parent's: the workers ignore SIGINT (``_worker_start``; they start with it
@@ -351,14 +431,15 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     """Each case a task of ``executor`` (a ``concurrent.futures`` executor), submitted once a
     grid neighbour has finished so that it starts from that gait, in continuation order, at
     most ``jobs`` at a time: the workers stay busy wherever the hard cases are. ``task`` runs
-    a chain (``run_chain``); the results go into ``sink`` as they come, when given."""
+    a chain (``run_chain``, told which finished cases are ``EDGE``s); the results go into
+    ``sink`` as they come, when given."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
     around = {
         case.case_id: neighbours(case, cases) for case in cases
     }  # once: each task gets its own
-    waiting, running, finished, certified = continuation_order(cases), {}, [], set()
+    waiting, running, finished, certified, edges = continuation_order(cases), {}, [], set(), []
     results, counts = ([] if sink is None else sink), {True: 0, False: 0}
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
@@ -376,6 +457,7 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                         str(directory),
                         None,
                         tuple(finished),
+                        tuple(edges),
                     )
                 ] = case
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -386,6 +468,8 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                     _advance(bar, result, counts)
                     if result["status"] == Status.SUCCESS:
                         certified.add(case.case_id)
+                    if result.get(EDGE):
+                        edges.append(case.case_id)
                 finished.append(case.case_id)
     return results
 
@@ -453,7 +537,7 @@ def _dask_engine(address: str):
         raise SpecError(f"`--dask {address}`: expected local:N with a whole number N") from None
 
 
-def _run_dask(sweep, directory, jobs, address, progress, engine, task=run_chain, sink=None):
+def _run_dask(sweep, directory, jobs, address, progress, engine, task, sink=None):
     """The cases on a Dask cluster (an existing scheduler, or ``local:N`` workers; ``engine``:
     ``_dask_engine(address)``), scheduled like the local processes through the client's
     ``concurrent.futures`` executor."""

@@ -12,6 +12,7 @@ Sweep file::
       - when: {vp.radius: {max: -0.001}}      # a value, or {min: .., max: ..}
         set: {vp.frame: world}
     output: {directory: results/my_sweep}
+    skips: {infer: auto, audit_fraction: 0.1, seed: 0}   # inferred skips (``sweep_skips``)
 
 Results: ``DIR/cases/<case-id>/solution.json`` (+ ``trajectory.npz``), ``DIR/summary.csv``
 and ``DIR/summary.json``, one row per case.
@@ -82,13 +83,29 @@ class SweepOutput(Frozen):
         return self
 
 
+#: ``skips.infer: auto`` infers skips in sweeps of at least this many cases (an atlas; not the
+#: paper grid's 28, where every infeasible case is solved)
+INFER_SKIPS_FROM = 200
+
+
+class SkipSpec(Frozen):
+    """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``: for sweeps
+    of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases fully solved
+    as an audit, drawn with ``seed``."""
+
+    infer: Literal["auto"] | bool = "auto"
+    audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
+    seed: int = 0
+
+
 class SweepSpec(Frozen):
-    """A sweep: base problem, grid, per-case overrides, output directory."""
+    """A sweep: base problem, grid, per-case overrides, output directory, inferred skips."""
 
     base: str | dict[str, Any]
     grid: GridSpec
     overrides: tuple[Override, ...] = ()
     output: SweepOutput = SweepOutput()
+    skips: SkipSpec = SkipSpec()
 
 
 @dataclass(frozen=True)
@@ -111,6 +128,12 @@ class Sweep:
     cases: tuple
     axes: tuple  # ((key, ...), ...) per axis
     source: str
+
+    @property
+    def infer_skips(self) -> bool:
+        """Are skips inferred (``skips.infer``, ``auto``: a sweep of ``INFER_SKIPS_FROM`` cases)?"""
+        infer = self.spec.skips.infer
+        return len(self.cases) >= INFER_SKIPS_FROM if infer == "auto" else infer
 
     def output_directory(self) -> Path:
         if self.spec.output.directory:

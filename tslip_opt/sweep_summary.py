@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .results import case_directory
 from .results import number as number  # (moved to results, beside SweepResult)
+from .sweep_skips import SKIP_NAME, read_audit
 from .sweep_spec import Sweep, lookup
 
 SUMMARY_SECTIONS = ("metrics", "work", "energy", "cost_of_transport", "objectives", "stability",
@@ -73,7 +74,7 @@ def case_row(case, directory: Path) -> dict:
     base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
     folder = case_directory(directory, case.case_id)
     data = None
-    for name in ("solution.json", "error.json"):
+    for name in ("solution.json", "error.json", SKIP_NAME):
         try:
             data = json.loads((folder / name).read_text())
             break
@@ -84,8 +85,10 @@ def case_row(case, directory: Path) -> dict:
     if data.get("problem_digest") != case.digest:
         return {**base, "status": "stale", "message": "result of a different problem"}
     if "nlp" not in data:
-        return {**base, "status": data.get("status"), "message": data.get("message")}
-    return {**base, **solution_row(data)}
+        row = {**base, "status": data.get("status"), "message": data.get("message")}
+    else:
+        row = {**base, **solution_row(data)}
+    return {**row, **read_audit(folder)}
 
 
 def rows_to_csv(rows: list[dict]) -> str:

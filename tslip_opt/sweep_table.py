@@ -14,18 +14,21 @@ from . import __version__
 from .results import case_directory
 from .statuses import Status
 from .sweep_run import run_chain
+from .sweep_skips import NO_SKIPS, Skips, skips_of
 from .sweep_spec import Sweep
 from .sweep_summary import case_row
 from .table_file import TABLE_NAME, read_table, write_table
 
 #: statuses of an earlier row that a resumed run solves again (they say nothing of the problem)
-NOT_KEPT = {Status.SUCCESS, Status.TIMEOUT, "error", "not_run", "stale"}
+NOT_KEPT = {Status.SUCCESS, Status.TIMEOUT, Status.SKIPPED, "error", "not_run", "stale"}
 
 
 def table_task(sweep: Sweep):
     """The task a table sweep runs for a chain of cases (picklable, for local processes and
     Dask workers alike)."""
-    return partial(run_table_chain, case_files=sweep.spec.output.case_files)
+    return partial(
+        run_table_chain, case_files=sweep.spec.output.case_files, skips=skips_of(sweep)
+    )
 
 
 class _RowEvents:
@@ -50,11 +53,18 @@ class _RowEvents:
 
 
 def run_table_chain(
-    chain: list, all_cases: list, directory: str, events=None, finished=(), case_files: str = "all"
+    chain: list,
+    all_cases: list,
+    directory: str,
+    events=None,
+    finished=(),
+    edges=(),
+    case_files: str = "all",
+    skips: Skips = NO_SKIPS,
 ) -> list[dict]:
     """``run_chain``, each result with its case's summary row (``row``)."""
     rows = _RowEvents(events, chain, Path(directory), case_files)
-    return run_chain(chain, all_cases, directory, rows, finished)
+    return run_chain(chain, all_cases, directory, rows, finished, edges, skips)
 
 
 def earlier_rows(directory: Path) -> dict:

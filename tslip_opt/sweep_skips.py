@@ -1,0 +1,100 @@
+"""Inferred skips of infeasible regions (``skips`` of a sweep file): a case the continuation
+reaches only from grid neighbours without a gait (no solved neighbour to start from, at least one
+that failed or was skipped), and whose own cheap verdicts (Newton's method from the built-in
+guess, every take-off guard: a few ms) find no gait, is not solved but labelled ``skipped
+(inferred)``. Infeasibility verdicts are local and branches can be disconnected, so a seeded
+random sample of these cases (``skips.audit_fraction``) is fully solved as an audit, and an
+audited skip that certifies is counted and printed as a wrong inference (the continuation then
+goes on from its gait). A case with a solved neighbour is always solved: the edge of a region
+without gaits is never inferred. The records and the line on a run; CasADi-free."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import __version__
+from .statuses import Status
+
+SKIP_NAME = "skipped.json"  # a skipped case's record (its row in the summaries)
+AUDIT_NAME = "audit.json"  # beside the result of an audited skip: what the audit found
+CONFIRMED, WRONG = "confirmed", "wrong inference"  # an audit's findings (column ``skip_audit``)
+
+
+@dataclass(frozen=True)
+class Skips:
+    """Whether a run infers skips, and which skipped cases it audits (a fraction, drawn by a
+    hash of the seed and the case id: the same cases whatever the order or the workers)."""
+
+    infer: bool = False
+    audit_fraction: float = 0.0
+    seed: int = 0
+
+    def audited(self, case_id: str) -> bool:
+        """Is a skip of this case audited by a full solve?"""
+        digest = hashlib.sha256(f"{self.seed}:{case_id}".encode()).digest()
+        return int.from_bytes(digest[:8], "big") / 2**64 < self.audit_fraction
+
+
+NO_SKIPS = Skips()  # every case solved
+
+
+def skips_of(sweep) -> Skips:
+    """The ``Skips`` of a sweep (``skips`` of its file; ``infer: auto`` by its size)."""
+    spec = sweep.spec.skips
+    return Skips(sweep.infer_skips, spec.audit_fraction, spec.seed)
+
+
+def skip_record(case, failed_neighbours: list, guards: list, verdict_time_s: float) -> dict:
+    """The ``skipped.json`` of a case skipped by inference: what the inference rests on."""
+    return {
+        "status": Status.SKIPPED.value,
+        "message": (
+            f"not solved: inferred from grid neighbours without a gait "
+            f"({', '.join(failed_neighbours)}) and from Newton's method, which found no root "
+            f"from the built-in guess with any take-off guard ({', '.join(guards)}); "
+            f"`skips: {{infer: false}}` solves every case"
+        ),
+        "problem_digest": case.digest,
+        "tslip_opt_version": __version__,
+        "inference": {
+            "failed_neighbours": list(failed_neighbours),
+            "newton_guards": list(guards),
+            "verdict_time_s": verdict_time_s,
+        },
+    }
+
+
+def audit_record(status: str) -> dict:
+    """The ``audit.json`` of an audited skip whose full solve ended with ``status``."""
+    return {"inferred_skip": True, "skip_audit": WRONG if status == Status.SUCCESS else CONFIRMED}
+
+
+def skip_lines(results: list[dict]) -> list[str]:
+    """What a run's inferred skips were (nothing when it inferred none): counts, then each
+    wrong inference (an audited skip that certified a gait)."""
+    skipped = sum(r["status"] == Status.SKIPPED for r in results)
+    audits = [r for r in results if r.get("skip_audit")]
+    if not skipped and not audits:
+        return []
+    wrong = [r["case_id"] for r in audits if r["skip_audit"] == WRONG]
+    lines = [
+        f"inferred skips: {skipped} cases skipped (inferred), {len(audits)} more audited by a "
+        f"full solve: {len(audits) - len(wrong)} confirmed without a gait, {len(wrong)} wrong "
+        f"inferences"
+    ]
+    return lines + [
+        f"  wrong inference: {c} would have been skipped, and its audit certified a gait"
+        for c in wrong
+    ]
+
+
+def read_audit(folder: Path) -> dict:
+    """The ``skip_audit`` column of a case folder ({} when the case was no audited skip)."""
+    import json
+
+    try:
+        return {"skip_audit": json.loads((Path(folder) / AUDIT_NAME).read_text())["skip_audit"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
