@@ -372,3 +372,18 @@ def test_bad_skip_keys_are_one_line_errors(tmp_path, skips, message):
     with pytest.raises(SpecError, match=re.escape(message)) as err:
         load_sweep(path)
     assert "\n" not in str(err.value)
+
+
+def test_case_files_of_a_sweep_are_written_without_fsync(tmp_path, monkeypatch):
+    """``files.unsynced`` (a sweep's chains): atomic renames without the fsyncs, else synced."""
+    import os
+
+    from tslip_opt.files import atomic_write, unsynced
+
+    synced = []
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(fd))
+    with unsynced():
+        atomic_write(tmp_path / "case.json", b"{}")
+    assert synced == [] and (tmp_path / "case.json").read_bytes() == b"{}"
+    atomic_write(tmp_path / "table.npz", b"x")
+    assert len(synced) == 1

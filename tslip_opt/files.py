@@ -6,9 +6,27 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+_UNSYNCED = threading.local()
+
+
+@contextmanager
+def unsynced():
+    """Within (this thread): files are renamed into place without an fsync first, still atomic
+    for readers and for a killed process; only a power cut may lose or truncate them. For a
+    sweep's per-case files (two a case, where the two fsyncs cost more than the rest of the
+    writing): a solution.json that does not read is solved again when the sweep resumes."""
+    previous = getattr(_UNSYNCED, "on", False)
+    _UNSYNCED.on = True
+    try:
+        yield
+    finally:
+        _UNSYNCED.on = previous
 
 
 def atomic_write(path: str | Path, data: bytes) -> None:
@@ -23,7 +41,8 @@ def atomic_write(path: str | Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if not getattr(_UNSYNCED, "on", False):
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

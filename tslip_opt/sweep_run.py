@@ -28,7 +28,7 @@ from .sweep_skips import (
     skip_record,
     skips_of,
 )
-from .sweep_spec import Case, Sweep, continuation_order, neighbours
+from .sweep_spec import Case, Sweep, continuation_order, neighbour_map, neighbours
 from .sweep_summary import write_summary
 
 LOCK_NAME = ".sweep.lock"
@@ -203,16 +203,18 @@ def _write_record(path: Path, data: dict) -> None:
 
 
 def neighbour_starts(
-    case: Case, all_cases: list, solved: dict, directory: Path, finished=()
+    case: Case, all_cases: list, solved: dict, directory: Path, finished=(), near=None
 ) -> list:
     """(label, iterate) of the solved grid neighbours of ``case``, the latest finished first:
     this chain's (``solved``, in solve order) and those on disk from other workers and earlier
     runs (``finished``: case ids in the order they finished, if known). The latest finished is
     the neighbour the continuation reached last, the likeliest to share this case's take-off
-    guard where the guard changes across the grid."""
+    guard where the guard changes across the grid. ``near``: the case's neighbours, if known
+    (``neighbour_map``)."""
     recency = {case_id: i for i, case_id in enumerate([*finished, *solved])}
+    near = neighbours(case, all_cases) if near is None else near
     starts = []
-    for nb in sorted(neighbours(case, all_cases), key=lambda nb: -recency.get(nb.case_id, -1)):
+    for nb in sorted(near, key=lambda nb: -recency.get(nb.case_id, -1)):
         it = solved.get(nb.case_id) or _certified_iterate(directory, nb)
         if it is not None:
             starts.append((f"neighbour {nb.case_id}", it))
@@ -225,9 +227,10 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
     (``neighbour_starts``), then from the built-in guess, or is skipped by inference
     (``solve_or_skip``; ``edges``: ids of ``EDGE`` cases finished by other workers).
     Chains run one at a time per process (``solver.SOLVER_LOCK``, also in a Dask worker that
-    runs several tasks on threads)."""
+    runs several tasks on threads); the case files are written ``files.unsynced``."""
+    from .files import unsynced
     from .solver import SOLVER_LOCK  # here: the sweep's own process never imports CasADi
-    with SOLVER_LOCK:
+    with SOLVER_LOCK, unsynced():
         return _solve_chain(chain, all_cases, Path(directory), events, finished, set(edges),
                             skips)
 
@@ -235,7 +238,7 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
 def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished, edges: set,
                  skips: Skips) -> list[dict]:
     from .solver import default_iterate
-    results, solved = [], {}
+    results, solved, around = [], {}, neighbour_map(all_cases)
     for case in chain:
         cached = _certified_iterate(directory, case)
         if cached is not None:
@@ -247,10 +250,11 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
                 "wall_time_s": 0.0,
             }
         else:
-            starts = neighbour_starts(case, all_cases, solved, directory, finished)
-            around = [nb.case_id for nb in neighbours(case, all_cases) if nb.case_id in edges]
+            near = around[case.case_id]
+            starts = neighbour_starts(case, all_cases, solved, directory, finished, near)
+            beyond = [nb.case_id for nb in near if nb.case_id in edges]
             guess = ("default guess", default_iterate(case.problem))
-            result, it = solve_or_skip(case, directory, starts, guess, around, skips)
+            result, it = solve_or_skip(case, directory, starts, guess, beyond, skips)
             if it is not None:
                 solved[case.case_id] = it
             if result.get(EDGE):
@@ -427,18 +431,22 @@ def _sigint_blocked():
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+#: the most cases one task solves in a row (a continuation chain): a task's cost to schedule
+#: (about 30 ms on Dask, a few ms on local processes) is paid once for the chain
+MAX_CHAIN = 8
+
+
 def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=None) -> list[dict]:
-    """Each case a task of ``executor`` (a ``concurrent.futures`` executor), submitted once a
-    grid neighbour has finished so that it starts from that gait, in continuation order, at
-    most ``jobs`` at a time: the workers stay busy wherever the hard cases are. ``task`` runs
-    a chain (``run_chain``, told which finished cases are ``EDGE``s); the results go into
-    ``sink`` as they come, when given."""
+    """Chains of cases as tasks of ``executor`` (a ``concurrent.futures`` executor): a case is
+    submitted once a grid neighbour has finished so that it starts from that gait, in
+    continuation order, with up to ``MAX_CHAIN`` waiting cases that continue from it
+    (``_chain``), at most ``jobs`` tasks at a time: the workers stay busy wherever the hard
+    cases are. ``task`` runs a chain (``run_chain``, told which finished cases are ``EDGE``s);
+    the results go into ``sink`` as they come, when given."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
-    around = {
-        case.case_id: neighbours(case, cases) for case in cases
-    }  # once: each task gets its own
+    around = neighbour_map(cases)  # once: each task gets the neighbours of its cases only
     waiting, running, finished, certified, edges = continuation_order(cases), {}, [], set(), []
     results, counts = ([] if sink is None else sink), {True: 0, False: 0}
     with _progress_bar(len(cases), progress) as bar:
@@ -447,31 +455,43 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                 case = _next_ready(waiting, around, certified, set(finished), bool(running))
                 if case is None:
                     break
-                waiting.remove(case)
-                # the task carries its grid neighbours only, not every case of the sweep
-                running[
-                    executor.submit(
-                        task,
-                        [case],
-                        around[case.case_id],
-                        str(directory),
-                        None,
-                        tuple(finished),
-                        tuple(edges),
-                    )
-                ] = case
+                chain = _chain(case, waiting, around, _chain_length(len(waiting), jobs))
+                for c in chain:
+                    waiting.remove(c)
+                near = {nb.case_id: nb for c in chain for nb in [c, *around[c.case_id]]}
+                args = (chain, list(near.values()), str(directory), None, tuple(finished))
+                running[executor.submit(task, *args, tuple(edges))] = chain
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
-                case = running.pop(future)
+                running.pop(future)
                 for result in future.result():
                     results.append(result)
                     _advance(bar, result, counts)
                     if result["status"] == Status.SUCCESS:
-                        certified.add(case.case_id)
+                        certified.add(result["case_id"])
                     if result.get(EDGE):
-                        edges.append(case.case_id)
-                finished.append(case.case_id)
+                        edges.append(result["case_id"])
+                    finished.append(result["case_id"])
     return results
+
+
+def _chain_length(n_waiting: int, jobs: int) -> int:
+    """How many cases a task takes: ``MAX_CHAIN``, fewer when few are left (every worker gets
+    work to the end)."""
+    return max(1, min(MAX_CHAIN, n_waiting // (2 * jobs)))
+
+
+def _chain(case: Case, waiting: list, around: dict, length: int) -> list:
+    """``case`` and, in continuation order, waiting cases next to a case of the chain (each
+    continues from its neighbour's gait within the task), ``length`` cases at most."""
+    chain, ids = [case], {case.case_id}
+    for c in waiting:
+        if len(chain) >= length:
+            break
+        if c.case_id not in ids and any(nb.case_id in ids for nb in around[c.case_id]):
+            chain.append(c)
+            ids.add(c.case_id)
+    return chain
 
 
 def _start_method() -> str:

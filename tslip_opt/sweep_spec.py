@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import re
+from collections import deque
 from dataclasses import dataclass
 from itertools import product as iproduct
 from pathlib import Path
@@ -256,11 +257,12 @@ def continuation_order(cases) -> list:
         return []
     dims = [max(c.index[a] for c in cases) for a in range(len(cases[0].index))]
     centre = min(cases, key=lambda c: sum((i - d / 2) ** 2 for i, d in zip(c.index, dims)))
-    order, seen, queue = [], {centre.case_id}, [centre]
+    around = neighbour_map(cases)
+    order, seen, queue = [], {centre.case_id}, deque([centre])
     while queue:
-        case = queue.pop(0)
+        case = queue.popleft()
         order.append(case)
-        for nb in neighbours(case, cases):
+        for nb in around[case.case_id]:
             if nb.case_id not in seen:
                 seen.add(nb.case_id)
                 queue.append(nb)
@@ -268,5 +270,20 @@ def continuation_order(cases) -> list:
 
 
 def neighbours(case, cases) -> list:
-    """Cases one grid step away from ``case`` (along one axis)."""
+    """Cases one grid step away from ``case`` (along one axis), in the order of ``cases``."""
     return [c for c in cases if sum(abs(a - b) for a, b in zip(c.index, case.index)) == 1]
+
+
+def neighbour_map(cases) -> dict[str, list]:
+    """case id -> ``neighbours(case, cases)``, for every case at once by grid index: linear in
+    the cases (``neighbours`` of each is quadratic: about 20 s for the 2000-case atlas)."""
+    at = {c.index: (i, c) for i, c in enumerate(cases)}
+    around = {}
+    for c in cases:
+        steps = [
+            c.index[:axis] + (c.index[axis] + step,) + c.index[axis + 1 :]
+            for axis in range(len(c.index))
+            for step in (-1, 1)
+        ]
+        around[c.case_id] = [nb for _, nb in sorted(at[i] for i in steps if i in at)]
+    return around
