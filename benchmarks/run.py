@@ -3,6 +3,7 @@ of the simulator's return map found by scipy least_squares), on the paper's grid
 
     python benchmarks/run.py            # the paper grid: 4 speeds x 7 VP radii (takes minutes)
     python benchmarks/run.py --quick    # 2 speeds x 2 radii, a smoke test (no time assertions)
+    python benchmarks/run.py --atlas [ATLAS OPTIONS]  # the design atlas: benchmarks/atlas.py
 
 Writes benchmarks/results/latest.json and latest.md. Every gait of both methods is certified
 by the same re-simulation (tslip_opt.verify tolerances).
@@ -574,6 +575,12 @@ def markdown(report: dict) -> str:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["--atlas"]:  # a mode of its own (fresh sweep processes, minutes)
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import atlas
+
+        return atlas.main(argv[1:])
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 speeds x 2 radii, for a smoke test")
     ap.add_argument("--no-cli", action="store_true", help="skip the fresh-process CLI runs")

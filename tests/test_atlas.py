@@ -341,13 +341,24 @@ def test_skipping_loses_no_gait_of_the_paper_grid(tmp_path):
     assert len(certified[False]) >= 24 and certified[True] >= certified[False]
 
 
-def test_skips_are_on_for_an_atlas_and_the_audit_draw_is_seeded(tmp_path):
-    atlas = load_sweep(ROOT / "problems" / "atlas.yaml")
-    assert atlas.infer_skips and not load_sweep(ROOT / "problems" / "paper_sweep.yaml").infer_skips
-    draws = [skips_of(atlas).audited(c.case_id) for c in atlas.cases]
-    assert abs(sum(draws) / len(draws) - 0.1) < 0.02  # the default audit fraction
-    other = Skips(True, 0.1, seed=1)
-    assert draws != [other.audited(c.case_id) for c in atlas.cases]  # another seed, others
+def test_skips_are_asked_for_and_the_audit_draw_is_seeded():
+    """Off by default; ``auto`` infers in sweeps of 200 cases or more (the atlas, not the paper
+    grid); the audit draws its fraction of the cases, others with another seed."""
+    from dataclasses import replace
+
+    from tslip_opt.sweep_spec import SkipSpec
+
+    atlas, paper = (load_sweep(ROOT / "problems" / f) for f in ("atlas.yaml", "paper_sweep.yaml"))
+    assert not atlas.infer_skips and not paper.infer_skips
+
+    def auto(sweep):
+        return replace(sweep, spec=sweep.spec.model_copy(update={"skips": SkipSpec(infer="auto")}))
+
+    assert auto(atlas).infer_skips and not auto(paper).infer_skips
+    draws = [Skips(True, 0.1, seed=0).audited(c.case_id) for c in atlas.cases]
+    assert abs(sum(draws) / len(draws) - 0.1) < 0.02
+    assert draws == [skips_of(auto(atlas)).audited(c.case_id) for c in atlas.cases]  # defaults
+    assert draws != [Skips(True, 0.1, seed=1).audited(c.case_id) for c in atlas.cases]
 
 
 @pytest.mark.parametrize(

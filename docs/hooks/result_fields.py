@@ -281,6 +281,9 @@ STATUSES = {
     "not_converged": "the NLP solver did not converge (from any start or take-off guard)",
     "timeout": "the wall-time limit `solver.max_wall_time_s` was reached",
     "invalid_evaluation": "the model evaluated to NaN or inf",
+    "skipped (inferred)": "a sweep case not solved: its grid neighbours have no gait and "
+    "Newton's method from the built-in guess found none (`skips` of a sweep; its `skipped.json` "
+    "says why; see [inferred skips](../guide/sweeps.md#regions-without-gaits-inferred-skips))",
 }
 
 BRANCH_FIELDS: list[Field] = [
