@@ -7,7 +7,7 @@ import pytest
 from tslip_opt.statuses import Status
 
 FILE_STRINGS = ["unverified", "success", "not_certified", "not_converged", "timeout",
-                "invalid_evaluation"]
+                "invalid_evaluation", "skipped (inferred)"]
 
 
 def test_statuses_are_written_as_the_strings_of_the_files():

@@ -92,8 +92,8 @@ INFER_SKIPS_FROM = 200
 class SkipSpec(Frozen):
     """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``: for sweeps
     of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases fully solved
-    as an audit, drawn with ``seed``. Off unless asked for: on the atlas about one audited skip
-    in six certified a gait (benchmarks/README.md), and a sweep must not miss gaits unasked."""
+    as an audit, drawn with ``seed``. Off unless asked for: on 500 atlas cases one of the 34
+    would-be skips certified a gait (benchmarks/README.md); a sweep must not miss gaits unasked."""
 
     infer: Literal["auto"] | bool = False
     audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
