@@ -12,6 +12,7 @@ Sweep file::
       - when: {vp.radius: {max: -0.001}}      # a value, or {min: .., max: ..}
         set: {vp.frame: world}
     output: {directory: results/my_sweep}
+    skips: {infer: false, audit_fraction: 0.1, seed: 0}  # inferred skips (``sweep_skips``)
 
 Results: ``DIR/cases/<case-id>/solution.json`` (+ ``trajectory.npz``), ``DIR/summary.csv``
 and ``DIR/summary.json``, one row per case.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import re
+from collections import deque
 from dataclasses import dataclass
 from itertools import product as iproduct
 from pathlib import Path
@@ -82,13 +84,30 @@ class SweepOutput(Frozen):
         return self
 
 
+#: ``skips.infer: auto`` infers skips in sweeps of at least this many cases (an atlas; not the
+#: paper grid's 28, where every infeasible case is solved)
+INFER_SKIPS_FROM = 200
+
+
+class SkipSpec(Frozen):
+    """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``: for sweeps
+    of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases fully solved
+    as an audit, drawn with ``seed``. Off unless asked for: on 500 atlas cases one of the 34
+    would-be skips certified a gait (benchmarks/README.md); a sweep must not miss gaits unasked."""
+
+    infer: Literal["auto"] | bool = False
+    audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
+    seed: int = 0
+
+
 class SweepSpec(Frozen):
-    """A sweep: base problem, grid, per-case overrides, output directory."""
+    """A sweep: base problem, grid, per-case overrides, output directory, inferred skips."""
 
     base: str | dict[str, Any]
     grid: GridSpec
     overrides: tuple[Override, ...] = ()
     output: SweepOutput = SweepOutput()
+    skips: SkipSpec = SkipSpec()
 
 
 @dataclass(frozen=True)
@@ -111,6 +130,12 @@ class Sweep:
     cases: tuple
     axes: tuple  # ((key, ...), ...) per axis
     source: str
+
+    @property
+    def infer_skips(self) -> bool:
+        """Are skips inferred (``skips.infer``, ``auto``: a sweep of ``INFER_SKIPS_FROM`` cases)?"""
+        infer = self.spec.skips.infer
+        return len(self.cases) >= INFER_SKIPS_FROM if infer == "auto" else infer
 
     def output_directory(self) -> Path:
         if self.spec.output.directory:
@@ -233,11 +258,12 @@ def continuation_order(cases) -> list:
         return []
     dims = [max(c.index[a] for c in cases) for a in range(len(cases[0].index))]
     centre = min(cases, key=lambda c: sum((i - d / 2) ** 2 for i, d in zip(c.index, dims)))
-    order, seen, queue = [], {centre.case_id}, [centre]
+    around = neighbour_map(cases)
+    order, seen, queue = [], {centre.case_id}, deque([centre])
     while queue:
-        case = queue.pop(0)
+        case = queue.popleft()
         order.append(case)
-        for nb in neighbours(case, cases):
+        for nb in around[case.case_id]:
             if nb.case_id not in seen:
                 seen.add(nb.case_id)
                 queue.append(nb)
@@ -245,5 +271,20 @@ def continuation_order(cases) -> list:
 
 
 def neighbours(case, cases) -> list:
-    """Cases one grid step away from ``case`` (along one axis)."""
+    """Cases one grid step away from ``case`` (along one axis), in the order of ``cases``."""
     return [c for c in cases if sum(abs(a - b) for a, b in zip(c.index, case.index)) == 1]
+
+
+def neighbour_map(cases) -> dict[str, list]:
+    """case id -> ``neighbours(case, cases)``, for every case at once by grid index: linear in
+    the cases (``neighbours`` of each is quadratic: about 20 s for the 2000-case atlas)."""
+    at = {c.index: (i, c) for i, c in enumerate(cases)}
+    around = {}
+    for c in cases:
+        steps = [
+            c.index[:axis] + (c.index[axis] + step,) + c.index[axis + 1 :]
+            for axis in range(len(c.index))
+            for step in (-1, 1)
+        ]
+        around[c.case_id] = [nb for _, nb in sorted(at[i] for i in steps if i in at)]
+    return around
