@@ -8,7 +8,6 @@ import shutil
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -125,13 +124,17 @@ def test_compare_reads_the_table(table_run):
     assert [r["case_id"] for r in table["failed"]] == ["speed=8_radius=-0.6"]
 
 
-def test_resumed_table_sweep_keeps_its_failure_without_files(table_run, capsys):
+def test_resumed_table_sweep_keeps_its_failure_without_files(table_run, capsys, monkeypatch):
+    import tslip_opt.api
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("a resumed sweep solved a case again")
+
     path, out = table_run
     before = read_sweep_rows(out)
-    t0 = time.perf_counter()
+    monkeypatch.setattr(tslip_opt.api, "solve", no_solve)  # nothing is solved again
     assert main(["sweep", str(path), "--jobs", "1", "--quiet"]) == 1
     assert "1 certified and 1 failed cases kept" in capsys.readouterr().out
-    assert time.perf_counter() - t0 < 5  # nothing solved again
     after = read_sweep_rows(out)
     assert [(r["case_id"], r["status"]) for r in after] == [
         (r["case_id"], r["status"]) for r in before
