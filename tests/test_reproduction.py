@@ -110,6 +110,8 @@ def test_preferred_branch_has_the_lowest_objective():
     data = branch_data(rows)
     assert [r["takeoff_condition"] for r in data.best] == ["apex"]
     assert len(data.branches) == 3 and objective_value(data.best[0]) == 0.2
+    skipped = {**row("grf", 0.1), "status": "skipped (inferred)"}
+    assert len(branch_data(rows + [skipped]).rows) == len(rows)  # not tried: not counted
 
 
 def _show_json(case_dir, capsys):

@@ -55,7 +55,7 @@ SOLUTION_PATH = {"damping": "model.damping", "duty_factor": "gait.duty_factor"}
 @dataclass(frozen=True)
 class Data:
     """A sweep's rows: ``best`` the preferred certified gait per case, ``branches`` every
-    certified gait, ``rows`` every row (failures too); ``cot`` the hip CoT under other
+    certified gait, ``rows`` every case tried (failures too; not those skipped by inference); ``cot`` the hip CoT under other
     definitions per case id (``hip_cot_definitions``), where trajectories were read."""
 
     best: list
@@ -168,7 +168,8 @@ def _read_targets(directory, rows) -> dict:
 def branch_data(rows: list[dict], directory=None) -> Data:
     """Certified branches grouped per case; the preferred (lowest objective) one of each; with
     the sweep's ``directory``, the CoT definitions of the preferred gaits from their
-    trajectories."""
+    trajectories. Cases a sweep skipped by inference were not tried: they are left out."""
+    rows = [r for r in rows if r.get("status") != Status.SKIPPED]
     certified = [r for r in rows if r.get("status") == Status.SUCCESS]
     groups: dict = {}
     for r in certified:
