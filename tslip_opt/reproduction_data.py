@@ -55,8 +55,9 @@ SOLUTION_PATH = {"damping": "model.damping", "duty_factor": "gait.duty_factor"}
 @dataclass(frozen=True)
 class Data:
     """A sweep's rows: ``best`` the preferred certified gait per case, ``branches`` every
-    certified gait, ``rows`` every case tried (failures too; not those skipped by inference); ``cot`` the hip CoT under other
-    definitions per case id (``hip_cot_definitions``), where trajectories were read."""
+    certified gait, ``rows`` every case tried (failures too; not those skipped by inference);
+    ``cot`` the hip CoT under other definitions per case id (``hip_cot_definitions``), where
+    trajectories were read."""
 
     best: list
     branches: list
