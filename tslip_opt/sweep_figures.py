@@ -183,7 +183,8 @@ def grf_profiles_figure(view: SweepResult):
                     label=f"r = {view.radius_of(r):+.2f} m", color=radius_color(view.radius_of(r)))
         ax.set_xlabel("stance (fraction)")
     axes[0][0].set_ylabel("vertical GRF (BW)")
-    axes[0][-1].legend(fontsize=7)
+    if axes[0][-1].get_legend_handles_labels()[0]:  # a panel without a drawn gait has none
+        axes[0][-1].legend(fontsize=7)
     return fig
 
 
