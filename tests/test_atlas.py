@@ -57,25 +57,28 @@ def test_table_round_trip_keeps_every_kind(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "output, message",
+    "section, value, message",
     [
-        ({"table": "parquet"}, '`output.table` = "parquet"'),
-        ({"case_files": "certified"}, "needs `output.table: npz`"),
-        ({"case_files": "some"}, "`output.case_files`"),
+        ("output", {"table": "parquet"}, '`output.table` = "parquet"'),
+        ("output", {"case_files": "certified"}, "needs `output.table: npz`"),
+        ("output", {"case_files": "some"}, "`output.case_files`"),
+        ("skips", {"infer": "maybe"}, "`skips.infer`"),
+        ("skips", {"audit_fraction": 1.5}, "`skips.audit_fraction` = 1.5"),
+        ("skips", {"audit": 0.1}, "skips.audit"),
     ],
 )
-def test_bad_output_keys_are_one_line_errors(tmp_path, output, message):
+def test_bad_output_and_skip_keys_are_one_line_errors(tmp_path, section, value, message):
     path = tmp_path / "bad.yaml"
     path.write_text(
         yaml.safe_dump(
             {
                 "base": str(ROOT / "problems" / "ostrich_vpa.yaml"),
                 "grid": {"product": {"gait.speed": [4.0]}},
-                "output": output,
+                section: value,
             }
         )
     )
-    with pytest.raises(SpecError, match=message.replace("(", r"\(")) as err:
+    with pytest.raises(SpecError, match=re.escape(message)) as err:
         load_sweep(path)
     assert "\n" not in str(err.value)
 
@@ -362,30 +365,6 @@ def test_skips_are_asked_for_and_the_audit_draw_is_seeded():
     assert abs(sum(draws) / len(draws) - 0.1) < 0.02
     assert draws == [skips_of(auto(atlas)).audited(c.case_id) for c in atlas.cases]  # defaults
     assert draws != [Skips(True, 0.1, seed=1).audited(c.case_id) for c in atlas.cases]
-
-
-@pytest.mark.parametrize(
-    "skips, message",
-    [
-        ({"infer": "maybe"}, "`skips.infer`"),
-        ({"audit_fraction": 1.5}, "`skips.audit_fraction` = 1.5"),
-        ({"audit": 0.1}, "skips.audit"),
-    ],
-)
-def test_bad_skip_keys_are_one_line_errors(tmp_path, skips, message):
-    path = tmp_path / "bad.yaml"
-    path.write_text(
-        yaml.safe_dump(
-            {
-                "base": str(ROOT / "problems" / "ostrich_vpa.yaml"),
-                "grid": {"product": {"gait.speed": [4.0]}},
-                "skips": skips,
-            }
-        )
-    )
-    with pytest.raises(SpecError, match=re.escape(message)) as err:
-        load_sweep(path)
-    assert "\n" not in str(err.value)
 
 
 def test_case_files_of_a_sweep_are_written_without_fsync(tmp_path, monkeypatch):
