@@ -20,11 +20,16 @@ SIGN_SCAN = 500  # samples per phase to find sign changes of a power (two roots 
 
 def _gauss(fn, a: float, b: float) -> float:
     """Composite 10-point Gauss-Legendre integral of a smooth ``fn`` on [a, b]."""
+    return float(_gauss_rows(lambda t: fn(t)[None], a, b)[0])
+
+
+def _gauss_rows(fn, a: float, b: float) -> np.ndarray:
+    """The composite Gauss-Legendre integral of every row of ``fn`` (``fn(t)``: (rows, len(t)))
+    on [a, b], 0 if b <= a, from one call of ``fn``."""
     if b <= a:
-        return 0.0
-    return float(
-        _gauss_pieces(lambda t: fn(t)[None], np.zeros(1, int), np.array([a]), np.array([b]))[0]
-    )
+        return np.zeros(len(fn(np.array([a]))))
+    t, weights = _gauss_nodes(np.array([a]), np.array([b]))
+    return fn(t.ravel()) @ weights.ravel()
 
 
 def split_integrals(fn, breaks) -> np.ndarray:
@@ -69,30 +74,21 @@ def _regula_falsi(fn, rows, lo, hi, f_lo, f_hi, steps: int = 3) -> np.ndarray:
     return t
 
 
-def _gauss_pieces(fn, rows, a, b) -> np.ndarray:
-    """Composite ``PANELS`` x 10-point Gauss-Legendre integral of row ``rows[i]`` of ``fn`` on
-    [a[i], b[i]], all pieces in one call of ``fn``."""
+def _gauss_nodes(a, b):
+    """Nodes (pieces, panels, nodes) and weights of the composite ``PANELS`` x 10-point
+    Gauss-Legendre rule on each [a[i], b[i]]."""
     edges = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, PANELS + 1)[None, :]
     mid, half = (edges[:, 1:] + edges[:, :-1]) / 2, (edges[:, 1:] - edges[:, :-1]) / 2
-    t = mid[:, :, None] + half[:, :, None] * GAUSS_X[None, None, :]  # (pieces, panels, nodes)
+    t = mid[:, :, None] + half[:, :, None] * GAUSS_X[None, None, :]
+    return t, GAUSS_W * half[:, :, None]
+
+
+def _gauss_pieces(fn, rows, a, b) -> np.ndarray:
+    """Composite Gauss-Legendre integral of row ``rows[i]`` of ``fn`` on [a[i], b[i]], all
+    pieces in one call of ``fn``."""
+    t, weights = _gauss_nodes(a, b)
     values = fn(t.ravel())[np.repeat(rows, t[0].size), np.arange(t.size)].reshape(t.shape)
-    return np.sum(values * GAUSS_W * half[:, :, None], axis=(1, 2))
-
-
-def _cached_states(step: Step):
-    """``step.state`` remembering its last results: the energies are integrated one by one on
-    the same time grids, so each grid's states are computed once."""
-    memo = {}
-
-    def state(t):
-        key = t.tobytes()
-        if key not in memo:
-            if len(memo) > 256:
-                memo.clear()
-            memo[key] = step.state(t)
-        return memo[key]
-
-    return state
+    return np.sum(values * weights, axis=(1, 2))
 
 
 WORK_ELEMENTS = ("spring", "damper", "hip", "leg")
@@ -128,41 +124,39 @@ def work_breakdown(step: Step, law) -> dict:
     return out
 
 
-def _energy_functions(step: Step, law):
-    p, state = step.params, _cached_states(step)
+ENERGIES = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential",
+            "total_com", "spring")
+
+
+def _energies(step: Step):
+    """The CoM energies of ``ENERGIES`` at times ``t``, one row each (J): one state evaluation
+    serves them all."""
+    p = step.params
     m, J, g = p["mass"], p["inertia"], p["gravity"]
 
-    def kin_x(t):
-        return m * state(t)[:, 3] ** 2 / 2
-
-    def kin_y(t):
-        return m * state(t)[:, 4] ** 2 / 2
-
-    def kin_ang(t):
-        return J * state(t)[:, 5] ** 2 / 2
-
-    def pot(t):
-        return m * g * state(t)[:, 1]
-
-    def spring(t):
-        S = state(t).T
+    def energies(t):
+        S = step.state(t).T
+        kin_x, kin_y, kin_ang = m * S[3] ** 2 / 2, m * S[4] ** 2 / 2, J * S[5] ** 2 / 2
+        pot = m * g * S[1]
         dl = np.where(t <= step.t_takeoff, p["leg_rest_length"] - leg_state(S, p)[2], 0.0)
-        return p["leg_stiffness"] * dl**2 / 2
+        return np.array([kin_x, kin_y, kin_x + kin_y, kin_ang, pot,
+                         kin_x + kin_y + kin_ang + pot, p["leg_stiffness"] * dl**2 / 2])
 
-    return {"kinetic_x": kin_x, "kinetic_y": kin_y,
-            "kinetic_linear": lambda t: kin_x(t) + kin_y(t), "kinetic_angular": kin_ang,
-            "potential": pot, "total_com": lambda t: kin_x(t) + kin_y(t) + kin_ang(t) + pot(t),
-            "spring": spring}
+    return energies
 
 
 def energy_stats(step: Step, law, samples: int = 4000) -> dict:
     """min, max, time-mean and fluctuation (max - min) over the step of each CoM energy (J)."""
     breaks = [0.0, step.t_midstance, step.t_takeoff, step.t_touchdown]
     ts = np.unique(np.r_[np.linspace(0, step.t_touchdown, samples), breaks])
+    energies = _energies(step)
+    values = energies(ts)
+    # each phase separately (the dense solutions and the flight meet at the breaks)
+    integrals = [_gauss_rows(energies, a, b) for a, b in zip(breaks[:-1], breaks[1:])]
     out = {}
-    for name, fn in _energy_functions(step, law).items():
-        v = fn(ts)
-        mean = sum(_gauss(fn, a, b) for a, b in zip(breaks[:-1], breaks[1:])) / step.t_touchdown
+    for row, name in enumerate(ENERGIES):
+        v = values[row]
+        mean = sum(float(phase[row]) for phase in integrals) / step.t_touchdown
         out[name] = {"min": float(v.min()), "max": float(v.max()), "mean": mean,
                      "fluctuation": float(v.max() - v.min())}
     return out
@@ -228,10 +222,11 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
     t_st = step.t_takeoff
     ts = np.unique(np.r_[np.linspace(0, t_st, samples), step.t_midstance])
     S = step.state(ts).T
-    tau = law(ts, S, p)
-    force = grf(S, tau, p, law.damper)
+    leg = leg_state(S, p)  # shared by the torque law and the GRF
+    tau = law(ts, S, p, leg)
+    force = grf(S, tau, p, law.damper, leg)
     trunk = cv.pitch_to_trunk_deg(S[2])
-    lengths = leg_state(S, p)[2]
+    lengths = leg[2]
     alpha_to = np.arctan2(*leg_state(S[:, -1], p)[3][::-1])
     k_tau = int(np.argmax(np.abs(tau)))
     out = {"duty_factor": t_st / step.t_touchdown, "step_length": step.step_length,
