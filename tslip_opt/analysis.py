@@ -101,9 +101,10 @@ def _stance_powers(step: Step, law):
 
     def powers(t):
         S = step.state(t).T
-        spring, damper = axial_forces(S, p, law.damper)
-        _, _, _, _, ldot, leg_rate = leg_state(S, p)
-        return np.array([spring * ldot, damper * ldot, law(t, S, p) * (leg_rate - S[5]),
+        leg = leg_state(S, p)  # shared by the forces and the torque law
+        _, _, length, _, ldot, leg_rate = leg
+        spring, damper = axial_forces(S, p, law.damper, length, ldot)
+        return np.array([spring * ldot, damper * ldot, law(t, S, p, leg) * (leg_rate - S[5]),
                          (spring + damper) * ldot])
 
     return powers

@@ -159,7 +159,7 @@ def _guard_values(t, X, p, law):
     X = X.tolist() if X.ndim == 1 else X
     leg = leg_state(X, p)
     if isinstance(law, ProfileTorque):
-        g3 = grf(X, law(t, X, p), p, law.damper, leg)[1]
+        g3 = grf(X, law(t, X, p, leg), p, law.damper, leg)[1]
     else:
         g3 = law.grf_guard(X, p, leg)
     return np.array([p["leg_rest_length"] - leg[2], X[4], g3])

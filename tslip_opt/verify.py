@@ -74,6 +74,36 @@ def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
     )
 
 
+def dense_checks(step: Step, law, vp, failures: list) -> tuple[dict, float]:
+    """The guards' minima and the VP focus residual on the dense stance of ``step`` (``vp``:
+    the problem's VP section); each failure appended to ``failures`` in physical terms."""
+    p = step.params
+    mg = p["mass"] * p["gravity"]
+    ts = dense_stance(step)
+    S = step.state(ts).T  # (6, n): the simulator's functions broadcast over samples
+    decomp = ts > step.t_midstance
+    leg = leg_state(S, p)  # shared by the torque law and the GRF
+    grfs = sim_grf(S, law(ts, S, p, leg), p, law.damper, leg).T
+    # exact VP: the GRF guard without its root shared with the leg-length guard, as in the NLP
+    guards = scaled_guards(ts, S, p, law)
+    minima = {"leg_length": float(guards[0, 1:].min()), "apex": float(guards[1, decomp].min()),
+              "grf": float(guards[2].min())}
+    for name, value in minima.items():
+        if value < -GUARD_TOL:
+            failures.append(f"guard {name} goes negative in stance (min {value:.2e})")
+    focus = 0.0
+    if vp.mode != "free":
+        w = vp_position(S, p, vp.frame).T
+        cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
+        sines = np.abs(cross) / (
+            np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg)
+        )
+        focus = float(sines.max())
+        if vp.mode == "exact" and focus > FOCUS_TOL:
+            failures.append(f"GRF misses the VP by sin = {focus:.2e}")
+    return minima, focus
+
+
 def certify(solution, next_touchdown=None) -> tuple[Certificate, Step]:
     """Re-simulate ``solution``; check periodicity (to ``next_touchdown``, default its own TD
     state; a period-2 stride reaches the other's), phases, take-off guard, guards, VP focus."""
@@ -119,30 +149,7 @@ def certify(solution, next_touchdown=None) -> tuple[Certificate, Step]:
             f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP"
         )
 
-    p = step.params
-    mg = p["mass"] * p["gravity"]
-    ts = dense_stance(step)
-    states = step.state(ts)
-    S = states.T  # (6, n): the simulator's functions broadcast over samples
-    decomp = ts > step.t_midstance
-    grfs = sim_grf(S, law(ts, S, p), p, law.damper).T
-    # exact VP: the GRF guard without its root shared with the leg-length guard, as in the NLP
-    guards = scaled_guards(ts, S, p, law)
-    minima = {"leg_length": float(guards[0, 1:].min()), "apex": float(guards[1, decomp].min()),
-              "grf": float(guards[2].min())}
-    for name, value in minima.items():
-        if value < -GUARD_TOL:
-            failures.append(f"guard {name} goes negative in stance (min {value:.2e})")
-    focus = 0.0
-    if solution.problem.vp.mode != "free":
-        w = vp_position(S, p, solution.problem.vp.frame).T
-        cross = w[:, 0] * grfs[:, 1] - w[:, 1] * grfs[:, 0]
-        sines = np.abs(cross) / (
-            np.linalg.norm(w, axis=1) * (np.linalg.norm(grfs, axis=1) + FOCUS_FORCE_FLOOR * mg)
-        )
-        focus = float(sines.max())
-        if solution.problem.vp.mode == "exact" and focus > FOCUS_TOL:
-            failures.append(f"GRF misses the VP by sin = {focus:.2e}")
+    minima, focus = dense_checks(step, law, solution.problem.vp, failures)
     if step.flight_clearance_min < -1e-9:
         failures.append(f"foot below ground in flight ({step.flight_clearance_min:.2e} m)")
     cert = Certificate(
@@ -172,13 +179,16 @@ def sample_trajectory(step: Step, law, frame: str, flight_points: int = 100) -> 
     phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
     stance = phase < 2
     S = states.T
-    hip, _, length, e, ldot, leg_rate = leg_state(S, p)
+    state_of_leg = leg_state(S, p)  # shared by the torque law and the forces
+    hip, _, length, e, ldot, leg_rate = state_of_leg
     alpha_td = p["touchdown_alpha"]
     leg = np.where(
         stance, hip, p["leg_rest_length"] * np.array([[np.cos(alpha_td)], [np.sin(alpha_td)]])
     )
-    tau = np.where(stance, law(ts, S, p), 0.0)
-    spring, damper = (np.where(stance, f, 0.0) for f in axial_forces(S, p, law.damper))
+    tau = np.where(stance, law(ts, S, p, state_of_leg), 0.0)
+    spring, damper = (
+        np.where(stance, f, 0.0) for f in axial_forces(S, p, law.damper, length, ldot)
+    )
     n = np.array([-e[1], e[0]])
     hip_part = np.where(stance, tau / length * n, 0.0)
     zero = np.zeros_like(ts)
