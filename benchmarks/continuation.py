@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.run import reference_workload_ms
-from tslip_opt import codegen, continuation
+from tslip_opt import codegen, continuation, period_two
 from tslip_opt import gait_system as gs
 from tslip_opt import solver as sv
 from tslip_opt.api import solve
@@ -120,9 +120,9 @@ def runs(problem, args) -> dict:
 #: the stages of a branch point: (module, the name the continuation calls it by) -> stage
 STAGES = {
     (sv, "solve_newton"): "Newton's check at the parameter",
-    (continuation, "certify"): "certificate (re-simulation)",
-    (continuation, "sample_trajectory"): "trajectory sampling",
-    (continuation, "analyze"): "analysis (work, energy, CoT)",
+    (period_two, "certify"): "certificate (re-simulation)",  # period_two.certified_gait's
+    (period_two, "sample_trajectory"): "trajectory sampling",
+    (period_two, "analyze"): "analysis (work, energy, CoT)",
     (continuation, "gait_stability"): "multipliers",
 }
 REST = "corrector (predictor, Newton, tangent, test functions) and the rest"
