@@ -222,30 +222,16 @@ class DenseOutput:
         )
 
     def __call__(self, t):
-        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``: scipy's
-        Horner form expanded into its basis (x, x(1-x), x^2(1-x), ...), so that each segment's
-        samples take one small matrix product instead of a gather of its coefficients."""
+        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
         t = np.asarray(t, dtype=float)
-        flat = t.ravel()
-        seg = np.clip(np.searchsorted(self.ts, flat, side="left") - 1, 0, len(self.h) - 1)
-        x = (flat - self.t_old[seg]) / self.h[seg]
-        order = self.F.shape[1]
-        basis = np.empty((len(flat), order))
-        factor = x  # Horner's last multiplier; then 1 - x and x alternately towards F[-1]
-        for k in range(order):
-            basis[:, k] = factor if k == 0 else basis[:, k - 1] * factor
-            factor = 1 - x if k % 2 == 0 else x
-        y = self.y_old[seg]
-        if len(flat) == 1:
-            y[0] += basis[0] @ self.F[seg[0]]
-        else:
-            by_segment = np.argsort(seg, kind="stable")
-            bounds = np.searchsorted(seg[by_segment], np.arange(len(self.h) + 1))
-            for s, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
-                if hi > lo:
-                    rows = by_segment[lo:hi]
-                    y[rows] += basis[rows] @ self.F[s]
-        return y.reshape(t.shape + y.shape[-1:]).T
+        seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
+        x = ((t - self.t_old[seg]) / self.h[seg])[..., None]
+        F = self.F[seg]
+        y = np.zeros(F.shape[:-2] + F.shape[-1:])
+        for i in range(F.shape[-2]):
+            y += F[..., F.shape[-2] - 1 - i, :]
+            y *= x if i % 2 == 0 else 1 - x
+        return (y + self.y_old[seg]).T
 
 
 @dataclass
