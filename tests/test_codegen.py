@@ -21,8 +21,10 @@ def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path))
     monkeypatch.setenv("TSLIP_OPT_CFLAGS", "-O0")  # the test checks the mechanism, not the speed
     codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
     yield tmp_path
     codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
 
 
 def _warm_solve(solved):
@@ -115,7 +117,7 @@ def test_an_unwritable_cache_falls_back_to_the_graph(solved, tmp_path, monkeypat
     blocker.write_text("")
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(blocker / "cache"))  # below a file: mkdir fails
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
-    codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
     result = _warm_solve(solved)
     assert result.converged and not result.compiled
     assert "solving on CasADi's graph" in capsys.readouterr().err
@@ -189,9 +191,9 @@ def test_a_background_compile_is_announced_once_per_structure(fake_spawn, capsys
     assert codegen.library(key) is None and codegen.library(key) is None
     assert capsys.readouterr().err == (
         f"tslip-opt: compiling the NLP for {codegen.describe(key)} in the background (about "
-        f"120 s); this run uses CasADi's virtual machine\n"
+        f"30 s); this run uses CasADi's virtual machine\n"
     )
-    assert fake_spawn == [codegen.digest(key)]  # the second call found its compile under way
+    assert fake_spawn == [codegen.library_name(key)]  # the second call found its compile under way
     assert codegen.describe(key).startswith(
         "body-frame exact VP, bilinear damper, take-off leg_length, "
     )
@@ -206,7 +208,7 @@ def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, 
         f"tslip-opt: the NLP for {codegen.describe(other)} waits for another compile in the "
         f"background; this run uses CasADi's virtual machine\n"
     )
-    library = cache / f"{codegen.digest(other)}.so"
+    library = cache / f"{codegen.library_name(other)}.so"
     library.write_bytes(b"")
     codegen._announced.clear()
     assert codegen.library(other) == str(library) and capsys.readouterr().err == ""
@@ -230,7 +232,7 @@ def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys)
     key = _key()
     codegen.library(key)
     assert capsys.readouterr().err == (
-        f"tslip-opt: compiling the NLP for {codegen.describe(key)} (about 120 s) before solving\n"
+        f"tslip-opt: compiling the NLP for {codegen.describe(key)} (about 30 s) before solving\n"
     )
 
 
@@ -303,18 +305,26 @@ def fake_compile(cache, monkeypatch):
     return fake
 
 
-def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile, capsys):
+def test_cache_build_compiles_one_library_for_every_take_off_strategy(fake_compile, capsys):
+    """The four take-off strategies of a problem build four NLP structures with one shooting
+    interval: one library serves them all."""
+    from tslip_opt.spec import load_problem
+
     from .conftest import ROOT
 
     vpa = str(ROOT / "problems" / "ostrich_vpa.yaml")
+    strategies = codegen.problem_keys(load_problem(vpa))
+    assert [k.takeoff for k in strategies] == ["leg_length", "grf", "apex", "mpcc"]
+    assert len({codegen.library_name(k) for k in strategies}) == 1
+    assert len({codegen.digest(k) for k in strategies}) == 4  # four NLP graphs
     assert _cache_cli("build", vpa) == 0
-    assert [k.takeoff for k in fake_compile.keys] == ["leg_length", "grf", "apex", "mpcc"]
+    assert [k.takeoff for k in fake_compile.keys] == ["leg_length"]
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("[1/4] compiling body-frame exact VP")
-    assert out[1].startswith("[1/4] done")
-    assert out[-1].startswith(f"4 of 4 libraries of {vpa} ready in ")
-    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 4  # all cached now
-    assert capsys.readouterr().out.startswith("[1/4] cached: body-frame exact VP")
+    assert out[0].startswith("[1/1] compiling body-frame exact VP")
+    assert out[1].startswith("[1/1] done")
+    assert out[-1].startswith(f"1 of 1 libraries of {vpa} ready in ")
+    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 1  # cached now
+    assert capsys.readouterr().out.startswith("[1/1] cached: body-frame exact VP")
 
 
 def test_cache_build_says_which_compile_failed(fake_compile, capsys):
@@ -323,7 +333,7 @@ def test_cache_build_says_which_compile_failed(fake_compile, capsys):
     fake_compile.outcome = ".failed"
     assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
     out = capsys.readouterr().out
-    assert "[4/4] FAILED: error: boom (log: " in out and "0 of 4 libraries" in out
+    assert "[1/1] FAILED: error: boom (log: " in out and "0 of 1 libraries" in out
 
 
 def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
@@ -374,10 +384,10 @@ def test_mode_always_does_not_wait_for_another_process_compiling_it(
 ):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     key = _key()
-    (cache / "compile.lock").write_text(codegen.digest(key))
+    (cache / "compile.lock").write_text(codegen.library_name(key))
     assert codegen.library(key) is None and not fake_spawn
     assert capsys.readouterr().err.endswith(
-        "in the background (about 120 s); this run uses CasADi's virtual machine\n"
+        "in the background (about 30 s); this run uses CasADi's virtual machine\n"
     )
 
 
@@ -413,3 +423,54 @@ def test_digest_is_the_graph_not_the_source(cache):
     ).stdout.strip()
     assert here == there
     assert codegen.digest(replace(key, integrator="rk4")) != here
+
+
+def _nlp_derivatives(key, compiled, x, p, lam_g) -> list:
+    """g, f, the constraint Jacobian, the objective gradient and the Lagrangian's Hessian of a
+    structure's NLP at (x, p), from IPOPT's own functions (dense arrays)."""
+    import casadi as ca
+    import numpy as np
+
+    nlp = ca.nlpsol("check", "ipopt", sv._problem(key, compiled), {"print_time": False})
+    calls = (("nlp_jac_g", (x, p)), ("nlp_grad_f", (x, p)), ("nlp_hess_l", (x, p, 1.0, lam_g)))
+    out = []
+    for name, args in calls:
+        values = nlp.get_function(name)(*args)
+        values = values if isinstance(values, tuple) else [values]
+        out += [np.array(ca.densify(v)) for v in values]
+    return out
+
+
+@pytest.mark.parametrize(
+    "sections, takeoffs",
+    [
+        ({}, ("leg_length", "mpcc")),  # the paper's structures: one library for both
+        (
+            {"transcription": {"integrator": "rk4", "substeps": 2}, "vp": {"mode": "free"}},
+            ("apex",),
+        ),  # torque controls and interior substep states through the library
+    ],
+)
+def test_the_compiled_intervals_give_the_graphs_values_and_derivatives(
+    cache, monkeypatch, sections, takeoffs
+):
+    """The NLP with its shooting intervals evaluated by the compiled library: the CasADi
+    graph's constraints, objective, constraint Jacobian, gradient and Lagrangian Hessian."""
+    import numpy as np
+
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    pr = problem(4.5, 0.4, "body", **sections)
+    libraries = set()
+    for takeoff in takeoffs:
+        key, nlp, _, x0, p = sv._posed(pr, takeoff, sv.default_iterate(pr))
+        library = codegen.library(key)
+        libraries.add(library)
+        rng = np.random.default_rng(1)
+        x = x0 * (1 + 0.01 * rng.standard_normal(x0.shape))  # off the guess's symmetries
+        lam = rng.standard_normal(nlp.problem["g"].numel())
+        graph = _nlp_derivatives(key, None, x, p, lam)
+        compiled = _nlp_derivatives(key, library, x, p, lam)
+        for a, b in zip(graph, compiled):
+            assert a.shape == b.shape and np.abs(a).max() > 0
+            assert np.allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+    assert None not in libraries and len(libraries) == 1

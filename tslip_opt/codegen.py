@@ -1,6 +1,9 @@
-"""Compiled NLP functions: the CasADi graph of one NLP structure generated as C, compiled once
-with the system C compiler and cached on disk under a hash of the formulation, so that later
-solves (in this process or any later one) run machine code instead of CasADi's virtual machine.
+"""Compiled NLP functions: the shooting-interval function of an NLP structure and its
+derivatives generated as C (``interval_code``), compiled once with the system C compiler (its
+translation units in parallel) and cached on disk under a hash of that function, so that later
+solves (in this process or any later one) run machine code instead of CasADi's virtual machine
+where the NLP spends its time. Every structure with the same interval function (all take-off
+strategies of a model) shares one library.
 
 ``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use a cached library; if there is none, compile
 one in a detached background process and solve uncompiled meanwhile), ``always`` (compile now
@@ -16,6 +19,7 @@ not the user's own or is writable by group or others is refused; the compile job
 the background process as JSON (``<hash>.key``, kept beside the library to describe it).
 ``tslip-opt cache`` lists, builds (``file_keys``: what a problem or sweep needs) and clears it.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -41,7 +45,7 @@ if TYPE_CHECKING:
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
-DEFAULT_COMPILE_S = 120.0  # a compile's duration before the cache has recorded any
+DEFAULT_COMPILE_S = 30.0  # a compile's duration before the cache has recorded any
 POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
@@ -50,8 +54,9 @@ def mode() -> str:
     """The compile mode from ``TSLIP_OPT_COMPILE``."""
     value = os.environ.get("TSLIP_OPT_COMPILE", "auto")
     if value not in MODES:
-        raise SpecError(f"environment variable TSLIP_OPT_COMPILE = {value!r}: "
-                        f"allowed are {', '.join(MODES)}")
+        raise SpecError(
+            f"environment variable TSLIP_OPT_COMPILE = {value!r}: allowed are {', '.join(MODES)}"
+        )
     return value
 
 
@@ -71,13 +76,17 @@ def private_cache_dir() -> Path:
         directory.mkdir(parents=True, mode=0o700, exist_ok=True)
     info = directory.stat()
     if info.st_uid != os.getuid():
-        raise UsageError(f"cache directory {directory} belongs to another user (uid "
-                         f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
-                         f"to a directory of yours")
+        raise UsageError(
+            f"cache directory {directory} belongs to another user (uid "
+            f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
+            f"to a directory of yours"
+        )
     if info.st_mode & 0o022:
-        raise UsageError(f"cache directory {directory} is writable by group or others (mode "
-                         f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
-                         f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory")
+        raise UsageError(
+            f"cache directory {directory} is writable by group or others (mode "
+            f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
+            f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory"
+        )
     return directory
 
 
@@ -91,6 +100,7 @@ def key_from_data(data: dict) -> Key:
     ``data`` is not one of this version."""
     from .model import Structure
     from .transcription import Key
+
     fields = {name: tuple(v) if isinstance(v, list) else v for name, v in data.items()}
     return Key(**{**fields, "structure": Structure(**data["structure"])})
 
@@ -116,19 +126,21 @@ def _cpu_identity() -> str:
     return "\n".join(first.values()) or f"{platform.machine()} {platform.processor()}"
 
 
-#: the layout of what ``_generate`` writes (raise it when that changes: every library is rebuilt)
+#: the layout of what ``compile_structure`` writes (raise it when that changes: every library is
+#: rebuilt)
 GENERATED_FORMAT = 2
 
 
 @lru_cache(maxsize=256)
 def digest(key: Key) -> str:
-    """Hash of everything the generated code depends on: the NLP's own CasADi graph (its
-    objective and constraints, serialised: the same graph gives the same library, whatever
-    the source that built it looks like), CasADi's version, the generator's format, the
-    compiler command and the CPU."""
+    """Hash of the NLP's own CasADi graph (its objective and constraints, serialised: the same
+    graph whatever the source that built it looks like), with CasADi's version, the compiler
+    command and the CPU: the regression check of a refactored builder
+    (tests/transcription_cases.py). Libraries are named by ``library_name``."""
     import casadi as ca
 
     from .transcription import build_nlp
+
     problem = build_nlp(key).problem
     graph = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
     h = hashlib.sha256(graph.serialize().encode())
@@ -138,9 +150,26 @@ def digest(key: Key) -> str:
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
 
 
+@lru_cache(maxsize=256)
+def library_name(key: Key) -> str:
+    """Name of the compiled library that serves ``key``: a hash of its shooting-interval
+    function's CasADi graph (the structures sharing it share the library), CasADi's version,
+    the generator's format and batch size, the compiler command and the CPU."""
+    import casadi as ca
+
+    from .interval_code import MAX_DIRECTIONS
+    from .transcription import interval_of
+
+    h = hashlib.sha256(interval_of(key).serialize().encode())
+    h.update(f"{ca.__version__} {GENERATED_FORMAT} intervals {MAX_DIRECTIONS}".encode())
+    h.update(" ".join(_compiler()).encode())
+    h.update(_cpu_identity().encode())
+    return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
+
+
 def library_file(key: Key) -> Path:
     """Where the compiled library of ``key`` is (or will be) cached."""
-    return cache_dir() / f"{digest(key)}.so"
+    return cache_dir() / f"{library_name(key)}.so"
 
 
 def library(key: Key) -> str | None:
@@ -167,7 +196,7 @@ def library(key: Key) -> str | None:
 def _compile(key: Key, wait: bool) -> None:
     """Start the compile of ``key``'s library (``wait``: and wait for it), unless an earlier
     one failed, there is no compiler or another compile holds the lock."""
-    name = digest(key)
+    name = library_name(key)
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
     started = _claim(name)
@@ -179,9 +208,11 @@ def _compile(key: Key, wait: bool) -> None:
 def describe(key: Key) -> str:
     """A short description of an NLP structure, for messages and ``tslip-opt cache``."""
     s = key.structure
-    return (f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
-            f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
-            f"free design {'+'.join(key.free_design) or 'none'}")
+    return (
+        f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
+        f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
+        f"free design {'+'.join(key.free_design) or 'none'}"
+    )
 
 
 def _records(directory: Path) -> dict[str, dict]:
@@ -209,7 +240,7 @@ _announced: set[str] = set()  # the structures whose compile this process has me
 def _announce(key: Key, compiling: bool, wait: bool) -> None:
     """Say once per structure and process that its library is being (or waits to be) compiled
     and that this run solves without it meanwhile."""
-    name = digest(key)
+    name = library_name(key)
     if name in _announced:
         return
     _announced.add(name)
@@ -248,8 +279,8 @@ def _prune(directory: Path) -> None:
 
 def _claim(name: str) -> bool:
     """Take the cache's compile lock for library ``name`` (written in it): one compile at a
-    time on this machine (each takes one to two minutes of one core and ~1 GB), the next
-    missing library is started by a later solve."""
+    time on this machine (each uses every core), the next missing library is started by a
+    later solve."""
     lock = cache_dir() / "compile.lock"
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
@@ -281,8 +312,13 @@ def _spawn(key: Key, name: str, wait: bool) -> None:
     job = directory / f"{name}.key"
     _write_record(job, key)
     with open(directory / f"{name}.log", "wb") as log:
-        child = subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log,
-                                 stderr=log, stdin=subprocess.DEVNULL, start_new_session=not wait)
+        child = subprocess.Popen(
+            [sys.executable, "-m", "tslip_opt.codegen", str(job)],
+            stdout=log,
+            stderr=log,
+            stdin=subprocess.DEVNULL,
+            start_new_session=not wait,
+        )
     if wait:
         child.wait()
 
@@ -296,6 +332,7 @@ def problem_keys(problem) -> list[Key]:
     """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
     strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
     from . import design_search as ds
+
     problems = [problem]
     if problem.vp.mode == "free":  # design_search.free_torque starts from this twin's gait
         problems.append(ds.exact_twin(problem))
@@ -310,20 +347,25 @@ def _strategy_keys(problem) -> list[Key]:
     from . import solver as sv
     from . import strategy
     from .posed import structure_key
+
     strategies = strategy.candidate_strategies(problem, sv.default_iterate(problem))
     strategies += strategy.mpcc_guards(strategies)
     return [structure_key(problem, s) for s in strategies]
 
 
 def file_keys(path: str | Path) -> list[Key]:
-    """Every NLP structure a solve of a problem file, or a sweep of a sweep file (each case's),
-    may build, without repeats."""
+    """The NLP structures a solve of a problem file, or a sweep of a sweep file (each case's),
+    may build, one for each library they need (structures sharing a library are one)."""
     from .spec import SWEEP_KEYS, load_problem, read_yaml
     from .sweep_spec import load_sweep
+
     data = read_yaml(path)
     sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
     problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]
-    return list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+    first: dict = {}
+    for key in (key for p in problems for key in problem_keys(p)):
+        first.setdefault(library_name(key), key)
+    return list(first.values())
 
 
 def build(keys: list, log=print) -> int:
@@ -338,7 +380,7 @@ def build(keys: list, log=print) -> int:
 
 def _build_one(key: Key, label: str, log) -> bool:
     """Compile one library and wait (an earlier failure is retried: it was asked for)."""
-    name, path = digest(key), library_file(key)
+    name, path = library_name(key), library_file(key)
     if path.exists():
         log(f"{label} cached: {describe(key)}")
         return True
@@ -404,19 +446,25 @@ def listing() -> list[str]:
     for so in sorted(directory.glob("tslip_*.so")):
         record, info = records.get(so.stem), so.stat()
         built = _ago(record["compiled_at"], now) if "compiled_at" in (record or {}) else "?"
-        lines.append(f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
-                     f"{_ago(info.st_mtime, now)}  {_structure(record)}")
+        lines.append(
+            f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
+            f"{_ago(info.st_mtime, now)}  {_structure(record)}"
+        )
     if len(lines) == 1:
         lines.append("  no compiled libraries")
     lock = directory / "compile.lock"
     if lock.exists():
         name = _live_job()
-        lines.append(f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
-                     f"{_structure(records.get(name))}" if name else
-                     "a dead compile's lock (removed by the next compile)")
+        lines.append(
+            f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
+            f"{_structure(records.get(name))}"
+            if name
+            else "a dead compile's lock (removed by the next compile)"
+        )
     for failed in sorted(directory.glob("tslip_*.failed")):
-        lines.append(f"failed: {failed.stem}: {_first_line(failed)} "
-                     f"({_structure(records.get(failed.stem))})")
+        lines.append(
+            f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"
+        )
     return lines
 
 
@@ -437,40 +485,60 @@ def clear() -> tuple[list[tuple[Path, int]], str | None]:
 
 
 def compile_structure(key: Key) -> None:
-    """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
-    (written under a temporary name and renamed: readers never see a partial library); its
-    ``.key`` file records how long that took. Runs in the child process of ``_spawn``, which
-    holds the compile lock."""
-    import casadi as ca
+    """Generate the C code of ``key``'s interval library (``interval_code``), compile its
+    translation units in parallel (one compiler per core) and link them into the cache (under
+    a temporary name, then renamed: readers never see a partial library); its ``.key`` file
+    records how long that took. Runs in the child process of ``_spawn``, which holds the
+    compile lock."""
+    from . import interval_code
 
-    from .transcription import build_nlp
-    name = digest(key)
+    name = library_name(key)
     directory = private_cache_dir()
-    source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
+    partial = directory / f"{name}.so.partial"
+    sources: list[Path] = []
     t0 = time.time()
     try:
-        nlp = build_nlp(key)
-        solver = ca.nlpsol("tslip", "ipopt", nlp.problem, {"print_time": False})
-        cwd = os.getcwd()
-        os.chdir(directory)  # generate_dependencies writes into the working directory
-        try:
-            solver.generate_dependencies(source.name)
-        finally:
-            os.chdir(cwd)
-        run = subprocess.run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)],
-                             capture_output=True, text=True)
-        if run.returncode != 0:
-            (directory / f"{name}.failed").write_text(run.stderr[-5000:])
+        sources = interval_code.generate(key, name, directory)
+        failure = _compile_units(sources) or _run(
+            _compiler()
+            + ["-shared", *[str(s.with_suffix(".o")) for s in sources], "-o", str(partial)]
+        )
+        if failure:
+            (directory / f"{name}.failed").write_text(failure[-5000:])
             return
         os.replace(partial, directory / f"{name}.so")
-        _write_record(directory / f"{name}.key", key, compile_s=round(time.time() - t0, 1),
-                      compiled_at=time.time())
+        _write_record(
+            directory / f"{name}.key",
+            key,
+            compile_s=round(time.time() - t0, 1),
+            compiled_at=time.time(),
+        )
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        for leftover in (source, partial, directory / "compile.lock"):
+        leftovers = [partial, directory / "compile.lock"]
+        leftovers += [f for s in sources for f in (s, s.with_suffix(".o"))]
+        for leftover in leftovers:
             leftover.unlink(missing_ok=True)
+
+
+def _run(command: list[str]) -> str:
+    """Run a compiler command: its error message, or "" if it succeeded."""
+    run = subprocess.run(command, capture_output=True, text=True)
+    return "" if run.returncode == 0 else run.stderr or f"exit status {run.returncode}"
+
+
+def _compile_units(sources: list[Path]) -> str:
+    """Compile C files to object files beside them, as many at once as there are cores; the
+    first error message, or "" if all succeeded."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    commands = [
+        _compiler() + ["-fPIC", "-c", str(s), "-o", str(s.with_suffix(".o"))] for s in sources
+    ]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return next((error for error in pool.map(_run, commands) if error), "")
 
 
 if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
@@ -478,4 +546,4 @@ if __name__ == "__main__":  # the background compile: python -m tslip_opt.codege
     job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
     compile_structure(job_key)
     if library_file(job_key).exists():  # the log is kept only when something went wrong
-        (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
+        (cache_dir() / f"{library_name(job_key)}.log").unlink(missing_ok=True)

@@ -13,7 +13,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import codegen
+from . import codegen, interval_code
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
 from .model import GUARD_NAMES, build_model
@@ -166,12 +166,11 @@ def _solver(
 ) -> tuple[ca.Function, _Limits]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
     the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
-    nlp = build_nlp(key)
     limits = _Limits()
     solver = ca.nlpsol(
         "tslip",
         "ipopt",
-        compiled or nlp.problem,
+        _problem(key, compiled),
         {
             "ipopt": dict(option_items),
             "print_time": False,
@@ -225,13 +224,17 @@ _GRAPH_OUTPUTS = {
 }
 
 
+def _problem(key: Key, compiled: str | None) -> dict:
+    """The NLP of a structure ({"x", "p", "f", "g"}): its CasADi graph, or the same with its
+    shooting intervals evaluated by the ``compiled`` library (``interval_code``)."""
+    return interval_code.problem(key, compiled) if compiled else build_nlp(key).problem
+
+
 @lru_cache(maxsize=64)
 def _nlp_function(key: Key, compiled: str | None, name: str) -> ca.Function:
     """One of IPOPT's functions of a structure, (x, p) -> ``nlp_f``: f, ``nlp_g``: g or
-    ``nlp_jac_g``: (g, dg/dx), from its compiled library when there is one."""
-    if compiled:
-        return ca.external(name, compiled)
-    problem = build_nlp(key).problem
+    ``nlp_jac_g``: (g, dg/dx), with its compiled library when there is one."""
+    problem = _problem(key, compiled)
     x, p = problem["x"], problem["p"]
     return ca.Function(name, [x, p], _GRAPH_OUTPUTS[name](x, problem["f"], problem["g"]))
 

@@ -450,17 +450,24 @@ def _quadrature_names(objectives: tuple) -> tuple:
     return tuple(q for q in QUADRATURE_NAMES if q in used)
 
 
-def _shooting(s: Symbols, con: Constraints) -> tuple:
+def interval_of(key: Key) -> ca.Function:
+    """The shooting interval function of a structure (``_interval_function``)."""
+    return _interval_function(build_model(key.structure), key.integrator, key.substeps,
+                              key.vp_mode == "exact", _quadrature_names(key.objectives),
+                              key.vp_mode == "free")
+
+
+def _shooting(s: Symbols, con: Constraints, intervals=None) -> tuple:
     """Continuity over compression and decompression; returns the stance integrals (summed)
-    and the states at the interior substeps."""
+    and the states at the interior substeps. ``intervals(n)`` evaluates the n intervals (the
+    interval function's ``map`` unless given: ``build_nlp_with``)."""
     key, n_s = s.key, s.n_s
-    interval = _interval_function(s.model, key.integrator, key.substeps, s.exact,
-                                  _quadrature_names(key.objectives), s.free)
+    intervals = intervals or interval_of(key).map
     h = ca.vertcat(ca.repmat(s.Tc / key.nc, key.nc, 1), ca.repmat(s.Td / key.nd, key.nd, 1)).T
     u0 = s.U[:-1].T if not s.exact else ca.MX.zeros(1, n_s - 1)
     u1 = s.U[1:].T if not s.exact else ca.MX.zeros(1, n_s - 1)
-    X_end, Q, X_inner = interval.map(n_s - 1)(s.X[:, :-1], u0, u1, h, ca.repmat(s.D, 1, n_s - 1),
-                                              ca.repmat(s.P0, 1, n_s - 1))
+    X_end, Q, X_inner = intervals(n_s - 1)(s.X[:, :-1], u0, u1, h, ca.repmat(s.D, 1, n_s - 1),
+                                           ca.repmat(s.P0, 1, n_s - 1))
     xs = ca.DM(NOMINAL_STATE_SCALE)
     gaps = (X_end - s.X[:, 1:]) / ca.repmat(xs, 1, n_s - 1)
     con.add("continuity", "compression", range(key.nc), STATE_NAMES, gaps[:, :key.nc], 0, 0)
@@ -649,12 +656,18 @@ def _objective(s: Symbols, con: Constraints, taus: list, quad, mean_pitch, duty,
 
 @lru_cache(maxsize=64)
 def build_nlp(key: Key) -> NLP:
-    """Build the NLP of one structure (cached: each structure is built once per process): a
-    sequence of builders, each appending its labelled constraint blocks in row order."""
+    """Build the NLP of one structure (cached: each structure is built once per process)."""
+    return build_nlp_with(key)
+
+
+def build_nlp_with(key: Key, intervals=None) -> NLP:
+    """The NLP of ``key``, a sequence of builders, each appending its labelled constraint blocks
+    in row order; ``intervals(n)``: what evaluates the n shooting intervals (default: the
+    interval function's ``map``; the compiled path puts its library's functions there)."""
     t0 = time.perf_counter()
     s = _symbols(key)
     con = Constraints()
-    quad, X_inner = _shooting(s, con)
+    quad, X_inner = _shooting(s, con, intervals)
     X_td = _touchdown(s, con)
     taus = _stance_torques(s)
     guard = _stance_guards(s, con, taus)
