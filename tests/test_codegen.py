@@ -4,6 +4,7 @@ in the background in auto mode, and a clean fallback without a compiler."""
 import json
 import os
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -474,3 +475,40 @@ def test_the_compiled_intervals_give_the_graphs_values_and_derivatives(
             assert a.shape == b.shape and np.abs(a).max() > 0
             assert np.allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
     assert None not in libraries and len(libraries) == 1
+
+
+def test_a_sweep_compiles_its_missing_libraries_together_once(cache, monkeypatch):
+    """``prepare_sweep``: one job compiles every library the paper sweep needs (one per VP
+    frame: all take-off strategies share it), and a sweep whose libraries are all cached starts
+    nothing (checked without CasADi: the cache lists the sweep's libraries)."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    sweep = ROOT / "problems" / "paper_sweep.yaml"
+    started = []
+    child = SimpleNamespace(wait=lambda: started.append("waited"))
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda a, **kw: started.append(a) or child)
+    codegen.prepare_sweep(sweep)
+    assert started[1] == "waited"  # mode always
+    *_, flag, path, index = started[0]
+    assert (flag, path) == ("--prepare", str(sweep)) and index.endswith(".libs")
+    compiled = []
+
+    def compile_structures(keys):
+        compiled.append(keys)
+        assert (cache / "compile.lock").exists()  # the job holds the lock
+        for key in keys:
+            (cache / f"{codegen.library_name(key)}.so").write_bytes(b"")
+        (cache / "compile.lock").unlink()
+
+    monkeypatch.setattr(codegen, "compile_structures", compile_structures)
+    codegen._prepare(path, Path(index))
+    assert len(compiled) == 1 and {k.structure.frame for k in compiled[0]} == {"body", "world"}
+    assert sorted(Path(index).read_text().split()) == sorted(
+        codegen.library_name(k) for k in compiled[0]
+    )
+    codegen.prepare_sweep(sweep)
+    assert len(started) == 2  # all there: nothing started
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "never")
+    Path(index).unlink()
+    codegen.prepare_sweep(sweep)
+    assert len(started) == 2

@@ -526,7 +526,7 @@ def _cmd_show(args) -> int:
 def _cmd_sweep(args) -> int:
     import os
 
-    from .codegen import mode, private_cache_dir
+    from .codegen import mode, prepare_sweep, private_cache_dir
     from .results import read_sweep_rows
     from .sweep_run import run_sweep
     from .sweep_spec import load_sweep
@@ -539,6 +539,7 @@ def _cmd_sweep(args) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
+    prepare_sweep(args.file)  # its missing libraries, compiled together
     run_sweep(
         sweep,
         directory,

@@ -126,7 +126,7 @@ def _cpu_identity() -> str:
     return "\n".join(first.values()) or f"{platform.machine()} {platform.processor()}"
 
 
-#: the layout of what ``compile_structure`` writes (raise it when that changes: every library is
+#: the layout of what ``compile_structures`` writes (raise it when that changes: every library is
 #: rebuilt)
 GENERATED_FORMAT = 2
 
@@ -328,9 +328,9 @@ def _write_record(path: Path, key: Key, **facts) -> None:
     path.write_text(json.dumps({"key": key_data(key), **facts}, indent=1))
 
 
-def problem_keys(problem) -> list[Key]:
-    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
-    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+def _solved_problems(problem) -> list:
+    """The problems a solve of ``problem`` solves (``api.solve``): itself, and a design search's
+    scan problem or a free torque's exact-VP twin."""
     from . import design_search as ds
 
     problems = [problem]
@@ -338,7 +338,79 @@ def problem_keys(problem) -> list[Key]:
         problems.append(ds.exact_twin(problem))
     elif names := ds.scanned_parameters(problem):  # every scan point has the first's structure
         problems.append(ds.fixed_design(problem, ds.scan_values(problem, names)[0]))
+    return problems
+
+
+def problem_keys(problem) -> list[Key]:
+    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
+    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+    problems = _solved_problems(problem)
     return list(dict.fromkeys(key for p in problems for key in _strategy_keys(p)))
+
+
+def prepare_sweep(path: str | Path) -> None:
+    """Before a sweep of ``path``: compile every library its cases need that is missing, in one
+    job whose translation units all compile in parallel (``_prepare``), and wait in mode
+    ``always`` (in ``auto`` it runs in the background). It runs in a child process, so that
+    this one does not load CasADi (the sweep forks its workers from it); the cache keeps the
+    names of a sweep file's libraries (``tslip_sweep_<hash>.libs``), so that a sweep whose
+    libraries are all there starts nothing."""
+    current = mode()
+    if current == "never" or shutil.which(_compiler()[0]) is None:
+        return
+    directory = private_cache_dir()
+    index = directory / f"tslip_sweep_{_sweep_hash(Path(path))}.libs"
+    try:
+        names = index.read_text().split()
+    except OSError:
+        names = []
+    if names and all((directory / f"{name}.so").exists() for name in names):
+        return
+    child = subprocess.Popen(
+        [sys.executable, "-m", "tslip_opt.codegen", "--prepare", str(path), str(index)],
+        stdin=subprocess.DEVNULL,
+        start_new_session=current != "always",
+    )
+    if current == "always":
+        child.wait()
+
+
+def _sweep_hash(path: Path) -> str:
+    """Hash of a sweep file and of what its libraries' names depend on but its text does not."""
+    from importlib.metadata import version
+
+    h = hashlib.sha256(path.read_bytes())
+    h.update(f"{version('casadi')} {version('tslip-opt')} {GENERATED_FORMAT}".encode())
+    h.update(" ".join(_compiler()).encode())
+    h.update(_cpu_identity().encode())
+    return h.hexdigest()[:24]
+
+
+def _prepare(path: str, index: Path) -> None:
+    """The child of ``prepare_sweep``: the libraries the sweep's cases need (one structure per
+    case and solved problem: the take-off strategy does not change the library), the missing
+    ones compiled together (``compile_structures``), their names written to ``index``."""
+    from .posed import structure_key
+    from .sweep_spec import load_sweep
+
+    wanted: dict = {}
+    for case in load_sweep(path).cases:
+        for solved in _solved_problems(case.problem):
+            key = structure_key(solved, "leg_length")
+            wanted.setdefault(library_name(key), key)
+    directory = cache_dir()
+    missing = [
+        key
+        for name, key in wanted.items()
+        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
+    ]
+    if missing and _claim(library_name(missing[0])):
+        for key in missing:
+            _write_record(directory / f"{library_name(key)}.key", key)
+            _announce(key, True, mode() == "always")
+        compile_structures(missing)
+    if all((directory / f"{name}.so").exists() for name in wanted):
+        index.write_text("\n".join(wanted) + "\n")
 
 
 def _strategy_keys(problem) -> list[Key]:
@@ -484,43 +556,50 @@ def clear() -> tuple[list[tuple[Path, int]], str | None]:
     return removed, live
 
 
-def compile_structure(key: Key) -> None:
-    """Generate the C code of ``key``'s interval library (``interval_code``), compile its
-    translation units in parallel (one compiler per core) and link them into the cache (under
-    a temporary name, then renamed: readers never see a partial library); its ``.key`` file
-    records how long that took. Runs in the child process of ``_spawn``, which holds the
-    compile lock."""
+def compile_structures(keys: list) -> None:
+    """Generate the C code of the interval library of each of ``keys`` (``interval_code``),
+    compile all their translation units in parallel (one compiler per core) and link each
+    library into the cache (under a temporary name, then renamed: readers never see a partial
+    library); its ``.key`` file records how long that took, a failure its ``.failed`` file.
+    Runs in the child process of ``_spawn``, which holds the compile lock."""
     from . import interval_code
 
-    name = library_name(key)
     directory = private_cache_dir()
-    partial = directory / f"{name}.so.partial"
-    sources: list[Path] = []
-    t0 = time.time()
+    t0, sources = time.time(), {}
     try:
-        sources = interval_code.generate(key, name, directory)
-        failure = _compile_units(sources) or _run(
-            _compiler()
-            + ["-shared", *[str(s.with_suffix(".o")) for s in sources], "-o", str(partial)]
-        )
-        if failure:
-            (directory / f"{name}.failed").write_text(failure[-5000:])
-            return
-        os.replace(partial, directory / f"{name}.so")
-        _write_record(
-            directory / f"{name}.key",
-            key,
-            compile_s=round(time.time() - t0, 1),
-            compiled_at=time.time(),
-        )
+        for key in keys:
+            sources[key] = interval_code.generate(key, library_name(key), directory)
+        errors = _compile_units([f for files in sources.values() for f in files])
+        for key, files in sources.items():
+            _link(key, files, [errors[f] for f in files if errors[f]], t0, len(keys))
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
-        (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
+        for key in keys:
+            (directory / f"{library_name(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        leftovers = [partial, directory / "compile.lock"]
-        leftovers += [f for s in sources for f in (s, s.with_suffix(".o"))]
+        leftovers = [directory / "compile.lock"]
+        leftovers += [
+            f for files in sources.values() for s in files for f in (s, s.with_suffix(".o"))
+        ]
         for leftover in leftovers:
             leftover.unlink(missing_ok=True)
+
+
+def _link(key: Key, sources: list[Path], errors: list[str], t0: float, share: int) -> None:
+    """Link the compiled ``sources`` of ``key``'s library (``errors``: of their compiles); its
+    compile time is recorded as that of the job since ``t0`` over the ``share`` libraries it
+    compiled together."""
+    name, directory = library_name(key), cache_dir()
+    partial = directory / f"{name}.so.partial"
+    objects = [str(s.with_suffix(".o")) for s in sources]
+    failure = errors[0] if errors else _run(_compiler() + ["-shared", *objects, "-o", str(partial)])
+    if failure:
+        (directory / f"{name}.failed").write_text(failure[-5000:])
+        partial.unlink(missing_ok=True)
+        return
+    os.replace(partial, directory / f"{name}.so")
+    record = dict(compile_s=round((time.time() - t0) / share, 1), compiled_at=time.time())
+    _write_record(directory / f"{name}.key", key, **record)
 
 
 def _run(command: list[str]) -> str:
@@ -529,21 +608,26 @@ def _run(command: list[str]) -> str:
     return "" if run.returncode == 0 else run.stderr or f"exit status {run.returncode}"
 
 
-def _compile_units(sources: list[Path]) -> str:
-    """Compile C files to object files beside them, as many at once as there are cores; the
-    first error message, or "" if all succeeded."""
+def _compile_units(sources: list[Path]) -> dict:
+    """Compile C files to object files beside them, as many at once as there are cores (the
+    largest first); each file's error message ("" if it compiled)."""
     from concurrent.futures import ThreadPoolExecutor
 
     commands = [
         _compiler() + ["-fPIC", "-c", str(s), "-o", str(s.with_suffix(".o"))] for s in sources
     ]
+    order = sorted(range(len(sources)), key=lambda i: -sources[i].stat().st_size)
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        return next((error for error in pool.map(_run, commands) if error), "")
+        errors = dict(zip(order, pool.map(_run, [commands[i] for i in order])))
+    return {source: errors[i] for i, source in enumerate(sources)}
 
 
-if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
+if __name__ == "__main__":  # the compile: python -m tslip_opt.codegen KEYFILE | --prepare SWEEP
     private_cache_dir()  # refused before the job is read
+    if sys.argv[1] == "--prepare":
+        _prepare(sys.argv[2], Path(sys.argv[3]))
+        sys.exit()
     job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
-    compile_structure(job_key)
+    compile_structures([job_key])
     if library_file(job_key).exists():  # the log is kept only when something went wrong
         (cache_dir() / f"{library_name(job_key)}.log").unlink(missing_ok=True)
