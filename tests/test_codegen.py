@@ -16,11 +16,16 @@ from tslip_opt.posed import structure_key
 
 from .conftest import ROOT, problem
 
+START_WHOLE = codegen._start_whole
+
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    """A private cache of the test's own; whole-NLP compiles (minutes of a core for a paper
+    structure) are not started unless the test asks for them (``tiered``)."""
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path))
     monkeypatch.setenv("TSLIP_OPT_CFLAGS", "-O0")  # the test checks the mechanism, not the speed
+    monkeypatch.setattr(codegen, "_start_whole", lambda key: None)
     codegen.digest.cache_clear()
     codegen.library_name.cache_clear()
     yield tmp_path
@@ -215,11 +220,13 @@ def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, 
     assert codegen.library(other) == str(library) and capsys.readouterr().err == ""
 
 
-def test_the_announced_duration_is_that_of_earlier_compiles(fake_spawn, cache, capsys):
-    for name, seconds in (("tslip_a", 60.0), ("tslip_b", 80.0)):
+def test_the_announced_duration_is_that_of_earlier_compiles_of_its_tier(fake_spawn, cache, capsys):
+    times = (("tslip_iv_a", 20.0), ("tslip_iv_b", 30.0), ("tslip_c", 100.0), ("tslip_d", 140.0))
+    for name, seconds in times:
         (cache / f"{name}.key").write_text(json.dumps({"key": {}, "compile_s": seconds}))
+    assert codegen.expected_compile_s(cache, "whole-NLP") == 120.0
     codegen.library(_key())
-    assert "in the background (about 70 s)" in capsys.readouterr().err
+    assert "in the background (about 25 s)" in capsys.readouterr().err
 
 
 def test_nothing_is_announced_in_mode_never(fake_spawn, monkeypatch, capsys):
@@ -252,32 +259,36 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
     (cache / "tslip_a.so").write_bytes(b"\0" * 2_000_000)
     os.utime(cache / "tslip_a.so", (now - 2 * 3600,) * 2)
     _record(cache, "tslip_a", _key(), compile_s=90.0, compiled_at=now - 3 * 86400)
-    (cache / "compile.lock").write_text("tslip_b")
+    (cache / "tslip_iv_e.so").write_bytes(b"\0" * 500)
+    (cache / "compile-nlp.lock").write_text("tslip_b")
     _record(cache, "tslip_b", _key(model={"damper": "linear"}))
     (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
     assert _cache_cli() == 0
     assert capsys.readouterr().out.splitlines() == [
         f"cache {cache}",
-        f"  tslip_a.so  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
-        f"compile under way: tslip_b, started 0 s ago: "
+        f"  tslip_a.so  whole-NLP  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
+        "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
+        f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 
 
-def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
-    ours = ("tslip_a.so", "tslip_a.key", "tslip_c.failed", "tslip_c.log")
-    under_way = ("compile.lock", "tslip_b.key", "tslip_b.c")
+def test_cache_clear_removes_both_tiers_but_the_compiles_under_way(cache, capsys):
+    ours = ("tslip_a.so", "tslip_a.key", "tslip_iv_a.so", "tslip_c.failed", "tslip_c.log")
+    locks = {"compile-nlp.lock": "tslip_b", "compile.lock": "tslip_iv_b"}
+    under_way = (*locks, "tslip_b.key", "tslip_b.c", "tslip_iv_b_0.c")
     for name in ours + under_way + ("notes.txt",):
-        (cache / name).write_text("tslip_b" if name == "compile.lock" else "x")
+        (cache / name).write_text(locks.get(name, "x"))
     assert _cache_cli("clear") == 0
     out = capsys.readouterr().out
     assert sorted(p.name for p in cache.iterdir()) == sorted(under_way + ("notes.txt",))
-    assert f"removed {cache / 'tslip_a.so'} (1 B)" in out
+    assert f"removed {cache / 'tslip_iv_a.so'} (1 B)" in out
     assert out.endswith(
-        f"4 files removed from {cache}; kept those of the compile under way (tslip_b)\n"
+        f"5 files removed from {cache}; kept those of the compile under way (tslip_iv_b, tslip_b)\n"
     )
-    os.utime(cache / "compile.lock", (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
+    for lock in locks:
+        os.utime(cache / lock, (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
     assert _cache_cli("clear") == 0  # a dead compile's files go too
     assert [p.name for p in cache.iterdir()] == ["notes.txt"]
 
@@ -297,18 +308,21 @@ def fake_compile(cache, monkeypatch):
     fake = SimpleNamespace(keys=[], outcome=".so")
 
     def spawn(key, name, wait):
-        assert wait and (cache / "compile.lock").read_text() == name
+        assert wait and codegen._lock(name).read_text() == name
         (cache / f"{name}{fake.outcome}").write_text("error: boom")
-        (cache / "compile.lock").unlink()
-        fake.keys.append(key)
+        codegen._lock(name).unlink()
+        fake.keys.append((key, codegen.kind(name)))
 
     monkeypatch.setattr(codegen, "_spawn", spawn)
     return fake
 
 
-def test_cache_build_compiles_one_library_for_every_take_off_strategy(fake_compile, capsys):
+def test_cache_build_compiles_one_interval_library_and_a_whole_nlp_one_a_strategy(
+    fake_compile, capsys
+):
     """The four take-off strategies of a problem build four NLP structures with one shooting
-    interval: one library serves them all."""
+    interval: one interval library serves them all, built first; then each structure's
+    whole-NLP library."""
     from tslip_opt.spec import load_problem
 
     from .conftest import ROOT
@@ -319,13 +333,17 @@ def test_cache_build_compiles_one_library_for_every_take_off_strategy(fake_compi
     assert len({codegen.library_name(k) for k in strategies}) == 1
     assert len({codegen.digest(k) for k in strategies}) == 4  # four NLP graphs
     assert _cache_cli("build", vpa) == 0
-    assert [k.takeoff for k in fake_compile.keys] == ["leg_length"]
+    assert [(k.takeoff, tier) for k, tier in fake_compile.keys] == [("leg_length", "interval")] + [
+        (k.takeoff, "whole-NLP") for k in strategies
+    ]
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("[1/1] compiling body-frame exact VP")
-    assert out[1].startswith("[1/1] done")
-    assert out[-1].startswith(f"1 of 1 libraries of {vpa} ready in ")
-    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 1  # cached now
-    assert capsys.readouterr().out.startswith("[1/1] cached: body-frame exact VP")
+    assert out[0].startswith("[1/5] compiling interval library: body-frame exact VP")
+    assert out[0].endswith("(about 30 s) ...") and out[1].startswith("[1/5] done")
+    assert out[2].startswith("[2/5] compiling whole-NLP library: body-frame exact VP")
+    assert out[2].endswith("(about 120 s) ...")
+    assert out[-1].startswith(f"5 of 5 libraries of {vpa} ready in ")
+    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 5  # cached now
+    assert capsys.readouterr().out.startswith("[1/5] cached interval library: body-frame")
 
 
 def test_cache_build_says_which_compile_failed(fake_compile, capsys):
@@ -334,7 +352,7 @@ def test_cache_build_says_which_compile_failed(fake_compile, capsys):
     fake_compile.outcome = ".failed"
     assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
     out = capsys.readouterr().out
-    assert "[1/1] FAILED: error: boom (log: " in out and "0 of 1 libraries" in out
+    assert "[5/5] FAILED: error: boom (log: " in out and "0 of 5 libraries" in out
 
 
 def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
@@ -353,10 +371,12 @@ def test_a_sweep_needs_every_case_structure(tmp_path):
         "grid: {product: {model.damper: [bilinear, linear], "
         "gait.speed: [4.0, 5.0]}}\n"
     )
-    keys = codegen.file_keys(sweep)
-    assert [(k.structure.damper, k.takeoff) for k in keys] == [
-        ("bilinear", "grf"),
-        ("linear", "grf"),
+    libraries = codegen.file_keys(sweep)
+    assert [(k.structure.damper, k.takeoff, codegen.kind(name)) for k, name in libraries] == [
+        ("bilinear", "grf", "interval"),
+        ("linear", "grf", "interval"),
+        ("bilinear", "grf", "whole-NLP"),
+        ("linear", "grf", "whole-NLP"),
     ]
 
 
@@ -512,3 +532,86 @@ def test_a_sweep_compiles_its_missing_libraries_together_once(cache, monkeypatch
     Path(index).unlink()
     codegen.prepare_sweep(sweep)
     assert len(started) == 2
+
+
+def test_the_whole_nlp_library_is_started_after_the_interval_one_and_preferred(
+    fake_spawn, cache, monkeypatch, capsys
+):
+    """auto: the interval library is compiled first; while only it exists it serves and the
+    structure's whole-NLP library is started (once: its lock is held); once that exists it
+    serves and nothing more is started."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    key = _key()
+    interval, whole = codegen.library_file(key), codegen.whole_file(key)
+    assert codegen.library(key) is None and fake_spawn == [interval.stem]
+    interval.write_bytes(b"")  # the interval compile ends
+    codegen._lock(interval.stem).unlink()
+    capsys.readouterr()
+    assert codegen.library(key) == str(interval) == codegen.library(key)
+    assert fake_spawn == [interval.stem, whole.stem]
+    assert capsys.readouterr().err == (
+        f"tslip-opt: compiling the whole NLP for {codegen.describe(key)} in the background "
+        f"(about 120 s); this run uses its interval library\n"
+    )
+    whole.write_bytes(b"")
+    assert codegen.library(key) == str(whole) and len(fake_spawn) == 2
+    assert (
+        codegen.kind(codegen.library(key)) == "whole-NLP" and codegen.kind(interval) == "interval"
+    )
+
+
+def test_mode_always_waits_for_the_interval_library_only(cache, monkeypatch):
+    """always: the interval compile is waited for, the whole-NLP one is started detached."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    spawned = []
+
+    def spawn(key, name, wait):
+        spawned.append((codegen.kind(name), wait))
+        if wait:
+            (cache / f"{name}.so").write_bytes(b"")
+
+    monkeypatch.setattr(codegen, "_spawn", spawn)
+    key = _key()
+    assert codegen.library(key) == str(codegen.library_file(key))
+    assert spawned == [("interval", True), ("whole-NLP", False)]
+
+
+#: a structure whose whole NLP compiles in seconds (a paper structure's takes minutes)
+SMALL = {"integrator": "euler", "substeps": 1, "nodes": {"compression": 2, "decompression": 2}}
+
+
+def _loaded(library: str) -> bool:
+    """Has this process loaded the shared library ``library``?"""
+    return library in Path("/proc/self/maps").read_text()
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
+def test_the_solver_moves_from_the_interval_library_to_the_whole_nlp_one(cache, monkeypatch):
+    """always (real compiles of a small structure): the first solve runs on the interval
+    library while the whole-NLP library compiles in the background; a later solve in the same
+    process loads the whole-NLP library; both give the graph's iterations and solution."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    pr = problem(4.5, 0.4, "body", transcription=SMALL)
+    key = structure_key(pr, "leg_length")
+
+    def solve():
+        return sv.solve_nlp(pr, "leg_length", sv.default_iterate(pr))
+
+    graph = solve()
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    interval, whole = str(codegen.library_file(key)), codegen.whole_file(key)
+    on_interval = solve()
+    assert _loaded(interval) and not whole.exists()  # not waited for
+    lock = codegen._lock(whole.stem)
+    deadline = time.time() + 240
+    while lock.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert whole.exists() and not _loaded(str(whole))
+    on_whole = solve()
+    assert _loaded(str(whole))
+    for result in (on_interval, on_whole):
+        assert result.compiled and result.iterations == graph.iterations > 5
+        assert abs(result.objective - graph.objective) < 1e-10
+        assert abs(result.iterate.X - graph.iterate.X).max() < 1e-9

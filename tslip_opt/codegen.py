@@ -1,13 +1,20 @@
-"""Compiled NLP functions: the shooting-interval function of an NLP structure and its
-derivatives generated as C (``interval_code``), compiled once with the system C compiler (its
-translation units in parallel) and cached on disk under a hash of that function, so that later
-solves (in this process or any later one) run machine code instead of CasADi's virtual machine
-where the NLP spends its time. Every structure with the same interval function (all take-off
-strategies of a model) shares one library.
+"""Compiled NLP functions, in two tiers of C libraries cached on disk, so that later solves (in
+this process or any later one) run machine code instead of CasADi's virtual machine:
 
-``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use a cached library; if there is none, compile
-one in a detached background process and solve uncompiled meanwhile), ``always`` (compile now
-and wait), ``never``. ``TSLIP_OPT_CACHE`` is the cache directory (default
+- the interval library (``tslip_iv_<hash>``, ``library_name``): the shooting-interval function
+  of a structure and its derivatives (``interval_code``), about 20 s of CPU to compile (its
+  translation units in parallel), shared by every structure with that interval (all take-off
+  strategies of a model); the NLP around it stays a CasADi graph;
+- the whole-NLP library (``tslip_<hash>``, ``digest``): IPOPT's functions of one structure's
+  expanded graph (``nlpsol.generate_dependencies``, about 6 MB of C, two minutes of a core),
+  about 1.3x faster than the interval tier. It is compiled after the structure's interval
+  library exists, in a detached background process, one structure at a time, and serves the
+  solves from the moment it exists (the check is one ``stat`` a solve).
+
+``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
+missing ones in the background, interval library first, and solve with what there is
+meanwhile), ``always`` (compile the interval library now and wait; the whole-NLP one still in the
+background), ``never``. ``TSLIP_OPT_CACHE`` is the cache directory (default
 ``$XDG_CACHE_HOME/tslip-opt`` or ``~/.cache/tslip-opt``), ``CC`` the compiler (default ``cc``)
 and ``TSLIP_OPT_CFLAGS`` its optimisation flags (default ``-O1 -march=native``: this CPU's
 instruction set, 12 % faster solves than plain -O1; the hash includes the CPU's identity, so a
@@ -16,7 +23,7 @@ everything works, only slower.
 
 The cache holds code that runs (the libraries are loaded from it), so a cache directory that is
 not the user's own or is writable by group or others is refused; the compile job is handed to
-the background process as JSON (``<hash>.key``, kept beside the library to describe it).
+the background process as JSON (``<name>.key``, kept beside the library to describe it).
 ``tslip-opt cache`` lists, builds (``file_keys``: what a problem or sweep needs) and clears it.
 """
 
@@ -45,7 +52,9 @@ if TYPE_CHECKING:
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
-DEFAULT_COMPILE_S = 30.0  # a compile's duration before the cache has recorded any
+DEFAULT_COMPILE_S = {"interval": 30.0, "whole-NLP": 120.0}  # before the cache records one
+INTERVAL_PREFIX = "tslip_iv_"  # the interval libraries' names; the whole-NLP ones are tslip_<hash>
+TIERS = (("interval", INTERVAL_PREFIX), ("whole-NLP", "tslip_"))  # (kind, name prefix)
 POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
@@ -126,8 +135,8 @@ def _cpu_identity() -> str:
     return "\n".join(first.values()) or f"{platform.machine()} {platform.processor()}"
 
 
-#: the layout of what ``compile_structures`` writes (raise it when that changes: every library is
-#: rebuilt)
+#: the layout of what ``compile_structures`` and ``compile_structure`` write (raise it when that
+#: changes: every library is rebuilt)
 GENERATED_FORMAT = 2
 
 
@@ -135,8 +144,8 @@ GENERATED_FORMAT = 2
 def digest(key: Key) -> str:
     """Hash of the NLP's own CasADi graph (its objective and constraints, serialised: the same
     graph whatever the source that built it looks like), with CasADi's version, the compiler
-    command and the CPU: the regression check of a refactored builder
-    (tests/transcription_cases.py). Libraries are named by ``library_name``."""
+    command and the CPU: the name of the structure's whole-NLP library, and the regression check
+    of a refactored builder (tests/transcription_cases.py)."""
     import casadi as ca
 
     from .transcription import build_nlp
@@ -164,26 +173,43 @@ def library_name(key: Key) -> str:
     h.update(f"{ca.__version__} {GENERATED_FORMAT} intervals {MAX_DIRECTIONS}".encode())
     h.update(" ".join(_compiler()).encode())
     h.update(_cpu_identity().encode())
-    return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
+    return INTERVAL_PREFIX + h.hexdigest()[:24]  # a C identifier: the code is named after it
+
+
+def kind(name: str) -> str:
+    """The tier of a library, "interval" or "whole-NLP", from its name (or path)."""
+    return "interval" if Path(name).name.startswith(INTERVAL_PREFIX) else "whole-NLP"
 
 
 def library_file(key: Key) -> Path:
-    """Where the compiled library of ``key`` is (or will be) cached."""
+    """Where the interval library of ``key`` is (or will be) cached."""
     return cache_dir() / f"{library_name(key)}.so"
 
 
+def whole_file(key: Key) -> Path:
+    """Where the whole-NLP library of ``key`` is (or will be) cached."""
+    return cache_dir() / f"{digest(key)}.so"
+
+
 def library(key: Key) -> str | None:
-    """Path of the compiled library of ``key`` if it is ready (after compiling it first in
-    ``always`` mode, unless another compile holds the lock; in ``auto`` mode a missing one is
-    started in the background)."""
+    """Path of the fastest compiled library of ``key`` that is ready: its whole-NLP library, else
+    its interval library (compiled first in ``always`` mode unless another compile holds its
+    lock, started in the background in ``auto`` mode), else None. While only the interval
+    library exists, the whole-NLP one is started in the background (``_start_whole``)."""
     current = mode()
     if current == "never":
         return None
     try:
         private_cache_dir()
+        whole = whole_file(key)
+        if whole.exists():
+            _mark_used(str(whole))
+            return str(whole)
         path = library_file(key)
         if not path.exists():
-            _compile(key, wait=current == "always")
+            _compile(key, library_name(key), wait=current == "always")
+        if path.exists():
+            _start_whole(key)
     except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
         _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
         return None
@@ -193,14 +219,20 @@ def library(key: Key) -> str | None:
     return str(path)
 
 
-def _compile(key: Key, wait: bool) -> None:
-    """Start the compile of ``key``'s library (``wait``: and wait for it), unless an earlier
-    one failed, there is no compiler or another compile holds the lock."""
-    name = library_name(key)
+def _start_whole(key: Key) -> None:
+    """Start the compile of ``key``'s whole-NLP library in the background (after its interval
+    library: that one serves meanwhile), unless another whole-NLP compile is under way."""
+    _compile(key, digest(key), wait=False)
+
+
+def _compile(key: Key, name: str, wait: bool) -> None:
+    """Start the compile of ``key``'s library ``name`` (either tier; ``wait``: and wait for it),
+    unless an earlier one failed, there is no compiler or another compile holds its tier's
+    lock."""
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
     started = _claim(name)
-    _announce(key, started or _live_job() == name, wait and started)
+    _announce(key, name, started or _live_job(name) == name, wait and started)
     if started:
         _spawn(key, name, wait)
 
@@ -228,30 +260,34 @@ def _records(directory: Path) -> dict[str, dict]:
     return out
 
 
-def expected_compile_s(directory: Path) -> float:
-    """How long a compile takes here: the mean of those the cache recorded, else a default."""
-    times = [r["compile_s"] for r in _records(directory).values() if "compile_s" in r]
-    return sum(times) / len(times) if times else DEFAULT_COMPILE_S
+def expected_compile_s(directory: Path, tier: str = "interval") -> float:
+    """How long a compile of a ``tier`` library takes here: the mean of those the cache
+    recorded, else a default."""
+    records = _records(directory).items()
+    times = [r["compile_s"] for name, r in records if "compile_s" in r and kind(name) == tier]
+    return sum(times) / len(times) if times else DEFAULT_COMPILE_S[tier]
 
 
 _announced: set[str] = set()  # the structures whose compile this process has mentioned
 
 
-def _announce(key: Key, compiling: bool, wait: bool) -> None:
-    """Say once per structure and process that its library is being (or waits to be) compiled
-    and that this run solves without it meanwhile."""
-    name = library_name(key)
+def _announce(key: Key, name: str, compiling: bool, wait: bool) -> None:
+    """Say once per library and process that it is being (or waits to be) compiled and what
+    this run solves with meanwhile."""
     if name in _announced:
         return
     _announced.add(name)
-    what, about = f"the NLP for {describe(key)}", f"about {expected_compile_s(cache_dir()):.0f} s"
+    tier = kind(name)
+    what = f"the {'whole ' if tier == 'whole-NLP' else ''}NLP for {describe(key)}"
+    about = f"about {expected_compile_s(cache_dir(), tier):.0f} s"
     if not compiling:
         line = f"{what} waits for another compile in the background"
     elif wait:
         line = f"compiling {what} ({about}) before solving"
     else:
         line = f"compiling {what} in the background ({about})"
-    vm = "" if compiling and wait else "; this run uses CasADi's virtual machine"
+    meanwhile = "its interval library" if tier == "whole-NLP" else "CasADi's virtual machine"
+    vm = "" if compiling and wait else f"; this run uses {meanwhile}"
     print(f"tslip-opt: {line}{vm}", file=sys.stderr)
 
 
@@ -277,11 +313,17 @@ def _prune(directory: Path) -> None:
             old.with_suffix(".key").unlink(missing_ok=True)
 
 
+def _lock(name: str) -> Path:
+    """The compile lock of library ``name``'s tier: one compile of each tier at a time on this
+    machine (an interval compile uses every core, a whole-NLP one a core and ~1 GB), so that a
+    whole-NLP compile in the background never delays an interval library."""
+    return cache_dir() / ("compile.lock" if kind(name) == "interval" else "compile-nlp.lock")
+
+
 def _claim(name: str) -> bool:
-    """Take the cache's compile lock for library ``name`` (written in it): one compile at a
-    time on this machine (each uses every core), the next missing library is started by a
-    later solve."""
-    lock = cache_dir() / "compile.lock"
+    """Take the compile lock of library ``name``'s tier (its name written in it); the next
+    missing library is started by a later solve."""
+    lock = _lock(name)
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             lock.unlink(missing_ok=True)
@@ -293,9 +335,10 @@ def _claim(name: str) -> bool:
     return True
 
 
-def _live_job() -> str | None:
-    """The library the compile under way is building (None: no compile, or a dead one's lock)."""
-    lock = cache_dir() / "compile.lock"
+def _live_job(name: str) -> str | None:
+    """The library the compile under way in library ``name``'s tier is building (None: no
+    compile, or a dead one's lock)."""
+    lock = _lock(name)
     try:
         if time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             return None
@@ -305,9 +348,9 @@ def _live_job() -> str | None:
 
 
 def _spawn(key: Key, name: str, wait: bool) -> None:
-    """Compile in a child process (detached and outliving this one unless ``wait``; its output
-    goes to ``name.log``), so that this process never changes directory or blocks on gcc. The
-    job is ``name.key``, the key as JSON."""
+    """Compile library ``name`` in a child process (detached and outliving this one unless
+    ``wait``; its output goes to ``name.log``), so that this process never changes directory or
+    blocks on gcc. The job is ``name.key``, the key as JSON (its name says the tier)."""
     directory = cache_dir()
     job = directory / f"{name}.key"
     _write_record(job, key)
@@ -407,7 +450,7 @@ def _prepare(path: str, index: Path) -> None:
     if missing and _claim(library_name(missing[0])):
         for key in missing:
             _write_record(directory / f"{library_name(key)}.key", key)
-            _announce(key, True, mode() == "always")
+            _announce(key, library_name(key), True, mode() == "always")
         compile_structures(missing)
     if all((directory / f"{name}.so").exists() for name in wanted):
         index.write_text("\n".join(wanted) + "\n")
@@ -425,48 +468,56 @@ def _strategy_keys(problem) -> list[Key]:
     return [structure_key(problem, s) for s in strategies]
 
 
-def file_keys(path: str | Path) -> list[Key]:
-    """The NLP structures a solve of a problem file, or a sweep of a sweep file (each case's),
-    may build, one for each library they need (structures sharing a library are one)."""
+def file_keys(path: str | Path) -> list[tuple[Key, str]]:
+    """The libraries a solve of a problem file, or a sweep of a sweep file (each case's), may
+    use, as (structure, library name): the interval libraries first (one per shooting
+    interval), then a whole-NLP library for each structure."""
     from .spec import SWEEP_KEYS, load_problem, read_yaml
     from .sweep_spec import load_sweep
 
     data = read_yaml(path)
     sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
     problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]
-    first: dict = {}
-    for key in (key for p in problems for key in problem_keys(p)):
-        first.setdefault(library_name(key), key)
-    return list(first.values())
+    keys = list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+    intervals = {library_name(key): key for key in reversed(keys)}  # each one's first structure
+    return [(key, name) for name, key in reversed(intervals.items())] + [
+        (key, digest(key)) for key in keys
+    ]
 
 
-def build(keys: list, log=print) -> int:
-    """``tslip-opt cache build``: compile every missing library of ``keys`` now, one after the
-    other (after a compile under way), saying how each went; how many failed."""
+def build(libraries: list, log=print) -> int:
+    """``tslip-opt cache build``: compile every missing library of ``libraries`` ((structure,
+    name) pairs, ``file_keys``) now, one after the other (after a compile under way), saying
+    how each went; how many failed."""
     compiler = _compiler()[0]
     if shutil.which(compiler) is None:
         raise UsageError(f"no C compiler: `{compiler}` is not on PATH (set CC)")
     private_cache_dir()
-    return sum(not _build_one(key, f"[{i}/{len(keys)}]", log) for i, key in enumerate(keys, 1))
+    count = len(libraries)
+    return sum(
+        not _build_one(key, name, f"[{i}/{count}]", log)
+        for i, (key, name) in enumerate(libraries, 1)
+    )
 
 
-def _build_one(key: Key, label: str, log) -> bool:
+def _build_one(key: Key, name: str, label: str, log) -> bool:
     """Compile one library and wait (an earlier failure is retried: it was asked for)."""
-    name, path = library_name(key), library_file(key)
+    path, what = cache_dir() / f"{name}.so", f"{kind(name)} library: {describe(key)}"
     if path.exists():
-        log(f"{label} cached: {describe(key)}")
+        log(f"{label} cached {what}")
         return True
     if not _claim(name):
-        log(f"{label} waiting for the compile under way ({_live_job() or 'a lock'}) ...")
+        log(f"{label} waiting for the compile under way ({_live_job(name) or 'a lock'}) ...")
         while not _claim(name):
             time.sleep(POLL_S)
     if path.exists():  # the compile under way was this one
-        (cache_dir() / "compile.lock").unlink(missing_ok=True)
-        log(f"{label} compiled meanwhile: {describe(key)}")
+        _lock(name).unlink(missing_ok=True)
+        log(f"{label} compiled meanwhile: {what}")
         return True
     failed = cache_dir() / f"{name}.failed"
     failed.unlink(missing_ok=True)
-    log(f"{label} compiling {describe(key)} (about {expected_compile_s(cache_dir()):.0f} s) ...")
+    about = expected_compile_s(cache_dir(), kind(name))
+    log(f"{label} compiling {what} (about {about:.0f} s) ...")
     t0 = time.time()
     _spawn(key, name, wait=True)
     if path.exists():
@@ -510,8 +561,9 @@ def _structure(record: dict | None) -> str:
 
 
 def listing() -> list[str]:
-    """``tslip-opt cache list``: the libraries (size, age, last use, structure), the compile
-    under way or a dead one's lock, and the failed compiles with their message's first line."""
+    """``tslip-opt cache list``: the libraries (tier, size, age, last use, structure), the
+    compiles under way or a dead one's lock, and the failed compiles with their message's first
+    line."""
     directory, now = private_cache_dir(), time.time()
     records = _records(directory)
     lines = [f"cache {directory}"]
@@ -519,20 +571,21 @@ def listing() -> list[str]:
         record, info = records.get(so.stem), so.stat()
         built = _ago(record["compiled_at"], now) if "compiled_at" in (record or {}) else "?"
         lines.append(
-            f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
+            f"  {so.name}  {kind(so.stem)}  {size_text(info.st_size)}  built {built}  used "
             f"{_ago(info.st_mtime, now)}  {_structure(record)}"
         )
     if len(lines) == 1:
         lines.append("  no compiled libraries")
-    lock = directory / "compile.lock"
-    if lock.exists():
-        name = _live_job()
-        lines.append(
-            f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
-            f"{_structure(records.get(name))}"
-            if name
-            else "a dead compile's lock (removed by the next compile)"
-        )
+    for tier, prefix in TIERS:
+        lock = _lock(prefix)
+        if lock.exists():
+            name = _live_job(prefix)
+            lines.append(
+                f"{tier} compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
+                f"{_structure(records.get(name))}"
+                if name
+                else f"a dead {tier} compile's lock (removed by the next compile)"
+            )
     for failed in sorted(directory.glob("tslip_*.failed")):
         lines.append(
             f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"
@@ -541,19 +594,21 @@ def listing() -> list[str]:
 
 
 def clear() -> tuple[list[tuple[Path, int]], str | None]:
-    """``tslip-opt cache clear``: remove the libraries and compile leftovers, except those of a
-    compile under way; the removed files with their sizes, and that compile's library."""
+    """``tslip-opt cache clear``: remove the libraries of both tiers and the compile leftovers,
+    except those of a compile under way; the removed files with their sizes, and the libraries
+    of the compiles under way (None if there are none)."""
     directory = private_cache_dir()
-    live = _live_job()
+    live = {_lock(prefix): _live_job(prefix) for _, prefix in TIERS}
+    kept_names = [name for name in live.values() if name]
     removed = []
-    for path in sorted(directory.glob("tslip_*")) + [directory / "compile.lock"]:
-        kept = live is not None and (path.name.startswith(live) or path.name == "compile.lock")
+    for path in sorted(directory.glob("tslip_*")) + list(live):
+        kept = any(path.name.startswith(name) for name in kept_names) or live.get(path)
         if kept or not path.is_file():
             continue
         size = path.stat().st_size
         path.unlink()
         removed.append((path, size))
-    return removed, live
+    return removed, ", ".join(kept_names) or None
 
 
 def compile_structures(keys: list) -> None:
@@ -561,7 +616,7 @@ def compile_structures(keys: list) -> None:
     compile all their translation units in parallel (one compiler per core) and link each
     library into the cache (under a temporary name, then renamed: readers never see a partial
     library); its ``.key`` file records how long that took, a failure its ``.failed`` file.
-    Runs in the child process of ``_spawn``, which holds the compile lock."""
+    Runs in the child process of ``_spawn`` or ``_prepare``, which holds the interval lock."""
     from . import interval_code
 
     directory = private_cache_dir()
@@ -577,7 +632,7 @@ def compile_structures(keys: list) -> None:
         for key in keys:
             (directory / f"{library_name(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        leftovers = [directory / "compile.lock"]
+        leftovers = [_lock(INTERVAL_PREFIX)]
         leftovers += [
             f for files in sources.values() for s in files for f in (s, s.with_suffix(".o"))
         ]
@@ -622,12 +677,57 @@ def _compile_units(sources: list[Path]) -> dict:
     return {source: errors[i] for i, source in enumerate(sources)}
 
 
+def compile_structure(key: Key) -> None:
+    """Generate the C code of IPOPT's functions of ``key``'s whole NLP and compile it into the
+    cache (written under a temporary name and renamed: readers never see a partial library);
+    its ``.key`` file records how long that took, a failure its ``.failed`` file. Runs in the
+    child process of ``_spawn``, which holds the whole-NLP lock."""
+    import casadi as ca
+
+    from .transcription import build_nlp
+
+    name = digest(key)
+    directory = private_cache_dir()
+    source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
+    t0 = time.time()
+    try:
+        solver = ca.nlpsol("tslip", "ipopt", build_nlp(key).problem, {"print_time": False})
+        cwd = os.getcwd()
+        os.chdir(directory)  # generate_dependencies writes into the working directory
+        try:
+            solver.generate_dependencies(source.name)
+        finally:
+            os.chdir(cwd)
+        failure = _run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)])
+        if failure:
+            (directory / f"{name}.failed").write_text(failure[-5000:])
+            return
+        os.replace(partial, directory / f"{name}.so")
+        record = dict(compile_s=round(time.time() - t0, 1), compiled_at=time.time())
+        _write_record(directory / f"{name}.key", key, **record)
+        _prune(directory)
+    except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
+        (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
+    finally:
+        for leftover in (source, partial, _lock(name)):
+            leftover.unlink(missing_ok=True)
+
+
+def _compile_job(job: Path) -> None:
+    """The child of ``_spawn``: compile the library of the job file ``job`` (``<name>.key``,
+    the name says the tier); its log is kept only when something went wrong."""
+    key, name = key_from_data(json.loads(job.read_text())["key"]), job.stem
+    if kind(name) == "interval":
+        compile_structures([key])
+    else:
+        compile_structure(key)
+    if (cache_dir() / f"{name}.so").exists():
+        (cache_dir() / f"{name}.log").unlink(missing_ok=True)
+
+
 if __name__ == "__main__":  # the compile: python -m tslip_opt.codegen KEYFILE | --prepare SWEEP
     private_cache_dir()  # refused before the job is read
     if sys.argv[1] == "--prepare":
         _prepare(sys.argv[2], Path(sys.argv[3]))
-        sys.exit()
-    job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
-    compile_structures([job_key])
-    if library_file(job_key).exists():  # the log is kept only when something went wrong
-        (cache_dir() / f"{library_name(job_key)}.log").unlink(missing_ok=True)
+    else:
+        _compile_job(Path(sys.argv[1]))

@@ -165,12 +165,13 @@ def _solver(
     key: Key, option_items: tuple, compiled: str | None = None
 ) -> tuple[ca.Function, _Limits]:
     """IPOPT solver of one structure (built once, reused for every case with that structure), on
-    the CasADi graph or on its ``compiled`` library (see ``codegen``)."""
+    the CasADi graph or with its ``compiled`` library (see ``codegen``: a whole-NLP library
+    holds IPOPT's functions themselves)."""
     limits = _Limits()
     solver = ca.nlpsol(
         "tslip",
         "ipopt",
-        _problem(key, compiled),
+        compiled if _whole(compiled) else _problem(key, compiled),
         {
             "ipopt": dict(option_items),
             "print_time": False,
@@ -224,6 +225,11 @@ _GRAPH_OUTPUTS = {
 }
 
 
+def _whole(compiled: str | None) -> bool:
+    """Is ``compiled`` a whole-NLP library (IPOPT's functions, ``codegen.compile_structure``)?"""
+    return compiled is not None and codegen.kind(compiled) == "whole-NLP"
+
+
 def _problem(key: Key, compiled: str | None) -> dict:
     """The NLP of a structure ({"x", "p", "f", "g"}): its CasADi graph, or the same with its
     shooting intervals evaluated by the ``compiled`` library (``interval_code``)."""
@@ -234,6 +240,8 @@ def _problem(key: Key, compiled: str | None) -> dict:
 def _nlp_function(key: Key, compiled: str | None, name: str) -> ca.Function:
     """One of IPOPT's functions of a structure, (x, p) -> ``nlp_f``: f, ``nlp_g``: g or
     ``nlp_jac_g``: (g, dg/dx), with its compiled library when there is one."""
+    if _whole(compiled):
+        return ca.external(name, compiled)
     problem = _problem(key, compiled)
     x, p = problem["x"], problem["p"]
     return ca.Function(name, [x, p], _GRAPH_OUTPUTS[name](x, problem["f"], problem["g"]))
