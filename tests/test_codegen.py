@@ -615,3 +615,35 @@ def test_the_solver_moves_from_the_interval_library_to_the_whole_nlp_one(cache, 
         assert result.compiled and result.iterations == graph.iterations > 5
         assert abs(result.objective - graph.objective) < 1e-10
         assert abs(result.iterate.X - graph.iterate.X).max() < 1e-9
+
+
+def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_under_way(
+    fake_spawn, cache, monkeypatch
+):
+    """A structure that finds the whole-NLP compile under way queues its own (a record without
+    a library); that compile's process then compiles the queue, one at a time, in order."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    first, second, third = (
+        _key(),
+        _key(model={"damper": "linear"}),
+        _key(transcription={"integrator": "rk4"}),
+    )
+    for key in (first, second, third):
+        codegen.library_file(key).write_bytes(b"")  # their interval libraries exist
+        codegen.library(key)
+        time.sleep(0.01)  # distinct request times
+    names = [codegen.digest(k) for k in (first, second, third)]
+    assert fake_spawn == names[:1] and codegen._lock(names[0]).read_text() == names[0]
+    assert [name for name, _ in codegen._pending(cache)] == names[1:]  # queued, in order
+    codegen._write_record(cache / f"{names[0]}.key", first)  # the job file (``_spawn``)
+    compiled = []
+
+    def compile_structure(key):
+        compiled.append(codegen.digest(key))
+        codegen.whole_file(key).write_bytes(b"")
+        codegen._lock(compiled[-1]).unlink()
+
+    monkeypatch.setattr(codegen, "compile_structure", compile_structure)
+    codegen._compile_job(cache / f"{names[0]}.key")
+    assert compiled == names and not codegen._pending(cache)
+    assert not codegen._lock(names[0]).exists()

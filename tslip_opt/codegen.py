@@ -228,13 +228,33 @@ def _start_whole(key: Key) -> None:
 def _compile(key: Key, name: str, wait: bool) -> None:
     """Start the compile of ``key``'s library ``name`` (either tier; ``wait``: and wait for it),
     unless an earlier one failed, there is no compiler or another compile holds its tier's
-    lock."""
+    lock (a whole-NLP library is then queued for that compile: ``_pending``)."""
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
     started = _claim(name)
     _announce(key, name, started or _live_job(name) == name, wait and started)
     if started:
         _spawn(key, name, wait)
+    elif kind(name) == "whole-NLP" and not (cache_dir() / f"{name}.key").exists():
+        _write_record(cache_dir() / f"{name}.key", key)
+
+
+def _pending(directory: Path) -> list[tuple[str, Key]]:
+    """The whole-NLP libraries asked for (a ``.key`` record) and neither compiled nor failed,
+    oldest request first, whose record is one of this version's (its key's ``digest`` is its
+    name): what the whole-NLP compile under way compiles after its own, one at a time."""
+    out = []
+    for name, record in _records(directory).items():
+        done = any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
+        if kind(name) != "whole-NLP" or done:
+            continue
+        try:
+            key = key_from_data(record["key"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if digest(key) == name:
+            out.append(((directory / f"{name}.key").stat().st_mtime, name, key))
+    return [(name, key) for _, name, key in sorted(out, key=lambda item: item[:2])]
 
 
 def describe(key: Key) -> str:
@@ -280,7 +300,9 @@ def _announce(key: Key, name: str, compiling: bool, wait: bool) -> None:
     tier = kind(name)
     what = f"the {'whole ' if tier == 'whole-NLP' else ''}NLP for {describe(key)}"
     about = f"about {expected_compile_s(cache_dir(), tier):.0f} s"
-    if not compiling:
+    if not compiling and tier == "whole-NLP":
+        line = f"{what} is queued after the whole-NLP compile in the background"
+    elif not compiling:
         line = f"{what} waits for another compile in the background"
     elif wait:
         line = f"compiling {what} ({about}) before solving"
@@ -715,12 +737,15 @@ def compile_structure(key: Key) -> None:
 
 def _compile_job(job: Path) -> None:
     """The child of ``_spawn``: compile the library of the job file ``job`` (``<name>.key``,
-    the name says the tier); its log is kept only when something went wrong."""
+    the name says the tier), a whole-NLP one followed by those queued meanwhile (``_pending``);
+    its log is kept only when something went wrong."""
     key, name = key_from_data(json.loads(job.read_text())["key"]), job.stem
     if kind(name) == "interval":
         compile_structures([key])
     else:
         compile_structure(key)
+        while (queued := _pending(cache_dir())) and _claim(queued[0][0]):
+            compile_structure(queued[0][1])  # each ends in a library or a .failed record
     if (cache_dir() / f"{name}.so").exists():
         (cache_dir() / f"{name}.log").unlink(missing_ok=True)
 
