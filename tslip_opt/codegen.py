@@ -343,8 +343,8 @@ def _lock(name: str) -> Path:
 
 
 def _claim(name: str) -> bool:
-    """Take the compile lock of library ``name``'s tier (its name written in it); the next
-    missing library is started by a later solve."""
+    """Take the compile lock of library ``name``'s tier (its name written in it); a library
+    asked for meanwhile is started by a later solve (a whole-NLP one is queued: ``_pending``)."""
     lock = _lock(name)
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
