@@ -647,3 +647,31 @@ def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_unde
     codegen._compile_job(cache / f"{names[0]}.key")
     assert compiled == names and not codegen._pending(cache)
     assert not codegen._lock(names[0]).exists()
+
+
+def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, monkeypatch):
+    """auto: the detached interval compile (``--then-whole``) compiles the structure's whole-NLP
+    library after its interval one; a compile that is waited for (always, cache build) does
+    not."""
+    started = []
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda args, **kw: started.append(args))
+    key = _key()
+    interval, whole = codegen.library_name(key), codegen.digest(key)
+    codegen._spawn(key, interval, wait=False)
+    codegen._spawn(key, whole, wait=False)
+    assert "--then-whole" in started[0] and "--then-whole" not in started[1]
+    (cache / f"{whole}.key").unlink()  # only the interval job was asked for
+    compiled = []
+
+    def compile_library(name):
+        compiled.append(codegen.kind(name))
+        (cache / f"{name}.so").write_bytes(b"")
+        codegen._lock(name).unlink(missing_ok=True)
+
+    monkeypatch.setattr(codegen, "compile_structures", lambda keys: compile_library(interval))
+    monkeypatch.setattr(codegen, "compile_structure", lambda k: compile_library(codegen.digest(k)))
+    codegen._compile_job(cache / f"{interval}.key")
+    assert compiled == ["interval"]  # waited for: the interval tier only
+    (cache / f"{interval}.so").unlink()
+    codegen._compile_job(cache / f"{interval}.key", then_whole=True)
+    assert compiled == ["interval", "interval", "whole-NLP"] and codegen.whole_file(key).exists()

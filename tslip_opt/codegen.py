@@ -372,13 +372,15 @@ def _live_job(name: str) -> str | None:
 def _spawn(key: Key, name: str, wait: bool) -> None:
     """Compile library ``name`` in a child process (detached and outliving this one unless
     ``wait``; its output goes to ``name.log``), so that this process never changes directory or
-    blocks on gcc. The job is ``name.key``, the key as JSON (its name says the tier)."""
+    blocks on gcc. The job is ``name.key``, the key as JSON (its name says the tier); a detached
+    interval compile goes on to the whole-NLP tier (``--then-whole``)."""
     directory = cache_dir()
     job = directory / f"{name}.key"
     _write_record(job, key)
+    then = ["--then-whole"] if not wait and kind(name) == "interval" else []
     with open(directory / f"{name}.log", "wb") as log:
         child = subprocess.Popen(
-            [sys.executable, "-m", "tslip_opt.codegen", str(job)],
+            [sys.executable, "-m", "tslip_opt.codegen", *then, str(job)],
             stdout=log,
             stderr=log,
             stdin=subprocess.DEVNULL,
@@ -454,7 +456,8 @@ def _sweep_hash(path: Path) -> str:
 def _prepare(path: str, index: Path) -> None:
     """The child of ``prepare_sweep``: the libraries the sweep's cases need (one structure per
     case and solved problem: the take-off strategy does not change the library), the missing
-    ones compiled together (``compile_structures``), their names written to ``index``."""
+    ones compiled together (``compile_structures``), their names written to ``index``; in mode
+    ``auto`` (detached) the whole-NLP tier of those structures next (``_compile_whole_tier``)."""
     from .posed import structure_key
     from .sweep_spec import load_sweep
 
@@ -476,6 +479,8 @@ def _prepare(path: str, index: Path) -> None:
         compile_structures(missing)
     if all((directory / f"{name}.so").exists() for name in wanted):
         index.write_text("\n".join(wanted) + "\n")
+        if mode() == "auto":  # in the background: the whole-NLP tier next
+            _compile_whole_tier(list(wanted.values()))
 
 
 def _strategy_keys(problem) -> list[Key]:
@@ -735,18 +740,32 @@ def compile_structure(key: Key) -> None:
             leftover.unlink(missing_ok=True)
 
 
-def _compile_job(job: Path) -> None:
+def _compile_whole_tier(keys: list) -> None:
+    """After a detached compile: queue the missing whole-NLP libraries of ``keys`` and compile
+    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock."""
+    directory = cache_dir()
+    for key in keys:
+        name = digest(key)
+        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed", ".key")):
+            _write_record(directory / f"{name}.key", key)
+    while (queued := _pending(directory)) and _claim(queued[0][0]):
+        compile_structure(queued[0][1])  # each ends in a library or a .failed record
+
+
+def _compile_job(job: Path, then_whole: bool = False) -> None:
     """The child of ``_spawn``: compile the library of the job file ``job`` (``<name>.key``,
-    the name says the tier), a whole-NLP one followed by those queued meanwhile (``_pending``);
+    the name says the tier), a whole-NLP one followed by those queued meanwhile, an interval one
+    (``then_whole``: compiled in the background) followed by its whole-NLP one and the queue;
     its log is kept only when something went wrong."""
     key, name = key_from_data(json.loads(job.read_text())["key"]), job.stem
+    done = cache_dir() / f"{name}.so"
     if kind(name) == "interval":
         compile_structures([key])
     else:
         compile_structure(key)
-        while (queued := _pending(cache_dir())) and _claim(queued[0][0]):
-            compile_structure(queued[0][1])  # each ends in a library or a .failed record
-    if (cache_dir() / f"{name}.so").exists():
+    if kind(name) == "whole-NLP" or (then_whole and done.exists()):
+        _compile_whole_tier([key])
+    if done.exists():
         (cache_dir() / f"{name}.log").unlink(missing_ok=True)
 
 
@@ -755,4 +774,4 @@ if __name__ == "__main__":  # the compile: python -m tslip_opt.codegen KEYFILE |
     if sys.argv[1] == "--prepare":
         _prepare(sys.argv[2], Path(sys.argv[3]))
     else:
-        _compile_job(Path(sys.argv[1]))
+        _compile_job(Path(sys.argv[-1]), then_whole="--then-whole" in sys.argv)
