@@ -4,6 +4,7 @@ in the background in auto mode, and a clean fallback without a compiler."""
 import json
 import os
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -15,14 +16,21 @@ from tslip_opt.posed import structure_key
 
 from .conftest import ROOT, problem
 
+START_WHOLE = codegen._start_whole
+
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    """A private cache of the test's own; whole-NLP compiles (minutes of a core for a paper
+    structure) are not started unless the test asks for them (``tiered``)."""
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(tmp_path))
     monkeypatch.setenv("TSLIP_OPT_CFLAGS", "-O0")  # the test checks the mechanism, not the speed
+    monkeypatch.setattr(codegen, "_start_whole", lambda key: None)
     codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
     yield tmp_path
     codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
 
 
 def _warm_solve(solved):
@@ -115,7 +123,7 @@ def test_an_unwritable_cache_falls_back_to_the_graph(solved, tmp_path, monkeypat
     blocker.write_text("")
     monkeypatch.setenv("TSLIP_OPT_CACHE", str(blocker / "cache"))  # below a file: mkdir fails
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
-    codegen.digest.cache_clear()
+    codegen.library_name.cache_clear()
     result = _warm_solve(solved)
     assert result.converged and not result.compiled
     assert "solving on CasADi's graph" in capsys.readouterr().err
@@ -189,9 +197,9 @@ def test_a_background_compile_is_announced_once_per_structure(fake_spawn, capsys
     assert codegen.library(key) is None and codegen.library(key) is None
     assert capsys.readouterr().err == (
         f"tslip-opt: compiling the NLP for {codegen.describe(key)} in the background (about "
-        f"120 s); this run uses CasADi's virtual machine\n"
+        f"30 s); this run uses CasADi's virtual machine\n"
     )
-    assert fake_spawn == [codegen.digest(key)]  # the second call found its compile under way
+    assert fake_spawn == [codegen.library_name(key)]  # the second call found its compile under way
     assert codegen.describe(key).startswith(
         "body-frame exact VP, bilinear damper, take-off leg_length, "
     )
@@ -206,17 +214,19 @@ def test_a_pending_compile_is_announced_and_a_cached_library_is_not(fake_spawn, 
         f"tslip-opt: the NLP for {codegen.describe(other)} waits for another compile in the "
         f"background; this run uses CasADi's virtual machine\n"
     )
-    library = cache / f"{codegen.digest(other)}.so"
+    library = cache / f"{codegen.library_name(other)}.so"
     library.write_bytes(b"")
     codegen._announced.clear()
     assert codegen.library(other) == str(library) and capsys.readouterr().err == ""
 
 
-def test_the_announced_duration_is_that_of_earlier_compiles(fake_spawn, cache, capsys):
-    for name, seconds in (("tslip_a", 60.0), ("tslip_b", 80.0)):
+def test_the_announced_duration_is_that_of_earlier_compiles_of_its_tier(fake_spawn, cache, capsys):
+    times = (("tslip_iv_a", 20.0), ("tslip_iv_b", 30.0), ("tslip_c", 100.0), ("tslip_d", 140.0))
+    for name, seconds in times:
         (cache / f"{name}.key").write_text(json.dumps({"key": {}, "compile_s": seconds}))
+    assert codegen.expected_compile_s(cache, "whole-NLP") == 120.0
     codegen.library(_key())
-    assert "in the background (about 70 s)" in capsys.readouterr().err
+    assert "in the background (about 25 s)" in capsys.readouterr().err
 
 
 def test_nothing_is_announced_in_mode_never(fake_spawn, monkeypatch, capsys):
@@ -230,7 +240,7 @@ def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys)
     key = _key()
     codegen.library(key)
     assert capsys.readouterr().err == (
-        f"tslip-opt: compiling the NLP for {codegen.describe(key)} (about 120 s) before solving\n"
+        f"tslip-opt: compiling the NLP for {codegen.describe(key)} (about 30 s) before solving\n"
     )
 
 
@@ -249,32 +259,36 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
     (cache / "tslip_a.so").write_bytes(b"\0" * 2_000_000)
     os.utime(cache / "tslip_a.so", (now - 2 * 3600,) * 2)
     _record(cache, "tslip_a", _key(), compile_s=90.0, compiled_at=now - 3 * 86400)
-    (cache / "compile.lock").write_text("tslip_b")
+    (cache / "tslip_iv_e.so").write_bytes(b"\0" * 500)
+    (cache / "compile-nlp.lock").write_text("tslip_b")
     _record(cache, "tslip_b", _key(model={"damper": "linear"}))
     (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
     assert _cache_cli() == 0
     assert capsys.readouterr().out.splitlines() == [
         f"cache {cache}",
-        f"  tslip_a.so  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
-        f"compile under way: tslip_b, started 0 s ago: "
+        f"  tslip_a.so  whole-NLP  2.0 MB  built 3 d ago  used 2 h ago  {codegen.describe(_key())}",
+        "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
+        f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 
 
-def test_cache_clear_removes_all_but_the_compile_under_way(cache, capsys):
-    ours = ("tslip_a.so", "tslip_a.key", "tslip_c.failed", "tslip_c.log")
-    under_way = ("compile.lock", "tslip_b.key", "tslip_b.c")
+def test_cache_clear_removes_both_tiers_but_the_compiles_under_way(cache, capsys):
+    ours = ("tslip_a.so", "tslip_a.key", "tslip_iv_a.so", "tslip_c.failed", "tslip_c.log")
+    locks = {"compile-nlp.lock": "tslip_b", "compile.lock": "tslip_iv_b"}
+    under_way = (*locks, "tslip_b.key", "tslip_b.c", "tslip_iv_b_0.c")
     for name in ours + under_way + ("notes.txt",):
-        (cache / name).write_text("tslip_b" if name == "compile.lock" else "x")
+        (cache / name).write_text(locks.get(name, "x"))
     assert _cache_cli("clear") == 0
     out = capsys.readouterr().out
     assert sorted(p.name for p in cache.iterdir()) == sorted(under_way + ("notes.txt",))
-    assert f"removed {cache / 'tslip_a.so'} (1 B)" in out
+    assert f"removed {cache / 'tslip_iv_a.so'} (1 B)" in out
     assert out.endswith(
-        f"4 files removed from {cache}; kept those of the compile under way (tslip_b)\n"
+        f"5 files removed from {cache}; kept those of the compile under way (tslip_iv_b, tslip_b)\n"
     )
-    os.utime(cache / "compile.lock", (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
+    for lock in locks:
+        os.utime(cache / lock, (time.time() - codegen.STALE_LOCK_S - 1,) * 2)
     assert _cache_cli("clear") == 0  # a dead compile's files go too
     assert [p.name for p in cache.iterdir()] == ["notes.txt"]
 
@@ -294,27 +308,42 @@ def fake_compile(cache, monkeypatch):
     fake = SimpleNamespace(keys=[], outcome=".so")
 
     def spawn(key, name, wait):
-        assert wait and (cache / "compile.lock").read_text() == name
+        assert wait and codegen._lock(name).read_text() == name
         (cache / f"{name}{fake.outcome}").write_text("error: boom")
-        (cache / "compile.lock").unlink()
-        fake.keys.append(key)
+        codegen._lock(name).unlink()
+        fake.keys.append((key, codegen.kind(name)))
 
     monkeypatch.setattr(codegen, "_spawn", spawn)
     return fake
 
 
-def test_cache_build_compiles_every_take_off_strategy_of_a_problem(fake_compile, capsys):
+def test_cache_build_compiles_one_interval_library_and_a_whole_nlp_one_a_strategy(
+    fake_compile, capsys
+):
+    """The four take-off strategies of a problem build four NLP structures with one shooting
+    interval: one interval library serves them all, built first; then each structure's
+    whole-NLP library."""
+    from tslip_opt.spec import load_problem
+
     from .conftest import ROOT
 
     vpa = str(ROOT / "problems" / "ostrich_vpa.yaml")
+    strategies = codegen.problem_keys(load_problem(vpa))
+    assert [k.takeoff for k in strategies] == ["leg_length", "grf", "apex", "mpcc"]
+    assert len({codegen.library_name(k) for k in strategies}) == 1
+    assert len({codegen.digest(k) for k in strategies}) == 4  # four NLP graphs
     assert _cache_cli("build", vpa) == 0
-    assert [k.takeoff for k in fake_compile.keys] == ["leg_length", "grf", "apex", "mpcc"]
+    assert [(k.takeoff, tier) for k, tier in fake_compile.keys] == [("leg_length", "interval")] + [
+        (k.takeoff, "whole-NLP") for k in strategies
+    ]
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("[1/4] compiling body-frame exact VP")
-    assert out[1].startswith("[1/4] done")
-    assert out[-1].startswith(f"4 of 4 libraries of {vpa} ready in ")
-    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 4  # all cached now
-    assert capsys.readouterr().out.startswith("[1/4] cached: body-frame exact VP")
+    assert out[0].startswith("[1/5] compiling interval library: body-frame exact VP")
+    assert out[0].endswith("(about 30 s) ...") and out[1].startswith("[1/5] done")
+    assert out[2].startswith("[2/5] compiling whole-NLP library: body-frame exact VP")
+    assert out[2].endswith("(about 120 s) ...")
+    assert out[-1].startswith(f"5 of 5 libraries of {vpa} ready in ")
+    assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 5  # cached now
+    assert capsys.readouterr().out.startswith("[1/5] cached interval library: body-frame")
 
 
 def test_cache_build_says_which_compile_failed(fake_compile, capsys):
@@ -323,7 +352,7 @@ def test_cache_build_says_which_compile_failed(fake_compile, capsys):
     fake_compile.outcome = ".failed"
     assert _cache_cli("build", str(ROOT / "problems" / "ostrich_vpa.yaml")) == 1
     out = capsys.readouterr().out
-    assert "[4/4] FAILED: error: boom (log: " in out and "0 of 4 libraries" in out
+    assert "[5/5] FAILED: error: boom (log: " in out and "0 of 5 libraries" in out
 
 
 def test_cache_build_without_a_compiler_is_bad_input(cache, monkeypatch, capsys):
@@ -342,10 +371,12 @@ def test_a_sweep_needs_every_case_structure(tmp_path):
         "grid: {product: {model.damper: [bilinear, linear], "
         "gait.speed: [4.0, 5.0]}}\n"
     )
-    keys = codegen.file_keys(sweep)
-    assert [(k.structure.damper, k.takeoff) for k in keys] == [
-        ("bilinear", "grf"),
-        ("linear", "grf"),
+    libraries = codegen.file_keys(sweep)
+    assert [(k.structure.damper, k.takeoff, codegen.kind(name)) for k, name in libraries] == [
+        ("bilinear", "grf", "interval"),
+        ("linear", "grf", "interval"),
+        ("bilinear", "grf", "whole-NLP"),
+        ("linear", "grf", "whole-NLP"),
     ]
 
 
@@ -374,10 +405,10 @@ def test_mode_always_does_not_wait_for_another_process_compiling_it(
 ):
     monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
     key = _key()
-    (cache / "compile.lock").write_text(codegen.digest(key))
+    (cache / "compile.lock").write_text(codegen.library_name(key))
     assert codegen.library(key) is None and not fake_spawn
     assert capsys.readouterr().err.endswith(
-        "in the background (about 120 s); this run uses CasADi's virtual machine\n"
+        "in the background (about 30 s); this run uses CasADi's virtual machine\n"
     )
 
 
@@ -413,3 +444,234 @@ def test_digest_is_the_graph_not_the_source(cache):
     ).stdout.strip()
     assert here == there
     assert codegen.digest(replace(key, integrator="rk4")) != here
+
+
+def _nlp_derivatives(key, compiled, x, p, lam_g) -> list:
+    """g, f, the constraint Jacobian, the objective gradient and the Lagrangian's Hessian of a
+    structure's NLP at (x, p), from IPOPT's own functions (dense arrays)."""
+    import casadi as ca
+    import numpy as np
+
+    nlp = ca.nlpsol("check", "ipopt", sv._problem(key, compiled), {"print_time": False})
+    calls = (("nlp_jac_g", (x, p)), ("nlp_grad_f", (x, p)), ("nlp_hess_l", (x, p, 1.0, lam_g)))
+    out = []
+    for name, args in calls:
+        values = nlp.get_function(name)(*args)
+        values = values if isinstance(values, tuple) else [values]
+        out += [np.array(ca.densify(v)) for v in values]
+    return out
+
+
+@pytest.mark.parametrize(
+    "sections, takeoffs",
+    [
+        ({}, ("leg_length", "mpcc")),  # the paper's structures: one library for both
+        (
+            {"transcription": {"integrator": "rk4", "substeps": 2}, "vp": {"mode": "free"}},
+            ("apex",),
+        ),  # torque controls and interior substep states through the library
+    ],
+)
+def test_the_compiled_intervals_give_the_graphs_values_and_derivatives(
+    cache, monkeypatch, sections, takeoffs
+):
+    """The NLP with its shooting intervals evaluated by the compiled library: the CasADi
+    graph's constraints, objective, constraint Jacobian, gradient and Lagrangian Hessian."""
+    import numpy as np
+
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    pr = problem(4.5, 0.4, "body", **sections)
+    libraries = set()
+    for takeoff in takeoffs:
+        key, nlp, _, x0, p = sv._posed(pr, takeoff, sv.default_iterate(pr))
+        library = codegen.library(key)
+        libraries.add(library)
+        rng = np.random.default_rng(1)
+        x = x0 * (1 + 0.01 * rng.standard_normal(x0.shape))  # off the guess's symmetries
+        lam = rng.standard_normal(nlp.problem["g"].numel())
+        graph = _nlp_derivatives(key, None, x, p, lam)
+        compiled = _nlp_derivatives(key, library, x, p, lam)
+        for a, b in zip(graph, compiled):
+            assert a.shape == b.shape and np.abs(a).max() > 0
+            assert np.allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+    assert None not in libraries and len(libraries) == 1
+
+
+def test_a_sweep_compiles_its_missing_libraries_together_once(cache, monkeypatch):
+    """``prepare_sweep``: one job compiles every library the paper sweep needs (one per VP
+    frame: all take-off strategies share it), and a sweep whose libraries are all cached starts
+    nothing (checked without CasADi: the cache lists the sweep's libraries)."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    sweep = ROOT / "problems" / "paper_sweep.yaml"
+    started = []
+    child = SimpleNamespace(wait=lambda: started.append("waited"))
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda a, **kw: started.append(a) or child)
+    codegen.prepare_sweep(sweep)
+    assert started[1] == "waited"  # mode always
+    *_, flag, path, index = started[0]
+    assert (flag, path) == ("--prepare", str(sweep)) and index.endswith(".libs")
+    compiled = []
+
+    def compile_structures(keys):
+        compiled.append(keys)
+        assert (cache / "compile.lock").exists()  # the job holds the lock
+        for key in keys:
+            (cache / f"{codegen.library_name(key)}.so").write_bytes(b"")
+        (cache / "compile.lock").unlink()
+
+    monkeypatch.setattr(codegen, "compile_structures", compile_structures)
+    codegen._prepare(path, Path(index))
+    assert len(compiled) == 1 and {k.structure.frame for k in compiled[0]} == {"body", "world"}
+    assert sorted(Path(index).read_text().split()) == sorted(
+        codegen.library_name(k) for k in compiled[0]
+    )
+    codegen.prepare_sweep(sweep)
+    assert len(started) == 2  # all there: nothing started
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "never")
+    Path(index).unlink()
+    codegen.prepare_sweep(sweep)
+    assert len(started) == 2
+
+
+def test_the_whole_nlp_library_is_started_after_the_interval_one_and_preferred(
+    fake_spawn, cache, monkeypatch, capsys
+):
+    """auto: the interval library is compiled first; while only it exists it serves and the
+    structure's whole-NLP library is started (once: its lock is held); once that exists it
+    serves and nothing more is started."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    key = _key()
+    interval, whole = codegen.library_file(key), codegen.whole_file(key)
+    assert codegen.library(key) is None and fake_spawn == [interval.stem]
+    interval.write_bytes(b"")  # the interval compile ends
+    codegen._lock(interval.stem).unlink()
+    capsys.readouterr()
+    assert codegen.library(key) == str(interval) == codegen.library(key)
+    assert fake_spawn == [interval.stem, whole.stem]
+    assert capsys.readouterr().err == (
+        f"tslip-opt: compiling the whole NLP for {codegen.describe(key)} in the background "
+        f"(about 120 s); this run uses its interval library\n"
+    )
+    whole.write_bytes(b"")
+    assert codegen.library(key) == str(whole) and len(fake_spawn) == 2
+    assert (
+        codegen.kind(codegen.library(key)) == "whole-NLP" and codegen.kind(interval) == "interval"
+    )
+
+
+def test_mode_always_waits_for_the_interval_library_only(cache, monkeypatch):
+    """always: the interval compile is waited for, the whole-NLP one is started detached."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    spawned = []
+
+    def spawn(key, name, wait):
+        spawned.append((codegen.kind(name), wait))
+        if wait:
+            (cache / f"{name}.so").write_bytes(b"")
+
+    monkeypatch.setattr(codegen, "_spawn", spawn)
+    key = _key()
+    assert codegen.library(key) == str(codegen.library_file(key))
+    assert spawned == [("interval", True), ("whole-NLP", False)]
+
+
+#: a structure whose whole NLP compiles in seconds (a paper structure's takes minutes)
+SMALL = {"integrator": "euler", "substeps": 1, "nodes": {"compression": 2, "decompression": 2}}
+
+
+def _loaded(library: str) -> bool:
+    """Has this process loaded the shared library ``library``?"""
+    return library in Path("/proc/self/maps").read_text()
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
+def test_the_solver_moves_from_the_interval_library_to_the_whole_nlp_one(cache, monkeypatch):
+    """always (real compiles of a small structure): the first solve runs on the interval
+    library while the whole-NLP library compiles in the background; a later solve in the same
+    process loads the whole-NLP library; both give the graph's iterations and solution."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    pr = problem(4.5, 0.4, "body", transcription=SMALL)
+    key = structure_key(pr, "leg_length")
+
+    def solve():
+        return sv.solve_nlp(pr, "leg_length", sv.default_iterate(pr))
+
+    graph = solve()
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    interval, whole = str(codegen.library_file(key)), codegen.whole_file(key)
+    on_interval = solve()
+    assert _loaded(interval) and not whole.exists()  # not waited for
+    lock = codegen._lock(whole.stem)
+    deadline = time.time() + 240
+    while lock.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert whole.exists() and not _loaded(str(whole))
+    on_whole = solve()
+    assert _loaded(str(whole))
+    for result in (on_interval, on_whole):
+        assert result.compiled and result.iterations == graph.iterations > 5
+        assert abs(result.objective - graph.objective) < 1e-10
+        assert abs(result.iterate.X - graph.iterate.X).max() < 1e-9
+
+
+def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_under_way(
+    fake_spawn, cache, monkeypatch
+):
+    """A structure that finds the whole-NLP compile under way queues its own (a record without
+    a library); that compile's process then compiles the queue, one at a time, in order."""
+    monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
+    first, second, third = (
+        _key(),
+        _key(model={"damper": "linear"}),
+        _key(transcription={"integrator": "rk4"}),
+    )
+    for key in (first, second, third):
+        codegen.library_file(key).write_bytes(b"")  # their interval libraries exist
+        codegen.library(key)
+        time.sleep(0.01)  # distinct request times
+    names = [codegen.digest(k) for k in (first, second, third)]
+    assert fake_spawn == names[:1] and codegen._lock(names[0]).read_text() == names[0]
+    assert [name for name, _ in codegen._pending(cache)] == names[1:]  # queued, in order
+    codegen._write_record(cache / f"{names[0]}.key", first)  # the job file (``_spawn``)
+    compiled = []
+
+    def compile_structure(key):
+        compiled.append(codegen.digest(key))
+        codegen.whole_file(key).write_bytes(b"")
+        codegen._lock(compiled[-1]).unlink()
+
+    monkeypatch.setattr(codegen, "compile_structure", compile_structure)
+    codegen._compile_job(cache / f"{names[0]}.key")
+    assert compiled == names and not codegen._pending(cache)
+    assert not codegen._lock(names[0]).exists()
+
+
+def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, monkeypatch):
+    """auto: the detached interval compile (``--then-whole``) compiles the structure's whole-NLP
+    library after its interval one; a compile that is waited for (always, cache build) does
+    not."""
+    started = []
+    monkeypatch.setattr(codegen.subprocess, "Popen", lambda args, **kw: started.append(args))
+    key = _key()
+    interval, whole = codegen.library_name(key), codegen.digest(key)
+    codegen._spawn(key, interval, wait=False)
+    codegen._spawn(key, whole, wait=False)
+    assert "--then-whole" in started[0] and "--then-whole" not in started[1]
+    (cache / f"{whole}.key").unlink()  # only the interval job was asked for
+    compiled = []
+
+    def compile_library(name):
+        compiled.append(codegen.kind(name))
+        (cache / f"{name}.so").write_bytes(b"")
+        codegen._lock(name).unlink(missing_ok=True)
+
+    monkeypatch.setattr(codegen, "compile_structures", lambda keys: compile_library(interval))
+    monkeypatch.setattr(codegen, "compile_structure", lambda k: compile_library(codegen.digest(k)))
+    codegen._compile_job(cache / f"{interval}.key")
+    assert compiled == ["interval"]  # waited for: the interval tier only
+    (cache / f"{interval}.so").unlink()
+    codegen._compile_job(cache / f"{interval}.key", then_whole=True)
+    assert compiled == ["interval", "interval", "whole-NLP"] and codegen.whole_file(key).exists()

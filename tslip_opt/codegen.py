@@ -1,10 +1,20 @@
-"""Compiled NLP functions: the CasADi graph of one NLP structure generated as C, compiled once
-with the system C compiler and cached on disk under a hash of the formulation, so that later
-solves (in this process or any later one) run machine code instead of CasADi's virtual machine.
+"""Compiled NLP functions, in two tiers of C libraries cached on disk, so that later solves (in
+this process or any later one) run machine code instead of CasADi's virtual machine:
 
-``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use a cached library; if there is none, compile
-one in a detached background process and solve uncompiled meanwhile), ``always`` (compile now
-and wait), ``never``. ``TSLIP_OPT_CACHE`` is the cache directory (default
+- the interval library (``tslip_iv_<hash>``, ``library_name``): the shooting-interval function
+  of a structure and its derivatives (``interval_code``), about 20 s of CPU to compile (its
+  translation units in parallel), shared by every structure with that interval (all take-off
+  strategies of a model); the NLP around it stays a CasADi graph;
+- the whole-NLP library (``tslip_<hash>``, ``digest``): IPOPT's functions of one structure's
+  expanded graph (``nlpsol.generate_dependencies``, about 6 MB of C, two minutes of a core),
+  about 1.3x faster than the interval tier. It is compiled after the structure's interval
+  library exists, in a detached background process, one structure at a time, and serves the
+  solves from the moment it exists (the check is one ``stat`` a solve).
+
+``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
+missing ones in the background, interval library first, and solve with what there is
+meanwhile), ``always`` (compile the interval library now and wait; the whole-NLP one still in the
+background), ``never``. ``TSLIP_OPT_CACHE`` is the cache directory (default
 ``$XDG_CACHE_HOME/tslip-opt`` or ``~/.cache/tslip-opt``), ``CC`` the compiler (default ``cc``)
 and ``TSLIP_OPT_CFLAGS`` its optimisation flags (default ``-O1 -march=native``: this CPU's
 instruction set, 12 % faster solves than plain -O1; the hash includes the CPU's identity, so a
@@ -13,9 +23,10 @@ everything works, only slower.
 
 The cache holds code that runs (the libraries are loaded from it), so a cache directory that is
 not the user's own or is writable by group or others is refused; the compile job is handed to
-the background process as JSON (``<hash>.key``, kept beside the library to describe it).
+the background process as JSON (``<name>.key``, kept beside the library to describe it).
 ``tslip-opt cache`` lists, builds (``file_keys``: what a problem or sweep needs) and clears it.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -41,7 +52,9 @@ if TYPE_CHECKING:
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
-DEFAULT_COMPILE_S = 120.0  # a compile's duration before the cache has recorded any
+DEFAULT_COMPILE_S = {"interval": 30.0, "whole-NLP": 120.0}  # before the cache records one
+INTERVAL_PREFIX = "tslip_iv_"  # the interval libraries' names; the whole-NLP ones are tslip_<hash>
+TIERS = (("interval", INTERVAL_PREFIX), ("whole-NLP", "tslip_"))  # (kind, name prefix)
 POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
 
@@ -50,8 +63,9 @@ def mode() -> str:
     """The compile mode from ``TSLIP_OPT_COMPILE``."""
     value = os.environ.get("TSLIP_OPT_COMPILE", "auto")
     if value not in MODES:
-        raise SpecError(f"environment variable TSLIP_OPT_COMPILE = {value!r}: "
-                        f"allowed are {', '.join(MODES)}")
+        raise SpecError(
+            f"environment variable TSLIP_OPT_COMPILE = {value!r}: allowed are {', '.join(MODES)}"
+        )
     return value
 
 
@@ -71,13 +85,17 @@ def private_cache_dir() -> Path:
         directory.mkdir(parents=True, mode=0o700, exist_ok=True)
     info = directory.stat()
     if info.st_uid != os.getuid():
-        raise UsageError(f"cache directory {directory} belongs to another user (uid "
-                         f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
-                         f"to a directory of yours")
+        raise UsageError(
+            f"cache directory {directory} belongs to another user (uid "
+            f"{info.st_uid}), and tslip-opt runs the code in it: set TSLIP_OPT_CACHE "
+            f"to a directory of yours"
+        )
     if info.st_mode & 0o022:
-        raise UsageError(f"cache directory {directory} is writable by group or others (mode "
-                         f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
-                         f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory")
+        raise UsageError(
+            f"cache directory {directory} is writable by group or others (mode "
+            f"{info.st_mode & 0o777:o}), and tslip-opt runs the code in it: "
+            f"`chmod go-w {directory}` or set TSLIP_OPT_CACHE to a private directory"
+        )
     return directory
 
 
@@ -91,6 +109,7 @@ def key_from_data(data: dict) -> Key:
     ``data`` is not one of this version."""
     from .model import Structure
     from .transcription import Key
+
     fields = {name: tuple(v) if isinstance(v, list) else v for name, v in data.items()}
     return Key(**{**fields, "structure": Structure(**data["structure"])})
 
@@ -116,19 +135,21 @@ def _cpu_identity() -> str:
     return "\n".join(first.values()) or f"{platform.machine()} {platform.processor()}"
 
 
-#: the layout of what ``_generate`` writes (raise it when that changes: every library is rebuilt)
+#: the layout of what ``compile_structures`` and ``compile_structure`` write (raise it when that
+#: changes: every library is rebuilt)
 GENERATED_FORMAT = 2
 
 
 @lru_cache(maxsize=256)
 def digest(key: Key) -> str:
-    """Hash of everything the generated code depends on: the NLP's own CasADi graph (its
-    objective and constraints, serialised: the same graph gives the same library, whatever
-    the source that built it looks like), CasADi's version, the generator's format, the
-    compiler command and the CPU."""
+    """Hash of the NLP's own CasADi graph (its objective and constraints, serialised: the same
+    graph whatever the source that built it looks like), with CasADi's version, the compiler
+    command and the CPU: the name of the structure's whole-NLP library, and the regression check
+    of a refactored builder (tests/transcription_cases.py)."""
     import casadi as ca
 
     from .transcription import build_nlp
+
     problem = build_nlp(key).problem
     graph = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
     h = hashlib.sha256(graph.serialize().encode())
@@ -138,23 +159,57 @@ def digest(key: Key) -> str:
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
 
 
+@lru_cache(maxsize=256)
+def library_name(key: Key) -> str:
+    """Name of the compiled library that serves ``key``: a hash of its shooting-interval
+    function's CasADi graph (the structures sharing it share the library), CasADi's version,
+    the generator's format and batch size, the compiler command and the CPU."""
+    import casadi as ca
+
+    from .interval_code import MAX_DIRECTIONS
+    from .transcription import interval_of
+
+    h = hashlib.sha256(interval_of(key).serialize().encode())
+    h.update(f"{ca.__version__} {GENERATED_FORMAT} intervals {MAX_DIRECTIONS}".encode())
+    h.update(" ".join(_compiler()).encode())
+    h.update(_cpu_identity().encode())
+    return INTERVAL_PREFIX + h.hexdigest()[:24]  # a C identifier: the code is named after it
+
+
+def kind(name: str) -> str:
+    """The tier of a library, "interval" or "whole-NLP", from its name (or path)."""
+    return "interval" if Path(name).name.startswith(INTERVAL_PREFIX) else "whole-NLP"
+
+
 def library_file(key: Key) -> Path:
-    """Where the compiled library of ``key`` is (or will be) cached."""
+    """Where the interval library of ``key`` is (or will be) cached."""
+    return cache_dir() / f"{library_name(key)}.so"
+
+
+def whole_file(key: Key) -> Path:
+    """Where the whole-NLP library of ``key`` is (or will be) cached."""
     return cache_dir() / f"{digest(key)}.so"
 
 
 def library(key: Key) -> str | None:
-    """Path of the compiled library of ``key`` if it is ready (after compiling it first in
-    ``always`` mode, unless another compile holds the lock; in ``auto`` mode a missing one is
-    started in the background)."""
+    """Path of the fastest compiled library of ``key`` that is ready: its whole-NLP library, else
+    its interval library (compiled first in ``always`` mode unless another compile holds its
+    lock, started in the background in ``auto`` mode), else None. While only the interval
+    library exists, the whole-NLP one is started in the background (``_start_whole``)."""
     current = mode()
     if current == "never":
         return None
     try:
         private_cache_dir()
+        whole = whole_file(key)
+        if whole.exists():
+            _mark_used(str(whole))
+            return str(whole)
         path = library_file(key)
         if not path.exists():
-            _compile(key, wait=current == "always")
+            _compile(key, library_name(key), wait=current == "always")
+        if path.exists():
+            _start_whole(key)
     except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
         _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
         return None
@@ -164,24 +219,52 @@ def library(key: Key) -> str | None:
     return str(path)
 
 
-def _compile(key: Key, wait: bool) -> None:
-    """Start the compile of ``key``'s library (``wait``: and wait for it), unless an earlier
-    one failed, there is no compiler or another compile holds the lock."""
-    name = digest(key)
+def _start_whole(key: Key) -> None:
+    """Start the compile of ``key``'s whole-NLP library in the background (after its interval
+    library: that one serves meanwhile), unless another whole-NLP compile is under way."""
+    _compile(key, digest(key), wait=False)
+
+
+def _compile(key: Key, name: str, wait: bool) -> None:
+    """Start the compile of ``key``'s library ``name`` (either tier; ``wait``: and wait for it),
+    unless an earlier one failed, there is no compiler or another compile holds its tier's
+    lock (a whole-NLP library is then queued for that compile: ``_pending``)."""
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
     started = _claim(name)
-    _announce(key, started or _live_job() == name, wait and started)
+    _announce(key, name, started or _live_job(name) == name, wait and started)
     if started:
         _spawn(key, name, wait)
+    elif kind(name) == "whole-NLP" and not (cache_dir() / f"{name}.key").exists():
+        _write_record(cache_dir() / f"{name}.key", key)
+
+
+def _pending(directory: Path) -> list[tuple[str, Key]]:
+    """The whole-NLP libraries asked for (a ``.key`` record) and neither compiled nor failed,
+    oldest request first, whose record is one of this version's (its key's ``digest`` is its
+    name): what the whole-NLP compile under way compiles after its own, one at a time."""
+    out = []
+    for name, record in _records(directory).items():
+        done = any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
+        if kind(name) != "whole-NLP" or done:
+            continue
+        try:
+            key = key_from_data(record["key"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if digest(key) == name:
+            out.append(((directory / f"{name}.key").stat().st_mtime, name, key))
+    return [(name, key) for _, name, key in sorted(out, key=lambda item: item[:2])]
 
 
 def describe(key: Key) -> str:
     """A short description of an NLP structure, for messages and ``tslip-opt cache``."""
     s = key.structure
-    return (f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
-            f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
-            f"free design {'+'.join(key.free_design) or 'none'}")
+    return (
+        f"{s.frame}-frame {key.vp_mode} VP, {s.damper} damper, take-off {key.takeoff}, "
+        f"{key.nc}+{key.nd} nodes, objective {'+'.join(key.objectives) or 'none'}, "
+        f"free design {'+'.join(key.free_design) or 'none'}"
+    )
 
 
 def _records(directory: Path) -> dict[str, dict]:
@@ -197,30 +280,36 @@ def _records(directory: Path) -> dict[str, dict]:
     return out
 
 
-def expected_compile_s(directory: Path) -> float:
-    """How long a compile takes here: the mean of those the cache recorded, else a default."""
-    times = [r["compile_s"] for r in _records(directory).values() if "compile_s" in r]
-    return sum(times) / len(times) if times else DEFAULT_COMPILE_S
+def expected_compile_s(directory: Path, tier: str = "interval") -> float:
+    """How long a compile of a ``tier`` library takes here: the mean of those the cache
+    recorded, else a default."""
+    records = _records(directory).items()
+    times = [r["compile_s"] for name, r in records if "compile_s" in r and kind(name) == tier]
+    return sum(times) / len(times) if times else DEFAULT_COMPILE_S[tier]
 
 
 _announced: set[str] = set()  # the structures whose compile this process has mentioned
 
 
-def _announce(key: Key, compiling: bool, wait: bool) -> None:
-    """Say once per structure and process that its library is being (or waits to be) compiled
-    and that this run solves without it meanwhile."""
-    name = digest(key)
+def _announce(key: Key, name: str, compiling: bool, wait: bool) -> None:
+    """Say once per library and process that it is being (or waits to be) compiled and what
+    this run solves with meanwhile."""
     if name in _announced:
         return
     _announced.add(name)
-    what, about = f"the NLP for {describe(key)}", f"about {expected_compile_s(cache_dir()):.0f} s"
-    if not compiling:
+    tier = kind(name)
+    what = f"the {'whole ' if tier == 'whole-NLP' else ''}NLP for {describe(key)}"
+    about = f"about {expected_compile_s(cache_dir(), tier):.0f} s"
+    if not compiling and tier == "whole-NLP":
+        line = f"{what} is queued after the whole-NLP compile in the background"
+    elif not compiling:
         line = f"{what} waits for another compile in the background"
     elif wait:
         line = f"compiling {what} ({about}) before solving"
     else:
         line = f"compiling {what} in the background ({about})"
-    vm = "" if compiling and wait else "; this run uses CasADi's virtual machine"
+    meanwhile = "its interval library" if tier == "whole-NLP" else "CasADi's virtual machine"
+    vm = "" if compiling and wait else f"; this run uses {meanwhile}"
     print(f"tslip-opt: {line}{vm}", file=sys.stderr)
 
 
@@ -246,11 +335,17 @@ def _prune(directory: Path) -> None:
             old.with_suffix(".key").unlink(missing_ok=True)
 
 
+def _lock(name: str) -> Path:
+    """The compile lock of library ``name``'s tier: one compile of each tier at a time on this
+    machine (an interval compile uses every core, a whole-NLP one a core and ~1 GB), so that a
+    whole-NLP compile in the background never delays an interval library."""
+    return cache_dir() / ("compile.lock" if kind(name) == "interval" else "compile-nlp.lock")
+
+
 def _claim(name: str) -> bool:
-    """Take the cache's compile lock for library ``name`` (written in it): one compile at a
-    time on this machine (each takes one to two minutes of one core and ~1 GB), the next
-    missing library is started by a later solve."""
-    lock = cache_dir() / "compile.lock"
+    """Take the compile lock of library ``name``'s tier (its name written in it); a library
+    asked for meanwhile is started by a later solve (a whole-NLP one is queued: ``_pending``)."""
+    lock = _lock(name)
     try:
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             lock.unlink(missing_ok=True)
@@ -262,9 +357,10 @@ def _claim(name: str) -> bool:
     return True
 
 
-def _live_job() -> str | None:
-    """The library the compile under way is building (None: no compile, or a dead one's lock)."""
-    lock = cache_dir() / "compile.lock"
+def _live_job(name: str) -> str | None:
+    """The library the compile under way in library ``name``'s tier is building (None: no
+    compile, or a dead one's lock)."""
+    lock = _lock(name)
     try:
         if time.time() - lock.stat().st_mtime > STALE_LOCK_S:
             return None
@@ -274,15 +370,22 @@ def _live_job() -> str | None:
 
 
 def _spawn(key: Key, name: str, wait: bool) -> None:
-    """Compile in a child process (detached and outliving this one unless ``wait``; its output
-    goes to ``name.log``), so that this process never changes directory or blocks on gcc. The
-    job is ``name.key``, the key as JSON."""
+    """Compile library ``name`` in a child process (detached and outliving this one unless
+    ``wait``; its output goes to ``name.log``), so that this process never changes directory or
+    blocks on gcc. The job is ``name.key``, the key as JSON (its name says the tier); a detached
+    interval compile goes on to the whole-NLP tier (``--then-whole``)."""
     directory = cache_dir()
     job = directory / f"{name}.key"
     _write_record(job, key)
+    then = ["--then-whole"] if not wait and kind(name) == "interval" else []
     with open(directory / f"{name}.log", "wb") as log:
-        child = subprocess.Popen([sys.executable, "-m", "tslip_opt.codegen", str(job)], stdout=log,
-                                 stderr=log, stdin=subprocess.DEVNULL, start_new_session=not wait)
+        child = subprocess.Popen(
+            [sys.executable, "-m", "tslip_opt.codegen", *then, str(job)],
+            stdout=log,
+            stderr=log,
+            stdin=subprocess.DEVNULL,
+            start_new_session=not wait,
+        )
     if wait:
         child.wait()
 
@@ -292,16 +395,92 @@ def _write_record(path: Path, key: Key, **facts) -> None:
     path.write_text(json.dumps({"key": key_data(key), **facts}, indent=1))
 
 
-def problem_keys(problem) -> list[Key]:
-    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
-    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+def _solved_problems(problem) -> list:
+    """The problems a solve of ``problem`` solves (``api.solve``): itself, and a design search's
+    scan problem or a free torque's exact-VP twin."""
     from . import design_search as ds
+
     problems = [problem]
     if problem.vp.mode == "free":  # design_search.free_torque starts from this twin's gait
         problems.append(ds.exact_twin(problem))
     elif names := ds.scanned_parameters(problem):  # every scan point has the first's structure
         problems.append(ds.fixed_design(problem, ds.scan_values(problem, names)[0]))
+    return problems
+
+
+def problem_keys(problem) -> list[Key]:
+    """The NLP structures a solve of ``problem`` may build (``api.solve``): those of its take-off
+    strategies, and of a design search's scan problems or a free torque's exact-VP twin."""
+    problems = _solved_problems(problem)
     return list(dict.fromkeys(key for p in problems for key in _strategy_keys(p)))
+
+
+def prepare_sweep(path: str | Path) -> None:
+    """Before a sweep of ``path``: compile every library its cases need that is missing, in one
+    job whose translation units all compile in parallel (``_prepare``), and wait in mode
+    ``always`` (in ``auto`` it runs in the background). It runs in a child process, so that
+    this one does not load CasADi (the sweep forks its workers from it); the cache keeps the
+    names of a sweep file's libraries (``tslip_sweep_<hash>.libs``), so that a sweep whose
+    libraries are all there starts nothing."""
+    current = mode()
+    if current == "never" or shutil.which(_compiler()[0]) is None:
+        return
+    directory = private_cache_dir()
+    index = directory / f"tslip_sweep_{_sweep_hash(Path(path))}.libs"
+    try:
+        names = index.read_text().split()
+    except OSError:
+        names = []
+    if names and all((directory / f"{name}.so").exists() for name in names):
+        return
+    child = subprocess.Popen(
+        [sys.executable, "-m", "tslip_opt.codegen", "--prepare", str(path), str(index)],
+        stdin=subprocess.DEVNULL,
+        start_new_session=current != "always",
+    )
+    if current == "always":
+        child.wait()
+
+
+def _sweep_hash(path: Path) -> str:
+    """Hash of a sweep file and of what its libraries' names depend on but its text does not."""
+    from importlib.metadata import version
+
+    h = hashlib.sha256(path.read_bytes())
+    h.update(f"{version('casadi')} {version('tslip-opt')} {GENERATED_FORMAT}".encode())
+    h.update(" ".join(_compiler()).encode())
+    h.update(_cpu_identity().encode())
+    return h.hexdigest()[:24]
+
+
+def _prepare(path: str, index: Path) -> None:
+    """The child of ``prepare_sweep``: the libraries the sweep's cases need (one structure per
+    case and solved problem: the take-off strategy does not change the library), the missing
+    ones compiled together (``compile_structures``), their names written to ``index``; in mode
+    ``auto`` (detached) the whole-NLP tier of those structures next (``_compile_whole_tier``)."""
+    from .posed import structure_key
+    from .sweep_spec import load_sweep
+
+    wanted: dict = {}
+    for case in load_sweep(path).cases:
+        for solved in _solved_problems(case.problem):
+            key = structure_key(solved, "leg_length")
+            wanted.setdefault(library_name(key), key)
+    directory = cache_dir()
+    missing = [
+        key
+        for name, key in wanted.items()
+        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
+    ]
+    if missing and _claim(library_name(missing[0])):
+        for key in missing:
+            _write_record(directory / f"{library_name(key)}.key", key)
+            _announce(key, library_name(key), True, mode() == "always")
+        compile_structures(missing)
+    if all((directory / f"{name}.so").exists() for name in wanted):
+        index.write_text("\n".join(wanted) + "\n")
+        if mode() == "auto":  # in the background: the whole-NLP tier next
+            _compile_whole_tier(list(wanted.values()))
 
 
 def _strategy_keys(problem) -> list[Key]:
@@ -310,49 +489,62 @@ def _strategy_keys(problem) -> list[Key]:
     from . import solver as sv
     from . import strategy
     from .posed import structure_key
+
     strategies = strategy.candidate_strategies(problem, sv.default_iterate(problem))
     strategies += strategy.mpcc_guards(strategies)
     return [structure_key(problem, s) for s in strategies]
 
 
-def file_keys(path: str | Path) -> list[Key]:
-    """Every NLP structure a solve of a problem file, or a sweep of a sweep file (each case's),
-    may build, without repeats."""
+def file_keys(path: str | Path) -> list[tuple[Key, str]]:
+    """The libraries a solve of a problem file, or a sweep of a sweep file (each case's), may
+    use, as (structure, library name): the interval libraries first (one per shooting
+    interval), then a whole-NLP library for each structure."""
     from .spec import SWEEP_KEYS, load_problem, read_yaml
     from .sweep_spec import load_sweep
+
     data = read_yaml(path)
     sweep = isinstance(data, dict) and "gait" not in data and any(k in data for k in SWEEP_KEYS)
     problems = [case.problem for case in load_sweep(path).cases] if sweep else [load_problem(path)]
-    return list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+    keys = list(dict.fromkeys(key for p in problems for key in problem_keys(p)))
+    intervals = {library_name(key): key for key in reversed(keys)}  # each one's first structure
+    return [(key, name) for name, key in reversed(intervals.items())] + [
+        (key, digest(key)) for key in keys
+    ]
 
 
-def build(keys: list, log=print) -> int:
-    """``tslip-opt cache build``: compile every missing library of ``keys`` now, one after the
-    other (after a compile under way), saying how each went; how many failed."""
+def build(libraries: list, log=print) -> int:
+    """``tslip-opt cache build``: compile every missing library of ``libraries`` ((structure,
+    name) pairs, ``file_keys``) now, one after the other (after a compile under way), saying
+    how each went; how many failed."""
     compiler = _compiler()[0]
     if shutil.which(compiler) is None:
         raise UsageError(f"no C compiler: `{compiler}` is not on PATH (set CC)")
     private_cache_dir()
-    return sum(not _build_one(key, f"[{i}/{len(keys)}]", log) for i, key in enumerate(keys, 1))
+    count = len(libraries)
+    return sum(
+        not _build_one(key, name, f"[{i}/{count}]", log)
+        for i, (key, name) in enumerate(libraries, 1)
+    )
 
 
-def _build_one(key: Key, label: str, log) -> bool:
+def _build_one(key: Key, name: str, label: str, log) -> bool:
     """Compile one library and wait (an earlier failure is retried: it was asked for)."""
-    name, path = digest(key), library_file(key)
+    path, what = cache_dir() / f"{name}.so", f"{kind(name)} library: {describe(key)}"
     if path.exists():
-        log(f"{label} cached: {describe(key)}")
+        log(f"{label} cached {what}")
         return True
     if not _claim(name):
-        log(f"{label} waiting for the compile under way ({_live_job() or 'a lock'}) ...")
+        log(f"{label} waiting for the compile under way ({_live_job(name) or 'a lock'}) ...")
         while not _claim(name):
             time.sleep(POLL_S)
     if path.exists():  # the compile under way was this one
-        (cache_dir() / "compile.lock").unlink(missing_ok=True)
-        log(f"{label} compiled meanwhile: {describe(key)}")
+        _lock(name).unlink(missing_ok=True)
+        log(f"{label} compiled meanwhile: {what}")
         return True
     failed = cache_dir() / f"{name}.failed"
     failed.unlink(missing_ok=True)
-    log(f"{label} compiling {describe(key)} (about {expected_compile_s(cache_dir()):.0f} s) ...")
+    about = expected_compile_s(cache_dir(), kind(name))
+    log(f"{label} compiling {what} (about {about:.0f} s) ...")
     t0 = time.time()
     _spawn(key, name, wait=True)
     if path.exists():
@@ -396,86 +588,190 @@ def _structure(record: dict | None) -> str:
 
 
 def listing() -> list[str]:
-    """``tslip-opt cache list``: the libraries (size, age, last use, structure), the compile
-    under way or a dead one's lock, and the failed compiles with their message's first line."""
+    """``tslip-opt cache list``: the libraries (tier, size, age, last use, structure), the
+    compiles under way or a dead one's lock, and the failed compiles with their message's first
+    line."""
     directory, now = private_cache_dir(), time.time()
     records = _records(directory)
     lines = [f"cache {directory}"]
     for so in sorted(directory.glob("tslip_*.so")):
         record, info = records.get(so.stem), so.stat()
         built = _ago(record["compiled_at"], now) if "compiled_at" in (record or {}) else "?"
-        lines.append(f"  {so.name}  {size_text(info.st_size)}  built {built}  used "
-                     f"{_ago(info.st_mtime, now)}  {_structure(record)}")
+        lines.append(
+            f"  {so.name}  {kind(so.stem)}  {size_text(info.st_size)}  built {built}  used "
+            f"{_ago(info.st_mtime, now)}  {_structure(record)}"
+        )
     if len(lines) == 1:
         lines.append("  no compiled libraries")
-    lock = directory / "compile.lock"
-    if lock.exists():
-        name = _live_job()
-        lines.append(f"compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
-                     f"{_structure(records.get(name))}" if name else
-                     "a dead compile's lock (removed by the next compile)")
+    for tier, prefix in TIERS:
+        lock = _lock(prefix)
+        if lock.exists():
+            name = _live_job(prefix)
+            lines.append(
+                f"{tier} compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
+                f"{_structure(records.get(name))}"
+                if name
+                else f"a dead {tier} compile's lock (removed by the next compile)"
+            )
     for failed in sorted(directory.glob("tslip_*.failed")):
-        lines.append(f"failed: {failed.stem}: {_first_line(failed)} "
-                     f"({_structure(records.get(failed.stem))})")
+        lines.append(
+            f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"
+        )
     return lines
 
 
 def clear() -> tuple[list[tuple[Path, int]], str | None]:
-    """``tslip-opt cache clear``: remove the libraries and compile leftovers, except those of a
-    compile under way; the removed files with their sizes, and that compile's library."""
+    """``tslip-opt cache clear``: remove the libraries of both tiers and the compile leftovers,
+    except those of a compile under way; the removed files with their sizes, and the libraries
+    of the compiles under way (None if there are none)."""
     directory = private_cache_dir()
-    live = _live_job()
+    live = {_lock(prefix): _live_job(prefix) for _, prefix in TIERS}
+    kept_names = [name for name in live.values() if name]
     removed = []
-    for path in sorted(directory.glob("tslip_*")) + [directory / "compile.lock"]:
-        kept = live is not None and (path.name.startswith(live) or path.name == "compile.lock")
+    for path in sorted(directory.glob("tslip_*")) + list(live):
+        kept = any(path.name.startswith(name) for name in kept_names) or live.get(path)
         if kept or not path.is_file():
             continue
         size = path.stat().st_size
         path.unlink()
         removed.append((path, size))
-    return removed, live
+    return removed, ", ".join(kept_names) or None
+
+
+def compile_structures(keys: list) -> None:
+    """Generate the C code of the interval library of each of ``keys`` (``interval_code``),
+    compile all their translation units in parallel (one compiler per core) and link each
+    library into the cache (under a temporary name, then renamed: readers never see a partial
+    library); its ``.key`` file records how long that took, a failure its ``.failed`` file.
+    Runs in the child process of ``_spawn`` or ``_prepare``, which holds the interval lock."""
+    from . import interval_code
+
+    directory = private_cache_dir()
+    t0, sources = time.time(), {}
+    try:
+        for key in keys:
+            sources[key] = interval_code.generate(key, library_name(key), directory)
+        errors = _compile_units([f for files in sources.values() for f in files])
+        for key, files in sources.items():
+            _link(key, files, [errors[f] for f in files if errors[f]], t0, len(keys))
+        _prune(directory)
+    except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
+        for key in keys:
+            (directory / f"{library_name(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
+    finally:
+        leftovers = [_lock(INTERVAL_PREFIX)]
+        leftovers += [
+            f for files in sources.values() for s in files for f in (s, s.with_suffix(".o"))
+        ]
+        for leftover in leftovers:
+            leftover.unlink(missing_ok=True)
+
+
+def _link(key: Key, sources: list[Path], errors: list[str], t0: float, share: int) -> None:
+    """Link the compiled ``sources`` of ``key``'s library (``errors``: of their compiles); its
+    compile time is recorded as that of the job since ``t0`` over the ``share`` libraries it
+    compiled together."""
+    name, directory = library_name(key), cache_dir()
+    partial = directory / f"{name}.so.partial"
+    objects = [str(s.with_suffix(".o")) for s in sources]
+    failure = errors[0] if errors else _run(_compiler() + ["-shared", *objects, "-o", str(partial)])
+    if failure:
+        (directory / f"{name}.failed").write_text(failure[-5000:])
+        partial.unlink(missing_ok=True)
+        return
+    os.replace(partial, directory / f"{name}.so")
+    record = dict(compile_s=round((time.time() - t0) / share, 1), compiled_at=time.time())
+    _write_record(directory / f"{name}.key", key, **record)
+
+
+def _run(command: list[str]) -> str:
+    """Run a compiler command: its error message, or "" if it succeeded."""
+    run = subprocess.run(command, capture_output=True, text=True)
+    return "" if run.returncode == 0 else run.stderr or f"exit status {run.returncode}"
+
+
+def _compile_units(sources: list[Path]) -> dict:
+    """Compile C files to object files beside them, as many at once as there are cores (the
+    largest first); each file's error message ("" if it compiled)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    commands = [
+        _compiler() + ["-fPIC", "-c", str(s), "-o", str(s.with_suffix(".o"))] for s in sources
+    ]
+    order = sorted(range(len(sources)), key=lambda i: -sources[i].stat().st_size)
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        errors = dict(zip(order, pool.map(_run, [commands[i] for i in order])))
+    return {source: errors[i] for i, source in enumerate(sources)}
 
 
 def compile_structure(key: Key) -> None:
-    """Generate the C code of the IPOPT functions of ``key`` and compile it into the cache
-    (written under a temporary name and renamed: readers never see a partial library); its
-    ``.key`` file records how long that took. Runs in the child process of ``_spawn``, which
-    holds the compile lock."""
+    """Generate the C code of IPOPT's functions of ``key``'s whole NLP and compile it into the
+    cache (written under a temporary name and renamed: readers never see a partial library);
+    its ``.key`` file records how long that took, a failure its ``.failed`` file. Runs in the
+    child process of ``_spawn``, which holds the whole-NLP lock."""
     import casadi as ca
 
     from .transcription import build_nlp
+
     name = digest(key)
     directory = private_cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
     t0 = time.time()
     try:
-        nlp = build_nlp(key)
-        solver = ca.nlpsol("tslip", "ipopt", nlp.problem, {"print_time": False})
+        solver = ca.nlpsol("tslip", "ipopt", build_nlp(key).problem, {"print_time": False})
         cwd = os.getcwd()
         os.chdir(directory)  # generate_dependencies writes into the working directory
         try:
             solver.generate_dependencies(source.name)
         finally:
             os.chdir(cwd)
-        run = subprocess.run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)],
-                             capture_output=True, text=True)
-        if run.returncode != 0:
-            (directory / f"{name}.failed").write_text(run.stderr[-5000:])
+        failure = _run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)])
+        if failure:
+            (directory / f"{name}.failed").write_text(failure[-5000:])
             return
         os.replace(partial, directory / f"{name}.so")
-        _write_record(directory / f"{name}.key", key, compile_s=round(time.time() - t0, 1),
-                      compiled_at=time.time())
+        record = dict(compile_s=round(time.time() - t0, 1), compiled_at=time.time())
+        _write_record(directory / f"{name}.key", key, **record)
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        for leftover in (source, partial, directory / "compile.lock"):
+        for leftover in (source, partial, _lock(name)):
             leftover.unlink(missing_ok=True)
 
 
-if __name__ == "__main__":  # the background compile: python -m tslip_opt.codegen KEYFILE
+def _compile_whole_tier(keys: list) -> None:
+    """After a detached compile: queue the missing whole-NLP libraries of ``keys`` and compile
+    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock."""
+    directory = cache_dir()
+    for key in keys:
+        name = digest(key)
+        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed", ".key")):
+            _write_record(directory / f"{name}.key", key)
+    while (queued := _pending(directory)) and _claim(queued[0][0]):
+        compile_structure(queued[0][1])  # each ends in a library or a .failed record
+
+
+def _compile_job(job: Path, then_whole: bool = False) -> None:
+    """The child of ``_spawn``: compile the library of the job file ``job`` (``<name>.key``,
+    the name says the tier), a whole-NLP one followed by those queued meanwhile, an interval one
+    (``then_whole``: compiled in the background) followed by its whole-NLP one and the queue;
+    its log is kept only when something went wrong."""
+    key, name = key_from_data(json.loads(job.read_text())["key"]), job.stem
+    done = cache_dir() / f"{name}.so"
+    if kind(name) == "interval":
+        compile_structures([key])
+    else:
+        compile_structure(key)
+    if kind(name) == "whole-NLP" or (then_whole and done.exists()):
+        _compile_whole_tier([key])
+    if done.exists():
+        (cache_dir() / f"{name}.log").unlink(missing_ok=True)
+
+
+if __name__ == "__main__":  # the compile: python -m tslip_opt.codegen KEYFILE | --prepare SWEEP
     private_cache_dir()  # refused before the job is read
-    job_key = key_from_data(json.loads(Path(sys.argv[1]).read_text())["key"])
-    compile_structure(job_key)
-    if library_file(job_key).exists():  # the log is kept only when something went wrong
-        (cache_dir() / f"{digest(job_key)}.log").unlink(missing_ok=True)
+    if sys.argv[1] == "--prepare":
+        _prepare(sys.argv[2], Path(sys.argv[3]))
+    else:
+        _compile_job(Path(sys.argv[-1]), then_whole="--then-whole" in sys.argv)
