@@ -51,7 +51,8 @@ if TYPE_CHECKING:
 
 MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
-STALE_LOCK_S = 600.0  # a compile lock older than this is from a compile that died
+STALE_LOCK_S = 1800.0  # a compile lock older than this is from a compile that died (a whole-NLP
+# compile took 198 s at load 2 and may take several times that on a busy machine)
 DEFAULT_COMPILE_S = {"interval": 30.0, "whole-NLP": 120.0}  # before the cache records one
 INTERVAL_PREFIX = "tslip_iv_"  # the interval libraries' names; the whole-NLP ones are tslip_<hash>
 TIERS = (("interval", INTERVAL_PREFIX), ("whole-NLP", "tslip_"))  # (kind, name prefix)
