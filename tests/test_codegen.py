@@ -534,6 +534,30 @@ def test_a_sweep_compiles_its_missing_libraries_together_once(cache, monkeypatch
     assert len(started) == 2
 
 
+def test_a_sweep_served_by_whole_nlp_libraries_compiles_no_interval_one(cache, monkeypatch):
+    """A cache from before the interval tier: the whole-NLP libraries of the sweep's structures
+    serve it, so ``_prepare`` compiles nothing and lists them as the sweep's libraries."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    from tslip_opt.posed import structure_key
+    from tslip_opt.sweep_spec import load_sweep
+
+    sweep = ROOT / "problems" / "paper_sweep.yaml"
+    keys = {
+        structure_key(s, "leg_length")
+        for c in load_sweep(sweep).cases
+        for s in codegen._solved_problems(c.problem)
+    }
+    for key in keys:
+        (cache / f"{codegen.digest(key)}.so").write_bytes(b"")
+    compiled = []
+    monkeypatch.setattr(codegen, "compile_structures", compiled.append)
+    index = cache / "sweep.libs"
+    codegen._prepare(str(sweep), index)
+    assert compiled == []
+    assert sorted(index.read_text().split()) == sorted(codegen.digest(k) for k in keys)
+
+
 def test_the_whole_nlp_library_is_started_after_the_interval_one_and_preferred(
     fake_spawn, cache, monkeypatch, capsys
 ):

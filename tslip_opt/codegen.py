@@ -468,20 +468,32 @@ def _prepare(path: str, index: Path) -> None:
             key = structure_key(solved, "leg_length")
             wanted.setdefault(library_name(key), key)
     directory = cache_dir()
+    serving = {name: _serving(directory, name, key) for name, key in wanted.items()}
     missing = [
-        key
-        for name, key in wanted.items()
-        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
+        wanted[name]
+        for name, served in serving.items()
+        if served is None and not (directory / f"{name}.failed").exists()
     ]
     if missing and _claim(library_name(missing[0])):
         for key in missing:
             _write_record(directory / f"{library_name(key)}.key", key)
             _announce(key, library_name(key), True, mode() == "always")
         compile_structures(missing)
-    if all((directory / f"{name}.so").exists() for name in wanted):
-        index.write_text("\n".join(wanted) + "\n")
+        serving = {name: _serving(directory, name, key) for name, key in wanted.items()}
+    if None not in serving.values():
+        index.write_text("\n".join(serving.values()) + "\n")
         if mode() == "auto":  # in the background: the whole-NLP tier next
             _compile_whole_tier(list(wanted.values()))
+
+
+def _serving(directory: Path, name: str, key: Key) -> str | None:
+    """The library that serves structure ``key`` (interval library ``name``) in a sweep: that
+    one, else the whole-NLP library of its leg-length take-off (a cache from before the
+    interval tier needs no interval library), else None."""
+    if (directory / f"{name}.so").exists():
+        return name
+    whole = digest(key)
+    return whole if (directory / f"{whole}.so").exists() else None
 
 
 def _strategy_keys(problem) -> list[Key]:
