@@ -144,7 +144,7 @@ def compile_structures(cases) -> dict:
     keys = {structure_key(c.problem, t) for c in cases for t in guards}
     times = {}
     for key in sorted(keys, key=repr):
-        cached = codegen.library_file(key).exists()
+        cached = codegen.whole_file(key).exists() or codegen.library_file(key).exists()
         t0 = time.perf_counter()
         if codegen.library(key) is not None and not cached:  # "always" mode: compiles now
             times[codegen.digest(key)] = time.perf_counter() - t0
