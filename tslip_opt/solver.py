@@ -226,8 +226,9 @@ _GRAPH_OUTPUTS = {
 
 
 def _whole(compiled: str | None) -> bool:
-    """Is ``compiled`` a whole-NLP library (IPOPT's functions, ``codegen.compile_structure``)?"""
-    return compiled is not None and codegen.kind(compiled) == "whole-NLP"
+    """Is ``compiled`` a whole-NLP library (IPOPT's functions, ``codegen.compile_structure``)?
+    None and "" (IPOPT's functions on the graph) are not."""
+    return bool(compiled) and codegen.kind(compiled) == "whole-NLP"
 
 
 def _problem(key: Key, compiled: str | None) -> dict:
