@@ -78,13 +78,19 @@ def _derivatives(key: Key) -> ca.Function:
 COMPILED_DIFFERENCE = 1e-4
 
 
-def _compiled_derivatives(key: Key, library: str, x, p, dp, h: float):
-    """(g, dense dg/dx, dg/dp . dp) from the compiled library: IPOPT's ``nlp_jac_g`` and a
-    central difference of ``nlp_g`` along ``dp`` (step ``h``; the library holds no dg/dp)."""
-    g, gx = sv._constraint_jacobian(key, library)(x, p)
+def _difference_along(key: Key, library: str | None, x, p, dp, h: float) -> np.ndarray:
+    """dg/dp . dp by a central difference of IPOPT's ``nlp_g`` (step ``h``), on ``library``
+    (None: CasADi's graph)."""
     g_of = sv._nlp_function(key, library, "nlp_g")
     ahead, behind = (np.asarray(g_of(x, p + s * h * dp)).ravel() for s in (1, -1))
-    return g, gx, (ahead - behind) / (2 * h)
+    return (ahead - behind) / (2 * h)
+
+
+def _compiled_derivatives(key: Key, library: str, x, p, dp, h: float):
+    """(g, dense dg/dx, dg/dp . dp) from the compiled library: IPOPT's ``nlp_jac_g`` and a
+    central difference of ``nlp_g`` along ``dp`` (the library holds no dg/dp)."""
+    g, gx = sv._constraint_jacobian(key, library)(x, p)
+    return g, gx, _difference_along(key, library, x, p, dp, h)
 
 
 def _posed_numbers(problem, takeoff: str, start: Iterate):
@@ -159,11 +165,7 @@ class GaitSystem:
             Fp = gp[self.eq] @ self.dp - self.db
         else:
             h = 1e-6 * PARAMETERS[self.key][1]
-            g_at = [
-                np.asarray(_derivatives(self.nlp_key)(x, p + s * h * self.dp)[0]).ravel()
-                for s in (1, -1)
-            ]
-            Fp = (g_at[0] - g_at[1])[self.eq] / (2 * h) - self.db
+            Fp = _difference_along(self.nlp_key, None, x, p, self.dp, h)[self.eq] - self.db
         return F, gx[np.ix_(self.eq, self.free)], Fp
 
     def guards(self, u, lam) -> np.ndarray:
