@@ -174,6 +174,7 @@ def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips) -> tup
     """``solve_or_skip`` for a case with no solved neighbour and some ``edges`` around: its
     cheap verdicts, then the skip, or the full solve (no verdict, a root, or an audit)."""
     from . import strategy
+    from .files import write_json
     t0 = time.perf_counter()
     try:
         guards = strategy.cheap_guards(case.problem, guess[1])
@@ -187,19 +188,14 @@ def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips) -> tup
     if skips.audited(case.case_id):  # solved as if not inferred; an edge unless certified
         result, it = solve_case(case, directory, [guess])
         audit = audit_record(result["status"])
-        _write_record(case_directory(directory, case.case_id) / AUDIT_NAME, audit)
+        write_json(case_directory(directory, case.case_id) / AUDIT_NAME, audit)
         return {**result, "skip_audit": audit["skip_audit"], EDGE: it is None}, it
     out = case_directory(directory, case.case_id)
     _remove(out, "solution.json", "trajectory.npz", "error.json", AUDIT_NAME)
-    _write_record(out / SKIP_NAME, skip_record(case, edges, guards, time.perf_counter() - t0))
+    write_json(out / SKIP_NAME, skip_record(case, edges, guards, time.perf_counter() - t0))
     result = {"case_id": case.case_id, "status": Status.SKIPPED, "start": None,
               "wall_time_s": time.perf_counter() - t0, EDGE: True}
     return result, None
-
-
-def _write_record(path: Path, data: dict) -> None:
-    from .files import write_json
-    write_json(path, data)
 
 
 def neighbour_starts(
