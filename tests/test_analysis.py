@@ -1,15 +1,22 @@
 """Work, energy and metrics: balance, consistency, independent recomputation, analytic cases."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tslip_opt import simulate as sim
-from tslip_opt.analysis import analyze, grf_profile_metrics, split_integrals, work_breakdown
+from tslip_opt.analysis import (
+    analyze,
+    grf_profile_metrics,
+    split_integrals,
+    targets_of,
+    work_breakdown,
+)
 from tslip_opt.cli import main
 from tslip_opt.model import PARAM_INDEX, touchdown_position
 from tslip_opt.results import load
-from tslip_opt.solution import write_solution
+from tslip_opt.solution import ANALYSIS_KEYS, write_solution
 from tslip_opt.verify import certify, torque_law
 
 from .conftest import PAPER_CASES, params
@@ -156,3 +163,50 @@ def test_analysis_is_reproducible_from_the_solution(solved):
     assert again["work"]["hip"]["net"] == pytest.approx(
         sol.analysis["work"]["hip"]["net"], rel=1e-12
     )
+
+
+#: solution.json (and for ostrich_vpa a thinned trajectory.npz) of six problems, each solved,
+#: certified, analysed and written by the code before the analysis shared its samples and the
+#: writer used json's C encoder and its own zip (commit ec51b22, TSLIP_OPT_COMPILE=never):
+#: ostrich VPA (body frame) and VPB (world frame), the linear damper, the pure SLIP (no hip
+#: torque), a free-torque gait (VP torque plus a profile) and a target_least_squares objective
+#: (the mean trunk angle's integral)
+PREVIOUS = Path(__file__).parent / "data" / "previous_writer"
+
+
+def _same_numbers(new, old, path=""):
+    """``new`` (a fresh analysis) equals ``old`` (read from a file: NaN as null) to round-off."""
+    if isinstance(old, dict):
+        assert new.keys() == old.keys(), path
+        for key in old:
+            _same_numbers(new[key], old[key], f"{path}.{key}")
+    elif isinstance(new, float) and (old is None or isinstance(old, (int, float))):
+        assert (old is None and not np.isfinite(new)) or new == pytest.approx(
+            old, rel=1e-12, abs=1e-12
+        ), path
+    else:
+        assert new == old, path
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in PREVIOUS.iterdir()))
+def test_analysis_equals_the_previous_implementations(name):
+    """Re-simulated from its file, each gait's analysis is what the previous code wrote for it:
+    one evaluation shared by the energies, the torque and pitch integrals and the scans done for
+    every phase at once change the cost, not the numbers."""
+    saved = load(PREVIOUS / name)
+    cert, step = certify(saved)
+    assert cert.passed
+    fresh = analyze(step, torque_law(saved), saved.problem.vp.frame, targets_of(saved.problem))
+    assert fresh.keys() == set(ANALYSIS_KEYS)
+    for key in ANALYSIS_KEYS:
+        _same_numbers(fresh[key], saved.data[key], key)
+
+
+def test_split_integrals_skips_empty_phases():
+    """A phase of zero length adds nothing; no phase at all is zero for every row."""
+    def fn(t):
+        return np.array([np.sin(t), 1.0 + 0 * t])
+
+    parts = split_integrals(fn, [0.0, np.pi, np.pi, 2 * np.pi])
+    assert parts == pytest.approx(np.array([[2.0, -2.0], [2 * np.pi, 0.0]]), abs=1e-12)
+    assert np.array_equal(split_integrals(fn, [1.0, 1.0]), np.zeros((2, 2)))

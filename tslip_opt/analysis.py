@@ -6,6 +6,8 @@ Sign conventions: work is done ON the body; negative work is a negative number, 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import conventions as cv
@@ -18,43 +20,41 @@ SIGN_SCAN = 500  # samples per phase to find sign changes of a power (two roots 
 # sample cell, a lobe narrower than ~0.2 ms, are not split: that lobe's work is O(f'' cell^3))
 
 
-def _gauss(fn, a: float, b: float) -> float:
-    """Composite 10-point Gauss-Legendre integral of a smooth ``fn`` on [a, b]."""
-    return float(_gauss_rows(lambda t: fn(t)[None], a, b)[0])
-
-
-def _gauss_rows(fn, a: float, b: float) -> np.ndarray:
-    """The composite Gauss-Legendre integral of every row of ``fn`` (``fn(t)``: (rows, len(t)))
-    on [a, b], 0 if b <= a, from one call of ``fn``."""
-    if b <= a:
-        return np.zeros(len(fn(np.array([a]))))
-    t, weights = _gauss_nodes(np.array([a]), np.array([b]))
-    return fn(t.ravel()) @ weights.ravel()
-
-
 def split_integrals(fn, breaks) -> np.ndarray:
     """(positive part, negative part) of the integral of each row of ``fn`` over [breaks[0],
     breaks[-1]], shape (rows, 2); ``fn(t)`` returns (rows, len(t)) and must be smooth between
     consecutive ``breaks``. Sign changes are found on a scan and cut by regula falsi; a cut off
-    the root by d moves only ~f' d^2 / 2 between the parts. One vectorised call per stage."""
-    pieces, n_rows = [], len(fn(np.array([breaks[0]])))  # (row, a, b) of every piece of one sign
-    for a, b in zip(breaks[:-1], breaks[1:]):
-        if b <= a:
-            continue
-        ts = np.linspace(a, b, SIGN_SCAN)
-        vs = fn(ts)
-        rows, cells = np.nonzero(np.sign(vs[:, :-1]) * np.sign(vs[:, 1:]) < 0)
-        roots = _regula_falsi(
-            fn, rows, ts[cells], ts[cells + 1], vs[rows, cells], vs[rows, cells + 1]
-        )
-        for row in range(n_rows):
-            cuts = np.r_[a, np.sort(roots[rows == row]), b]
+    the root by d moves only ~f' d^2 / 2 between the parts. Every stage is one vectorised call
+    for all phases: the scan, each regula falsi step, the Gauss nodes of every distinct piece."""
+    phases = [(a, b) for a, b in zip(breaks[:-1], breaks[1:]) if b > a]
+    if not phases:
+        return np.zeros((len(fn(np.array([breaks[0]]))), 2))
+    ts = np.array([np.linspace(a, b, SIGN_SCAN) for a, b in phases])  # (phase, sample)
+    vs = fn(ts.ravel()).reshape(-1, *ts.shape)  # (row, phase, sample)
+    signs = np.sign(vs)
+    rows, at, cells = np.nonzero(signs[..., :-1] * signs[..., 1:] < 0)
+    roots = _regula_falsi(fn, rows, ts[at, cells], ts[at, cells + 1], vs[rows, at, cells],
+                          vs[rows, at, cells + 1])
+    pieces = []  # (row, a, b) of every piece of one sign, phase by phase
+    for k, (a, b) in enumerate(phases):
+        for row in range(len(vs)):
+            cuts = np.r_[a, np.sort(roots[(rows == row) & (at == k)]), b]
             pieces += [(row, c0, c1) for c0, c1 in zip(cuts[:-1], cuts[1:])]
+    return _signed_sums(fn, pieces, len(vs))
+
+
+def _signed_sums(fn, pieces: list, n_rows: int) -> np.ndarray:
+    """(positive, negative) sums per row of the Gauss integrals of ``pieces`` ((row, a, b)),
+    ``fn`` evaluated once at the nodes of each distinct interval (rows share whole phases)."""
+    intervals = list(dict.fromkeys((a, b) for _, a, b in pieces))
+    index = {interval: i for i, interval in enumerate(intervals)}
+    rows = np.array([row for row, _, _ in pieces])
+    which = np.array([index[a, b] for _, a, b in pieces])
+    t, weights = _gauss_nodes(*np.array(intervals).T)
+    values = fn(t.ravel()).reshape(n_rows, *t.shape)[rows, which]
+    sums = np.sum(values * weights[which], axis=(1, 2))
     out = np.zeros((n_rows, 2))
-    if pieces:
-        rows, a, b = (np.array(column) for column in zip(*pieces))  # rows: ints
-        values = _gauss_pieces(fn, rows, a, b)
-        np.add.at(out, (rows, (values < 0).astype(int)), values)
+    np.add.at(out, (rows, (sums < 0).astype(int)), sums)
     return out
 
 
@@ -81,14 +81,6 @@ def _gauss_nodes(a, b):
     mid, half = (edges[:, 1:] + edges[:, :-1]) / 2, (edges[:, 1:] - edges[:, :-1]) / 2
     t = mid[:, :, None] + half[:, :, None] * GAUSS_X[None, None, :]
     return t, GAUSS_W * half[:, :, None]
-
-
-def _gauss_pieces(fn, rows, a, b) -> np.ndarray:
-    """Composite Gauss-Legendre integral of row ``rows[i]`` of ``fn`` on [a[i], b[i]], all
-    pieces in one call of ``fn``."""
-    t, weights = _gauss_nodes(a, b)
-    values = fn(t.ravel())[np.repeat(rows, t[0].size), np.arange(t.size)].reshape(t.shape)
-    return np.sum(values * weights, axis=(1, 2))
 
 
 WORK_ELEMENTS = ("spring", "damper", "hip", "leg")
@@ -125,38 +117,77 @@ def work_breakdown(step: Step, law) -> dict:
     return out
 
 
+ENERGY_SAMPLES = 4000  # even samples over a step for the energies' extremes
 ENERGIES = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential",
             "total_com", "spring")
 
 
-def _energies(step: Step):
-    """The CoM energies of ``ENERGIES`` at times ``t``, one row each (J): one state evaluation
-    serves them all."""
+@dataclass(frozen=True)
+class StepSamples:
+    """A step's states (and leg states) on an even grid over the whole step with the phase
+    breaks, then at the composite Gauss nodes of each phase (compression, decompression,
+    flight), from one evaluation: the energies' extremes and means, the torque and the pitch
+    integrals share it (``step_samples``)."""
+
+    t: np.ndarray  # (n,) the grid, then the nodes phase by phase
+    S: np.ndarray  # (6, n) states
+    leg: tuple  # ``leg_state`` at every sample
+    n_grid: int  # the grid's samples (the rest are nodes)
+    weights: np.ndarray  # (phases, nodes a phase) Gauss weights
+
+    def at(self, part: slice) -> tuple:
+        """(t, S, leg) of the samples ``part``."""
+        return self.t[part], self.S[:, part], tuple(x[..., part] for x in self.leg)
+
+    def nodes(self, phases: slice = slice(None)) -> slice:
+        """The samples of the Gauss nodes of ``phases`` (consecutive phases)."""
+        first, last, _ = phases.indices(len(self.weights))
+        size = self.weights.shape[1]
+        return slice(self.n_grid + first * size, self.n_grid + last * size)
+
+    def phase_integrals(self, values: np.ndarray, phases: slice = slice(None)) -> list:
+        """The Gauss integral over each of ``phases`` of every row of ``values`` (rows, nodes
+        of those phases), as (rows,) arrays."""
+        rows = values.reshape(len(values), -1, self.weights.shape[1])
+        return [np.ascontiguousarray(rows[:, k]) @ w for k, w in enumerate(self.weights[phases])]
+
+
+def step_samples(step: Step, samples: int) -> StepSamples:
+    """``StepSamples`` of ``step`` with ``samples`` even grid samples."""
+    breaks = np.array([0.0, step.t_midstance, step.t_takeoff, step.t_touchdown])
+    grid = np.unique(np.r_[np.linspace(0, step.t_touchdown, samples), breaks])
+    nodes, weights = _gauss_nodes(breaks[:-1], breaks[1:])
+    t = np.r_[grid, nodes.ravel()]
+    S = step.state(t).T
+    return StepSamples(t, S, leg_state(S, step.params), len(grid),
+                       weights.reshape(len(nodes), -1))
+
+
+def _energies(step: Step, t: np.ndarray, S: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """The CoM energies of ``ENERGIES`` at times ``t`` (states ``S``, leg lengths
+    ``length``), one row each (J)."""
     p = step.params
     m, J, g = p["mass"], p["inertia"], p["gravity"]
-
-    def energies(t):
-        S = step.state(t).T
-        kin_x, kin_y, kin_ang = m * S[3] ** 2 / 2, m * S[4] ** 2 / 2, J * S[5] ** 2 / 2
-        pot = m * g * S[1]
-        dl = np.where(t <= step.t_takeoff, p["leg_rest_length"] - leg_state(S, p)[2], 0.0)
-        return np.array([kin_x, kin_y, kin_x + kin_y, kin_ang, pot,
-                         kin_x + kin_y + kin_ang + pot, p["leg_stiffness"] * dl**2 / 2])
-
-    return energies
+    kin_x, kin_y, kin_ang = m * S[3] ** 2 / 2, m * S[4] ** 2 / 2, J * S[5] ** 2 / 2
+    pot = m * g * S[1]
+    dl = np.where(t <= step.t_takeoff, p["leg_rest_length"] - length, 0.0)
+    return np.array([kin_x, kin_y, kin_x + kin_y, kin_ang, pot,
+                     kin_x + kin_y + kin_ang + pot, p["leg_stiffness"] * dl**2 / 2])
 
 
-def energy_stats(step: Step, law, samples: int = 4000) -> dict:
+def energy_stats(step: Step, law, samples: int = ENERGY_SAMPLES) -> dict:
     """min, max, time-mean and fluctuation (max - min) over the step of each CoM energy (J)."""
-    breaks = [0.0, step.t_midstance, step.t_takeoff, step.t_touchdown]
-    ts = np.unique(np.r_[np.linspace(0, step.t_touchdown, samples), breaks])
-    energies = _energies(step)
-    values = energies(ts)
-    # each phase separately (the dense solutions and the flight meet at the breaks)
-    integrals = [_gauss_rows(energies, a, b) for a, b in zip(breaks[:-1], breaks[1:])]
+    return _energy_stats(step, step_samples(step, samples))
+
+
+def _energy_stats(step: Step, sampled: StepSamples) -> dict:
+    """``energy_stats`` from ``sampled``: extremes on its grid, means from its nodes (each
+    phase separately: the dense solutions and the flight meet at the breaks)."""
+    values = _energies(step, sampled.t, sampled.S, sampled.leg[2])
+    integrals = sampled.phase_integrals(values[:, sampled.n_grid:])
     out = {}
     for row, name in enumerate(ENERGIES):
-        v = values[row]
+        v = values[row, :sampled.n_grid]
         mean = sum(float(phase[row]) for phase in integrals) / step.t_touchdown
         out[name] = {"min": float(v.min()), "max": float(v.max()), "mean": mean,
                      "fluctuation": float(v.max() - v.min())}
@@ -257,44 +288,45 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
     return out
 
 
-def mean_trunk_angle_deg(step: Step) -> float:
+def mean_trunk_angle_deg(step: Step, sampled: StepSamples | None = None) -> float:
     """The trunk angle averaged over the whole step (stance and flight), deg: what a
-    ``mean_trunk_angle_deg`` target holds."""
-    phases = ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff),
-              (step.t_takeoff, step.t_touchdown))
-    mean_pitch = sum(_gauss(lambda t: step.state(t)[:, 2], a, b) for a, b in phases)
+    ``mean_trunk_angle_deg`` target holds (``sampled``: ``step_samples`` of the step, if
+    already evaluated)."""
+    sampled = sampled or step_samples(step, 2)
+    pitch = sampled.S[2, sampled.nodes()]
+    mean_pitch = sum(float((row[None] @ w)[0]) for row, w in
+                     zip(pitch.reshape(len(sampled.weights), -1), sampled.weights))
     return float(cv.pitch_to_trunk_deg(mean_pitch / step.t_touchdown))
 
 
-def _target_lsq(step: Step, metrics: dict, targets: dict | None) -> dict:
+def _target_lsq(step: Step, metrics: dict, targets: dict | None, sampled: StepSamples) -> dict:
     """The ``target_lsq`` term of the objectives (none without ``targets``)."""
     if not targets:
         return {}
     measured = {"duty_factor": metrics["duty_factor"],
                 "touchdown_angle_deg": metrics["touchdown_leg_angle_deg"],
-                "mean_trunk_angle_deg": mean_trunk_angle_deg(step),
+                "mean_trunk_angle_deg": mean_trunk_angle_deg(step, sampled),
                 "peak_vertical_grf_bw": metrics["peak_vertical_grf_bw"]}
     return {"target_lsq": target_deviations(measured, targets)}
 
 
-def objective_values(step: Step, law, work: dict, metrics: dict,
-                     targets: dict | None = None) -> dict:
+def objective_values(step: Step, law, work: dict, metrics: dict, targets: dict | None = None,
+                     sampled: StepSamples | None = None) -> dict:
     """The registered objectives (``objectives.evaluate_all``) evaluated on the
     re-simulated step, without smoothing, so that designs can be ranked by any of them
-    (``target_least_squares`` with the problem's ``targets``, by name, given)."""
+    (``target_least_squares`` with the problem's ``targets``, by name, given; ``sampled``:
+    ``step_samples`` of the step, if already evaluated)."""
+    sampled = sampled or step_samples(step, 2)
     p = step.params
     mg, l0 = p["mass"] * p["gravity"], p["leg_rest_length"]
-    mgL = mg * step.step_length
-    def torque_squared(t):
-        return law(t, step.state(t).T, p) ** 2
-
-    # compression and decompression separately: two dense solutions meet at midstance
-    torque_sq = sum(_gauss(torque_squared, a, b)
-                    for a, b in ((0.0, step.t_midstance), (step.t_midstance, step.t_takeoff)))
-    return evaluate_all({"work": work, "mgL": mgL, "mgl0": mg * l0,
+    stance = slice(0, 2)  # compression and decompression separately: two dense solutions
+    t, S, leg = sampled.at(sampled.nodes(stance))
+    tau = law(t, S, p, leg)
+    torque_sq = sum(float(phase[0]) for phase in sampled.phase_integrals(tau[None] ** 2, stance))
+    return evaluate_all({"work": work, "mgL": mg * step.step_length, "mgl0": mg * l0,
                          "step_time": step.t_touchdown, "torque_squared": torque_sq,
                          "peak": metrics["peak_hip_torque_abs_Nm"],
-                         **_target_lsq(step, metrics, targets)})
+                         **_target_lsq(step, metrics, targets, sampled)})
 
 
 def targets_of(problem) -> dict:
@@ -309,10 +341,11 @@ def targets_of(problem) -> dict:
 def analyze(step: Step, law, frame: str, targets: dict | None = None) -> dict:
     """``work``, ``energy``, ``cost_of_transport``, ``metrics`` and ``objectives`` of a step
     (``targets``: of the problem's ``target_least_squares``, ``targets_of``)."""
+    sampled = step_samples(step, ENERGY_SAMPLES)  # shared by the energies and the objectives
     work = work_breakdown(step, law)
     metrics = gait_metrics(step, law, frame)
-    objectives = objective_values(step, law, work, metrics, targets)
+    objectives = objective_values(step, law, work, metrics, targets, sampled)
     cot = {"net": objectives["hip_cot_net"], "positive": objectives["positive_hip_work"],
            "absolute": objectives["absolute_hip_work"]}
-    return {"work": work, "energy": energy_stats(step, law), "cost_of_transport": cot,
+    return {"work": work, "energy": _energy_stats(step, sampled), "cost_of_transport": cot,
             "metrics": metrics, "objectives": objectives}
