@@ -188,3 +188,106 @@ def test_a_corrupt_robustness_file_is_a_one_line_error(tmp_path, text):
     (tmp_path / "robustness.json").write_text(text)
     with pytest.raises(SpecError, match="robustness.json"):
         compare([tmp_path], "closed_loop.step_down_m", maximize=True)
+
+
+PREVIOUS = Path(__file__).parent / "data" / "previous_writer"  # see tests/test_analysis.py
+
+
+def _same_trajectory(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, key
+        assert np.array_equal(a[key], b[key]), key
+        assert a[key].flags.f_contiguous == b[key].flags.f_contiguous, key
+
+
+def _npz_arrays(path) -> dict:
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+def test_rewritten_files_load_as_the_previous_writer_wrote_them(tmp_path):
+    """solution.json and trajectory.npz written now (json's C encoder, the zip written
+    directly) from what the previous writer (json.dumps with indent, np.savez) wrote load to
+    the same document and the same arrays, labels included."""
+    import zipfile
+
+    from tslip_opt.solution import write_solution
+
+    saved = load(PREVIOUS / "ostrich_vpa")
+    write_solution(tmp_path, saved)  # a solution read back writes its document as read
+    again = load(tmp_path)
+    assert again.data == saved.data
+    _same_trajectory(_npz_arrays(tmp_path / "trajectory.npz"),
+                     _npz_arrays(PREVIOUS / "ostrich_vpa" / "trajectory.npz"))
+    with zipfile.ZipFile(tmp_path / "trajectory.npz") as archive:
+        assert archive.testzip() is None  # every member's CRC checks
+
+
+def test_a_fresh_gait_is_written_as_the_previous_writer_wrote_it(solved, tmp_path):
+    """A solved gait (NumPy scalars and arrays in its records) written now and by the previous
+    writer, reproduced here, loads to the same document and trajectory."""
+    from tslip_opt.files import _jsonable
+    from tslip_opt.results import trajectory_labels
+    from tslip_opt.solution import write_solution
+
+    sol = solved["vpb_6"]
+    write_solution(tmp_path / "now", sol)
+    before = tmp_path / "before"
+    before.mkdir()
+    text = json.dumps(_jsonable(sol.to_dict()), indent=2, allow_nan=False)
+    (before / "solution.json").write_text(text)
+    np.savez(before / "trajectory.npz", **sol.trajectory, **trajectory_labels(sol.trajectory))
+    now, then = load(tmp_path / "now"), load(before)
+    assert now.data == then.data
+    _same_trajectory(now.trajectory, then.trajectory)
+    _same_trajectory(_npz_arrays(tmp_path / "now" / "trajectory.npz"),
+                     _npz_arrays(before / "trajectory.npz"))
+
+
+def test_json_text_is_the_json_of_the_jsonable_document():
+    """NaN and inf as null, NumPy scalars and arrays as numbers and lists, any keys; the top two
+    levels one entry a line, deeper levels on one line."""
+    from tslip_opt.files import _jsonable, json_text
+    from tslip_opt.statuses import Status
+
+    doc = {
+        "status": Status.SUCCESS,
+        "section": {"x": np.float64(1.5), "nan": np.nan, "inf": -np.inf, "n": np.int64(3),
+                    "flag": np.bool_(True), "deep": {"a": [1, 2], "b": None}},
+        "array": np.array([[1.0, np.nan], [2.0, 3.0]]),
+        "records": [{"a": np.float32(0.25)}, {"b": (1, 2)}],
+        "keys": {1: "one", 2.5: "two and a half"},
+        "text": "é \u2028 \"quoted\"",
+        "empty": {},
+    }
+    text = json_text(doc)
+    assert json.loads(text) == json.loads(json.dumps(_jsonable(doc), allow_nan=False))
+    lines = text.splitlines()
+    assert '  "status": "success",' in lines and '    "x": 1.5,' in lines
+    assert '    "deep": {"a": [1, 2], "b": null}' in lines
+    assert '    {"a": 0.25},' in lines and '  "array": [[1.0, null], [2.0, 3.0]],' in lines
+    assert json.loads(json_text([])) == [] and json_text(np.float64(2.0)) == "2.0"
+    with pytest.raises(TypeError):
+        json_text({"path": Path("x")})
+
+
+def test_npz_bytes_loads_as_numpy_savez_writes(tmp_path):
+    """Every kind of array (orders, 0-d, empty, text, booleans, integers) reads back from
+    ``npz_bytes`` as from ``np.savez``; object arrays go through ``np.savez``."""
+    from tslip_opt.files import npz_bytes
+
+    base = np.arange(24.0).reshape(4, 6)
+    arrays = {
+        "c": base, "f": np.asfortranarray(base), "t": base.T, "strided": base[:, ::2],
+        "scalar": np.array(3.5), "empty": np.zeros((0, 3)), "text": np.array(["ab", "c"]),
+        "json": np.array(json.dumps({"a": 1})), "flags": np.array([True, False]),
+        "ints": np.arange(5, dtype=np.int32), "cube": np.ones((2, 3, 4), dtype=">f4"),
+    }
+    (tmp_path / "now.npz").write_bytes(npz_bytes(arrays))
+    np.savez(tmp_path / "numpy.npz", **arrays)
+    _same_trajectory(_npz_arrays(tmp_path / "now.npz"), _npz_arrays(tmp_path / "numpy.npz"))
+    objects = {"o": np.array([{"a": 1}, None], dtype=object)}
+    (tmp_path / "objects.npz").write_bytes(npz_bytes(objects))
+    with np.load(tmp_path / "objects.npz", allow_pickle=True) as f:
+        assert f["o"].tolist() == [{"a": 1}, None]

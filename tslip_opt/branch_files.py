@@ -43,7 +43,7 @@ def point_record(point: BranchPoint, number: int) -> dict:
     """The ``branch.json`` entry of one point, its solution in ``points/<number>`` (a path
     relative to the branch directory)."""
     sol, two = point.solution, point.second
-    d = sol.to_dict()
+    d = sol.data  # the document write_solution writes: made once
     hip, cot = d["work"].get("hip", {}), d["cost_of_transport"]
     return {
         "parameter": point.parameter,

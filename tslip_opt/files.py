@@ -3,14 +3,21 @@ sees a truncated file) and JSON with NaN written as null. Every result file goes
 kept free of the solver stack so that a sweep's parent process writes summaries without it."""
 from __future__ import annotations
 
+import io
 import json
+import math
 import os
+import struct
 import tempfile
 import threading
+import zlib
 from contextlib import contextmanager
+from functools import lru_cache
+from json.encoder import encode_basestring_ascii
 from pathlib import Path
 
 import numpy as np
+from numpy.lib import format as npy_format
 
 _UNSYNCED = threading.local()
 
@@ -50,9 +57,57 @@ def atomic_write(path: str | Path, data: bytes) -> None:
 
 
 def write_json(path: str | Path, obj: dict) -> None:
-    """Atomically write a JSON document (NaN written as null)."""
-    text = json.dumps(_jsonable(obj), indent=2, allow_nan=False)
-    atomic_write(path, text.encode())
+    """Atomically write a JSON document (NaN written as null; layout: ``json_text``)."""
+    atomic_write(path, json_text(obj).encode())
+
+
+#: JSON levels laid out one entry a line (``json_text``): a document's sections and their keys
+LAYOUT_LEVELS = 2
+
+
+def json_text(obj) -> str:
+    """The JSON text of ``obj`` with NaN and inf as null and NumPy scalars and arrays as numbers
+    and lists: objects (and lists of objects) in the top ``LAYOUT_LEVELS`` levels one entry a
+    line, indented by two spaces a level, everything deeper on one line. Encoded by json's C
+    encoder (``indent`` would select its pure-Python one, several times slower)."""
+    try:
+        return _layout(obj, LAYOUT_LEVELS)
+    except ValueError:  # a NaN or inf: the document made JSON-safe first (rare)
+        return _layout(_jsonable(obj), LAYOUT_LEVELS)
+
+
+def _numpy_value(obj):
+    """A NumPy array or scalar as the Python value json encodes (``JSONEncoder.default``)."""
+    if isinstance(obj, (np.ndarray, np.generic)):
+        return obj.tolist()
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
+
+
+_ENCODE = json.JSONEncoder(allow_nan=False, default=_numpy_value).encode
+
+
+def _encode(obj) -> str:
+    """JSON of ``obj`` on one line: strings and floats directly (as json's C encoder writes
+    them), anything else by the C encoder."""
+    if isinstance(obj, str):
+        return encode_basestring_ascii(obj)
+    if isinstance(obj, float):
+        if not math.isfinite(obj):
+            raise ValueError(f"Out of range float values are not JSON compliant: {obj!r}")
+        return float.__repr__(obj)
+    return _ENCODE(obj)
+
+
+def _layout(obj, levels: int, pad: str = "\n") -> str:
+    """``json_text`` of ``obj`` with ``levels`` levels laid out, starting at indent ``pad``."""
+    inner = pad + "  "
+    if levels and isinstance(obj, dict) and obj and all(isinstance(k, str) for k in obj):
+        items = (f"{inner}{encode_basestring_ascii(k)}: {_layout(v, levels - 1, inner)}"
+                 for k, v in obj.items())
+        return "{" + ",".join(items) + pad + "}"
+    if levels and isinstance(obj, (list, tuple)) and obj and all(isinstance(v, dict) for v in obj):
+        return "[" + ",".join(inner + _layout(v, levels - 1, inner) for v in obj) + pad + "]"
+    return _encode(obj)
 
 
 def _jsonable(obj):
@@ -69,3 +124,46 @@ def _jsonable(obj):
     if isinstance(obj, np.ndarray):
         return _jsonable(obj.tolist())
     return obj
+
+
+def npz_bytes(arrays: dict) -> bytes:
+    """The bytes of ``np.savez(file, **arrays)`` (an uncompressed zip of one ``.npy`` a key;
+    ``np.load`` reads back the same arrays), the zip written directly: numpy's savez spends
+    most of its time in zipfile's per-member bookkeeping. Object arrays and archives beyond
+    the plain zip's 4 GB go through ``np.savez``."""
+    members = {f"{key}.npy".encode(): np.asanyarray(value) for key, value in arrays.items()}
+    if any(v.dtype.hasobject for v in members.values()) or len(members) >= 0xFFFF:
+        return _savez(arrays)
+    local, central, offset = [], [], 0
+    for name, value in members.items():
+        fortran = value.flags.f_contiguous and not value.flags.c_contiguous
+        data = _npy_header(value.dtype, value.shape, fortran) + value.tobytes("F" if fortran
+                                                                              else "C")
+        crc, size = zlib.crc32(data), len(data)
+        if offset + size >= 0xFFFFFFFF:
+            return _savez(arrays)
+        # stored (method 0), dated 1980-01-01 (0x21) as numpy's own archives
+        fields = (0, 0, 0, 0x21, crc, size, size, len(name))
+        local += [struct.pack("<4s5H3LHH", b"PK\x03\x04", 20, *fields, 0), name, data]
+        central.append(struct.pack("<4s6H3L5H2L", b"PK\x01\x02", 20, 20, *fields, 0, 0, 0,
+                                   0, 0o600 << 16, offset) + name)
+        offset += 30 + len(name) + size
+    directory = b"".join(central)
+    end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, len(central), len(central),
+                      len(directory), offset, 0)
+    return b"".join([*local, directory, end])
+
+
+@lru_cache(maxsize=256)
+def _npy_header(dtype: np.dtype, shape: tuple, fortran: bool) -> bytes:
+    """The ``.npy`` format 1.0 header of an array (trajectories repeat a few shapes)."""
+    buffer = io.BytesIO()
+    npy_format.write_array_header_1_0(buffer, {"descr": npy_format.dtype_to_descr(dtype),
+                                               "fortran_order": fortran, "shape": shape})
+    return buffer.getvalue()
+
+
+def _savez(arrays: dict) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    return buffer.getvalue()

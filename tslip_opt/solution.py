@@ -17,7 +17,7 @@ import numpy as np
 
 from . import __version__
 from . import conventions as cv
-from .files import atomic_write, write_json
+from .files import atomic_write, npz_bytes, write_json
 from .iterate import RawSolve
 from .objectives import REGISTRY
 from .parameters import PARAM_INDEX, parameter_vector, with_design
@@ -245,13 +245,11 @@ def write_solution(directory: str | Path, solution: Solution) -> Path:
     """Write ``solution.json`` and, when there is one, ``trajectory.npz`` (its arrays labelled
     with columns and units, see ``results.trajectory_labels``) atomically into ``directory``."""
     directory = Path(directory)
-    write_json(directory / "solution.json", solution.to_dict())
+    write_json(directory / "solution.json", solution.data)
     if solution.trajectory:
-        import io
-        buffer = io.BytesIO()
         # float64 samples: compressing saves little space and takes much longer
-        np.savez(buffer, **solution.trajectory, **trajectory_labels(solution.trajectory))
-        atomic_write(directory / "trajectory.npz", buffer.getvalue())
+        labels = trajectory_labels(solution.trajectory)
+        atomic_write(directory / "trajectory.npz", npz_bytes({**solution.trajectory, **labels}))
     return directory
 
 
