@@ -8,14 +8,13 @@ import csv
 import io
 import json
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from . import design_parameters as dp
 from .continuation import RESUMABLE, Branch, BranchPoint, special_points
 from .errors import SpecError
-from .files import atomic_write, write_json
+from .files import atomic_write, unsynced, write_json
 from .period_two import amplitude
 from .solution import write_solution
 
@@ -71,14 +70,12 @@ def point_record(point: BranchPoint, number: int) -> dict:
     }
 
 
-#: threads writing point files: each write waits for its fsync (9 ms here), which releases
-#: the GIL, so the waits overlap (41 points: 0.3 s with 16 threads, 0.6-0.8 s with one)
-WRITERS = 16
-
-
 def _records(directory: Path, points, first: int) -> list[dict]:
-    """Write the solutions of ``points``, numbered from ``first`` (each atomically, several
-    at once); their records. ``branch.json``, written after them, is what a resume reads."""
+    """Write the solutions of ``points``, numbered from ``first`` (each atomically); their
+    records. ``branch.json``, written after them, is what a resume reads. The point files are
+    renamed into place without an fsync, as a sweep's case files (``files.unsynced``: a reader
+    or a killed run never sees a partial file; only a power cut may lose one), which cost
+    more than the rest of the writing (0.6 ms CPU a file here, 9 ms of waiting)."""
     records = [point_record(p, first + i) for i, p in enumerate(points)]
     files = [(directory / Path(r["solution"]).parent, p.solution) for p, r in zip(points, records)]
     files += [
@@ -86,9 +83,9 @@ def _records(directory: Path, points, first: int) -> list[dict]:
         for p, r in zip(points, records)
         if p.second is not None
     ]
-    with ThreadPoolExecutor(WRITERS) as pool:
-        list(pool.map(lambda f: write_solution(*f), files))  # a failed write raises here,
-        # before branch.json names its file
+    with unsynced():
+        for folder, solution in files:  # a failed write raises here, before branch.json
+            write_solution(folder, solution)  # names its file
     return records
 
 
