@@ -122,6 +122,15 @@ ENERGIES = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "pote
             "total_com", "spring")
 
 
+def even_grid(end: float, samples: int, points) -> np.ndarray:
+    """``samples`` even times on [0, ``end``] with ``points`` added, sorted, each once (as
+    ``np.unique`` of both, without sorting the whole grid again)."""
+    grid, points = np.linspace(0, end, samples), np.unique(points)
+    at = np.searchsorted(grid, points)
+    new = (at == len(grid)) | (grid[np.minimum(at, len(grid) - 1)] != points)
+    return np.insert(grid, at[new], points[new])
+
+
 @dataclass(frozen=True)
 class StepSamples:
     """A step's states (and leg states) on an even grid over the whole step with the phase
@@ -155,7 +164,7 @@ class StepSamples:
 def step_samples(step: Step, samples: int) -> StepSamples:
     """``StepSamples`` of ``step`` with ``samples`` even grid samples."""
     breaks = np.array([0.0, step.t_midstance, step.t_takeoff, step.t_touchdown])
-    grid = np.unique(np.r_[np.linspace(0, step.t_touchdown, samples), breaks])
+    grid = even_grid(step.t_touchdown, samples, breaks)
     nodes, weights = _gauss_nodes(breaks[:-1], breaks[1:])
     t = np.r_[grid, nodes.ravel()]
     S = step.state(t).T
@@ -252,7 +261,7 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
     bw = p["mass"] * p["gravity"]
     l0 = p["leg_rest_length"]
     t_st = step.t_takeoff
-    ts = np.unique(np.r_[np.linspace(0, t_st, samples), step.t_midstance])
+    ts = even_grid(t_st, samples, [step.t_midstance])
     S = step.state(ts).T
     leg = leg_state(S, p)  # shared by the torque law and the GRF
     tau = law(ts, S, p, leg)
