@@ -210,3 +210,17 @@ def test_split_integrals_skips_empty_phases():
     parts = split_integrals(fn, [0.0, np.pi, np.pi, 2 * np.pi])
     assert parts == pytest.approx(np.array([[2.0, -2.0], [2 * np.pi, 0.0]]), abs=1e-12)
     assert np.array_equal(split_integrals(fn, [1.0, 1.0]), np.zeros((2, 2)))
+
+
+def test_even_grid_is_the_sorted_union_of_grid_and_points():
+    """As ``np.unique`` of the even grid and the points: points inside, outside, repeated, on
+    grid points and on the ends."""
+    from tslip_opt.analysis import even_grid
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        end, n = rng.uniform(0.1, 2.0), int(rng.integers(2, 40))
+        grid = np.linspace(0, end, n)
+        points = [*rng.choice(grid, 2), *rng.uniform(-0.1, end + 0.1, 3), 0.0, end]
+        points = points[: int(rng.integers(0, len(points) + 1))] * int(rng.integers(1, 3))
+        assert np.array_equal(even_grid(end, n, points), np.unique(np.r_[grid, points]))
