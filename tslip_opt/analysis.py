@@ -302,9 +302,9 @@ def mean_trunk_angle_deg(step: Step, sampled: StepSamples | None = None) -> floa
     ``mean_trunk_angle_deg`` target holds (``sampled``: ``step_samples`` of the step, if
     already evaluated)."""
     sampled = sampled or step_samples(step, 2)
-    pitch = sampled.S[2, sampled.nodes()]
-    mean_pitch = sum(float((row[None] @ w)[0]) for row, w in
-                     zip(pitch.reshape(len(sampled.weights), -1), sampled.weights))
+    # strided rows, as the state's column was: a contiguous copy rounds the sums differently
+    pitch = sampled.S[2, sampled.nodes()].reshape(len(sampled.weights), -1)
+    mean_pitch = sum(float((row[None] @ w)[0]) for row, w in zip(pitch, sampled.weights))
     return float(cv.pitch_to_trunk_deg(mean_pitch / step.t_touchdown))
 
 

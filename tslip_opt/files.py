@@ -137,14 +137,15 @@ def npz_bytes(arrays: dict) -> bytes:
     local, central, offset = [], [], 0
     for name, value in members.items():
         fortran = value.flags.f_contiguous and not value.flags.c_contiguous
-        data = _npy_header(value.dtype, value.shape, fortran) + value.tobytes("F" if fortran
-                                                                              else "C")
-        crc, size = zlib.crc32(data), len(data)
+        header = _npy_header(value.dtype, value.shape, fortran)
+        # the data in the header's order, as a view where it is contiguous already
+        data = np.ascontiguousarray(value.T if fortran else value).reshape(-1).view(np.uint8)
+        crc, size = zlib.crc32(data, zlib.crc32(header)), len(header) + data.size
         if offset + size >= 0xFFFFFFFF:
             return _savez(arrays)
         # stored (method 0), dated 1980-01-01 (0x21) as numpy's own archives
         fields = (0, 0, 0, 0x21, crc, size, size, len(name))
-        local += [struct.pack("<4s5H3LHH", b"PK\x03\x04", 20, *fields, 0), name, data]
+        local += [struct.pack("<4s5H3LHH", b"PK\x03\x04", 20, *fields, 0), name, header, data]
         central.append(struct.pack("<4s6H3L5H2L", b"PK\x01\x02", 20, 20, *fields, 0, 0, 0,
                                    0, 0o600 << 16, offset) + name)
         offset += 30 + len(name) + size
