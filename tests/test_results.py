@@ -283,6 +283,7 @@ def test_npz_bytes_loads_as_numpy_savez_writes(tmp_path):
         "scalar": np.array(3.5), "empty": np.zeros((0, 3)), "text": np.array(["ab", "c"]),
         "json": np.array(json.dumps({"a": 1})), "flags": np.array([True, False]),
         "ints": np.arange(5, dtype=np.int32), "cube": np.ones((2, 3, 4), dtype=">f4"),
+        "case/speed_ü": np.array([1.0]),  # a path and a UTF-8 name, as sweep exports have
     }
     (tmp_path / "now.npz").write_bytes(npz_bytes(arrays))
     np.savez(tmp_path / "numpy.npz", **arrays)

@@ -143,8 +143,8 @@ def npz_bytes(arrays: dict) -> bytes:
         crc, size = zlib.crc32(data, zlib.crc32(header)), len(header) + data.size
         if offset + size >= 0xFFFFFFFF:
             return _savez(arrays)
-        # stored (method 0), dated 1980-01-01 (0x21) as numpy's own archives
-        fields = (0, 0, 0, 0x21, crc, size, size, len(name))
+        # flag 0x800: a UTF-8 name; stored (method 0), dated 1980-01-01 (0x21)
+        fields = (0 if name.isascii() else 0x800, 0, 0, 0x21, crc, size, size, len(name))
         local += [struct.pack("<4s5H3LHH", b"PK\x03\x04", 20, *fields, 0), name, header, data]
         central.append(struct.pack("<4s6H3L5H2L", b"PK\x01\x02", 20, 20, *fields, 0, 0, 0,
                                    0, 0o600 << 16, offset) + name)
