@@ -32,3 +32,19 @@ def test_quick_benchmark_runs(tmp_path):
     from tslip_opt import api, verify
     assert api.certify is verify.certify  # the stage timers are removed after each sweep
     assert "| certified gaits |" in out.with_suffix(".md").read_text()
+
+
+def test_postproc_benchmark_runs(tmp_path):
+    """benchmarks/postproc.py on three gaits, this checkout against itself: both analyses and
+    both writers agree, and every stage is timed."""
+    sys.path.insert(0, str(ROOT))
+    try:
+        from benchmarks import postproc
+    finally:
+        sys.path.pop(0)
+    out = tmp_path / "postproc.json"
+    assert postproc.main(["--gaits", "3", "--repeats", "1", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["gaits"] == 3 and report["analyses_equal"] and report["files_equal"]
+    assert all(t > 0 for key in ("analyze_ms", "write_unsynced_ms", "write_fsync_ms")
+               for t in report[key])
