@@ -194,12 +194,12 @@ def _energy_stats(step: Step, sampled: StepSamples) -> dict:
     phase separately: the dense solutions and the flight meet at the breaks)."""
     values = _energies(step, sampled.t, sampled.S, sampled.leg[2])
     integrals = sampled.phase_integrals(values[:, sampled.n_grid:])
+    lows, highs = values[:, :sampled.n_grid].min(axis=1), values[:, :sampled.n_grid].max(axis=1)
     out = {}
     for row, name in enumerate(ENERGIES):
-        v = values[row, :sampled.n_grid]
         mean = sum(float(phase[row]) for phase in integrals) / step.t_touchdown
-        out[name] = {"min": float(v.min()), "max": float(v.max()), "mean": mean,
-                     "fluctuation": float(v.max() - v.min())}
+        out[name] = {"min": float(lows[row]), "max": float(highs[row]), "mean": mean,
+                     "fluctuation": float(highs[row] - lows[row])}
     return out
 
 
