@@ -29,3 +29,23 @@ def test_an_attempt_is_written_as_its_five_values_in_order():
     attempt = Attempt(strategy="apex (newton)", status="Solve_Succeeded", certified=True,
                       iterations=4, seconds=0.25)
     assert json.loads(json.dumps(attempt)) == ["apex (newton)", "Solve_Succeeded", True, 4, 0.25]
+
+
+def test_atomic_write_gives_a_new_files_permissions_and_leaves_no_temporary(tmp_path):
+    """A written file has the permissions of a new file (0666 less the umask), replaces an
+    earlier one whole, and no temporary file stays beside it; a failed write leaves none."""
+    import os
+
+    from tslip_opt.files import atomic_write
+
+    previous = os.umask(0o027)
+    try:
+        atomic_write(tmp_path / "a" / "x.json", b"first")
+        atomic_write(tmp_path / "a" / "x.json", b"second")
+    finally:
+        os.umask(previous)
+    path = tmp_path / "a" / "x.json"
+    assert path.read_bytes() == b"second" and path.stat().st_mode & 0o777 == 0o640
+    with pytest.raises(TypeError):
+        atomic_write(tmp_path / "a" / "y.json", "not bytes")
+    assert [p.name for p in (tmp_path / "a").iterdir()] == ["x.json"]

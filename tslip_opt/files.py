@@ -4,11 +4,11 @@ kept free of the solver stack so that a sweep's parent process writes summaries 
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import os
 import struct
-import tempfile
 import threading
 import zlib
 from contextlib import contextmanager
@@ -36,15 +36,27 @@ def unsynced():
         _UNSYNCED.on = previous
 
 
+_TEMPORARY = itertools.count()  # numbers the temporary files of this process
+
+
+def _temporary(path: Path) -> tuple[int, Path]:
+    """A new temporary file beside ``path`` (``.<name>.<pid>.<n>``) open for writing, with the
+    permissions of a new file (0666 less the umask, applied by the kernel: no ``os.umask``
+    call, which is process-wide and would race with other threads)."""
+    while True:
+        tmp = path.parent / f".{path.name}.{os.getpid()}.{next(_TEMPORARY)}"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:  # left by a killed process that had this pid
+            continue
+
+
 def atomic_write(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file and rename: never a truncated file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
+    fd, tmp = _temporary(path)
     try:
-        os.fchmod(fd, 0o666 & ~umask)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -101,12 +113,12 @@ def _encode(obj) -> str:
 def _layout(obj, levels: int, pad: str = "\n") -> str:
     """``json_text`` of ``obj`` with ``levels`` levels laid out, starting at indent ``pad``."""
     inner = pad + "  "
+    value = _encode if levels == 1 else lambda v: _layout(v, levels - 1, inner)
     if levels and isinstance(obj, dict) and obj and all(isinstance(k, str) for k in obj):
-        items = (f"{inner}{encode_basestring_ascii(k)}: {_layout(v, levels - 1, inner)}"
-                 for k, v in obj.items())
+        items = [f"{inner}{encode_basestring_ascii(k)}: {value(v)}" for k, v in obj.items()]
         return "{" + ",".join(items) + pad + "}"
     if levels and isinstance(obj, (list, tuple)) and obj and all(isinstance(v, dict) for v in obj):
-        return "[" + ",".join(inner + _layout(v, levels - 1, inner) for v in obj) + pad + "]"
+        return "[" + ",".join([inner + value(v) for v in obj]) + pad + "]"
     return _encode(obj)
 
 
