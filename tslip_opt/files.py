@@ -1,6 +1,7 @@
 """Atomic file writes (a temporary file renamed over the target: a reader or a killed run never
-sees a truncated file) and JSON with NaN written as null. Every result file goes through here;
-kept free of the solver stack so that a sweep's parent process writes summaries without it."""
+sees a truncated file), JSON with NaN written as null (json's C encoder, the top levels one entry
+a line) and ``.npz`` bytes. Every result file goes through here; kept free of the solver stack
+so that a sweep's parent process writes summaries without it."""
 from __future__ import annotations
 
 import io
