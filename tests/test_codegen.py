@@ -3,6 +3,8 @@ in the background in auto mode, and a clean fallback without a compiler."""
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -699,3 +701,22 @@ def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, m
     (cache / f"{interval}.so").unlink()
     codegen._compile_job(cache / f"{interval}.key", then_whole=True)
     assert compiled == ["interval", "interval", "whole-NLP"] and codegen.whole_file(key).exists()
+
+
+@pytest.mark.parametrize("detached", [True, False])
+def test_a_detached_whole_nlp_compile_yields_the_cores_and_a_waited_one_does_not(detached):
+    """The background whole-NLP tier runs at BACKGROUND_NICENESS (a run started meanwhile keeps
+    the cores); ``cache build`` and mode ``always`` wait for their compile: normal priority."""
+    script = (
+        "import os; from tslip_opt import codegen; before = os.getpriority(os.PRIO_PROCESS, 0);"
+        " codegen._yield_cores(); print(before, os.getpriority(os.PRIO_PROCESS, 0))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        check=True,
+        start_new_session=detached,
+    )
+    before, after = map(int, run.stdout.split())
+    assert after == (max(before, codegen.BACKGROUND_NICENESS) if detached else before)

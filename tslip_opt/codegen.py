@@ -8,8 +8,9 @@ this process or any later one) run machine code instead of CasADi's virtual mach
 - the whole-NLP library (``tslip_<hash>``, ``digest``): IPOPT's functions of one structure's
   expanded graph (``nlpsol.generate_dependencies``, about 6 MB of C, two minutes of a core),
   about 1.3x faster than the interval tier. It is compiled after the structure's interval
-  library exists, in a detached background process, one structure at a time, and serves the
-  solves from the moment it exists (the check is one ``stat`` a solve).
+  library exists, in a detached background process at lower priority (nice 10), one structure
+  at a time, and serves the solves from the moment it exists (the check is one ``stat`` a
+  solve).
 
 ``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
 missing ones in the background, interval library first, and solve with what there is
@@ -58,6 +59,8 @@ INTERVAL_PREFIX = "tslip_iv_"  # the interval libraries' names; the whole-NLP on
 TIERS = (("interval", INTERVAL_PREFIX), ("whole-NLP", "tslip_"))  # (kind, name prefix)
 POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
 UNUSED_LIBRARY_S = 30 * 86400.0  # libraries unused this long are removed by the next compile
+BACKGROUND_NICENESS = 10  # the whole-NLP tier's compiles yield the cores to the solves they
+# speed up (a run started meanwhile is on the interval tier and should not wait for gcc)
 
 
 def mode() -> str:
@@ -753,9 +756,21 @@ def compile_structure(key: Key) -> None:
             leftover.unlink(missing_ok=True)
 
 
+def _yield_cores() -> None:
+    """In a detached compile (its own session: nobody waits for it), lower this process's
+    priority (and its compilers') to ``BACKGROUND_NICENESS``: a whole-NLP library only makes
+    later solves 1.3x faster, so it runs on what they leave."""
+    if os.getsid(0) != os.getpid():
+        return
+    current = os.getpriority(os.PRIO_PROCESS, 0)
+    os.setpriority(os.PRIO_PROCESS, 0, max(current, BACKGROUND_NICENESS))
+
+
 def _compile_whole_tier(keys: list) -> None:
     """After a detached compile: queue the missing whole-NLP libraries of ``keys`` and compile
-    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock."""
+    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock, at
+    background priority (``_yield_cores``)."""
+    _yield_cores()
     directory = cache_dir()
     for key in keys:
         name = digest(key)
@@ -775,6 +790,7 @@ def _compile_job(job: Path, then_whole: bool = False) -> None:
     if kind(name) == "interval":
         compile_structures([key])
     else:
+        _yield_cores()
         compile_structure(key)
     if kind(name) == "whole-NLP" or (then_whole and done.exists()):
         _compile_whole_tier([key])
