@@ -265,6 +265,8 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
     (cache / "compile-nlp.lock").write_text("tslip_b")
     _record(cache, "tslip_b", _key(model={"damper": "linear"}))
     (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
+    queued = _key(free={"vp_radius": {"min": -0.5, "max": 0.5}})
+    _record(cache, codegen.digest(queued), queued)  # asked for, not yet compiled
     assert _cache_cli() == 0
     assert capsys.readouterr().out.splitlines() == [
         f"cache {cache}",
@@ -272,6 +274,7 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
         "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
         f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
+        f"queued: {codegen.digest(queued)} (whole-NLP): {codegen.describe(queued)}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 

@@ -605,8 +605,8 @@ def _structure(record: dict | None) -> str:
 
 def listing() -> list[str]:
     """``tslip-opt cache list``: the libraries (tier, size, age, last use, structure), the
-    compiles under way or a dead one's lock, and the failed compiles with their message's first
-    line."""
+    compiles under way or a dead one's lock, the whole-NLP compiles queued after it
+    (``_pending``), and the failed compiles with their message's first line."""
     directory, now = private_cache_dir(), time.time()
     records = _records(directory)
     lines = [f"cache {directory}"]
@@ -629,6 +629,10 @@ def listing() -> list[str]:
                 if name
                 else f"a dead {tier} compile's lock (removed by the next compile)"
             )
+    running = {_live_job(prefix) for _, prefix in TIERS}
+    for name, _ in _pending(directory):
+        if name not in running:
+            lines.append(f"queued: {name} (whole-NLP): {_structure(records.get(name))}")
     for failed in sorted(directory.glob("tslip_*.failed")):
         lines.append(
             f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"
