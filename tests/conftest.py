@@ -13,9 +13,15 @@ from tslip_opt.model import PARAM_INDEX, Structure, parameter_vector
 from tslip_opt.spec import parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]
-# no background compiles competing for the cores while the tests run (test_codegen compiles
-# into its own cache); the CLI subprocesses of the tests inherit this
-os.environ["TSLIP_OPT_COMPILE"] = "never"
+
+
+def pytest_configure(config):
+    """No background compiles competing for the cores while the tests run (test_codegen compiles
+    into its own cache); the CLI subprocesses of the tests inherit this. Set here, not on import,
+    so that a benchmark importing these fixtures keeps its compile mode."""
+    os.environ["TSLIP_OPT_COMPILE"] = "never"
+
+
 STRUCTURES = [Structure(f, d) for f in ("body", "world") for d in ("bilinear", "linear")]
 
 
