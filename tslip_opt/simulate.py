@@ -1,24 +1,29 @@
-"""Reference simulator: one TSLIP step with scipy ``solve_ivp`` and event detection (SPEC
-sections 1-2).
+"""Reference simulator: one TSLIP step with DOP853 and event detection (SPEC sections 1-2).
 
-Written independently of the CasADi model (plain numpy) so that it can certify NLP solutions.
-One step is TD -> midstance -> take-off -> TD; the foot is at the origin during stance and the
-next touch-down state is returned in the next foot's frame (x relative to the new foot).
-Take-off is the first instant one of the guards ``l0 - l``, ``vy`` (after midstance) and
-``GRF_y`` reaches zero; events are located by ``solve_ivp`` and double roots hidden inside one
-integrator step are caught by a dense-output scan with root refinement.
+Written independently of the CasADi model (its own formulas, not model.py's) so that it can
+certify NLP solutions. One step is TD -> midstance -> take-off -> TD; the foot is at the origin
+during stance and the next touch-down state is returned in the next foot's frame (x relative to
+the new foot). Take-off is the first instant one of the guards ``l0 - l``, ``vy`` (after
+midstance) and ``GRF_y`` reaches zero; events are located as ``solve_ivp`` locates them and
+double roots hidden inside one integrator step are caught by a dense-output scan with root
+refinement. The formulas take floats (one state), numpy arrays (many states) or CasADi symbols
+(traced into the integrator's step: ``stance_phase``).
 """
+
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .model import GUARD_NAMES, PARAM_NAMES
+from .stepper import DenseOutput, Phase, Stepper
 
 RTOL, ATOL = 1e-11, 1e-12
 SCAN_POINTS = 400  # dense-output samples per stance phase for hidden guard crossings
@@ -30,14 +35,15 @@ def _params(P) -> dict:
 
 
 def _lib(x):
-    """``math`` for one state (plain floats: fast inside the ODE solver), numpy for arrays of
-    states."""
-    return math if isinstance(x, float) else np
+    """``math`` for one state (plain floats: fast inside the ODE solver), casadi for one state of
+    symbols (traced into the integrator's step: ``stepper``), numpy for arrays of states."""
+    return math if isinstance(x, float) else ca if isinstance(x, ca.SX) else np
 
 
 def _pair(a, b):
-    """A 2-D vector: a tuple of floats for one state, an array (2, n) for arrays of states."""
-    return (a, b) if isinstance(a, float) else np.array([a, b])
+    """A 2-D vector: a tuple for one state (floats or symbols), an array (2, n) for arrays of
+    states."""
+    return (a, b) if isinstance(a, float | ca.SX) else np.array([a, b])
 
 
 def _cross(a, b):
@@ -143,26 +149,43 @@ def grf(X, tau, p, damper, leg=None):
     return _pair(axial * e[0] - tangential * e[1], axial * e[1] + tangential * e[0])
 
 
-def stance_rhs(t, X, p, law):
-    """State derivative in stance for a torque law ``law(t, X, p)``."""
-    X = X.tolist()  # one state: plain floats are faster than numpy scalars
+def stance_derivative(t, X, p, law) -> list:
+    """State derivative in stance for a torque law ``law(t, X, p)`` at one state (a list of
+    floats or of symbols), as a list."""
     leg = leg_state(X, p)  # shared by the torque law and the GRF
-    tau = float(law(t, X, p, leg))
-    force = grf(X, tau, p, law.damper, leg)
+    tau = law(t, X, p, leg)
+    force = grf(X, float(tau) if isinstance(tau, np.floating) else tau, p, law.damper, leg)
     moment = _cross(force, X)  # (-r) x F, r = foot -> CoM
-    return np.array([X[3], X[4], X[5], force[0] / p["mass"],
-                     force[1] / p["mass"] - p["gravity"], moment / p["inertia"]])
+    return [
+        X[3],
+        X[4],
+        X[5],
+        force[0] / p["mass"],
+        force[1] / p["mass"] - p["gravity"],
+        moment / p["inertia"],
+    ]
 
 
-def _guard_values(t, X, p, law):
-    """(l0 - l, vy, GRF guard) at one state, or (3, n) at states (6, n) and times (n)."""
-    X = X.tolist() if X.ndim == 1 else X
+def stance_rhs(t, X, p, law):
+    """State derivative in stance for a torque law ``law(t, X, p)`` (an array, as solve_ivp
+    asks)."""
+    return np.array(stance_derivative(t, X.tolist(), p, law))  # plain floats beat numpy scalars
+
+
+def guard_list(t, X, p, law) -> list:
+    """(l0 - l, vy, GRF guard) at one state (a list of floats or of symbols) or at states
+    (6, n) and times (n)."""
     leg = leg_state(X, p)
     if isinstance(law, ProfileTorque):
         g3 = grf(X, law(t, X, p, leg), p, law.damper, leg)[1]
     else:
         g3 = law.grf_guard(X, p, leg)
-    return np.array([p["leg_rest_length"] - leg[2], X[4], g3])
+    return [p["leg_rest_length"] - leg[2], X[4], g3]
+
+
+def _guard_values(t, X, p, law):
+    """(l0 - l, vy, GRF guard) at one state, or (3, n) at states (6, n) and times (n)."""
+    return np.array(guard_list(t, X.tolist() if X.ndim == 1 else X, p, law))
 
 
 def scaled_guards(t, X, p, law):
@@ -179,8 +202,9 @@ def flight_state(X, t, p):
     """Ballistic flight: CoM parabola and constant pitch rate (analytic)."""
     x, y, phi, vx, vy, om = X
     g = p["gravity"]
-    return np.array(np.broadcast_arrays(x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx,
-                                        vy - g * t, om))
+    return np.array(
+        np.broadcast_arrays(x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx, vy - g * t, om)
+    )
 
 
 def foot_height(X, p):
@@ -188,50 +212,6 @@ def foot_height(X, p):
     return (
         X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
     )
-
-
-@dataclass(frozen=True, eq=False)  # compared by identity, like scipy's OdeSolution
-class DenseOutput:
-    """A stance phase's DOP853 dense output (``solve_ivp``'s ``sol``) with its segments' Horner
-    coefficients stacked, so that any number of times is evaluated in one vectorised pass (the
-    same formula as scipy's, which calls each segment's polynomial in turn, and the analysis
-    evaluates many segment groups a step)."""
-
-    ts: np.ndarray  # segment boundaries, ascending
-    t_old: np.ndarray  # (segments,) start of each segment
-    h: np.ndarray  # (segments,) its length
-    y_old: np.ndarray  # (segments, states) state at its start
-    F: np.ndarray  # (segments, 7, states) its Horner coefficients (scipy's Dop853DenseOutput.F)
-
-    @classmethod
-    def of(cls, sol):
-        """The stacked form of ``sol``, or ``sol`` itself if it is not DOP853's dense output."""
-        parts = getattr(sol, "interpolants", None)
-        if (
-            parts is None
-            or not all(hasattr(q, a) for q in parts for a in ("F", "y_old", "t_old", "h"))
-            or not np.all(np.diff(sol.ts) > 0)
-        ):
-            return sol
-        return cls(
-            np.asarray(sol.ts),
-            np.array([q.t_old for q in parts]),
-            np.array([q.h for q in parts]),
-            np.array([q.y_old for q in parts]),
-            np.array([q.F for q in parts]),
-        )
-
-    def __call__(self, t):
-        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
-        t = np.asarray(t, dtype=float)
-        seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
-        x = ((t - self.t_old[seg]) / self.h[seg])[..., None]
-        F = self.F[seg]
-        y = np.zeros(F.shape[:-2] + F.shape[-1:])
-        for i in range(F.shape[-2]):
-            y += F[..., F.shape[-2] - 1 - i, :]
-            y *= x if i % 2 == 0 else 1 - x
-        return (y + self.y_old[seg]).T
 
 
 @dataclass
@@ -295,6 +275,68 @@ def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
     return best
 
 
+# the terminal events of the two stance phases, (guard index, direction) each, in solve_ivp's order
+COMPRESSION_EVENTS = ((1, 1), (0, -1), (2, -1))  # midstance (vy rises through 0), early take-off
+DECOMPRESSION_EVENTS = ((0, -1), (1, -1), (2, -1))  # take-off
+
+
+@functools.cache
+def _vp_stepper(law: VPTorque) -> Stepper:
+    """The DOP853 step of the stance dynamics under the exact VP torque ``law``, traced into
+    CasADi functions (``stepper.Stepper``; built once per VP frame and damper law, ~30 ms)."""
+
+    def params(P):
+        return dict(zip(PARAM_NAMES, P))
+
+    return Stepper.trace(
+        lambda t, X, P: stance_derivative(t, X, params(P), law),
+        lambda t, X, P: guard_list(t, X, params(P), law),
+        6,
+        len(PARAM_NAMES),
+        RTOL,
+        ATOL,
+    )
+
+
+def _solve_ivp_phase(t0, X0, t_max, p, law, events) -> Phase:
+    """A stance phase with scipy's ``solve_ivp`` (DOP853, the python right-hand side)."""
+    last = [None, None, None]  # (t, X, guards there): solve_ivp asks every event at the same state
+
+    def event(j, direction):
+        def fn(t, X):
+            if X is not last[1] or t != last[0]:
+                last[:] = t, X, _guard_values(t, X, p, law)
+            return last[2][j]
+
+        fn.terminal, fn.direction = True, direction
+        return fn
+
+    out = solve_ivp(
+        lambda t, X: stance_rhs(t, X, p, law),
+        (t0, t0 + t_max),
+        X0,
+        method="DOP853",
+        rtol=RTOL,
+        atol=ATOL,
+        dense_output=True,
+        events=[event(j, d) for j, d in events],
+    )
+    fired = [k for k in range(len(events)) if out.t_events[k].size]
+    hit = (float(out.t_events[fired[0]][0]), fired[0]) if out.status == 1 else None
+    return Phase(DenseOutput.of(out.sol), hit)
+
+
+def stance_phase(t0, X0, t_max, P, law, events) -> Phase:
+    """One stance phase from (t0 s, ``X0``) until the first of ``events`` fires (at most
+    ``t_max`` s). The exact VP torque (the sweeps', continuation's and atlas' law) runs on the
+    traced DOP853 step (``stepper``: the same method, steps and events as scipy's, several
+    times faster); a torque profile in time (``ProfileTorque``, ``CorrectedVPTorque``:
+    ``np.interp`` of the node values) runs on scipy's ``solve_ivp``."""
+    if isinstance(law, VPTorque):
+        return _vp_stepper(law).integrate(t0, X0, t0 + t_max, P, events)
+    return _solve_ivp_phase(t0, X0, t_max, _params(P), law, events)
+
+
 def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) -> Step:
     """Simulate one step from the touch-down state ``td_state`` (foot at the origin); with
     ``touchdown`` False it ends at take-off (a closed loop chooses the next touch-down angle in
@@ -306,29 +348,18 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     def guards(t, X):
         return _guard_values(t, X, p, law)
 
-    last = [None, None, None]  # (t, X, guards there): solve_ivp asks every event at the same state
-
-    def event(j, direction):
-        def fn(t, X):
-            if X is not last[1] or t != last[0]:
-                last[:] = t, X, guards(t, X)
-            return last[2][j]
-        fn.terminal, fn.direction = True, direction
-        return fn
-
-    rhs = lambda t, X: stance_rhs(t, X, p, law)  # noqa: E731
-    comp = solve_ivp(rhs, (0.0, t_max), X0, method="DOP853", rtol=RTOL, atol=ATOL,
-                     dense_output=True, events=[event(1, 1), event(0, -1), event(2, -1)])
-    comp_sol = DenseOutput.of(comp.sol)
+    comp = stance_phase(0.0, X0, t_max, P, law, COMPRESSION_EVENTS)
+    comp_sol = comp.sol
     step.segments.append(comp_sol)
-    if comp.status != 1:
+    if comp.event is None:
         return _fail(step, "no_midstance", "stance never reached midstance (vy = 0)")
-    hit = [k for k in range(3) if comp.t_events[k].size]
-    if hit != [0]:
-        t_hit = comp.t[-1]
-        return _fail(step, "early_takeoff",
-                     f"a take-off guard reached zero before midstance at t = {t_hit:.6f} s")
-    t_ms = float(comp.t_events[0][0])
+    t_ms, k = comp.event
+    if k != 0:
+        return _fail(
+            step,
+            "early_takeoff",
+            f"a take-off guard reached zero before midstance at t = {t_ms:.6f} s",
+        )
     hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2))
     if hidden is not None:
         return _fail(
@@ -339,14 +370,12 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     step.t_midstance = t_ms
     X_ms = comp_sol(t_ms)
 
-    dec = solve_ivp(rhs, (t_ms, t_ms + t_max), X_ms, method="DOP853", rtol=RTOL, atol=ATOL,
-                    dense_output=True, events=[event(0, -1), event(1, -1), event(2, -1)])
-    dec_sol = DenseOutput.of(dec.sol)
+    dec = stance_phase(t_ms, X_ms, t_max, P, law, DECOMPRESSION_EVENTS)
+    dec_sol = dec.sol
     step.segments.append(dec_sol)
-    if dec.status != 1:
+    if dec.event is None:
         return _fail(step, "no_takeoff", "no take-off guard reached zero in decompression")
-    fired = [(float(dec.t_events[j][0]), j) for j in range(3) if dec.t_events[j].size]
-    t_to, j_to = min(fired)
+    t_to, j_to = dec.event[0], DECOMPRESSION_EVENTS[dec.event[1]][0]
     hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2))
     if hidden is not None and hidden[0] < t_to:
         t_to, j_to = hidden
@@ -381,7 +410,7 @@ def flight_to_touchdown(X, p, alpha=None):
         return "the foot does not come down to the ground in flight"
     k = down[0]
     t_fl = brentq(h, ts[k], ts[k + 1], xtol=1e-14)
-    inside = hs[1:k + 1]
+    inside = hs[1 : k + 1]
     clearance = float(inside.min()) if inside.size else float("nan")
     X_td = flight_state(X, t_fl, p)
     foot_x = X_td[0] - p["hip_to_com"] * np.cos(X_td[2]) - p["leg_rest_length"] * np.cos(alpha)
@@ -401,4 +430,3 @@ def _flight(step: Step, X_to, p) -> Step:
 def _fail(step: Step, status: str, message: str) -> Step:
     step.status, step.message = status, message
     return step
-

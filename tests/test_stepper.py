@@ -1,0 +1,225 @@
+"""The traced DOP853 stepper (``tslip_opt.stepper``) against scipy's ``solve_ivp``, the oracle:
+the same steps, events and dense output, and the same simulated steps (take-off guard, phase
+times, next touch-down state, dense trajectory) to 1e-9 in characteristic units, on the shipped
+problems' gaits, on VPA/VPB in both frames with both damper laws and on touch-down states at
+the ties of two take-off guards."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tslip_opt import simulate as sim
+from tslip_opt import solver as sv
+from tslip_opt.model import PARAM_INDEX, parameter_vector
+from tslip_opt.spec import SpecError, load_problem
+from tslip_opt.transcription import state_scale
+from tslip_opt.verify import torque_law
+
+from .conftest import ROOT, STRUCTURES, params, problem, random_stance_state
+
+TOL = 1e-9  # characteristic units: l0, sqrt(g l0), rad, sqrt(g / l0), sqrt(l0 / g)
+PHASES = ("t_midstance", "t_takeoff", "t_touchdown")
+
+
+def solve_ivp_phase(t0, X0, t_max, P, law, events):
+    """The oracle: a stance phase with scipy's ``solve_ivp`` (the package's path for torque
+    profiles, here for every law)."""
+    return sim._solve_ivp_phase(t0, X0, t_max, sim._params(P), law, events)
+
+
+def reference_step(monkeypatch, X0, P, law) -> sim.Step:
+    """``simulate_step`` with every stance phase on scipy's ``solve_ivp``."""
+    with monkeypatch.context() as m:
+        m.setattr(sim, "stance_phase", solve_ivp_phase)
+        return sim.simulate_step(X0, P, law)
+
+
+def step_deviation(new: sim.Step, ref: sim.Step) -> float:
+    """The largest difference of two simulations of one step in characteristic units (phase
+    times, next touch-down state, the state on 500 times over the step); their statuses and
+    take-off guards (up to a tie) must agree."""
+    assert (new.status, new.message) == (ref.status, ref.message)
+    p = ref.params
+    l0, g = p["leg_rest_length"], p["gravity"]
+    times = np.array([getattr(ref, k) for k in PHASES])
+    assert np.array_equal(np.isnan(times), np.isnan([getattr(new, k) for k in PHASES]))
+    known = ~np.isnan(times)
+    worst = float(
+        np.max(np.abs([getattr(new, k) - getattr(ref, k) for k in PHASES])[known], initial=0.0)
+    ) * np.sqrt(g / l0)
+    if not ref.ok:
+        return worst
+    assert new.takeoff_active == ref.takeoff_active
+    assert new.takeoff_condition == ref.takeoff_condition or (
+        {new.takeoff_condition, ref.takeoff_condition} <= set(ref.takeoff_active)
+    )
+    scale = state_scale(l0, g, 0.0)
+    ts = np.linspace(0.0, min(new.t_touchdown, ref.t_touchdown), 500)
+    dense = np.abs(new.state(ts) - ref.state(ts)) / scale
+    next_td = np.abs(new.next_td_state - ref.next_td_state) / scale
+    return max(worst, float(dense.max()), float(next_td.max()))
+
+
+def shipped_problems():
+    """(file name, problem) of the shipped single problems (not sweeps) with the exact VP
+    torque."""
+    out = []
+    for path in sorted(Path(ROOT / "problems").glob("*.yaml")):
+        try:
+            pr = load_problem(path)
+        except SpecError:  # a sweep file
+            continue
+        if pr.vp.mode == "exact":
+            out.append((path.stem, pr))
+    return out
+
+
+@pytest.fixture(scope="module")
+def shipped_gaits():
+    """(name, TD state, parameters, law) of each shipped problem's certified gait."""
+    from tslip_opt.api import solve
+
+    out = []
+    for _, pr in shipped_problems():
+        sol = solve(pr.replace({"analysis.stability": False}))
+        assert sol.success, sol.message
+        out.append((sol.touchdown_state, sol.params, torque_law(sol)))
+    return out
+
+
+def test_the_shipped_gaits_and_their_neighbours_simulate_as_with_solve_ivp(
+    shipped_gaits, monkeypatch
+):
+    assert len(shipped_gaits) >= 8
+    deviations = []
+    for X0, P, law in shipped_gaits:
+        for dvy in (0.0, -0.1, 0.1):  # the gait and two touch-down states off it
+            X = X0 + np.array([0, 0, 0, 0, dvy, 0])
+            deviations.append(
+                step_deviation(sim.simulate_step(X, P, law), reference_step(monkeypatch, X, P, law))
+            )
+    assert max(deviations) < TOL, deviations
+
+
+@pytest.mark.parametrize("damper", ["bilinear", "linear"])
+@pytest.mark.parametrize("frame", ["body", "world"])
+@pytest.mark.parametrize("radius", [0.4, -0.4])  # VPA, VPB
+def test_vpa_and_vpb_in_both_frames_with_both_dampers_simulate_as_with_solve_ivp(
+    radius, frame, damper, monkeypatch
+):
+    worst = 0.0
+    for speed in (4.0, 7.0, 10.0):
+        pr = problem(speed, radius, frame, model={"damper": damper})
+        P, X0 = parameter_vector(pr), sv.default_iterate(pr).X[0]
+        law = sim.VPTorque(frame, damper)
+        new, ref = sim.simulate_step(X0, P, law), reference_step(monkeypatch, X0, P, law)
+        worst = max(worst, step_deviation(new, ref))
+    assert worst < TOL
+
+
+def _tie(monkeypatch, X0, P, law, vary, lo, hi):
+    """``vary(lo)`` and ``vary(hi)`` bracket a switch of the reference's take-off guard; the
+    bracket bisected to 1e-12 of its width: the (X0, P) pairs on both sides of the tie."""
+    first = reference_step(monkeypatch, *vary(X0, P, lo), law).takeoff_condition
+    assert reference_step(monkeypatch, *vary(X0, P, hi), law).takeoff_condition != first
+    width = hi - lo
+    while hi - lo > 1e-12 * width:
+        mid = (lo + hi) / 2
+        same = reference_step(monkeypatch, *vary(X0, P, mid), law).takeoff_condition == first
+        lo, hi = (mid, hi) if same else (lo, mid)
+    return [vary(X0, P, v) for v in (lo, hi, lo - 1e-7 * width, hi + 1e-7 * width)]
+
+
+def _with_damping(X0, P, c):
+    Q = P.copy()
+    Q[PARAM_INDEX["damping"]] = c
+    return X0, Q
+
+
+def _with_vy(X0, P, vy):
+    return X0 + np.array([0, 0, 0, 0, vy - X0[4], 0]), P
+
+
+@pytest.mark.parametrize(
+    "speed, vary, lo, hi, guards",
+    [
+        (7.0, _with_damping, 2000.0, 2400.0, {"leg_length", "grf"}),  # k - c ldot = 0 at l0
+        (4.0, _with_vy, -0.3, -0.02, {"leg_length", "apex"}),  # the CoM turns down at l0
+    ],
+)
+def test_touchdown_states_at_a_tie_of_two_guards_simulate_as_with_solve_ivp(
+    speed, vary, lo, hi, guards, monkeypatch
+):
+    pr = problem(speed, 0.4, "body")
+    P, X0, law = parameter_vector(pr), sv.default_iterate(pr).X[0], sim.VPTorque("body")
+    for X, Q in _tie(monkeypatch, X0, P, law, vary, lo, hi):
+        new, ref = sim.simulate_step(X, Q, law), reference_step(monkeypatch, X, Q, law)
+        assert step_deviation(new, ref) < TOL
+        assert ref.takeoff_condition in guards
+    at_tie = [
+        reference_step(monkeypatch, X, Q, law)
+        for X, Q in _tie(monkeypatch, X0, P, law, vary, lo, hi)[:2]
+    ]
+    assert all(set(s.takeoff_active) == guards for s in at_tie)  # a tie, reported as such
+
+
+def scipy_compression(X0, P, law):
+    """The compression phase with ``solve_ivp`` itself (its terminal events in
+    ``simulate.COMPRESSION_EVENTS`` order)."""
+    p = sim._params(P)
+    events = []
+    for j, direction in sim.COMPRESSION_EVENTS:
+        events.append(lambda t, X, j=j: sim._guard_values(t, X, p, law)[j])
+        events[-1].terminal, events[-1].direction = True, direction
+    return solve_ivp(
+        lambda t, X: sim.stance_rhs(t, X, p, law),
+        (0.0, 2.0),
+        X0,
+        method="DOP853",
+        rtol=sim.RTOL,
+        atol=sim.ATOL,
+        dense_output=True,
+        events=events,
+    )
+
+
+def test_steps_events_and_dense_output_are_those_of_scipy_dop853(solved):
+    """One phase on the traced step against ``solve_ivp`` itself (compression of the solved
+    gaits): the same number of accepted steps of the same sizes (to 1e-6: scipy's error
+    estimate is a difference of stages, so rounding-level differences in the stages move the
+    step-size factor at ~1e-7), the same event and the same dense output."""
+    for sol in solved.values():
+        X0, P, law = sol.touchdown_state, sol.params, torque_law(sol)
+        ref = scipy_compression(X0, P, law)
+        new = sim._vp_stepper(law).integrate(0.0, X0, 2.0, P, sim.COMPRESSION_EVENTS)
+        assert ref.status == 1 and ref.t_events[0].size and new.event[1] == 0
+        assert new.event[0] == pytest.approx(ref.t_events[0][0], abs=1e-13)
+        dense = sim.DenseOutput.of(ref.sol)
+        assert len(new.sol.h) == len(dense.h) > 5
+        np.testing.assert_allclose(new.sol.h, dense.h, rtol=1e-6, atol=0)
+        ts = np.linspace(0.0, new.event[0], 1000)
+        p = sim._params(P)
+        scale = state_scale(p["leg_rest_length"], p["gravity"], 0.0)[:, None]
+        assert np.max(np.abs(new.sol(ts) - ref.sol(ts)) / scale) < 1e-12
+
+
+@pytest.mark.parametrize("structure", STRUCTURES, ids=str)
+def test_the_traced_dynamics_and_guards_are_the_simulators_formulas(structure, rng):
+    """The stepper's right-hand side and guards at a point (CasADi symbols through the
+    simulator's own functions) equal the numeric ones at random stance states."""
+    P = params(frame=structure.frame, damper=structure.damper, damping=3000.0)
+    law = sim.VPTorque(structure.frame, structure.damper)
+    p = sim._params(P)
+    stepper = sim._vp_stepper(law)
+    point = stepper.functions["point"]
+    for _ in range(20):
+        X = random_stance_state(rng, P)
+        z = np.zeros(point.size1_in(0))
+        z[3 : 3 + 6], z[stepper.layout.params :] = X, P
+        got = np.asarray(point(z)).ravel()
+        np.testing.assert_allclose(got[:6], sim.stance_rhs(0.0, X, p, law), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            got[6:], sim._guard_values(0.0, X, p, law), rtol=1e-12, atol=1e-12
+        )
