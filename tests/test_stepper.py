@@ -223,3 +223,23 @@ def test_the_traced_dynamics_and_guards_are_the_simulators_formulas(structure, r
         np.testing.assert_allclose(
             got[6:], sim._guard_values(0.0, X, p, law), rtol=1e-12, atol=1e-12
         )
+
+
+def test_threads_integrating_at_once_get_the_serial_results(solved):
+    """Each thread has its own buffers of the shared traced functions: steps simulated on two
+    threads at once equal the same steps simulated one after the other."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [
+        (sol.touchdown_state + np.array([0, 0, 0, 0, dvy, 0]), sol.params, torque_law(sol))
+        for sol in solved.values()
+        for dvy in np.linspace(-0.1, 0.1, 8)
+    ]
+
+    def simulate(job):
+        step = sim.simulate_step(*job)
+        return step.status, step.t_takeoff, tuple(step.segments[-1].F.ravel())
+
+    serial = [simulate(job) for job in jobs]
+    with ThreadPoolExecutor(2) as pool:
+        assert list(pool.map(simulate, jobs)) == serial
