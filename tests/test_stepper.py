@@ -29,11 +29,11 @@ def solve_ivp_phase(t0, X0, t_max, P, law, events):
     return sim._solve_ivp_phase(t0, X0, t_max, sim._params(P), law, events)
 
 
-def reference_step(monkeypatch, X0, P, law) -> sim.Step:
+def reference_step(monkeypatch, X0, P, law, **options) -> sim.Step:
     """``simulate_step`` with every stance phase on scipy's ``solve_ivp``."""
     with monkeypatch.context() as m:
         m.setattr(sim, "stance_phase", solve_ivp_phase)
-        return sim.simulate_step(X0, P, law)
+        return sim.simulate_step(X0, P, law, **options)
 
 
 def step_deviation(new: sim.Step, ref: sim.Step) -> float:
@@ -117,6 +117,25 @@ def test_vpa_and_vpb_in_both_frames_with_both_dampers_simulate_as_with_solve_ivp
         new, ref = sim.simulate_step(X0, P, law), reference_step(monkeypatch, X0, P, law)
         worst = max(worst, step_deviation(new, ref))
     assert worst < TOL
+
+
+def test_steps_that_fail_fail_alike(monkeypatch):
+    """No midstance (a short time limit), no take-off (a time limit inside decompression), an
+    early take-off (upward at touch-down): the same failure, message and dense output."""
+    pr = problem(4.0, 0.4, "body")
+    P, X0, law = parameter_vector(pr), sv.default_iterate(pr).X[0], sim.VPTorque("body")
+    t_ms = sim.simulate_step(X0, P, law).t_midstance
+    cases = [(X0, {"t_max": 0.01}), (X0, {"t_max": 1.02 * t_ms})]
+    cases += [(X0 + np.array([0, 0, 0, 0, vy - X0[4], 0]), {}) for vy in (0.3, 1.0)]
+    statuses = set()
+    for X, options in cases:
+        new = sim.simulate_step(X, P, law, **options)
+        ref = reference_step(monkeypatch, X, P, law, **options)
+        assert step_deviation(new, ref) < TOL
+        ts = np.linspace(*new.segments[-1].ts[[0, -1]], 200)
+        assert np.max(np.abs(new.segments[-1](ts) - ref.segments[-1](ts))) < TOL
+        statuses.add(new.status)
+    assert statuses == {"no_midstance", "no_takeoff", "early_takeoff"}
 
 
 def _tie(monkeypatch, X0, P, law, vary, lo, hi):
