@@ -262,3 +262,26 @@ def test_threads_integrating_at_once_get_the_serial_results(solved):
     serial = [simulate(job) for job in jobs]
     with ThreadPoolExecutor(2) as pool:
         assert list(pool.map(simulate, jobs)) == serial
+
+
+def test_a_touchdown_state_that_is_not_a_number_is_refused_as_by_solve_ivp(monkeypatch):
+    pr = problem(4.0, 0.4, "body")
+    X0 = sv.default_iterate(pr).X[0].copy()
+    X0[4] = np.nan
+    P, law = parameter_vector(pr), sim.VPTorque("body")
+    for simulate in (sim.simulate_step, lambda *a: reference_step(monkeypatch, *a)):
+        with pytest.raises(ValueError, match="initial state `y0` must be finite"):
+            simulate(X0, P, law)
+
+
+def test_a_state_whose_derivative_is_not_a_number_fails_the_step():
+    """The hip at the foot (leg length 0: the leg direction is 0/0) makes the right-hand side
+    NaN at the first stage: no step is accepted (a NaN step size ends the step-size loop) and
+    the step reports no midstance with an empty dense output (the Python right-hand side of
+    solve_ivp raises ZeroDivisionError here)."""
+    pr = problem(4.0, 0.4, "body")
+    P = parameter_vector(pr)
+    r, pitch = P[PARAM_INDEX["hip_to_com"]], 0.1
+    X0 = np.array([r * np.cos(pitch), r * np.sin(pitch), pitch, 4.0, -1.0, 0.0])
+    step = sim.simulate_step(X0, P, sim.VPTorque("body"))
+    assert step.status == "no_midstance" and len(step.segments[0].h) == 0

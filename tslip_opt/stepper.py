@@ -272,6 +272,8 @@ class Stepper:
         ``events`` ((guard index, direction) pairs, all terminal) fires, as solve_ivp does."""
         n, m = self.n_states, self.n_guards
         run, y0 = self.run(len(P)), np.asarray(y0, dtype=float)
+        if not np.all(np.isfinite(y0)):  # solve_ivp's check, word for word
+            raise ValueError("All components of the initial state `y0` must be finite.")
         f0, g = run.point(t0, y0, P)
         t, h_abs = t0, self._initial_step(run, t0, y0, f0, t_bound)
         ts, hs, steps = [t0], [], []
@@ -344,8 +346,9 @@ class Stepper:
 
 def _dense(ts, hs, y0, steps, n: int) -> DenseOutput:
     """The dense output of accepted steps (the step outputs ``steps`` of sizes ``hs``) from
-    ``y0``, with boundaries ``ts``."""
-    out = np.array(steps).reshape(len(steps), -1)
-    y_old = np.vstack([y0[None, :], out[:-1, :n]])
-    F = out[:, out.shape[1] - dop.INTERPOLATOR_POWER * n :].reshape(len(steps), -1, n)
+    ``y0``, with boundaries ``ts`` (no segments if no step was accepted)."""
+    k, width = len(steps), dop.INTERPOLATOR_POWER * n
+    out = np.array(steps).reshape(k, -1) if k else np.zeros((0, width))
+    y_old = np.vstack([y0[None, :], out[:, :n]])[:k]
+    F = out[:, out.shape[1] - width :].reshape(k, dop.INTERPOLATOR_POWER, n)
     return DenseOutput(np.array(ts), np.array(ts[:-1]), np.array(hs), y_old, F)
