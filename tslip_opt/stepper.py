@@ -1,14 +1,18 @@
-"""scipy's DOP853 with terminal events, its steps traced into one CasADi function (SPEC section 4:
+"""scipy's DOP853 with terminal events, its steps traced into CasADi functions (SPEC section 4:
 the certificate's integrator).
 
 ``solve_ivp(method="DOP853", dense_output=True, events=...)`` spends most of a certificate in
 Python: 12-15 stages a step, each a call of a Python right-hand side and a few small numpy
-products. Here one call of a CasADi function (its virtual machine: nothing to compile) is one
+products. Here one call of a CasADi SX function (its virtual machine: nothing to compile) is one
 whole step: the 12 stages, scipy's error estimate (the 5th and 3rd order estimates combined as
 scipy's ``DOP853`` does), the 3 extra stages of the 7-row dense output and the guards at the
-step's end. A small Python driver does what ``solve_ivp`` does between steps (the same step-size
-control, initial step and event rules, the coefficients imported from scipy), so the steps, the
-events and the dense output agree with scipy's to rounding (tests/test_stepper.py).
+step's end; two small functions give the right-hand side and guards at a point and the guards
+on a dense segment (event location). A small Python driver does what ``solve_ivp`` does between
+steps (the same step-size control, initial step and event rules; the coefficients and control
+constants imported from scipy's ``_ivp`` modules, so a scipy that changes them changes both
+paths alike), through ``Function.buffer`` (no conversion per call) with buffers per thread. The
+events, the dense output and the results agree with scipy's to rounding, the step sizes to
+~1e-7 (scipy's error estimate is a difference of stages: tests/test_stepper.py).
 """
 
 from __future__ import annotations
