@@ -384,7 +384,9 @@ def test_recovery_motion_is_continuous_in_one_world_frame_and_animates(stabilize
         com, foot = f["closed_loop_com"], f["closed_loop_foot"]
         assert float(f["ground_dy"]) == -0.01
     assert len(com) == 6 * (pt.STANCE_SAMPLES + 16)
-    assert np.all(np.diff(com[:, 0]) >= 0)  # forward, without jumps between the steps' frames
+    # forward, without jumps between the steps' frames (each touch-down is sampled at the end
+    # of one step and the start of the next: the same x up to the frame shift's rounding)
+    assert np.all(np.diff(com[:, 0]) >= -1e-12)
     assert np.max(np.hypot(*np.diff(com, axis=0).T)) < 0.15
     stance = ~np.isnan(foot[:, 0])
     assert stance.sum() == 6 * pt.STANCE_SAMPLES

@@ -42,6 +42,8 @@ SCAN_PREFERENCE = tuple(p.name for p in sorted(dp.DESIGN, key=lambda p: p.scan_p
 SCAN_MAX_ITERATIONS = 80
 #: two local optima closer than this in every scaled design value are one
 SAME_OPTIMUM = 1e-4
+#: duplicates' objective values this close (relative) differ by rounding only
+SAME_VALUE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -114,8 +116,10 @@ def scan_values(problem, names) -> list[dict]:
 def fixed_design(problem, values: dict):
     """The problem with the design parameters ``values`` (spec units) fixed, the stability
     analysis off and at most ``SCAN_MAX_ITERATIONS`` IPOPT iterations."""
-    changes = {"solver.max_iterations": min(SCAN_MAX_ITERATIONS, problem.solver.max_iterations),
-               "analysis.stability": False}
+    changes = {
+        "solver.max_iterations": min(SCAN_MAX_ITERATIONS, problem.solver.max_iterations),
+        "analysis.stability": False,
+    }
     for name, value in values.items():
         changes[dp.BY_NAME[name].path] = value
         changes[f"free.{name}"] = None
@@ -192,11 +196,19 @@ def optimise_branches(problem, points, solve_start, deadline: float) -> list[Can
 
 def distinct_optima(candidates: list[Candidate], names) -> list[Candidate]:
     """The candidates with duplicates (same guard, same design to ``SAME_OPTIMUM`` of the
-    bound widths) removed, best first."""
-    out = []
+    bound widths) removed, best first; of duplicates whose values differ only by rounding
+    (``SAME_VALUE``) the first listed is kept (the problem's own solve before its copies)."""
+    listed, out = {id(c): i for i, c in enumerate(candidates)}, []
     for c in sorted(candidates, key=lambda c: c.value):
-        if not any(c.takeoff == o.takeoff and _close(c, o, names) for o in out):
+        k = next(
+            (k for k, o in enumerate(out) if c.takeoff == o.takeoff and _close(c, o, names)), None
+        )
+        if k is None:
             out.append(c)
+        elif abs(c.value - out[k].value) <= SAME_VALUE * max(1.0, abs(out[k].value)) and (
+            listed[id(c)] < listed[id(out[k])]
+        ):
+            out[k] = c
     return out
 
 
