@@ -1,11 +1,12 @@
 """Where does the period-2 family of the VPA at 8 m/s go? The body-frame VPA (duty 0.5, damping
 and touch-down angle free, ``problems/vp_stability.yaml``) loses stability by a period
-doubling near r_VP = +0.248 m; this locates it on the period-1 branch, switches onto the
-two-stride gaits there (``period_two.period_doubling``, one half: the other is the same gaits
-with the strides swapped) and walks them until the step control, the certificate or the point
-budget ends them, recording the amplitude, the design and the two-step multipliers.
+doubling near r_VP = +0.248 m; ``continue_branch --switch-branches`` locates it on the period-1
+branch, switches onto the two-stride gaits there (``period_two.period_doubling``; of the two
+halves this records the first: the other is the same gaits with the strides swapped) and walks
+them, with the one-stride branch's monitors, until the step control, the certificate or the
+point budget ends them, recording the amplitude, the design and the two-step multipliers.
 
-Writes benchmarks/results/period_two.json and .md (a few minutes, CPU heavy: run once).
+Writes benchmarks/results/period_two.json and .md (a minute, CPU heavy: run once).
 
     TSLIP_OPT_COMPILE=never OPENBLAS_NUM_THREADS=1 python benchmarks/period_two.py
 """
@@ -22,10 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tslip_opt import design_parameters as dp
-from tslip_opt.continuation import _settings as settings_of
 from tslip_opt.continuation import continue_branch
-from tslip_opt.gait_system import gait_system
-from tslip_opt.period_two import period_doubling
+from tslip_opt.period_two import amplitude
 from tslip_opt.spec import load_problem
 
 KEY = "vp.radius"
@@ -33,18 +32,18 @@ MAX_POINTS = 40
 
 
 def record(point) -> dict:
-    """One period-2 point: its parameter, amplitude, design, each stride's duty factor and
-    the two-step spectral radius."""
-    first, second = point.strides
+    """One period-2 point: its parameter, special point, amplitude, design, each stride's
+    duty factor and the two-step spectral radius."""
+    first, second = point.solution, point.second
     return {
         "parameter": point.parameter,
         "special": point.special,
         "parameter_error": point.parameter_error,
-        "certified": point.success,
-        "failure": point.failure or None,
-        "amplitude": point.amplitude,
+        "certified": first.success,
+        "failure": None if first.success else first.message,
+        "amplitude": amplitude((first, second)),
         "design": dp.file_values(first.raw.iterate.D),
-        "duty_factors": [s.to_dict()["gait"]["duty_factor"] for s in point.strides],
+        "duty_factors": [s.to_dict()["gait"]["duty_factor"] for s in (first, second)],
         "spectral_radius": first.stability.get("spectral_radius"),
         "second_stride_certified": second.success,
     }
@@ -56,24 +55,19 @@ def main(argv=None) -> None:
         {KEY: 0.255, "continuation": None}
     )
     t0 = time.perf_counter()
-    branch = continue_branch(problem, KEY, step=0.01, max_points=1, directions=("down",))
-    pd = next(p for p in branch.points if p.special == "stability")
-    gait = pd.solution
-    base = gait_system(gait.problem, KEY, gait.raw.iterate.takeoff, gait.raw.iterate)
-    # the step control continue_branch gives this branch (its first step 0.01 m)
-    doubling = period_doubling(base, settings_of(base.square(), base, 0.01), MAX_POINTS, sides=(1,))
+    # the period-1 branch ends at 0.247 m, past the doubling; its first step 0.01 m
+    branch = continue_branch(
+        problem, KEY, to=0.247, step=0.01, max_points=MAX_POINTS, switch_branches=True
+    )
     seconds = time.perf_counter() - t0
-    points = [record(p) for p in doubling.arms[1]]
+    pd = next(p for p in branch.points if p.special == "stability")
+    arm = branch.offshoots[0]
     out = {
         "problem": "problems/vp_stability.yaml at r_VP from 0.255 m",
         "period_doubling_multiplier": {"parameter": pd.parameter, "note": pd.note},
-        "period_doubling_two_stride_branch_point": {
-            "parameter": doubling.parameter,
-            "parameter_error": doubling.parameter_error,
-            "kernel_antisymmetry": doubling.kernel_antisymmetry,
-        },
-        "end": doubling.ends[1],
-        "points": points,
+        "period_doubling_two_stride_branch_point": {"parameter": arm.switched_at},
+        "end": arm.end,
+        "points": [record(p) for p in arm.points],
         "seconds": seconds,
         "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }

@@ -165,7 +165,9 @@ def test_the_diagram_does_not_join_points_of_different_branches():
 @pytest.fixture(scope="module")
 def doubling(tmp_path_factory):
     """The body-frame VPA at 8 m/s (duty 0.5, damping and touch-down angle free) from r_VP =
-    0.255 m down through its period doubling near 0.248 m, switching onto period 2 there."""
+    0.255 m down through its period doubling near 0.248 m to 0.245 m, switching onto period 2
+    there: each half of the period-2 branch walked through its fold near 0.2446 m to the
+    point whose certificate ends it (``benchmarks/results/period_two.md``)."""
     from tslip_opt.branch_files import write_branch
     from tslip_opt.continuation import continue_branch
 
@@ -173,7 +175,7 @@ def doubling(tmp_path_factory):
         {"vp.radius": 0.255, "continuation": None}
     )
     branch = continue_branch(
-        problem, "vp.radius", step=0.01, max_points=3, directions=("down",), switch_branches=True
+        problem, "vp.radius", to=0.245, step=0.01, max_points=5, switch_branches=True
     )
     out = tmp_path_factory.mktemp("doubling")
     write_branch(out, branch, problem)
@@ -197,10 +199,10 @@ def test_period_doubling_switches_onto_certified_two_stride_gaits(doubling):
     assert spread < 0.1
     assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
     for offshoot in branch.offshoots:
-        assert len(offshoot.points) == 3
+        assert len(offshoot.points) == 5 and not offshoot.points[-1].solution.success
         # the two-stride system's branch point is the period doubling of the multipliers
         assert offshoot.switched_at == pytest.approx(pd["parameter"], abs=1e-6)
-        for p in offshoot.points:
+        for p in offshoot.points[:-1]:
             first, second = p.solution, p.second
             assert first.success and second.success, (first.message, second.message)
             assert first.verification["periodicity_residual"] <= PERIODICITY_TOL
@@ -217,7 +219,7 @@ def test_period_two_amplitude_grows_like_the_square_root_of_the_distance_to_the_
 
     branch, _ = doubling
     at = branch.offshoots[0].switched_at
-    points = branch.offshoots[0].points
+    points = branch.offshoots[0].points[:3]  # before its fold
     a = np.array([amplitude((p.solution, p.second)) for p in points])
     d = np.array([at - p.parameter for p in points])
     assert np.all(np.diff(d) > 0) and np.all(np.diff(a) > 0) and a[0] > 1e-3
@@ -239,7 +241,7 @@ def test_period_two_multipliers_join_the_squares_of_the_period_one_ones_at_the_d
     branch, _ = doubling
     pd = branch.points[_pd(branch)["index"]].solution.stability
     squares = np.array([complex(*m) ** 2 for m in pd["multipliers"]])
-    points = branch.offshoots[0].points
+    points = branch.offshoots[0].points[:3]  # before its fold
     critical = []
     for p in points:
         st = p.solution.stability
@@ -268,10 +270,80 @@ def test_the_two_halves_of_the_period_two_branch_are_its_gaits_with_the_strides_
 def test_the_period_two_points_are_written_with_both_strides(doubling, tmp_path):
     branch, data = doubling
     two = [p for p in data["points"] if p["period"] == 2]
-    assert len(two) == 6 and all(p["branch"] in (1, 2) for p in two)
+    assert len(two) == 10 and all(p["branch"] in (1, 2) for p in two)
     assert all(p["second_stride"].endswith("stride2/solution.json") for p in two)
     assert all(p["period_two_amplitude"] > 1e-3 for p in two)
     assert [b["period"] for b in data["branches"]] == [2, 2]
+
+
+FOLD_2 = 0.2445782  # m: the fold of the period-2 branch (benchmarks/results/period_two.md)
+
+
+def test_the_period_two_branch_locates_its_fold_with_the_one_stride_monitors(doubling):
+    """Each half of the period-2 branch turns back at a located fold (both strides certified
+    there) and ends where its certificate fails; the special point is written with its type
+    and the index of its two-stride record."""
+    branch, data = doubling
+    for offshoot in branch.offshoots:
+        special = [p for p in offshoot.points if p.special is not None]
+        assert [p.special for p in special] == ["fold"]
+        fold = special[0]
+        assert fold.parameter == pytest.approx(FOLD_2, abs=1e-6) and fold.parameter_error < 1e-6
+        assert fold.solution.success and fold.second.success
+        assert all(p.parameter > fold.parameter for p in offshoot.points if p is not fold)
+        assert "not_certified" in offshoot.end and "foot below ground" in offshoot.end
+    folds = [s for s in data["special_points"] if s["type"] == "fold"]
+    assert len(folds) == 2 and all(data["points"][s["index"]]["period"] == 2 for s in folds)
+    assert all(data["points"][s["index"]]["special"] == "fold" for s in folds)
+
+
+def test_the_period_two_gaits_born_in_the_subcritical_doubling_are_unstable(doubling):
+    """Exchange of stability at a flip: the period-1 gaits are stable below r_PD (the side the
+    period-2 gaits lie on) and unstable above it, so the period-2 gaits are born unstable,
+    their critical two-step multiplier real and just outside +1. Along the branch walked (to
+    past its fold) the spectral radius stays above 1: the stability monitor, watched at every
+    point, finds no crossing, and the outermost multiplier classifies as through +1."""
+    from tslip_opt.continuation import _crossing, _stability_value
+
+    branch, _ = doubling
+    pd = _pd(branch)["parameter"]
+    one = [p for p in branch.points if p.branch == 0 and p.special is None]
+    assert all((_stability_value((p.solution,)) < 0) == (p.parameter < pd) for p in one)
+    for offshoot in branch.offshoots:
+        certified = [p for p in offshoot.points if p.solution.success]
+        values = [_stability_value((p.solution, p.second)) for p in certified]
+        assert all(v > 0 for v in values) and values[0] < 5e-3
+        assert all(p.special != "stability" for p in offshoot.points)
+        for p in certified:
+            assert _crossing(p.solution.stability).startswith("through +1")
+
+
+def test_the_stability_monitor_locates_a_level_of_the_two_step_spectral_radius(
+    doubling, monkeypatch
+):
+    """The stability monitor's bisection on the two-stride system (the one-stride machinery,
+    ``continuation._change``), shifted to the level 1.01 of the spectral radius that the
+    period-2 branch crosses between its first two points: located to 1e-6 in r_VP, the
+    two-step map's spectral radius 1.01 there."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.gait_system import gait_system
+    from tslip_opt.period_two import period_doubling
+
+    branch, _ = doubling
+    gait = branch.points[_pd(branch)["index"]].solution
+    base = gait_system(gait.problem, "vp.radius", gait.raw.iterate.takeoff, gait.raw.iterate)
+    settings = cont._settings(base.square(), base, 0.01)
+    doubling = period_doubling(base, settings, sides=(1,))
+    shifted = lambda g: cont._stability_value(g) - 0.01  # noqa: E731
+    level = cont.Monitor("stability", shifted, cont._stability_note)
+    monkeypatch.setattr(cont, "MONITORS", (level,))
+    walk = cont._Walk(doubling.system, settings, 1, None, None, origin=doubling.origins[1])
+    points, _ = cont._walk(walk, -1)
+    located = [p for p in points if p.special == "stability"]
+    assert len(points) == 3 and len(located) == 1 and points[1] is located[0]
+    hit = located[0]
+    assert hit.parameter_error < 1e-6 and points[0].parameter > hit.parameter > points[2].parameter
+    assert hit.solution.stability["spectral_radius"] == pytest.approx(1.01, abs=1e-5)
 
 
 def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkeypatch):

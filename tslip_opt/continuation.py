@@ -26,7 +26,7 @@ from .errors import SpecError, TslipError
 from .gait_system import GUARD_BLOCKS, PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
-from .period_two import certified_gait, period_doubling
+from .period_two import TwoStrideSystem, certified_gait, certified_strides, period_doubling
 from .posed import pose, structure_key
 from .simulate import leg_state, vp_position
 from .solution import Solution
@@ -218,6 +218,7 @@ class _Walk:
     held: dict | None = None  # the problem changes holding a design variable at its bound
     offshoots: list | None = None  # where the branches switched onto go (None: no switching)
     origin: tuple | None = None  # (point, tangent) to start from, else the system's start
+    numbered_from: int = 0  # the branches switched onto before (a resumed branch's)
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
@@ -242,112 +243,197 @@ def _last(walk: _Walk, points: list) -> float:
     return points[-1].parameter if points else walk.system.lam0
 
 
+def _gait_at(system, y, problem=None, lam: float | None = None) -> tuple:
+    """The certified gait at the branch point ``y`` of ``system``, one ``Solution`` per
+    stride: re-solved by Newton's method at ``lam`` (default: y's parameter; ``problem``: the
+    problem there), or for the two-stride system (``period_two``) both strides re-simulated
+    as the corrector left them (``certified_strides``)."""
+    if isinstance(system, TwoStrideSystem):
+        return certified_strides(system, y)
+    lam = system.square().parameter(y) if lam is None else lam
+    problem = system.problem_at(lam) if problem is None else problem
+    return (certified_point(problem, system.takeoff, system.iterate(y[:-1], lam)),)
+
+
+def _point(lam, gait, special=None, error=None, note=None, heading=0, held=None) -> BranchPoint:
+    """The ``BranchPoint`` of the gait ``gait`` (its strides) at ``lam``: a period-2 gait's
+    first stride marked not certified when only its second fails."""
+    first, second = gait[0], gait[1] if len(gait) == 2 else None
+    if second is not None and first.success and not second.success:
+        first = first.with_status("not_certified", f"stride 2: {second.message}")
+    return BranchPoint(lam, first, special, error, note, heading, held, second=second)
+
+
 def _start(walk: _Walk, direction: int, points: list):
-    """The point and tangent a walk starts from: the system's start, or its ``origin`` (the
-    first point of a branch switched onto: certified and appended to ``points``); or why it
-    cannot start (that point is not certified)."""
+    """The point, tangent and gait a walk starts from: the system's start, or its ``origin``
+    (the first point of a branch switched onto: certified and appended to ``points``); or why
+    it cannot start (that point is not certified)."""
     system, square = walk.system, walk.system.square()
     if walk.origin is None:
         y = square.point(system.u0, system.lam0)
-        return y, start_tangent(square, y, direction), walk.first
+        gait = None if walk.first is None else (walk.first,)
+        return y, start_tangent(square, y, direction), gait
     y, t = walk.origin
     lam = square.parameter(y)
-    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
-    points.append(BranchPoint(lam, sol, heading=_sign(t), held=walk.held))
-    if walk.progress is not None:
-        walk.progress(points[-1])
+    gait = _gait_at(system, y)
+    _commit(walk, points, [_point(lam, gait, heading=_sign(t), held=walk.held)])
+    sol = points[-1].solution
     if not sol.success:
         return f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
-    return y, t, sol
+    return y, t, gait
 
 
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
-    """``_walk``, appending to ``points`` as it goes."""
+    """``_walk``, appending to ``points`` as it goes: each accepted point with the special
+    points located before it (``_commit``)."""
     system, square = walk.system, walk.system.square()
     begun = _start(walk, direction, points)
     if isinstance(begun, str):
         return points, begun
     y, t, first = begun
     walk = replace(walk, origin=None)  # a guard switch or a bound walks on from its own point
-    previous, last = (y, t), (y, first)
+    previous, last, batch = (y, t), (y, first), []
     for event in trace(square, y, t, walk.settings, walk.max_points):
         if event.kind == "end":
-            return points, event.detail
+            return _commit(walk, points, batch), event.detail
         lam, before = square.parameter(event.y), square.parameter(previous[0])
         past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
         lam = walk.to if past else lam
         problem = _problem_at(system, before, lam)
         if isinstance(problem, str):
-            return points, problem
-        sol = certified_point(problem, system.takeoff, system.iterate(event.y[:-1], lam))
-        beyond = None if sol.raw.converged else _beyond_bound(system, event.y)
-        if beyond is not None:
-            return points, _bound(walk, previous, event.y, beyond, points)
-        if not sol.success and not sol.raw.converged and guard_switch(sol):
-            return points, _switch(walk, previous, event.y, points)
-        if not sol.success and guard_switch(sol):  # a guard only the certificate shows
-            return points, _certificate_switch(walk, previous, event.y, sol, points)
+            return _commit(walk, points, batch), problem
+        gait = _gait_at(system, event.y, problem, lam)
+        turned = _turned(walk, previous, event.y, gait, points, batch)
+        if turned is not None:
+            return points, turned
         special = event.kind if event.kind != "point" and not past else None
-        point = BranchPoint(
-            lam,
-            sol,
-            special,
-            event.detail if special else None,
-            _special_note(system.key, special, lam),
-            heading=_sign(event.t),
-            held=walk.held,
-        )
-        points.append(point)
+        note = _special_note(system.key, special, lam)
+        error = event.detail if special else None
+        point = _point(lam, gait, special, error, note, _sign(event.t), walk.held)
+        sol = point.solution
+        if not sol.success:
+            ended = f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
+            return _commit(walk, points, [*batch, point]), ended
+        ys, gaits = (last[0], event.y), (last[1], gait)
+        changes = [c for m in MONITORS if (c := _change(walk, previous, ys, gaits, m)) is not None]
+        batch += [*sorted(changes, key=lambda c: (c.parameter - lam) * c.heading), point]
+        last = (event.y, gait)
+        if past:
+            return _commit(walk, points, batch), f"reached {system.key} = {walk.to:g}"
+        if event.kind == "point":
+            _commit(walk, points, batch)
+            previous = (event.y, event.t)
+    return _commit(walk, points, batch), BUDGET
+
+
+def _turned(walk: _Walk, previous, y, gait: tuple, points: list, batch: list) -> str | None:
+    """Where the gait at the corrected point ``y`` leaves the branch's bounds (``_bound``) or
+    take-off guard (``_switch``, ``_certificate_switch``): ``batch`` committed, the point
+    where it does located, the walk gone on past it where it can, and why it ended; None when
+    ``y`` does neither. Newton's solve checks the bounds of a one-stride gait (its failure
+    shows them); the two-stride corrector does not, so they are checked at each of its
+    points."""
+    converged = gait[0].raw.converged
+    beyond = _beyond_bound(walk.system, y) if not converged or len(gait) == 2 else None
+    failed = next((s for s in gait if not s.success), None)
+    if beyond is None and (failed is None or not guard_switch(failed)):
+        return None
+    _commit(walk, points, batch)
+    if beyond is not None:
+        return _bound(walk, previous, y, beyond, points)
+    if not converged:
+        return _switch(walk, previous, y, points)
+    return _certificate_switch(walk, previous, y, failed, points)
+
+
+def _commit(walk: _Walk, points: list, batch: list) -> list:
+    """Append ``batch`` (a point and the special points located before it) to ``points``,
+    report each, then switch at its branch points and period doublings (``_switched_off``):
+    a Ctrl-C leaves every located point recorded and a switch it cuts short not walked (its
+    branches dropped: a resumed branch walks it whole, ``switch_pending``)."""
+    first = len(points)
+    points += batch
+    batch.clear()
+    for point in points[first:]:
         if walk.progress is not None:
             walk.progress(point)
-        if special == "singular" and point.note is None and sol.success:
-            points[-1] = _branch_off(walk, point, event)
-        if not sol.success:
-            return points, f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
-        ys, sols = (last[0], event.y), (last[1], sol)
-        changes = [c for m in MONITORS if (c := _change(walk, previous, ys, sols, m)) is not None]
-        for change in sorted(changes, key=lambda c: (c.parameter - lam) * c.heading):
-            points.insert(len(points) - 1, _period_two_off(walk, change))
-        last = (event.y, sol)
-        if past:
-            return points, f"reached {system.key} = {walk.to:g}"
-        if event.kind == "point":
-            previous = (event.y, event.t)
-    return points, BUDGET
+    for i in range(first, len(points)):
+        points[i] = _switched_off(walk, points[i])
+    return points
+
+
+def _switched_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
+    """``point`` after switching at it when it is a branch point (``_branch_off``) or a period
+    doubling (``_period_two_off``) and the walk switches (``switch_branches``)."""
+    if walk.offshoots is None or not point.solution.success or point.switched_to:
+        return point
+    if point.special == "singular" and point.note is None:
+        switch = _branch_off
+    elif point.special == "stability" and "through -1" in point.note:
+        switch = _period_two_off
+    else:
+        return point
+    found = len(walk.offshoots)
+    try:
+        return switch(walk, point)
+    except KeyboardInterrupt:
+        del walk.offshoots[found:]  # walked whole when the branch is resumed
+        raise
 
 
 def _offshoot(walk: _Walk, period: int, at: float, side: int, points, end: str) -> int:
     """Record a branch switched onto (its points labelled with its number); its number."""
-    number = len(walk.offshoots) + 1
+    number = walk.numbered_from + len(walk.offshoots) + 1
     labelled = tuple(replace(p, branch=number) for p in points)
     walk.offshoots.append(Offshoot(number, period, at, side, labelled, end))
     return number
 
 
-def _branch_off(walk: _Walk, point: BranchPoint, event) -> BranchPoint:
-    """At the located branch point ``point`` (``event``: its point and tangent) of the branch
-    walked: the other branch through it, by Keller's perpendicular switch, walked out in both
-    its directions (``Offshoot``s, not switching again); ``point`` saying so."""
-    if walk.offshoots is None:
-        return point
+def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) -> tuple:
+    """The branches of ``period`` switched onto at ``at``, each walked out of its ``origin``
+    (side -> (point, tangent) of its first point in ``system``, or why there is none) as an
+    ``Offshoot`` that does not switch again; their numbers. Period-2 branches end at a guard
+    switch and are not stopped at ``to``: their corrector holds both strides' parameter."""
     numbers = []
-    for side in (1, -1):
-        try:
-            y, t = switch_branch(
-                walk.system.square(), event.y, event.t, walk.settings.step, walk.settings, side
-            )
-        except RuntimeError as exc:
-            numbers.append(_offshoot(walk, 1, point.parameter, side, (), f"no switch: {exc}"))
+    for side, origin in origins.items():
+        if isinstance(origin, str):
+            numbers.append(_offshoot(walk, period, at, side, (), origin))
             continue
         arm = replace(
-            walk, origin=(y, t), offshoots=None, first=None, max_points=walk.max_points - 1
-        )  # the origin counts as its first point
-        walked, end = _walk(arm, _sign(t))
-        numbers.append(_offshoot(walk, 1, point.parameter, side, walked, end))
+            walk,
+            system=system,
+            origin=origin,
+            offshoots=None,
+            first=None,
+            max_points=walk.max_points - 1,  # the origin counts as its first point
+            switches=walk.switches if period == 1 else 0,
+            to=walk.to if period == 1 else None,
+        )
+        walked, end = _walk(arm, _sign(origin[1]))
+        numbers.append(_offshoot(walk, period, at, side, walked, end))
         if end == INTERRUPTED:  # a Ctrl-C ends the whole branch, not only this one
             raise KeyboardInterrupt
+    return tuple(numbers)
+
+
+def _branch_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
+    """At the located branch point ``point`` of the branch walked: the other branch through
+    it, by Keller's perpendicular switch from its gait, walked out in both its directions;
+    ``point`` saying so."""
+    sol = point.solution
+    system = gait_system(sol.problem, walk.system.key, walk.system.takeoff, sol.raw.iterate)
+    square = system.square()
+    y = square.point(system.u0, system.lam0)
+    t = start_tangent(square, y, point.heading or 1)
+    origins = {}
+    for side in (1, -1):
+        try:
+            origins[side] = switch_branch(square, y, t, walk.settings.step, walk.settings, side)
+        except RuntimeError as exc:
+            origins[side] = f"no switch: {exc}"
+    numbers = _walk_offshoots(walk, 1, point.parameter, walk.system, origins)
     note = f"branch point: switched onto branches {numbers[0]} and {numbers[1]}"
-    return replace(point, note=note, switched_to=tuple(numbers))
+    return replace(point, note=note, switched_to=numbers)
 
 
 def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
@@ -355,42 +441,21 @@ def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     walked: the branch of period-2 gaits leaving it (``period_two.period_doubling``), both
     its halves (the same gaits with the strides swapped) as ``Offshoot``s of two-stride
     points; ``point`` saying where the two-stride system's branch point is."""
-    if walk.offshoots is None or point.special != "stability" or "through -1" not in point.note:
-        return point
     sol, system = point.solution, walk.system
     try:
         base = gait_system(sol.problem, system.key, system.takeoff, sol.raw.iterate)
-        doubling = period_doubling(base, walk.settings, walk.max_points)
+        doubling = period_doubling(base, walk.settings)
     except (RuntimeError, TslipError) as exc:
         number = _offshoot(walk, 2, point.parameter, 1, (), f"no period-2 branch: {exc}")
         return replace(point, switched_to=(number,))
-    numbers = []
-    for side, arm in doubling.arms.items():
-        before, made = doubling.parameter, []
-        for p in arm:
-            first, second = p.strides
-            if not p.success and first.success:  # the point fails by its second stride
-                first = first.with_status("not_certified", p.failure)
-            made.append(
-                BranchPoint(
-                    p.parameter,
-                    first,
-                    p.special,
-                    p.parameter_error,
-                    heading=int(np.sign(p.parameter - before)),
-                    held=walk.held,
-                    second=second,
-                )
-            )
-            before = p.parameter
-        numbers.append(_offshoot(walk, 2, doubling.parameter, side, made, doubling.ends[side]))
+    numbers = _walk_offshoots(walk, 2, doubling.parameter, doubling.system, doubling.origins)
     note = (
         f"{point.note}; the two-stride gaits branch off at {system.key} = "
         f"{doubling.parameter:.9g} (+-{doubling.parameter_error:.1e}), leaving it opposite "
         f"in the two strides (|e1 + e2| / |e1 - e2| = {doubling.kernel_antisymmetry:.2g}): "
         f"branches {', '.join(map(str, numbers))} (period 2)"
     )
-    return replace(point, note=note, switched_to=tuple(numbers))
+    return replace(point, note=note, switched_to=numbers)
 
 
 def _sign(t: np.ndarray) -> int:
@@ -407,20 +472,20 @@ def _radius(sol: Solution) -> float | None:
 
 @dataclass(frozen=True)
 class Monitor:
-    """A test function watched along a branch: where ``value`` (of a certified gait; None:
-    not defined there) changes sign between two points, a special point ``kind`` is located;
-    ``note(before, after)`` says what changed."""
+    """A test function watched along a branch: where ``value`` (of a certified gait: its
+    strides; None: not defined there) changes sign between two points, a special point
+    ``kind`` is located; ``note(before, after)`` says what changed."""
 
     kind: str
     value: object
     note: object
 
 
-def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | None:
-    """The point between two consecutive certified points ``ys`` (gaits ``sols``) where the
+def _change(walk: _Walk, previous, ys, gaits, monitor: Monitor) -> BranchPoint | None:
+    """The point between two consecutive certified points ``ys`` (gaits ``gaits``) where the
     monitor's value changes sign, located on the segment from ``previous`` (each trial point
     solved and certified); None without a change."""
-    values = [None if s is None else monitor.value(s) for s in sols]
+    values = [None if g is None else monitor.value(g) for g in gaits]
     if None in values or values[0] * values[1] >= 0:
         return None
     system, square = walk.system, walk.system.square()
@@ -428,11 +493,12 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
 
     def gait(y):
         """The certified gait at the branch point ``y`` (the monitor defined there)."""
-        lam = square.parameter(y)
-        sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
-        if not sol.success or monitor.value(sol) is None:
-            raise TslipError(f"locating a {monitor.kind} point: {sol.status}: {sol.message}")
-        return sol
+        found = _gait_at(system, y)
+        failed = next((s for s in found if not s.success), None)
+        if failed is not None or monitor.value(found) is None:
+            why = f"{failed.status}: {failed.message}" if failed else "the monitor is undefined"
+            raise TslipError(f"locating a {monitor.kind} point: {why}")
+        return found
 
     hit = locate_zero(
         square,
@@ -443,29 +509,21 @@ def _change(walk: _Walk, previous, ys, sols, monitor: Monitor) -> BranchPoint | 
         lambda y, t: monitor.value(gait(y)),
         start=float(t0 @ (ys[0] - y0)),
     )
-    point = BranchPoint(
-        square.parameter(hit.y),
-        gait(hit.y),
-        monitor.kind,
-        hit.p_error,
-        monitor.note(*sols),
-        _sign(hit.t),
-        walk.held,
-    )
-    if walk.progress is not None:
-        walk.progress(point)
-    return point
+    at = square.parameter(hit.y)
+    note = monitor.note(*gaits)
+    return _point(at, gait(hit.y), monitor.kind, hit.p_error, note, _sign(hit.t), walk.held)
 
 
-def _stability_value(sol: Solution) -> float | None:
-    """Spectral radius less 1 (> 0: unstable)."""
-    radius = _radius(sol)
+def _stability_value(gait: tuple) -> float | None:
+    """Spectral radius less 1 (> 0: unstable) of the gait's return map (of a period-2 gait:
+    its two-step map, ``period_two.two_stride_stability``)."""
+    radius = _radius(gait[0])
     return None if radius is None else radius - 1
 
 
-def _stability_note(before: Solution, after: Solution) -> str:
-    """How the spectral radius crosses 1 between ``before`` and ``after``."""
-    return _crossing((before if _stability_value(before) > 0 else after).stability)
+def _stability_note(before: tuple, after: tuple) -> str:
+    """How the spectral radius crosses 1 between the gaits ``before`` and ``after``."""
+    return _crossing((before if _stability_value(before) > 0 else after)[0].stability)
 
 
 def _vp_side(sol: Solution) -> float | None:
@@ -480,18 +538,28 @@ def _vp_side(sol: Solution) -> float | None:
     return float(e[0] * w[1] - e[1] * w[0])
 
 
-def _vp_note(before: Solution, after: Solution) -> str:
-    """Which VP region the branch leaves and enters."""
+def _vp_sides(gait: tuple) -> float | None:
+    """The product of the strides' ``_vp_side``: its sign changes where one stride's does."""
+    sides = [_vp_side(s) for s in gait]
+    return None if None in sides else float(np.prod(sides))
+
+
+def _vp_note(before: tuple, after: tuple) -> str:
+    """Which VP region the branch leaves and enters (of a period-2 gait: in which stride)."""
     name = {True: "VPBL", False: "VPB"}
-    return (
-        f"{name[_vp_side(before) > 0]} -> {name[_vp_side(after) > 0]} (the VP crosses the "
-        f"foot-hip line at touch-down)"
-    )
+    sides = zip(map(_vp_side, before), map(_vp_side, after))
+    stride = [f"stride {k + 1}: " if len(before) > 1 else "" for k in range(len(before))]
+    changed = [
+        f"{stride[k]}{name[a > 0]} -> {name[b > 0]}"
+        for k, (a, b) in enumerate(sides)
+        if (a > 0) != (b > 0)
+    ]
+    return f"{'; '.join(changed)} (the VP crosses the foot-hip line at touch-down)"
 
 
 MONITORS = (
     Monitor("stability", _stability_value, _stability_note),
-    Monitor("vp_region", _vp_side, _vp_note),
+    Monitor("vp_region", _vp_sides, _vp_note),
 )
 
 
@@ -519,43 +587,43 @@ def _flight_index(system: GaitSystem) -> int:
     return build_nlp(system.nlp_key).layout.slices["T"].start + 2
 
 
-def _beyond_bound(system: GaitSystem, y: np.ndarray) -> tuple[int, float] | None:
+def _beyond_bound(system, y: np.ndarray) -> tuple[int, int, float] | None:
     """The free design variable or the flight time (its bound 0: the flight phase vanishes)
-    that the point ``y`` puts furthest outside its bounds: (its index in the decision vector,
-    the bound it crosses, scaled), or None."""
+    that the point ``y`` puts furthest outside its bounds in any stride: (the stride, its
+    index in the decision vector, the bound it crosses, scaled), or None."""
     nlp = build_nlp(system.nlp_key)
     lbx, ubx = pose(system.problem).bounds(nlp)[:2]
     idx = np.r_[np.arange(lbx.size)[nlp.layout.slices["D"]], _flight_index(system)]
-    x = system.x_of(y[:-1])
-    over = np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx])
+    xs = system.vectors(y[:-1])
+    over = np.array([np.maximum(lbx[idx] - x[idx], x[idx] - ubx[idx]) for x in xs])
     if over.max() <= 0:
         return None
-    k = int(idx[np.argmax(over)])
-    return k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
+    stride, i = np.unravel_index(np.argmax(over), over.shape)
+    k, x = int(idx[i]), xs[stride]
+    return int(stride), k, float(ubx[k] if x[k] > ubx[k] else lbx[k])
 
 
 def _locate_certified(walk: _Walk, previous, y_fail, test):
     """Where ``test`` vanishes on the segment from ``previous`` towards the corrected point
-    ``y_fail``: the located point, its parameter value and its certified gait."""
+    ``y_fail``: the located point, its parameter value and its certified gait (strides)."""
     system, square = walk.system, walk.system.square()
     y0, t0 = previous
     hit = locate_zero(square, y0, t0, float(t0 @ (y_fail - y0)), walk.settings, test)
-    lam = square.parameter(hit.y)
-    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(hit.y[:-1], lam))
-    return hit, lam, sol
+    return hit, square.parameter(hit.y), _gait_at(system, hit.y)
 
 
-def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: list) -> str:
+def _bound(walk: _Walk, previous, y_fail, beyond: tuple, points: list) -> str:
     """A free design variable (or the flight time) that the corrected point ``y_fail`` takes
     beyond its bound: the point where it reaches it, located on the segment from ``previous``
     and certified. A vanishing flight phase ends the branch; at a design bound the branch goes
     on with the variable held there (``_hold``) where it can. Appends to ``points`` and says
     why the branch ended."""
     system = walk.system
-    k, bound = beyond
-    hit, lam, sol = _locate_certified(
-        walk, previous, y_fail, lambda y, t: system.x_of(y[:-1])[k] - bound
+    stride, k, bound = beyond
+    hit, lam, gait = _locate_certified(
+        walk, previous, y_fail, lambda y, t: system.vectors(y[:-1])[stride][k] - bound
     )
+    sol = gait[0]
     if k == _flight_index(system):
         kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
     else:
@@ -563,9 +631,8 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple[int, float], points: lis
         name = dp.DESIGN[nlp.layout.design_index[k - nlp.layout.slices["D"].start]].name
         kind = "bound"
         note = f"free.{name} reaches its bound ({dp.file_values(sol.raw.iterate.D)[name]:.6g})"
-    points.append(BranchPoint(lam, sol, kind, hit.p_error, note, _sign(hit.t), walk.held))
-    if walk.progress is not None:
-        walk.progress(points[-1])
+    _commit(walk, points, [_point(lam, gait, kind, hit.p_error, note, _sign(hit.t), walk.held)])
+    sol = points[-1].solution
     if name is None:
         return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
     following = _hold(walk, sol, name, len(points))
@@ -582,6 +649,8 @@ def _hold(walk: _Walk, sol: Solution, name: str, used: int):
     problem, key = sol.problem, walk.system.key
     if not sol.success:
         return "the bound point is not certified"
+    if isinstance(walk.system, TwoStrideSystem):
+        return "a period-2 branch is not continued with it held (not supported)"
     duty = problem.gait.duty_factor
     if walk.held is not None or duty is None or duty.target is None or key.startswith("gait.duty"):
         return (
@@ -606,7 +675,7 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     values = system.guards(y_fail[:-1], square.parameter(y_fail))
     row = int(np.argmin(values))
     label = system.guard_label(row)
-    hit, lam, sol = _locate_certified(
+    hit, lam, (sol,) = _locate_certified(
         walk, previous, y_fail, lambda y, t: system.guards(y[:-1], square.parameter(y))[row]
     )
     corner = label.startswith("takeoff_other_guards")
@@ -616,9 +685,8 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
         if corner
         else f"grazing: {label} reaches zero inside the stance"
     )
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held))
-    if walk.progress is not None:
-        walk.progress(points[-1])
+    point = _point(lam, (sol,), "guard_switch", hit.p_error, note, _sign(hit.t), walk.held)
+    _commit(walk, points, [point])
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
@@ -658,16 +726,14 @@ def _simulated_guard(sol: Solution) -> str | None:
 
 def _certificate_side(walk: _Walk, y) -> float:
     """+1 where the gait at the branch point ``y`` is certified on the walk's guard, -1 where
-    its certificate shows another guard (``guard_switch``): the test function whose sign
-    change bisection locates; a ``TslipError`` for any other failure there."""
-    system, square = walk.system, walk.system.square()
-    lam = square.parameter(y)
-    sol = certified_point(system.problem_at(lam), system.takeoff, system.iterate(y[:-1], lam))
-    if sol.success:
+    its certificate (of either stride) shows another guard (``guard_switch``): the test
+    function whose sign change bisection locates; a ``TslipError`` for any other failure."""
+    failed = [s for s in _gait_at(walk.system, y) if not s.success]
+    if not failed:
         return 1.0
-    if sol.raw.converged and guard_switch(sol):
+    if all(s.raw.converged and guard_switch(s) for s in failed):
         return -1.0
-    raise TslipError(f"locating a guard switch: {sol.status}: {sol.message}")
+    raise TslipError(f"locating a guard switch: {failed[0].status}: {failed[0].message}")
 
 
 def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points: list) -> str:
@@ -678,7 +744,7 @@ def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points:
     on with the simulated take-off guard held where a gait of it is certified there, else
     ends. Appends to ``points`` and says why the branch ended."""
     system = walk.system
-    hit, lam, sol = _locate_certified(
+    hit, lam, gait = _locate_certified(
         walk, previous, y_fail, lambda y, t: _certificate_side(walk, y)
     )
     new = _simulated_guard(failed)
@@ -689,9 +755,8 @@ def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points:
         if new is not None
         else f"grazing, shown by the certificate only: {'; '.join(guards)}"
     )
-    points.append(BranchPoint(lam, sol, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held))
-    if walk.progress is not None:
-        walk.progress(points[-1])
+    point = _point(lam, gait, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held)
+    sol = _commit(walk, points, [point])[-1].solution
     if not sol.success or new is None or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"

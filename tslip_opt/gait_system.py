@@ -135,6 +135,10 @@ class GaitSystem:
         x[self.free] = u
         return x
 
+    def vectors(self, u) -> tuple[np.ndarray]:
+        """The scaled decision vector of each stride (one; ``period_two``'s system has two)."""
+        return (self.x_of(u),)
+
     def evaluate(self, u, lam):
         """F, dF/du, dF/dlambda at (``u``, ``lam``) (``_evaluate``), the last result kept for
         the next call at the same point (read-only arrays)."""

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import design_parameters as dp
 from .analysis import analyze, targets_of
-from .arclength import Settings, SquareSystem, locate_branch_point, switch_branch, trace
+from .arclength import Settings, SquareSystem, locate_branch_point, switch_branch
 from .errors import TslipError
 from .gait_system import PARAMETERS, GaitSystem
 from .iterate import Iterate, RawSolve
@@ -120,6 +120,17 @@ class TwoStrideSystem:
     base: GaitSystem
     second: np.ndarray  # indices (of the decision vector) of stride 2's own unknowns
     shared: np.ndarray  # over ``base.free``: 1.0 where a design value (shared), else 0.0
+
+    # the one-stride system's problem, parameter, guard and NLP, which both strides share
+    problem = property(lambda self: self.base.problem)
+    key = property(lambda self: self.base.key)
+    lam0 = property(lambda self: self.base.lam0)
+    takeoff = property(lambda self: self.base.takeoff)
+    nlp_key = property(lambda self: self.base.nlp_key)
+
+    def problem_at(self, lam: float):
+        """The validated problem with the parameter at ``lam``."""
+        return self.base.problem_at(lam)
 
     @property
     def _function(self):
@@ -244,96 +255,39 @@ def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution,
 
 
 @dataclass(frozen=True)
-class PeriodTwoPoint:
-    """A point of a period-2 branch: its parameter and its two certified strides; for a
-    located fold or branch point of the branch its type and parameter error bound."""
-
-    parameter: float
-    strides: tuple  # (Solution, Solution)
-    special: str | None = None  # "fold" or "singular" (``arclength.trace``'s events)
-    parameter_error: float | None = None
-
-    @property
-    def success(self) -> bool:
-        return all(s.success for s in self.strides)
-
-    @property
-    def amplitude(self) -> float:
-        return amplitude(self.strides)
-
-    @property
-    def failure(self) -> str:
-        """What failed, stride by stride ("" when both are certified)."""
-        return "; ".join(
-            f"stride {k + 1}: {s.message}" for k, s in enumerate(self.strides) if not s.success
-        )
-
-
-@dataclass(frozen=True)
 class PeriodDoubling:
-    """The branch point of the two-stride system at a period doubling and the period-2 arms
-    leaving it (``sides`` +1 and -1: the same gaits with their strides swapped)."""
+    """The branch point of the two-stride system at a period doubling and where the period-2
+    branch leaves it along each side (+1 and -1: the same gaits with their strides swapped)."""
 
+    system: TwoStrideSystem
     parameter: float
     parameter_error: float
     kernel_antisymmetry: float  # |e1 + e2| / |e1 - e2| of the switch direction's strides
-    arms: dict  # side -> tuple of PeriodTwoPoints, outwards
-    ends: dict  # side -> why it ended
+    origins: dict  # side -> (point, tangent) of the period-2 branch's first point, or why none
 
 
-def period_two_arm(system: TwoStrideSystem, y, t, settings: Settings, max_points: int):
-    """The certified points of the two-stride branch from (``y``, ``t``), its located folds
-    and branch points among them, and why it ended (a point that fails its certificate ends
-    it, kept)."""
-    square = system.square()
-    points = []
-    for event in trace(square, y, t, settings, max_points - 1):
-        if event.kind == "end":
-            return points, event.detail
-        special = None if event.kind == "point" else event.kind
-        points.append(
-            PeriodTwoPoint(
-                square.parameter(event.y),
-                certified_strides(system, event.y),
-                special,
-                event.detail if special else None,
-            )
-        )
-        if not points[-1].success:
-            return points, f"not certified: {points[-1].failure}"
-    return points, "the point budget is used up"
-
-
-def period_doubling(
-    base: GaitSystem, settings: Settings, max_points: int, sides=(1, -1)
-) -> PeriodDoubling:
+def period_doubling(base: GaitSystem, settings: Settings, sides=(1, -1)) -> PeriodDoubling:
     """From the period-1 gait of ``base`` at a period doubling (a multiplier through -1): the
     branch point of its two-stride system (the doubled gait's branch crosses the period-2
-    branch there), located near it, and the period-2 branch continued from it along each of
+    branch there), located near it, and the first point of the period-2 branch along each of
     ``sides`` by Keller's switch (the kernel direction that leaves the doubled branch: the -1
-    eigenvector, opposite in the two strides), each point certified over two strides."""
+    eigenvector, opposite in the two strides); ``continuation`` walks them on."""
     system = two_stride_system(base)
     square = system.square()
     hit = locate_branch_point(
         square, square.point(system.doubled(base.u0), base.lam0), settings, settings.step
     )
-    arms, ends, spread = {}, {}, np.nan
+    origins, spread = {}, np.nan
     for side in sides:
         try:
-            y, t = _switched(square, hit, settings, side)
+            origins[side] = _switched(square, hit, settings, side)
         except RuntimeError as exc:
-            arms[side], ends[side] = (), f"no switch onto the period-2 branch: {exc}"
+            origins[side] = f"no switch onto the period-2 branch: {exc}"
             continue
-        first = PeriodTwoPoint(square.parameter(y), certified_strides(system, y))
+        y = origins[side][0]
         d1, d2 = (v - w for v, w in zip(system.vectors(y[:-1]), system.vectors(hit.y[:-1])))
         spread = float(np.linalg.norm(d1 + d2) / np.linalg.norm(d1 - d2))
-        rest, ends[side] = (
-            period_two_arm(system, y, t, settings, max_points)
-            if first.success
-            else ([], f"not certified: {first.failure}")
-        )
-        arms[side] = (first, *rest)
-    return PeriodDoubling(square.parameter(hit.y), hit.p_error, spread, arms, ends)
+    return PeriodDoubling(system, square.parameter(hit.y), hit.p_error, spread, origins)
 
 
 def _switched(square: SquareSystem, hit, settings: Settings, side: int, tries: int = 4):
