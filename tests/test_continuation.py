@@ -374,7 +374,7 @@ def test_guard_switch_is_located_and_the_branch_goes_on_with_the_other_guard():
 
 def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
     from tslip_opt.branch_files import write_branch
-    from tslip_opt.continuation import INTERRUPTED, continue_branch
+    from tslip_opt.continuation import INTERRUPTED, NOT_STARTED, continue_branch
 
     seen = []
 
@@ -384,7 +384,7 @@ def test_ctrl_c_ends_the_branch_and_keeps_the_points_computed(slip, tmp_path):
             raise KeyboardInterrupt
 
     branch = continue_branch(slip, ANGLE, step=0.5, max_points=10, progress=interrupt_at_the_second)
-    assert branch.interrupted and branch.ends == {"up": INTERRUPTED}  # "down" not started
+    assert branch.interrupted and branch.ends == {"up": INTERRUPTED, "down": NOT_STARTED}
     assert [p.parameter for p in branch.points[1:]] == [p.parameter for p in seen]
     assert all(p.solution.success for p in branch.points)
     data = json.loads((write_branch(tmp_path, branch, slip) / "branch.json").read_text())

@@ -53,6 +53,13 @@ class PitchforkGaits(GaitSystem):
         return np.r_[F, z * (lam - AT) - z**3], J, np.r_[Fp, z]
 
 
+def with_pitchfork(*args) -> PitchforkGaits:
+    """``gait_system`` with the pitchfork appended (``PitchforkGaits``)."""
+    from tslip_opt.gait_system import gait_system
+
+    return PitchforkGaits(**_fields(gait_system(*args)))
+
+
 @pytest.fixture(scope="module")
 def pitchfork(tmp_path_factory):
     """The SLIP from 55 deg up through the pitchfork at 55.5 deg, switching there."""
@@ -60,11 +67,6 @@ def pitchfork(tmp_path_factory):
     from tslip_opt.branch_files import write_branch
 
     made = cont.gait_system
-
-    def with_pitchfork(*args):
-        system = made(*args)
-        return PitchforkGaits(**_fields(system))
-
     slip = load_problem(ROOT / "problems" / "slip.yaml")
     cont.gait_system = with_pitchfork
     try:
@@ -368,6 +370,154 @@ def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkey
     for flag in ([], ["--switch-branches"]):
         assert main([*command, *flag, "--quiet", "-o", str(tmp_path / str(len(flag)))]) != 0
     assert asked == [False, True]
+
+
+# --- a resumed branch switches as the uninterrupted run does ----------------------------
+
+
+def _masked(text):
+    """``text`` with its numbers masked (they agree to the location's tolerance, not digit
+    for digit)."""
+    return None if text is None else re.sub(r"[-+]?\d[\d.]*(e[-+]?\d+)?", "#", text)
+
+
+def assert_same_branch(resumed: dict, whole: dict):
+    """Two branch.json contents describe the same branch: every point (in order, with its
+    branch, period, status, type and design), special point, branch switched onto and end;
+    parameters to the special points' location tolerance."""
+    same = ("status", "special", "branch", "period", "takeoff_condition", "heading", "held")
+    assert len(resumed["points"]) == len(whole["points"])
+    for p, q in zip(resumed["points"], whole["points"]):
+        assert {k: p[k] for k in same} == {k: q[k] for k in same}
+        assert p["parameter"] == pytest.approx(q["parameter"], abs=1e-6)
+        assert p["design"] == pytest.approx(q["design"], rel=1e-5)
+        assert _masked(p["note"]) == _masked(q["note"])
+    special = ("type", "index", "switched_to", "located", "status")
+    assert len(resumed["special_points"]) == len(whole["special_points"])
+    for s, t in zip(resumed["special_points"], whole["special_points"]):
+        assert {k: s.get(k) for k in special} == {k: t.get(k) for k in special}
+        assert s["parameter"] == pytest.approx(t["parameter"], abs=1e-6)
+    keys = ("branch", "period", "side", "points")
+    assert [{k: b[k] for k in keys} for b in resumed["branches"]] == [
+        {k: b[k] for k in keys} for b in whole["branches"]
+    ]
+    for b, c in zip(resumed["branches"], whole["branches"]):
+        assert b["switched_at"] == pytest.approx(c["switched_at"], abs=1e-6)
+        assert _masked(b["end"]) == _masked(c["end"])
+    assert {k: _masked(v) for k, v in resumed["ends"].items()} == {
+        k: _masked(v) for k, v in whole["ends"].items()
+    }
+
+
+def _interrupting(progress, at: int):
+    """``progress`` that raises a Ctrl-C on its ``at``-th call."""
+    calls = []
+
+    def interrupt(point):
+        calls.append(point)
+        progress(point)
+        if len(calls) == at:
+            raise KeyboardInterrupt
+
+    return interrupt
+
+
+@pytest.fixture(scope="module")
+def pitchfork_whole(tmp_path_factory):
+    """`tslip-opt continue --switch-branches` of the pitchfork SLIP from 55 to 55.55 deg:
+    its points 55.3 deg, the branch point 55.5 deg and 55.55 deg, both halves of the other
+    branch walked from there; branch.json."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.cli import main
+
+    made = cont.gait_system
+    out = tmp_path_factory.mktemp("whole") / "b"
+    cont.gait_system = with_pitchfork
+    try:
+        assert main([*PITCHFORK_COMMAND, "-o", str(out)]) == 0
+    finally:
+        cont.gait_system = made
+    return json.loads((out / "branch.json").read_text())
+
+
+PITCHFORK_COMMAND = [
+    "continue",
+    str(ROOT / "problems" / "slip.yaml"),
+    "--parameter",
+    ANGLE,
+    "--to",
+    "55.55",
+    "--step",
+    "0.3",
+    "--max-points",
+    "3",
+    "--switch-branches",
+    "--quiet",
+]
+
+
+@pytest.mark.parametrize(
+    "at",
+    [
+        1,  # at 55.3 deg: the branch point is found after the resume
+        2,  # at the branch point: its switch not walked, the branch's last point at --to
+        4,  # in the first half of the other branch: the switch dropped, walked whole again
+    ],
+)
+def test_a_resumed_branch_switches_as_the_uninterrupted_run(
+    pitchfork_whole, tmp_path, at, monkeypatch
+):
+    """The same command interrupted by a Ctrl-C at its ``at``-th point (exit 130), then run
+    again on its directory: branch.json describes the branch of the uninterrupted run."""
+    import tslip_opt.continuation as cont
+    from tslip_opt import cli
+
+    assert [s["type"] for s in pitchfork_whole["special_points"]] == ["singular"]
+    assert [b["branch"] for b in pitchfork_whole["branches"]] == [1, 2]
+    monkeypatch.setattr(cont, "gait_system", with_pitchfork)
+    made = cli._branch_progress
+
+    def interrupting(key, total, quiet):
+        progress, bar = made(key, total, quiet)
+        return _interrupting(progress, at), bar
+
+    command = [*PITCHFORK_COMMAND, "-o", str(tmp_path / "b")]
+    monkeypatch.setattr(cli, "_branch_progress", interrupting)
+    assert cli.main(command) == cli.EXIT_INTERRUPTED
+    first = json.loads((tmp_path / "b" / "branch.json").read_text())
+    assert first["ends"]["up"] == cont.INTERRUPTED and first["branches"] == []
+    unswitched = [s["type"] for s in first["special_points"] if "switched_to" not in s]
+    assert unswitched == ([] if at == 1 else ["singular"])
+    monkeypatch.setattr(cli, "_branch_progress", made)
+    assert cli.main(command) == 0
+    assert_same_branch(json.loads((tmp_path / "b" / "branch.json").read_text()), pitchfork_whole)
+
+
+@pytest.mark.parametrize("at", [1, 3])  # at the period doubling; in its first period-2 half
+def test_a_resumed_branch_switches_at_a_period_doubling_found_before(doubling, tmp_path, at):
+    """The doubling run interrupted at its ``at``-th point, before the switch onto period 2
+    was walked, then resumed in Python: the same branch, the period-2 halves included."""
+    from tslip_opt.branch_files import read_branch, write_branch
+    from tslip_opt.branch_resume import resume_branch
+    from tslip_opt.continuation import continue_branch
+
+    branch, whole = doubling
+    walk = dict(to=0.245, step=0.01, max_points=5)
+    problem = branch.start.solution.problem
+    cut = continue_branch(
+        problem,
+        "vp.radius",
+        switch_branches=True,
+        progress=_interrupting(lambda p: None, at),
+        **walk,
+    )
+    assert cut.interrupted and cut.offshoots == ()
+    assert [(p.special, p.switched_to) for p in cut.points if p.special] == [("stability", ())]
+    write_branch(tmp_path, cut, problem)
+    saved = resume_branch(
+        read_branch(tmp_path, problem, "vp.radius"), problem, "vp.radius", True, **walk
+    )
+    assert_same_branch(saved.data, whole)
 
 
 @pytest.mark.parametrize(

@@ -424,7 +424,8 @@ def _cmd_fold_curve(args, problem, settings: dict) -> int:
 
 def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
-    from .branch_files import read_branch, resume_branch, write_branch
+    from .branch_files import read_branch, write_branch
+    from .branch_resume import resume_branch
     from .continuation import DIRECTION_SETS, INTERRUPTED, continue_branch, plan, start_gait
     from .spec import load_problem, output_directory
 
@@ -464,7 +465,8 @@ def _cmd_continue(args) -> int:
     }
     with bar:
         if saved is not None:
-            data = resume_branch(saved, problem, key, **options).data
+            switching = settings["switch_branches"]
+            data = resume_branch(saved, problem, key, switching, **options).data
         else:
             branch = continue_branch(
                 problem,

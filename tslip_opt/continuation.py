@@ -223,7 +223,8 @@ class _Walk:
 
 INTERRUPTED = "interrupted (Ctrl-C)"
 BUDGET = "the point budget (--max-points) is used up"
-RESUMABLE = (INTERRUPTED, BUDGET)  # ends after which a branch can go on
+NOT_STARTED = "not started (a Ctrl-C ended the run before it)"
+RESUMABLE = (INTERRUPTED, BUDGET, NOT_STARTED)  # ends after which a branch can go on
 
 
 def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
@@ -267,8 +268,10 @@ def _point(lam, gait, special=None, error=None, note=None, heading=0, held=None)
 def _start(walk: _Walk, direction: int, points: list):
     """The point, tangent and gait a walk starts from: the system's start, or its ``origin``
     (the first point of a branch switched onto: certified and appended to ``points``); or why
-    it cannot start (that point is not certified)."""
+    it ends there (that point is not certified, or the start is at ``to``)."""
     system, square = walk.system, walk.system.square()
+    if walk.origin is None and walk.to == system.lam0:  # a resumed walk's outermost point
+        return f"reached {system.key} = {walk.to:g}"
     if walk.origin is None:
         y = square.point(system.u0, system.lam0)
         gait = None if walk.first is None else (walk.first,)
@@ -365,13 +368,8 @@ def _commit(walk: _Walk, points: list, batch: list) -> list:
 def _switched_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     """``point`` after switching at it when it is a branch point (``_branch_off``) or a period
     doubling (``_period_two_off``) and the walk switches (``switch_branches``)."""
-    if walk.offshoots is None or not point.solution.success or point.switched_to:
-        return point
-    if point.special == "singular" and point.note is None:
-        switch = _branch_off
-    elif point.special == "stability" and "through -1" in point.note:
-        switch = _period_two_off
-    else:
+    switch = _switch_of(point.special, point.note)
+    if walk.offshoots is None or not point.solution.success or point.switched_to or not switch:
         return point
     found = len(walk.offshoots)
     try:
@@ -379,6 +377,17 @@ def _switched_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     except KeyboardInterrupt:
         del walk.offshoots[found:]  # walked whole when the branch is resumed
         raise
+
+
+def _switch_of(special: str | None, note: str | None):
+    """The switch at a special point of this type and note: Keller's at a branch point (not
+    the degeneracy at a switch value, whose note says so), onto the two-stride gaits at a
+    period doubling (a multiplier through -1); None elsewhere."""
+    if special == "singular" and note is None:
+        return _branch_off
+    if special == "stability" and "through -1" in (note or ""):
+        return _period_two_off
+    return None
 
 
 def _offshoot(walk: _Walk, period: int, at: float, side: int, points, end: str) -> int:
@@ -420,8 +429,7 @@ def _branch_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     """At the located branch point ``point`` of the branch walked: the other branch through
     it, by Keller's perpendicular switch from its gait, walked out in both its directions;
     ``point`` saying so."""
-    sol = point.solution
-    system = gait_system(sol.problem, walk.system.key, walk.system.takeoff, sol.raw.iterate)
+    system = _system_of(point.solution, walk.system.key)
     square = system.square()
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, point.heading or 1)
@@ -443,8 +451,7 @@ def _period_two_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     points; ``point`` saying where the two-stride system's branch point is."""
     sol, system = point.solution, walk.system
     try:
-        base = gait_system(sol.problem, system.key, system.takeoff, sol.raw.iterate)
-        doubling = period_doubling(base, walk.settings)
+        doubling = period_doubling(_system_of(sol, system.key), walk.settings)
     except (RuntimeError, TslipError) as exc:
         number = _offshoot(walk, 2, point.parameter, 1, (), f"no period-2 branch: {exc}")
         return replace(point, switched_to=(number,))
@@ -837,6 +844,16 @@ def start_gait(problem, path) -> Solution:
     return gait
 
 
+@dataclass(frozen=True)
+class Resumed:
+    """What a resumed walk keeps of its branch: the start's gait (its tangent set the step
+    control, so the branches switched onto are walked as before) and how many branches had
+    been switched onto (the new ones numbered after them)."""
+
+    start: Solution
+    numbered_from: int = 0
+
+
 def continue_branch(
     problem,
     key: str | None = None,
@@ -849,6 +866,7 @@ def continue_branch(
     progress=None,
     held: dict | None = None,
     switch_branches: bool | None = None,
+    resumed: Resumed | None = None,
 ) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
@@ -858,7 +876,8 @@ def continue_branch(
     problem's ``continuation:`` section (``plan``). ``progress``: called with each new
     ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
     resumed past one); ``switch_branches``: at a located branch point and at a period doubling,
-    walk the branches that leave it too (``Branch.offshoots``)."""
+    walk the branches that leave it too (``Branch.offshoots``); ``resumed``: the branch that
+    a resumed walk from ``start`` belongs to."""
     settings = plan(
         problem,
         parameter=key,
@@ -878,19 +897,14 @@ def continue_branch(
         )
     if not start.success:
         raise TslipError(f"the start gait is not certified ({start.status}): {start.message}")
-    takeoff = start.raw.iterate.takeoff
-    system = gait_system(problem, key, takeoff, start.raw.iterate)
-    square = system.square()
-    first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[key]
-    walk = _Walk(
-        system,
-        _settings(square, system, first),
-        settings["max_points"],
-        to,
-        progress,
+    system = gait_system(problem, key, start.raw.iterate.takeoff, start.raw.iterate)
+    walk = replace(
+        _branch_walk(system if resumed is None else _system_of(resumed.start, key), settings),
+        system=system,
+        progress=progress,
         first=start,
         held=held,
-        offshoots=[] if settings["switch_branches"] else None,
+        numbered_from=resumed.numbered_from if resumed else 0,
     )
     names = (
         tuple(directions)
@@ -901,9 +915,8 @@ def continue_branch(
         names = ("up",) if to > lam0 else ("down",)
     arms, ends = {}, {}
     for name in names:
-        arms[name], ends[name] = _walk(walk, DIRECTIONS[name])
-        if ends[name] == INTERRUPTED:
-            break
+        stopped = INTERRUPTED in ends.values()
+        arms[name], ends[name] = ((), NOT_STARTED) if stopped else _walk(walk, DIRECTIONS[name])
     return Branch(
         key,
         BranchPoint(lam0, start, held=held),
@@ -911,6 +924,49 @@ def continue_branch(
         ends,
         tuple(walk.offshoots or ()),
     )
+
+
+def _system_of(sol: Solution, key: str) -> GaitSystem:
+    """The gait system in ``key`` at the certified gait ``sol`` (its problem and guard)."""
+    return gait_system(sol.problem, key, sol.raw.iterate.takeoff, sol.raw.iterate)
+
+
+def _branch_walk(system: GaitSystem, settings: dict) -> _Walk:
+    """The walk of the branch that starts at the gait of ``system`` with the settings of
+    ``plan``: the step control from its start's tangent (the first step changes the parameter
+    by about ``step``), switching when they say so."""
+    first = settings["step"] if settings["step"] is not None else DEFAULT_STEPS[system.key]
+    return _Walk(
+        system,
+        _settings(system.square(), system, first),
+        settings["max_points"],
+        settings["to"],
+        None,
+        offshoots=[] if settings["switch_branches"] else None,
+    )
+
+
+def switches_at(special: str | None, note: str | None) -> bool:
+    """Does a branch that switches (``switch_branches``) switch at a special point of this type
+    and note: a branch point (not the degeneracy at a switch value) or a period doubling?"""
+    return _switch_of(special, note) is not None
+
+
+def switch_at(point: BranchPoint, key: str, *, resumed: Resumed, progress=None, **options):
+    """The switch at ``point`` (a located branch point or period doubling of the branch walked,
+    its gait certified) that was not walked before a Ctrl-C ended the run, walked as the
+    uninterrupted run walks it (``resumed``: that branch; ``options``: ``to``, ``step``,
+    ``max_points``, as ``continue_branch``'s): ``point`` saying where it switched, and the
+    branches switched onto (``Offshoot``s)."""
+    settings = plan(point.solution.problem, parameter=key, switch_branches=True, **options)
+    walk = replace(
+        _branch_walk(_system_of(resumed.start, key), settings),
+        system=_system_of(point.solution, key),
+        progress=progress,
+        held=point.held,
+        numbered_from=resumed.numbered_from,
+    )
+    return _switched_off(walk, point), tuple(walk.offshoots)
 
 
 def special_points(points) -> tuple:
@@ -950,4 +1006,4 @@ def special_points(points) -> tuple:
     return tuple(sorted(out, key=lambda s: s["index"]))
 
 
-__all__ = ["continue_branch", "Branch", "BranchPoint", "Offshoot", "PARAMETERS"]
+__all__ = ["continue_branch", "Branch", "BranchPoint", "Offshoot", "PARAMETERS", "Resumed"]
