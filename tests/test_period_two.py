@@ -351,6 +351,7 @@ def test_the_stability_monitor_locates_a_level_of_the_two_step_spectral_radius(
 def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkeypatch):
     """`--switch-branches` and `continuation.switch_branches` reach ``continue_branch``; by
     default there is no switching."""
+    import tslip_opt.branch_resume  # noqa: F401  (imported with the real continue_branch)
     import tslip_opt.continuation as cont
     from tslip_opt.cli import main
     from tslip_opt.errors import TslipError
@@ -370,6 +371,45 @@ def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkey
     for flag in ([], ["--switch-branches"]):
         assert main([*command, *flag, "--quiet", "-o", str(tmp_path / str(len(flag)))]) != 0
     assert asked == [False, True]
+
+
+def test_a_bound_crossed_by_either_stride_is_seen_on_the_two_stride_system(doubling):
+    """The bound monitor of a period-2 branch checks both strides (its corrector imposes no
+    bounds): the doubled gait is inside them; stride 2's flight time pushed below zero is
+    that stride's flight phase vanishing, stride 1 untouched."""
+    from tslip_opt.continuation import _beyond_bound, _flight_index
+    from tslip_opt.gait_system import gait_system
+    from tslip_opt.period_two import two_stride_system
+
+    branch, _ = doubling
+    gait = branch.points[_pd(branch)["index"]].solution
+    base = gait_system(gait.problem, "vp.radius", gait.raw.iterate.takeoff, gait.raw.iterate)
+    two = two_stride_system(base)
+    y = two.square().point(two.doubled(base.u0), base.lam0)
+    assert _beyond_bound(two, y) is None
+    k = _flight_index(two)
+    y[len(base.free) + list(two.second).index(k)] = -0.01  # stride 2's own flight time
+    assert _beyond_bound(two, y) == (1, k, 0.0)
+    assert _beyond_bound(base, np.r_[y[: len(base.free)], y[-1]]) is None  # stride 1 alone
+
+
+def test_the_vp_region_is_watched_in_each_stride_of_a_period_two_gait(monkeypatch):
+    """One ``vp_region`` monitor per stride (the second undefined for a one-stride gait), so
+    both strides crossing the foot-hip line between the same two points, as they do near a
+    period doubling, are two sign changes, each saying which stride crossed."""
+    import tslip_opt.continuation as cont
+
+    side = {"above": -0.01, "below": 0.02, "far below": 0.03}  # m; > 0: VPBL
+    monkeypatch.setattr(cont, "_vp_side", side.get)
+    monitors = [m for m in cont.MONITORS if m.kind == "vp_region"]
+    before, after = ("above", "above"), ("below", "far below")
+    assert [m.value(before) * m.value(after) < 0 for m in monitors] == [True, True]
+    assert [m.note(before, after).split(" (")[0] for m in monitors] == [
+        "stride 1: VPB -> VPBL",
+        "stride 2: VPB -> VPBL",
+    ]
+    assert [m.value(("below",)) for m in monitors] == [0.02, None]
+    assert monitors[0].note(("above",), ("below",)).startswith("VPB -> VPBL (")
 
 
 # --- a resumed branch switches as the uninterrupted run does ----------------------------

@@ -545,28 +545,31 @@ def _vp_side(sol: Solution) -> float | None:
     return float(e[0] * w[1] - e[1] * w[0])
 
 
-def _vp_sides(gait: tuple) -> float | None:
-    """The product of the strides' ``_vp_side``: its sign changes where one stride's does."""
-    sides = [_vp_side(s) for s in gait]
-    return None if None in sides else float(np.prod(sides))
+def _vp_monitor(stride: int) -> Monitor:
+    """The ``vp_region`` monitor of one stride (0: the first; 1: the second of a period-2
+    gait, undefined for a one-stride gait): each stride watched on its own, since near a
+    period doubling both may cross between the same two points."""
 
+    def value(gait: tuple) -> float | None:
+        """The stride's signed VP distance (``_vp_side``)."""
+        return _vp_side(gait[stride]) if stride < len(gait) else None
 
-def _vp_note(before: tuple, after: tuple) -> str:
-    """Which VP region the branch leaves and enters (of a period-2 gait: in which stride)."""
-    name = {True: "VPBL", False: "VPB"}
-    sides = zip(map(_vp_side, before), map(_vp_side, after))
-    stride = [f"stride {k + 1}: " if len(before) > 1 else "" for k in range(len(before))]
-    changed = [
-        f"{stride[k]}{name[a > 0]} -> {name[b > 0]}"
-        for k, (a, b) in enumerate(sides)
-        if (a > 0) != (b > 0)
-    ]
-    return f"{'; '.join(changed)} (the VP crosses the foot-hip line at touch-down)"
+    def note(before: tuple, after: tuple) -> str:
+        """Which VP region the stride leaves and enters."""
+        name = {True: "VPBL", False: "VPB"}
+        which = f"stride {stride + 1}: " if len(before) > 1 else ""
+        return (
+            f"{which}{name[value(before) > 0]} -> {name[value(after) > 0]} (the VP crosses "
+            f"the foot-hip line at touch-down)"
+        )
+
+    return Monitor("vp_region", value, note)
 
 
 MONITORS = (
     Monitor("stability", _stability_value, _stability_note),
-    Monitor("vp_region", _vp_sides, _vp_note),
+    _vp_monitor(0),
+    _vp_monitor(1),
 )
 
 
