@@ -53,6 +53,13 @@ class PitchforkGaits(GaitSystem):
         return np.r_[F, z * (lam - AT) - z**3], J, np.r_[Fp, z]
 
 
+def with_pitchfork(*args) -> PitchforkGaits:
+    """``gait_system`` with the pitchfork appended (``PitchforkGaits``)."""
+    from tslip_opt.gait_system import gait_system
+
+    return PitchforkGaits(**_fields(gait_system(*args)))
+
+
 @pytest.fixture(scope="module")
 def pitchfork(tmp_path_factory):
     """The SLIP from 55 deg up through the pitchfork at 55.5 deg, switching there."""
@@ -60,11 +67,6 @@ def pitchfork(tmp_path_factory):
     from tslip_opt.branch_files import write_branch
 
     made = cont.gait_system
-
-    def with_pitchfork(*args):
-        system = made(*args)
-        return PitchforkGaits(**_fields(system))
-
     slip = load_problem(ROOT / "problems" / "slip.yaml")
     cont.gait_system = with_pitchfork
     try:
@@ -165,7 +167,9 @@ def test_the_diagram_does_not_join_points_of_different_branches():
 @pytest.fixture(scope="module")
 def doubling(tmp_path_factory):
     """The body-frame VPA at 8 m/s (duty 0.5, damping and touch-down angle free) from r_VP =
-    0.255 m down through its period doubling near 0.248 m, switching onto period 2 there."""
+    0.255 m down through its period doubling near 0.248 m to 0.245 m, switching onto period 2
+    there: each half of the period-2 branch walked through its fold near 0.2446 m to the
+    point whose certificate ends it (``benchmarks/results/period_two.md``)."""
     from tslip_opt.branch_files import write_branch
     from tslip_opt.continuation import continue_branch
 
@@ -173,7 +177,7 @@ def doubling(tmp_path_factory):
         {"vp.radius": 0.255, "continuation": None}
     )
     branch = continue_branch(
-        problem, "vp.radius", step=0.01, max_points=3, directions=("down",), switch_branches=True
+        problem, "vp.radius", to=0.245, step=0.01, max_points=5, switch_branches=True
     )
     out = tmp_path_factory.mktemp("doubling")
     write_branch(out, branch, problem)
@@ -197,10 +201,10 @@ def test_period_doubling_switches_onto_certified_two_stride_gaits(doubling):
     assert spread < 0.1
     assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
     for offshoot in branch.offshoots:
-        assert len(offshoot.points) == 3
+        assert len(offshoot.points) == 5 and not offshoot.points[-1].solution.success
         # the two-stride system's branch point is the period doubling of the multipliers
         assert offshoot.switched_at == pytest.approx(pd["parameter"], abs=1e-6)
-        for p in offshoot.points:
+        for p in offshoot.points[:-1]:
             first, second = p.solution, p.second
             assert first.success and second.success, (first.message, second.message)
             assert first.verification["periodicity_residual"] <= PERIODICITY_TOL
@@ -217,7 +221,7 @@ def test_period_two_amplitude_grows_like_the_square_root_of_the_distance_to_the_
 
     branch, _ = doubling
     at = branch.offshoots[0].switched_at
-    points = branch.offshoots[0].points
+    points = branch.offshoots[0].points[:3]  # before its fold
     a = np.array([amplitude((p.solution, p.second)) for p in points])
     d = np.array([at - p.parameter for p in points])
     assert np.all(np.diff(d) > 0) and np.all(np.diff(a) > 0) and a[0] > 1e-3
@@ -239,7 +243,7 @@ def test_period_two_multipliers_join_the_squares_of_the_period_one_ones_at_the_d
     branch, _ = doubling
     pd = branch.points[_pd(branch)["index"]].solution.stability
     squares = np.array([complex(*m) ** 2 for m in pd["multipliers"]])
-    points = branch.offshoots[0].points
+    points = branch.offshoots[0].points[:3]  # before its fold
     critical = []
     for p in points:
         st = p.solution.stability
@@ -268,15 +272,86 @@ def test_the_two_halves_of_the_period_two_branch_are_its_gaits_with_the_strides_
 def test_the_period_two_points_are_written_with_both_strides(doubling, tmp_path):
     branch, data = doubling
     two = [p for p in data["points"] if p["period"] == 2]
-    assert len(two) == 6 and all(p["branch"] in (1, 2) for p in two)
+    assert len(two) == 10 and all(p["branch"] in (1, 2) for p in two)
     assert all(p["second_stride"].endswith("stride2/solution.json") for p in two)
     assert all(p["period_two_amplitude"] > 1e-3 for p in two)
     assert [b["period"] for b in data["branches"]] == [2, 2]
 
 
+FOLD_2 = 0.2445782  # m: the fold of the period-2 branch (benchmarks/results/period_two.md)
+
+
+def test_the_period_two_branch_locates_its_fold_with_the_one_stride_monitors(doubling):
+    """Each half of the period-2 branch turns back at a located fold (both strides certified
+    there) and ends where its certificate fails; the special point is written with its type
+    and the index of its two-stride record."""
+    branch, data = doubling
+    for offshoot in branch.offshoots:
+        special = [p for p in offshoot.points if p.special is not None]
+        assert [p.special for p in special] == ["fold"]
+        fold = special[0]
+        assert fold.parameter == pytest.approx(FOLD_2, abs=1e-6) and fold.parameter_error < 1e-6
+        assert fold.solution.success and fold.second.success
+        assert all(p.parameter > fold.parameter for p in offshoot.points if p is not fold)
+        assert "not_certified" in offshoot.end and "foot below ground" in offshoot.end
+    folds = [s for s in data["special_points"] if s["type"] == "fold"]
+    assert len(folds) == 2 and all(data["points"][s["index"]]["period"] == 2 for s in folds)
+    assert all(data["points"][s["index"]]["special"] == "fold" for s in folds)
+
+
+def test_the_period_two_gaits_born_in_the_subcritical_doubling_are_unstable(doubling):
+    """Exchange of stability at a flip: the period-1 gaits are stable below r_PD (the side the
+    period-2 gaits lie on) and unstable above it, so the period-2 gaits are born unstable,
+    their critical two-step multiplier real and just outside +1. Along the branch walked (to
+    past its fold) the spectral radius stays above 1: the stability monitor, watched at every
+    point, finds no crossing, and the outermost multiplier classifies as through +1."""
+    from tslip_opt.continuation import _crossing, _stability_value
+
+    branch, _ = doubling
+    pd = _pd(branch)["parameter"]
+    one = [p for p in branch.points if p.branch == 0 and p.special is None]
+    assert all((_stability_value((p.solution,)) < 0) == (p.parameter < pd) for p in one)
+    for offshoot in branch.offshoots:
+        certified = [p for p in offshoot.points if p.solution.success]
+        values = [_stability_value((p.solution, p.second)) for p in certified]
+        assert all(v > 0 for v in values) and values[0] < 5e-3
+        assert all(p.special != "stability" for p in offshoot.points)
+        for p in certified:
+            assert _crossing(p.solution.stability).startswith("through +1")
+
+
+def test_the_stability_monitor_locates_a_level_of_the_two_step_spectral_radius(
+    doubling, monkeypatch
+):
+    """The stability monitor's bisection on the two-stride system (the one-stride machinery,
+    ``continuation._change``), shifted to the level 1.01 of the spectral radius that the
+    period-2 branch crosses between its first two points: located to 1e-6 in r_VP, the
+    two-step map's spectral radius 1.01 there."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.gait_system import gait_system
+    from tslip_opt.period_two import period_doubling
+
+    branch, _ = doubling
+    gait = branch.points[_pd(branch)["index"]].solution
+    base = gait_system(gait.problem, "vp.radius", gait.raw.iterate.takeoff, gait.raw.iterate)
+    settings = cont._settings(base.square(), base, 0.01)
+    doubling = period_doubling(base, settings, sides=(1,))
+    shifted = lambda g: cont._stability_value(g) - 0.01  # noqa: E731
+    level = cont.Monitor("stability", shifted, cont._stability_note)
+    monkeypatch.setattr(cont, "MONITORS", (level,))
+    walk = cont._Walk(doubling.system, settings, 1, None, None, origin=doubling.origins[1])
+    points, _ = cont._walk(walk, -1)
+    located = [p for p in points if p.special == "stability"]
+    assert len(points) == 3 and len(located) == 1 and points[1] is located[0]
+    hit = located[0]
+    assert hit.parameter_error < 1e-6 and points[0].parameter > hit.parameter > points[2].parameter
+    assert hit.solution.stability["spectral_radius"] == pytest.approx(1.01, abs=1e-5)
+
+
 def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkeypatch):
     """`--switch-branches` and `continuation.switch_branches` reach ``continue_branch``; by
     default there is no switching."""
+    import tslip_opt.branch_resume  # noqa: F401  (imported with the real continue_branch)
     import tslip_opt.continuation as cont
     from tslip_opt.cli import main
     from tslip_opt.errors import TslipError
@@ -296,6 +371,193 @@ def test_switching_is_asked_for_by_the_flag_or_the_yaml_section(tmp_path, monkey
     for flag in ([], ["--switch-branches"]):
         assert main([*command, *flag, "--quiet", "-o", str(tmp_path / str(len(flag)))]) != 0
     assert asked == [False, True]
+
+
+def test_a_bound_crossed_by_either_stride_is_seen_on_the_two_stride_system(doubling):
+    """The bound monitor of a period-2 branch checks both strides (its corrector imposes no
+    bounds): the doubled gait is inside them; stride 2's flight time pushed below zero is
+    that stride's flight phase vanishing, stride 1 untouched."""
+    from tslip_opt.continuation import _beyond_bound, _flight_index
+    from tslip_opt.gait_system import gait_system
+    from tslip_opt.period_two import two_stride_system
+
+    branch, _ = doubling
+    gait = branch.points[_pd(branch)["index"]].solution
+    base = gait_system(gait.problem, "vp.radius", gait.raw.iterate.takeoff, gait.raw.iterate)
+    two = two_stride_system(base)
+    y = two.square().point(two.doubled(base.u0), base.lam0)
+    assert _beyond_bound(two, y) is None
+    k = _flight_index(two)
+    y[len(base.free) + list(two.second).index(k)] = -0.01  # stride 2's own flight time
+    assert _beyond_bound(two, y) == (1, k, 0.0)
+    assert _beyond_bound(base, np.r_[y[: len(base.free)], y[-1]]) is None  # stride 1 alone
+
+
+def test_the_vp_region_is_watched_in_each_stride_of_a_period_two_gait(monkeypatch):
+    """One ``vp_region`` monitor per stride (the second undefined for a one-stride gait), so
+    both strides crossing the foot-hip line between the same two points, as they do near a
+    period doubling, are two sign changes, each saying which stride crossed."""
+    import tslip_opt.continuation as cont
+
+    side = {"above": -0.01, "below": 0.02, "far below": 0.03}  # m; > 0: VPBL
+    monkeypatch.setattr(cont, "_vp_side", side.get)
+    monitors = [m for m in cont.MONITORS if m.kind == "vp_region"]
+    before, after = ("above", "above"), ("below", "far below")
+    assert [m.value(before) * m.value(after) < 0 for m in monitors] == [True, True]
+    assert [m.note(before, after).split(" (")[0] for m in monitors] == [
+        "stride 1: VPB -> VPBL",
+        "stride 2: VPB -> VPBL",
+    ]
+    assert [m.value(("below",)) for m in monitors] == [0.02, None]
+    assert monitors[0].note(("above",), ("below",)).startswith("VPB -> VPBL (")
+
+
+# --- a resumed branch switches as the uninterrupted run does ----------------------------
+
+
+def _masked(text):
+    """``text`` with its numbers masked (they agree to the location's tolerance, not digit
+    for digit)."""
+    return None if text is None else re.sub(r"[-+]?\d[\d.]*(e[-+]?\d+)?", "#", text)
+
+
+def assert_same_branch(resumed: dict, whole: dict):
+    """Two branch.json contents describe the same branch: every point (in order, with its
+    branch, period, status, type and design), special point, branch switched onto and end;
+    parameters to the special points' location tolerance."""
+    same = ("status", "special", "branch", "period", "takeoff_condition", "heading", "held")
+    assert len(resumed["points"]) == len(whole["points"])
+    for p, q in zip(resumed["points"], whole["points"]):
+        assert {k: p[k] for k in same} == {k: q[k] for k in same}
+        assert p["parameter"] == pytest.approx(q["parameter"], abs=1e-6)
+        assert p["design"] == pytest.approx(q["design"], rel=1e-5)
+        assert _masked(p["note"]) == _masked(q["note"])
+    special = ("type", "index", "switched_to", "located", "status")
+    assert len(resumed["special_points"]) == len(whole["special_points"])
+    for s, t in zip(resumed["special_points"], whole["special_points"]):
+        assert {k: s.get(k) for k in special} == {k: t.get(k) for k in special}
+        assert s["parameter"] == pytest.approx(t["parameter"], abs=1e-6)
+    keys = ("branch", "period", "side", "points")
+    assert [{k: b[k] for k in keys} for b in resumed["branches"]] == [
+        {k: b[k] for k in keys} for b in whole["branches"]
+    ]
+    for b, c in zip(resumed["branches"], whole["branches"]):
+        assert b["switched_at"] == pytest.approx(c["switched_at"], abs=1e-6)
+        assert _masked(b["end"]) == _masked(c["end"])
+    assert {k: _masked(v) for k, v in resumed["ends"].items()} == {
+        k: _masked(v) for k, v in whole["ends"].items()
+    }
+
+
+def _interrupting(progress, at: int):
+    """``progress`` that raises a Ctrl-C on its ``at``-th call."""
+    calls = []
+
+    def interrupt(point):
+        calls.append(point)
+        progress(point)
+        if len(calls) == at:
+            raise KeyboardInterrupt
+
+    return interrupt
+
+
+@pytest.fixture(scope="module")
+def pitchfork_whole(tmp_path_factory):
+    """`tslip-opt continue --switch-branches` of the pitchfork SLIP from 55 to 55.55 deg:
+    its points 55.3 deg, the branch point 55.5 deg and 55.55 deg, both halves of the other
+    branch walked from there; branch.json."""
+    import tslip_opt.continuation as cont
+    from tslip_opt.cli import main
+
+    made = cont.gait_system
+    out = tmp_path_factory.mktemp("whole") / "b"
+    cont.gait_system = with_pitchfork
+    try:
+        assert main([*PITCHFORK_COMMAND, "-o", str(out)]) == 0
+    finally:
+        cont.gait_system = made
+    return json.loads((out / "branch.json").read_text())
+
+
+PITCHFORK_COMMAND = [
+    "continue",
+    str(ROOT / "problems" / "slip.yaml"),
+    "--parameter",
+    ANGLE,
+    "--to",
+    "55.55",
+    "--step",
+    "0.3",
+    "--max-points",
+    "3",
+    "--switch-branches",
+    "--quiet",
+]
+
+
+@pytest.mark.parametrize(
+    "at",
+    [
+        1,  # at 55.3 deg: the branch point is found after the resume
+        2,  # at the branch point: its switch not walked, the branch's last point at --to
+        4,  # in the first half of the other branch: the switch dropped, walked whole again
+    ],
+)
+def test_a_resumed_branch_switches_as_the_uninterrupted_run(
+    pitchfork_whole, tmp_path, at, monkeypatch
+):
+    """The same command interrupted by a Ctrl-C at its ``at``-th point (exit 130), then run
+    again on its directory: branch.json describes the branch of the uninterrupted run."""
+    import tslip_opt.continuation as cont
+    from tslip_opt import cli
+
+    assert [s["type"] for s in pitchfork_whole["special_points"]] == ["singular"]
+    assert [b["branch"] for b in pitchfork_whole["branches"]] == [1, 2]
+    monkeypatch.setattr(cont, "gait_system", with_pitchfork)
+    made = cli._branch_progress
+
+    def interrupting(key, total, quiet):
+        progress, bar = made(key, total, quiet)
+        return _interrupting(progress, at), bar
+
+    command = [*PITCHFORK_COMMAND, "-o", str(tmp_path / "b")]
+    monkeypatch.setattr(cli, "_branch_progress", interrupting)
+    assert cli.main(command) == cli.EXIT_INTERRUPTED
+    first = json.loads((tmp_path / "b" / "branch.json").read_text())
+    assert first["ends"]["up"] == cont.INTERRUPTED and first["branches"] == []
+    unswitched = [s["type"] for s in first["special_points"] if "switched_to" not in s]
+    assert unswitched == ([] if at == 1 else ["singular"])
+    monkeypatch.setattr(cli, "_branch_progress", made)
+    assert cli.main(command) == 0
+    assert_same_branch(json.loads((tmp_path / "b" / "branch.json").read_text()), pitchfork_whole)
+
+
+@pytest.mark.parametrize("at", [1, 3])  # at the period doubling; in its first period-2 half
+def test_a_resumed_branch_switches_at_a_period_doubling_found_before(doubling, tmp_path, at):
+    """The doubling run interrupted at its ``at``-th point, before the switch onto period 2
+    was walked, then resumed in Python: the same branch, the period-2 halves included."""
+    from tslip_opt.branch_files import read_branch, write_branch
+    from tslip_opt.branch_resume import resume_branch
+    from tslip_opt.continuation import continue_branch
+
+    branch, whole = doubling
+    walk = dict(to=0.245, step=0.01, max_points=5)
+    problem = branch.start.solution.problem
+    cut = continue_branch(
+        problem,
+        "vp.radius",
+        switch_branches=True,
+        progress=_interrupting(lambda p: None, at),
+        **walk,
+    )
+    assert cut.interrupted and cut.offshoots == ()
+    assert [(p.special, p.switched_to) for p in cut.points if p.special] == [("stability", ())]
+    write_branch(tmp_path, cut, problem)
+    saved = resume_branch(
+        read_branch(tmp_path, problem, "vp.radius"), problem, "vp.radius", True, **walk
+    )
+    assert_same_branch(saved.data, whole)
 
 
 @pytest.mark.parametrize(
