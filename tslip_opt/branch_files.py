@@ -146,10 +146,6 @@ class SavedBranch:
     directory: Path
     data: dict
 
-    def outer(self, direction: str) -> dict:
-        """The record of the outermost point of ``direction``."""
-        return self.data["points"][0 if direction == "down" else -1]
-
     @property
     def resumable(self) -> tuple:
         """The directions that were interrupted or ran out of points."""
@@ -207,37 +203,6 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
         if k in data
     }
     return _write(saved.directory, head, records, special, {**data["ends"], direction: end})
-
-
-def resume_branch(saved: SavedBranch, problem, key: str, **options) -> SavedBranch:
-    """Go on with every resumable direction of a saved branch from its outermost point (its
-    gait re-solved and certified there), walking the way it was heading; ``options``: those
-    of ``continue_branch`` (step, max_points, to, progress). The extended branch is written
-    after each direction (so a Ctrl-C keeps it) and returned."""
-    from .continuation import DIRECTIONS, INTERRUPTED, certified_point, continue_branch
-    from .results import iterate_from_file
-
-    for direction in saved.resumable:
-        outer = saved.outer(direction)
-        held = outer.get("held")  # past a bound: the design variable held there
-        at = problem.replace({key: outer["parameter"], **(held or {})})
-        start = iterate_from_file(saved.directory / outer["solution"])
-        gait = certified_point(at, start.takeoff, start)
-        if not gait.success:
-            raise SpecError(
-                f"{saved.directory}: the outermost {direction} point is no longer "
-                f"certified ({gait.message}); start the branch afresh"
-            )
-        heading = outer["heading"] or DIRECTIONS[direction]
-        walked = "up" if heading > 0 else "down"
-        branch = continue_branch(
-            at, key, directions=(walked,), start=gait, held=held, switch_branches=False, **options
-        )
-        extend_branch(saved, direction, branch.arms.get(walked, ()), branch.ends[walked])
-        saved = read_branch(saved.directory, problem, key)
-        if branch.ends[walked] == INTERRUPTED:
-            break
-    return saved
 
 
 FOLD_COLUMNS = (
