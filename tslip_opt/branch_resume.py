@@ -77,7 +77,7 @@ def add_offshoots(saved: SavedBranch, problem, offshoots, switched: dict) -> Sav
     return read_branch(saved.directory, problem, data["parameter"])
 
 
-def _unswitched(saved: SavedBranch) -> list[int]:
+def unswitched(saved: SavedBranch) -> list[int]:
     """The indices of the certified branch points and period doublings of the branch walked
     that were not switched at (a Ctrl-C came first, or the run did not switch)."""
     data = saved.data
@@ -93,10 +93,10 @@ def _unswitched(saved: SavedBranch) -> list[int]:
 
 
 def switch_pending(saved: SavedBranch, problem, key: str, start, **options) -> SavedBranch:
-    """Walk the switches not walked at the saved branch's points (``_unswitched``), each
+    """Walk the switches not walked at the saved branch's points (``unswitched``), each
     written when it is done, as the uninterrupted run walks them (``start``: the branch's
     start gait; ``options``: ``continue_branch``'s to, step, max_points, progress)."""
-    for i in _unswitched(saved):
+    for i in unswitched(saved):
         record = saved.data["points"][i]
         special = next(s for s in saved.data["special_points"] if s["index"] == i)
         point = BranchPoint(

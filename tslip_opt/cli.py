@@ -425,7 +425,7 @@ def _cmd_fold_curve(args, problem, settings: dict) -> int:
 def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, write_branch
-    from .branch_resume import resume_branch
+    from .branch_resume import resume_branch, unswitched
     from .continuation import DIRECTION_SETS, INTERRUPTED, continue_branch, plan, start_gait
     from .spec import load_problem, output_directory
 
@@ -452,7 +452,8 @@ def _cmd_continue(args) -> int:
         )
     )
     saved = read_branch(directory, problem, key) if (directory / "branch.json").exists() else None
-    if saved is not None and not saved.resumable:
+    switching = settings["switch_branches"]
+    if saved is not None and not saved.resumable and not (switching and unswitched(saved)):
         print(f"nothing to resume in {directory}: every direction has ended")
     start = start_gait(problem, start_file) if start_file is not None and not saved else None
     walked = len(DIRECTION_SETS[settings["directions"]]) if settings["to"] is None else 1
@@ -465,7 +466,6 @@ def _cmd_continue(args) -> int:
     }
     with bar:
         if saved is not None:
-            switching = settings["switch_branches"]
             data = resume_branch(saved, problem, key, switching, **options).data
         else:
             branch = continue_branch(
