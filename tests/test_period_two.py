@@ -110,6 +110,35 @@ def test_the_switched_branches_lie_on_the_other_branch_one_half_each_side(pitchf
         assert all(abs(z) < 1e-9 for lam, z in SEEN if lam == p.parameter and not p.special)
 
 
+@pytest.mark.parametrize("beyond", [0.15, 0.01])
+def test_the_switched_branches_stop_at_to_as_the_branch_walked_does(beyond):
+    """With ``to`` past the branch point, the branches switched onto end there too: at ``to``
+    when they cross it, at once when their first point (Keller's step, at 55.575 deg) already
+    lies past it (they used to walk on to the end of the family, at 60.8 deg)."""
+    import tslip_opt.continuation as cont
+
+    made, to = cont.gait_system, AT + beyond
+    cont.gait_system = with_pitchfork
+    try:
+        branch = cont.continue_branch(
+            load_problem(ROOT / "problems" / "slip.yaml"),
+            ANGLE,
+            step=0.3,
+            max_points=6,
+            to=to,
+            switch_branches=True,
+        )
+    finally:
+        cont.gait_system = made
+    assert len(branch.offshoots) == 2
+    for offshoot in branch.offshoots:
+        assert all(p.parameter <= to + 1e-9 for p in offshoot.points), offshoot.end
+        if beyond < 0.05:
+            assert not offshoot.points and "lies past" in offshoot.end
+        else:
+            assert offshoot.end == f"reached {ANGLE} = {to:g}" and len(offshoot.points) == 2
+
+
 def test_the_switched_branches_are_written_with_their_labels(pitchfork):
     branch, data, _ = pitchfork
     assert [p["branch"] for p in data["points"]] == [p.branch for p in branch.points]
@@ -486,7 +515,7 @@ PITCHFORK_COMMAND = [
     "--parameter",
     ANGLE,
     "--to",
-    "55.55",
+    "55.65",
     "--step",
     "0.3",
     "--max-points",

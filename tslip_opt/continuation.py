@@ -268,7 +268,7 @@ def _point(lam, gait, special=None, error=None, note=None, heading=0, held=None)
 def _start(walk: _Walk, direction: int, points: list):
     """The point, tangent and gait a walk starts from: the system's start, or its ``origin``
     (the first point of a branch switched onto: certified and appended to ``points``); or why
-    it ends there (that point is not certified, or the start is at ``to``)."""
+    it ends there (that point is not certified, or the start is at or past ``to``)."""
     system, square = walk.system, walk.system.square()
     if walk.origin is None and walk.to == system.lam0:  # a resumed walk's outermost point
         return f"reached {system.key} = {walk.to:g}"
@@ -278,6 +278,8 @@ def _start(walk: _Walk, direction: int, points: list):
         return y, start_tangent(square, y, direction), gait
     y, t = walk.origin
     lam = square.parameter(y)
+    if walk.to is not None and (lam - walk.to) * (system.lam0 - walk.to) < 0:
+        return f"its first point ({system.key} = {lam:.6g}) lies past {system.key} = {walk.to:g}"
     gait = _gait_at(system, y)
     _commit(walk, points, [_point(lam, gait, heading=_sign(t), held=walk.held)])
     sol = points[-1].solution
