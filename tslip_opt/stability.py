@@ -41,9 +41,12 @@ from .verify import torque_law
 
 SECTION = (2, 3, 4, 5)  # pitch, vx, vy, pitch rate
 SECTION_SCALE = np.array([0.1, 1.0, 1.0, 1.0])  # finite-difference steps are 1e-6 of these
-MAP_STEPS = 16  # 8th-order Runge-Kutta steps per stance phase for the CasADi map
+# 8th-order Runge-Kutta steps per stance phase for the CasADi map: the apex Jacobian is within
+# 2e-9 of a 32-step map's on the shipped exact-VP gaits (16 steps: 9e-11, at 1.7x the cost), and
+# within 1.1e-8 to 7.7e-8 of central differences of the simulator either way (their own error)
+MAP_STEPS = 10
 # event times this close to the discretised map's (s): the Jacobian's error from the offset,
-# ~1e-10 times the map's second derivatives, is far below its discretisation error (~1e-8)
+# ~1e-10 times the map's second derivatives, is below its discretisation error (~1e-9)
 EVENT_TOL = 1e-10
 APEX_SCALE = np.array([1.0, 0.1, 1.0, 1.0, 0.1])  # apex (m, rad, m/s, rad/s) and leg angle (rad)
 
