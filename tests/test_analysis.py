@@ -175,14 +175,17 @@ PREVIOUS = Path(__file__).parent / "data" / "previous_writer"
 
 
 def _same_numbers(new, old, path=""):
-    """``new`` (a fresh analysis) equals ``old`` (read from a file: NaN as null) to round-off."""
+    """``new`` (a fresh analysis) equals ``old`` (read from a file: NaN as null) but for the
+    round-off of the re-simulation (the traced stance step that came later moves the steps by
+    ~1e-14, the analysis' values by up to ~5e-12 in their SI units: J, N, m, deg); a change of
+    the analysis' sampling moves them by far more (its energies' sample count: ~1e-4 J)."""
     if isinstance(old, dict):
         assert new.keys() == old.keys(), path
         for key in old:
             _same_numbers(new[key], old[key], f"{path}.{key}")
     elif isinstance(new, float) and (old is None or isinstance(old, (int, float))):
         assert (old is None and not np.isfinite(new)) or new == pytest.approx(
-            old, rel=1e-12, abs=1e-12
+            old, rel=1e-10, abs=1e-9
         ), path
     else:
         assert new == old, path

@@ -3,6 +3,8 @@ in the background in auto mode, and a clean fallback without a compiler."""
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -263,6 +265,8 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
     (cache / "compile-nlp.lock").write_text("tslip_b")
     _record(cache, "tslip_b", _key(model={"damper": "linear"}))
     (cache / "tslip_c.failed").write_text("\ntslip_c.c:1: error: boom\nmore\n")
+    queued = _key(free={"vp_radius": {"min": -0.5, "max": 0.5}})
+    _record(cache, codegen.digest(queued), queued)  # asked for, not yet compiled
     assert _cache_cli() == 0
     assert capsys.readouterr().out.splitlines() == [
         f"cache {cache}",
@@ -270,6 +274,7 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
         "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
         f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
+        f"queued: {codegen.digest(queued)} (whole-NLP): {codegen.describe(queued)}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 
@@ -699,3 +704,22 @@ def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, m
     (cache / f"{interval}.so").unlink()
     codegen._compile_job(cache / f"{interval}.key", then_whole=True)
     assert compiled == ["interval", "interval", "whole-NLP"] and codegen.whole_file(key).exists()
+
+
+@pytest.mark.parametrize("detached", [True, False])
+def test_a_detached_whole_nlp_compile_yields_the_cores_and_a_waited_one_does_not(detached):
+    """The background whole-NLP tier runs at BACKGROUND_NICENESS (a run started meanwhile keeps
+    the cores); ``cache build`` and mode ``always`` wait for their compile: normal priority."""
+    script = (
+        "import os; from tslip_opt import codegen; before = os.getpriority(os.PRIO_PROCESS, 0);"
+        " codegen._yield_cores(); print(before, os.getpriority(os.PRIO_PROCESS, 0))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        check=True,
+        start_new_session=detached,
+    )
+    before, after = map(int, run.stdout.split())
+    assert after == (max(before, codegen.BACKGROUND_NICENESS) if detached else before)
