@@ -273,8 +273,8 @@ def test_json_text_is_the_json_of_the_jsonable_document():
 
 
 def test_npz_bytes_loads_as_numpy_savez_writes(tmp_path):
-    """Every kind of array (orders, 0-d, empty, text, booleans, integers) reads back from
-    ``npz_bytes`` as from ``np.savez``; object arrays go through ``np.savez``."""
+    """Every kind of array (orders, 0-d, empty, text, booleans, integers, objects) reads back
+    from ``npz_bytes`` as from ``np.savez``."""
     from tslip_opt.files import npz_bytes
 
     base = np.arange(24.0).reshape(4, 6)

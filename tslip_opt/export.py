@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SpecError
-from .files import atomic_write
+from .files import atomic_write, npz_bytes
 from .results import (
     PHASE_NAMES,
     TRAJECTORY_COLUMNS,
@@ -51,12 +51,6 @@ def trajectory_csv(trajectory: dict) -> str:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
     writer.writerows(zip(*columns))
-    return buffer.getvalue()
-
-
-def _npz_bytes(arrays: dict) -> bytes:
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
     return buffer.getvalue()
 
 
@@ -106,7 +100,7 @@ def export_solution(directory: str | Path, fmt: str, out: Path) -> list[Path]:
     if fmt == "csv":
         data = trajectory_csv(trajectory).encode()
     elif fmt == "npz":
-        data = _npz_bytes({**trajectory, **trajectory_labels(trajectory)})
+        data = npz_bytes({**trajectory, **trajectory_labels(trajectory)})
     else:
         data = _mat_bytes({**trajectory, **_mat_labels(trajectory),
                            "summary": _mat_summary([solution_row(saved.data)])})
@@ -138,7 +132,7 @@ def export_sweep(directory: str | Path, fmt: str, out: Path) -> list[Path]:
         arrays = {f"{case_id}/{key}": values for case_id, trajectory in cases.items()
                   for key, values in trajectory.items()}
         labels = trajectory_labels(next(iter(cases.values()), {}))
-        files = {out: _npz_bytes({**arrays, **labels, "summary": np.array(json.dumps(rows)),
+        files = {out: npz_bytes({**arrays, **labels, "summary": np.array(json.dumps(rows)),
                                   "case_ids": np.array(list(cases), dtype=str)})}
     else:
         structs = np.empty(len(cases), dtype=object)

@@ -9,16 +9,12 @@ import itertools
 import json
 import math
 import os
-import struct
 import threading
-import zlib
 from contextlib import contextmanager
-from functools import lru_cache
 from json.encoder import encode_basestring_ascii
 from pathlib import Path
 
 import numpy as np
-from numpy.lib import format as npy_format
 
 _UNSYNCED = threading.local()
 
@@ -140,44 +136,8 @@ def _jsonable(obj):
 
 
 def npz_bytes(arrays: dict) -> bytes:
-    """The bytes of ``np.savez(file, **arrays)`` (an uncompressed zip of one ``.npy`` a key;
-    ``np.load`` reads back the same arrays), the zip written directly: numpy's savez spends
-    most of its time in zipfile's per-member bookkeeping. Object arrays and archives beyond
-    the plain zip's 4 GB go through ``np.savez``."""
-    members = {f"{key}.npy".encode(): np.asanyarray(value) for key, value in arrays.items()}
-    if any(v.dtype.hasobject for v in members.values()) or len(members) >= 0xFFFF:
-        return _savez(arrays)
-    local, central, offset = [], [], 0
-    for name, value in members.items():
-        fortran = value.flags.f_contiguous and not value.flags.c_contiguous
-        header = _npy_header(value.dtype, value.shape, fortran)
-        # the data in the header's order, as a view where it is contiguous already
-        data = np.ascontiguousarray(value.T if fortran else value).reshape(-1).view(np.uint8)
-        crc, size = zlib.crc32(data, zlib.crc32(header)), len(header) + data.size
-        if offset + size >= 0xFFFFFFFF:
-            return _savez(arrays)
-        # flag 0x800: a UTF-8 name; stored (method 0), dated 1980-01-01 (0x21)
-        fields = (0 if name.isascii() else 0x800, 0, 0, 0x21, crc, size, size, len(name))
-        local += [struct.pack("<4s5H3LHH", b"PK\x03\x04", 20, *fields, 0), name, header, data]
-        central.append(struct.pack("<4s6H3L5H2L", b"PK\x01\x02", 20, 20, *fields, 0, 0, 0,
-                                   0, 0o600 << 16, offset) + name)
-        offset += 30 + len(name) + size
-    directory = b"".join(central)
-    end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, len(central), len(central),
-                      len(directory), offset, 0)
-    return b"".join([*local, directory, end])
-
-
-@lru_cache(maxsize=256)
-def _npy_header(dtype: np.dtype, shape: tuple, fortran: bool) -> bytes:
-    """The ``.npy`` format 1.0 header of an array (trajectories repeat a few shapes)."""
-    buffer = io.BytesIO()
-    npy_format.write_array_header_1_0(buffer, {"descr": npy_format.dtype_to_descr(dtype),
-                                               "fortran_order": fortran, "shape": shape})
-    return buffer.getvalue()
-
-
-def _savez(arrays: dict) -> bytes:
+    """The bytes of ``np.savez(file, **arrays)`` (an uncompressed zip of one ``.npy`` a key), for
+    ``atomic_write``."""
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     return buffer.getvalue()
