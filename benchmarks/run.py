@@ -387,9 +387,27 @@ def baseline_case(problem, start: Iterate, u_start=None) -> dict:
     return {"time_s": elapsed, "certified": bool(ok), "nfev": int(res.nfev), "u": res.x.tolist()}
 
 
+@contextmanager
+def scipy_stance():
+    """The classic approach's simulator integrates its stance with scipy's ``solve_ivp`` (as the
+    field's codes do), not with tslip-opt's traced DOP853 step (``stepper``), so that the ratio
+    compares the two approaches and stays comparable with runs before the traced step."""
+    from tslip_opt import simulate
+
+    traced = simulate.stance_phase
+    simulate.stance_phase = lambda t0, X0, t_max, P, law, events: simulate._solve_ivp_phase(
+        t0, X0, t_max, simulate._params(P), law, events
+    )
+    try:
+        yield
+    finally:
+        simulate.stance_phase = traced
+
+
 def baseline_sweep(cases) -> list[dict]:
     """The baseline over the cases in tslip-opt's continuation order: each case starts from the
-    last certified one (a grid neighbour or close to one), else from the built-in guess."""
+    last certified one (a grid neighbour or close to one), else from the built-in guess; its
+    simulator on scipy's ``solve_ivp`` (``scipy_stance``)."""
     out, previous = [], None
     for case in continuation_order(cases):
         r = baseline_case(
@@ -658,7 +676,8 @@ def main(argv=None) -> int:
             t["cli_jobs1"] = cli_sweep(path, work / "cli1", 1, args.repeats)
             t["cli_jobs2"] = cli_sweep(path, work / "cli2", 2, args.repeats)
         os.environ["TSLIP_OPT_COMPILE"] = "never"
-        base = baseline_sweep(cases)
+        with scipy_stance():
+            base = baseline_sweep(cases)
         b = {
             "cases": len(base),
             "certified": sum(r["certified"] for r in base),
