@@ -285,3 +285,17 @@ def test_a_state_whose_derivative_is_not_a_number_fails_the_step():
     X0 = np.array([r * np.cos(pitch), r * np.sin(pitch), pitch, 4.0, -1.0, 0.0])
     step = sim.simulate_step(X0, P, sim.VPTorque("body"))
     assert step.status == "no_midstance" and len(step.segments[0].h) == 0
+
+
+def test_a_step_whose_end_derivative_is_not_finite_is_rejected_as_scipys_is():
+    """scipy's error estimate weighs the derivative at the step's end by zero, so a NaN there
+    makes the estimate NaN and the step rejected; the traced estimate drops that term, and the
+    driver rejects such a step itself (with a finite one the norm is scipy's formula)."""
+    stepper = sim._vp_stepper(sim.VPTorque("body"))
+    n = stepper.n_states
+    out = np.zeros(2 * n + 2)
+    out[2 * n : 2 * n + 2] = 4e-6, 9e-6  # squared norms of the 5th and 3rd order estimates
+    norm = stepper._error_norm(out, 0.01)
+    assert norm == pytest.approx(0.01 * 4e-6 / np.sqrt((4e-6 + 0.01 * 9e-6) * n))
+    out[n + 2] = np.nan
+    assert np.isnan(stepper._error_norm(out, 0.01))

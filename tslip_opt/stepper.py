@@ -348,8 +348,13 @@ class Stepper:
         return None
 
     def _error_norm(self, out, h) -> float:
-        """scipy's ``DOP853._estimate_error_norm`` from the step's two squared norms."""
-        err5, err3 = out[2 * self.n_states : 2 * self.n_states + 2].tolist()
+        """scipy's ``DOP853._estimate_error_norm`` from the step's two squared norms; NaN (the
+        step rejected, as scipy's is) when the derivative at the step's end is not finite:
+        scipy's estimate multiplies it by a zero weight, which the traced one drops."""
+        n = self.n_states
+        if not np.isfinite(out[n : 2 * n]).all():
+            return math.nan
+        err5, err3 = out[2 * n : 2 * n + 2].tolist()
         if err5 == 0 and err3 == 0:
             return 0.0
         return abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * self.n_states)
