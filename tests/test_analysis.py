@@ -167,7 +167,7 @@ def test_analysis_is_reproducible_from_the_solution(solved):
 
 #: solution.json (and for ostrich_vpa a thinned trajectory.npz) of six problems, each solved,
 #: certified, analysed and written by the code before the analysis shared its samples and the
-#: writer used json's C encoder and its own zip (commit ec51b22, TSLIP_OPT_COMPILE=never):
+#: writer used json's C encoder (commit ec51b22, TSLIP_OPT_COMPILE=never):
 #: ostrich VPA (body frame) and VPB (world frame), the linear damper, the pure SLIP (no hip
 #: torque), a free-torque gait (VP torque plus a profile) and a target_least_squares objective
 #: (the mean trunk angle's integral)

@@ -207,9 +207,9 @@ def _npz_arrays(path) -> dict:
 
 
 def test_rewritten_files_load_as_the_previous_writer_wrote_them(tmp_path):
-    """solution.json and trajectory.npz written now (json's C encoder, the zip written
-    directly) from what the previous writer (json.dumps with indent, np.savez) wrote load to
-    the same document and the same arrays, labels included."""
+    """solution.json and trajectory.npz written now (json's C encoder) from what the previous
+    writer (json.dumps with indent) wrote load to the same document and the same arrays,
+    labels included."""
     import zipfile
 
     from tslip_opt.solution import write_solution
@@ -270,25 +270,3 @@ def test_json_text_is_the_json_of_the_jsonable_document():
     assert json.loads(json_text([])) == [] and json_text(np.float64(2.0)) == "2.0"
     with pytest.raises(TypeError):
         json_text({"path": Path("x")})
-
-
-def test_npz_bytes_loads_as_numpy_savez_writes(tmp_path):
-    """Every kind of array (orders, 0-d, empty, text, booleans, integers, objects) reads back
-    from ``npz_bytes`` as from ``np.savez``."""
-    from tslip_opt.files import npz_bytes
-
-    base = np.arange(24.0).reshape(4, 6)
-    arrays = {
-        "c": base, "f": np.asfortranarray(base), "t": base.T, "strided": base[:, ::2],
-        "scalar": np.array(3.5), "empty": np.zeros((0, 3)), "text": np.array(["ab", "c"]),
-        "json": np.array(json.dumps({"a": 1})), "flags": np.array([True, False]),
-        "ints": np.arange(5, dtype=np.int32), "cube": np.ones((2, 3, 4), dtype=">f4"),
-        "case/speed_ü": np.array([1.0]),  # a path and a UTF-8 name, as sweep exports have
-    }
-    (tmp_path / "now.npz").write_bytes(npz_bytes(arrays))
-    np.savez(tmp_path / "numpy.npz", **arrays)
-    _same_trajectory(_npz_arrays(tmp_path / "now.npz"), _npz_arrays(tmp_path / "numpy.npz"))
-    objects = {"o": np.array([{"a": 1}, None], dtype=object)}
-    (tmp_path / "objects.npz").write_bytes(npz_bytes(objects))
-    with np.load(tmp_path / "objects.npz", allow_pickle=True) as f:
-        assert f["o"].tolist() == [{"a": 1}, None]
