@@ -274,7 +274,8 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
         "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
         f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
-        f"queued: {codegen.digest(queued)} (whole-NLP): {codegen.describe(queued)}",
+        f"queued: {codegen.digest(queued)} (whole-NLP, compiled after the one under way or "
+        f"started by the next solve of its structure): {codegen.describe(queued)}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 

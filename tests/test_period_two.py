@@ -134,7 +134,7 @@ def test_the_switched_branches_stop_at_to_as_the_branch_walked_does(beyond):
     for offshoot in branch.offshoots:
         assert all(p.parameter <= to + 1e-9 for p in offshoot.points), offshoot.end
         if beyond < 0.05:
-            assert not offshoot.points and "lies past" in offshoot.end
+            assert not offshoot.points and "lies at or past" in offshoot.end
         else:
             assert offshoot.end == f"reached {ANGLE} = {to:g}" and len(offshoot.points) == 2
 

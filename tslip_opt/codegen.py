@@ -632,7 +632,10 @@ def listing() -> list[str]:
     running = {_live_job(prefix) for _, prefix in TIERS}
     for name, _ in _pending(directory):
         if name not in running:
-            lines.append(f"queued: {name} (whole-NLP): {_structure(records.get(name))}")
+            lines.append(
+                f"queued: {name} (whole-NLP, compiled after the one under way or started by "
+                f"the next solve of its structure): {_structure(records.get(name))}"
+            )
     for failed in sorted(directory.glob("tslip_*.failed")):
         lines.append(
             f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"

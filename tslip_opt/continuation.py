@@ -278,8 +278,11 @@ def _start(walk: _Walk, direction: int, points: list):
         return y, start_tangent(square, y, direction), gait
     y, t = walk.origin
     lam = square.parameter(y)
-    if walk.to is not None and (lam - walk.to) * (system.lam0 - walk.to) < 0:
-        return f"its first point ({system.key} = {lam:.6g}) lies past {system.key} = {walk.to:g}"
+    if walk.to is not None and (lam - walk.to) * (system.lam0 - walk.to) <= 0:
+        return (
+            f"its first point ({system.key} = {lam:.6g}) lies at or past {system.key} = "
+            f"{walk.to:g}"
+        )
     gait = _gait_at(system, y)
     _commit(walk, points, [_point(lam, gait, heading=_sign(t), held=walk.held)])
     sol = points[-1].solution
