@@ -424,8 +424,14 @@ def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
     assert len(folds) == 1 and points[folds[0]["index"]]["special"] == "fold"
     assert folds[0]["parameter"] == pytest.approx(52.933034, abs=1e-6)
     assert all(p["status"] == "success" for p in points)
-    (out / "branch.json").write_text('{"points": [')
+    headless = {**data, "points": [{**p, "heading": p["heading"] or 1} for p in points]}
+    headless["ends"] = {**data["ends"], "down": "interrupted"}
+    (out / "branch.json").write_text(json.dumps(headless))  # its start point's record edited
     capsys.readouterr()
+    assert main([*command, "--max-points", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no start point" in err[0]
+    (out / "branch.json").write_text('{"points": [')
     assert main([*command, "--max-points", "5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "branch.json: not a readable branch" in err[0]

@@ -123,8 +123,13 @@ def resume_branch(
     branch's start; ``options``: those of ``continue_branch`` (to, step, max_points,
     progress). Each part is written when it is done (so a Ctrl-C keeps it); the branch
     returned."""
-    walked = _walked(saved.data)
-    start = gait_of(saved, problem, key, next(p for p in walked if p["heading"] == 0))
+    first = next((p for p in _walked(saved.data) if p["heading"] == 0), None)
+    if first is None:
+        raise SpecError(
+            f"{saved.directory / 'branch.json'}: no start point (a point with heading 0) on "
+            f"the branch walked; remove it or write elsewhere (-o)"
+        )
+    start = gait_of(saved, problem, key, first)
     if switch_branches:
         saved = switch_pending(saved, problem, key, start, **options)
     for direction in saved.resumable:
