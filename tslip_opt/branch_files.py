@@ -70,7 +70,7 @@ def point_record(point: BranchPoint, number: int) -> dict:
     }
 
 
-def _records(directory: Path, points, first: int) -> list[dict]:
+def point_files(directory: Path, points, first: int) -> list[dict]:
     """Write the solutions of ``points``, numbered from ``first`` (each atomically); their
     records. ``branch.json``, written after them, is what a resume reads. The point files are
     renamed into place without an fsync, as a sweep's case files (``files.unsynced``: a reader
@@ -89,7 +89,7 @@ def _records(directory: Path, points, first: int) -> list[dict]:
     return records
 
 
-def _write(directory: Path, head: dict, records: list, special: list, ends: dict) -> Path:
+def write_document(directory: Path, head: dict, records: list, special: list, ends: dict) -> Path:
     """``branch.json`` and ``branch.csv`` of the point ``records`` in branch order."""
     records = [
         {"index": i, **r}
@@ -132,8 +132,8 @@ def write_branch(directory: str | Path, branch: Branch, problem) -> Path:
             for o in branch.offshoots
         ],
     }
-    records = _records(directory, branch.points, 0)
-    return _write(directory, head, records, list(branch.special_points), branch.ends)
+    records = point_files(directory, branch.points, 0)
+    return write_document(directory, head, records, list(branch.special_points), branch.ends)
 
 
 @dataclass(frozen=True)
@@ -180,7 +180,7 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
     it ended now."""
     data = saved.data
     first = 1 + max(int(Path(p["solution"]).parent.name) for p in data["points"])
-    new = _records(saved.directory, arm, first)
+    new = point_files(saved.directory, arm, first)
     old_special = list(data["special_points"])
     if direction == "down":
         records = [*reversed(new), *data["points"]]
@@ -199,7 +199,7 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
         for k in ("schema_version", "parameter", "problem_digest", "branches")
         if k in data
     }
-    return _write(saved.directory, head, records, special, {**data["ends"], direction: end})
+    return write_document(saved.directory, head, records, special, {**data["ends"], direction: end})
 
 
 FOLD_COLUMNS = (

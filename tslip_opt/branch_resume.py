@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .branch_files import SavedBranch, _records, _write, extend_branch, read_branch
+from .branch_files import SavedBranch, extend_branch, point_files, read_branch, write_document
 from .continuation import (
     DIRECTIONS,
     INTERRUPTED,
@@ -64,7 +64,7 @@ def add_offshoots(saved: SavedBranch, problem, offshoots, switched: dict) -> Sav
     data = saved.data
     first = 1 + max(int(Path(p["solution"]).parent.name) for p in data["points"])
     new = [p for o in offshoots for p in o.points]
-    records = [*data["points"], *_records(saved.directory, new, first)]
+    records = [*data["points"], *point_files(saved.directory, new, first)]
     special = [s for s in data["special_points"] if s["index"] not in switched]
     for i, point in switched.items():
         records[i] = {**records[i], "note": point.note}
@@ -73,7 +73,7 @@ def add_offshoots(saved: SavedBranch, problem, offshoots, switched: dict) -> Sav
     head = {k: v for k, v in data.items() if k not in ("ends", "points", "special_points")}
     head["branches"] = [*data.get("branches", []), *map(_entry, offshoots)]
     special.sort(key=lambda s: s["index"])
-    _write(saved.directory, head, records, special, data["ends"])
+    write_document(saved.directory, head, records, special, data["ends"])
     return read_branch(saved.directory, problem, data["parameter"])
 
 
