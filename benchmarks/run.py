@@ -534,7 +534,8 @@ def markdown(report: dict) -> str:
         f"{per_b:.3f} s",
     )
     row(
-        "ratio per certified gait, like for like (classic / tslip-opt build + solve + certify)",
+        "ratio per certified gait (classic on scipy's solve_ivp / tslip-opt build + solve + "
+        "certify)",
         lambda r: f"{per_b * max(r['certified'], 1) / r['core_s']:.1f}x",
     )
     row(
