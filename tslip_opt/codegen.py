@@ -619,17 +619,18 @@ def listing() -> list[str]:
         )
     if len(lines) == 1:
         lines.append("  no compiled libraries")
+    running = set()
     for tier, prefix in TIERS:
         lock = _lock(prefix)
         if lock.exists():
             name = _live_job(prefix)
+            running.add(name)
             lines.append(
                 f"{tier} compile under way: {name}, started {_ago(lock.stat().st_mtime, now)}: "
                 f"{_structure(records.get(name))}"
                 if name
                 else f"a dead {tier} compile's lock (removed by the next compile)"
             )
-    running = {_live_job(prefix) for _, prefix in TIERS}
     for name, _ in _pending(directory):
         if name not in running:
             lines.append(
@@ -731,11 +732,13 @@ def compile_structure(key: Key) -> None:
     """Generate the C code of IPOPT's functions of ``key``'s whole NLP and compile it into the
     cache (written under a temporary name and renamed: readers never see a partial library);
     its ``.key`` file records how long that took, a failure its ``.failed`` file. Runs in the
-    child process of ``_spawn``, which holds the whole-NLP lock."""
+    child process of ``_spawn``, which holds the whole-NLP lock; detached, at background
+    priority (``_yield_cores``)."""
     import casadi as ca
 
     from .transcription import build_nlp
 
+    _yield_cores()
     name = digest(key)
     directory = private_cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
@@ -775,9 +778,7 @@ def _yield_cores() -> None:
 
 def _compile_whole_tier(keys: list) -> None:
     """After a detached compile: queue the missing whole-NLP libraries of ``keys`` and compile
-    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock, at
-    background priority (``_yield_cores``)."""
-    _yield_cores()
+    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock."""
     directory = cache_dir()
     for key in keys:
         name = digest(key)
@@ -797,7 +798,6 @@ def _compile_job(job: Path, then_whole: bool = False) -> None:
     if kind(name) == "interval":
         compile_structures([key])
     else:
-        _yield_cores()
         compile_structure(key)
     if kind(name) == "whole-NLP" or (then_whole and done.exists()):
         _compile_whole_tier([key])
