@@ -144,6 +144,11 @@ class SavedBranch:
     data: dict
 
     @property
+    def next_number(self) -> int:
+        """The number of the next point's folder (``points/NNNN``), after every saved one."""
+        return 1 + max(int(Path(p["solution"]).parent.name) for p in self.data["points"])
+
+    @property
     def resumable(self) -> tuple:
         """The directions that were interrupted or ran out of points."""
         return tuple(d for d, why in self.data["ends"].items() if why in RESUMABLE)
@@ -179,8 +184,7 @@ def extend_branch(saved: SavedBranch, direction: str, arm: tuple, end: str) -> P
     """Add the points ``arm`` (outwards) continuing ``direction`` of a saved branch, with why
     it ended now."""
     data = saved.data
-    first = 1 + max(int(Path(p["solution"]).parent.name) for p in data["points"])
-    new = point_files(saved.directory, arm, first)
+    new = point_files(saved.directory, arm, saved.next_number)
     old_special = list(data["special_points"])
     if direction == "down":
         records = [*reversed(new), *data["points"]]

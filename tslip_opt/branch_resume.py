@@ -7,8 +7,6 @@ are written after the others, numbered on from them."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from .branch_files import SavedBranch, extend_branch, point_files, read_branch, write_document
 from .continuation import (
     DIRECTIONS,
@@ -62,9 +60,8 @@ def add_offshoots(saved: SavedBranch, problem, offshoots, switched: dict) -> Sav
     records and special points) and the points they leave (``switched``: index -> the point,
     now saying where it switched); the branch (of ``problem``) read back."""
     data = saved.data
-    first = 1 + max(int(Path(p["solution"]).parent.name) for p in data["points"])
     new = [p for o in offshoots for p in o.points]
-    records = [*data["points"], *point_files(saved.directory, new, first)]
+    records = [*data["points"], *point_files(saved.directory, new, saved.next_number)]
     special = [s for s in data["special_points"] if s["index"] not in switched]
     for i, point in switched.items():
         records[i] = {**records[i], "note": point.note}
