@@ -346,7 +346,7 @@ def test_cache_build_compiles_one_interval_library_and_a_whole_nlp_one_a_strateg
     assert out[0].startswith("[1/5] compiling interval library: body-frame exact VP")
     assert out[0].endswith("(about 30 s) ...") and out[1].startswith("[1/5] done")
     assert out[2].startswith("[2/5] compiling whole-NLP library: body-frame exact VP")
-    assert out[2].endswith("(about 120 s) ...")
+    assert out[2].endswith("(about 10 s) ...")
     assert out[-1].startswith(f"5 of 5 libraries of {vpa} ready in ")
     assert _cache_cli("build", vpa) == 0 and len(fake_compile.keys) == 5  # cached now
     assert capsys.readouterr().out.startswith("[1/5] cached interval library: body-frame")
@@ -540,28 +540,24 @@ def test_a_sweep_compiles_its_missing_libraries_together_once(cache, monkeypatch
     assert len(started) == 2
 
 
-def test_a_sweep_served_by_whole_nlp_libraries_compiles_no_interval_one(cache, monkeypatch):
-    """A cache from before the interval tier: the whole-NLP libraries of the sweep's structures
-    serve it, so ``_prepare`` compiles nothing and lists them as the sweep's libraries."""
-    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
-    monkeypatch.setenv("CC", "true")
-    from tslip_opt.posed import structure_key
-    from tslip_opt.sweep_spec import load_sweep
-
-    sweep = ROOT / "problems" / "paper_sweep.yaml"
-    keys = {
-        structure_key(s, "leg_length")
-        for c in load_sweep(sweep).cases
-        for s in codegen._solved_problems(c.problem)
-    }
-    for key in keys:
-        (cache / f"{codegen.digest(key)}.so").write_bytes(b"")
-    compiled = []
-    monkeypatch.setattr(codegen, "compile_structures", compiled.append)
-    index = cache / "sweep.libs"
-    codegen._prepare(str(sweep), index)
-    assert compiled == []
-    assert sorted(index.read_text().split()) == sorted(codegen.digest(k) for k in keys)
+def test_the_whole_nlp_library_is_asked_for_once_per_structure_and_process(cache, monkeypatch):
+    """While only the interval library exists, each solve looks whether the whole-NLP library
+    has appeared, but asks for its compile once (a compile under way or queued is not asked for
+    again at every solve); a whole-NLP library whose interval library is gone (it calls it) does
+    not serve."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "auto")
+    asked = []
+    monkeypatch.setattr(codegen, "_start_whole", asked.append)
+    monkeypatch.setattr(codegen, "_whole_asked", set())
+    key = _key()
+    interval, whole = codegen.library_file(key), codegen.whole_file(key)
+    interval.write_bytes(b"")
+    assert [codegen.library(key) for _ in range(3)] == [str(interval)] * 3 and asked == [key]
+    whole.write_bytes(b"")
+    assert codegen.library(key) == str(whole)
+    interval.unlink()
+    monkeypatch.setenv("CC", "no-such-compiler-here")  # and no compile of the missing one
+    assert codegen.library(key) is None
 
 
 def test_the_whole_nlp_library_is_started_after_the_interval_one_and_preferred(
@@ -581,7 +577,7 @@ def test_the_whole_nlp_library_is_started_after_the_interval_one_and_preferred(
     assert fake_spawn == [interval.stem, whole.stem]
     assert capsys.readouterr().err == (
         f"tslip-opt: compiling the whole NLP for {codegen.describe(key)} in the background "
-        f"(about 120 s); this run uses its interval library\n"
+        f"(about 10 s); this run uses its interval library\n"
     )
     whole.write_bytes(b"")
     assert codegen.library(key) == str(whole) and len(fake_spawn) == 2
@@ -645,6 +641,32 @@ def test_the_solver_moves_from_the_interval_library_to_the_whole_nlp_one(cache, 
         assert result.compiled and result.iterations == graph.iterations > 5
         assert abs(result.objective - graph.objective) < 1e-10
         assert abs(result.iterate.X - graph.iterate.X).max() < 1e-9
+    assert on_whole.iterate.X.tolist() == on_interval.iterate.X.tolist()  # the same functions
+    _loads_elsewhere(whole, Path(interval), cache.parent / f"{cache.name}-moved")
+
+
+def _loads_elsewhere(whole: Path, interval: Path, moved: Path) -> None:
+    """A whole-NLP library copied with its interval library to another directory loads there
+    (it finds the interval library beside itself), in a new process."""
+    moved.mkdir()
+    for library in (whole, interval):
+        (moved / library.name).write_bytes(library.read_bytes())
+    interval.rename(interval.with_suffix(".away"))
+    code = f"import casadi; print(casadi.external('nlp_f', '{moved / whole.name}').n_in())"
+    try:
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    finally:
+        interval.with_suffix(".away").rename(interval)
+    assert run.returncode == 0 and run.stdout.strip() == "2", run.stderr[-500:]
+
+
+def test_a_whole_nlp_compile_without_its_interval_library_records_why(cache):
+    key = _key()
+    codegen.compile_structure(key)
+    failed = (cache / f"{codegen.digest(key)}.failed").read_text()
+    missing = f"{codegen.library_name(key)}.so is missing (compiled first)"
+    assert failed == f"its interval library {missing}"
+    assert not codegen.whole_file(key).exists() and not list(cache.glob("*.c"))
 
 
 def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_under_way(

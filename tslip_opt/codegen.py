@@ -6,11 +6,13 @@ this process or any later one) run machine code instead of CasADi's virtual mach
   translation units in parallel), shared by every structure with that interval (all take-off
   strategies of a model); the NLP around it stays a CasADi graph;
 - the whole-NLP library (``tslip_<hash>``, ``digest``): IPOPT's functions of one structure's
-  expanded graph (``nlpsol.generate_dependencies``, about 6 MB of C, two minutes of a core),
-  about 1.3x faster than the interval tier. It is compiled after the structure's interval
-  library exists, in a detached background process at lower priority (nice 10), one structure
-  at a time, and serves the solves from the moment it exists (the check is one ``stat`` a
-  solve).
+  NLP as the interval tier poses it (``nlpsol.generate_dependencies``: the rest of the NLP and
+  its derivatives in C, calling the interval library, which it links to; about 1.2 MB of C,
+  7-13 s of a core), so that a solve builds no graph and no derivatives (about 0.1 s a
+  structure and process) and evaluates them 1.3x faster than the interval tier. It is
+  compiled after the structure's interval library exists, in a detached background process at
+  lower priority (nice 10), one structure at a time, and serves the solves from the moment it
+  exists (the check is one ``stat`` a solve).
 
 ``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
 missing ones in the background, interval library first, and solve with what there is
@@ -54,7 +56,7 @@ MODES = ("auto", "always", "never")
 DEFAULT_CFLAGS = "-O1 -march=native"
 STALE_LOCK_S = 1800.0  # a compile lock older than this is from a compile that died (a whole-NLP
 # compile took 198 s at load 2 and may take several times that on a busy machine)
-DEFAULT_COMPILE_S = {"interval": 30.0, "whole-NLP": 120.0}  # before the cache records one
+DEFAULT_COMPILE_S = {"interval": 30.0, "whole-NLP": 10.0}  # before the cache records one
 INTERVAL_PREFIX = "tslip_iv_"  # the interval libraries' names; the whole-NLP ones are tslip_<hash>
 TIERS = (("interval", INTERVAL_PREFIX), ("whole-NLP", "tslip_"))  # (kind, name prefix)
 POLL_S = 1.0  # how often ``build`` looks whether the compile under way has ended
@@ -142,6 +144,10 @@ def _cpu_identity() -> str:
 #: the layout of what ``compile_structures`` and ``compile_structure`` write (raise it when that
 #: changes: every library is rebuilt)
 GENERATED_FORMAT = 2
+#: what a whole-NLP library holds (raise it when that changes: those libraries are rebuilt): 2,
+#: IPOPT's functions of the interval tier's NLP, calling its interval library; 1 was the
+#: expanded graph of the whole NLP (6 MB of C, 112 s to compile, against 1.2 MB and ~7 s)
+WHOLE_FORMAT = 2
 
 
 @lru_cache(maxsize=256)
@@ -152,12 +158,14 @@ def digest(key: Key) -> str:
     of a refactored builder (tests/transcription_cases.py)."""
     import casadi as ca
 
+    from .interval_code import REST_DIRECTIONS
     from .transcription import build_nlp
 
     problem = build_nlp(key).problem
     graph = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
     h = hashlib.sha256(graph.serialize().encode())
-    h.update(f"{ca.__version__} {GENERATED_FORMAT}".encode())
+    h.update(f"{ca.__version__} {GENERATED_FORMAT} {WHOLE_FORMAT} {REST_DIRECTIONS}".encode())
+    h.update(library_name(key).encode())  # the library its code calls
     h.update(" ".join(_compiler()).encode())
     h.update(_cpu_identity().encode())
     return "tslip_" + h.hexdigest()[:24]  # a C identifier: the generated code is named after it
@@ -199,20 +207,23 @@ def library(key: Key) -> str | None:
     """Path of the fastest compiled library of ``key`` that is ready: its whole-NLP library, else
     its interval library (compiled first in ``always`` mode unless another compile holds its
     lock, started in the background in ``auto`` mode), else None. While only the interval
-    library exists, the whole-NLP one is started in the background (``_start_whole``)."""
+    library exists, the whole-NLP one is asked for once per structure and process
+    (``_start_whole``: started, or queued behind the compile under way); each later solve
+    only looks whether it exists (one ``stat``)."""
     current = mode()
     if current == "never":
         return None
     try:
         private_cache_dir()
-        whole = whole_file(key)
-        if whole.exists():
+        whole, path = whole_file(key), library_file(key)
+        if whole.exists() and path.exists():  # the whole-NLP library calls the interval one
+            _mark_used(str(path))
             _mark_used(str(whole))
             return str(whole)
-        path = library_file(key)
         if not path.exists():
             _compile(key, library_name(key), wait=current == "always")
-        if path.exists():
+        if path.exists() and whole not in _whole_asked:
+            _whole_asked.add(whole)
             _start_whole(key)
     except OSError as exc:  # a read-only or full cache: solve on the graph, say why once
         _warn_once(f"tslip-opt: no compiled library ({exc}); solving on CasADi's graph")
@@ -221,6 +232,9 @@ def library(key: Key) -> str | None:
         return None
     _mark_used(str(path))
     return str(path)
+
+
+_whole_asked: set = set()  # the whole-NLP libraries (paths) this process has asked for
 
 
 def _start_whole(key: Key) -> None:
@@ -471,32 +485,20 @@ def _prepare(path: str, index: Path) -> None:
             key = structure_key(solved, "leg_length")
             wanted.setdefault(library_name(key), key)
     directory = cache_dir()
-    serving = {name: _serving(directory, name, key) for name, key in wanted.items()}
     missing = [
-        wanted[name]
-        for name, served in serving.items()
-        if served is None and not (directory / f"{name}.failed").exists()
+        key
+        for name, key in wanted.items()
+        if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
     ]
     if missing and _claim(library_name(missing[0])):
         for key in missing:
             _write_record(directory / f"{library_name(key)}.key", key)
             _announce(key, library_name(key), True, mode() == "always")
         compile_structures(missing)
-        serving = {name: _serving(directory, name, key) for name, key in wanted.items()}
-    if None not in serving.values():
-        index.write_text("\n".join(serving.values()) + "\n")
+    if all((directory / f"{name}.so").exists() for name in wanted):
+        index.write_text("\n".join(wanted) + "\n")
         if mode() == "auto":  # in the background: the whole-NLP tier next
             _compile_whole_tier(list(wanted.values()))
-
-
-def _serving(directory: Path, name: str, key: Key) -> str | None:
-    """The library that serves structure ``key`` (interval library ``name``) in a sweep: that
-    one, else the whole-NLP library of its leg-length take-off (a cache from before the
-    interval tier needs no interval library), else None."""
-    if (directory / f"{name}.so").exists():
-        return name
-    whole = digest(key)
-    return whole if (directory / f"{whole}.so").exists() else None
 
 
 def _strategy_keys(problem) -> list[Key]:
@@ -729,29 +731,21 @@ def _compile_units(sources: list[Path]) -> dict:
 
 
 def compile_structure(key: Key) -> None:
-    """Generate the C code of IPOPT's functions of ``key``'s whole NLP and compile it into the
-    cache (written under a temporary name and renamed: readers never see a partial library);
-    its ``.key`` file records how long that took, a failure its ``.failed`` file. Runs in the
-    child process of ``_spawn``, which holds the whole-NLP lock; detached, at background
-    priority (``_yield_cores``)."""
-    import casadi as ca
-
-    from .transcription import build_nlp
-
+    """Generate the C code of IPOPT's functions of ``key``'s NLP as the interval tier poses it
+    (``interval_code.problem``: its shooting intervals call the interval library, the rest is
+    expanded) and compile it into the cache, linked against that library (found beside it:
+    ``$ORIGIN``), written under a temporary name and renamed (readers never see a partial
+    library); its ``.key`` file records how long that took, a failure its ``.failed`` file.
+    Runs in the child process of ``_spawn``, which holds the whole-NLP lock; detached, at
+    background priority (``_yield_cores``)."""
     _yield_cores()
     name = digest(key)
     directory = private_cache_dir()
     source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
     t0 = time.time()
     try:
-        solver = ca.nlpsol("tslip", "ipopt", build_nlp(key).problem, {"print_time": False})
-        cwd = os.getcwd()
-        os.chdir(directory)  # generate_dependencies writes into the working directory
-        try:
-            solver.generate_dependencies(source.name)
-        finally:
-            os.chdir(cwd)
-        failure = _run(_compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)])
+        command = _compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)]
+        failure = _generate_whole(key, source) or _run(command + _link_interval(key))
         if failure:
             (directory / f"{name}.failed").write_text(failure[-5000:])
             return
@@ -764,6 +758,33 @@ def compile_structure(key: Key) -> None:
     finally:
         for leftover in (source, partial, _lock(name)):
             leftover.unlink(missing_ok=True)
+
+
+def _generate_whole(key: Key, source: Path) -> str:
+    """Write the C code of IPOPT's functions of ``key``'s interval-tier NLP to ``source``;
+    a failure's message ("" if written): its interval library must exist."""
+    import casadi as ca
+
+    from . import interval_code
+
+    interval = library_file(key)
+    if not interval.exists():
+        return f"its interval library {interval.name} is missing (compiled first)"
+    problem = interval_code.problem(key, str(interval))
+    solver = ca.nlpsol("tslip", "ipopt", problem, {"print_time": False})
+    cwd = os.getcwd()
+    os.chdir(source.parent)  # generate_dependencies writes into the working directory
+    try:
+        solver.generate_dependencies(source.name)
+    finally:
+        os.chdir(cwd)
+    return ""
+
+
+def _link_interval(key: Key) -> list[str]:
+    """The linker flags that make a whole-NLP library load ``key``'s interval library from its
+    own directory, wherever the cache is."""
+    return [f"-L{cache_dir()}", f"-l:{library_name(key)}.so", "-Wl,-rpath,$ORIGIN"]
 
 
 def _yield_cores() -> None:

@@ -31,6 +31,11 @@ from .transcription import Key, build_nlp_with, interval_of
 #: it): 2 and 4 evaluate alike on the paper sweep, and 2 compiles in less than half the time
 MAX_DIRECTIONS = 2
 
+#: directions per call of a derivative of the rest of the NLP (its SX function): one, so that
+#: building its derivatives (at every new structure in every process) takes a third of the
+#: time of CasADi's default batches (up to 64), which evaluate no faster on the paper sweep
+REST_DIRECTIONS = 1
+
 
 def function_name(library_name: str, part: str) -> str:
     """The exported name of one of a library's functions (``part``: "" the interval function,
@@ -110,7 +115,8 @@ def problem(key: Key, library: str) -> dict:
     recorder = _Recorder(tuple(interval.size_out(i) for i in range(interval.n_out())))
     nlp = build_nlp_with(key, recorder).problem
     x, p = nlp["x"], nlp["p"]
-    rest = ca.Function("rest", [x, p, *recorder.outputs], [nlp["f"], nlp["g"]]).expand()
+    rest = ca.Function("rest", [x, p, *recorder.outputs], [nlp["f"], nlp["g"]])
+    rest = rest.expand("rest", {"max_num_dir": REST_DIRECTIONS})
     calls = [interval(*[value[:, k] for value in recorder.inputs]) for k in range(recorder.count)]
     values = [ca.horzcat(*[call[i] for call in calls]) for i in range(len(recorder.outputs))]
     f, g = rest(x, p, *values)

@@ -450,8 +450,10 @@ def _quadrature_names(objectives: tuple) -> tuple:
     return tuple(q for q in QUADRATURE_NAMES if q in used)
 
 
+@lru_cache(maxsize=64)
 def interval_of(key: Key) -> ca.Function:
-    """The shooting interval function of a structure (``_interval_function``)."""
+    """The shooting interval function of a structure (``_interval_function``; built once per
+    process: the NLP and the name of its compiled library both need it)."""
     return _interval_function(build_model(key.structure), key.integrator, key.substeps,
                               key.vp_mode == "exact", _quadrature_names(key.objectives),
                               key.vp_mode == "free")
