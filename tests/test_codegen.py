@@ -673,7 +673,8 @@ def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_unde
     fake_spawn, cache, monkeypatch
 ):
     """A structure that finds the whole-NLP compile under way queues its own (a record without
-    a library); that compile's process then compiles the queue, one at a time, in order."""
+    a library); that compile's process then compiles the queue in request order, as many at a
+    time as there are cores."""
     monkeypatch.setattr(codegen, "_start_whole", START_WHOLE)
     first, second, third = (
         _key(),
@@ -688,17 +689,24 @@ def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_unde
     assert fake_spawn == names[:1] and codegen._lock(names[0]).read_text() == names[0]
     assert [name for name, _ in codegen._pending(cache)] == names[1:]  # queued, in order
     codegen._write_record(cache / f"{names[0]}.key", first)  # the job file (``_spawn``)
-    compiled = []
+    batches = []
 
-    def compile_structure(key):
-        compiled.append(codegen.digest(key))
-        codegen.whole_file(key).write_bytes(b"")
-        codegen._lock(compiled[-1]).unlink()
+    def compile_wholes(keys):
+        batches.append([codegen.digest(key) for key in keys])
+        for key in keys:
+            codegen.whole_file(key).write_bytes(b"")
+        codegen._lock(names[0]).unlink()
 
-    monkeypatch.setattr(codegen, "compile_structure", compile_structure)
+    monkeypatch.setattr(codegen, "compile_wholes", compile_wholes)
+    monkeypatch.setattr(codegen.os, "cpu_count", lambda: 1)
     codegen._compile_job(cache / f"{names[0]}.key")
-    assert compiled == names and not codegen._pending(cache)
+    assert batches == [[name] for name in names] and not codegen._pending(cache)
     assert not codegen._lock(names[0]).exists()
+    for name in names[1:]:  # asked for again: on two cores, two at a time
+        (cache / f"{name}.so").unlink()
+    monkeypatch.setattr(codegen.os, "cpu_count", lambda: 2)
+    codegen._compile_whole_tier([])
+    assert batches[3:] == [names[1:]]
 
 
 def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, monkeypatch):
@@ -721,7 +729,9 @@ def test_a_background_interval_compile_goes_on_to_the_whole_nlp_library(cache, m
         codegen._lock(name).unlink(missing_ok=True)
 
     monkeypatch.setattr(codegen, "compile_structures", lambda keys: compile_library(interval))
-    monkeypatch.setattr(codegen, "compile_structure", lambda k: compile_library(codegen.digest(k)))
+    monkeypatch.setattr(
+        codegen, "compile_wholes", lambda keys: [compile_library(codegen.digest(k)) for k in keys]
+    )
     codegen._compile_job(cache / f"{interval}.key")
     assert compiled == ["interval"]  # waited for: the interval tier only
     (cache / f"{interval}.so").unlink()

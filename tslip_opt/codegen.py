@@ -11,8 +11,8 @@ this process or any later one) run machine code instead of CasADi's virtual mach
   7-13 s of a core), so that a solve builds no graph and no derivatives (about 0.1 s a
   structure and process) and evaluates them 1.3x faster than the interval tier. It is
   compiled after the structure's interval library exists, in a detached background process at
-  lower priority (nice 10), one structure at a time, and serves the solves from the moment it
-  exists (the check is one ``stat`` a solve).
+  lower priority (nice 10), as many structures at a time as there are cores, and serves the
+  solves from the moment it exists (the check is one ``stat`` a solve).
 
 ``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
 missing ones in the background, interval library first, and solve with what there is
@@ -260,7 +260,8 @@ def _compile(key: Key, name: str, wait: bool) -> None:
 def _pending(directory: Path) -> list[tuple[str, Key]]:
     """The whole-NLP libraries asked for (a ``.key`` record) and neither compiled nor failed,
     oldest request first, whose record is one of this version's (its key's ``digest`` is its
-    name): what the whole-NLP compile under way compiles after its own, one at a time."""
+    name): what the whole-NLP compile under way compiles after its own
+    (``_compile_whole_tier``)."""
     out = []
     for name, record in _records(directory).items():
         done = any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
@@ -679,7 +680,8 @@ def compile_structures(keys: list) -> None:
             sources[key] = interval_code.generate(key, library_name(key), directory)
         errors = _compile_units([f for files in sources.values() for f in files])
         for key, files in sources.items():
-            _link(key, files, [errors[f] for f in files if errors[f]], t0, len(keys))
+            errors_of = [errors[f] for f in files if errors[f]]
+            _link(key, library_name(key), files, errors_of, t0, len(keys))
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         for key in keys:
@@ -693,14 +695,16 @@ def compile_structures(keys: list) -> None:
             leftover.unlink(missing_ok=True)
 
 
-def _link(key: Key, sources: list[Path], errors: list[str], t0: float, share: int) -> None:
-    """Link the compiled ``sources`` of ``key``'s library (``errors``: of their compiles); its
-    compile time is recorded as that of the job since ``t0`` over the ``share`` libraries it
-    compiled together."""
-    name, directory = library_name(key), cache_dir()
+def _link(key: Key, name: str, sources: list[Path], errors: list[str], t0: float, share: int):
+    """Link the compiled ``sources`` of ``key``'s library ``name`` (either tier; ``errors``: of
+    their compiles; a whole-NLP one against its interval library); its compile time is recorded
+    as that of the job since ``t0`` over the ``share`` libraries it compiled together."""
+    directory = cache_dir()
     partial = directory / f"{name}.so.partial"
     objects = [str(s.with_suffix(".o")) for s in sources]
-    failure = errors[0] if errors else _run(_compiler() + ["-shared", *objects, "-o", str(partial)])
+    flags = _link_interval(key) if kind(name) == "whole-NLP" else []
+    command = _compiler() + ["-shared", *objects, "-o", str(partial)] + flags
+    failure = errors[0] if errors else _run(command)
     if failure:
         (directory / f"{name}.failed").write_text(failure[-5000:])
         partial.unlink(missing_ok=True)
@@ -731,32 +735,41 @@ def _compile_units(sources: list[Path]) -> dict:
 
 
 def compile_structure(key: Key) -> None:
-    """Generate the C code of IPOPT's functions of ``key``'s NLP as the interval tier poses it
-    (``interval_code.problem``: its shooting intervals call the interval library, the rest is
-    expanded) and compile it into the cache, linked against that library (found beside it:
-    ``$ORIGIN``), written under a temporary name and renamed (readers never see a partial
-    library); its ``.key`` file records how long that took, a failure its ``.failed`` file.
-    Runs in the child process of ``_spawn``, which holds the whole-NLP lock; detached, at
-    background priority (``_yield_cores``)."""
+    """Compile ``key``'s whole-NLP library (``compile_wholes``). Runs in the child process of
+    ``_spawn``, which holds the whole-NLP lock."""
+    compile_wholes([key])
+
+
+def compile_wholes(keys: list) -> None:
+    """Generate the C code of IPOPT's functions of each of ``keys``'s NLP as the interval tier
+    poses it (``interval_code.problem``: its shooting intervals call the interval library, the
+    rest is expanded), compile them in parallel (one compiler per core) and link each into the
+    cache against its interval library (found beside it: ``$ORIGIN``), under a temporary name,
+    then renamed (readers never see a partial library); its ``.key`` file records how long that
+    took, a failure its ``.failed`` file. The caller holds the whole-NLP lock (released here);
+    detached, at background priority (``_yield_cores``)."""
     _yield_cores()
-    name = digest(key)
     directory = private_cache_dir()
-    source, partial = directory / f"{name}.c", directory / f"{name}.so.partial"
-    t0 = time.time()
+    t0, sources = time.time(), {}
     try:
-        command = _compiler() + ["-fPIC", "-shared", str(source), "-o", str(partial)]
-        failure = _generate_whole(key, source) or _run(command + _link_interval(key))
-        if failure:
-            (directory / f"{name}.failed").write_text(failure[-5000:])
-            return
-        os.replace(partial, directory / f"{name}.so")
-        record = dict(compile_s=round(time.time() - t0, 1), compiled_at=time.time())
-        _write_record(directory / f"{name}.key", key, **record)
+        for key in keys:
+            source = directory / f"{digest(key)}.c"
+            failure = _generate_whole(key, source)
+            if failure:
+                (directory / f"{digest(key)}.failed").write_text(failure)
+            else:
+                sources[key] = source
+        errors = _compile_units(list(sources.values()))
+        for key, source in sources.items():
+            failures = [errors[source]] if errors[source] else []
+            _link(key, digest(key), [source], failures, t0, 1)
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
-        (directory / f"{name}.failed").write_text(f"{type(exc).__name__}: {exc}")
+        for key in keys:
+            (directory / f"{digest(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
-        for leftover in (source, partial, _lock(name)):
+        leftovers = [f for s in sources.values() for f in (s, s.with_suffix(".o"))]
+        for leftover in (*leftovers, _lock(TIERS[1][1])):
             leftover.unlink(missing_ok=True)
 
 
@@ -799,14 +812,15 @@ def _yield_cores() -> None:
 
 def _compile_whole_tier(keys: list) -> None:
     """After a detached compile: queue the missing whole-NLP libraries of ``keys`` and compile
-    the queue (``_pending``), one at a time, while this process can take the whole-NLP lock."""
+    the queue (``_pending``), as many at a time as there are cores, while this process can take
+    the whole-NLP lock."""
     directory = cache_dir()
     for key in keys:
         name = digest(key)
         if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed", ".key")):
             _write_record(directory / f"{name}.key", key)
     while (queued := _pending(directory)) and _claim(queued[0][0]):
-        compile_structure(queued[0][1])  # each ends in a library or a .failed record
+        compile_wholes([key for _, key in queued[: os.cpu_count() or 1]])  # libraries or .failed
 
 
 def _compile_job(job: Path, then_whole: bool = False) -> None:
