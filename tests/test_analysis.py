@@ -172,6 +172,9 @@ def test_analysis_is_reproducible_from_the_solution(solved):
 #: torque), a free-torque gait (VP torque plus a profile) and a target_least_squares objective
 #: (the mean trunk angle's integral)
 PREVIOUS = Path(__file__).parent / "data" / "previous_writer"
+#: values changed on purpose since those files were written: a net trunk rotation of ~1e-13 deg
+#: (the VP at the CoM) is no pitching, where the previous code called it "down"
+CHANGED_SINCE = {"slip": {("metrics", "pitch_direction_stance"): "none"}}
 
 
 def _same_numbers(new, old, path=""):
@@ -201,8 +204,11 @@ def test_analysis_equals_the_previous_implementations(name):
     assert cert.passed
     fresh = analyze(step, torque_law(saved), saved.problem.vp.frame, targets_of(saved.problem))
     assert fresh.keys() == set(ANALYSIS_KEYS)
+    expected = {key: dict(saved.data[key]) for key in ANALYSIS_KEYS}
+    for (section, field), value in CHANGED_SINCE.get(name, {}).items():
+        expected[section][field] = value
     for key in ANALYSIS_KEYS:
-        _same_numbers(fresh[key], saved.data[key], key)
+        _same_numbers(fresh[key], expected[key], key)
 
 
 def test_split_integrals_skips_empty_phases():

@@ -76,3 +76,11 @@ def test_pure_slip_nlp_is_square_without_the_redundant_rows(slip_gait):
     assert sv.degrees_of_freedom_of(pr, "leg_length") == 0
     damped = pr.replace({"model.damping": 100.0})
     assert not posed.conservative(damped) and posed.pose(damped).structural_multipliers == 2
+
+
+def test_pure_slip_trunk_does_not_pitch(slip_gait):
+    """The hip and VP at the CoM: no hip torque, so the trunk's net pitching in stance is none
+    (rounding of ~1e-13 deg must not read as "up" or "down")."""
+    metrics = slip_gait.analysis["metrics"]
+    assert abs(metrics["mean_pitch_rate_stance_deg_s"]) < 1e-6
+    assert metrics["pitch_direction_stance"] == "none"

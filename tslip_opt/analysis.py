@@ -117,6 +117,19 @@ def work_breakdown(step: Step, law) -> dict:
     return out
 
 
+#: a net trunk rotation over the stance below this (deg) is no pitching: rounding (~1e-13 deg
+#: when the VP is at the CoM) must not flip the direction between "up" and "down"
+LEVEL_TRUNK_DEG = 1e-9
+
+
+def pitch_direction(d_trunk_deg: float) -> str:
+    """The net pitching in stance from the trunk angle's change (deg; the trunk angle falls as
+    the trunk pitches up): "up", "down", or "none" within ``LEVEL_TRUNK_DEG``."""
+    if abs(d_trunk_deg) <= LEVEL_TRUNK_DEG:
+        return "none"
+    return "up" if d_trunk_deg < 0 else "down"
+
+
 ENERGY_SAMPLES = 4000  # even samples over a step for the energies' extremes
 ENERGIES = ("kinetic_x", "kinetic_y", "kinetic_linear", "kinetic_angular", "potential",
             "total_com", "spring")
@@ -279,7 +292,7 @@ def gait_metrics(step: Step, law, frame: str, samples: int = 4000) -> dict:
         {
             "trunk_excursion_deg": float(trunk.max() - trunk.min()),
             "mean_pitch_rate_stance_deg_s": float(d_trunk / t_st),
-            "pitch_direction_stance": "up" if d_trunk < 0 else "down",
+            "pitch_direction_stance": pitch_direction(d_trunk),
             "trunk_angle_touchdown_deg": float(trunk[0]),
             "trunk_angle_takeoff_deg": float(trunk[-1]),
             "max_leg_compression": float((l0 - lengths.min()) / l0),
