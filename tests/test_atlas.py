@@ -380,3 +380,22 @@ def test_case_files_of_a_sweep_are_written_without_fsync(tmp_path, monkeypatch):
     assert synced == [] and (tmp_path / "case.json").read_bytes() == b"{}"
     atomic_write(tmp_path / "table.npz", b"x")
     assert len(synced) == 1
+
+
+def test_a_wandering_restoration_phase_ends_early_and_says_so():
+    """An atlas case without a gait (3.92 m/s, VP -55 cm) where IPOPT's restoration phase from
+    the built-in guess, leg-length guard, wanders (constraint violation growing to 1e2) instead
+    of converging to a point of local infeasibility: it ends after MAX_RESTORATION_ITERATIONS
+    successive iterations, not after solver.max_iterations (1000, 2.3 s compiled), with a status
+    that says so; it did not converge."""
+    from tslip_opt import solver as sv
+
+    sweep = load_sweep(ROOT / "problems" / "atlas.yaml")
+    case = next(c for c in sweep.cases if c.case_id == "speed=3.9231_radius=-0.551")
+    raw = sv.solve_nlp(case.problem, "leg_length", sv.default_iterate(case.problem))
+    assert not raw.converged
+    assert raw.ipopt_status == (
+        f"Maximum_Iterations_Exceeded (restoration phase: {sv.MAX_RESTORATION_ITERATIONS} "
+        f"successive iterations)"
+    )
+    assert sv.MAX_RESTORATION_ITERATIONS < raw.iterations < 2 * sv.MAX_RESTORATION_ITERATIONS

@@ -52,7 +52,8 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
     the Hessian there (IPOPT's limited-memory mode): the same iterates at a fraction of the cost.
     Far from the solution the line search and restoration need the exact Hessian. IPOPT's
     infeasibility heuristics are on: proving that no gait exists is a common outcome in sweeps
-    (a third fewer iterations there; feasible solves unchanged on the paper grid)."""
+    (a third fewer iterations there; feasible solves unchanged on the paper grid), and the
+    restoration phase ends after ``MAX_RESTORATION_ITERATIONS`` successive iterations."""
     s = problem.solver
     hessian = s.hessian if s.hessian != "auto" else "limited-memory" if square_and_warm else "exact"
     opts = {
@@ -66,9 +67,19 @@ def _ipopt_options(problem, square_and_warm: bool = False) -> dict:
         "acceptable_iter": 0,
         "hessian_approximation": hessian,
         "expect_infeasible_problem": "yes",
+        "max_resto_iter": MAX_RESTORATION_ITERATIONS,
     }
     opts.update(s.ipopt)
     return opts
+
+
+#: successive iterations IPOPT's restoration phase may take before it gives up (IPOPT's
+#: ``max_resto_iter``; ``solver.ipopt`` may set another). Where no gait exists the restoration
+#: phase either converges to a point of local infeasibility (IPOPT's verdict, 20-40 iterations on
+#: the atlas) or wanders with a growing constraint violation until ``solver.max_iterations``:
+#: 1000 iterations, 2-3 s, in a tenth of the atlas's cases without a gait, four fifths of their
+#: time. No gait of the atlas or of the paper grid takes more than 40 iterations in all.
+MAX_RESTORATION_ITERATIONS = 100
 
 
 # IPOPT iterations between two checks of a solve's budgets (each check is a Python call from
@@ -425,6 +436,8 @@ def solve_nlp(
     status = stats.get("return_status", "unknown")
     if limits.out_of_iterations:
         status = f"Maximum_Iterations_Exceeded (warm-start budget {max_iterations})"
+    else:
+        status = _restoration_limit(status, int(stats.get("iter_count", 0)), options)
     finite = np.all(np.isfinite(x)) and np.all(np.isfinite(g))
     return _raw_solve(
         nlp,
@@ -443,6 +456,17 @@ def solve_nlp(
         method="ipopt",
         hessian=options["hessian_approximation"],
         out_of_budget=limits.out_of_iterations,
+    )
+
+
+def _restoration_limit(status: str, iterations: int, options: dict) -> str:
+    """IPOPT's ``status``, saying so when its restoration phase used up ``max_resto_iter``
+    (IPOPT then says Maximum_Iterations_Exceeded before ``max_iter`` iterations)."""
+    if status != "Maximum_Iterations_Exceeded" or iterations >= options["max_iter"]:
+        return status
+    return (
+        f"Maximum_Iterations_Exceeded (restoration phase: {options['max_resto_iter']} "
+        f"successive iterations)"
     )
 
 
