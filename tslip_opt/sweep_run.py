@@ -122,26 +122,32 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
         write_solution(out, sol)
         _remove(out, "error.json", SKIP_NAME, AUDIT_NAME)
         return ({"case_id": case.case_id, "status": sol.status, "start": tried[-1][0],
-                 "wall_time_s": time.perf_counter() - t0}, sol.raw.iterate if sol.success else None)
+                 "wall_time_s": time.perf_counter() - t0, RECORD: sol.data},
+                sol.raw.iterate if sol.success else None)
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
         _remove(out, "solution.json", SKIP_NAME, AUDIT_NAME)
-        write_json(
-            out / "error.json",
-            {
-                "status": "error",
-                "message": f"{type(exc).__name__}: {exc}",
-                "problem_digest": case.digest,
-            },
-        )
+        error = {
+            "status": "error",
+            "message": f"{type(exc).__name__}: {exc}",
+            "problem_digest": case.digest,
+        }
+        write_json(out / "error.json", error)
         return (
             {
                 "case_id": case.case_id,
                 "status": "error",
                 "start": None,
                 "wall_time_s": time.perf_counter() - t0,
+                RECORD: error,
             },
             None,
         )
+
+
+#: a result's key, within a worker only: the document of the file the case's result was written
+#: to (solution.json, error.json or skipped.json), for a table sweep's row (``sweep_table``)
+#: without reading the file back; removed before the result leaves the worker
+RECORD = "record"
 
 
 def _remove(folder: Path, *names: str) -> None:
@@ -192,9 +198,10 @@ def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips) -> tup
         return {**result, "skip_audit": audit["skip_audit"], EDGE: it is None}, it
     out = case_directory(directory, case.case_id)
     _remove(out, "solution.json", "trajectory.npz", "error.json", AUDIT_NAME)
-    write_json(out / SKIP_NAME, skip_record(case, edges, guards, time.perf_counter() - t0))
+    record = skip_record(case, edges, guards, time.perf_counter() - t0)
+    write_json(out / SKIP_NAME, record)
     result = {"case_id": case.case_id, "status": Status.SKIPPED, "start": None,
-              "wall_time_s": time.perf_counter() - t0, EDGE: True}
+              "wall_time_s": time.perf_counter() - t0, EDGE: True, RECORD: record}
     return result, None
 
 
@@ -255,9 +262,10 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
                 solved[case.case_id] = it
             if result.get(EDGE):
                 edges.add(case.case_id)
-        results.append(result)
         if events is not None:
             events.put(result)
+        result.pop(RECORD, None)
+        results.append(result)
     return results
 
 

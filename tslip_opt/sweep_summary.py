@@ -69,12 +69,12 @@ def summary_rows(sweep: Sweep, directory: Path) -> list[dict]:
     return [case_row(case, directory) for case in sweep.cases]
 
 
-def case_row(case, directory: Path) -> dict:
-    """A case's summary row, from its files in the sweep ``directory``."""
+def case_row(case, directory: Path, data: dict | None = None) -> dict:
+    """A case's summary row, from its files in the sweep ``directory``, or from ``data``, its
+    record (the document of its solution.json, error.json or skipped.json) when in memory."""
     base = {"case_id": case.case_id, **{f"grid.{k}": v for k, v in case.values.items()}}
     folder = case_directory(directory, case.case_id)
-    data = None
-    for name in ("solution.json", "error.json", SKIP_NAME):
+    for name in ("solution.json", "error.json", SKIP_NAME) if data is None else ():
         try:
             data = json.loads((folder / name).read_text())
             break

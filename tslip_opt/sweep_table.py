@@ -6,14 +6,17 @@ the parent never reads the cases' files back. CasADi-free (the solving is ``run_
 
 from __future__ import annotations
 
+import math
 import shutil
 from functools import partial
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .results import case_directory
 from .statuses import Status
-from .sweep_run import run_chain
+from .sweep_run import RECORD, run_chain
 from .sweep_skips import NO_SKIPS, Skips, skips_of
 from .sweep_spec import Sweep
 from .sweep_summary import case_row
@@ -41,8 +44,9 @@ class _RowEvents:
 
     def put(self, result: dict) -> None:
         case = self.cases[result["case_id"]]
+        row = case_row(case, self.directory, result.pop(RECORD, None))
         result["row"] = {
-            **case_row(case, self.directory),
+            **{key: _plain(value) for key, value in row.items()},
             "problem_digest": case.digest,
             "tslip_opt_version": __version__,
         }
@@ -50,6 +54,13 @@ class _RowEvents:
             shutil.rmtree(case_directory(self.directory, case.case_id), ignore_errors=True)
         if self.events is not None:
             self.events.put(result)
+
+
+def _plain(value):
+    """A row's value as its solution.json holds it: a NumPy scalar as a Python number, NaN and
+    inf as None (the row of a document in memory equals the row of the file)."""
+    value = value.item() if isinstance(value, np.generic) else value
+    return None if isinstance(value, float) and not math.isfinite(value) else value
 
 
 def run_table_chain(
