@@ -23,6 +23,7 @@ from tslip_opt.results import case_directory, is_sweep, read_sweep_rows
 from tslip_opt.statuses import Status
 from tslip_opt.sweep_skips import Skips, skips_of
 from tslip_opt.sweep_spec import load_sweep
+from tslip_opt.sweep_summary import case_row
 from tslip_opt.table_file import read_table, table_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,7 +105,7 @@ def table_run(tmp_path_factory):
 
 
 def test_table_sweep_keeps_files_of_certified_gaits_only(table_run):
-    _, out = table_run
+    path, out = table_run
     assert is_sweep(out) and not (out / "summary.json").exists()
     rows = {r["case_id"]: r for r in read_sweep_rows(out)}
     ok, failed = rows["speed=8_radius=-0.4"], rows["speed=8_radius=-0.6"]
@@ -118,6 +119,10 @@ def test_table_sweep_keeps_files_of_certified_gaits_only(table_run):
     data = json.loads((case_directory(out, ok["case_id"]) / "solution.json").read_text())
     assert ok["cost_of_transport.positive"] == data["cost_of_transport"]["positive"]
     assert ok["metrics.duty_factor"] == pytest.approx(0.5, abs=1e-6)
+    # made by the worker from the document in memory, it equals the row read from the file
+    case = next(c for c in load_sweep(path).cases if c.case_id == ok["case_id"])
+    from_file = case_row(case, out)
+    assert {k: v for k, v in ok.items() if k in from_file} == from_file
 
 
 def test_compare_reads_the_table(table_run):
