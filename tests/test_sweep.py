@@ -418,3 +418,37 @@ def test_a_resumed_sweep_keeps_failures_of_this_version_unless_asked(tmp_path, c
         failed.write_text(json.dumps({**json.loads(failed.read_text()), **change}))
         out_text, solved = run()
         assert solved and "1 earlier results solved again" in out_text
+
+
+def test_an_early_case_is_solved_again_when_a_neighbour_it_started_without_certifies():
+    """A case started before its neighbours finished (``Early``): solved again when one of
+    them certifies, whether it was still running then or had failed; finished for its own
+    neighbours only once none of them can certify; kept when it certified itself."""
+    from tslip_opt.sweep_run import Early
+
+    early = Early()
+    early.start("c", ["a", "b", "n"], finished={"a"})
+    assert early.settle("c", False) == ([], [])  # no gait, but b and n may still have one
+    assert early.settle("b", False) == ([], ["b"])
+    assert early.settle("n", True) == (["c"], ["n"])  # solved again, from n's gait
+    early.start("g", ["y"], finished=set())
+    assert early.settle("y", True) == ([], ["y"])  # g was running: solved again when it fails
+    assert early.settle("g", False) == (["g"], [])
+    early.start("d", ["x"], finished=set())
+    assert early.settle("d", False) == ([], [])
+    assert early.settle("x", False) == ([], ["x", "d"])  # x had no gait either: d is finished
+    early.start("h", ["z"], finished=set())
+    assert early.settle("h", True) == ([], ["h"])  # certified: kept
+    assert early.settle("z", True) == ([], ["z"]) and not early.pending
+
+
+def test_a_case_is_taken_early_only_beyond_a_finished_neighbour(tmp_path):
+    from tslip_opt.sweep_run import early_case
+
+    sweep = load_sweep(small_sweep(tmp_path))
+    cases = list(sweep.cases)
+    order = continuation_order(cases)
+    around = {c.case_id: neighbours(c, cases) for c in cases}
+    assert early_case(order[1:], around, set()) is None  # the start: wait for the centre
+    taken = early_case(order[1:], around, {order[0].case_id})
+    assert taken in neighbours(order[0], cases)

@@ -445,21 +445,22 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     submitted once a grid neighbour has finished so that it starts from that gait, in
     continuation order, with up to ``MAX_CHAIN`` waiting cases that continue from it
     (``_chain``), at most ``jobs`` tasks at a time: the workers stay busy wherever the hard
-    cases are. ``task`` runs a chain (``run_chain``, told which finished cases are ``EDGE``s);
-    the results go into ``sink`` as they come, when given."""
+    cases are. A worker that would wait takes a case early instead (``Early``), solved again
+    if a neighbour it started without certifies. ``task`` runs a chain (``run_chain``, told
+    which finished cases are ``EDGE``s); the results go into ``sink`` as they come, if given."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
     around = neighbour_map(cases)  # once: each task gets the neighbours of its cases only
+    by_id = {c.case_id: c for c in cases}
     waiting, running, finished, certified, edges = continuation_order(cases), {}, [], set(), []
-    results, counts = ([] if sink is None else sink), {True: 0, False: 0}
+    results, counts, early = ([] if sink is None else sink), {True: 0, False: 0}, Early()
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
-                case = _next_ready(waiting, around, certified, set(finished), bool(running))
-                if case is None:
+                chain = _next_chain(waiting, around, certified, finished, running, jobs, early)
+                if chain is None:
                     break
-                chain = _chain(case, waiting, around, _chain_length(len(waiting), jobs))
                 for c in chain:
                     waiting.remove(c)
                 near = {nb.case_id: nb for c in chain for nb in [c, *around[c.case_id]]}
@@ -471,12 +472,96 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                 for result in future.result():
                     results.append(result)
                     _advance(bar, result, counts)
-                    if result["status"] == Status.SUCCESS:
+                    success = result["status"] == Status.SUCCESS
+                    if success:
                         certified.add(result["case_id"])
                     if result.get(EDGE):
                         edges.append(result["case_id"])
-                    finished.append(result["case_id"])
+                    again, ended = early.settle(result["case_id"], success)
+                    finished.extend(ended)
+                    for case_id in again:  # its failure is replaced by the new solve's result
+                        results.remove(result if case_id == result["case_id"] else next(
+                            r for r in results if r["case_id"] == case_id))
+                        counts[False] -= 1
+                        bar.total += 1
+                        waiting.insert(0, by_id[case_id])
     return results
+
+
+def _next_chain(waiting, around, certified, finished, running, jobs, early) -> list | None:
+    """The next task's chain (``_schedule``): from the first ready case (``_next_ready``), else
+    one case started early (``early_case``, recorded in ``early``), else None (wait)."""
+    case = _next_ready(waiting, around, certified, set(finished), bool(running))
+    if case is not None:
+        return _chain(case, waiting, around, _chain_length(len(waiting), jobs))
+    case = early_case(waiting, around, set(finished))
+    if case is None:
+        return None
+    early.start(case.case_id, [nb.case_id for nb in around[case.case_id]], set(finished))
+    return [case]
+
+
+def early_case(waiting: list, around: dict, finished: set):
+    """A waiting case a worker may take before it is ready (``_next_ready``: none is, and a
+    worker is idle): the first, in continuation order, with a finished grid neighbour. None of
+    its neighbours is certified (it would be ready): it lies beyond the edge of a region
+    without gaits, where the cases otherwise wait for each other and run one at a time."""
+    for case in waiting:
+        if any(nb.case_id in finished for nb in around[case.case_id]):
+            return case
+    return None
+
+
+@dataclass
+class Early:
+    """The cases started early (``early_case``) and, for each, its neighbours that had not
+    finished then. An early case without a gait is solved again once one of them certifies
+    (then from that gait, as if it had waited for it), and counts as finished for its own
+    neighbours only once none of them can (all finished without a gait): until then they wait
+    for it, or start early themselves. So no case misses a neighbour's gait it would have
+    started from had it waited."""
+
+    pending: dict = field(default_factory=dict)  # case id -> its neighbours not finished yet
+    failed: set = field(default_factory=set)  # early cases whose solve found no gait
+    gained: set = field(default_factory=set)  # early cases running when a neighbour certified
+
+    def start(self, case_id: str, neighbours: list, finished: set) -> None:
+        self.pending[case_id] = {c for c in neighbours if c not in finished}
+
+    def settle(self, case_id: str, success: bool) -> tuple[list, list]:
+        """A case's result came in: (early cases to solve again, cases now finished)."""
+        if case_id not in self.pending:
+            again, ended = [], [case_id]
+        elif not success and case_id in self.gained:
+            again, ended = [self._drop(case_id)], []
+        elif success or not self.pending[case_id]:
+            again, ended = [], [self._drop(case_id)]
+        else:
+            self.failed.add(case_id)
+            again, ended = [], []
+        for done in ended:  # each finished case settles the early cases waiting for it
+            more_again, more_ended = self._neighbour_finished(done, success and done == case_id)
+            again += more_again
+            ended += more_ended
+        return again, ended
+
+    def _neighbour_finished(self, case_id: str, success: bool) -> tuple[list, list]:
+        again, ended = [], []
+        for early in [c for c, ids in self.pending.items() if case_id in ids]:
+            self.pending[early].discard(case_id)
+            if success and early in self.failed:
+                again.append(self._drop(early))
+            elif success:
+                self.gained.add(early)
+            elif early in self.failed and not self.pending[early]:
+                ended.append(self._drop(early))
+        return again, ended
+
+    def _drop(self, case_id: str) -> str:
+        self.pending.pop(case_id, None)
+        self.failed.discard(case_id)
+        self.gained.discard(case_id)
+        return case_id
 
 
 def _chain_length(n_waiting: int, jobs: int) -> int:
