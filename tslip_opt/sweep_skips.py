@@ -6,7 +6,11 @@ guess, every take-off guard: a few ms) find no gait, is not solved but labelled 
 random sample of these cases (``skips.audit_fraction``) is fully solved as an audit, and an
 audited skip that certifies is counted and printed as a wrong inference (the continuation then
 goes on from its gait). A case with a solved neighbour is always solved: the edge of a region
-without gaits is never inferred. The records and the line on a run; CasADi-free."""
+without gaits is never inferred. Off unless asked for (``skips.infer``): Newton's method from
+the built-in guess is no verdict of infeasibility (it diverges from a start that far whether a
+gait exists or not: on the atlas it fails with every guard in 5 of the 6 cases whose gait IPOPT
+finds from the guess only, e.g. VPB -52.65 cm at 9 m/s), which is why audits find gaits among the
+would-be skips. The records and the line on a run; CasADi-free."""
 
 from __future__ import annotations
 
