@@ -14,8 +14,9 @@ SRC (e.g. ``git archive main | tar -x -C SRC``), so that the machine's load, sha
 work, cancels in their ratio.
 
 Stability off by default (``--stability`` turns it on): the issue's rate target is set for it.
-Results: ``benchmarks/results/atlas.json`` and ``atlas.md`` (with the load average, before and
-after: the machine is shared)."""
+Results: ``benchmarks/results/atlas.json`` and ``atlas.md``, with the CPU seconds of the sweep's
+processes (which other work on the machine changes less than the wall time) and the load average
+before and after: the machine is shared."""
 
 from __future__ import annotations
 
@@ -67,6 +68,17 @@ def _rss_mb(proc) -> float:
         return 0.0
 
 
+def _cpu_s(proc) -> float:
+    """CPU seconds (user + system) a process has used so far (0 once it is gone)."""
+    import psutil
+
+    try:
+        times = proc.cpu_times()
+    except (psutil.NoSuchProcess, psutil.AccessDenied):
+        return 0.0
+    return times.user + times.system
+
+
 def timed_sweep(path: Path, out: Path, flags: list[str], env: dict, source: str | None = None):
     """Wall time, certified count and peak RSS (parent, each descendant) of one sweep run, of
     the tslip-opt at ``source`` (a source tree) if given, else this one."""
@@ -80,7 +92,7 @@ def timed_sweep(path: Path, out: Path, flags: list[str], env: dict, source: str 
     proc = subprocess.Popen(
         cmd, env=env, cwd=path.parent, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
     )
-    parent, peaks, names = psutil.Process(proc.pid), {}, {}
+    parent, peaks, names, cpu = psutil.Process(proc.pid), {}, {}, {}
     while proc.poll() is None:
         try:
             family = [parent, *parent.children(recursive=True)]
@@ -88,6 +100,7 @@ def timed_sweep(path: Path, out: Path, flags: list[str], env: dict, source: str 
             break
         for p in family:
             peaks[p.pid] = max(peaks.get(p.pid, 0.0), _rss_mb(p))
+            cpu[p.pid] = max(cpu.get(p.pid, 0.0), _cpu_s(p))
             if p.pid not in names:
                 try:
                     names[p.pid] = " ".join(p.cmdline()[1:4])[:60]
@@ -112,6 +125,7 @@ def timed_sweep(path: Path, out: Path, flags: list[str], env: dict, source: str 
         "skipped_inferred": skipped,
         "audited": len(audits),
         "wrong_inferences": audits.count("wrong inference"),
+        "cpu_s": round(sum(cpu.values()), 1),  # of the sweep's processes, sampled every 0.1 s
         "peak_rss_parent_mb": round(peaks.get(proc.pid, 0.0), 1),
         "peak_rss_largest_child_mb": max(children.values(), default=0.0),
         "peak_rss_children_mb": children,
@@ -141,13 +155,14 @@ def markdown(report: dict) -> str:
         f"{report['compile']}; load average before {report['load_before']}, after "
         f"{report['load_after']} (2 cores, shared).",
         "",
-        "| engine | wall (s) | certified | certified gaits/s | skipped (inferred) | audited "
-        "(wrong) | peak RSS parent (MB) | largest worker (MB) | case dirs | table (kB) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| engine | wall (s) | CPU (s) | certified | certified gaits/s | skipped (inferred) | "
+        "audited (wrong) | peak RSS parent (MB) | largest worker (MB) | case dirs | table (kB) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in {**report.get("baseline", {}), **report["runs"]}.items():
         lines.append(
-            f"| {name} ({' '.join(r['flags'])}) | {r['wall_s']:.1f} | {r['certified']} / "
+            f"| {name} ({' '.join(r['flags'])}) | {r['wall_s']:.1f} | {r.get('cpu_s', '')} | "
+            f"{r['certified']} / "
             f"{r['cases']} | {r['certified_per_s']:.1f} | {r.get('skipped_inferred', 0)} | "
             f"{r.get('audited', 0)} ({r.get('wrong_inferences', 0)}) | "
             f"{r['peak_rss_parent_mb']} | {r['peak_rss_largest_child_mb']} | {r['case_dirs']} | "
