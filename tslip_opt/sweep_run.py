@@ -518,8 +518,9 @@ class Early:
     finished then. An early case without a gait is solved again once one of them certifies
     (then from that gait, as if it had waited for it), and counts as finished for its own
     neighbours only once none of them can (all finished without a gait): until then they wait
-    for it, or start early themselves. So no case misses a neighbour's gait it would have
-    started from had it waited."""
+    for it, or start early themselves. So no case ends without a gait for want of a
+    neighbour's gait it would have started from had it waited (one that certifies from the
+    built-in guess keeps that gait)."""
 
     pending: dict = field(default_factory=dict)  # case id -> its neighbours not finished yet
     failed: set = field(default_factory=set)  # early cases whose solve found no gait
