@@ -23,6 +23,7 @@ from tslip_opt.results import case_directory, is_sweep, read_sweep_rows
 from tslip_opt.statuses import Status
 from tslip_opt.sweep_skips import Skips, skips_of
 from tslip_opt.sweep_spec import load_sweep
+from tslip_opt.sweep_summary import case_row
 from tslip_opt.table_file import read_table, table_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,7 +105,7 @@ def table_run(tmp_path_factory):
 
 
 def test_table_sweep_keeps_files_of_certified_gaits_only(table_run):
-    _, out = table_run
+    path, out = table_run
     assert is_sweep(out) and not (out / "summary.json").exists()
     rows = {r["case_id"]: r for r in read_sweep_rows(out)}
     ok, failed = rows["speed=8_radius=-0.4"], rows["speed=8_radius=-0.6"]
@@ -118,6 +119,10 @@ def test_table_sweep_keeps_files_of_certified_gaits_only(table_run):
     data = json.loads((case_directory(out, ok["case_id"]) / "solution.json").read_text())
     assert ok["cost_of_transport.positive"] == data["cost_of_transport"]["positive"]
     assert ok["metrics.duty_factor"] == pytest.approx(0.5, abs=1e-6)
+    # made by the worker from the document in memory, it equals the row read from the file
+    case = next(c for c in load_sweep(path).cases if c.case_id == ok["case_id"])
+    from_file = case_row(case, out)
+    assert {k: v for k, v in ok.items() if k in from_file} == from_file
 
 
 def test_compare_reads_the_table(table_run):
@@ -380,3 +385,22 @@ def test_case_files_of_a_sweep_are_written_without_fsync(tmp_path, monkeypatch):
     assert synced == [] and (tmp_path / "case.json").read_bytes() == b"{}"
     atomic_write(tmp_path / "table.npz", b"x")
     assert len(synced) == 1
+
+
+def test_a_wandering_restoration_phase_ends_early_and_says_so():
+    """An atlas case without a gait (3.92 m/s, VP -55 cm) where IPOPT's restoration phase from
+    the built-in guess, leg-length guard, wanders (constraint violation growing to 1e2) instead
+    of converging to a point of local infeasibility: it ends after MAX_RESTORATION_ITERATIONS
+    successive iterations, not after solver.max_iterations (1000, 2.3 s compiled), with a status
+    that says so; it did not converge."""
+    from tslip_opt import solver as sv
+
+    sweep = load_sweep(ROOT / "problems" / "atlas.yaml")
+    case = next(c for c in sweep.cases if c.case_id == "speed=3.9231_radius=-0.551")
+    raw = sv.solve_nlp(case.problem, "leg_length", sv.default_iterate(case.problem))
+    assert not raw.converged
+    assert raw.ipopt_status == (
+        f"Maximum_Iterations_Exceeded (restoration phase: {sv.MAX_RESTORATION_ITERATIONS} "
+        f"successive iterations)"
+    )
+    assert sv.MAX_RESTORATION_ITERATIONS < raw.iterations < 2 * sv.MAX_RESTORATION_ITERATIONS
