@@ -191,7 +191,12 @@ SOLUTION_FIELDS: list[Field] = [
         "mean rate of theta_C in stance (negative: pitching up)",
         False,
     ),
-    ("metrics.pitch_direction_stance", "-", "`up`, `down` or `none` (below 1e-9 deg): net pitching in stance", False),
+    (
+        "metrics.pitch_direction_stance",
+        "-",
+        "`up`, `down` or `none` (below 1e-9 deg): net pitching in stance",
+        False,
+    ),
     ("metrics.trunk_angle_touchdown_deg", "deg", "theta_C at touch-down", False),
     ("metrics.trunk_angle_takeoff_deg", "deg", "theta_C at take-off", False),
     ("metrics.max_leg_compression", "l0", "largest (l0 - l) / l0 in stance", False),
