@@ -246,6 +246,23 @@ def test_a_compile_in_mode_always_says_it_waits(fake_spawn, monkeypatch, capsys)
     )
 
 
+def test_mode_always_uses_a_whole_nlp_library_ready_once_its_interval_library_is_built(
+    cache, monkeypatch
+):
+    """The whole-NLP library cached, its interval library not: mode always compiles the
+    interval library, then serves the whole-NLP one without asking for it again."""
+    monkeypatch.setenv("TSLIP_OPT_COMPILE", "always")
+    monkeypatch.setenv("CC", "true")
+    key = _key()
+    asked = []
+    monkeypatch.setattr(codegen, "_start_whole", asked.append)
+    monkeypatch.setattr(
+        codegen, "_spawn", lambda key, name, wait: codegen.library_file(key).write_bytes(b"")
+    )
+    codegen.whole_file(key).write_bytes(b"")
+    assert codegen.library(key) == str(codegen.whole_file(key)) and asked == []
+
+
 def _cache_cli(*args) -> int:
     from tslip_opt.cli import main
 
@@ -274,8 +291,8 @@ def test_cache_list_shows_libraries_the_compile_under_way_and_failed_ones(cache,
         "  tslip_iv_e.so  interval  500 B  built ?  used 0 s ago  structure unknown",
         f"whole-NLP compile under way: tslip_b, started 0 s ago: "
         f"{codegen.describe(_key(model={'damper': 'linear'}))}",
-        f"queued: {codegen.digest(queued)} (whole-NLP, compiled after the one under way or "
-        f"started by the next solve of its structure): {codegen.describe(queued)}",
+        f"queued: {codegen.digest(queued)} (whole-NLP, waits for its interval library): "
+        f"{codegen.describe(queued)}",
         "failed: tslip_c: tslip_c.c:1: error: boom (structure unknown)",
     ]
 
@@ -660,13 +677,39 @@ def _loads_elsewhere(whole: Path, interval: Path, moved: Path) -> None:
     assert run.returncode == 0 and run.stdout.strip() == "2", run.stderr[-500:]
 
 
-def test_a_whole_nlp_compile_without_its_interval_library_records_why(cache):
+def test_a_whole_nlp_request_without_its_interval_library_waits_for_it(cache):
+    """A queued request whose interval library is gone (e.g. pruned) is neither compiled nor
+    marked failed: it waits, out of the queue, until the interval library is back."""
     key = _key()
+    name = codegen.digest(key)
+    codegen._write_record(cache / f"{name}.key", key)
     codegen.compile_structure(key)
-    failed = (cache / f"{codegen.digest(key)}.failed").read_text()
-    missing = f"{codegen.library_name(key)}.so is missing (compiled first)"
-    assert failed == f"its interval library {missing}"
-    assert not codegen.whole_file(key).exists() and not list(cache.glob("*.c"))
+    assert not (cache / f"{name}.failed").exists() and not codegen.whole_file(key).exists()
+    assert not list(cache.glob("*.c")) and codegen._pending(cache) == []
+    codegen.library_file(key).write_bytes(b"")  # its interval library back (a stand-in)
+    assert [n for n, _ in codegen._pending(cache)] == [name]
+
+
+def test_a_failed_generation_fails_only_its_own_structure(cache, monkeypatch):
+    """In a batch, the structure whose C generation raises is marked failed (with why); the
+    others are compiled and linked."""
+    monkeypatch.setenv("TSLIP_OPT_CFLAGS", "-O0")
+    bad, good = _key(), _key(model={"damper": "linear"})
+    for key in (bad, good):
+        codegen.library_file(key).write_bytes(b"")
+
+    def generate(key, source):
+        if key == bad:
+            raise RuntimeError("no code for this one")
+        source.write_text("int tslip_stand_in(void) { return 1; }\n")
+
+    monkeypatch.setattr(codegen, "_generate_whole", generate)
+    monkeypatch.setattr(codegen, "_link_interval", lambda key: [])
+    codegen.compile_wholes([bad, good])
+    failed = cache / f"{codegen.digest(bad)}.failed"
+    assert failed.read_text() == "RuntimeError: no code for this one"
+    assert codegen.whole_file(good).exists()
+    assert not (cache / f"{codegen.digest(good)}.failed").exists()
 
 
 def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_under_way(
@@ -687,7 +730,7 @@ def test_whole_nlp_libraries_asked_for_meanwhile_are_compiled_after_the_one_unde
         time.sleep(0.01)  # distinct request times
     names = [codegen.digest(k) for k in (first, second, third)]
     assert fake_spawn == names[:1] and codegen._lock(names[0]).read_text() == names[0]
-    assert [name for name, _ in codegen._pending(cache)] == names[1:]  # queued, in order
+    assert [name for name, _ in codegen._pending(cache)] == names  # under way, then queued
     codegen._write_record(cache / f"{names[0]}.key", first)  # the job file (``_spawn``)
     batches = []
 

@@ -8,11 +8,12 @@ this process or any later one) run machine code instead of CasADi's virtual mach
 - the whole-NLP library (``tslip_<hash>``, ``digest``): IPOPT's functions of one structure's
   NLP as the interval tier poses it (``nlpsol.generate_dependencies``: the rest of the NLP and
   its derivatives in C, calling the interval library, which it links to; about 1.2 MB of C,
-  7-13 s of a core), so that a solve builds no graph and no derivatives (about 0.1 s a
-  structure and process) and evaluates them 1.3x faster than the interval tier. It is
-  compiled after the structure's interval library exists, in a detached background process at
-  lower priority (nice 10), as many structures at a time as there are cores, and serves the
-  solves from the moment it exists (the check is one ``stat`` a solve).
+  ready 7-20 s after its batch starts: a batch compiles as many as there are cores at once),
+  so that a solve builds no graph and no derivatives (about 0.1 s a structure and process)
+  and evaluates them 1.3x faster than the interval tier. It is compiled after the
+  structure's interval library exists, in a detached background process at lower priority
+  (nice 10), and serves the solves from the moment it exists (the check is one ``stat`` a
+  solve).
 
 ``TSLIP_OPT_COMPILE`` chooses: ``auto`` (default: use the best cached library; compile the
 missing ones in the background, interval library first, and solve with what there is
@@ -216,12 +217,12 @@ def library(key: Key) -> str | None:
     try:
         private_cache_dir()
         whole, path = whole_file(key), library_file(key)
+        if not path.exists():
+            _compile(key, library_name(key), wait=current == "always")
         if whole.exists() and path.exists():  # the whole-NLP library calls the interval one
             _mark_used(str(path))
             _mark_used(str(whole))
             return str(whole)
-        if not path.exists():
-            _compile(key, library_name(key), wait=current == "always")
         if path.exists() and whole not in _whole_asked:
             _whole_asked.add(whole)
             _start_whole(key)
@@ -249,19 +250,24 @@ def _compile(key: Key, name: str, wait: bool) -> None:
     lock (a whole-NLP library is then queued for that compile: ``_pending``)."""
     if (cache_dir() / f"{name}.failed").exists() or shutil.which(_compiler()[0]) is None:
         return
+    if kind(name) == "whole-NLP" and not (cache_dir() / f"{name}.key").exists():
+        _write_record(cache_dir() / f"{name}.key", key)  # before the lock: its holder sees it
     started = _claim(name)
     _announce(key, name, started or _live_job(name) == name, wait and started)
     if started:
         _spawn(key, name, wait)
-    elif kind(name) == "whole-NLP" and not (cache_dir() / f"{name}.key").exists():
-        _write_record(cache_dir() / f"{name}.key", key)
 
 
 def _pending(directory: Path) -> list[tuple[str, Key]]:
+    """The requests (``_requests``) whose interval library exists (the others wait for it):
+    what the whole-NLP compile under way compiles after its own (``_compile_whole_tier``)."""
+    return [(name, key) for name, key in _requests(directory) if library_file(key).exists()]
+
+
+def _requests(directory: Path) -> list[tuple[str, Key]]:
     """The whole-NLP libraries asked for (a ``.key`` record) and neither compiled nor failed,
     oldest request first, whose record is one of this version's (its key's ``digest`` is its
-    name): what the whole-NLP compile under way compiles after its own
-    (``_compile_whole_tier``)."""
+    name)."""
     out = []
     for name, record in _records(directory).items():
         done = any((directory / f"{name}{end}").exists() for end in (".so", ".failed"))
@@ -356,8 +362,9 @@ def _prune(directory: Path) -> None:
 
 def _lock(name: str) -> Path:
     """The compile lock of library ``name``'s tier: one compile of each tier at a time on this
-    machine (an interval compile uses every core, a whole-NLP one a core and ~1 GB), so that a
-    whole-NLP compile in the background never delays an interval library."""
+    machine (an interval compile uses every core, a whole-NLP batch one compiler a core at
+    background priority), so that a whole-NLP compile in the background never delays an
+    interval library."""
     return cache_dir() / ("compile.lock" if kind(name) == "interval" else "compile-nlp.lock")
 
 
@@ -634,12 +641,15 @@ def listing() -> list[str]:
                 if name
                 else f"a dead {tier} compile's lock (removed by the next compile)"
             )
-    for name, _ in _pending(directory):
+    for name, key in _requests(directory):
         if name not in running:
-            lines.append(
-                f"queued: {name} (whole-NLP, compiled after the one under way or started by "
-                f"the next solve of its structure): {_structure(records.get(name))}"
+            when = (
+                "compiled after the one under way, or started by another process's next solve "
+                "of its structure"
+                if library_file(key).exists()
+                else "waits for its interval library"
             )
+            lines.append(f"queued: {name} (whole-NLP, {when}): {_structure(records.get(name))}")
     for failed in sorted(directory.glob("tslip_*.failed")):
         lines.append(
             f"failed: {failed.stem}: {_first_line(failed)} ({_structure(records.get(failed.stem))})"
@@ -754,10 +764,7 @@ def compile_wholes(keys: list) -> None:
     try:
         for key in keys:
             source = directory / f"{digest(key)}.c"
-            failure = _generate_whole(key, source)
-            if failure:
-                (directory / f"{digest(key)}.failed").write_text(failure)
-            else:
+            if _generated(key, source):
                 sources[key] = source
         errors = _compile_units(list(sources.values()))
         for key, source in sources.items():
@@ -766,23 +773,36 @@ def compile_wholes(keys: list) -> None:
         _prune(directory)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
         for key in keys:
-            (directory / f"{digest(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
+            if not whole_file(key).exists():
+                (directory / f"{digest(key)}.failed").write_text(f"{type(exc).__name__}: {exc}")
     finally:
         leftovers = [f for s in sources.values() for f in (s, s.with_suffix(".o"))]
         for leftover in (*leftovers, _lock(TIERS[1][1])):
             leftover.unlink(missing_ok=True)
 
 
-def _generate_whole(key: Key, source: Path) -> str:
-    """Write the C code of IPOPT's functions of ``key``'s interval-tier NLP to ``source``;
-    a failure's message ("" if written): its interval library must exist."""
+def _generated(key: Key, source: Path) -> bool:
+    """Was the C code of ``key``'s whole-NLP library written to ``source``? Not when its
+    interval library is gone (the request waits for it: ``_pending``) or the generation failed
+    (recorded in its ``.failed`` file: that structure only, the batch's others go on)."""
+    if not library_file(key).exists():
+        return False
+    try:
+        _generate_whole(key, source)
+    except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
+        (source.with_suffix(".failed")).write_text(f"{type(exc).__name__}: {exc}")
+        return False
+    return True
+
+
+def _generate_whole(key: Key, source: Path) -> None:
+    """Write the C code of IPOPT's functions of ``key``'s interval-tier NLP (which calls its
+    interval library) to ``source``."""
     import casadi as ca
 
     from . import interval_code
 
     interval = library_file(key)
-    if not interval.exists():
-        return f"its interval library {interval.name} is missing (compiled first)"
     problem = interval_code.problem(key, str(interval))
     solver = ca.nlpsol("tslip", "ipopt", problem, {"print_time": False})
     cwd = os.getcwd()
@@ -791,7 +811,6 @@ def _generate_whole(key: Key, source: Path) -> str:
         solver.generate_dependencies(source.name)
     finally:
         os.chdir(cwd)
-    return ""
 
 
 def _link_interval(key: Key) -> list[str]:
@@ -819,8 +838,9 @@ def _compile_whole_tier(keys: list) -> None:
         name = digest(key)
         if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed", ".key")):
             _write_record(directory / f"{name}.key", key)
-    while (queued := _pending(directory)) and _claim(queued[0][0]):
-        compile_wholes([key for _, key in queued[: os.cpu_count() or 1]])  # libraries or .failed
+    while _pending(directory) and _claim(_pending(directory)[0][0]):
+        queued = _pending(directory)  # read again under the lock: the last holder's are done
+        compile_wholes([key for _, key in queued[: os.cpu_count() or 1]])  # releases the lock
 
 
 def _compile_job(job: Path, then_whole: bool = False) -> None:
