@@ -452,3 +452,99 @@ def test_a_case_is_taken_early_only_beyond_a_finished_neighbour(tmp_path):
     assert early_case(order[1:], around, set()) is None  # the start: wait for the centre
     taken = early_case(order[1:], around, {order[0].case_id})
     assert taken in neighbours(order[0], cases)
+
+
+def _fake_grid_run(seed: int, directory, interrupt_after=None, n=6, jobs=3):
+    """``_schedule`` on a random n x n grid with a thread pool and a fake task: a case
+    certifies from the guess (15 %), or (60 %) from a certified neighbour; ``interrupt_after``
+    results, a Ctrl-C. Returns (results, solves per case, certified, the rules)."""
+    import random
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    from types import SimpleNamespace
+
+    from tslip_opt.statuses import Status
+    from tslip_opt.sweep_run import _schedule
+    from tslip_opt.sweep_spec import neighbour_map
+
+    rng = random.Random(seed)
+    cases = [SimpleNamespace(case_id=f"{i}_{j}", index=(i, j)) for i in range(n) for j in range(n)]
+    around = neighbour_map(cases)
+    rules = {c.case_id: (rng.random() < 0.15, rng.random() < 0.6) for c in cases}
+    certified, solves, lock = set(), {}, threading.Lock()
+
+    def task(chain, near, directory, events, finished, edges):
+        out = []
+        for c in chain:
+            time.sleep(rng.random() * 0.001)
+            with lock:
+                solves[c.case_id] = solves.get(c.case_id, 0) + 1
+                if interrupt_after is not None and sum(solves.values()) > interrupt_after:
+                    raise KeyboardInterrupt
+                guess, from_neighbour = rules[c.case_id]
+                ok = guess or (from_neighbour and any(
+                    nb.case_id in certified for nb in around[c.case_id]))
+                certified.update([c.case_id] if ok else [])
+            out.append({"case_id": c.case_id, "status": Status.SUCCESS if ok else "infeasible"})
+        return out
+
+    results = []
+    with ThreadPoolExecutor(jobs) as pool:
+        try:
+            _schedule(pool, SimpleNamespace(cases=cases), directory, jobs, False, task, results)
+        except KeyboardInterrupt:
+            pass
+    return results, solves, certified, rules, around
+
+
+def test_the_scheduler_gives_every_case_one_final_result(tmp_path):
+    """Early starts and their second solves (``Early`` wired into ``_schedule``): each case
+    has exactly one result, its status the final one, no case is solved more than twice, some
+    are solved twice, and no provisional failure is left recorded at the end."""
+    from tslip_opt.statuses import Status
+    from tslip_opt.sweep_run import PROVISIONAL_NAME
+
+    twice = 0
+    for seed in range(30):
+        results, solves, certified, rules, _ = _fake_grid_run(seed, tmp_path)
+        final = {r["case_id"]: r["status"] for r in results}
+        assert sorted(final) == sorted(rules) and len(results) == len(rules), seed
+        assert {k for k, v in final.items() if v == Status.SUCCESS} == certified, seed
+        assert max(solves.values()) <= 2, seed
+        twice += sum(v == 2 for v in solves.values())
+        assert not (tmp_path / PROVISIONAL_NAME).exists(), seed
+    assert twice  # early cases were solved again
+
+
+def test_an_interrupted_sweep_records_its_early_failures_as_provisional(tmp_path):
+    """A Ctrl-C while an early case's failure may still be undone by a neighbour: the case is
+    listed in provisional.json, which makes a resumed run solve it again (``resume_plan``)."""
+    from tslip_opt.sweep_run import PROVISIONAL_NAME, provisional_cases
+
+    seen = 0
+    for seed in range(40):
+        for stop in (10, 20, 30):
+            directory = tmp_path / f"{seed}_{stop}"
+            directory.mkdir()
+            results, *_ = _fake_grid_run(seed, directory, interrupt_after=stop)
+            listed = provisional_cases(directory)
+            kept = {r["case_id"]: r["status"] for r in results}
+            # a listed case failed early, or waits to be solved again (its result dropped)
+            assert all(kept.get(c, "dropped") != "success" for c in listed)
+            seen += bool(listed)
+            assert (directory / PROVISIONAL_NAME).exists() == bool(listed)
+    assert seen  # some interruption fell while an early failure was provisional
+
+
+def test_a_resumed_sweep_solves_provisional_failures_again(tmp_path):
+    from tslip_opt.sweep_run import PROVISIONAL_NAME, resume_plan
+
+    sweep = load_sweep(small_sweep(tmp_path))
+    case = sweep.cases[0]
+    folder = tmp_path / "out" / "cases" / case.case_id
+    plan = resume_plan(sweep, tmp_path / "out")
+    assert plan[case.case_id] == "new"
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / PROVISIONAL_NAME).write_text(json.dumps({"cases": [case.case_id]}))
+    folder.mkdir(parents=True)
+    assert resume_plan(sweep, tmp_path / "out")[case.case_id] == "retry"

@@ -65,11 +65,13 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
     ``retry_failed``; ``retry``: an earlier result solved again (another problem or version,
     a time-out or a crash, which say nothing of the problem, or ``retry_failed``); ``new``:
     never run). A kept failure would only repeat (the paper grid's infeasible cases)."""
-    plan = {}
+    plan, provisional = {}, provisional_cases(directory)
     for case in sweep.cases:
         data, folder = _earlier(directory, case), case_directory(directory, case.case_id)
         if data is not None and data["status"] == Status.SUCCESS:
             plan[case.case_id] = "certified"
+        elif case.case_id in provisional:  # started early, and the run ended before it settled
+            plan[case.case_id] = "retry"
         elif (data is not None and not retry_failed and data["status"] != Status.TIMEOUT
               and data.get("tslip_opt_version") == __version__):
             plan[case.case_id] = "failed"
@@ -78,6 +80,38 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
         else:
             plan[case.case_id] = "new"
     return plan
+
+
+#: DIR's list of the cases started early (``Early``) whose failure is not final yet (a neighbour
+#: that may still certify would have them solved again): a run interrupted then leaves it, and
+#: the resumed run solves them again instead of keeping the failure (``resume_plan``)
+PROVISIONAL_NAME = "provisional.json"
+
+
+def provisional_cases(directory: Path) -> set[str]:
+    """The case ids in ``DIR/provisional.json`` (none when it is missing or unreadable)."""
+    import json
+
+    try:
+        return set(json.loads((Path(directory) / PROVISIONAL_NAME).read_text())["cases"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
+
+
+def _provisional(directory: Path, recorded: set, now: set) -> set:
+    """Record the early failures not final yet (``now``: failed early and waiting for a
+    neighbour, or to be solved again) in ``PROVISIONAL_NAME`` when they differ from those
+    ``recorded``; the file removed when there are none. Returns ``now``."""
+    from .files import write_json
+
+    if now == recorded:
+        return now
+    path = Path(directory) / PROVISIONAL_NAME
+    if now:
+        write_json(path, {"cases": sorted(now), "why": "started early; solved again on resume"})
+    else:
+        path.unlink(missing_ok=True)
+    return set(now)
 
 
 def resume_message(plan: dict[str, str]) -> str | None:
@@ -455,6 +489,7 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     by_id = {c.case_id: c for c in cases}
     waiting, running, finished, certified, edges = continuation_order(cases), {}, [], set(), []
     results, counts, early = ([] if sink is None else sink), {True: 0, False: 0}, Early()
+    requeued, provisional = set(), set()  # early failures solved again; those not final yet
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
@@ -477,6 +512,7 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                         certified.add(result["case_id"])
                     if result.get(EDGE):
                         edges.append(result["case_id"])
+                    requeued.discard(result["case_id"])
                     again, ended = early.settle(result["case_id"], success)
                     finished.extend(ended)
                     for case_id in again:  # its failure is replaced by the new solve's result
@@ -485,6 +521,9 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                         counts[False] -= 1
                         bar.total += 1
                         waiting.insert(0, by_id[case_id])
+                        requeued.add(case_id)
+                    provisional = _provisional(directory, provisional, early.failed | requeued)
+    _provisional(directory, provisional, set())  # every case ran: each failure is final
     return results
 
 
