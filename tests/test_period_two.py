@@ -71,7 +71,13 @@ def pitchfork(tmp_path_factory):
     cont.gait_system = with_pitchfork
     try:
         branch = cont.continue_branch(
-            slip, ANGLE, step=0.3, max_points=3, directions=("up",), switch_branches=True
+            slip,
+            ANGLE,
+            step=0.3,
+            max_points=3,
+            directions=("up",),
+            switch_branches=True,
+            jobs=1,  # every gait solved in this process: ``SEEN`` holds them all
         )
     finally:
         cont.gait_system = made

@@ -10,7 +10,7 @@ from __future__ import annotations
 from .branch_files import SavedBranch, extend_branch, point_files, read_branch, write_document
 from .continuation import (
     DIRECTIONS,
-    INTERRUPTED,
+    STOPPED,
     BranchPoint,
     Resumed,
     certified_point,
@@ -147,6 +147,6 @@ def resume_branch(
         saved = read_branch(saved.directory, problem, key)
         if branch.offshoots:
             saved = add_offshoots(saved, problem, branch.offshoots, {})
-        if branch.ends[heading] == INTERRUPTED:
+        if branch.ends[heading] in STOPPED:
             break
     return saved

@@ -426,7 +426,7 @@ def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, write_branch
     from .branch_resume import resume_branch, unswitched
-    from .continuation import DIRECTION_SETS, INTERRUPTED, continue_branch, plan, start_gait
+    from .continuation import DIRECTION_SETS, continue_branch, plan, point_jobs, start_gait
     from .spec import load_problem, output_directory
 
     problem = load_problem(args.file)
@@ -463,6 +463,7 @@ def _cmd_continue(args) -> int:
         "step": settings["step"],
         "max_points": settings["max_points"],
         "progress": progress,
+        "jobs": point_jobs(args.jobs),  # a bad --jobs is bad input before any solve
     }
     with bar:
         if saved is not None:
@@ -478,6 +479,13 @@ def _cmd_continue(args) -> int:
             )
             write_branch(directory, branch, problem)
             data = read_branch(directory, problem, key).data
+    return _branch_outcome(data, directory, key)
+
+
+def _branch_outcome(data: dict, directory: Path, key: str) -> int:
+    """Print how a written branch (``branch.json``'s ``data``) ended; the exit code."""
+    from .continuation import INTERRUPTED, WORKER_LOST
+
     for direction, why in data["ends"].items():
         print(f"{direction:<5} ended: {why}")
     for b in data.get("branches", []):
@@ -491,6 +499,9 @@ def _cmd_continue(args) -> int:
     if INTERRUPTED in data["ends"].values():
         print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
         return EXIT_INTERRUPTED
+    if WORKER_LOST in data["ends"].values():
+        print(f"tslip-opt: {WORKER_LOST} (the points computed are written)", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK
 
 
@@ -696,6 +707,12 @@ def _add_continue_parser(subparsers) -> None:
         "(the period-2 gaits at a period doubling)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        help="processes computing the points' certified gaits beside the corrector "
+        "(default: all cores; 1: one after the other in this process)",
+    )
     p.add_argument(
         "-o",
         "--output",

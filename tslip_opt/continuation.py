@@ -5,7 +5,10 @@ gaits by pseudo-arclength continuation of the square gait system (``gait_system`
 
 from __future__ import annotations
 
+from collections import deque
+from contextlib import closing
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 from pydantic import ValidationError
@@ -33,6 +36,7 @@ from .solution import Solution
 from .spec import ContinuationSpec, format_validation_error
 from .stability import gait_stability
 from .transcription import build_nlp
+from .workers import WorkerLost, Workers, usable_cores
 
 #: default first step of each parameter, in its units
 DEFAULT_STEPS = {
@@ -219,12 +223,18 @@ class _Walk:
     offshoots: list | None = None  # where the branches switched onto go (None: no switching)
     origin: tuple | None = None  # (point, tangent) to start from, else the system's start
     numbered_from: int = 0  # the branches switched onto before (a resumed branch's)
+    jobs: int = 1  # processes computing the points' gaits (> 1: forked workers, ``_gaits``)
 
 
 INTERRUPTED = "interrupted (Ctrl-C)"
 BUDGET = "the point budget (--max-points) is used up"
 NOT_STARTED = "not started (a Ctrl-C ended the run before it)"
-RESUMABLE = (INTERRUPTED, BUDGET, NOT_STARTED)  # ends after which a branch can go on
+WORKER_LOST = (
+    "a worker process computing the points' gaits died (run again to resume; --jobs 1 "
+    "computes them in this process)"
+)
+STOPPED = (INTERRUPTED, WORKER_LOST)  # ends that end the whole run, not only their direction
+RESUMABLE = (*STOPPED, BUDGET, NOT_STARTED)  # ends after which a branch can go on
 
 
 def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
@@ -235,6 +245,8 @@ def _walk(walk: _Walk, direction: int) -> tuple[list, str]:
         return _walk_into(walk, direction, points)
     except KeyboardInterrupt:
         return points, INTERRUPTED
+    except WorkerLost:
+        return points, WORKER_LOST
     except (RuntimeError, TslipError) as exc:  # e.g. no corrected point near a special point
         return points, f"stopped after {walk.system.key} = {_last(walk, points):.6g}: {exc}"
 
@@ -280,8 +292,7 @@ def _start(walk: _Walk, direction: int, points: list):
     lam = square.parameter(y)
     if walk.to is not None and (lam - walk.to) * (system.lam0 - walk.to) <= 0:
         return (
-            f"its first point ({system.key} = {lam:.6g}) lies at or past {system.key} = "
-            f"{walk.to:g}"
+            f"its first point ({system.key} = {lam:.6g}) lies at or past {system.key} = {walk.to:g}"
         )
     gait = _gait_at(system, y)
     _commit(walk, points, [_point(lam, gait, heading=_sign(t), held=walk.held)])
@@ -291,29 +302,110 @@ def _start(walk: _Walk, direction: int, points: list):
     return y, t, gait
 
 
+@dataclass(frozen=True)
+class _Step:
+    """An event of ``trace`` with what the walk reads of it before its gait: the parameter
+    (``to`` where the step passes it, ``past``) and the problem there, or why the branch
+    cannot go there (``_problem_at``)."""
+
+    event: object
+    lam: float | None = None
+    past: bool = False
+    problem: object = None
+
+
+def _steps(walk: _Walk, events, y):
+    """The ``_Step`` of each event of ``trace`` (from the point ``y``), the parameter before
+    each one that of the last accepted point; the last one the first that ends the walk
+    whatever its gait (the trace's end, ``to`` passed, a problem that cannot be posed)."""
+    system, square = walk.system, walk.system.square()
+    before = square.parameter(y)
+    for event in events:
+        if event.kind == "end":
+            yield _Step(event)
+            return
+        lam = square.parameter(event.y)
+        past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
+        lam = walk.to if past else lam
+        problem = _problem_at(system, before, lam)
+        yield _Step(event, lam, past, problem)
+        if past or isinstance(problem, str):
+            return
+        if event.kind == "point":
+            before = lam
+
+
+def _gaits(walk: _Walk, steps):
+    """Each ``_Step`` with its certified gait (None where there is none to compute), in
+    order: computed here one after the other (``jobs`` 1), or by ``jobs`` forked worker
+    processes a few steps ahead while this process corrects the next ones
+    (``_gaits_ahead``); a step's failure (an exception) raised where it comes in order."""
+    if walk.jobs <= 1:
+        for step in steps:
+            yield step, _step_gait(walk.system, step)
+        return
+    with Workers(partial(_step_gait, walk.system), walk.jobs) as workers:
+        yield from _gaits_ahead(workers, steps, 2 * walk.jobs)
+
+
+def _step_gait(system, step: _Step) -> tuple | None:
+    """The certified gait of a ``_Step`` (``_gait_at``), None where the walk ends anyway."""
+    if step.event.kind == "end" or isinstance(step.problem, str):
+        return None
+    return _gait_at(system, step.event.y, step.problem, step.lam)
+
+
+def _gaits_ahead(workers: Workers, steps, depth: int):
+    """``_gaits`` on ``workers``, up to ``depth`` steps handed out ahead of the one yielded
+    (those after the walk's end are dropped, unseen); a failure of ``steps`` (the corrector)
+    raised after the steps before it."""
+    ahead, failure = deque(), None
+    while True:
+        while failure is None and len(ahead) < depth:
+            try:
+                step = next(steps)
+            except StopIteration:
+                break
+            except Exception as exc:  # noqa: BLE001 - raised in its turn, as the serial walk does
+                failure = exc
+                break
+            ahead.append((step, workers.submit(step)))
+        if not ahead:
+            if failure is not None:
+                raise failure
+            return
+        step, ticket = ahead.popleft()
+        yield step, workers.result(ticket)
+
+
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     """``_walk``, appending to ``points`` as it goes: each accepted point with the special
     points located before it (``_commit``)."""
-    system, square = walk.system, walk.system.square()
+    square = walk.system.square()
     begun = _start(walk, direction, points)
     if isinstance(begun, str):
         return points, begun
     y, t, first = begun
     walk = replace(walk, origin=None)  # a guard switch or a bound walks on from its own point
-    previous, last, batch = (y, t), (y, first), []
-    for event in trace(square, y, t, walk.settings, walk.max_points):
+    steps = _steps(walk, trace(square, y, t, walk.settings, walk.max_points), y)
+    with closing(_gaits(walk, steps)) as walked:
+        return _walk_steps(walk, walked, (y, t), (y, first), points)
+
+
+def _walk_steps(walk: _Walk, walked, previous, last, points: list) -> tuple[list, str]:
+    """``_walk_into`` over the steps of ``walked`` (``_gaits``) from the point ``previous``
+    (point, tangent; ``last``: point, gait)."""
+    system, batch = walk.system, []
+    for step, gait in walked:
+        event, lam, past = step.event, step.lam, step.past
         if event.kind == "end":
             return _commit(walk, points, batch), event.detail
-        lam, before = square.parameter(event.y), square.parameter(previous[0])
-        past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
-        lam = walk.to if past else lam
-        problem = _problem_at(system, before, lam)
-        if isinstance(problem, str):
-            return _commit(walk, points, batch), problem
-        gait = _gait_at(system, event.y, problem, lam)
-        turned = _turned(walk, previous, event.y, gait, points, batch)
-        if turned is not None:
-            return points, turned
+        if isinstance(step.problem, str):
+            return _commit(walk, points, batch), step.problem
+        turning = _turning(walk, event.y, gait)
+        if turning is not None:
+            walked.close()  # its workers ended before the walk goes on from here
+            return points, _turned(walk, previous, event.y, turning, points, batch)
         special = event.kind if event.kind != "point" and not past else None
         note = _special_note(system.key, special, lam)
         error = event.detail if special else None
@@ -334,18 +426,25 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     return _commit(walk, points, batch), BUDGET
 
 
-def _turned(walk: _Walk, previous, y, gait: tuple, points: list, batch: list) -> str | None:
-    """Where the gait at the corrected point ``y`` leaves the branch's bounds (``_bound``) or
-    take-off guard (``_switch``, ``_certificate_switch``): ``batch`` committed, the point
-    where it does located, the walk gone on past it where it can, and why it ended; None when
-    ``y`` does neither. Newton's solve checks the bounds of a one-stride gait (its failure
-    shows them); the two-stride corrector does not, so they are checked at each of its
-    points."""
+def _turning(walk: _Walk, y, gait: tuple):
+    """Does the gait at the corrected point ``y`` leave the branch's bounds or take-off
+    guard: (the bound crossed (``_beyond_bound``) or None, the failed stride or None), else
+    None. Newton's solve checks the bounds of a one-stride gait (its failure shows them); the
+    two-stride corrector does not, so they are checked at each of its points."""
     converged = gait[0].raw.converged
     beyond = _beyond_bound(walk.system, y) if not converged or len(gait) == 2 else None
     failed = next((s for s in gait if not s.success), None)
     if beyond is None and (failed is None or not guard_switch(failed)):
         return None
+    return beyond, failed, converged
+
+
+def _turned(walk: _Walk, previous, y, turning: tuple, points: list, batch: list) -> str:
+    """Where the gait at the corrected point ``y`` leaves the branch's bounds (``_bound``) or
+    take-off guard (``_switch``, ``_certificate_switch``; ``turning``: which, ``_turning``):
+    ``batch`` committed, the point where it does located, the walk gone on past it where it
+    can, and why it ended."""
+    beyond, failed, converged = turning
     _commit(walk, points, batch)
     if beyond is not None:
         return _bound(walk, previous, y, beyond, points)
@@ -379,7 +478,7 @@ def _switched_off(walk: _Walk, point: BranchPoint) -> BranchPoint:
     found = len(walk.offshoots)
     try:
         return switch(walk, point)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, WorkerLost):
         del walk.offshoots[found:]  # walked whole when the branch is resumed
         raise
 
@@ -427,6 +526,8 @@ def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) 
         numbers.append(_offshoot(walk, period, at, side, walked, end))
         if end == INTERRUPTED:  # a Ctrl-C ends the whole branch, not only this one
             raise KeyboardInterrupt
+        if end == WORKER_LOST:
+            raise WorkerLost(end)
     return tuple(numbers)
 
 
@@ -875,6 +976,7 @@ def continue_branch(
     held: dict | None = None,
     switch_branches: bool | None = None,
     resumed: Resumed | None = None,
+    jobs: int | None = None,
 ) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
@@ -885,7 +987,8 @@ def continue_branch(
     ``BranchPoint``; ``held``: the changes that hold a design variable at its bound (a branch
     resumed past one); ``switch_branches``: at a located branch point and at a period doubling,
     walk the branches that leave it too (``Branch.offshoots``); ``resumed``: the branch that
-    a resumed walk from ``start`` belongs to."""
+    a resumed walk from ``start`` belongs to; ``jobs``: the processes computing the points'
+    gaits (``point_jobs``)."""
     settings = plan(
         problem,
         parameter=key,
@@ -913,6 +1016,7 @@ def continue_branch(
         first=start,
         held=held,
         numbered_from=resumed.numbered_from if resumed else 0,
+        jobs=point_jobs(jobs),
     )
     names = (
         tuple(directions)
@@ -923,7 +1027,7 @@ def continue_branch(
         names = ("up",) if to > lam0 else ("down",)
     arms, ends = {}, {}
     for name in names:
-        stopped = INTERRUPTED in ends.values()
+        stopped = any(end in STOPPED for end in ends.values())
         arms[name], ends[name] = ((), NOT_STARTED) if stopped else _walk(walk, DIRECTIONS[name])
     return Branch(
         key,
@@ -932,6 +1036,16 @@ def continue_branch(
         ends,
         tuple(walk.offshoots or ()),
     )
+
+
+def point_jobs(jobs: int | None) -> int:
+    """The processes that compute a branch's points' gaits: ``jobs``, by default the cores
+    this process may use (1: in this process, one after the other; more: in forked workers
+    beside the corrector, ``_gaits``); a ``SpecError`` below 1."""
+    jobs = usable_cores() if jobs is None else jobs
+    if not isinstance(jobs, int) or jobs < 1:
+        raise SpecError(f"`jobs` = {jobs!r}: must be a whole number of at least 1")
+    return jobs
 
 
 def _system_of(sol: Solution, key: str) -> GaitSystem:
@@ -960,7 +1074,9 @@ def switches_at(special: str | None, note: str | None) -> bool:
     return _switch_of(special, note) is not None
 
 
-def switch_at(point: BranchPoint, key: str, *, resumed: Resumed, progress=None, **options):
+def switch_at(
+    point: BranchPoint, key: str, *, resumed: Resumed, progress=None, jobs=None, **options
+):
     """The switch at ``point`` (a located branch point or period doubling of the branch walked,
     its gait certified) that was not walked before a Ctrl-C ended the run, walked as the
     uninterrupted run walks it (``resumed``: that branch; ``options``: ``to``, ``step``,
@@ -973,6 +1089,7 @@ def switch_at(point: BranchPoint, key: str, *, resumed: Resumed, progress=None, 
         progress=progress,
         held=point.held,
         numbered_from=resumed.numbered_from,
+        jobs=point_jobs(jobs),
     )
     return _switched_off(walk, point), tuple(walk.offshoots)
 

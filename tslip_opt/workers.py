@@ -1,0 +1,155 @@
+"""Worker processes that compute one function of the walk's points beside the walk itself
+(``continuation``: each point's certified gait while the parent corrects the next points).
+
+The workers are forked, so they inherit what the parent has built (the gait system, the
+loaded compiled libraries) and receive only each call's small arguments; CasADi holds the GIL
+while it evaluates, so threads would not run beside each other. A worker ignores SIGINT (a
+Ctrl-C stops the parent, which then ends its workers), leaves when its parent is gone, and a
+worker that dies makes the parent raise ``WorkerLost`` instead of waiting for it."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+from multiprocessing.connection import wait
+
+#: how often (s) an idle worker checks that its parent still runs
+PARENT_CHECK_S = 1.0
+
+_OPEN: list = []  # the parent's ends of the pipes of its live workers (a new worker closes them)
+
+
+class WorkerLost(ChildProcessError):
+    """A worker process died before returning the result of a call."""
+
+
+def usable_cores() -> int:
+    """The CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _serve(conn, own, fn, parent: int) -> None:
+    """A worker's loop: (ticket, args) in, (ticket, "ok", fn(*args)) or (ticket, "error",
+    exception) out, until the pipe closes, None arrives or the parent is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for other in (own, *_OPEN):  # else the parent's death would not close this pipe
+        other.close()
+    while True:
+        while not conn.poll(PARENT_CHECK_S):
+            if os.getppid() != parent:
+                return
+        try:
+            task = conn.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        ticket, args = task
+        try:
+            conn.send((ticket, "ok", fn(*args)))
+        except Exception as exc:  # noqa: BLE001 - handed to the parent, raised there
+            conn.send((ticket, "error", _sendable(exc)))
+
+
+def _lost(process) -> WorkerLost:
+    """The ``WorkerLost`` of the dead worker ``process``, with its exit code."""
+    process.join()
+    return WorkerLost(f"a worker process died (exit code {process.exitcode}) before returning")
+
+
+def _sendable(exc: Exception) -> Exception:
+    """``exc``, or a RuntimeError with its text when it cannot be pickled."""
+    from multiprocessing.reduction import ForkingPickler
+
+    try:
+        ForkingPickler.dumps(exc)
+    except Exception:  # noqa: BLE001 - any pickling failure
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
+
+
+class Workers:
+    """``jobs`` forked processes computing ``fn(*args)`` for the calls ``submit``ted (each to
+    the least busy worker); ``result(ticket)`` returns (or raises) a call's outcome. A context
+    manager: leaving it ends every worker, whatever ended the block."""
+
+    def __init__(self, fn, jobs: int):
+        context = mp.get_context("fork")
+        self._workers, self._done, self._tickets = [], {}, 0
+        try:
+            for _ in range(jobs):
+                own, theirs = context.Pipe()
+                process = context.Process(
+                    target=_serve, args=(theirs, own, fn, os.getpid()), daemon=True
+                )
+                process.start()
+                theirs.close()
+                _OPEN.append(own)
+                self._workers.append((own, process, set()))
+        except BaseException:
+            self.close()
+            raise
+
+    def __enter__(self) -> Workers:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def submit(self, *args) -> int:
+        """Hand ``fn(*args)`` to the worker with the fewest calls under way; its ticket."""
+        conn, process, pending = min(self._workers, key=lambda w: len(w[2]))
+        self._tickets += 1
+        try:
+            conn.send((self._tickets, args))
+        except OSError:  # its end of the pipe closed: it died
+            raise _lost(process) from None
+        pending.add(self._tickets)
+        return self._tickets
+
+    def result(self, ticket: int):
+        """The outcome of the call ``ticket``: its value, or the exception it raised; a
+        ``WorkerLost`` when its worker died."""
+        while ticket not in self._done:
+            self._receive()
+        kind, value = self._done.pop(ticket)
+        if kind == "error":
+            raise value
+        return value
+
+    def _receive(self) -> None:
+        """Wait for the busy workers and take every result that has arrived."""
+        busy = [w for w in self._workers if w[2]]
+        if not busy:
+            raise RuntimeError("no call under way")
+        ready = wait([w[0] for w in busy] + [w[1].sentinel for w in busy])
+        for conn, process, pending in busy:
+            if conn in ready or (process.sentinel in ready and conn.poll()):
+                try:
+                    ticket, kind, value = conn.recv()
+                except (EOFError, OSError):  # its end closed or reset: it died
+                    ticket = None
+                if ticket is not None:
+                    pending.discard(ticket)
+                    self._done[ticket] = (kind, value)
+                    continue
+            if process.sentinel in ready or conn in ready:
+                raise _lost(process)
+
+    def close(self) -> None:
+        """End every worker (terminated: their calls' results are no longer wanted)."""
+        for _, process, _ in self._workers:
+            process.terminate()
+        for conn, process, _ in self._workers:
+            process.join(5)
+            if process.is_alive():
+                process.kill()
+                process.join()
+            if conn in _OPEN:
+                _OPEN.remove(conn)
+            conn.close()
+        self._workers = []
