@@ -199,24 +199,56 @@ def test_the_diagram_does_not_join_points_of_different_branches():
 # --- period doubling of the VPA at 8 m/s onto the two-stride gaits -----------------------
 
 
-@pytest.fixture(scope="module")
-def doubling(tmp_path_factory):
+def _doubling_branch(to: float):
     """The body-frame VPA at 8 m/s (duty 0.5, damping and touch-down angle free) from r_VP =
-    0.255 m down through its period doubling near 0.248 m to 0.245 m, switching onto period 2
-    there: each half of the period-2 branch walked through its fold near 0.2446 m to the
-    point whose certificate ends it (``benchmarks/results/period_two.md``)."""
-    from tslip_opt.branch_files import write_branch
+    0.255 m down through its period doubling near 0.248 m to ``to``, switching onto period 2
+    there."""
     from tslip_opt.continuation import continue_branch
 
     problem = load_problem(ROOT / "problems" / "vp_stability.yaml").replace(
         {"vp.radius": 0.255, "continuation": None}
     )
     branch = continue_branch(
-        problem, "vp.radius", to=0.245, step=0.01, max_points=5, switch_branches=True
+        problem, "vp.radius", to=to, step=0.01, max_points=5, switch_branches=True
     )
+    return problem, branch
+
+
+@pytest.fixture(scope="module")
+def doubling(tmp_path_factory):
+    """``_doubling_branch`` to 0.244 m: each half of the period-2 branch walked through its
+    fold near 0.2446 m (above ``to``: not reached) to the point whose certificate ends it
+    (``benchmarks/results/period_two.md``)."""
+    from tslip_opt.branch_files import write_branch
+
+    problem, branch = _doubling_branch(0.244)
     out = tmp_path_factory.mktemp("doubling")
     write_branch(out, branch, problem)
     return branch, json.loads((out / "branch.json").read_text())
+
+
+def test_the_period_two_branch_ends_at_to_with_both_strides_certified_there(doubling):
+    """With ``to`` = 0.245 m, between the doubling and the period-2 branch's fold, each half
+    of it ends at ``to`` exactly (its corrector solved there with the parameter held), both
+    strides certified at that problem, the gait still of period 2 and on the branch walked
+    to 0.244 m: its amplitude between those of its neighbours there."""
+    from tslip_opt.period_two import amplitude
+
+    to = 0.245
+    _, branch = _doubling_branch(to)
+    longer = doubling[0].offshoots
+    assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
+    for offshoot, whole in zip(branch.offshoots, longer):
+        assert offshoot.end == f"reached vp.radius = {to:g}"
+        *before, end = offshoot.points
+        assert all(p.parameter > to for p in before) and end.parameter == to
+        assert end.solution.success and end.second.success
+        assert end.solution.problem.vp.radius == to == end.second.problem.vp.radius
+        assert [p.parameter for p in before] == [p.parameter for p in whole.points[: len(before)]]
+        fold = whole.points[len(before)]  # the next point of the longer walk
+        assert fold.special == "fold" and fold.parameter < to
+        a = [amplitude((p.solution, p.second)) for p in (before[-1], end, fold)]
+        assert 1e-3 < a[0] < a[1] < a[2]  # between its neighbours on the way to the fold
 
 
 def _pd(branch):
@@ -577,7 +609,7 @@ def test_a_resumed_branch_switches_at_a_period_doubling_found_before(doubling, t
     from tslip_opt.continuation import continue_branch
 
     branch, whole = doubling
-    walk = dict(to=0.245, step=0.01, max_points=5)
+    walk = dict(to=0.244, step=0.01, max_points=5)  # as the fixture
     problem = branch.start.solution.problem
     cut = continue_branch(
         problem,

@@ -19,6 +19,7 @@ from .api import solve as solve_problem
 from .arclength import (
     Settings,
     SquareSystem,
+    correct,
     locate_zero,
     on_segment,
     start_tangent,
@@ -261,9 +262,9 @@ def _gait_at(system, y, problem=None, lam: float | None = None) -> tuple:
     stride: re-solved by Newton's method at ``lam`` (default: y's parameter; ``problem``: the
     problem there), or for the two-stride system (``period_two``) both strides re-simulated
     as the corrector left them (``certified_strides``)."""
-    if isinstance(system, TwoStrideSystem):
-        return certified_strides(system, y)
     lam = system.square().parameter(y) if lam is None else lam
+    if isinstance(system, TwoStrideSystem):
+        return certified_strides(system, y, lam)
     problem = system.problem_at(lam) if problem is None else problem
     return (certified_point(problem, system.takeoff, system.iterate(y[:-1], lam)),)
 
@@ -319,20 +320,40 @@ def _steps(walk: _Walk, events, y):
     each one that of the last accepted point; the last one the first that ends the walk
     whatever its gait (the trace's end, ``to`` passed, a problem that cannot be posed)."""
     system, square = walk.system, walk.system.square()
-    before = square.parameter(y)
+    before = y
     for event in events:
         if event.kind == "end":
             yield _Step(event)
             return
-        lam = square.parameter(event.y)
-        past = walk.to is not None and (lam - walk.to) * (before - walk.to) <= 0
-        lam = walk.to if past else lam
-        problem = _problem_at(system, before, lam)
+        lam, at = square.parameter(event.y), square.parameter(before)
+        past = walk.to is not None and (lam - walk.to) * (at - walk.to) <= 0
+        if past:
+            event, lam = _at_to(walk, before, event), walk.to
+        problem = _problem_at(system, at, lam)
         yield _Step(event, lam, past, problem)
         if past or isinstance(problem, str):
             return
         if event.kind == "point":
-            before = lam
+            before = event.y
+
+
+def _at_to(walk: _Walk, y0, event):
+    """The event of a step from the point ``y0`` past ``to``: as it is for the one-stride
+    system (its gait is re-solved at ``to``, ``_gait_at``); for the two-stride system, whose
+    strides are read off the corrected point, its point moved onto ``to`` by the corrector
+    with the parameter held there, from the point of the segment at ``to``."""
+    if not isinstance(walk.system, TwoStrideSystem):
+        return event
+    square = walk.system.square()
+    lam0, lam1 = square.parameter(y0), square.parameter(event.y)
+    guess = y0 + (walk.to - lam0) / (lam1 - lam0) * (event.y - y0)
+    guess[-1] = walk.to / square.p_scale
+    held = np.zeros(len(guess))
+    held[-1] = 1.0  # the corrector's hyperplane: the parameter at ``to``
+    c = correct(square, guess, held, walk.settings)
+    if c.failure is not None:
+        raise RuntimeError(f"no two-stride gait at {walk.system.key} = {walk.to:g}: {c.failure}")
+    return replace(event, y=c.y)
 
 
 def _gaits(walk: _Walk, steps):
@@ -506,7 +527,7 @@ def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) 
     """The branches of ``period`` switched onto at ``at``, each walked out of its ``origin``
     (side -> (point, tangent) of its first point in ``system``, or why there is none) as an
     ``Offshoot`` that does not switch again; their numbers. Period-2 branches end at a guard
-    switch and are not stopped at ``to``: their corrector holds both strides' parameter."""
+    switch (they do not follow it) and at ``to`` (``_at_to``) like the others."""
     numbers = []
     for side, origin in origins.items():
         if isinstance(origin, str):
@@ -520,7 +541,7 @@ def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) 
             first=None,
             max_points=walk.max_points - 1,  # the origin counts as its first point
             switches=walk.switches if period == 1 else 0,
-            to=walk.to if period == 1 else None,
+            to=walk.to,
         )
         walked, end = _walk(arm, _sign(origin[1]))
         numbers.append(_offshoot(walk, period, at, side, walked, end))

@@ -229,12 +229,15 @@ def two_stride_stability(strides) -> dict:
     return {"section": ["pitch", "vx", "vy", "pitch_rate"], "map": "two steps", **fl}
 
 
-def certified_strides(system: TwoStrideSystem, y: np.ndarray) -> tuple[Solution, Solution]:
-    """Both strides of the two-stride point ``y`` (converged by the arclength corrector),
-    each re-simulated to the other's touch-down state and certified; with the multipliers of
-    the two-step map (``two_stride_stability``) when both are and the problem asks for them."""
+def certified_strides(
+    system: TwoStrideSystem, y: np.ndarray, lam: float | None = None
+) -> tuple[Solution, Solution]:
+    """Both strides of the two-stride point ``y`` (converged by the arclength corrector; its
+    parameter ``lam``, default y's), each re-simulated to the other's touch-down state and
+    certified; with the multipliers of the two-step map (``two_stride_stability``) when both
+    are and the problem asks for them."""
     base = system.base
-    lam = system.square().parameter(y)
+    lam = system.square().parameter(y) if lam is None else lam
     problem = base.problem_at(lam)
     its = system.iterates(y[:-1], lam)
     sols = [
