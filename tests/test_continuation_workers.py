@@ -245,3 +245,18 @@ def _alive(pid: int) -> bool:
             return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_jobs_default_to_the_usable_cores_and_a_bad_value_is_a_one_line_error(monkeypatch, capsys):
+    import tslip_opt.continuation as cont
+    from tslip_opt.cli import main
+    from tslip_opt.errors import SpecError
+
+    monkeypatch.setattr(cont, "usable_cores", lambda: 1)  # one core: one after the other
+    assert cont.point_jobs(None) == 1 and cont.point_jobs(3) == 3
+    with pytest.raises(SpecError, match="`jobs` = 0: must be a whole number of at least 1"):
+        cont.point_jobs(0)
+    problem = str(ROOT / "problems" / "slip.yaml")
+    assert main(["continue", problem, "--parameter", ANGLE, "--jobs", "0", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "`jobs` = 0" in err[0]

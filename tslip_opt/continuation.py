@@ -358,15 +358,16 @@ def _at_to(walk: _Walk, y0, event):
 
 def _gaits(walk: _Walk, steps):
     """Each ``_Step`` with its certified gait (None where there is none to compute), in
-    order: computed here one after the other (``jobs`` 1), or by ``jobs`` forked worker
-    processes a few steps ahead while this process corrects the next ones
+    order: computed here one after the other (``jobs`` 1), or by this process and ``jobs`` - 1
+    forked workers a few steps ahead while this process corrects the next ones
     (``_gaits_ahead``); a step's failure (an exception) raised where it comes in order."""
+    gait = partial(_step_gait, walk.system)
     if walk.jobs <= 1:
         for step in steps:
-            yield step, _step_gait(walk.system, step)
+            yield step, gait(step)
         return
-    with Workers(partial(_step_gait, walk.system), walk.jobs) as workers:
-        yield from _gaits_ahead(workers, steps, 2 * walk.jobs)
+    with Workers(gait, walk.jobs - 1) as workers:
+        yield from _gaits_ahead(workers, steps, gait)
 
 
 def _step_gait(system, step: _Step) -> tuple | None:
@@ -376,27 +377,55 @@ def _step_gait(system, step: _Step) -> tuple | None:
     return _gait_at(system, step.event.y, step.problem, step.lam)
 
 
-def _gaits_ahead(workers: Workers, steps, depth: int):
-    """``_gaits`` on ``workers``, up to ``depth`` steps handed out ahead of the one yielded
-    (those after the walk's end are dropped, unseen); a failure of ``steps`` (the corrector)
-    raised after the steps before it."""
-    ahead, failure = deque(), None
+#: calls handed to each worker ahead (one under way, one queued: it does not wait for the next)
+QUEUED = 2
+
+
+def _gaits_ahead(workers: Workers, steps, gait):
+    """``_gaits`` on ``workers`` and this process: each step corrected here goes to a worker
+    with fewer than ``QUEUED`` calls, else its ``gait`` is computed here at once; the steps
+    after the walk's end are dropped, unseen. A failure of ``steps`` (the corrector) or of a
+    gait computed here is raised in its turn, after the steps before it."""
+    ahead, depth = deque(), QUEUED * workers.count + 1
     while True:
-        while failure is None and len(ahead) < depth:
-            try:
-                step = next(steps)
-            except StopIteration:
+        while len(ahead) < depth and (step := _next(steps)) is not None:
+            if isinstance(step, Exception):
+                ahead.append((None, _raising(step)))
                 break
-            except Exception as exc:  # noqa: BLE001 - raised in its turn, as the serial walk does
-                failure = exc
-                break
-            ahead.append((step, workers.submit(step)))
+            if workers.least_busy() < QUEUED:
+                ahead.append((step, partial(workers.result, workers.submit(step))))
+            else:
+                ahead.append((step, _outcome(gait, step)))
         if not ahead:
-            if failure is not None:
-                raise failure
             return
-        step, ticket = ahead.popleft()
-        yield step, workers.result(ticket)
+        step, outcome = ahead.popleft()
+        yield step, outcome()
+
+
+def _next(steps):
+    """The next of ``steps``, None when there is none, the exception that ``next`` raised."""
+    try:
+        return next(steps, None)
+    except Exception as exc:  # noqa: BLE001 - raised in its turn, as the serial walk does
+        return exc
+
+
+def _outcome(fn, *args):
+    """``fn(*args)`` computed now, as a call that returns its value or raises its exception."""
+    try:
+        value = fn(*args)
+    except Exception as exc:  # noqa: BLE001 - raised in its turn, as the serial walk does
+        return _raising(exc)
+    return lambda: value
+
+
+def _raising(exc: Exception):
+    """A call that raises ``exc``."""
+
+    def fail():
+        raise exc
+
+    return fail
 
 
 def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:

@@ -100,6 +100,15 @@ class Workers:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    @property
+    def count(self) -> int:
+        """How many workers there are."""
+        return len(self._workers)
+
+    def least_busy(self) -> int:
+        """The calls under way at the least busy worker."""
+        return min(len(pending) for _, _, pending in self._workers)
+
     def submit(self, *args) -> int:
         """Hand ``fn(*args)`` to the worker with the fewest calls under way; its ticket."""
         conn, process, pending = min(self._workers, key=lambda w: len(w[2]))
