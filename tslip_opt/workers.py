@@ -34,7 +34,7 @@ def usable_cores() -> int:
 
 def _serve(conn, own, fn, parent: int) -> None:
     """A worker's loop: (ticket, args) in, (ticket, "ok", fn(*args)) or (ticket, "error",
-    exception) out, until the pipe closes, None arrives or the parent is gone."""
+    exception) out, until the pipe closes or the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for other in (own, *_OPEN):  # else the parent's death would not close this pipe
         other.close()
@@ -43,15 +43,18 @@ def _serve(conn, own, fn, parent: int) -> None:
             if os.getppid() != parent:
                 return
         try:
-            task = conn.recv()
-        except EOFError:
+            ticket, args = conn.recv()
+        except (EOFError, OSError):  # the parent's end closed
             return
-        if task is None:
-            return
-        ticket, args = task
         try:
-            conn.send((ticket, "ok", fn(*args)))
+            out = (ticket, "ok", fn(*args))
         except Exception as exc:  # noqa: BLE001 - handed to the parent, raised there
+            out = (ticket, "error", _sendable(exc))
+        try:
+            conn.send(out)
+        except OSError:  # the parent is gone
+            return
+        except Exception as exc:  # noqa: BLE001 - the value cannot be pickled
             conn.send((ticket, "error", _sendable(exc)))
 
 
