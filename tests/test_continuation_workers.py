@@ -247,11 +247,19 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_jobs_default_to_the_usable_cores_and_a_bad_value_is_a_one_line_error(monkeypatch, capsys):
+def test_jobs_default_to_the_idle_usable_cores_and_a_bad_value_is_a_one_line_error(
+    monkeypatch, capsys
+):
     import tslip_opt.continuation as cont
     from tslip_opt.cli import main
     from tslip_opt.errors import SpecError
 
+    idle = cont.idle_cores()
+    assert idle is None or 0 <= idle <= os.cpu_count() + 1e-9
+    monkeypatch.setattr(cont, "usable_cores", lambda: 2)
+    for idle, jobs in ((2.0, 2), (1.7, 2), (1.2, 1), (0.1, 1), (None, 2)):
+        monkeypatch.setattr(cont, "idle_cores", lambda idle=idle: idle)
+        assert cont.point_jobs(None) == jobs  # a core the others keep busy: not used
     monkeypatch.setattr(cont, "usable_cores", lambda: 1)  # one core: one after the other
     assert cont.point_jobs(None) == 1 and cont.point_jobs(3) == 3
     with pytest.raises(SpecError, match="`jobs` = 0: must be a whole number of at least 1"):

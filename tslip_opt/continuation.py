@@ -37,7 +37,7 @@ from .solution import Solution
 from .spec import ContinuationSpec, format_validation_error
 from .stability import gait_stability
 from .transcription import build_nlp
-from .workers import WorkerLost, Workers, usable_cores
+from .workers import WorkerLost, Workers, idle_cores, usable_cores
 
 #: default first step of each parameter, in its units
 DEFAULT_STEPS = {
@@ -1089,10 +1089,14 @@ def continue_branch(
 
 
 def point_jobs(jobs: int | None) -> int:
-    """The processes that compute a branch's points' gaits: ``jobs``, by default the cores
-    this process may use (1: in this process, one after the other; more: in forked workers
-    beside the corrector, ``_gaits``); a ``SpecError`` below 1."""
-    jobs = usable_cores() if jobs is None else jobs
+    """The processes that compute a branch's points' gaits (1: this one, one after the other;
+    more: this one and forked workers, beside the corrector, ``_gaits``): ``jobs``, by default
+    the cores this process may use that are idle now (``idle_cores``: on cores the others keep
+    busy the workers would only add their hand-overs); a ``SpecError`` below 1."""
+    if jobs is None:
+        cores = usable_cores()
+        idle = idle_cores() if cores > 1 else None
+        return cores if idle is None else min(cores, max(1, int(idle + 0.4)))
     if not isinstance(jobs, int) or jobs < 1:
         raise SpecError(f"`jobs` = {jobs!r}: must be a whole number of at least 1")
     return jobs

@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import time
 from multiprocessing.connection import wait
 
 #: how often (s) an idle worker checks that its parent still runs
@@ -30,6 +31,24 @@ def usable_cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
+
+
+def idle_cores(seconds: float = 0.05) -> float | None:
+    """How many of the machine's cores were idle over the next ``seconds`` (this process's
+    included: it sleeps meanwhile), from /proc/stat; None where that cannot be read."""
+
+    def idle_and_total() -> tuple[int, int]:
+        with open("/proc/stat") as stat:
+            ticks = [int(v) for v in stat.readline().split()[1:9]]  # user .. steal
+        return ticks[3] + ticks[4], sum(ticks)  # idle, iowait
+
+    try:
+        idle0, total0 = idle_and_total()
+        time.sleep(seconds)
+        idle1, total1 = idle_and_total()
+    except (OSError, ValueError, IndexError):
+        return None
+    return (idle1 - idle0) / max(total1 - total0, 1) * (os.cpu_count() or 1)
 
 
 def _serve(conn, own, fn, parent: int) -> None:
