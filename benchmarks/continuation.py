@@ -8,13 +8,17 @@ method, certified by the re-simulation, analysed, with and without its Floquet m
 Writes benchmarks/results/continuation.json (--compiled: continuation_compiled.json).
 ``--compiled`` times each branch on CasADi's graph, then on the compiled libraries in the
 cache (TSLIP_OPT_COMPILE=always) with the corrector still on the graph (the code before the
-corrector used the libraries: the baseline), then fully compiled, in the same process; it
+corrector used the libraries: the baseline), then fully compiled with the points' gaits
+computed one after the other in this process (``compiled_serial``, ``--jobs 1``), then fully
+compiled with them computed by this process and ``--jobs`` - 1 forked workers beside the
+corrector (``compiled``; default: the usable cores), in the same process, round robin; it
 builds nothing: a structure whose library is not in the cache is solved on the graph and
 listed under ``not_cached``. It also clocks the stages of the compiled branch with
-multipliers, and of its baseline, and writes their point files (``write_branch``) into a
-temporary directory: ``stages`` holds the CPU seconds of each stage (``--profile``: cProfile's
-top too). The machine's load and the reference workload of benchmarks/run.py (the same machine
-ran it in 21-23 ms quiet) say how busy the machine was.
+multipliers, and of its baseline, computed in this process one point after the other, and
+writes their point files (``write_branch``) into a temporary directory: ``stages`` holds the
+CPU seconds of each stage (``--profile``: cProfile's top too). ``cpu_seconds``: this
+process's and its workers'. The machine's load and the reference workload of
+benchmarks/run.py (the same machine ran it in 16.8-23 ms) say how busy the machine was.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import json
 import os
 import platform
 import pstats
+import resource
 import sys
 import tempfile
 import time
@@ -43,29 +48,44 @@ from tslip_opt.api import solve
 from tslip_opt.branch_files import write_branch
 from tslip_opt.continuation import continue_branch
 from tslip_opt.spec import load_problem
+from tslip_opt.workers import usable_cores
 
 
-def branch_of(problem, points: int, step: float, start=None):
-    """One upward branch in ``vp.radius`` from ``start`` (default: the problem's gait)."""
+def branch_of(problem, points: int, step: float, start=None, jobs: int = 1):
+    """One upward branch in ``vp.radius`` from ``start`` (default: the problem's gait), its
+    points' gaits computed by ``jobs`` processes."""
     start = start or solve(problem)
     return continue_branch(
-        problem, "vp.radius", step=step, max_points=points, directions=("up",), start=start
+        problem,
+        "vp.radius",
+        step=step,
+        max_points=points,
+        directions=("up",),
+        start=start,
+        jobs=jobs,
     )
 
 
-def timed_branch(problem, points: int, step: float) -> dict:
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its ended (waited-for) children: the workers."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+def timed_branch(problem, points: int, step: float, jobs: int) -> dict:
     """Time one upward branch in ``vp.radius`` from the problem's certified gait."""
     start = solve(problem)
-    t0, c0 = time.perf_counter(), time.process_time()
-    branch = branch_of(problem, points, step, start)
-    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), _cpu_s()
+    branch = branch_of(problem, points, step, start, jobs)
+    elapsed, cpu = time.perf_counter() - t0, _cpu_s() - c0
     computed = branch.arms["up"]
     return {
         "points": len(computed),
         "certified": sum(p.solution.success for p in computed),
         "seconds": elapsed,
         "ms_per_point": 1e3 * elapsed / max(len(computed), 1),
-        "cpu_seconds": cpu,  # this process's CPU time: less sensitive to the others' load
+        "cpu_seconds": cpu,  # this process's and its workers' CPU: less sensitive to load
+        "jobs": jobs,
         "end": branch.ends["up"],
         "radius_range": [branch.start.parameter, computed[-1].parameter if computed else None],
     }
@@ -80,11 +100,13 @@ def cached_only() -> list:
     return missing
 
 
-#: ``--compiled``'s runs: label -> (TSLIP_OPT_COMPILE, the corrector on the libraries)
+#: ``--compiled``'s runs: label -> (TSLIP_OPT_COMPILE, the corrector on the libraries, the
+#: processes computing the points' gaits, None: ``--jobs``)
 MODES = {
-    "graph": ("never", False),
-    "compiled_corrector_on_graph": ("always", False),
-    "compiled": ("always", True),
+    "graph": ("never", False, None),
+    "compiled_corrector_on_graph": ("always", False, None),
+    "compiled_serial": ("always", True, 1),
+    "compiled": ("always", True, None),
 }
 
 
@@ -93,7 +115,7 @@ def runs(problem, args) -> dict:
     graph, on the libraries with the corrector on the graph (the baseline) and fully
     compiled, one right after the other so that all see the same machine load; each
     ``--repeats`` times, the fastest reported (and every time in ``seconds_each``)."""
-    modes = MODES if args.compiled else {"": (codegen.mode(), True)}
+    modes = MODES if args.compiled else {"": (codegen.mode(), True, None)}
     library = gs.compiled_library
     runs = {}
     for _ in range(args.repeats):  # round robin: every mode sees the same spells of load
@@ -101,10 +123,10 @@ def runs(problem, args) -> dict:
             ("with_multipliers", problem),
             ("without_multipliers", problem.replace({"analysis.stability": False})),
         ):
-            for label, (mode, corrector) in modes.items():
+            for label, (mode, corrector, jobs) in modes.items():
                 os.environ["TSLIP_OPT_COMPILE"] = mode
                 gs.compiled_library = library if corrector else (lambda key: None)
-                run = timed_branch(pr, args.points, args.step)
+                run = timed_branch(pr, args.points, args.step, jobs or args.jobs)
                 runs.setdefault("_".join(filter(None, (name, label))), []).append(run)
     gs.compiled_library = library
     return {
@@ -203,6 +225,13 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--repeats", type=int, default=1, help="runs of each branch (the fastest is reported)"
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=usable_cores(),
+        help="processes computing the points' gaits in the `compiled` runs (default: the "
+        "usable cores, idle or not)",
     )
     parser.add_argument("--out", help="default: benchmarks/results/continuation[_compiled].json")
     args = parser.parse_args(argv)
