@@ -206,6 +206,16 @@ def test_a_worker_ignores_ctrl_c_and_hands_back_its_exceptions():
         workers.result(workers.submit("bad gait"))
 
 
+def test_a_result_is_seen_arrived_without_waiting_for_it():
+    with Workers(time.sleep, 1) as workers:
+        ticket = workers.submit(0.3)
+        assert not workers.ready(ticket)  # at once: still sleeping
+        deadline = time.monotonic() + 30
+        while not workers.ready(ticket) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert workers.ready(ticket) and workers.result(ticket) is None
+
+
 def test_a_killed_worker_is_reported_not_waited_for():
     with Workers(_pid, 2) as workers:
         pids = {workers.result(t) for t in [workers.submit() for _ in range(4)]}

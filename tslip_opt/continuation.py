@@ -379,27 +379,40 @@ def _step_gait(system, step: _Step) -> tuple | None:
 
 #: calls handed to each worker ahead (one under way, one queued: it does not wait for the next)
 QUEUED = 2
+#: the steps this process computes ahead while the oldest step's worker has not answered
+LOCAL_AHEAD = 3
 
 
 def _gaits_ahead(workers: Workers, steps, gait):
     """``_gaits`` on ``workers`` and this process: each step corrected here goes to a worker
-    with fewer than ``QUEUED`` calls, else its ``gait`` is computed here at once; the steps
-    after the walk's end are dropped, unseen. A failure of ``steps`` (the corrector) or of a
-    gait computed here is raised in its turn, after the steps before it."""
-    ahead, depth = deque(), QUEUED * workers.count + 1
+    with fewer than ``QUEUED`` calls, else its ``gait`` is computed here at once, and while
+    the oldest step's worker has not answered this process corrects and computes up to
+    ``LOCAL_AHEAD`` more (so it waits only when it is that far ahead); the steps after the
+    walk's end are dropped, unseen. A failure of ``steps`` (the corrector) or of a gait
+    computed here is raised in its turn, after the steps before it."""
+    ahead, depth, done = deque(), QUEUED * workers.count + 1, False
     while True:
-        while len(ahead) < depth and (step := _next(steps)) is not None:
-            if isinstance(step, Exception):
-                ahead.append((None, _raising(step)))
+        while not done and len(ahead) < depth + LOCAL_AHEAD * _waiting(workers, ahead):
+            step = _next(steps)
+            done = step is None or isinstance(step, Exception)
+            if step is None:
                 break
-            if workers.least_busy() < QUEUED:
-                ahead.append((step, partial(workers.result, workers.submit(step))))
+            if isinstance(step, Exception):
+                ahead.append((None, _raising(step), None))
+            elif workers.least_busy() < QUEUED:
+                ticket = workers.submit(step)
+                ahead.append((step, partial(workers.result, ticket), ticket))
             else:
-                ahead.append((step, _outcome(gait, step)))
+                ahead.append((step, _outcome(gait, step), None))
         if not ahead:
             return
-        step, outcome = ahead.popleft()
+        step, outcome, _ = ahead.popleft()
         yield step, outcome()
+
+
+def _waiting(workers: Workers, ahead) -> bool:
+    """Is the oldest step of ``ahead`` one whose worker has not answered yet?"""
+    return bool(ahead) and ahead[0][2] is not None and not workers.ready(ahead[0][2])
 
 
 def _next(steps):

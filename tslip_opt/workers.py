@@ -152,12 +152,19 @@ class Workers:
             raise value
         return value
 
-    def _receive(self) -> None:
-        """Wait for the busy workers and take every result that has arrived."""
+    def ready(self, ticket: int) -> bool:
+        """Has the outcome of the call ``ticket`` arrived (taken without waiting)?"""
+        if ticket not in self._done:
+            self._receive(timeout=0)
+        return ticket in self._done
+
+    def _receive(self, timeout: float | None = None) -> None:
+        """Wait for the busy workers (at most ``timeout`` s) and take every result that has
+        arrived."""
         busy = [w for w in self._workers if w[2]]
         if not busy:
             raise RuntimeError("no call under way")
-        ready = wait([w[0] for w in busy] + [w[1].sentinel for w in busy])
+        ready = wait([w[0] for w in busy] + [w[1].sentinel for w in busy], timeout)
         for conn, process, pending in busy:
             if conn in ready or (process.sentinel in ready and conn.poll()):
                 try:
