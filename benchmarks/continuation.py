@@ -8,8 +8,9 @@ method, certified by the re-simulation, analysed, with and without its Floquet m
 Writes benchmarks/results/continuation.json (--compiled: continuation_compiled.json).
 ``--compiled`` times each branch on CasADi's graph, then on the compiled libraries in the
 cache (TSLIP_OPT_COMPILE=always) with the corrector still on the graph (the code before the
-corrector used the libraries: the baseline), then fully compiled with the points' gaits
-computed one after the other in this process (``compiled_serial``, ``--jobs 1``), then fully
+corrector used the libraries: the baseline; both one point after the other), then fully
+compiled with the points' gaits computed one after the other in this process
+(``compiled_serial``, ``--jobs 1``: the code before the workers), then fully
 compiled with them computed by this process and ``--jobs`` - 1 forked workers beside the
 corrector (``compiled``; default: the usable cores), in the same process, round robin; it
 builds nothing: a structure whose library is not in the cache is solved on the graph and
@@ -103,8 +104,8 @@ def cached_only() -> list:
 #: ``--compiled``'s runs: label -> (TSLIP_OPT_COMPILE, the corrector on the libraries, the
 #: processes computing the points' gaits, None: ``--jobs``)
 MODES = {
-    "graph": ("never", False, None),
-    "compiled_corrector_on_graph": ("always", False, None),
+    "graph": ("never", False, 1),
+    "compiled_corrector_on_graph": ("always", False, 1),
     "compiled_serial": ("always", True, 1),
     "compiled": ("always", True, None),
 }

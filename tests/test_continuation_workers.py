@@ -70,8 +70,9 @@ VPB_10 = {
     ],
 )
 def test_the_walk_on_workers_writes_the_branch_computed_one_point_after_the_other(
-    case, types, tmp_path
+    case, types, tmp_path, monkeypatch
 ):
+    import tslip_opt.continuation as cont
     from tslip_opt.branch_files import write_branch
     from tslip_opt.continuation import continue_branch
 
@@ -89,12 +90,30 @@ def test_the_walk_on_workers_writes_the_branch_computed_one_point_after_the_othe
         assert _no_workers_left()
         written[jobs] = _written(write_branch(tmp_path / str(jobs), branch, problem))
     assert written[1] == written[2]
+    if name == "slip":  # a worker kept off its core: the walk computes its points itself
+        monkeypatch.setattr(cont, "_gait_at", _slow_gait_at(0.5))
+        branch = continue_branch(problem, key, jobs=2, **options)
+        assert _written(write_branch(tmp_path / "slow", branch, problem)) == written[1]
     document = written[1]["branch.json"]
     special = [s["type"] for s in document["special_points"]]
     expected = {"slip": {"stability", "fold"}, "vpb": {"guard_switch", "fold"}}
     assert special == types if types else set(special) == expected[name]
     failed = [i for i, p in enumerate(document["points"]) if p["status"] != "success"]
     assert failed == ([0] if name == "slip" else [])  # the SLIP's ends at a failed Newton
+
+
+def _slow_gait_at(seconds: float):
+    """``continuation._gait_at`` that takes ``seconds`` longer in a worker."""
+    import tslip_opt.continuation as cont
+
+    made, parent = cont._gait_at, os.getpid()
+
+    def gait_at(*args, **kwargs):
+        if os.getpid() != parent:
+            time.sleep(seconds)
+        return made(*args, **kwargs)
+
+    return gait_at
 
 
 def _dying_gait_at(after: int):
@@ -206,6 +225,20 @@ def test_a_worker_ignores_ctrl_c_and_hands_back_its_exceptions():
         workers.result(workers.submit("bad gait"))
 
 
+def _niceness(_=None) -> int:
+    return os.getpriority(os.PRIO_PROCESS, 0)
+
+
+def test_a_worker_runs_at_the_lowest_priority_and_an_abandoned_call_is_dropped():
+    with Workers(_niceness, 1) as workers:
+        assert workers.result(workers.submit()) == min(19, _niceness() + 19)
+    with Workers(time.sleep, 1) as workers:
+        first = workers.submit(0.2)
+        workers.abandon(first)
+        second = workers.submit(0.0)  # after the first, on the same worker
+        assert workers.result(second) is None and not workers.ready(first)
+
+
 def test_a_result_is_seen_arrived_without_waiting_for_it():
     with Workers(time.sleep, 1) as workers:
         ticket = workers.submit(0.3)
@@ -257,19 +290,11 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_jobs_default_to_the_idle_usable_cores_and_a_bad_value_is_a_one_line_error(
-    monkeypatch, capsys
-):
+def test_jobs_default_to_the_usable_cores_and_a_bad_value_is_a_one_line_error(monkeypatch, capsys):
     import tslip_opt.continuation as cont
     from tslip_opt.cli import main
     from tslip_opt.errors import SpecError
 
-    idle = cont.idle_cores()
-    assert idle is None or 0 <= idle <= os.cpu_count() + 1e-9
-    monkeypatch.setattr(cont, "usable_cores", lambda: 2)
-    for idle, jobs in ((2.0, 2), (1.7, 2), (1.2, 1), (0.1, 1), (None, 2)):
-        monkeypatch.setattr(cont, "idle_cores", lambda idle=idle: idle)
-        assert cont.point_jobs(None) == jobs  # a core the others keep busy: not used
     monkeypatch.setattr(cont, "usable_cores", lambda: 1)  # one core: one after the other
     assert cont.point_jobs(None) == 1 and cont.point_jobs(3) == 3
     with pytest.raises(SpecError, match="`jobs` = 0: must be a whole number of at least 1"):

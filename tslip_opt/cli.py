@@ -711,7 +711,7 @@ def _add_continue_parser(subparsers) -> None:
         "--jobs",
         type=int,
         help="processes computing the points' certified gaits beside the corrector "
-        "(default: the cores idle at the start; 1: one after the other in this process)",
+        "(default: the usable cores; 1: one after the other in this process)",
     )
     p.add_argument(
         "-o",

@@ -37,7 +37,7 @@ from .solution import Solution
 from .spec import ContinuationSpec, format_validation_error
 from .stability import gait_stability
 from .transcription import build_nlp
-from .workers import WorkerLost, Workers, idle_cores, usable_cores
+from .workers import WorkerLost, Workers, usable_cores
 
 #: default first step of each parameter, in its units
 DEFAULT_STEPS = {
@@ -387,9 +387,10 @@ def _gaits_ahead(workers: Workers, steps, gait):
     """``_gaits`` on ``workers`` and this process: each step corrected here goes to a worker
     with fewer than ``QUEUED`` calls, else its ``gait`` is computed here at once, and while
     the oldest step's worker has not answered this process corrects and computes up to
-    ``LOCAL_AHEAD`` more (so it waits only when it is that far ahead); the steps after the
-    walk's end are dropped, unseen. A failure of ``steps`` (the corrector) or of a gait
-    computed here is raised in its turn, after the steps before it."""
+    ``LOCAL_AHEAD`` more; that far ahead it computes the oldest step itself (its worker's
+    answer dropped), so it never waits for a worker that another program keeps off its core.
+    The steps after the walk's end are dropped, unseen. A failure of ``steps`` (the corrector)
+    or of a gait computed here is raised in its turn, after the steps before it."""
     ahead, depth, done = deque(), QUEUED * workers.count + 1, False
     while True:
         while not done and len(ahead) < depth + LOCAL_AHEAD * _waiting(workers, ahead):
@@ -406,7 +407,10 @@ def _gaits_ahead(workers: Workers, steps, gait):
                 ahead.append((step, _outcome(gait, step), None))
         if not ahead:
             return
-        step, outcome, _ = ahead.popleft()
+        step, outcome, ticket = ahead.popleft()
+        if ticket is not None and not workers.ready(ticket):
+            workers.abandon(ticket)  # its worker is behind (a busy core): computed here
+            outcome = _outcome(gait, step)
         yield step, outcome()
 
 
@@ -1104,12 +1108,9 @@ def continue_branch(
 def point_jobs(jobs: int | None) -> int:
     """The processes that compute a branch's points' gaits (1: this one, one after the other;
     more: this one and forked workers, beside the corrector, ``_gaits``): ``jobs``, by default
-    the cores this process may use that are idle now (``idle_cores``: on cores the others keep
-    busy the workers would only add their hand-overs); a ``SpecError`` below 1."""
+    the cores this process may use; a ``SpecError`` below 1."""
     if jobs is None:
-        cores = usable_cores()
-        idle = idle_cores() if cores > 1 else None
-        return cores if idle is None else min(cores, max(1, int(idle + 0.4)))
+        return usable_cores()
     if not isinstance(jobs, int) or jobs < 1:
         raise SpecError(f"`jobs` = {jobs!r}: must be a whole number of at least 1")
     return jobs

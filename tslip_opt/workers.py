@@ -3,20 +3,24 @@
 
 The workers are forked, so they inherit what the parent has built (the gait system, the
 loaded compiled libraries) and receive only each call's small arguments; CasADi holds the GIL
-while it evaluates, so threads would not run beside each other. A worker ignores SIGINT (a
-Ctrl-C stops the parent, which then ends its workers), leaves when its parent is gone, and a
-worker that dies makes the parent raise ``WorkerLost`` instead of waiting for it."""
+while it evaluates, so threads would not run beside each other. A worker runs at the lowest
+priority (it takes a core the others leave idle, and next to nothing from its parent on a
+shared one), ignores SIGINT (a Ctrl-C stops the parent, which then ends its workers), leaves
+when its parent is gone, and a worker that dies makes the parent raise ``WorkerLost`` instead
+of waiting for it."""
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
 import signal
-import time
 from multiprocessing.connection import wait
 
 #: how often (s) an idle worker checks that its parent still runs
 PARENT_CHECK_S = 1.0
+#: the workers' niceness above their parent's: on a core the parent needs they take almost
+#: nothing from it, a core left idle they use whole
+NICE = 19
 
 _OPEN: list = []  # the parent's ends of the pipes of its live workers (a new worker closes them)
 
@@ -33,28 +37,11 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def idle_cores(seconds: float = 0.05) -> float | None:
-    """How many of the machine's cores were idle over the next ``seconds`` (this process's
-    included: it sleeps meanwhile), from /proc/stat; None where that cannot be read."""
-
-    def idle_and_total() -> tuple[int, int]:
-        with open("/proc/stat") as stat:
-            ticks = [int(v) for v in stat.readline().split()[1:9]]  # user .. steal
-        return ticks[3] + ticks[4], sum(ticks)  # idle, iowait
-
-    try:
-        idle0, total0 = idle_and_total()
-        time.sleep(seconds)
-        idle1, total1 = idle_and_total()
-    except (OSError, ValueError, IndexError):
-        return None
-    return (idle1 - idle0) / max(total1 - total0, 1) * (os.cpu_count() or 1)
-
-
 def _serve(conn, own, fn, parent: int) -> None:
     """A worker's loop: (ticket, args) in, (ticket, "ok", fn(*args)) or (ticket, "error",
     exception) out, until the pipe closes or the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(NICE)
     for other in (own, *_OPEN):  # else the parent's death would not close this pipe
         other.close()
     while True:
@@ -101,7 +88,7 @@ class Workers:
 
     def __init__(self, fn, jobs: int):
         context = mp.get_context("fork")
-        self._workers, self._done, self._tickets = [], {}, 0
+        self._workers, self._done, self._tickets, self._dropped = [], {}, 0, set()
         try:
             for _ in range(jobs):
                 own, theirs = context.Pipe()
@@ -152,9 +139,14 @@ class Workers:
             raise value
         return value
 
+    def abandon(self, ticket: int) -> None:
+        """Drop the outcome of the call ``ticket`` when it comes (no longer wanted)."""
+        if self._done.pop(ticket, None) is None:
+            self._dropped.add(ticket)
+
     def ready(self, ticket: int) -> bool:
         """Has the outcome of the call ``ticket`` arrived (taken without waiting)?"""
-        if ticket not in self._done:
+        if ticket not in self._done and any(pending for _, _, pending in self._workers):
             self._receive(timeout=0)
         return ticket in self._done
 
@@ -173,7 +165,10 @@ class Workers:
                     ticket = None
                 if ticket is not None:
                     pending.discard(ticket)
-                    self._done[ticket] = (kind, value)
+                    if ticket in self._dropped:
+                        self._dropped.discard(ticket)
+                    else:
+                        self._done[ticket] = (kind, value)
                     continue
             if process.sentinel in ready or conn in ready:
                 raise _lost(process)
