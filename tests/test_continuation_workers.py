@@ -116,20 +116,24 @@ def _slow_gait_at(seconds: float):
     return gait_at
 
 
-def _dying_gait_at(after: int):
-    """``continuation._gait_at`` that ends its process (exit code 3) at its ``after``-th
-    call in a worker: a worker dying mid-branch."""
-    import tslip_opt.continuation as cont
+def _killing_at(second: int, made):
+    """``cli._branch_progress`` whose callback kills this process's workers (SIGKILL) at the
+    ``second``-th point: a worker dying mid-branch."""
 
-    made, parent, calls = cont._gait_at, os.getpid(), []
+    def progress_and_bar(key, total, quiet):
+        progress, bar = made(key, total, quiet)
+        seen = []
 
-    def gait_at(*args, **kwargs):
-        calls.append(1)
-        if os.getpid() != parent and len(calls) == after:
-            os._exit(3)
-        return made(*args, **kwargs)
+        def kill_at_the_second(point):
+            seen.append(point)
+            progress(point)
+            if len(seen) == second:
+                for child in mp.active_children():
+                    os.kill(child.pid, signal.SIGKILL)
 
-    return gait_at
+        return kill_at_the_second, bar
+
+    return progress_and_bar
 
 
 def test_a_dead_worker_ends_the_run_keeping_its_points_and_the_run_again_resumes_it(
@@ -138,7 +142,6 @@ def test_a_dead_worker_ends_the_run_keeping_its_points_and_the_run_again_resumes
     """A worker killed mid-branch: the CLI says so and exits 1 with the points computed before
     it written, no worker left; the same command again goes on from there, as after a Ctrl-C,
     to the end and the special point of the run without the death."""
-    import tslip_opt.continuation as cont
     from tslip_opt import cli
     from tslip_opt.continuation import WORKER_LOST
 
@@ -150,21 +153,21 @@ def test_a_dead_worker_ends_the_run_keeping_its_points_and_the_run_again_resumes
         "--to",
         "58",
         "--step",
-        "0.2",
+        "0.05",
         "--quiet",
         "--jobs",
         "2",
     ]
     assert cli.main([*command, "-o", str(tmp_path / "whole")]) == 0
     whole = json.loads((tmp_path / "whole" / "branch.json").read_text())
-    made = cont._gait_at
-    monkeypatch.setattr(cont, "_gait_at", _dying_gait_at(2))  # each worker's second point
+    made = cli._branch_progress
+    monkeypatch.setattr(cli, "_branch_progress", _killing_at(2, made))
     assert cli.main([*command, "-o", str(tmp_path / "cut")]) == cli.EXIT_FAILED
     assert "worker process" in capsys.readouterr().err and _no_workers_left()
     cut = json.loads((tmp_path / "cut" / "branch.json").read_text())
-    assert cut["ends"] == {"up": WORKER_LOST} and 2 <= len(cut["points"]) < 9
+    assert cut["ends"] == {"up": WORKER_LOST} and 3 <= len(cut["points"]) < len(whole["points"])
     assert all(p["status"] == "success" for p in cut["points"])
-    monkeypatch.setattr(cont, "_gait_at", made)
+    monkeypatch.setattr(cli, "_branch_progress", made)
     assert cli.main([*command, "-o", str(tmp_path / "cut")]) == 0
     resumed = json.loads((tmp_path / "cut" / "branch.json").read_text())
     assert resumed["points"][: len(cut["points"])] == cut["points"]

@@ -115,7 +115,13 @@ class Workers:
         return len(self._workers)
 
     def least_busy(self) -> int:
-        """The calls under way at the least busy worker."""
+        """The calls under way at the least busy worker, once the results that have arrived
+        are taken (without waiting; a worker that died is found here: ``WorkerLost``)."""
+        if any(pending for _, _, pending in self._workers):
+            self._receive(timeout=0)
+        dead = next((process for _, process, _ in self._workers if not process.is_alive()), None)
+        if dead is not None:  # with nothing under way its pipe would not show it
+            raise _lost(dead)
         return min(len(pending) for _, _, pending in self._workers)
 
     def submit(self, *args) -> int:
