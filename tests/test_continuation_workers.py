@@ -130,6 +130,7 @@ def _killing_at(second: int, made):
             if len(seen) == second:
                 for child in mp.active_children():
                     os.kill(child.pid, signal.SIGKILL)
+                    child.join()  # dead for the walk's next look (a niced one exits late)
 
         return kill_at_the_second, bar
 

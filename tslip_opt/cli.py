@@ -347,6 +347,7 @@ def _branch_progress(key: str, total: int, quiet: bool):
     point and failure; returns (the callback for ``continue_branch``, the bar)."""
     from tqdm import tqdm
 
+    tqdm.monitor_interval = 0  # no monitor thread: the walk forks its workers (``workers``)
     bar = tqdm(
         total=total,
         desc=f"continue {key}",
@@ -381,7 +382,7 @@ def _fold_range(args) -> tuple[float, float, float]:
     return first, last, step
 
 
-def _cmd_fold_curve(args, problem, settings: dict) -> int:
+def _cmd_fold_curve(args, problem, settings: dict, jobs: int) -> int:
     """Trace the folds of the family in ``--parameter`` along ``--fold-in`` and write them."""
     from .branch_files import write_folds
     from .fold_curve import fold_curve, fold_values
@@ -415,6 +416,7 @@ def _cmd_fold_curve(args, problem, settings: dict) -> int:
         step=settings["step"],
         max_points=settings["max_points"],
         progress=None if args.quiet else progress,
+        jobs=jobs,
     )
     write_folds(directory, folds, problem, key, args.fold_in)
     found = sum(f.point is not None for f in folds)
@@ -428,6 +430,7 @@ def _cmd_continue(args) -> int:
     from .branch_resume import resume_branch, unswitched
     from .continuation import DIRECTION_SETS, continue_branch, plan, point_jobs, start_gait
     from .spec import load_problem, output_directory
+    from .workers import WorkerLost
 
     problem = load_problem(args.file)
     fold_mode = args.fold_in is not None  # --from and --to are then the values of --fold-in
@@ -441,8 +444,9 @@ def _cmd_continue(args) -> int:
         switch_branches=args.switch_branches or None,
     )
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
+    jobs = point_jobs(args.jobs)  # a bad --jobs is bad input before any solve
     if fold_mode:
-        return _cmd_fold_curve(args, problem, settings)
+        return _cmd_fold_curve(args, problem, settings, jobs)
     start_file = _start_path(settings, args)
     directory = (
         Path(args.output)
@@ -463,11 +467,14 @@ def _cmd_continue(args) -> int:
         "step": settings["step"],
         "max_points": settings["max_points"],
         "progress": progress,
-        "jobs": point_jobs(args.jobs),  # a bad --jobs is bad input before any solve
+        "jobs": jobs,
     }
     with bar:
         if saved is not None:
-            data = resume_branch(saved, problem, key, switching, **options).data
+            try:
+                data = resume_branch(saved, problem, key, switching, **options).data
+            except WorkerLost:  # in a switch walked on resume: what was saved stays resumable
+                return _worker_lost()
         else:
             branch = continue_branch(
                 problem,
@@ -500,9 +507,16 @@ def _branch_outcome(data: dict, directory: Path, key: str) -> int:
         print("tslip-opt: interrupted (the points computed are written)", file=sys.stderr)
         return EXIT_INTERRUPTED
     if WORKER_LOST in data["ends"].values():
-        print(f"tslip-opt: {WORKER_LOST} (the points computed are written)", file=sys.stderr)
-        return EXIT_FAILED
+        return _worker_lost()
     return EXIT_OK
+
+
+def _worker_lost() -> int:
+    """Say that a worker computing a branch's points died (the run is resumable); exit 1."""
+    from .continuation import WORKER_LOST
+
+    print(f"tslip-opt: {WORKER_LOST} (the points computed are written)", file=sys.stderr)
+    return EXIT_FAILED
 
 
 def _refuse_sweep_directory(directory: str) -> None:

@@ -1043,7 +1043,7 @@ def continue_branch(
     held: dict | None = None,
     switch_branches: bool | None = None,
     resumed: Resumed | None = None,
-    jobs: int | None = None,
+    jobs: int = 1,
 ) -> Branch:
     """Continue the certified gait of ``problem`` (``start``, else the one solved from
     ``continuation.from``, else ``solve(problem)``) in the problem key ``key``
@@ -1055,7 +1055,8 @@ def continue_branch(
     resumed past one); ``switch_branches``: at a located branch point and at a period doubling,
     walk the branches that leave it too (``Branch.offshoots``); ``resumed``: the branch that
     a resumed walk from ``start`` belongs to; ``jobs``: the processes computing the points'
-    gaits (``point_jobs``)."""
+    gaits (1: this one; more forks workers, ``point_jobs``; the CLI's default is the usable
+    cores)."""
     settings = plan(
         problem,
         parameter=key,
@@ -1143,7 +1144,7 @@ def switches_at(special: str | None, note: str | None) -> bool:
 
 
 def switch_at(
-    point: BranchPoint, key: str, *, resumed: Resumed, progress=None, jobs=None, **options
+    point: BranchPoint, key: str, *, resumed: Resumed, progress=None, jobs: int = 1, **options
 ):
     """The switch at ``point`` (a located branch point or period doubling of the branch walked,
     its gait certified) that was not walked before a Ctrl-C ended the run, walked as the

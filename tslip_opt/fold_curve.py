@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .api import solve as solve_problem
-from .continuation import BranchPoint, continue_branch
+from .continuation import INTERRUPTED, WORKER_LOST, BranchPoint, continue_branch
 from .errors import TslipError
 from .gait_system import parameter_value
 
@@ -48,6 +48,14 @@ def _next_anchor(branch, fold: BranchPoint, name: str):
     return min(inside, key=lambda p: abs(p.parameter - middle)).solution
 
 
+def _stopped(branch) -> None:
+    """A ``TslipError`` when a walk of ``branch`` was ended by a Ctrl-C or a dead worker: the
+    curve ends there (its other ends say where the family ends, and the search goes on)."""
+    stopped = [why for why in branch.ends.values() if why in (INTERRUPTED, WORKER_LOST)]
+    if stopped:
+        raise TslipError(f"the search for the fold was stopped: {stopped[0]}")
+
+
 def _fold_from(problem, key: str, start, toward: str | None, options: dict) -> tuple:
     """(the first fold of the branch of ``problem`` in ``key`` from the certified gait
     ``start``, walking ``toward`` ("up"/"down"; both when None, or when that way has none),
@@ -56,6 +64,7 @@ def _fold_from(problem, key: str, start, toward: str | None, options: dict) -> t
     ends = {}
     for directions in tries:
         branch = continue_branch(problem, key, directions=directions, start=start, **options)
+        _stopped(branch)
         found = first_fold(branch)
         if found is not None:
             return (*found, _next_anchor(branch, *found))
@@ -73,6 +82,7 @@ def fold_curve(
     step: float | None = None,
     max_points: int = 30,
     progress=None,
+    jobs: int = 1,
 ) -> tuple[Fold, ...]:
     """The folds in ``key`` of the family of ``problem``'s gait at each of ``values`` of the
     problem key ``fold_in`` (in the order given), each located like ``continue_branch``'s
@@ -80,15 +90,16 @@ def fold_curve(
     problem's own at the first value, then a gait halfway to the last fold continued in
     ``fold_in`` to the next value (its ``key`` held). The curve stops at the first value where
     the fold is lost (the anchor not moved, or no fold on its branch), that ``Fold`` saying
-    why. ``progress``: called with each ``Fold``."""
+    why (also a walk ended by a Ctrl-C or a dead worker). ``progress``: called with each
+    ``Fold``; ``jobs``: as ``continue_branch``'s."""
     parameter_value(problem, fold_in)  # a key the NLP takes as a number
-    options = {"step": step, "max_points": max_points}
+    options = {"step": step, "max_points": max_points, "jobs": jobs}
     folds, anchor, toward = [], None, None
     for value in values:
         if anchor is None:
             anchor = solve_problem(problem.replace({fold_in: float(value)}))
         else:
-            anchor = _moved(anchor, fold_in, float(value), folds[-1].value, max_points)
+            anchor = _moved(anchor, fold_in, float(value), folds[-1].value, options)
         if not anchor.success:
             folds.append(
                 Fold(
@@ -111,7 +122,7 @@ def fold_curve(
     return tuple(folds)
 
 
-def _moved(anchor, fold_in: str, value: float, previous: float, max_points: int):
+def _moved(anchor, fold_in: str, value: float, previous: float, options: dict):
     """The certified gait ``anchor`` continued in ``fold_in`` from ``previous`` to ``value``:
     the start of the next fold's search; a gait that is not a success when it does not get
     there, its message saying why."""
@@ -120,8 +131,9 @@ def _moved(anchor, fold_in: str, value: float, previous: float, max_points: int)
         fold_in,
         to=value,
         step=abs(value - previous) / 4,
-        max_points=max_points,
+        max_points=options["max_points"],
         start=anchor,
+        jobs=options["jobs"],
     )
     end = moved.points[0 if value < previous else -1]
     if end.solution.success and end.parameter == value:

@@ -14,10 +14,16 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import socket
 from multiprocessing.connection import wait
 
 #: how often (s) an idle worker checks that its parent still runs
 PARENT_CHECK_S = 1.0
+
+#: the socket buffers of a worker's pipe (bytes; the kernel caps them at its ``wmem_max`` /
+#: ``rmem_max``): a point's certified gait pickles to ~240 kB, more than the default ~210 kB,
+#: and a worker could not start its next call until the parent had read the last one
+PIPE_BUFFER = 1 << 20
 #: the workers' niceness above their parent's: on a core the parent needs they take almost
 #: nothing from it, a core left idle they use whole
 NICE = 19
@@ -64,6 +70,18 @@ def _serve(conn, own, fn, parent: int) -> None:
             conn.send((ticket, "error", _sendable(exc)))
 
 
+def _widen(conn) -> None:
+    """Give the socket under a pipe's end ``PIPE_BUFFER`` bytes of buffer each way (where it
+    is a socket: Linux's ``Pipe()`` is a socket pair)."""
+    try:
+        sock = socket.socket(fileno=os.dup(conn.fileno()))
+    except OSError:
+        return
+    with sock:
+        for option in (socket.SO_SNDBUF, socket.SO_RCVBUF):
+            sock.setsockopt(socket.SOL_SOCKET, option, PIPE_BUFFER)
+
+
 def _lost(process) -> WorkerLost:
     """The ``WorkerLost`` of the dead worker ``process``, with its exit code."""
     process.join()
@@ -92,6 +110,8 @@ class Workers:
         try:
             for _ in range(jobs):
                 own, theirs = context.Pipe()
+                for end in (own, theirs):
+                    _widen(end)
                 process = context.Process(
                     target=_serve, args=(theirs, own, fn, os.getpid()), daemon=True
                 )
@@ -164,19 +184,19 @@ class Workers:
             raise RuntimeError("no call under way")
         ready = wait([w[0] for w in busy] + [w[1].sentinel for w in busy], timeout)
         for conn, process, pending in busy:
-            if conn in ready or (process.sentinel in ready and conn.poll()):
+            took = False
+            while (conn in ready or process.sentinel in ready) and conn.poll():
                 try:
                     ticket, kind, value = conn.recv()
                 except (EOFError, OSError):  # its end closed or reset: it died
-                    ticket = None
-                if ticket is not None:
-                    pending.discard(ticket)
-                    if ticket in self._dropped:
-                        self._dropped.discard(ticket)
-                    else:
-                        self._done[ticket] = (kind, value)
-                    continue
-            if process.sentinel in ready or conn in ready:
+                    break
+                took = True
+                pending.discard(ticket)
+                if ticket in self._dropped:
+                    self._dropped.discard(ticket)
+                else:
+                    self._done[ticket] = (kind, value)
+            if not took and (process.sentinel in ready or conn in ready):
                 raise _lost(process)
 
     def close(self) -> None:
