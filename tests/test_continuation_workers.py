@@ -84,12 +84,15 @@ def test_the_walk_on_workers_writes_the_branch_computed_one_point_after_the_othe
             {"free.damping": {"min": 0.0, "max": 2450.0}}
         ),
     }[name]()
-    written = {}
+    written, pids = {}, tmp_path / "pids"
     for jobs in (1, 2):
-        branch = continue_branch(problem, key, jobs=jobs, **options)
+        with monkeypatch.context() as patch:
+            patch.setattr(cont, "_gait_at", _recording_gait_at(pids))
+            branch = continue_branch(problem, key, jobs=jobs, **options)
         assert _no_workers_left()
         written[jobs] = _written(write_branch(tmp_path / str(jobs), branch, problem))
     assert written[1] == written[2]
+    assert set(pids.read_text().split()) - {str(os.getpid())}  # a worker computed some
     if name == "slip":  # a worker kept off its core: the walk computes its points itself
         monkeypatch.setattr(cont, "_gait_at", _slow_gait_at(0.5))
         branch = continue_branch(problem, key, jobs=2, **options)
@@ -100,6 +103,20 @@ def test_the_walk_on_workers_writes_the_branch_computed_one_point_after_the_othe
     assert special == types if types else set(special) == expected[name]
     failed = [i for i, p in enumerate(document["points"]) if p["status"] != "success"]
     assert failed == ([0] if name == "slip" else [])  # the SLIP's ends at a failed Newton
+
+
+def _recording_gait_at(pids):
+    """``continuation._gait_at`` that appends the computing process's id to the file ``pids``."""
+    import tslip_opt.continuation as cont
+
+    made = cont._gait_at
+
+    def gait_at(*args, **kwargs):
+        with open(pids, "a") as out:
+            out.write(f"{os.getpid()}\n")
+        return made(*args, **kwargs)
+
+    return gait_at
 
 
 def _slow_gait_at(seconds: float):
