@@ -87,3 +87,30 @@ def symmetric_slip_touchdown(P, law, midstance_height=0.8, speed=5.0):
     X_td = back.y_events[0][0]
     P[PARAM_INDEX["touchdown_alpha"]] = np.arctan2(X_td[1], X_td[0])
     return X_td, -back.t_events[0][0]
+
+
+def progress_acting_at(made, nth: int, act):
+    """``cli._branch_progress`` (``made``) whose callback also runs ``act()`` at the ``nth``
+    point (e.g. a Ctrl-C, or a worker killed mid-branch)."""
+
+    def progress_and_bar(key, total, quiet):
+        progress, bar = made(key, total, quiet)
+        seen = []
+
+        def acting(point):
+            seen.append(point)
+            progress(point)
+            if len(seen) == nth:
+                act()
+
+        return acting, bar
+
+    return progress_and_bar
+
+
+def slip_continue(to: str, step: str, *more: str) -> list[str]:
+    """The arguments of `tslip-opt continue` of the pure SLIP in its touch-down angle, to
+    ``to`` by ``step``, then ``more``."""
+    slip = str(ROOT / "problems" / "slip.yaml")
+    return ["continue", slip, "--parameter", "gait.touchdown_angle_deg", "--to", to, "--step",
+            step, *more]

@@ -13,7 +13,7 @@ from tslip_opt.arclength import Settings, SquareSystem, correct, start_tangent, 
 from tslip_opt.errors import SpecError, TslipError
 from tslip_opt.spec import load_problem
 
-from .conftest import ROOT
+from .conftest import ROOT, progress_acting_at, slip_continue
 
 ANGLE = "gait.touchdown_angle_deg"
 SETTINGS = Settings(step=0.1, min_step=1e-5, max_step=0.3)
@@ -398,18 +398,7 @@ def test_cli_resumes_a_branch_and_refuses_a_corrupt_one(tmp_path, capsys):
     from tslip_opt.cli import main
 
     out = tmp_path / "branch"
-    command = [
-        "continue",
-        str(ROOT / "problems" / "slip.yaml"),
-        "--parameter",
-        ANGLE,
-        "--to",
-        "52",
-        "--step",
-        "0.5",
-        "-o",
-        str(out),
-    ]
+    command = slip_continue("52", "0.5", "-o", str(out))
     assert main([*command, "--max-points", "2"]) == 0
     first = json.loads((out / "branch.json").read_text())
     assert "budget" in first["ends"]["down"] and len(first["points"]) == 3
@@ -667,17 +656,10 @@ def test_cli_ctrl_c_writes_the_points_computed_exits_130_and_resumes(tmp_path, m
 
     made = cli._branch_progress
 
-    def interrupting(key, total, quiet):
-        progress, bar = made(key, total, quiet)
-        seen = []
+    def interrupt():
+        raise KeyboardInterrupt
 
-        def interrupt_at_the_second(point):
-            seen.append(point)
-            progress(point)
-            if len(seen) == 2:
-                raise KeyboardInterrupt
-
-        return interrupt_at_the_second, bar
+    interrupting = progress_acting_at(made, 2, interrupt)
 
     out = tmp_path / "b"
     command = [

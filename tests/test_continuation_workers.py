@@ -16,7 +16,7 @@ import pytest
 from tslip_opt.spec import load_problem, parse_problem
 from tslip_opt.workers import WorkerLost, Workers
 
-from .conftest import ROOT
+from .conftest import ROOT, progress_acting_at, slip_continue
 
 ANGLE = "gait.touchdown_angle_deg"
 TIMINGS = ("solve_time_s", "build_time_s")  # the solver's clock: what may differ
@@ -133,25 +133,12 @@ def _slow_gait_at(seconds: float):
     return gait_at
 
 
-def _killing_at(second: int, made):
-    """``cli._branch_progress`` whose callback kills this process's workers (SIGKILL) at the
-    ``second``-th point: a worker dying mid-branch."""
-
-    def progress_and_bar(key, total, quiet):
-        progress, bar = made(key, total, quiet)
-        seen = []
-
-        def kill_at_the_second(point):
-            seen.append(point)
-            progress(point)
-            if len(seen) == second:
-                for child in mp.active_children():
-                    os.kill(child.pid, signal.SIGKILL)
-                    child.join()  # dead for the walk's next look (a niced one exits late)
-
-        return kill_at_the_second, bar
-
-    return progress_and_bar
+def _kill_workers():
+    """SIGKILL this process's workers, and wait until they are gone (a niced one exits late):
+    a worker dying mid-branch."""
+    for child in mp.active_children():
+        os.kill(child.pid, signal.SIGKILL)
+        child.join()
 
 
 def test_a_dead_worker_ends_the_run_keeping_its_points_and_the_run_again_resumes_it(
@@ -163,23 +150,11 @@ def test_a_dead_worker_ends_the_run_keeping_its_points_and_the_run_again_resumes
     from tslip_opt import cli
     from tslip_opt.continuation import WORKER_LOST
 
-    command = [
-        "continue",
-        str(ROOT / "problems" / "slip.yaml"),
-        "--parameter",
-        ANGLE,
-        "--to",
-        "58",
-        "--step",
-        "0.05",
-        "--quiet",
-        "--jobs",
-        "2",
-    ]
+    command = slip_continue("58", "0.05", "--quiet", "--jobs", "2")
     assert cli.main([*command, "-o", str(tmp_path / "whole")]) == 0
     whole = json.loads((tmp_path / "whole" / "branch.json").read_text())
     made = cli._branch_progress
-    monkeypatch.setattr(cli, "_branch_progress", _killing_at(2, made))
+    monkeypatch.setattr(cli, "_branch_progress", progress_acting_at(made, 2, _kill_workers))
     assert cli.main([*command, "-o", str(tmp_path / "cut")]) == cli.EXIT_FAILED
     assert "worker process" in capsys.readouterr().err and _no_workers_left()
     cut = json.loads((tmp_path / "cut" / "branch.json").read_text())
