@@ -268,7 +268,7 @@ def test_period_doubling_switches_onto_certified_two_stride_gaits(doubling):
     assert spread < 0.1
     assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)]
     for offshoot in branch.offshoots:
-        assert len(offshoot.points) == 5 and not offshoot.points[-1].solution.success
+        assert len(offshoot.points) == 5 and offshoot.points[-1].special == "foot_clearance"
         # the two-stride system's branch point is the period doubling of the multipliers
         assert offshoot.switched_at == pytest.approx(pd["parameter"], abs=1e-6)
         for p in offshoot.points[:-1]:
@@ -350,17 +350,25 @@ FOLD_2 = 0.2445782  # m: the fold of the period-2 branch (benchmarks/results/per
 
 def test_the_period_two_branch_locates_its_fold_with_the_one_stride_monitors(doubling):
     """Each half of the period-2 branch turns back at a located fold (both strides certified
-    there) and ends where its certificate fails; the special point is written with its type
-    and the index of its two-stride record."""
+    there) and ends where a stride's swung foot reaches the ground in flight, located (the
+    lowest foot height of either stride 0 there, the next corrected point's 0.95 mm below);
+    the special points are written with their type and the index of their two-stride
+    record."""
     branch, data = doubling
     for offshoot in branch.offshoots:
         special = [p for p in offshoot.points if p.special is not None]
-        assert [p.special for p in special] == ["fold"]
-        fold = special[0]
+        assert [p.special for p in special] == ["fold", "foot_clearance"]
+        fold, end = special
         assert fold.parameter == pytest.approx(FOLD_2, abs=1e-6) and fold.parameter_error < 1e-6
         assert fold.solution.success and fold.second.success
         assert all(p.parameter > fold.parameter for p in offshoot.points if p is not fold)
-        assert "not_certified" in offshoot.end and "foot below ground" in offshoot.end
+        assert end is offshoot.points[-1] and end.parameter_error < 1e-6
+        lowest = [s.verification["flight_clearance_min_m"] for s in (end.solution, end.second)]
+        assert abs(min(lowest)) < 1e-6  # m: grazing (the next corrected point: -0.95 mm)
+        before = offshoot.points[-2]  # the point before it (here the fold), feet clear
+        assert before.solution.success and before.second.success
+        assert end.parameter > before.parameter >= fold.parameter  # past the fold, going up
+        assert "foot reaches the ground in flight" in offshoot.end
     folds = [s for s in data["special_points"] if s["type"] == "fold"]
     assert len(folds) == 2 and all(data["points"][s["index"]]["period"] == 2 for s in folds)
     assert all(data["points"][s["index"]]["special"] == "fold" for s in folds)

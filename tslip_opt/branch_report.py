@@ -33,6 +33,7 @@ MARKERS = {
     "vp_region": "D",
     "bound": "v",
     "flight_vanishes": "X",
+    "foot_clearance": "x",
     "singular": "P",
 }
 

@@ -501,9 +501,18 @@ def _turning(walk: _Walk, y, gait: tuple):
     converged = gait[0].raw.converged
     beyond = _beyond_bound(walk.system, y) if not converged or len(gait) == 2 else None
     failed = next((s for s in gait if not s.success), None)
-    if beyond is None and (failed is None or not guard_switch(failed)):
+    if beyond is None and (failed is None or not (guard_switch(failed) or _foot_down(failed))):
         return None
     return beyond, failed, converged
+
+
+def _foot_down(sol: Solution) -> bool:
+    """Does the certificate of the converged gait ``sol`` fail (only) because the swung foot
+    goes below the ground in flight?"""
+    failures = (sol.verification or {}).get("failures", ())
+    return sol.raw.converged and bool(failures) and all(
+        f.startswith("foot below ground in flight") for f in failures
+    )
 
 
 def _turned(walk: _Walk, previous, y, turning: tuple, points: list, batch: list) -> str:
@@ -517,7 +526,27 @@ def _turned(walk: _Walk, previous, y, turning: tuple, points: list, batch: list)
         return _bound(walk, previous, y, beyond, points)
     if not converged:
         return _switch(walk, previous, y, points)
+    if _foot_down(failed):
+        return _clearance_end(walk, previous, y, points)
     return _certificate_switch(walk, previous, y, failed, points)
+
+
+def _clearance_end(walk: _Walk, previous, y_fail, points: list) -> str:
+    """The corrected point ``y_fail`` puts a stride's swung foot below the ground in flight:
+    the point where the lowest foot height in flight of either stride reaches zero (the
+    certificate's), located on the segment from ``previous`` (point, tangent) and recorded
+    as a ``foot_clearance`` end (it grazes the ground: the certificate there is marginal);
+    the family of running gaits ends there. Appends to ``points``; why the branch ended."""
+    system = walk.system
+
+    def clearance(y, t):
+        return min(s.verification["flight_clearance_min_m"] for s in _gait_at(system, y))
+
+    hit, lam, gait = _locate_certified(walk, previous, y_fail, clearance)
+    note = "the swung foot reaches the ground in flight (lowest foot height 0)"
+    point = _point(lam, gait, "foot_clearance", hit.p_error, note, _sign(hit.t), walk.held)
+    _commit(walk, points, [point])
+    return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
 
 
 def _commit(walk: _Walk, points: list, batch: list) -> list:
