@@ -227,7 +227,7 @@ def test_rewritten_files_load_as_the_previous_writer_wrote_them(tmp_path):
 def test_a_fresh_gait_is_written_as_the_previous_writer_wrote_it(solved, tmp_path):
     """A solved gait (NumPy scalars and arrays in its records) written now and by the previous
     writer, reproduced here, loads to the same document and trajectory."""
-    from tslip_opt.files import _jsonable
+    from tslip_opt.files import jsonable
     from tslip_opt.results import trajectory_labels
     from tslip_opt.solution import write_solution
 
@@ -235,7 +235,7 @@ def test_a_fresh_gait_is_written_as_the_previous_writer_wrote_it(solved, tmp_pat
     write_solution(tmp_path / "now", sol)
     before = tmp_path / "before"
     before.mkdir()
-    text = json.dumps(_jsonable(sol.to_dict()), indent=2, allow_nan=False)
+    text = json.dumps(jsonable(sol.to_dict()), indent=2, allow_nan=False)
     (before / "solution.json").write_text(text)
     np.savez(before / "trajectory.npz", **sol.trajectory, **trajectory_labels(sol.trajectory))
     now, then = load(tmp_path / "now"), load(before)
@@ -245,10 +245,10 @@ def test_a_fresh_gait_is_written_as_the_previous_writer_wrote_it(solved, tmp_pat
                      _npz_arrays(before / "trajectory.npz"))
 
 
-def test_json_text_is_the_json_of_the_jsonable_document():
+def test_json_text_is_the_json_of_thejsonable_document():
     """NaN and inf as null, NumPy scalars and arrays as numbers and lists, any keys; the top two
     levels one entry a line, deeper levels on one line."""
-    from tslip_opt.files import _jsonable, json_text
+    from tslip_opt.files import json_text, jsonable
     from tslip_opt.statuses import Status
 
     doc = {
@@ -262,7 +262,7 @@ def test_json_text_is_the_json_of_the_jsonable_document():
         "empty": {},
     }
     text = json_text(doc)
-    assert json.loads(text) == json.loads(json.dumps(_jsonable(doc), allow_nan=False))
+    assert json.loads(text) == json.loads(json.dumps(jsonable(doc), allow_nan=False))
     lines = text.splitlines()
     assert '  "status": "success",' in lines and '    "x": 1.5,' in lines
     assert '    "deep": {"a": [1, 2], "b": null}' in lines

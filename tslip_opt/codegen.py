@@ -790,7 +790,7 @@ def _generated(key: Key, source: Path) -> bool:
     try:
         _generate_whole(key, source)
     except Exception as exc:  # noqa: BLE001 - recorded, so that it is not retried on every solve
-        (source.with_suffix(".failed")).write_text(f"{type(exc).__name__}: {exc}")
+        source.with_suffix(".failed").write_text(f"{type(exc).__name__}: {exc}")
         return False
     return True
 
@@ -838,7 +838,7 @@ def _compile_whole_tier(keys: list) -> None:
         name = digest(key)
         if not any((directory / f"{name}{end}").exists() for end in (".so", ".failed", ".key")):
             _write_record(directory / f"{name}.key", key)
-    while _pending(directory) and _claim(_pending(directory)[0][0]):
+    while (asked := _pending(directory)) and _claim(asked[0][0]):
         queued = _pending(directory)  # read again under the lock: the last holder's are done
         compile_wholes([key for _, key in queued[: os.cpu_count() or 1]])  # releases the lock
 

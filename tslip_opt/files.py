@@ -82,7 +82,7 @@ def json_text(obj) -> str:
     try:
         return _layout(obj, LAYOUT_LEVELS)
     except ValueError:  # a NaN or inf: the document made JSON-safe first (rare)
-        return _layout(_jsonable(obj), LAYOUT_LEVELS)
+        return _layout(jsonable(obj), LAYOUT_LEVELS)
 
 
 def _numpy_value(obj):
@@ -119,11 +119,13 @@ def _layout(obj, levels: int, pad: str = "\n") -> str:
     return _encode(obj)
 
 
-def _jsonable(obj):
+def jsonable(obj):
+    """``obj`` as its JSON file holds it: NumPy scalars and arrays as Python numbers and lists,
+    NaN and inf as None (so a document in memory equals the one read back)."""
     if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
+        return {k: jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, (np.floating, float)):
         return float(obj) if np.isfinite(obj) else None
     if isinstance(obj, np.integer):
@@ -131,7 +133,7 @@ def _jsonable(obj):
     if isinstance(obj, np.bool_):
         return bool(obj)
     if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     return obj
 
 

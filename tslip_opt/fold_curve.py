@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .api import solve as solve_problem
-from .continuation import INTERRUPTED, WORKER_LOST, BranchPoint, continue_branch
+from .continuation import STOPPED, BranchPoint, continue_branch
 from .errors import TslipError
 from .gait_system import parameter_value
 
@@ -51,7 +51,7 @@ def _next_anchor(branch, fold: BranchPoint, name: str):
 def _stopped(branch) -> None:
     """A ``TslipError`` when a walk of ``branch`` was ended by a Ctrl-C or a dead worker: the
     curve ends there (its other ends say where the family ends, and the search goes on)."""
-    stopped = [why for why in branch.ends.values() if why in (INTERRUPTED, WORKER_LOST)]
+    stopped = [why for why in branch.ends.values() if why in STOPPED]
     if stopped:
         raise TslipError(f"the search for the fold was stopped: {stopped[0]}")
 

@@ -6,14 +6,12 @@ the parent never reads the cases' files back. CasADi-free (the solving is ``run_
 
 from __future__ import annotations
 
-import math
 import shutil
 from functools import partial
 from pathlib import Path
 
-import numpy as np
-
 from . import __version__
+from .files import jsonable
 from .results import case_directory
 from .statuses import Status
 from .sweep_run import RECORD, run_chain
@@ -46,7 +44,7 @@ class _RowEvents:
         case = self.cases[result["case_id"]]
         row = case_row(case, self.directory, result.pop(RECORD, None))
         result["row"] = {
-            **{key: _plain(value) for key, value in row.items()},
+            **jsonable(row),  # as the file's row: NumPy scalars as numbers, NaN as None
             "problem_digest": case.digest,
             "tslip_opt_version": __version__,
         }
@@ -54,13 +52,6 @@ class _RowEvents:
             shutil.rmtree(case_directory(self.directory, case.case_id), ignore_errors=True)
         if self.events is not None:
             self.events.put(result)
-
-
-def _plain(value):
-    """A row's value as its solution.json holds it: a NumPy scalar as a Python number, NaN and
-    inf as None (the row of a document in memory equals the row of the file)."""
-    value = value.item() if isinstance(value, np.generic) else value
-    return None if isinstance(value, float) and not math.isfinite(value) else value
 
 
 def run_table_chain(
