@@ -4,7 +4,7 @@ import json
 import numpy as np
 
 import tslip_opt
-from tslip_opt.files import _jsonable
+from tslip_opt.files import jsonable
 from tslip_opt.results import SweepResult, load
 from tslip_opt.solution import Solution, write_solution
 
@@ -13,7 +13,7 @@ from .conftest import problem
 
 def as_written(value):
     """``value`` as solution.json holds it (NaN as null, tuples as lists)."""
-    return json.loads(json.dumps(_jsonable(value)))
+    return json.loads(json.dumps(jsonable(value)))
 
 
 def test_a_solved_gait_and_the_same_gait_read_back_are_one_type(tmp_path):
