@@ -298,4 +298,8 @@ def test_jobs_default_to_the_usable_cores_and_a_bad_value_is_a_one_line_error(mo
     problem = str(ROOT / "problems" / "slip.yaml")
     assert main(["continue", problem, "--parameter", ANGLE, "--jobs", "0", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "`jobs` = 0" in err[0]
+    assert len(err) == 1 and "`--jobs` = 0: must be at least 1" in err[0]
+    sweep = str(ROOT / "problems" / "paper_sweep.yaml")  # the sweep names its option alike
+    assert main(["sweep", sweep, "--jobs", "-1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "`--jobs` = -1: must be at least 1" in err[0]

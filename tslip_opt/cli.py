@@ -424,6 +424,13 @@ def _cmd_fold_curve(args, problem, settings: dict, jobs: int) -> int:
     return EXIT_OK if found == len(values) else EXIT_FAILED
 
 
+def _jobs_option(jobs: int | None) -> int | None:
+    """A command's ``--jobs`` (None when not given); a ``SpecError`` naming it below 1."""
+    if jobs is not None and jobs < 1:
+        raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
+    return jobs
+
+
 def _cmd_continue(args) -> int:
     """Continue a gait in one parameter, or resume the branch already in the directory."""
     from .branch_files import read_branch, write_branch
@@ -444,7 +451,7 @@ def _cmd_continue(args) -> int:
         switch_branches=args.switch_branches or None,
     )
     key = settings["parameter"]  # checked by ``plan``: a bad key is bad input before any solve
-    jobs = point_jobs(args.jobs)  # a bad --jobs is bad input before any solve
+    jobs = point_jobs(_jobs_option(args.jobs))  # a bad --jobs is bad input before any solve
     if fold_mode:
         return _cmd_fold_curve(args, problem, settings, jobs)
     start_file = _start_path(settings, args)
@@ -574,9 +581,7 @@ def _cmd_sweep(args) -> int:
 
     sweep = load_sweep(args.file)
     directory = Path(args.output) if args.output else sweep.output_directory()
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    if jobs < 1:
-        raise SpecError(f"`--jobs` = {jobs}: must be at least 1")
+    jobs = _jobs_option(args.jobs) or os.cpu_count() or 1
     prepare_sweep(args.file)  # its missing libraries, compiled together
     run_sweep(
         sweep,
