@@ -141,12 +141,14 @@ def advance(
 
 @dataclass(frozen=True)
 class Located:
-    """A located zero of a test function on the branch: its point and tangent, and a bound on
-    the error of its parameter."""
+    """A located zero of a test function on the branch: its point and tangent, a bound on
+    the error of its parameter, and the other end of the last bracket (the test's other
+    sign; None when the zero was hit exactly)."""
 
     y: np.ndarray
     t: np.ndarray
     p_error: float
+    beyond: np.ndarray | None = None
 
 
 def locate_zero(
@@ -163,9 +165,9 @@ def locate_zero(
     """The zero of ``test(y, t)`` on the branch between the points on the hyperplanes
     ``start`` and ``length`` ahead of ``y`` along ``t``, where its signs differ: regula falsi
     (Illinois) on the arclength s, each s a corrected point. Returned: the bracket's end on
-    the side of ``start`` (e.g. where a guard is still >= 0). |p(s) - p(s*)| <= |dp/ds|
-    |s - s*| and s* lies in the bracket, so the search stops once max |t_p| p_scale times the
-    bracket is below ``p_tol``."""
+    the side of ``start`` (e.g. where a guard is still >= 0), and its other end.
+    |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the bracket, so the search stops once
+    max |t_p| p_scale times the bracket is below ``p_tol``."""
     a = (start, *_tested(system, y, t, start, settings, test))
     b = (length, *_tested(system, y, t, length, settings, test))
     kept, bound = None, np.inf  # kept: the end kept in the last step (twice: halve its value)
@@ -185,7 +187,7 @@ def locate_zero(
         if bound <= p_tol:
             break
     bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
-    return Located(a[2], a[3], bound)
+    return Located(a[2], a[3], bound, b[2])
 
 
 def _trial(system, y, t, a, b, settings, test) -> tuple | None:

@@ -35,6 +35,7 @@ CSV_COLUMNS = (
     "solution",
     "branch",
     "period",
+    "second_takeoff_condition",
 )
 
 
@@ -66,6 +67,7 @@ def point_record(point: BranchPoint, number: int) -> dict:
         "branch": point.branch,
         "period": 1 if point.second is None else 2,
         "second_stride": None if two is None else f"points/{number:04d}/stride2/solution.json",
+        "second_takeoff_condition": None if two is None else two.raw.iterate.takeoff,
         "period_two_amplitude": None if two is None else amplitude((sol, two)),
     }
 

@@ -30,7 +30,13 @@ from .errors import SpecError, TslipError
 from .gait_system import GUARD_BLOCKS, PARAMETERS, GaitSystem, gait_system, parameter_value
 from .iterate import Iterate
 from .model import PARAM_NAMES, STATE_NAMES
-from .period_two import TwoStrideSystem, certified_gait, certified_strides, period_doubling
+from .period_two import (
+    TwoStrideSystem,
+    certified_gait,
+    certified_strides,
+    period_doubling,
+    two_stride_system_at,
+)
 from .posed import pose, structure_key
 from .simulate import leg_state, vp_position
 from .solution import Solution
@@ -219,7 +225,7 @@ class _Walk:
     to: float | None
     progress: object
     switches: int = 3
-    first: Solution | None = None  # the start's gait (None after a corner: no crossing there)
+    first: tuple | None = None  # the start's gait, its strides (None after a corner: no crossing)
     held: dict | None = None  # the problem changes holding a design variable at its bound
     offshoots: list | None = None  # where the branches switched onto go (None: no switching)
     origin: tuple | None = None  # (point, tangent) to start from, else the system's start
@@ -287,8 +293,7 @@ def _start(walk: _Walk, direction: int, points: list):
         return f"reached {system.key} = {walk.to:g}"
     if walk.origin is None:
         y = square.point(system.u0, system.lam0)
-        gait = None if walk.first is None else (walk.first,)
-        return y, start_tangent(square, y, direction), gait
+        return y, start_tangent(square, y, direction), walk.first
     y, t = walk.origin
     lam = square.parameter(y)
     if walk.to is not None and (lam - walk.to) * (system.lam0 - walk.to) <= 0:
@@ -348,12 +353,19 @@ def _at_to(walk: _Walk, y0, event):
     lam0, lam1 = square.parameter(y0), square.parameter(event.y)
     guess = y0 + (walk.to - lam0) / (lam1 - lam0) * (event.y - y0)
     guess[-1] = walk.to / square.p_scale
+    y = _held_at(square, guess, walk.settings)
+    if isinstance(y, str):
+        raise RuntimeError(f"no two-stride gait at {walk.system.key} = {walk.to:g}: {y}")
+    return replace(event, y=y)
+
+
+def _held_at(square: SquareSystem, guess, settings: Settings):
+    """The point of ``square`` at the parameter of the branch point ``guess`` (held there:
+    the corrector's hyperplane), corrected from ``guess``; or why the corrector failed."""
     held = np.zeros(len(guess))
-    held[-1] = 1.0  # the corrector's hyperplane: the parameter at ``to``
-    c = correct(square, guess, held, walk.settings)
-    if c.failure is not None:
-        raise RuntimeError(f"no two-stride gait at {walk.system.key} = {walk.to:g}: {c.failure}")
-    return replace(event, y=c.y)
+    held[-1] = 1.0
+    c = correct(square, guess, held, settings)
+    return c.y if c.failure is None else c.failure
 
 
 def _gaits(walk: _Walk, steps):
@@ -495,58 +507,93 @@ def _walk_steps(walk: _Walk, walked, previous, last, points: list) -> tuple[list
 
 def _turning(walk: _Walk, y, gait: tuple):
     """Does the gait at the corrected point ``y`` leave the branch's bounds or take-off
-    guard: (the bound crossed (``_beyond_bound``) or None, the failed stride or None), else
-    None. Newton's solve checks the bounds of a one-stride gait (its failure shows them); the
-    two-stride corrector does not, so they are checked at each of its points."""
-    converged = gait[0].raw.converged
-    beyond = _beyond_bound(walk.system, y) if not converged or len(gait) == 2 else None
-    failed = next((s for s in gait if not s.success), None)
-    if beyond is None and (failed is None or not (guard_switch(failed) or _foot_down(failed))):
+    guard: (the bound crossed (``_beyond_bound``) or None, whether its rows hold inside
+    their guards, the gait), else None. Newton's solve checks the bounds and guard rows of
+    a one-stride gait (its failure shows them); the two-stride corrector does not, so they
+    are checked at each of its points (``_lowest_guard``)."""
+    two = len(gait) == 2
+    crossed = two and _lowest_guard(walk.system, y)[0] < -walk.system.problem.solver.tolerance
+    converged = gait[0].raw.converged and not crossed
+    beyond = _beyond_bound(walk.system, y) if not converged or two else None
+    failed = [s for s in gait if not s.success]
+    seen = crossed or any(guard_switch(s) or _foot_down(s) for s in failed)
+    if beyond is None and not seen:
         return None
-    return beyond, failed, converged
+    return beyond, converged, gait
 
 
 def _foot_down(sol: Solution) -> bool:
     """Does the certificate of the converged gait ``sol`` fail (only) because the swung foot
     goes below the ground in flight?"""
     failures = (sol.verification or {}).get("failures", ())
-    return sol.raw.converged and bool(failures) and all(
-        f.startswith("foot below ground in flight") for f in failures
+    return (
+        sol.raw.converged
+        and bool(failures)
+        and all(f.startswith("foot below ground in flight") for f in failures)
     )
 
 
 def _turned(walk: _Walk, previous, y, turning: tuple, points: list, batch: list) -> str:
     """Where the gait at the corrected point ``y`` leaves the branch's bounds (``_bound``) or
-    take-off guard (``_switch``, ``_certificate_switch``; ``turning``: which, ``_turning``):
+    take-off guard (``_switch``, ``_certificate_end``; ``turning``: which, ``_turning``):
     ``batch`` committed, the point where it does located, the walk gone on past it where it
     can, and why it ended."""
-    beyond, failed, converged = turning
+    beyond, converged, gait = turning
     _commit(walk, points, batch)
     if beyond is not None:
         return _bound(walk, previous, y, beyond, points)
     if not converged:
         return _switch(walk, previous, y, points)
-    if _foot_down(failed):
-        return _clearance_end(walk, previous, y, points)
-    return _certificate_switch(walk, previous, y, failed, points)
+    return _certificate_end(walk, previous, y, gait, points)
 
 
-def _clearance_end(walk: _Walk, previous, y_fail, points: list) -> str:
-    """The corrected point ``y_fail`` puts a stride's swung foot below the ground in flight:
-    the point where the lowest foot height in flight of either stride reaches zero (the
-    certificate's), located on the segment from ``previous`` (point, tangent) and recorded
-    as a ``foot_clearance`` end (it grazes the ground: the certificate there is marginal);
-    the family of running gaits ends there. Appends to ``points``; why the branch ended."""
-    system = walk.system
+def _certificate_end(walk: _Walk, previous, y_fail, gait_fail: tuple, points: list) -> str:
+    """The corrected point ``y_fail`` (its gait ``gait_fail``) whose certificate shows a
+    guard switch or a swung foot below the ground (in either stride): where the certificate
+    starts failing on the segment from ``previous``, located (``_certificate_margin``: the
+    first of the two along it), and what fails just past it: a guard switch
+    (``_certificate_switch``), else the foot's clearance (``_clearance_end``)."""
+    hit, lam, gait = _locate_certified(
+        walk, previous, y_fail, lambda y, t: _certificate_margin(walk.system, y)
+    )
+    past = gait_fail if hit.beyond is None else _gait_at(walk.system, hit.beyond)
+    shown = [k for k, s in enumerate(past) if not s.success and _shows_guard(s)]
+    if not shown:
+        return _clearance_end(walk, (hit, lam, gait), points)
+    return _certificate_switch(walk, (hit, lam, gait), past[shown[0]], shown[0], points)
 
-    def clearance(y, t):
-        return min(s.verification["flight_clearance_min_m"] for s in _gait_at(system, y))
 
-    hit, lam, gait = _locate_certified(walk, previous, y_fail, clearance)
+def _shows_guard(sol: Solution) -> bool:
+    """Does the certificate of the converged gait ``sol`` show another guard?"""
+    return sol.raw.converged and guard_switch(sol)
+
+
+def _certificate_margin(system, y) -> float:
+    """The test function of ``_certificate_end`` at the branch point ``y``: +1 where its
+    gait is certified, -1 where the certificate shows another guard or a swung foot below
+    the ground, in either stride (signs only: the guard's side is a jump, so regula falsi on
+    the foot height would crawl); a ``TslipError`` for any other failure."""
+    failed = [s for s in _gait_at(system, y) if not s.success]
+    if not failed:
+        return 1.0
+    if all(_shows_guard(s) or _foot_down(s) for s in failed):
+        return -1.0
+    raise TslipError(
+        f"locating where the certificate fails: {failed[0].status}: {failed[0].message}"
+    )
+
+
+def _clearance_end(walk: _Walk, located: tuple, points: list) -> str:
+    """The point ``located`` (``_certificate_end``: its ``Located``, parameter and gait)
+    where the lowest foot height in flight of either stride reaches zero (the
+    certificate's), recorded as a ``foot_clearance`` end (it grazes the ground: the
+    certificate there is marginal); the family of running gaits ends there. Appends to
+    ``points``; why the branch ended."""
+    hit, lam, gait = located
     note = "the swung foot reaches the ground in flight (lowest foot height 0)"
     point = _point(lam, gait, "foot_clearance", hit.p_error, note, _sign(hit.t), walk.held)
     _commit(walk, points, [point])
-    return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
+    return f"{walk.system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
 
 
 def _commit(walk: _Walk, points: list, batch: list) -> list:
@@ -601,8 +648,9 @@ def _offshoot(walk: _Walk, period: int, at: float, side: int, points, end: str) 
 def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) -> tuple:
     """The branches of ``period`` switched onto at ``at``, each walked out of its ``origin``
     (side -> (point, tangent) of its first point in ``system``, or why there is none) as an
-    ``Offshoot`` that does not switch again; their numbers. Period-2 branches end at a guard
-    switch (they do not follow it) and at ``to`` (``_at_to``) like the others."""
+    ``Offshoot`` that does not switch again; their numbers. Period-2 branches follow a guard
+    switch of either stride and a bound (held there) and end at ``to`` (``_at_to``) like the
+    others."""
     numbers = []
     for side, origin in origins.items():
         if isinstance(origin, str):
@@ -615,7 +663,7 @@ def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) 
             offshoots=None,
             first=None,
             max_points=walk.max_points - 1,  # the origin counts as its first point
-            switches=walk.switches if period == 1 else 0,
+            switches=walk.switches,
             to=walk.to,
         )
         walked, end = _walk(arm, _sign(origin[1]))
@@ -836,33 +884,39 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple, points: list) -> str:
         walk, previous, y_fail, lambda y, t: system.vectors(y[:-1])[stride][k] - bound
     )
     sol = gait[0]
+    point = partial(_point, lam, gait, heading=_sign(hit.t), held=walk.held)
     if k == _flight_index(system):
-        kind, note, name = "flight_vanishes", "the flight phase vanishes (flight time 0)", None
-    else:
-        nlp = build_nlp(system.nlp_key)
-        name = dp.DESIGN[nlp.layout.design_index[k - nlp.layout.slices["D"].start]].name
-        kind = "bound"
-        note = f"free.{name} reaches its bound ({dp.file_values(sol.raw.iterate.D)[name]:.6g})"
-    _commit(walk, points, [_point(lam, gait, kind, hit.p_error, note, _sign(hit.t), walk.held)])
-    sol = points[-1].solution
-    if name is None:
+        note = "the flight phase vanishes (flight time 0)"
+        _commit(walk, points, [point("flight_vanishes", hit.p_error, note)])
         return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
-    following = _hold(walk, sol, name, len(points))
+    nlp = build_nlp(system.nlp_key)
+    name = dp.DESIGN[nlp.layout.design_index[k - nlp.layout.slices["D"].start]].name
+    note = f"free.{name} reaches its bound ({dp.file_values(sol.raw.iterate.D)[name]:.6g})"
+    located = point("bound", hit.p_error, note)
+    strides = (located.solution, *gait[1:])  # stride 1 marked when stride 2 fails
+    following = _hold(walk, strides, name, len(points) + 1)
+    if not isinstance(following, str):
+        located = replace(located, note=f"{note}; {HELD_NOTE}")
+    _commit(walk, points, [located])
     if isinstance(following, str):
         return f"{system.key} = {lam:.6g}: {note}; {following}"
     return _walk_into(following, _sign(hit.t), points)[1]
 
 
-def _hold(walk: _Walk, sol: Solution, name: str, used: int):
-    """The walk on from the certified gait ``sol`` where the design variable ``free.name``
-    reaches its bound: held at the bound, with the duty-factor target released so the gait
-    system stays square (the duty factor then varies along the branch); or why it cannot go
-    on (the point not certified, no duty-factor target left to release)."""
-    problem, key = sol.problem, walk.system.key
-    if not sol.success:
+#: what a bound point says when the branch goes on past it (``_hold``)
+HELD_NOTE = "continued with it held there, the duty-factor target released"
+
+
+def _hold(walk: _Walk, gait: tuple, name: str, used: int):
+    """The walk on from the certified gait ``gait`` (its strides) where the design variable
+    ``free.name`` reaches its bound: held at the bound, with the duty-factor target released
+    so the gait system (of one stride or two) stays square (the duty factor then varies along
+    the branch); or why it cannot go on (the point not certified, no duty-factor target left
+    to release)."""
+    sol, key = gait[0], walk.system.key
+    problem = sol.problem
+    if not all(s.success for s in gait):
         return "the bound point is not certified"
-    if isinstance(walk.system, TwoStrideSystem):
-        return "a period-2 branch is not continued with it held (not supported)"
     duty = problem.gait.duty_factor
     if walk.held is not None or duty is None or duty.target is None or key.startswith("gait.duty"):
         return (
@@ -873,56 +927,98 @@ def _hold(walk: _Walk, sol: Solution, name: str, used: int):
     value = dp.file_values(sol.raw.iterate.D)[name]
     at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
     held = {f"free.{name}": None, dp.BY_NAME[name].path: at, "gait.duty_factor": None}
-    system = gait_system(problem.replace(held), key, walk.system.takeoff, sol.raw.iterate)
-    return replace(walk, system=system, max_points=walk.max_points - used, first=sol, held=held)
+    system = _system_at(problem.replace(held), key, [s.raw.iterate for s in gait])
+    return replace(walk, system=system, max_points=walk.max_points - used, first=gait, held=held)
+
+
+def _system_at(problem, key: str, strides):
+    """The gait system of ``problem`` in ``key`` at the gaits ``strides`` (``Iterate``s, each
+    with its take-off guard): of one stride, or the two-stride system of a period-2 gait."""
+    if len(strides) == 2:
+        return two_stride_system_at(problem, key, strides)
+    return gait_system(problem, key, strides[0].takeoff, strides[0])
+
+
+def _strides(system) -> tuple:
+    """The one-stride system of each stride of ``system`` (one, or two for ``period_two``)."""
+    return system.bases if isinstance(system, TwoStrideSystem) else (system,)
+
+
+def _guard_values(system, y, stride: int) -> np.ndarray:
+    """The take-off guards' rows (>= 0 inside) of one stride at the branch point ``y``."""
+    one, lam = _strides(system)[stride], system.square().parameter(y)
+    return one.guards(system.vectors(y[:-1])[stride][one.free], lam)
+
+
+def _lowest_guard(system, y) -> tuple[float, int, int]:
+    """The take-off guard row that is lowest at the branch point ``y`` over the strides:
+    (its value, the stride, its row)."""
+    values = [_guard_values(system, y, k) for k in range(len(_strides(system)))]
+    stride = int(np.argmin([v.min() for v in values]))
+    row = int(np.argmin(values[stride]))
+    return float(values[stride][row]), stride, row
+
+
+def _stride_note(gait: tuple, stride: int) -> str:
+    """ "stride k: " for a stride of a period-2 gait, nothing for a one-stride gait."""
+    return f"stride {stride + 1}: " if len(gait) == 2 else ""
+
+
+def _switched_guard(gait: tuple, stride: int, new: str) -> list:
+    """The strides' gaits (``Iterate``s) with stride ``stride`` taking off by ``new``."""
+    its = [s.raw.iterate for s in gait]
+    its[stride] = replace(its[stride], takeoff=new)
+    return its
 
 
 def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
-    """A take-off guard that the corrected point ``y_fail`` violates: the point where it
-    reaches zero, located on the segment from ``previous`` (point, tangent) and certified on
-    the old guard; at take-off (a corner: two guards vanish together) the branch goes on with
-    that guard held instead, inside the stance (grazing) it ends there. Appends to ``points``
-    and says why the branch ended."""
-    system, square = walk.system, walk.system.square()
-    values = system.guards(y_fail[:-1], square.parameter(y_fail))
-    row = int(np.argmin(values))
-    label = system.guard_label(row)
-    hit, lam, (sol,) = _locate_certified(
-        walk, previous, y_fail, lambda y, t: system.guards(y[:-1], square.parameter(y))[row]
+    """A take-off guard that the corrected point ``y_fail`` violates (in either stride): the
+    point where it reaches zero, located on the segment from ``previous`` (point, tangent)
+    and certified on the old guard; at take-off (a corner: two guards vanish together) the
+    branch goes on with that guard held instead (by that stride only), inside the stance
+    (grazing) it ends there. Appends to ``points`` and says why the branch ended."""
+    system = walk.system
+    _, stride, row = _lowest_guard(system, y_fail)
+    one = _strides(system)[stride]
+    label = one.guard_label(row)
+    hit, lam, gait = _locate_certified(
+        walk, previous, y_fail, lambda y, t: _guard_values(system, y, stride)[row]
     )
     corner = label.startswith("takeoff_other_guards")
     new = label.split("[")[1].split("]")[0] if corner else None
-    note = (
-        f"{system.takeoff} -> {new} (corner: both vanish at take-off)"
+    note = _stride_note(gait, stride) + (
+        f"{one.takeoff} -> {new} (corner: both vanish at take-off)"
         if corner
         else f"grazing: {label} reaches zero inside the stance"
     )
-    point = _point(lam, (sol,), "guard_switch", hit.p_error, note, _sign(hit.t), walk.held)
-    _commit(walk, points, [point])
+    point = _point(lam, gait, "guard_switch", hit.p_error, note, _sign(hit.t), walk.held)
+    sol = _commit(walk, points, [point])[-1].solution
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
-    return _go_on(walk, replace(sol.raw.iterate, takeoff=new), lam, note, points)
+    return _go_on(walk, _switched_guard(gait, stride, new), (lam, stride), note, points)
 
 
-def _go_on(walk: _Walk, start: Iterate, lam: float, note: str, points: list) -> str:
-    """The walk on from a located guard switch at ``lam`` with the new guard of ``start`` (a
-    gait of it there) held instead, in the direction that keeps the old guard positive;
+def _go_on(walk: _Walk, starts: list, at: tuple, note: str, points: list) -> str:
+    """The walk on from a located guard switch of one stride (``at``: the parameter there,
+    the stride) with the new guard of ``starts`` (the strides' gaits there, that stride's
+    with its new guard) held instead, in the direction that keeps its old guard positive;
     appends to ``points`` and says why the branch ended."""
-    system = walk.system
+    system, (lam, stride) = walk.system, at
     following = replace(
         walk,
-        system=gait_system(system.problem_at(lam), system.key, start.takeoff, start),
+        system=_system_at(system.problem_at(lam), system.key, starts),
         max_points=walk.max_points - len(points),
         switches=walk.switches - 1,
         first=None,
     )
+    old = _strides(system)[stride].takeoff
     try:
-        direction = _direction_keeping(following, system.takeoff)
+        direction = _direction_keeping(following, old, stride)
     except RuntimeError as exc:
         return (
             f"{system.key} = {lam:.6g}: guard switch, {note}; no branch of "
-            f"{start.takeoff} leaves it ({exc})"
+            f"{starts[stride].takeoff} leaves it ({exc})"
         )
     return _walk_into(following, direction, points)[1]
 
@@ -936,34 +1032,19 @@ def _simulated_guard(sol: Solution) -> str | None:
     return v.get("takeoff_condition_simulated") if first else None
 
 
-def _certificate_side(walk: _Walk, y) -> float:
-    """+1 where the gait at the branch point ``y`` is certified on the walk's guard, -1 where
-    its certificate (of either stride) shows another guard (``guard_switch``): the test
-    function whose sign change bisection locates; a ``TslipError`` for any other failure."""
-    failed = [s for s in _gait_at(walk.system, y) if not s.success]
-    if not failed:
-        return 1.0
-    if all(s.raw.converged and guard_switch(s) for s in failed):
-        return -1.0
-    raise TslipError(f"locating a guard switch: {failed[0].status}: {failed[0].message}")
-
-
-def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points: list) -> str:
-    """A guard that only the certificate shows at the corrected point ``y_fail`` (the NLP's
-    rows hold: the guard is not among them, or crosses between nodes; ``failed``: its gait):
-    the switch located on the segment from ``previous`` by bisection on whether the
-    certificate passes, its certified point recorded as a ``guard_switch``; the branch goes
-    on with the simulated take-off guard held where a gait of it is certified there, else
-    ends. Appends to ``points`` and says why the branch ended."""
-    system = walk.system
-    hit, lam, gait = _locate_certified(
-        walk, previous, y_fail, lambda y, t: _certificate_side(walk, y)
-    )
+def _certificate_switch(walk: _Walk, located: tuple, failed: Solution, stride: int, points):
+    """A guard that only the certificate shows (the NLP's rows hold: the guard is not among
+    them, or crosses between nodes): the switch ``located`` (``_certificate_end``), its
+    certified point recorded as a ``guard_switch``; ``failed``: the gait of the stride
+    ``stride`` just past it, which shows the guard. The branch goes on with the simulated
+    take-off guard held by that stride where a gait of it is certified there, else ends.
+    Appends to ``points`` and says why the branch ended."""
+    system, (hit, lam, gait) = walk.system, located
     new = _simulated_guard(failed)
     guards = [f for f in failed.verification["failures"] if f.startswith(("take-off", "guard "))]
-    note = (
-        f"{system.takeoff} -> {new} (shown by the certificate only: its re-simulation takes "
-        f"off by {new} first)"
+    note = _stride_note(gait, stride) + (
+        f"{failed.raw.iterate.takeoff} -> {new} (shown by the certificate only: its "
+        f"re-simulation takes off by {new} first)"
         if new is not None
         else f"grazing, shown by the certificate only: {'; '.join(guards)}"
     )
@@ -972,29 +1053,46 @@ def _certificate_switch(walk: _Walk, previous, y_fail, failed: Solution, points:
     if not sol.success or new is None or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
-    gait = certified_point(sol.problem, new, replace(sol.raw.iterate, takeoff=new))
-    if not gait.success:
+    found = _gait_on(walk, sol.problem, _switched_guard(gait, stride, new), lam)
+    failed = next((s for s in found if not s.success), None)
+    if failed is not None:
         return (
             f"{system.key} = {lam:.6g}: guard switch, {note}; no gait taking off by {new} "
-            f"there ({gait.status}: {gait.message})"
+            f"there ({failed.status}: {failed.message})"
         )
-    return _go_on(walk, gait.raw.iterate, lam, note, points)
+    return _go_on(walk, [s.raw.iterate for s in found], (lam, stride), note, points)
 
 
-def _direction_keeping(walk: _Walk, old: str) -> int:
+def _gait_on(walk: _Walk, problem, starts: list, lam: float) -> tuple:
+    """The certified gait (its strides) at ``lam`` from the gaits ``starts`` of other guards:
+    Newton's method on one stride's gait system (``certified_point``), or the corrector of
+    the two-stride system with the parameter held at ``lam`` (``_held_at``)."""
+    if len(starts) == 1:
+        return (certified_point(problem, starts[0].takeoff, starts[0]),)
+    system = two_stride_system_at(problem, walk.system.key, starts)
+    square = system.square()
+    y = _held_at(square, square.point(system.u0, lam), walk.settings)
+    if isinstance(y, str):
+        raise TslipError(f"no two-stride gait of these guards at {walk.system.key} = {lam:g}: {y}")
+    return certified_strides(system, y, lam)
+
+
+def _direction_keeping(walk: _Walk, old: str, stride: int = 0) -> int:
     """The direction (+1 up, -1 down in the parameter) in which the branch of the new guard
-    leaves a corner with the old guard ``old`` positive: the new branch may go on in the same
-    direction as the old one or turn back (the corner then ends the family on that side)."""
+    leaves a corner with the old guard ``old`` of the stride ``stride`` positive: the new
+    branch may go on in the same direction as the old one or turn back (the corner then ends
+    the family on that side)."""
     system, square = walk.system, walk.system.square()
+    one = _strides(system)[stride]
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, 1)
     row = next(
         i
-        for i in range(len(system.guard_rows))
-        if system.guard_label(i).startswith(f"takeoff_other_guards[{old}]")
+        for i in range(len(one.guard_rows))
+        if one.guard_label(i).startswith(f"takeoff_other_guards[{old}]")
     )
     ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
-    return 1 if system.guards(ahead[:-1], square.parameter(ahead))[row] > 0 else -1
+    return 1 if _guard_values(system, ahead, stride)[row] > 0 else -1
 
 
 def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings:
@@ -1110,7 +1208,7 @@ def continue_branch(
         _branch_walk(system if resumed is None else _system_of(resumed.start, key), settings),
         system=system,
         progress=progress,
-        first=start,
+        first=(start,),
         held=held,
         numbered_from=resumed.numbered_from if resumed else 0,
         jobs=point_jobs(jobs),

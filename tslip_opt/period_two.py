@@ -18,12 +18,17 @@ Rows of the two-stride system, built from the one-stride NLP's labelled blocks
   of both strides), the duty factor (stance time over the period) and the mean trunk angle
   (time average over both strides), so the period-1 gait run twice solves it too.
 
+Each stride has its own take-off guard (``TwoStrideSystem.takeoffs``): the strides of a
+period-2 gait may take off by different guards, and a guard switch of one stride (a corner of
+its take-off) changes only that stride's guard. The NLPs of two guards differ only in the
+guard's rows (same layout, the same rows otherwise).
+
 Unknowns: the free decision variables of both strides, the free design values once.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import casadi as ca
@@ -33,13 +38,13 @@ from . import design_parameters as dp
 from .analysis import analyze, targets_of
 from .arclength import Settings, SquareSystem, locate_branch_point, switch_branch
 from .errors import TslipError
-from .gait_system import PARAMETERS, GaitSystem
+from .gait_system import PARAMETERS, GaitSystem, gait_system
 from .iterate import Iterate, RawSolve
 from .model import NX, STATE_NAMES, build_model, structure_of
 from .posed import as_posed
 from .solution import Solution
 from .stability import SECTION, floquet, jacobian_fd, jacobian_sensitivity
-from .transcription import NOMINAL_STATE_SCALE, Key, build_nlp, with_design
+from .transcription import NOMINAL_STATE_SCALE, build_nlp, with_design
 from .verify import certify, sample_trajectory, torque_law
 
 #: target blocks of the one-stride NLP, combined over the two strides (each combination has the
@@ -74,32 +79,37 @@ def _block_of(nlp, row: int):
 
 
 @lru_cache(maxsize=8)
-def _two_stride_function(key: Key, eq: tuple) -> tuple[ca.Function, np.ndarray]:
+def _two_stride_function(keys: tuple, eqs: tuple) -> tuple[ca.Function, np.ndarray]:
     """(w1, w2, p) -> (G, dG/dw1, dG/dw2, dG/dp) of the two-stride rows (module docstring) of
-    one NLP structure whose equality rows are ``eq``, and the position in ``eq`` of each row's
-    right-hand side (-1: zero)."""
-    nlp = build_nlp(key)
-    x, p = nlp.problem["x"], nlp.problem["p"]
-    g = ca.Function("g", [x, p], [nlp.problem["g"]])
-    ends = ca.Function("ends", [x, p], list(_ends(nlp, x, p)))
-    w1, w2 = ca.MX.sym("w1", x.numel()), ca.MX.sym("w2", x.numel())
-    (g1, g2), (e1, e2) = (g(w, p) for w in (w1, w2)), (ends(w, p) for w in (w1, w2))
-    names = [_block_of(nlp, r).name for r in eq]
+    the strides' NLP structures ``keys`` (one per stride, the same but for the take-off
+    guard) whose equality rows are ``eqs``, and the position of each row's right-hand side
+    among both strides' equality rows, stride 1's first (-1: zero)."""
+    nlps = [build_nlp(key) for key in keys]
+    n = nlps[0].problem["x"].numel()
+    w1, w2 = ca.MX.sym("w1", n), ca.MX.sym("w2", n)
+    p = ca.MX.sym("p", nlps[0].problem["p"].numel())
+    gs, es, names = [], [], []
+    for nlp, w, eq in zip(nlps, (w1, w2), eqs):
+        x, q = nlp.problem["x"], nlp.problem["p"]
+        gs.append(ca.Function("g", [x, q], [nlp.problem["g"]])(w, p))
+        es.append(ca.Function("ends", [x, q], list(_ends(nlp, x, q)))(w, p))
+        names.append([_block_of(nlp, r).name for r in eq])
+    (g1, g2), (e1, e2) = gs, es
     rows, rhs = [], []
-    for k, gk in enumerate((g1, g2)):
-        for i, (r, name) in enumerate(zip(eq, names)):
+    for k, gk in enumerate(gs):
+        for i, (r, name) in enumerate(zip(eqs[k], names[k])):
             if name not in TARGETS and name != "periodicity" and (k == 0 or name not in GAUGES):
                 rows.append(gk[r])
-                rhs.append(i)
-    period = next(b for b in nlp.blocks if b.name == "periodicity")
+                rhs.append(i + k * len(eqs[0]))
+    period = next(b for b in nlps[0].blocks if b.name == "periodicity")
     cross_2 = [STATE_NAMES.index(c) for c in period.components]
     scale = ca.DM(NOMINAL_STATE_SCALE)
     for (a, b), comps in (((e1, e2), CROSS_1), ((e2, e1), cross_2)):
         gap = (a[1] - b[0]) / scale
         rows += [gap[c] for c in comps]
         rhs += [-1] * len(comps)
-    for i, (r, name) in enumerate(zip(eq, names)):
-        if name in TARGETS:
+    for i, (r, name) in enumerate(zip(eqs[0], names[0])):
+        if name in TARGETS:  # at the same row in the strides' NLPs (``two_stride_system``)
             rows.append(
                 (g1[r] + g2[r]) / 2
                 if TARGETS[name] == "sum"
@@ -113,13 +123,15 @@ def _two_stride_function(key: Key, eq: tuple) -> tuple[ca.Function, np.ndarray]:
 
 @dataclass(frozen=True)
 class TwoStrideSystem:
-    """The two-stride gait system of the one-stride ``base`` (same parameter, problem and
-    take-off guard): unknowns u = (stride 1's free variables, stride 2's without the shared
-    design), F(u, lambda) its rows less their right-hand sides."""
+    """The two-stride gait system of the one-stride ``base`` (stride 1: its parameter, problem
+    and take-off guard) and ``other`` (stride 2: the same problem and parameter, its own
+    guard): unknowns u = (stride 1's free variables, stride 2's without the shared design),
+    F(u, lambda) its rows less their right-hand sides."""
 
     base: GaitSystem
     second: np.ndarray  # indices (of the decision vector) of stride 2's own unknowns
     shared: np.ndarray  # over ``base.free``: 1.0 where a design value (shared), else 0.0
+    other: GaitSystem  # stride 2's one-stride system (``base`` when both share the guard)
 
     # the one-stride system's problem, parameter, guard and NLP, which both strides share
     problem = property(lambda self: self.base.problem)
@@ -127,6 +139,9 @@ class TwoStrideSystem:
     lam0 = property(lambda self: self.base.lam0)
     takeoff = property(lambda self: self.base.takeoff)
     nlp_key = property(lambda self: self.base.nlp_key)
+    #: each stride's one-stride system and take-off guard
+    bases = property(lambda self: (self.base, self.other))
+    takeoffs = property(lambda self: (self.base.takeoff, self.other.takeoff))
 
     def problem_at(self, lam: float):
         """The validated problem with the parameter at ``lam``."""
@@ -134,7 +149,13 @@ class TwoStrideSystem:
 
     @property
     def _function(self):
-        return _two_stride_function(self.base.nlp_key, tuple(int(r) for r in self.base.eq))
+        eqs = tuple(tuple(int(r) for r in b.eq) for b in self.bases)
+        return _two_stride_function((self.base.nlp_key, self.other.nlp_key), eqs)
+
+    @property
+    def u0(self) -> np.ndarray:
+        """The unknowns of the strides the system was built at (each stride's start)."""
+        return np.r_[self.base.u0, self.other.x_base[self.second]]
 
     def vectors(self, u) -> tuple[np.ndarray, np.ndarray]:
         """The scaled decision vectors of stride 1 and stride 2."""
@@ -152,12 +173,13 @@ class TwoStrideSystem:
         G, J1, J2, Jp = (np.asarray(v) for v in self._function[0](x1, x2, p))
         rhs_at = self._function[1]
         known = rhs_at >= 0
+        b0, db = (np.concatenate([getattr(s, n) for s in self.bases]) for n in ("b0", "db"))
         b = np.zeros(len(rhs_at))
-        b[known] = (base.b0 + (lam - base.lam0) * base.db)[rhs_at[known]]
-        db = np.zeros(len(rhs_at))
-        db[known] = base.db[rhs_at[known]]
+        b[known] = (b0 + (lam - base.lam0) * db)[rhs_at[known]]
+        d = np.zeros(len(rhs_at))
+        d[known] = db[rhs_at[known]]
         Fu = np.hstack([J1[:, base.free] + J2[:, base.free] * self.shared, J2[:, self.second]])
-        return G.ravel() - b, Fu, Jp @ base.dp - db
+        return G.ravel() - b, Fu, Jp @ base.dp - d
 
     def square(self) -> SquareSystem:
         """The ``arclength`` form (lambda weighed by the key's characteristic size)."""
@@ -168,22 +190,41 @@ class TwoStrideSystem:
         return np.r_[u1, self.base.x_of(u1)[self.second]]
 
     def iterates(self, u, lam) -> tuple[Iterate, Iterate]:
-        """The gaits of the two strides at (``u``, ``lam``), physical units."""
-        return tuple(self.base.iterate(x[self.base.free], lam) for x in self.vectors(u))
+        """The gaits of the two strides at (``u``, ``lam``), physical units, each with its
+        take-off guard."""
+        return tuple(b.iterate(x[b.free], lam) for b, x in zip(self.bases, self.vectors(u)))
 
 
-def two_stride_system(base: GaitSystem) -> TwoStrideSystem:
-    """The two-stride system of ``base``; a ``TslipError`` if it is not square (rows and
-    unknowns counted) or lambda moves a model entry without derivatives."""
+def two_stride_system(base: GaitSystem, other: GaitSystem | None = None) -> TwoStrideSystem:
+    """The two-stride system of ``base`` (stride 1) and ``other`` (stride 2, default
+    ``base``: the same guard); a ``TslipError`` if it is not square (rows and unknowns
+    counted), lambda moves a model entry without derivatives, or the strides' NLPs differ
+    in more than the take-off guard."""
+    other = base if other is None else other
     if not base.exact_dp:
         raise TslipError(f"period-2 continuation in `{base.key}` is not supported (no exact dF/dp)")
+    same = replace(other.nlp_key, takeoff=base.takeoff) == base.nlp_key
+    if (
+        not same
+        or not np.array_equal(base.free, other.free)
+        or not np.array_equal(base.eq, other.eq)
+    ):
+        raise TslipError("the strides of a two-stride system differ in more than the guard")
     design = build_nlp(base.nlp_key).layout.slices["D"]
     shared = (base.free >= design.start) & (base.free < design.stop)
-    system = TwoStrideSystem(base, base.free[~shared], shared.astype(float))
+    system = TwoStrideSystem(base, base.free[~shared], shared.astype(float), other)
     rows, unknowns = len(system._function[1]), len(base.free) + int(np.sum(~shared))
     if rows != unknowns:
         raise TslipError(f"the two-stride gait system is not square ({rows} rows, {unknowns})")
     return system
+
+
+def two_stride_system_at(problem, key: str, strides) -> TwoStrideSystem:
+    """The two-stride system of ``problem`` in the parameter ``key`` at the gaits ``strides``
+    (one ``Iterate`` per stride, each with its take-off guard): its ``u0`` those strides
+    (e.g. after one stride's guard switched, or with a design variable held at a bound)."""
+    first, second = (gait_system(problem, key, it.takeoff, it) for it in strides)
+    return two_stride_system(first, second)
 
 
 def certified_gait(sol: Solution, takeoff: str, next_touchdown=None) -> Solution:
@@ -243,11 +284,11 @@ def certified_strides(
     sols = [
         Solution(
             problem,
-            RawSolve(base.nlp_key, it, np.nan, True, "two-stride Newton", 0, 0.0, 0.0, ()),
+            RawSolve(b.nlp_key, it, np.nan, True, "two-stride Newton", 0, 0.0, 0.0, ()),
         )
-        for it in its
+        for b, it in zip(system.bases, its)
     ]
-    sols = [certified_gait(sols[k], base.takeoff, sols[1 - k].touchdown_state) for k in (0, 1)]
+    sols = [certified_gait(sols[k], its[k].takeoff, sols[1 - k].touchdown_state) for k in (0, 1)]
     if not all(s.success for s in sols) or not problem.analysis.stability:
         return tuple(sols)
     try:

@@ -365,6 +365,13 @@ BRANCH_FIELDS: list[Field] = [
         False,
     ),
     (
+        "points[].second_takeoff_condition",
+        "-",
+        "period 2: the take-off guard of the second stride (`takeoff_condition`: the first's; "
+        "they differ past a guard switch of one stride), else null",
+        False,
+    ),
+    (
         "points[].period_two_amplitude",
         "characteristic units",
         "period 2: the largest difference of the two strides' touch-down states (l0, rad, "
