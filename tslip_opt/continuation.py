@@ -960,7 +960,7 @@ def _lowest_guard(system, y) -> tuple[float, int, int]:
 
 
 def _stride_note(gait: tuple, stride: int) -> str:
-    """ "stride k: " for a stride of a period-2 gait, nothing for a one-stride gait."""
+    """The prefix of a note on one stride: "stride k: " in a period-2 gait, else none."""
     return f"stride {stride + 1}: " if len(gait) == 2 else ""
 
 
