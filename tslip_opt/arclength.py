@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -164,13 +165,14 @@ def locate_zero(
 ) -> Located:
     """The zero of ``test(y, t)`` on the branch between the points on the hyperplanes
     ``start`` and ``length`` ahead of ``y`` along ``t``, where its signs differ: regula falsi
-    (Illinois) on the arclength s, each s a corrected point. Returned: the bracket's end on
-    the side of ``start`` (e.g. where a guard is still >= 0), and its other end.
+    (Illinois) on the arclength s, each s a corrected point (``start`` may lie beyond
+    ``length``). Returned: the bracket's end on the side of ``start`` (e.g. where a guard is
+    still >= 0), and its other end.
     |p(s) - p(s*)| <= |dp/ds| |s - s*| and s* lies in the bracket, so the search stops once
     max |t_p| p_scale times the bracket is below ``p_tol``."""
     a = (start, *_tested(system, y, t, start, settings, test))
     b = (length, *_tested(system, y, t, length, settings, test))
-    kept, bound = None, np.inf  # kept: the end kept in the last step (twice: halve its value)
+    kept = None  # the end kept in the last step (kept twice: halve its value)
     for _ in range(max_steps):
         c = _trial(system, y, t, a, b, settings, test)
         if c is None:  # no corrected point near the zero (e.g. a singular Jacobian there)
@@ -183,11 +185,15 @@ def locate_zero(
         else:
             b, a = c, a if kept != "a" else (a[0], a[1] / 2, *a[2:])
             kept = "a"
-        bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
-        if bound <= p_tol:
+        if _bracket_bound(system, a, b) <= p_tol:
             break
-    bound = max(abs(a[3][-1]), abs(b[3][-1])) * (b[0] - a[0]) * system.p_scale
-    return Located(a[2], a[3], bound, b[2])
+    return Located(a[2], a[3], _bracket_bound(system, a, b), b[2])
+
+
+def _bracket_bound(system, a, b) -> float:
+    """The bound on the parameter error of a zero in the bracket (a, b) of ``locate_zero``:
+    max |t_p| p_scale times its width (its ends in either order along the step)."""
+    return max(abs(a[3][-1]), abs(b[3][-1])) * abs(b[0] - a[0]) * system.p_scale
 
 
 def _trial(system, y, t, a, b, settings, test) -> tuple | None:
@@ -252,17 +258,24 @@ def trace(system: SquareSystem, y: np.ndarray, t: np.ndarray, settings: Settings
         if isinstance(step, str):
             yield Event("end", y, t, step)
             return
-        if step.t[-1] * t[-1] < 0:
-            fold = locate_fold(system, y, t, step.length, settings)
-            yield Event("fold", fold.y, fold.t, fold.p_error)
         new_side = orientation(system, step.y, step.t)
-        if new_side * side < 0:
-            hit = locate_zero(
-                system, y, t, step.length, settings, lambda yc, tc: orientation(system, yc, tc)
-            )
-            yield Event("singular", hit.y, hit.t, hit.p_error)
+        yield from _located_in(system, y, t, step, settings, new_side * side < 0)
         y, t, length, side = step.y, step.t, step.next_length, new_side
         yield Event("point", y, t)
+
+
+def _located_in(system, y, t, step: Step, settings: Settings, singular: bool) -> list:
+    """The fold (the tangent's p-component changes sign) and, where ``singular``, the branch
+    point located within the accepted ``step`` from (``y``, ``t``), as ``Event``s in their
+    order along it (a branch point may lie before a fold in the same step)."""
+    found = []
+    if step.t[-1] * t[-1] < 0:
+        found.append(("fold", locate_fold(system, y, t, step.length, settings)))
+    if singular:
+        test = partial(orientation, system)
+        found.append(("singular", locate_zero(system, y, t, step.length, settings, test)))
+    found.sort(key=lambda kh: float(t @ (kh[1].y - y)))
+    return [Event(kind, hit.y, hit.t, hit.p_error) for kind, hit in found]
 
 
 def orientation(system: SquareSystem, y: np.ndarray, t: np.ndarray) -> float:
