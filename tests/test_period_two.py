@@ -369,6 +369,8 @@ def test_the_period_two_branch_locates_its_fold_with_the_one_stride_monitors(dou
         assert before.solution.success and before.second.success
         assert end.parameter > before.parameter >= fold.parameter  # past the fold, going up
         assert "foot reaches the ground in flight" in offshoot.end
+    strides = {o.points[-1].note[: len("stride k")] for o in branch.offshoots}
+    assert strides == {"stride 1", "stride 2"}  # the halves: the same gaits, strides swapped
     folds = [s for s in data["special_points"] if s["type"] == "fold"]
     assert len(folds) == 2 and all(data["points"][s["index"]]["period"] == 2 for s in folds)
     assert all(data["points"][s["index"]]["special"] == "fold" for s in folds)

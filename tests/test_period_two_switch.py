@@ -106,15 +106,23 @@ def test_the_two_halves_switch_the_same_gait_in_swapped_strides(switching):
 
 
 def test_each_strides_guard_is_written_per_point(switching):
+    """Each period-2 point's record (and CSV row) names both strides' guards, each the one
+    its stride's own re-simulation took off by (read from the stride's solution.json; but at
+    the corner, where both guards vanish together and either may fire first)."""
     branch, data, out = switching
     two = [p for p in data["points"] if p["period"] == 2]
     pairs = {(p["takeoff_condition"], p["second_takeoff_condition"]) for p in two}
     assert pairs == {("grf", "grf"), ("leg_length", "grf"), ("grf", "leg_length")}
     assert all(p["second_takeoff_condition"] is None for p in data["points"] if p["period"] == 1)
     rows = list(csv.DictReader(io.StringIO((out / "branch.csv").read_text())))
-    assert [r["second_takeoff_condition"] for r in rows] == [
-        p["second_takeoff_condition"] or "" for p in data["points"]
-    ]
+    for p, row in zip(data["points"], rows, strict=True):
+        if p["period"] == 2 and p["special"] != "guard_switch":
+            files = [out / p["solution"], out / p["second_stride"]]
+            simulated = [
+                json.loads(f.read_text())["verification"]["takeoff_condition_simulated"]
+                for f in files
+            ]
+            assert [row["takeoff_condition"], row["second_takeoff_condition"]] == simulated
     switches = [s for s in data["special_points"] if s["type"] == "guard_switch"]
     assert {data["points"][s["index"]]["period"] for s in switches} == {2}
 
@@ -123,11 +131,15 @@ def test_a_period_two_branch_goes_on_with_a_design_variable_held_at_its_bound():
     """With free.damping >= 1305 N s/m^2 each half reaches the bound (located, both strides
     certified, the damping 1305 there) and goes on with the damping held there and the
     duty-factor target of the two-stride period released (it then varies), every later point
-    certified in both strides and saying so."""
+    certified in both strides and saying so. The held branch then passes its vertex (the held
+    family's own period doubling near 9.9586 m/s: a fold and a branch point, the amplitude
+    ~0 there), where the two-step spectral radius touches 1 from above without crossing it
+    (unstable on both sides): no stability point is reported there."""
     from tslip_opt.branch_files import point_record
 
-    _, branch = _branch({"free.damping.min": BOUND}, 5)
+    _, branch = _branch({"free.damping.min": BOUND}, 7)
     held = {"free.damping": None, "model.damping": BOUND, "gait.duty_factor": None}
+    assert [(o.period, o.side) for o in branch.offshoots] == [(2, 1), (2, -1)], branch.ends
     for offshoot in branch.offshoots:
         points = offshoot.points
         i = next(k for k, p in enumerate(points) if p.special == "bound")
@@ -148,6 +160,13 @@ def test_a_period_two_branch_goes_on_with_a_design_variable_held_at_its_bound():
         assert duty[: i + 1] == pytest.approx([0.44] * (i + 1), abs=1e-8)
         assert all(abs(d - 0.44) > 1e-5 for d in duty[i + 1 :])
         assert point_record(after[-1], 0)["held"] == held
+        vertex = [p for p in after if p.special in ("fold", "singular")]
+        assert sorted(p.special for p in vertex) == ["fold", "singular"], offshoot.end
+        assert all(p.parameter == pytest.approx(9.95855, abs=1e-5) for p in vertex)
+        assert all(p.special != "stability" for p in points)
+        radii = [p.solution.stability["spectral_radius"] for p in after if p.special is None]
+        assert all(r > 1 + 1e-4 for r in radii)  # unstable on both sides of the vertex
+        assert after[-1].parameter < vertex[0].parameter - 1e-3  # back down past the vertex
 
 
 def test_a_stride_switching_guard_only_the_certificate_shows_is_followed(monkeypatch):

@@ -76,13 +76,13 @@ def add_offshoots(saved: SavedBranch, problem, offshoots, switched: dict) -> Sav
 
 def unswitched(saved: SavedBranch) -> list[int]:
     """The indices of the certified branch points and period doublings of the branch walked
-    that were not switched at (a Ctrl-C came first, or the run did not switch)."""
+    that were not switched at (a Ctrl-C came first, or the run did not switch), located to
+    1e-6 or not (the uninterrupted run switches at each)."""
     data = saved.data
     return [
         s["index"]
         for s in data["special_points"]
-        if s.get("located")
-        and "switched_to" not in s
+        if "switched_to" not in s
         and s.get("status") == "success"
         and data["points"][s["index"]].get("branch", 0) == 0
         and switches_at(s["type"], s.get("note"))
@@ -101,7 +101,7 @@ def switch_pending(saved: SavedBranch, problem, key: str, start, **options) -> S
             gait_of(saved, problem, key, record),
             special["type"],
             special.get("parameter_error"),
-            special.get("note"),
+            record.get("note"),
             int(record["heading"]),
             record.get("held"),
         )

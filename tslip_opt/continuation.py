@@ -34,7 +34,12 @@ from .period_two import (
     TwoStrideSystem,
     certified_gait,
     certified_strides,
+    guard_values,
+    lowest_guard,
     period_doubling,
+    strides_of,
+    switched_guard,
+    system_at,
     two_stride_system_at,
 )
 from .posed import pose, structure_key
@@ -468,12 +473,12 @@ def _walk_into(walk: _Walk, direction: int, points: list) -> tuple[list, str]:
     walk = replace(walk, origin=None)  # a guard switch or a bound walks on from its own point
     steps = _steps(walk, trace(square, y, t, walk.settings, walk.max_points), y)
     with closing(_gaits(walk, steps)) as walked:
-        return _walk_steps(walk, walked, (y, t), (y, first), points)
+        return _walk_steps(walk, walked, (y, t), (y, first, "point"), points)
 
 
 def _walk_steps(walk: _Walk, walked, previous, last, points: list) -> tuple[list, str]:
     """``_walk_into`` over the steps of ``walked`` (``_gaits``) from the point ``previous``
-    (point, tangent; ``last``: point, gait)."""
+    (point, tangent; ``last``: point, gait, event kind)."""
     system, batch = walk.system, []
     for step, gait in walked:
         event, lam, past = step.event, step.lam, step.past
@@ -493,10 +498,11 @@ def _walk_steps(walk: _Walk, walked, previous, last, points: list) -> tuple[list
         if not sol.success:
             ended = f"{system.key} = {lam:.6g}: {sol.status}: {sol.message}"
             return _commit(walk, points, [*batch, point]), ended
-        ys, gaits = (last[0], event.y), (last[1], gait)
-        changes = [c for m in MONITORS if (c := _change(walk, previous, ys, gaits, m)) is not None]
+        ys, gaits, kinds = (last[0], event.y), (last[1], gait), (last[2], event.kind)
+        monitors = _monitors(system, kinds)
+        changes = [c for m in monitors if (c := _change(walk, previous, ys, gaits, m)) is not None]
         batch += [*sorted(changes, key=lambda c: (c.parameter - lam) * c.heading), point]
-        last = (event.y, gait)
+        last = (event.y, gait, event.kind)
         if past:
             return _commit(walk, points, batch), f"reached {system.key} = {walk.to:g}"
         if event.kind == "point":
@@ -510,9 +516,9 @@ def _turning(walk: _Walk, y, gait: tuple):
     guard: (the bound crossed (``_beyond_bound``) or None, whether its rows hold inside
     their guards, the gait), else None. Newton's solve checks the bounds and guard rows of
     a one-stride gait (its failure shows them); the two-stride corrector does not, so they
-    are checked at each of its points (``_lowest_guard``)."""
+    are checked at each of its points (``lowest_guard``)."""
     two = len(gait) == 2
-    crossed = two and _lowest_guard(walk.system, y)[0] < -walk.system.problem.solver.tolerance
+    crossed = two and lowest_guard(walk.system, y)[0] < -walk.system.problem.solver.tolerance
     converged = gait[0].raw.converged and not crossed
     beyond = _beyond_bound(walk.system, y) if not converged or two else None
     failed = [s for s in gait if not s.success]
@@ -550,16 +556,18 @@ def _turned(walk: _Walk, previous, y, turning: tuple, points: list, batch: list)
 def _certificate_end(walk: _Walk, previous, y_fail, gait_fail: tuple, points: list) -> str:
     """The corrected point ``y_fail`` (its gait ``gait_fail``) whose certificate shows a
     guard switch or a swung foot below the ground (in either stride): where the certificate
-    starts failing on the segment from ``previous``, located (``_certificate_margin``: the
-    first of the two along it), and what fails just past it: a guard switch
-    (``_certificate_switch``), else the foot's clearance (``_clearance_end``)."""
-    hit, lam, gait = _locate_certified(
-        walk, previous, y_fail, lambda y, t: _certificate_margin(walk.system, y)
-    )
-    past = gait_fail if hit.beyond is None else _gait_at(walk.system, hit.beyond)
+    starts failing on the segment from ``previous``, located (``_certificate_test``: where
+    only the foot fails, on the lowest foot height; else the first of the two along it),
+    and what fails just past it (the bracket's far end, its gait kept from the search): a
+    guard switch (``_certificate_switch``), else the foot's clearance (``_clearance_end``)."""
+    seen = {}  # the gait of each trial point, by its bytes
+    only_foot = not any(_shows_guard(s) for s in gait_fail)
+    test = partial(_certificate_test, walk.system, only_foot, seen)
+    hit, lam, gait = _locate_certified(walk, previous, y_fail, lambda y, t: test(y))
+    past = gait_fail if hit.beyond is None else seen[hit.beyond.tobytes()]
     shown = [k for k, s in enumerate(past) if not s.success and _shows_guard(s)]
     if not shown:
-        return _clearance_end(walk, (hit, lam, gait), points)
+        return _clearance_end(walk, (hit, lam, gait), past, points)
     return _certificate_switch(walk, (hit, lam, gait), past[shown[0]], shown[0], points)
 
 
@@ -568,29 +576,40 @@ def _shows_guard(sol: Solution) -> bool:
     return sol.raw.converged and guard_switch(sol)
 
 
-def _certificate_margin(system, y) -> float:
-    """The test function of ``_certificate_end`` at the branch point ``y``: +1 where its
-    gait is certified, -1 where the certificate shows another guard or a swung foot below
-    the ground, in either stride (signs only: the guard's side is a jump, so regula falsi on
-    the foot height would crawl); a ``TslipError`` for any other failure."""
-    failed = [s for s in _gait_at(system, y) if not s.success]
-    if not failed:
-        return 1.0
-    if all(_shows_guard(s) or _foot_down(s) for s in failed):
-        return -1.0
-    raise TslipError(
-        f"locating where the certificate fails: {failed[0].status}: {failed[0].message}"
-    )
+def _certificate_test(system, only_foot: bool, seen: dict, y) -> float:
+    """The test function of ``_certificate_end`` at the branch point ``y`` (its gait kept in
+    ``seen``): where ``only_foot``, the lowest foot height in flight of either stride (m;
+    continuous, so regula falsi converges fast); else +1 where its gait is certified, -1
+    where the certificate shows another guard or a swung foot below the ground, in either
+    stride (signs only: the guard's side is a jump). A ``TslipError`` for any other
+    failure."""
+    gait = seen.setdefault(y.tobytes(), _gait_at(system, y))
+    failed = [s for s in gait if not s.success]
+    if not all(_shows_guard(s) or _foot_down(s) for s in failed):
+        raise TslipError(
+            f"locating where the certificate fails: {failed[0].status}: {failed[0].message}"
+        )
+    if only_foot:
+        return min(_clearance(s) for s in gait)
+    return -1.0 if failed else 1.0
 
 
-def _clearance_end(walk: _Walk, located: tuple, points: list) -> str:
+def _clearance(sol: Solution) -> float:
+    """The lowest foot height in flight of a stride's re-simulation (the certificate's, m)."""
+    return sol.verification["flight_clearance_min_m"]
+
+
+def _clearance_end(walk: _Walk, located: tuple, past: tuple, points: list) -> str:
     """The point ``located`` (``_certificate_end``: its ``Located``, parameter and gait)
-    where the lowest foot height in flight of either stride reaches zero (the
-    certificate's), recorded as a ``foot_clearance`` end (it grazes the ground: the
-    certificate there is marginal); the family of running gaits ends there. Appends to
-    ``points``; why the branch ended."""
+    where the lowest foot height in flight reaches zero (the certificate's), in the stride
+    whose foot is lowest just past it (``past``: the gait there), recorded as a
+    ``foot_clearance`` end (it grazes the ground: the certificate there is marginal); the
+    family of running gaits ends there. Appends to ``points``; why the branch ended."""
     hit, lam, gait = located
-    note = "the swung foot reaches the ground in flight (lowest foot height 0)"
+    stride = int(np.argmin([_clearance(s) for s in past]))
+    note = _stride_note(gait, stride) + (
+        "the swung foot reaches the ground in flight (lowest foot height 0)"
+    )
     point = _point(lam, gait, "foot_clearance", hit.p_error, note, _sign(hit.t), walk.held)
     _commit(walk, points, [point])
     return f"{walk.system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
@@ -648,9 +667,9 @@ def _offshoot(walk: _Walk, period: int, at: float, side: int, points, end: str) 
 def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) -> tuple:
     """The branches of ``period`` switched onto at ``at``, each walked out of its ``origin``
     (side -> (point, tangent) of its first point in ``system``, or why there is none) as an
-    ``Offshoot`` that does not switch again; their numbers. Period-2 branches follow a guard
-    switch of either stride and a bound (held there) and end at ``to`` (``_at_to``) like the
-    others."""
+    ``Offshoot`` that does not switch onto other branches again (it follows guard switches
+    and bounds: of either stride of a period-2 branch, a bound held there); their numbers.
+    Period-2 branches end at ``to`` (``_at_to``) like the others."""
     numbers = []
     for side, origin in origins.items():
         if isinstance(origin, str):
@@ -663,8 +682,6 @@ def _walk_offshoots(walk: _Walk, period: int, at: float, system, origins: dict) 
             offshoots=None,
             first=None,
             max_points=walk.max_points - 1,  # the origin counts as its first point
-            switches=walk.switches,
-            to=walk.to,
         )
         walked, end = _walk(arm, _sign(origin[1]))
         numbers.append(_offshoot(walk, period, at, side, walked, end))
@@ -731,19 +748,26 @@ def _radius(sol: Solution) -> float | None:
 class Monitor:
     """A test function watched along a branch: where ``value`` (of a certified gait: its
     strides; None: not defined there) changes sign between two points, a special point
-    ``kind`` is located; ``note(before, after)`` says what changed."""
+    ``kind`` is located; ``note(before, after)`` says what changed; a value within ``noise``
+    of zero at either point has no sign there (``crosses``)."""
 
     kind: str
     value: object
     note: object
+    noise: float = 0.0
+
+    def crosses(self, values) -> bool:
+        """Do the monitor's ``values`` at two consecutive points have opposite signs?"""
+        if None in values or min(abs(v) for v in values) < self.noise:
+            return False
+        return values[0] * values[1] < 0
 
 
 def _change(walk: _Walk, previous, ys, gaits, monitor: Monitor) -> BranchPoint | None:
     """The point between two consecutive certified points ``ys`` (gaits ``gaits``) where the
     monitor's value changes sign, located on the segment from ``previous`` (each trial point
     solved and certified); None without a change."""
-    values = [None if g is None else monitor.value(g) for g in gaits]
-    if None in values or values[0] * values[1] >= 0:
+    if not monitor.crosses([None if g is None else monitor.value(g) for g in gaits]):
         return None
     system, square = walk.system, walk.system.square()
     y0, t0 = previous
@@ -771,11 +795,27 @@ def _change(walk: _Walk, previous, ys, gaits, monitor: Monitor) -> BranchPoint |
     return _point(at, gait(hit.y), monitor.kind, hit.p_error, note, _sign(hit.t), walk.held)
 
 
+#: |spectral radius - 1| below this at a point of a branch has no sign: the radius is 1 to
+#: its numerical noise (e.g. 1 + 1e-7 and 1 - 2e-8 at a period-2 branch's vertex, where it
+#: touches 1 from above); the search for a crossing between points of either sign goes on to 0
+RADIUS_NOISE = 1e-6
+
+
 def _stability_value(gait: tuple) -> float | None:
     """Spectral radius less 1 (> 0: unstable) of the gait's return map (of a period-2 gait:
     its two-step map, ``period_two.two_stride_stability``)."""
     radius = _radius(gait[0])
     return None if radius is None else radius - 1
+
+
+def _monitors(system, kinds: tuple) -> tuple:
+    """The ``MONITORS`` watched between two consecutive points of the kinds ``kinds``: on a
+    period-2 branch not the stability next to a branch point (its vertex, where it meets the
+    doubled period-1 gaits: the two halves are the same gaits with the strides swapped, so the
+    radius touches 1 there without crossing it)."""
+    if isinstance(system, TwoStrideSystem) and "singular" in kinds:
+        return tuple(m for m in MONITORS if m.kind != "stability")
+    return MONITORS
 
 
 def _stability_note(before: tuple, after: tuple) -> str:
@@ -807,17 +847,16 @@ def _vp_monitor(stride: int) -> Monitor:
     def note(before: tuple, after: tuple) -> str:
         """Which VP region the stride leaves and enters."""
         name = {True: "VPBL", False: "VPB"}
-        which = f"stride {stride + 1}: " if len(before) > 1 else ""
         return (
-            f"{which}{name[value(before) > 0]} -> {name[value(after) > 0]} (the VP crosses "
-            f"the foot-hip line at touch-down)"
+            f"{_stride_note(before, stride)}{name[value(before) > 0]} -> "
+            f"{name[value(after) > 0]} (the VP crosses the foot-hip line at touch-down)"
         )
 
     return Monitor("vp_region", value, note)
 
 
 MONITORS = (
-    Monitor("stability", _stability_value, _stability_note),
+    Monitor("stability", _stability_value, _stability_note, RADIUS_NOISE),
     _vp_monitor(0),
     _vp_monitor(1),
 )
@@ -886,7 +925,7 @@ def _bound(walk: _Walk, previous, y_fail, beyond: tuple, points: list) -> str:
     sol = gait[0]
     point = partial(_point, lam, gait, heading=_sign(hit.t), held=walk.held)
     if k == _flight_index(system):
-        note = "the flight phase vanishes (flight time 0)"
+        note = _stride_note(gait, stride) + "the flight phase vanishes (flight time 0)"
         _commit(walk, points, [point("flight_vanishes", hit.p_error, note)])
         return f"{system.key} = {lam:.6g}: {note}: the family of running gaits ends there"
     nlp = build_nlp(system.nlp_key)
@@ -927,36 +966,8 @@ def _hold(walk: _Walk, gait: tuple, name: str, used: int):
     value = dp.file_values(sol.raw.iterate.D)[name]
     at = b.max if abs(value - b.max) <= abs(value - b.min) else b.min
     held = {f"free.{name}": None, dp.BY_NAME[name].path: at, "gait.duty_factor": None}
-    system = _system_at(problem.replace(held), key, [s.raw.iterate for s in gait])
+    system = system_at(problem.replace(held), key, [s.raw.iterate for s in gait])
     return replace(walk, system=system, max_points=walk.max_points - used, first=gait, held=held)
-
-
-def _system_at(problem, key: str, strides):
-    """The gait system of ``problem`` in ``key`` at the gaits ``strides`` (``Iterate``s, each
-    with its take-off guard): of one stride, or the two-stride system of a period-2 gait."""
-    if len(strides) == 2:
-        return two_stride_system_at(problem, key, strides)
-    return gait_system(problem, key, strides[0].takeoff, strides[0])
-
-
-def _strides(system) -> tuple:
-    """The one-stride system of each stride of ``system`` (one, or two for ``period_two``)."""
-    return system.bases if isinstance(system, TwoStrideSystem) else (system,)
-
-
-def _guard_values(system, y, stride: int) -> np.ndarray:
-    """The take-off guards' rows (>= 0 inside) of one stride at the branch point ``y``."""
-    one, lam = _strides(system)[stride], system.square().parameter(y)
-    return one.guards(system.vectors(y[:-1])[stride][one.free], lam)
-
-
-def _lowest_guard(system, y) -> tuple[float, int, int]:
-    """The take-off guard row that is lowest at the branch point ``y`` over the strides:
-    (its value, the stride, its row)."""
-    values = [_guard_values(system, y, k) for k in range(len(_strides(system)))]
-    stride = int(np.argmin([v.min() for v in values]))
-    row = int(np.argmin(values[stride]))
-    return float(values[stride][row]), stride, row
 
 
 def _stride_note(gait: tuple, stride: int) -> str:
@@ -964,26 +975,21 @@ def _stride_note(gait: tuple, stride: int) -> str:
     return f"stride {stride + 1}: " if len(gait) == 2 else ""
 
 
-def _switched_guard(gait: tuple, stride: int, new: str) -> list:
-    """The strides' gaits (``Iterate``s) with stride ``stride`` taking off by ``new``."""
-    its = [s.raw.iterate for s in gait]
-    its[stride] = replace(its[stride], takeoff=new)
-    return its
-
-
 def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     """A take-off guard that the corrected point ``y_fail`` violates (in either stride): the
-    point where it reaches zero, located on the segment from ``previous`` (point, tangent)
-    and certified on the old guard; at take-off (a corner: two guards vanish together) the
-    branch goes on with that guard held instead (by that stride only), inside the stance
-    (grazing) it ends there. Appends to ``points`` and says why the branch ended."""
-    system = walk.system
-    _, stride, row = _lowest_guard(system, y_fail)
-    one = _strides(system)[stride]
-    label = one.guard_label(row)
+    point where the first one along the segment from ``previous`` (point, tangent) reaches
+    zero, located (the lowest row of both strides' guards at the -tolerance ``_turning``
+    allows) and certified on the old guard; the stride and guard that switch: the lowest row
+    just past it. At take-off (a corner: two guards vanish together) the branch goes on with
+    that guard held instead (by that stride only), inside the stance (grazing) it ends
+    there. Appends to ``points`` and says why the branch ended."""
+    system, tol = walk.system, walk.system.problem.solver.tolerance
     hit, lam, gait = _locate_certified(
-        walk, previous, y_fail, lambda y, t: _guard_values(system, y, stride)[row]
+        walk, previous, y_fail, lambda y, t: lowest_guard(system, y)[0] + tol
     )
+    _, stride, row = lowest_guard(system, hit.y if hit.beyond is None else hit.beyond)
+    one = strides_of(system)[stride]
+    label = one.guard_label(row)
     corner = label.startswith("takeoff_other_guards")
     new = label.split("[")[1].split("]")[0] if corner else None
     note = _stride_note(gait, stride) + (
@@ -996,7 +1002,7 @@ def _switch(walk: _Walk, previous, y_fail, points: list) -> str:
     if not sol.success or not corner or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
-    return _go_on(walk, _switched_guard(gait, stride, new), (lam, stride), note, points)
+    return _go_on(walk, switched_guard(gait, stride, new), (lam, stride), note, points)
 
 
 def _go_on(walk: _Walk, starts: list, at: tuple, note: str, points: list) -> str:
@@ -1007,12 +1013,12 @@ def _go_on(walk: _Walk, starts: list, at: tuple, note: str, points: list) -> str
     system, (lam, stride) = walk.system, at
     following = replace(
         walk,
-        system=_system_at(system.problem_at(lam), system.key, starts),
+        system=system_at(system.problem_at(lam), system.key, starts),
         max_points=walk.max_points - len(points),
         switches=walk.switches - 1,
         first=None,
     )
-    old = _strides(system)[stride].takeoff
+    old = strides_of(system)[stride].takeoff
     try:
         direction = _direction_keeping(following, old, stride)
     except RuntimeError as exc:
@@ -1053,28 +1059,31 @@ def _certificate_switch(walk: _Walk, located: tuple, failed: Solution, stride: i
     if not sol.success or new is None or walk.switches == 0:
         why = "the switch point is not certified" if not sol.success else note
         return f"{system.key} = {lam:.6g}: guard switch, {why}"
-    found = _gait_on(walk, sol.problem, _switched_guard(gait, stride, new), lam)
-    failed = next((s for s in found if not s.success), None)
-    if failed is not None:
+    found = _gait_on(walk, sol.problem, switched_guard(gait, stride, new), lam)
+    if isinstance(found, str):
         return (
             f"{system.key} = {lam:.6g}: guard switch, {note}; no gait taking off by {new} "
-            f"there ({failed.status}: {failed.message})"
+            f"there ({found})"
         )
     return _go_on(walk, [s.raw.iterate for s in found], (lam, stride), note, points)
 
 
-def _gait_on(walk: _Walk, problem, starts: list, lam: float) -> tuple:
-    """The certified gait (its strides) at ``lam`` from the gaits ``starts`` of other guards:
-    Newton's method on one stride's gait system (``certified_point``), or the corrector of
-    the two-stride system with the parameter held at ``lam`` (``_held_at``)."""
+def _gait_on(walk: _Walk, problem, starts: list, lam: float) -> tuple | str:
+    """The certified gait (its strides) at ``lam`` from the gaits ``starts`` of other guards,
+    or why there is none: Newton's method on one stride's gait system (``certified_point``),
+    or the corrector of the two-stride system with the parameter held at ``lam``
+    (``_held_at``), then its certificate."""
     if len(starts) == 1:
-        return (certified_point(problem, starts[0].takeoff, starts[0]),)
-    system = two_stride_system_at(problem, walk.system.key, starts)
-    square = system.square()
-    y = _held_at(square, square.point(system.u0, lam), walk.settings)
-    if isinstance(y, str):
-        raise TslipError(f"no two-stride gait of these guards at {walk.system.key} = {lam:g}: {y}")
-    return certified_strides(system, y, lam)
+        found = (certified_point(problem, starts[0].takeoff, starts[0]),)
+    else:
+        system = two_stride_system_at(problem, walk.system.key, starts)
+        square = system.square()
+        y = _held_at(square, square.point(system.u0, lam), walk.settings)
+        if isinstance(y, str):
+            return f"the two-stride corrector: {y}"
+        found = certified_strides(system, y, lam)
+    failed = next((s for s in found if not s.success), None)
+    return found if failed is None else f"{failed.status}: {failed.message}"
 
 
 def _direction_keeping(walk: _Walk, old: str, stride: int = 0) -> int:
@@ -1083,7 +1092,7 @@ def _direction_keeping(walk: _Walk, old: str, stride: int = 0) -> int:
     branch may go on in the same direction as the old one or turn back (the corner then ends
     the family on that side)."""
     system, square = walk.system, walk.system.square()
-    one = _strides(system)[stride]
+    one = strides_of(system)[stride]
     y = square.point(system.u0, system.lam0)
     t = start_tangent(square, y, 1)
     row = next(
@@ -1092,7 +1101,7 @@ def _direction_keeping(walk: _Walk, old: str, stride: int = 0) -> int:
         if one.guard_label(i).startswith(f"takeoff_other_guards[{old}]")
     )
     ahead, _ = on_segment(square, y, t, 1e-2 * walk.settings.step, walk.settings)
-    return 1 if _guard_values(system, ahead, stride)[row] > 0 else -1
+    return 1 if guard_values(system, ahead, stride)[row] > 0 else -1
 
 
 def _settings(square: SquareSystem, system: GaitSystem, step: float) -> Settings:
@@ -1290,20 +1299,26 @@ def switch_at(
     return _switched_off(walk, point), tuple(walk.offshoots)
 
 
+#: a special point is ``located`` when the bound on its parameter's error is at most this
+LOCATED_TOL = 1e-6
+
+
 def special_points(points) -> tuple:
-    """The special points of ``points`` (in branch order): the located folds, stability
-    changes and guard switches, and the guard switches only bracketed: between the
-    last certified point and a point whose certificate shows another guard (the re-simulation
-    takes off by it first, or crosses it in stance): not located, not continued."""
+    """The special points of ``points`` (in branch order): the folds, stability changes and
+    guard switches found, ``located`` when their parameter's error bound is within
+    ``LOCATED_TOL`` (else their note says how far off it may be), and the guard switches only
+    bracketed: between the last certified point and a point whose certificate shows another
+    guard (the re-simulation takes off by it first, or crosses it in stance): not located,
+    not continued."""
     out = [
         {
             "type": p.special,
             "parameter": p.parameter,
             "index": i,
-            "located": True,
+            "located": _located(p.parameter_error),
             "parameter_error": p.parameter_error,
             "status": p.solution.status,
-            "note": p.note,
+            "note": p.note if _located(p.parameter_error) else _unlocated_note(p),
             **({"switched_to": list(p.switched_to)} if p.switched_to else {}),
         }
         for i, p in enumerate(points)
@@ -1325,6 +1340,21 @@ def special_points(points) -> tuple:
                 }
             )
     return tuple(sorted(out, key=lambda s: s["index"]))
+
+
+def _located(error: float | None) -> bool:
+    """Is a parameter error bound that of a point located to ``LOCATED_TOL``?"""
+    return error is not None and 0.0 <= error <= LOCATED_TOL
+
+
+def _unlocated_note(point: BranchPoint) -> str:
+    """The note of a special point not located to ``LOCATED_TOL``: its own, and why not."""
+    why = (
+        "no error bound"
+        if point.parameter_error is None
+        else f"its parameter's error bound is {point.parameter_error:.2g}"
+    )
+    return f"{point.note + '; ' if point.note else ''}not located to {LOCATED_TOL:g} ({why})"
 
 
 __all__ = ["continue_branch", "Branch", "BranchPoint", "Offshoot", "PARAMETERS", "Resumed"]

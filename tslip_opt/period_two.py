@@ -18,7 +18,7 @@ Rows of the two-stride system, built from the one-stride NLP's labelled blocks
   of both strides), the duty factor (stance time over the period) and the mean trunk angle
   (time average over both strides), so the period-1 gait run twice solves it too.
 
-Each stride has its own take-off guard (``TwoStrideSystem.takeoffs``): the strides of a
+Each stride has its own take-off guard (``TwoStrideSystem.bases``): the strides of a
 period-2 gait may take off by different guards, and a guard switch of one stride (a corner of
 its take-off) changes only that stride's guard. The NLPs of two guards differ only in the
 guard's rows (same layout, the same rows otherwise).
@@ -133,15 +133,15 @@ class TwoStrideSystem:
     shared: np.ndarray  # over ``base.free``: 1.0 where a design value (shared), else 0.0
     other: GaitSystem  # stride 2's one-stride system (``base`` when both share the guard)
 
-    # the one-stride system's problem, parameter, guard and NLP, which both strides share
+    # the problem, parameter and start, which both strides share
     problem = property(lambda self: self.base.problem)
     key = property(lambda self: self.base.key)
     lam0 = property(lambda self: self.base.lam0)
+    # stride 1's take-off guard and NLP (stride 2's: ``other``'s; they may differ)
     takeoff = property(lambda self: self.base.takeoff)
     nlp_key = property(lambda self: self.base.nlp_key)
-    #: each stride's one-stride system and take-off guard
+    #: each stride's one-stride system (its guard, NLP and guard rows)
     bases = property(lambda self: (self.base, self.other))
-    takeoffs = property(lambda self: (self.base.takeoff, self.other.takeoff))
 
     def problem_at(self, lam: float):
         """The validated problem with the parameter at ``lam``."""
@@ -225,6 +225,43 @@ def two_stride_system_at(problem, key: str, strides) -> TwoStrideSystem:
     (e.g. after one stride's guard switched, or with a design variable held at a bound)."""
     first, second = (gait_system(problem, key, it.takeoff, it) for it in strides)
     return two_stride_system(first, second)
+
+
+def system_at(problem, key: str, strides):
+    """The gait system of ``problem`` in ``key`` at the gaits ``strides`` (``Iterate``s, each
+    with its take-off guard): of one stride, or the two-stride system of a period-2 gait."""
+    if len(strides) == 2:
+        return two_stride_system_at(problem, key, strides)
+    return gait_system(problem, key, strides[0].takeoff, strides[0])
+
+
+def strides_of(system) -> tuple:
+    """The one-stride system of each stride of the gait system ``system``: itself, or both of a
+    two-stride system (``TwoStrideSystem.bases``)."""
+    return system.bases if isinstance(system, TwoStrideSystem) else (system,)
+
+
+def guard_values(system, y, stride: int) -> np.ndarray:
+    """The take-off guards' rows (>= 0 inside) of one stride at the branch point ``y`` of the
+    gait system ``system`` (of one stride or two)."""
+    one, lam = strides_of(system)[stride], system.square().parameter(y)
+    return one.guards(system.vectors(y[:-1])[stride][one.free], lam)
+
+
+def lowest_guard(system, y) -> tuple[float, int, int]:
+    """The take-off guard row that is lowest at the branch point ``y`` over the strides:
+    (its value, the stride, its row)."""
+    values = [guard_values(system, y, k) for k in range(len(strides_of(system)))]
+    stride = int(np.argmin([v.min() for v in values]))
+    row = int(np.argmin(values[stride]))
+    return float(values[stride][row]), stride, row
+
+
+def switched_guard(gait: tuple, stride: int, new: str) -> list:
+    """The strides' gaits (``Iterate``s) with stride ``stride`` taking off by ``new``."""
+    its = [s.raw.iterate for s in gait]
+    its[stride] = replace(its[stride], takeoff=new)
+    return its
 
 
 def certified_gait(sol: Solution, takeoff: str, next_touchdown=None) -> Solution:
