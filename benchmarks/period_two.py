@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tslip_opt import design_parameters as dp
-from tslip_opt.continuation import continue_branch
+from tslip_opt.continuation import continue_branch, special_points
 from tslip_opt.period_two import amplitude
 from tslip_opt.spec import load_problem
 
@@ -45,14 +45,16 @@ WALKS = {
 
 
 def record(point) -> dict:
-    """One period-2 point: its parameter, special point, amplitude, each stride's take-off
-    guard, the design, each stride's duty factor and the two-step spectral radius."""
+    """One period-2 point: its parameter, special point (whether located to 1e-6),
+    amplitude, each stride's take-off guard, the design, each stride's duty factor and the
+    two-step spectral radius."""
     first, second = point.solution, point.second
     return {
         "parameter": point.parameter,
         "special": point.special,
         "note": point.note,
         "parameter_error": point.parameter_error,
+        "located": special_points((point,))[0]["located"] if point.special else None,
         "certified": first.success,
         "failure": None if first.success else first.message,
         "amplitude": amplitude((first, second)),
@@ -110,13 +112,15 @@ def _table(out: dict) -> str:
     for p in out["points"]:
         radius = p["spectral_radius"]
         special = p["special"] or ""
+        if special:
+            special += f" (+-{p['parameter_error']:.1e}{'' if p['located'] else ', NOT located'})"
         rows.append(
             f"| {p['parameter']:.6f} | {special}{' (held)' if p['held'] else ''} | "
             f"{p['amplitude']:.4f} | {' / '.join(p['takeoff'])} | "
             f"{p['design']['damping']:.1f} | "
             f"{p['design']['touchdown_angle_deg']:.3f} | "
             f"{p['duty_factors'][0]:.4f} / {p['duty_factors'][1]:.4f} | "
-            f"{'-' if radius is None else f'{radius:.4f}'} | {p['certified']} |"
+            f"{'-' if radius is None else f'{radius:.6f}'} | {p['certified']} |"
         )
     bp = out["period_doubling_two_stride_branch_point"]
     notes = [f"- {p['parameter']:.6f}: {p['note']}" for p in out["points"] if p["note"]]

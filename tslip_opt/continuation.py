@@ -1344,7 +1344,7 @@ def special_points(points) -> tuple:
 
 def _located(error: float | None) -> bool:
     """Is a parameter error bound that of a point located to ``LOCATED_TOL``?"""
-    return error is not None and 0.0 <= error <= LOCATED_TOL
+    return error is not None and bool(0.0 <= error <= LOCATED_TOL)
 
 
 def _unlocated_note(point: BranchPoint) -> str:
