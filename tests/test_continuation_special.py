@@ -47,3 +47,16 @@ def test_the_stability_of_a_period_two_branch_is_not_watched_next_to_a_branch_po
     assert "stability" not in kinds(two, ("singular", "point"))
     assert "stability" in kinds(two, ("point", "fold"))
     assert "stability" in kinds(object(), ("point", "singular"))
+
+
+def test_an_older_record_without_the_second_guard_is_written_again(tmp_path):
+    """A point record written before `second_takeoff_condition` existed (a resumed branch
+    rewrites them) gives an empty CSV cell, not an error."""
+    import csv
+
+    from tslip_opt.branch_files import write_document
+
+    old = {"parameter": 1.0, "status": "success", "takeoff_condition": "grf", "held": None}
+    write_document(tmp_path, {"parameter": "gait.speed"}, [old], [], {})
+    (row,) = csv.DictReader((tmp_path / "branch.csv").open())
+    assert row["takeoff_condition"] == "grf" and row["second_takeoff_condition"] == ""
