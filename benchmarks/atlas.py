@@ -40,10 +40,16 @@ ENGINES = {"jobs1": ["--jobs", "1"], "jobs2": ["--jobs", "2"], "dask2": ["--dask
 
 
 def subset_sweep(
-    stride: int, directory: Path, stability: bool, quick: bool, skips: str = "default"
+    stride: int,
+    directory: Path,
+    stability: bool,
+    quick: bool,
+    skips: str = "default",
+    audit: float | None = None,
 ) -> Path:
     """The atlas with every ``stride``-th speed and radius (``quick``: 2 speeds x 3 radii);
-    ``skips``: ``on`` or ``off`` sets ``skips.infer`` (``default``: the file's)."""
+    ``skips``: ``on`` or ``off`` sets ``skips.infer`` (``default``: the file's); ``audit``:
+    ``skips.audit_fraction`` (None: the file's)."""
     data = yaml.safe_load((ROOT / "problems" / "atlas.yaml").read_text())
     axes = data["grid"]["product"]
     for key in axes:
@@ -53,7 +59,9 @@ def subset_sweep(
     data["base"]["analysis"] = {"stability": stability}
     data["output"]["directory"] = str(directory / "out")
     if skips != "default":
-        data["skips"] = {"infer": skips == "on"}
+        data["skips"] = {**data.get("skips", {}), "infer": skips == "on"}
+    if audit is not None:
+        data["skips"] = {**data.get("skips", {}), "audit_fraction": audit}
     path = directory / "atlas_subset.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
@@ -198,6 +206,9 @@ def main(argv=None) -> int:
         default="default",
         help="skips.infer of the runs (inferred skips of regions without gaits)",
     )
+    ap.add_argument(
+        "--audit", type=float, help="skips.audit_fraction of the runs (1: every would-be skip)"
+    )
     ap.add_argument("--baseline", metavar="SRC", help="a tslip-opt source tree to compare with")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "atlas.json"))
     ap.add_argument(
@@ -211,7 +222,9 @@ def main(argv=None) -> int:
         "TSLIP_OPT_COMPILE": "never" if args.quick else os.environ.get("TSLIP_OPT_COMPILE", "auto"),
     }
     with tempfile.TemporaryDirectory(prefix="tslip_atlas_") as tmp:
-        path = subset_sweep(args.stride, Path(tmp), args.stability, args.quick, args.skips)
+        path = subset_sweep(
+            args.stride, Path(tmp), args.stability, args.quick, args.skips, args.audit
+        )
         grid = yaml.safe_load(path.read_text())["grid"]["product"]
         report = {
             "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
@@ -219,6 +232,7 @@ def main(argv=None) -> int:
             "cases": len(grid["gait.speed"]) * len(grid["vp.radius"]),
             "stability": args.stability,
             "skips": args.skips,
+            "audit_fraction": args.audit,
             "compile": env["TSLIP_OPT_COMPILE"],
             "load_before": [round(x, 2) for x in os.getloadavg()],
             "runs": {},

@@ -16,6 +16,7 @@ import numpy as np
 from . import codegen, interval_code
 from .guess import stance_profile
 from .iterate import Iterate, RawSolve
+from .least_violation import Fit, least_violation
 from .model import GUARD_NAMES, build_model
 from .parameters import parameter_vector, with_design
 from .posed import PosedProblem, as_posed
@@ -506,18 +507,9 @@ def _raw_solve(
     duty, guard_values = nlp.outputs(x, p)
     guards = tuple(np.asarray(guard_values).ravel())
     guard_name = takeoff if takeoff != "mpcc" else GUARD_NAMES[int(np.argmin(guards))]
-    D = nlp.layout.full_design(parts["D"], posed.design)
-    it = Iterate(
-        X=parts["X"],
-        T=parts["T"],
-        D=D,
-        nc=nlp.key.nc,
-        U=parts["U"] if nlp.layout.n_u else None,
-        takeoff=guard_name,
-    )
     return RawSolve(
         key=nlp.key,
-        iterate=it,
+        iterate=_iterate_at(nlp, posed, x, guard_name),
         objective=f,
         ipopt_status=status,
         build_time_s=nlp.build_time_s,
@@ -528,6 +520,30 @@ def _raw_solve(
         compiled=compiled,
         **fields,
     )
+
+
+def _iterate_at(nlp: NLP, posed: PosedProblem, x, guard: str) -> Iterate:
+    """The iterate of the scaled decision vector ``x`` of ``nlp`` (take-off by ``guard``)."""
+    parts = nlp.layout.unpack(x * nlp.scale)
+    return Iterate(
+        X=parts["X"],
+        T=parts["T"],
+        D=nlp.layout.full_design(parts["D"], posed.design),
+        nc=nlp.key.nc,
+        U=parts["U"] if nlp.layout.n_u else None,
+        takeoff=guard,
+    )
+
+
+def solve_least_violation(problem, takeoff: str, start: Iterate) -> tuple[Fit, Iterate]:
+    """The least-violation fit (``least_violation``) of the NLP with the fixed guard
+    ``takeoff`` from ``start``: its verdict and its last point, as an iterate."""
+    posed = as_posed(problem)
+    key, nlp, bounds, x0, p = _posed(posed, takeoff, start)
+    jac_g = _constraint_jacobian(key, codegen.library(key))
+    with np.errstate(all="ignore"), interrupt_on_return():
+        fit = least_violation(jac_g, x0, p, bounds, posed.problem.solver.tolerance)
+    return fit, _iterate_at(nlp, posed, fit.x, takeoff)
 
 
 def solve_mpcc(problem, start: Iterate, deadline: float) -> RawSolve:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from . import least_violation
 from . import solver as sv
 from .model import GUARD_NAMES
 from .posed import as_posed
@@ -128,22 +129,69 @@ def mpcc_guards(strategies) -> list[str]:
     return [g for g in GUARD_PREFERENCE if g not in strategies] if "mpcc" in strategies else []
 
 
-def cheap_guards(problem, start) -> list[str]:
-    """The fixed take-off guards with a cheap verdict on ``problem`` from ``start``: Newton's
-    method (a few Jacobians each), on a square NLP only ([] otherwise, e.g. a design problem or
-    ``solver.square: ipopt``); most common first."""
+def verdict_guards(problem, guess) -> list[str]:
+    """The fixed take-off guards whose verdicts a full solve from the built-in ``guess`` rests
+    on (``candidate_strategies``; its MPCC is skipped when all are infeasible, ``skip_mpcc``),
+    on a square NLP only ([] otherwise: a design problem, or ``solver.takeoff: mpcc``); most
+    common first."""
     posed = as_posed(problem)
-    guards = [g for g in candidate_strategies(posed.problem, start, False) if g in GUARD_NAMES]
-    return guards if guards and posed.problem.solver.square == "newton" and sv.square(
-        posed, guards[0]) else []
+    guards = [g for g in candidate_strategies(posed.problem, guess) if g in GUARD_NAMES]
+    return guards if guards and sv.square(posed, guards[0]) else []
 
 
-def newton_root(problem, guards, start):
-    """The first of ``guards`` whose Newton's method from ``start`` converges: its root (an
-    iterate), else None (no cheap verdict found a gait)."""
-    posed = as_posed(problem)
+#: least-violation fits a guard may take from different starts before its verdict is undecided
+#: (a start where IPOPT's restoration wandered can leave the fit in a long valley of the
+#: violation, where another neighbour's point, or another guard's, ends in a few steps)
+VERDICT_STARTS = 2
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The least-violation fits of a case from its neighbours' points of local infeasibility:
+    per guard (in the order fitted) the start's label and the last fit's ``summary``; the
+    points of local infeasibility found (one a guard); the first root found, if any."""
+
+    fits: dict
+    points: dict
+    root: sv.Iterate | None = None
+
+    @property
+    def infeasible(self) -> bool:
+        """Did every guard's fit end at a point of local infeasibility?"""
+        return bool(self.fits) and all(
+            f["verdict"] == least_violation.INFEASIBLE for _, f in self.fits.values()
+        )
+
+
+def verdict_starts(guard: str, points: list) -> list:
+    """(label, iterate) of the neighbours' points (``points``: (label, {guard: iterate})) to fit
+    ``guard`` from, at most ``VERDICT_STARTS``: their points of this guard first."""
+    own = [(f"{lb} ({guard})", pts[guard]) for lb, pts in points if guard in pts]
+    other = [(f"{lb} ({g})", it) for lb, pts in points for g, it in pts.items() if g != guard]
+    return (own + other)[:VERDICT_STARTS]
+
+
+def _fit(problem, guard: str, points: list) -> tuple:
+    """(start label, fit, its last point) of the first fit of ``guard`` with a verdict, from
+    the ``verdict_starts`` in turn (else of the last)."""
+    for label, start in verdict_starts(guard, points):
+        fit, end = sv.solve_least_violation(problem, guard, start)
+        if fit.verdict != least_violation.UNDECIDED:
+            return label, fit, end
+    return label, fit, end
+
+
+def local_verdict(problem, guards: list[str], points: list) -> Verdict:
+    """Fit each of ``guards`` in turn (``solver.solve_least_violation``) from the neighbours'
+    points (``verdict_starts``, which must not be empty) until a fit gives a verdict, and stop
+    at the first guard whose verdict is no local infeasibility (a root: ``Verdict.root``; or
+    none)."""
+    fits, found, root = {}, {}, None
     for guard in guards:
-        raw = sv.solve_newton(posed, guard, start)
-        if raw.converged:
-            return raw.iterate
-    return None
+        label, fit, end = _fit(problem, guard, points)
+        fits[guard] = (label, fit.summary())
+        if fit.verdict != least_violation.INFEASIBLE:
+            root = end if fit.verdict == least_violation.FEASIBLE else None
+            break
+        found[guard] = end
+    return Verdict(fits, found, root)

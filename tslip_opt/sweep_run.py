@@ -155,9 +155,11 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
         sol = replace(sol, starts=tuple(tried))
         write_solution(out, sol)
         _remove(out, "error.json", SKIP_NAME, AUDIT_NAME)
-        return ({"case_id": case.case_id, "status": sol.status, "start": tried[-1][0],
-                 "wall_time_s": time.perf_counter() - t0, RECORD: sol.data},
-                sol.raw.iterate if sol.success else None)
+        result = {"case_id": case.case_id, "status": sol.status, "start": tried[-1][0],
+                  "wall_time_s": time.perf_counter() - t0, RECORD: sol.data}
+        if sol.status == Status.NOT_CONVERGED:  # its closest point, where a fit may start
+            result[POINTS] = {sol.raw.iterate.takeoff: sol.raw.iterate}
+        return result, sol.raw.iterate if sol.success else None
     except Exception as exc:  # noqa: BLE001 - a crashing case is recorded, the sweep goes on
         _remove(out, "solution.json", SKIP_NAME, AUDIT_NAME)
         error = {
@@ -183,6 +185,11 @@ def solve_case(case: Case, directory: Path, starts: list) -> tuple[dict, object]
 #: without reading the file back; removed before the result leaves the worker
 RECORD = "record"
 
+#: a result's key, from a worker to the sweep's process only: a case without a gait's points of
+#: local infeasibility ({take-off guard: iterate}: the least-violation fits' last points, or the
+#: full solve's closest point), where its grid neighbours' fits start (``strategy.local_verdict``)
+POINTS = "points"
+
 
 def _remove(folder: Path, *names: str) -> None:
     """Delete these files of a case folder (an earlier run's records the new one replaces)."""
@@ -191,51 +198,65 @@ def _remove(folder: Path, *names: str) -> None:
 
 
 def solve_or_skip(case: Case, directory: Path, starts: list, guess, edges: list,
-                  skips: Skips) -> tuple[dict, object]:
+                  skips: Skips, points: list = ()) -> tuple[dict, object]:
     """``solve_case`` from ``starts`` (the solved neighbours) then ``guess`` (the built-in
     guess), unless ``skips`` infers that the case has no gait (``sweep_skips``: no solved
-    neighbour, some in ``edges``, and Newton's method from the guess finds no root): then the
-    case is skipped, or, when drawn for the audit, solved and the audit recorded. The result
-    says whether the case is an edge (``EDGE``). Never raises."""
+    neighbour, some in ``edges``, and the least-violation fits from their ``points`` ((label,
+    ``POINTS``) of the neighbours) end at points of local infeasibility with every guard): then
+    the case is skipped, or, when drawn for the audit, solved and the audit recorded. The
+    result says whether the case is an edge (``EDGE``). Never raises."""
     if not (skips.infer and edges and not starts):
         result, it = solve_case(case, directory, [*starts, guess])
         return {**result, EDGE: bool(starts) and result["status"] == Status.NOT_CONVERGED}, it
-    return _infer(case, directory, guess, edges, skips)
+    return _infer(case, directory, guess, edges, skips, list(points))
 
 
 #: a result's flag: a case without a gait whose grid neighbours may be inferred to have none
 #: either (``solve_or_skip``): one that did not converge from a solved neighbour's gait (nor
-#: from the built-in guess: the edge of a region without gaits), or one skipped by inference.
-#: A failure far from any gait (a grid's centre) starts no inference.
+#: from the built-in guess: the edge of a region without gaits) or, without a solved neighbour,
+#: next to such an edge; or one skipped by inference. A failure far from any gait (a grid's
+#: centre) starts no inference.
 EDGE = "edge"
 
 
-def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips) -> tuple[dict, object]:
-    """``solve_or_skip`` for a case with no solved neighbour and some ``edges`` around: its
-    cheap verdicts, then the skip, or the full solve (no verdict, a root, or an audit)."""
+def _verdict(case: Case, guess, points: list):
+    """The case's ``strategy.local_verdict`` from its neighbours' points, None without one
+    (no points, no square NLP, or an error: the full solve records what fails)."""
     from . import strategy
+    try:
+        guards = strategy.verdict_guards(case.problem, guess[1])
+        return strategy.local_verdict(case.problem, guards, points) if guards and points else None
+    except Exception:  # noqa: BLE001
+        return None
+
+
+def _infer(case: Case, directory: Path, guess, edges: list, skips: Skips,
+           points: list) -> tuple[dict, object]:
+    """``solve_or_skip`` for a case with no solved neighbour and some ``edges`` around: its
+    local verdict, then the skip, or the full solve (no verdict: from the root found, if any,
+    then the guess; or an audit)."""
     from .files import write_json
     t0 = time.perf_counter()
-    try:
-        guards = strategy.cheap_guards(case.problem, guess[1])
-        root = strategy.newton_root(case.problem, guards, guess[1]) if guards else None
-    except Exception:  # noqa: BLE001 - no cheap verdict: the full solve records what fails
-        guards, root = [], None
-    if not guards or root is not None:  # no cheap verdict, or a root: solved (from the root)
-        start = [("Newton root from the default guess", root)] if root is not None else []
+    verdict = _verdict(case, guess, points)
+    if verdict is None or not verdict.infeasible:
+        start = [] if verdict is None or verdict.root is None else [
+            ("root of the least-violation fit", verdict.root)]
         result, it = solve_case(case, directory, [*start, guess])
-        return {**result, EDGE: False}, it
+        return {**result, EDGE: result["status"] == Status.NOT_CONVERGED}, it
     if skips.audited(case.case_id):  # solved as if not inferred; an edge unless certified
         result, it = solve_case(case, directory, [guess])
         audit = audit_record(result["status"])
         write_json(case_directory(directory, case.case_id) / AUDIT_NAME, audit)
+        if it is None:  # this case's own points of local infeasibility, one a guard
+            result[POINTS] = verdict.points
         return {**result, "skip_audit": audit["skip_audit"], EDGE: it is None}, it
     out = case_directory(directory, case.case_id)
     _remove(out, "solution.json", "trajectory.npz", "error.json", AUDIT_NAME)
-    record = skip_record(case, edges, guards, time.perf_counter() - t0)
+    record = skip_record(case, edges, verdict.fits, time.perf_counter() - t0)
     write_json(out / SKIP_NAME, record)
     result = {"case_id": case.case_id, "status": Status.SKIPPED, "start": None,
-              "wall_time_s": time.perf_counter() - t0, EDGE: True, RECORD: record}
+              "wall_time_s": time.perf_counter() - t0, EDGE: True, RECORD: record,
+              POINTS: verdict.points}
     return result, None
 
 
@@ -262,18 +283,21 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
               edges=(), skips: Skips = NO_SKIPS) -> list[dict]:
     """Solve a continuation chain in order; each case starts from its solved grid neighbours
     (``neighbour_starts``), then from the built-in guess, or is skipped by inference
-    (``solve_or_skip``; ``edges``: ids of ``EDGE`` cases finished by other workers).
+    (``solve_or_skip``; ``edges``: ids of ``EDGE`` cases finished by other workers, or a
+    mapping of them to their ``POINTS``, which the inferences start from). A case without a
+    gait's result carries its ``POINTS``, for the chains that run later.
     Chains run one at a time per process (``solver.SOLVER_LOCK``, also in a Dask worker that
     runs several tasks on threads); the case files are written ``files.unsynced``."""
     from .files import unsynced
     from .solver import SOLVER_LOCK  # here: the sweep's own process never imports CasADi
+    points = {c: pts for c, pts in edges.items() if pts} if isinstance(edges, dict) else {}
     with SOLVER_LOCK, unsynced():
         return _solve_chain(chain, all_cases, Path(directory), events, finished, set(edges),
-                            skips)
+                            skips, points)
 
 
 def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished, edges: set,
-                 skips: Skips) -> list[dict]:
+                 skips: Skips, points: dict) -> list[dict]:
     from .solver import default_iterate
     results, solved, around = [], {}, neighbour_map(all_cases)
     for case in chain:
@@ -291,11 +315,14 @@ def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished
             starts = neighbour_starts(case, all_cases, solved, directory, finished, near)
             beyond = [nb.case_id for nb in near if nb.case_id in edges]
             guess = ("default guess", default_iterate(case.problem))
-            result, it = solve_or_skip(case, directory, starts, guess, beyond, skips)
+            found = [(f"neighbour {c}", points[c]) for c in beyond if c in points]
+            result, it = solve_or_skip(case, directory, starts, guess, beyond, skips, found)
             if it is not None:
                 solved[case.case_id] = it
             if result.get(EDGE):
                 edges.add(case.case_id)
+            if result.get(POINTS):
+                points[case.case_id] = result[POINTS]
         if events is not None:
             events.put(result)
         result.pop(RECORD, None)
@@ -431,9 +458,12 @@ def _run_serial(sweep, directory, progress, task, sink=None):
                 sink.append(result)
 
     with _progress_bar(len(sweep.cases), progress) as bar:
-        return task(
+        results = task(
             continuation_order(sweep.cases), list(sweep.cases), str(directory), _Events(bar)
         )
+    for result in results:  # one chain: its points stayed in it
+        result.pop(POINTS, None)
+    return results
 
 
 def _run_processes(sweep, directory, jobs, progress, task, sink=None):
@@ -481,40 +511,47 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     (``_chain``), at most ``jobs`` tasks at a time: the workers stay busy wherever the hard
     cases are. A worker that would wait takes a case early instead (``Early``), solved again
     if a neighbour it started without certifies. ``task`` runs a chain (``run_chain``, told
-    which finished cases are ``EDGE``s); the results go into ``sink`` as they come, if given."""
+    which finished cases near its own are ``EDGE``s, with their ``POINTS``); the results go
+    into ``sink`` as they come, if given."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     cases = list(sweep.cases)
     around = neighbour_map(cases)  # once: each task gets the neighbours of its cases only
     by_id = {c.case_id: c for c in cases}
-    waiting, running, finished, certified, edges = continuation_order(cases), {}, [], set(), []
+    waiting, running, finished, certified = continuation_order(cases), {}, [], set()
+    done_ids, edges = set(), {}  # the ids in ``finished``; EDGE case id -> its POINTS or None
     results, counts, early = ([] if sink is None else sink), {True: 0, False: 0}, Early()
     requeued, provisional = set(), set()  # early failures solved again; those not final yet
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
-                chain = _next_chain(waiting, around, certified, finished, running, jobs, early)
+                chain = _next_chain(waiting, around, certified, done_ids, running, jobs, early)
                 if chain is None:
                     break
                 for c in chain:
                     waiting.remove(c)
                 near = {nb.case_id: nb for c in chain for nb in [c, *around[c.case_id]]}
                 args = (chain, list(near.values()), str(directory), None, tuple(finished))
-                running[executor.submit(task, *args, tuple(edges))] = chain
+                beyond = {c: edges[c] for c in near if c in edges}
+                running[executor.submit(task, *args, beyond)] = chain
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 running.pop(future)
                 for result in future.result():
+                    points = result.pop(POINTS, None)
                     results.append(result)
                     _advance(bar, result, counts)
                     success = result["status"] == Status.SUCCESS
                     if success:
                         certified.add(result["case_id"])
                     if result.get(EDGE):
-                        edges.append(result["case_id"])
+                        edges[result["case_id"]] = points
+                    else:  # (an early case solved again, certified now)
+                        edges.pop(result["case_id"], None)
                     requeued.discard(result["case_id"])
                     again, ended = early.settle(result["case_id"], success)
                     finished.extend(ended)
+                    done_ids.update(ended)
                     for case_id in again:  # its failure is replaced by the new solve's result
                         results.remove(result if case_id == result["case_id"] else next(
                             r for r in results if r["case_id"] == case_id))
@@ -527,16 +564,17 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     return results
 
 
-def _next_chain(waiting, around, certified, finished, running, jobs, early) -> list | None:
-    """The next task's chain (``_schedule``): from the first ready case (``_next_ready``), else
-    one case started early (``early_case``, recorded in ``early``), else None (wait)."""
-    case = _next_ready(waiting, around, certified, set(finished), bool(running))
+def _next_chain(waiting, around, certified, finished: set, running, jobs, early) -> list | None:
+    """The next task's chain (``_schedule``; ``finished``: the ids of the finished cases):
+    from the first ready case (``_next_ready``), else one case started early (``early_case``,
+    recorded in ``early``), else None (wait)."""
+    case = _next_ready(waiting, around, certified, finished, bool(running))
     if case is not None:
         return _chain(case, waiting, around, _chain_length(len(waiting), jobs))
-    case = early_case(waiting, around, set(finished))
+    case = early_case(waiting, around, finished)
     if case is None:
         return None
-    early.start(case.case_id, [nb.case_id for nb in around[case.case_id]], set(finished))
+    early.start(case.case_id, [nb.case_id for nb in around[case.case_id]], finished)
     return [case]
 
 

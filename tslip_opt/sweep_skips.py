@@ -50,21 +50,30 @@ def skips_of(sweep) -> Skips:
     return Skips(sweep.infer_skips, spec.audit_fraction, spec.seed)
 
 
-def skip_record(case, failed_neighbours: list, guards: list, verdict_time_s: float) -> dict:
-    """The ``skipped.json`` of a case skipped by inference: what the inference rests on."""
+def skip_record(case, failed_neighbours: list, fits: dict, verdict_time_s: float) -> dict:
+    """The ``skipped.json`` of a case skipped by inference: what the inference rests on (the
+    edge neighbours, and per take-off guard the least-violation fit: its start, the largest
+    constraint violation and projected gradient at its last point, its steps)."""
+    said = "; ".join(
+        f"{guard} from {start}: largest violation {fit['largest_violation']:.2e}"
+        for guard, (start, fit) in fits.items()
+    )
     return {
         "status": Status.SKIPPED.value,
         "message": (
             f"not solved: inferred from grid neighbours without a gait "
-            f"({', '.join(failed_neighbours)}) and from Newton's method, which found no root "
-            f"from the built-in guess with any take-off guard ({', '.join(guards)}); "
+            f"({', '.join(failed_neighbours)}) and from a least-squares fit of the gait "
+            f"constraints with each take-off guard, started at a neighbour's point of local "
+            f"infeasibility, which ended at a point of local infeasibility (a stationary point "
+            f"of the constraint violation, not a gait) ({said}); "
             f"`skips: {{infer: false}}` solves every case"
         ),
         "problem_digest": case.digest,
         "tslip_opt_version": __version__,
         "inference": {
             "failed_neighbours": list(failed_neighbours),
-            "newton_guards": list(guards),
+            "verdict": "local infeasibility (least-violation fit, every take-off guard)",
+            "fits": {guard: {"start": start, **fit} for guard, (start, fit) in fits.items()},
             "verdict_time_s": verdict_time_s,
         },
     }
