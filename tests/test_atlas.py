@@ -2,7 +2,6 @@
 read back, resumed, ranked), the atlas maps, and a sweep on a Dask scheduler with two workers
 started as separate processes (the multi-machine run of docs/guide/dask.md)."""
 
-import json
 import re
 import shutil
 import socket
@@ -18,10 +17,9 @@ from tslip_opt.atlas_figures import atlas_axes, atlas_figures, grid_values
 from tslip_opt.cli import main
 from tslip_opt.errors import SpecError
 from tslip_opt.figures import Figures
-from tslip_opt.ranking import compare, format_comparison
+from tslip_opt.ranking import compare
 from tslip_opt.results import case_directory, is_sweep, read_sweep_rows
 from tslip_opt.statuses import Status
-from tslip_opt.sweep_skips import Skips, skips_of
 from tslip_opt.sweep_spec import load_sweep
 from tslip_opt.sweep_summary import case_row
 from tslip_opt.table_file import read_table, table_bytes
@@ -260,116 +258,6 @@ def test_an_interrupted_table_sweep_keeps_the_rows_computed(tmp_path, monkeypatc
         run_sweep(sweep, tmp_path / "out", jobs=1, progress=False)
     rows = {r["case_id"]: r["status"] for r in read_sweep_rows(tmp_path / "out")}
     assert rows == {calls[0]: Status.SUCCESS, calls[1]: "not_run"}
-
-
-# -- inferred skips of regions without gaits (sweep_skips) --
-
-
-def line_sweep(tmp_path, skips: dict, radii=(-0.2082, -0.3061, -0.4041, -0.502, -0.551, -0.6)):
-    """A line of atlas radii at 8.5385 m/s: -0.4041 (the centre) has a gait, -0.502 has none
-    from its neighbour's gait nor the built-in guess (the edge), beyond it -0.551 and -0.6 have
-    no solved neighbour, and Newton's method from the built-in guess finds no root there, while
-    IPOPT finds a gait at -0.551 from the guess (40 iterations, after 35 to judge the first
-    guard infeasible): a skip there is a wrong inference."""
-    data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
-    data["base"]["analysis"] = {"stability": False}
-    data["grid"]["product"] = {"gait.speed": [8.5385], "vp.radius": list(radii)}
-    data["output"] = {"table": "npz", "case_files": "all"}
-    data["skips"] = skips
-    path = tmp_path / "line.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return load_sweep(path)
-
-
-def _run(sweep, out):
-    from tslip_opt.sweep_run import run_sweep
-
-    lines = []
-    results = run_sweep(sweep, out, progress=False, log=lines.append)
-    rows = {r["case_id"]: r for r in read_sweep_rows(out)}
-    return {r["case_id"]: r for r in results}, rows, lines
-
-
-def test_a_case_beyond_the_edge_is_skipped_cheaply_and_a_sample_audited(tmp_path):
-    """Seed 10 draws -0.6 for the audit (of 0.5), not -0.551: -0.551 is skipped after
-    Newton's verdicts only (a small part of a full solve), -0.6 is solved and confirmed
-    without a gait; the edge -0.502 and every case with a solved neighbour are solved."""
-    results, rows, lines = _run(
-        line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.5, "seed": 10}), tmp_path / "o"
-    )
-    ids = {r: f"speed=8.5385_radius={r}" for r in ("-0.502", "-0.551", "-0.6")}
-    edge, skipped, audited = (rows[ids[r]] for r in ("-0.502", "-0.551", "-0.6"))
-    assert edge["status"] == Status.NOT_CONVERGED and "skip_audit" not in edge
-    assert skipped["status"] == Status.SKIPPED == "skipped (inferred)"
-    assert "Newton" in skipped["message"] and ids["-0.502"] in skipped["message"]
-    assert audited["status"] == Status.NOT_CONVERGED and audited["skip_audit"] == "confirmed"
-    assert sum(r["status"] == Status.SUCCESS for r in rows.values()) == 3
-    record = json.loads(
-        (case_directory(tmp_path / "o", ids["-0.551"]) / "skipped.json").read_text()
-    )
-    verdict_s = record["inference"]["verdict_time_s"]
-    assert verdict_s < 0.2 * results[ids["-0.6"]]["wall_time_s"]  # the audit: a full solve
-    assert lines == [
-        "inferred skips: 1 cases skipped (inferred), 1 more audited by a full solve: "
-        "1 confirmed without a gait, 0 wrong inferences"
-    ]
-    text = format_comparison(
-        compare([tmp_path / "o"], "positive_hip_work"), "positive_hip_work", None
-    )
-    assert f"1 skipped (inferred, not solved): {ids['-0.551']}" in text
-    assert f"not ranked (not certified): {ids['-0.502']}, {ids['-0.6']}" in text
-
-
-def test_an_audit_that_certifies_is_a_wrong_inference_and_the_sweep_goes_on(tmp_path):
-    """Seed 5 draws -0.551 for the audit: its gait is certified, counted and printed as a
-    wrong inference, and -0.6 is then solved from it (certified: a solved neighbour)."""
-    results, rows, lines = _run(
-        line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.5, "seed": 5}), tmp_path / "o"
-    )
-    wrong = rows["speed=8.5385_radius=-0.551"]
-    assert wrong["status"] == Status.SUCCESS and wrong["skip_audit"] == "wrong inference"
-    assert rows["speed=8.5385_radius=-0.6"]["status"] == Status.SUCCESS
-    assert "neighbour speed=8.5385_radius=-0.551" in results["speed=8.5385_radius=-0.6"]["start"]
-    assert lines[0].endswith("0 confirmed without a gait, 1 wrong inferences")
-    assert lines[1] == (
-        "  wrong inference: speed=8.5385_radius=-0.551 would have been skipped, and its audit "
-        "certified a gait"
-    )
-
-
-def test_skipping_loses_no_gait_of_the_paper_grid(tmp_path):
-    """The paper grid with skips inferred (no audit) certifies every case it certifies without
-    (its cases without a gait all border one: solved, never inferred)."""
-    data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
-    data["base"]["analysis"] = {"stability": False}
-    certified = {}
-    for infer in (False, True):
-        data["skips"] = {"infer": infer, "audit_fraction": 0.0}
-        (tmp_path / f"{infer}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-        sweep = load_sweep(tmp_path / f"{infer}.yaml")
-        _, rows, _ = _run(sweep, tmp_path / str(infer))
-        certified[infer] = {c for c, r in rows.items() if r["status"] == Status.SUCCESS}
-    assert len(certified[False]) >= 24 and certified[True] >= certified[False]
-
-
-def test_skips_are_asked_for_and_the_audit_draw_is_seeded():
-    """Off by default; ``auto`` infers in sweeps of 200 cases or more (the atlas, not the paper
-    grid); the audit draws its fraction of the cases, others with another seed."""
-    from dataclasses import replace
-
-    from tslip_opt.sweep_spec import SkipSpec
-
-    atlas, paper = (load_sweep(ROOT / "problems" / f) for f in ("atlas.yaml", "paper_sweep.yaml"))
-    assert not atlas.infer_skips and not paper.infer_skips
-
-    def auto(sweep):
-        return replace(sweep, spec=sweep.spec.model_copy(update={"skips": SkipSpec(infer="auto")}))
-
-    assert auto(atlas).infer_skips and not auto(paper).infer_skips
-    draws = [Skips(True, 0.1, seed=0).audited(c.case_id) for c in atlas.cases]
-    assert abs(sum(draws) / len(draws) - 0.1) < 0.02
-    assert draws == [skips_of(auto(atlas)).audited(c.case_id) for c in atlas.cases]  # defaults
-    assert draws != [Skips(True, 0.1, seed=1).audited(c.case_id) for c in atlas.cases]
 
 
 def test_case_files_of_a_sweep_are_written_without_fsync(tmp_path, monkeypatch):

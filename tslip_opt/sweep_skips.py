@@ -1,16 +1,20 @@
 """Inferred skips of infeasible regions (``skips`` of a sweep file): a case the continuation
 reaches only from grid neighbours without a gait (no solved neighbour to start from, at least one
-that failed or was skipped), and whose own cheap verdicts (Newton's method from the built-in
-guess, every take-off guard: a few ms) find no gait, is not solved but labelled ``skipped
-(inferred)``. Infeasibility verdicts are local and branches can be disconnected, so a seeded
-random sample of these cases (``skips.audit_fraction``) is fully solved as an audit, and an
-audited skip that certifies is counted and printed as a wrong inference (the continuation then
-goes on from its gait). A case with a solved neighbour is always solved: the edge of a region
-without gaits is never inferred. Off unless asked for (``skips.infer``): Newton's method from
-the built-in guess is no verdict of infeasibility (it diverges from a start that far whether a
-gait exists or not: on the atlas it fails with every guard in 5 of the 6 cases whose gait IPOPT
-finds from the guess only, e.g. VPB -52.65 cm at 9 m/s), which is why audits find gaits among the
-would-be skips. The records and the line on a run; CasADi-free."""
+that failed or was skipped), and whose own local verdict says it has none, is not solved but
+labelled ``skipped (inferred)``. The verdict (``strategy.local_verdict``): with every take-off
+guard, a least-squares fit of the gait constraints (``least_violation``: projected
+Levenberg-Marquardt on the constraint violation, a few Jacobians) started at a failed
+neighbour's point of local infeasibility ends at a point of local infeasibility of this case (a
+stationary point of the violation, the violation well above the solver's tolerance), the kind of
+verdict IPOPT's restoration phase gives, at a tenth of its cost. A fit that reaches a root has
+the case solved from it; one without a verdict, the case solved in full. Infeasibility verdicts
+are local and branches can be disconnected, so a seeded random sample of the skips
+(``skips.audit_fraction``) is fully solved as an audit, and an audited skip that certifies is
+counted and printed as a wrong inference (the continuation then goes on from its gait). A case
+with a solved neighbour is always solved: the edge of a region without gaits is never inferred.
+On by default in sweeps of 200 cases or more (``skips.infer: auto``): on the whole atlas every
+one of the 118 would-be skips, each audited, had no gait (benchmarks/README.md). The records and
+the line on a run; CasADi-free."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ Sweep file::
       - when: {vp.radius: {max: -0.001}}      # a value, or {min: .., max: ..}
         set: {vp.frame: world}
     output: {directory: results/my_sweep}
-    skips: {infer: false, audit_fraction: 0.1, seed: 0}  # inferred skips (``sweep_skips``)
+    skips: {infer: auto, audit_fraction: 0.1, seed: 0}  # inferred skips (``sweep_skips``)
 
 Results: ``DIR/cases/<case-id>/solution.json`` (+ ``trajectory.npz``), ``DIR/summary.csv``
 and ``DIR/summary.json``, one row per case.
@@ -90,12 +90,12 @@ INFER_SKIPS_FROM = 200
 
 
 class SkipSpec(Frozen):
-    """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``: for sweeps
-    of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases fully solved
-    as an audit, drawn with ``seed``. Off unless asked for: on 500 atlas cases one of the 34
-    would-be skips certified a gait (benchmarks/README.md); a sweep must not miss gaits unasked."""
+    """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``, the default:
+    for sweeps of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases
+    fully solved as an audit, drawn with ``seed``. On the whole atlas with every would-be skip
+    audited, each of the 118 had no gait (benchmarks/README.md)."""
 
-    infer: Literal["auto"] | bool = False
+    infer: Literal["auto"] | bool = "auto"
     audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
     seed: int = 0
 

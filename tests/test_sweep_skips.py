@@ -1,0 +1,225 @@
+"""Inferred skips of regions without gaits (``sweep_skips``): the least-violation fit's verdicts
+on analytic systems (``least_violation``), a line of atlas cases where the cases beyond the edge
+of the VPB region without gaits are skipped by that verdict and every would-be skip's audit
+confirms it, an audit that catches a wrong inference, and the paper grid, which loses no gait."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tslip_opt import least_violation as lv
+from tslip_opt.ranking import compare, format_comparison
+from tslip_opt.results import case_directory, read_sweep_rows
+from tslip_opt.statuses import Status
+from tslip_opt.sweep_skips import Skips, skips_of
+from tslip_opt.sweep_spec import load_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# -- the least-violation fit on systems whose answer is known --
+
+
+def _system(g, dg):
+    """(x, p) -> (g, dense dg/dx) of constraints g(x) of one variable (lists of functions)."""
+    return lambda x, p: (np.array([f(x[0]) for f in g]), np.array([[f(x[0])] for f in dg]))
+
+
+def _fit(g, dg, x0, lbx=-10.0, ubx=10.0, lbg=0.0, ubg=0.0):
+    box = tuple(np.array([v]) for v in (lbx, ubx))
+    rows = tuple(np.full(len(g), v) for v in (lbg, ubg))
+    return lv.least_violation(_system(g, dg), np.array([x0]), None, box + rows, 1e-10)
+
+
+def _one(x):
+    return 1.0
+
+
+def test_fit_finds_a_root_where_there_is_one():
+    fit = _fit([lambda x: x**2 - 4], [lambda x: 2 * x], 3.0)
+    assert fit.verdict == lv.FEASIBLE and abs(fit.x[0] - 2) < 1e-9 and fit.violation <= 1e-10
+
+
+def test_fit_ends_at_the_violations_minimum_where_there_is_none():
+    """x = 1 and x = 3 at once: no root; the violation's minimum is at x = 2, violation 1."""
+    fit = _fit([lambda x: x - 1, lambda x: x - 3], [_one, _one], 7.0)
+    assert fit.verdict == lv.INFEASIBLE
+    assert abs(fit.x[0] - 2) < 1e-6 and abs(fit.violation - 1) < 1e-6
+    assert fit.stationarity <= lv.STATIONARITY * fit.violation
+
+
+def test_fit_stops_at_a_bound_and_reads_inequalities_by_their_bounds():
+    """x = 0 with x in [1, 2]: the nearest point is the bound x = 1 (violation 1); an
+    inequality x <= 3 is met inside its bounds (a root, with no equality to meet)."""
+    at_bound = _fit([lambda x: x], [_one], 1.5, lbx=1.0, ubx=2.0)
+    assert at_bound.verdict == lv.INFEASIBLE and at_bound.x[0] == 1.0
+    assert abs(at_bound.violation - 1) < 1e-12
+    inside = _fit([lambda x: x], [_one], 5.0, lbg=-np.inf, ubg=3.0)
+    assert inside.verdict == lv.FEASIBLE and inside.x[0] <= 3.0 + 1e-10  # to the tolerance
+
+
+def test_a_nearly_feasible_stationary_point_is_no_verdict():
+    """x = 0 and x = 2e-8: stationary at x = 1e-8, violation 1e-8, below ``VIOLATION_FLOOR``."""
+    fit = _fit([lambda x: x, lambda x: x - 2e-8], [_one, _one], 0.3)
+    assert fit.verdict == lv.UNDECIDED and abs(fit.violation - 1e-8) < 1e-12
+
+
+def test_gauss_newton_matrix_by_blocks_is_the_product():
+    A = np.random.default_rng(0).normal(size=(90, 83))
+    assert np.allclose(lv._gauss_newton_matrix(A), A.T @ A)
+
+
+# -- sweeps --
+
+
+def line_sweep(tmp_path, skips: dict, speed: float, radii) -> object:
+    """A line of atlas radii at ``speed`` (paper grid's problem: VPB in the world frame)."""
+    data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
+    data["base"]["analysis"] = {"stability": False}
+    data["grid"]["product"] = {"gait.speed": [speed], "vp.radius": list(radii)}
+    data["output"] = {"table": "npz", "case_files": "all"}
+    data["skips"] = skips
+    path = tmp_path / f"line_{speed}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return load_sweep(path)
+
+
+#: at 6 m/s: -0.4041 (the centre) has a gait, -0.4531 has none from its neighbour's gait nor
+#: the built-in guess (the edge of the VPB region without gaits), and beyond it -0.502, -0.551
+#: and -0.6 have no solved neighbour and no gait (IPOPT's verdicts from the guess: locally
+#: infeasible with every guard)
+SIX = (6.0, (-0.1102, -0.2082, -0.3061, -0.4041, -0.4531, -0.502, -0.551, -0.6))
+
+#: at 8.5385 m/s: -0.502 is the edge; -0.551 has a gait IPOPT finds from the built-in guess
+#: (Newton's method from the guess, the verdict before the fit, found none: a wrong skip)
+EIGHT = (8.5385, (-0.2082, -0.3061, -0.4041, -0.502, -0.551, -0.6))
+
+
+def _run(sweep, out):
+    from tslip_opt.sweep_run import run_sweep
+
+    lines = []
+    results = run_sweep(sweep, out, progress=False, log=lines.append)
+    rows = {r["case_id"]: r for r in read_sweep_rows(out)}
+    return {r["case_id"]: r for r in results}, rows, lines
+
+
+def test_cases_beyond_the_edge_are_skipped_by_their_local_verdict(tmp_path):
+    """Seed 0 draws -0.502 for the audit (of 0.5), not -0.551 and -0.6: those are skipped on
+    the fits' verdicts (every guard at a point of local infeasibility, from their neighbour's
+    points), in a fraction of the audited full solve's time; -0.502 is solved and confirmed
+    without a gait; the edge -0.4531 and every case with a solved neighbour are solved."""
+    results, rows, lines = _run(
+        line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.5, "seed": 0}, *SIX),
+        tmp_path / "o",
+    )
+    ids = {r: f"speed=6_radius={r}" for r in ("-0.4531", "-0.502", "-0.551", "-0.6")}
+    edge, audited = rows[ids["-0.4531"]], rows[ids["-0.502"]]
+    assert edge["status"] == Status.NOT_CONVERGED and not edge.get("skip_audit")
+    assert audited["status"] == Status.NOT_CONVERGED and audited["skip_audit"] == "confirmed"
+    assert sum(r["status"] == Status.SUCCESS for r in rows.values()) == 4
+    for r, before in (("-0.551", "-0.502"), ("-0.6", "-0.551")):
+        assert rows[ids[r]]["status"] == Status.SKIPPED == "skipped (inferred)"
+        assert "point of local infeasibility" in rows[ids[r]]["message"]
+        record = json.loads((case_directory(tmp_path / "o", ids[r]) / "skipped.json").read_text())
+        fits = record["inference"]["fits"]
+        assert record["inference"]["failed_neighbours"] == [ids[before]]
+        assert set(fits) == {"leg_length", "grf", "apex"}
+        for guard, fit in fits.items():
+            assert fit["start"] == f"neighbour {ids[before]} ({guard})"
+            assert fit["verdict"] == lv.INFEASIBLE
+            assert fit["largest_violation"] >= lv.VIOLATION_FLOOR
+            assert fit["stationarity"] <= lv.STATIONARITY * fit["largest_violation"]
+        assert record["inference"]["verdict_time_s"] < 0.5 * results[ids["-0.502"]]["wall_time_s"]
+    assert lines == [
+        "inferred skips: 2 cases skipped (inferred), 1 more audited by a full solve: "
+        "1 confirmed without a gait, 0 wrong inferences"
+    ]
+    text = format_comparison(
+        compare([tmp_path / "o"], "positive_hip_work"), "positive_hip_work", None
+    )
+    assert f"2 skipped (inferred, not solved): {ids['-0.551']}, {ids['-0.6']}" in text
+
+
+def test_every_would_be_skip_is_confirmed_by_its_audit(tmp_path):
+    """``audit_fraction: 1``: each would-be skip of the 6 m/s line is solved in full; none
+    certifies, and the gaits certified are the four of the line's cases with a solved
+    neighbour or a gait from the guess (as with skips off: the audits are those solves)."""
+    results, _, lines = _run(
+        line_sweep(tmp_path, {"infer": True, "audit_fraction": 1.0}, *SIX), tmp_path / "on"
+    )
+    audits = {c: r.get("skip_audit") for c, r in results.items() if r.get("skip_audit")}
+    assert audits == {f"speed=6_radius={r}": "confirmed" for r in ("-0.502", "-0.551", "-0.6")}
+    assert lines[0].endswith("3 confirmed without a gait, 0 wrong inferences")
+    certified = {c for c, r in results.items() if r["status"] == Status.SUCCESS}
+    assert certified == {f"speed=6_radius={r}" for r in SIX[1][:4]}
+
+
+def test_a_fit_that_reaches_a_root_is_solved_from_it(tmp_path):
+    """At 8.5385 m/s the fit from the edge's point reaches the gait of -0.551 (the case the
+    Newton verdict skipped wrongly): it is certified from that root, -0.6 from its gait."""
+    results, rows, lines = _run(
+        line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.0}, *EIGHT), tmp_path / "o"
+    )
+    assert results["speed=8.5385_radius=-0.551"]["start"] == "root of the least-violation fit"
+    assert rows["speed=8.5385_radius=-0.551"]["status"] == Status.SUCCESS
+    assert rows["speed=8.5385_radius=-0.6"]["status"] == Status.SUCCESS
+    assert lines == []  # nothing skipped
+
+
+def test_an_audit_catches_a_wrong_inference_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    """A verdict made wrong on purpose (every guard "infeasible" at the gait of -0.551): the
+    audit (fraction 1) certifies the gait, counts and prints a wrong inference, and -0.6 is
+    solved from it (certified: a solved neighbour)."""
+    from tslip_opt import strategy
+
+    def wrong(problem, guards, points):
+        fit = {"verdict": lv.INFEASIBLE, "largest_violation": 1.0, "stationarity": 0.0}
+        return strategy.Verdict({g: ("made up", fit) for g in guards}, {})
+
+    monkeypatch.setattr(strategy, "local_verdict", wrong)
+    results, rows, lines = _run(
+        line_sweep(tmp_path, {"infer": True, "audit_fraction": 1.0}, *EIGHT), tmp_path / "o"
+    )
+    caught = rows["speed=8.5385_radius=-0.551"]
+    assert caught["status"] == Status.SUCCESS and caught["skip_audit"] == "wrong inference"
+    assert rows["speed=8.5385_radius=-0.6"]["status"] == Status.SUCCESS
+    assert "neighbour speed=8.5385_radius=-0.551" in results["speed=8.5385_radius=-0.6"]["start"]
+    assert lines[0].endswith("0 confirmed without a gait, 1 wrong inferences")
+    assert lines[1] == (
+        "  wrong inference: speed=8.5385_radius=-0.551 would have been skipped, and its audit "
+        "certified a gait"
+    )
+
+
+def test_skipping_loses_no_gait_of_the_paper_grid(tmp_path):
+    """The paper grid with skips inferred (no audit) certifies every case it certifies without
+    (its cases without a gait all border one: solved, never inferred)."""
+    data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
+    data["base"]["analysis"] = {"stability": False}
+    certified = {}
+    for infer in (False, True):
+        data["skips"] = {"infer": infer, "audit_fraction": 0.0}
+        (tmp_path / f"{infer}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+        sweep = load_sweep(tmp_path / f"{infer}.yaml")
+        _, rows, _ = _run(sweep, tmp_path / str(infer))
+        certified[infer] = {c for c, r in rows.items() if r["status"] == Status.SUCCESS}
+    assert len(certified[False]) >= 24 and certified[True] >= certified[False]
+
+
+@pytest.mark.parametrize("name", ["atlas.yaml", "paper_sweep.yaml"])
+def test_skips_are_inferred_in_large_sweeps_and_the_audit_draw_is_seeded(name):
+    """``infer: auto`` (the default) infers in sweeps of 200 cases or more (the atlas, not the
+    paper grid), with a tenth of the would-be skips audited; the audit draws its fraction of
+    the cases, others with another seed."""
+    sweep = load_sweep(ROOT / "problems" / name)
+    assert sweep.infer_skips == (name == "atlas.yaml")
+    assert skips_of(sweep).audit_fraction == 0.1
+    draws = [Skips(True, 0.1, seed=0).audited(c.case_id) for c in sweep.cases]
+    if name == "atlas.yaml":
+        assert abs(sum(draws) / len(draws) - 0.1) < 0.02
+    assert draws == [skips_of(sweep).audited(c.case_id) for c in sweep.cases]  # defaults
+    assert draws != [Skips(True, 0.1, seed=1).audited(c.case_id) for c in sweep.cases]
