@@ -7,6 +7,7 @@ process and of each of its worker processes (sampled with psutil).
     python benchmarks/atlas.py --stride 1 --engines jobs2   # the whole atlas, 2000 cases, once
     python benchmarks/atlas.py --quick        # 2 x 3 cases on CasADi's graph, a smoke test
     python benchmarks/atlas.py --baseline /tmp/main_src   # and a baseline, same session
+    python benchmarks/atlas.py --stride 1 --skips on --audit 1   # every would-be skip solved
 
 ``--baseline SRC``: before the runs, the every-4th-speed-and-radius subset (130 cases, where
 ``skips: auto`` infers nothing) with ``--jobs 2`` on this tree and on the tslip-opt source tree
@@ -159,6 +160,7 @@ def markdown(report: dict) -> str:
         "",
         f"{report['cases']} cases ({report['grid']}), stability "
         f"{'on' if report['stability'] else 'off'}, skips.infer {report.get('skips')}, "
+        f"skips.audit_fraction {report.get('audit_fraction') or 'default'}, "
         f"TSLIP_OPT_COMPILE="
         f"{report['compile']}; load average before {report['load_before']}, after "
         f"{report['load_after']} (2 cores, shared).",
