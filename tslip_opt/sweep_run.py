@@ -226,7 +226,7 @@ def _verdict(case: Case, guess, points: list):
     try:
         guards = strategy.verdict_guards(case.problem, guess[1])
         return strategy.local_verdict(case.problem, guards, points) if guards and points else None
-    except Exception:  # noqa: BLE001
+    except Exception:  # noqa: BLE001 - no verdict: the full solve records what fails
         return None
 
 
