@@ -4,7 +4,7 @@ variable bounds. From a start near the answer (a grid neighbour's point of local
 it ends in a few Jacobians at a root (every constraint met: a gait to certify), or at a
 stationary point of the violation with a violation well above the solver's tolerance: a point of
 local infeasibility, the kind of verdict IPOPT's restoration phase gives (it minimises the l1
-violation), at a tenth of its cost; otherwise it gives no verdict. NumPy only."""
+violation), at a sixth to a tenth of its cost; otherwise it gives no verdict. NumPy only."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Gauss-Newton steps before the fit gives up without a verdict (from a neighbour's point of
-#: local infeasibility the atlas's fits end in 3-30)
+#: local infeasibility the atlas's fits end in a median of 11 steps, at most 53)
 STEPS = 60
 
 #: a point is stationary when the largest entry of the projected gradient of phi is below this
