@@ -4,7 +4,9 @@ variable bounds. From a start near the answer (a grid neighbour's point of local
 it ends in a few Jacobians at a root (every constraint met: a gait to certify), or at a
 stationary point of the violation with a violation well above the solver's tolerance: a point of
 local infeasibility, the kind of verdict IPOPT's restoration phase gives (it minimises the l1
-violation), at a sixth to a tenth of its cost; otherwise it gives no verdict. NumPy only."""
+violation), at a sixth to a tenth of its cost; otherwise it gives no verdict. NumPy only:
+scipy's bounded ``least_squares`` on the same system took 45-120 ms a verdict
+(benchmarks/README.md), no cheaper than IPOPT's."""
 
 from __future__ import annotations
 
