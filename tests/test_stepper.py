@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 
+from tslip_opt import dop853 as dop
 from tslip_opt import simulate as sim
 from tslip_opt import solver as sv
 from tslip_opt.model import PARAM_INDEX, parameter_vector
@@ -202,6 +203,21 @@ def scipy_compression(X0, P, law):
         dense_output=True,
         events=events,
     )
+
+
+def test_the_method_coefficients_are_those_of_scipys_public_dop853_class():
+    """``dop853`` holds scipy's coefficients digit for digit (its public ``DOP853`` class's), so
+    the stepper needs no private scipy module and a scipy that changed them would show here."""
+    n = dop.N_STAGES
+    a = np.zeros((dop.N_STAGES_EXTENDED, dop.N_STAGES_EXTENDED))
+    for s, row in enumerate(dop.A):
+        a[s, :s] = row
+    assert (n, dop.ERROR_ESTIMATOR_ORDER) == (DOP853.n_stages, DOP853.error_estimator_order)
+    assert np.array_equal(a[:n, :n], DOP853.A) and np.array_equal(a[n + 1 :], DOP853.A_EXTRA)
+    assert np.array_equal(dop.C[:n], DOP853.C) and np.array_equal(dop.C[n + 1 :], DOP853.C_EXTRA)
+    for name in ("B", "E3", "E5", "D"):
+        assert np.array_equal(getattr(dop, name), getattr(DOP853, name)), name
+    assert dop.INTERPOLATOR_POWER == len(dop.D) + 3
 
 
 def test_steps_events_and_dense_output_are_those_of_scipy_dop853(solved):

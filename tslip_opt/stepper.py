@@ -9,10 +9,10 @@ scipy's ``DOP853`` does), the 3 extra stages of the 7-row dense output and the g
 step's end; two small functions give the right-hand side and guards at a point and the guards
 on a dense segment (event location). A small Python driver does what ``solve_ivp`` does between
 steps (the same step-size control, initial step and event rules; the coefficients and control
-constants imported from scipy's ``_ivp`` modules, so a scipy that changes them changes both
-paths alike), through ``Function.buffer`` (no conversion per call) with buffers per thread. The
-events, the dense output and the results agree with scipy's to rounding, the step sizes to
-~1e-7 (scipy's error estimate is a difference of stages: tests/test_stepper.py).
+constants scipy's, written out in ``dop853``: no private scipy module), through
+``Function.buffer`` (no conversion per call) with buffers per thread. The events, the dense
+output and the results agree with scipy's to rounding, the step sizes to ~1e-7
+(scipy's error estimate is a difference of stages: tests/test_stepper.py).
 """
 
 from __future__ import annotations
@@ -25,14 +25,14 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import DOP853
-from scipy.integrate._ivp import dop853_coefficients as dop
-from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
 from scipy.optimize import brentq
+
+from . import dop853 as dop
+from .dop853 import MAX_FACTOR, MIN_FACTOR, SAFETY
 
 EPS = np.finfo(float).eps
 ROOT_TOL = 4 * EPS  # solve_ivp's brentq tolerances (xtol and rtol) for event times
-ERROR_EXPONENT = -1 / (DOP853.error_estimator_order + 1)
+ERROR_EXPONENT = -1 / (dop.ERROR_ESTIMATOR_ORDER + 1)
 
 
 def _horner(x, rows):
@@ -109,11 +109,11 @@ def _stages(rhs, t, h, y, f, P):
     the derivative at the step's end, then the 3 dense-output stages (from ``y_old``)."""
     K = [f]
     for s in range(1, dop.N_STAGES):
-        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s, :s], h), P))
+        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s], h), P))
     y_new = y + h * _combine(K, dop.B)
     K.append(rhs(t + h, y_new, P))
     for s in range(dop.N_STAGES + 1, dop.N_STAGES_EXTENDED):
-        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s, :s], h), P))
+        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s], h), P))
     return y_new, K
 
 
@@ -322,7 +322,7 @@ class Stepper:
         if d1 <= 1e-15 and d2 <= 1e-15:
             h1 = max(1e-6, h0 * 1e-3)
         else:
-            h1 = (0.01 / max(d1, d2)) ** (1 / (DOP853.error_estimator_order + 1))
+            h1 = (0.01 / max(d1, d2)) ** (1 / (dop.ERROR_ESTIMATOR_ORDER + 1))
         return min(100 * h0, h1, interval)
 
     def _advance(self, run: _Run, t, h_abs, t_bound):
