@@ -67,7 +67,8 @@ def _sorted(multipliers):
 
 def test_zero_gains_closed_loop_multipliers_equal_open_loop(vpa):
     stab = vpa[0].stability
-    open_loop, closed = stab["open_loop"], stab["closed_loop"]
+    open_loop, closed = stab, stab["closed_loop"]  # exact VP: the top level is the open loop
+    assert "open_loop" not in stab  # written once
     assert closed["gains"] == ZERO and closed["fd_difference"] < 1e-6
     assert np.allclose(
         _sorted(closed["multipliers"]), _sorted(open_loop["multipliers"]), atol=1e-12
@@ -116,7 +117,7 @@ def test_world_frame_vp_keeps_its_conserved_multiplier_under_designed_feedback(v
     assert closed["designed"] == list(FREE)
     ((re, im),) = closed["excluded_neutral"]
     assert abs(re - 1) < 1e-6 and abs(im) < 1e-6
-    assert closed["spectral_radius"] < 1 < sol.stability["open_loop"]["spectral_radius"]
+    assert closed["spectral_radius"] < 1 < sol.stability["spectral_radius"]
     assert closed["verdict"].startswith("stable up to the conserved quantities")
     assert "cannot be asymptotically stable" in closed["verdict"]
 

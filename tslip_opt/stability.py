@@ -383,12 +383,16 @@ def touchdown_fd(solution, law, check: bool = True) -> dict:
 def stability(solution, law) -> dict:
     """Floquet analysis of a certified solution (see module docstring): with the exact VP
     torque from the apex map's event-aware sensitivities alone (no re-simulation; the top level
-    is the open loop), otherwise by finite differences at touch-down (with the apex map's for
-    a closed loop)."""
+    is the open loop, written once: no ``open_loop`` copy of it), otherwise by finite
+    differences at touch-down (with the apex map's for a closed loop)."""
     if solution.problem.vp.mode == "exact":
         result = loops(solution, law, simulated=False)
         radius = result["open_loop"]["spectral_radius"]
-        return {**result["open_loop"], "sensitivity_spectral_radius": radius, **result}
+        return {
+            **result["open_loop"],
+            "sensitivity_spectral_radius": radius,
+            "closed_loop": result["closed_loop"],
+        }
     out = touchdown_fd(solution, law)
     if solution.problem.control is None:
         return {**out, "open_loop": out, "closed_loop": None}

@@ -237,7 +237,13 @@ SOLUTION_FIELDS: list[Field] = [
     ),
     ("stability.sensitivity_event_residual", "-", "event residual of the sensitivity map", True),
     ("stability.sensitivity_spectral_radius", "-", "spectral radius from the sensitivities", True),
-    ("stability.open_loop.*", "-", "the open loop's record (the fields above)", False),
+    (
+        "stability.open_loop.*",
+        "-",
+        "the apex map's open loop (the fields above) where the top level is not it: other "
+        "torques than the exact VP's, and after `tslip-opt stabilize`",
+        False,
+    ),
     (
         "stability.closed_loop",
         "-",
