@@ -188,13 +188,19 @@ def _guard_values(t, X, p, law):
     return np.array(guard_list(t, X.tolist() if X.ndim == 1 else X, p, law))
 
 
-def scaled_guards(t, X, p, law):
-    """The take-off guards divided by their characteristic sizes (m, m/s, and N/m for the exact
-    VP's GRF factor or N for GRF_y), as the NLP scales them."""
+def guard_scales(p, law) -> np.ndarray:
+    """The take-off guards' characteristic sizes (m, m/s, and N/m for the exact VP's GRF factor
+    or N for GRF_y), as the NLP scales them."""
     l0, g = p["leg_rest_length"], p["gravity"]
     grf_scale = p["leg_stiffness"] if isinstance(law, VPTorque) else p["mass"] * g
-    scales = np.array([l0, np.sqrt(g * l0), grf_scale])
-    values = _guard_values(t, X, p, law)
+    return np.array([l0, np.sqrt(g * l0), grf_scale])
+
+
+def scaled_guards(t, X, p, law, values=None):
+    """The take-off guards divided by ``guard_scales`` (``values``: the guards, if already
+    evaluated at (t, X))."""
+    scales = guard_scales(p, law)
+    values = _guard_values(t, X, p, law) if values is None else values
     return values / (scales if values.ndim == 1 else scales[:, None])
 
 
@@ -232,6 +238,8 @@ class Step:
     step_length: float = np.nan
     flight_clearance_min: float = np.nan  # lowest foot height strictly inside flight (m)
     segments: list = field(default_factory=list)  # dense stance solutions (DenseOutput)
+    # each stance phase's scan for hidden guard crossings: (times, states (6, n), guards (3, n))
+    scans: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -256,10 +264,19 @@ class Step:
         return out
 
 
-def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
-    """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over."""
+def guard_scan(sol, t0, t1, guard_fn) -> tuple:
+    """(times, states (6, n), guards (3, n)) at ``SCAN_POINTS`` even times on [t0, t1] of the
+    dense solution ``sol``, all samples at once."""
     ts = np.linspace(t0, t1, SCAN_POINTS)
-    values = guard_fn(ts, sol(ts)).T  # (SCAN_POINTS, 3), all samples at once
+    states = sol(ts)
+    return ts, states, guard_fn(ts, states)
+
+
+def _first_hidden_crossing(sol, t0, t1, guard_fn, active, scan=None):
+    """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over
+    (``scan``: ``guard_scan`` of the interval, if already made)."""
+    ts, _, values = scan or guard_scan(sol, t0, t1, guard_fn)
+    values = values.T  # (SCAN_POINTS, 3)
     best = None
     for j in active:
         neg = np.nonzero(values[1:-1, j] < 0)[0]
@@ -360,7 +377,8 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
             "early_takeoff",
             f"a take-off guard reached zero before midstance at t = {t_ms:.6f} s",
         )
-    hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2))
+    step.scans.append(guard_scan(comp_sol, 0.0, t_ms, guards))
+    hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2), step.scans[-1])
     if hidden is not None:
         return _fail(
             step,
@@ -376,7 +394,8 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     if dec.event is None:
         return _fail(step, "no_takeoff", "no take-off guard reached zero in decompression")
     t_to, j_to = dec.event[0], DECOMPRESSION_EVENTS[dec.event[1]][0]
-    hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2))
+    step.scans.append(guard_scan(dec_sol, t_ms, t_to, guards))
+    hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2), step.scans[-1])
     if hidden is not None and hidden[0] < t_to:
         t_to, j_to = hidden
     step.t_takeoff, step.takeoff_condition = t_to, GUARD_NAMES[j_to]

@@ -82,11 +82,19 @@ class DenseOutput:
         return np.ascontiguousarray(np.moveaxis(self.F, 0, -1))
 
     def __call__(self, t):
-        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
+        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``: the
+        operations of ``_horner`` in place (no temporary arrays a row)."""
         t = np.asarray(t, dtype=float)
         seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
         x = (t - self.t_old[seg]) / self.h[seg]
-        return _horner(x, np.take(self._rows, seg, axis=-1)) + self.y_old[seg].T
+        factors = (x, 1 - x)
+        rows = np.take(self._rows, seg, axis=-1)
+        y = rows[-1] * x  # (0 + row) x: the sum with zero is the row itself
+        for i in range(1, len(rows)):
+            y += rows[-1 - i]
+            y *= factors[i % 2]
+        y += self.y_old[seg].T
+        return y
 
 
 @dataclass(frozen=True, eq=False)

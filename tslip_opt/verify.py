@@ -74,18 +74,30 @@ def dense_stance(step: Step, n: int = DENSE_POINTS) -> np.ndarray:
     )
 
 
+def dense_samples(step: Step, n: int = DENSE_POINTS) -> tuple:
+    """(times, states (6, len), guards (3, len) or None) on ``dense_stance``: the simulator's
+    scans for hidden guard crossings (``Step.scans``) when they are at these very times (the
+    state at midstance the compression's, as ``Step.state`` gives it), else states evaluated
+    (and no guards)."""
+    ts = dense_stance(step, n)
+    if len(step.scans) == 2:
+        (t0, X0, G0), (t1, X1, G1) = step.scans
+        if len(ts) == len(t0) + len(t1) - 1 and np.array_equal(ts, np.r_[t0, t1[1:]]):
+            return ts, np.c_[X0, X1[:, 1:]], np.c_[G0, G1[:, 1:]]
+    return ts, step.state(ts).T, None
+
+
 def dense_checks(step: Step, law, vp, failures: list) -> tuple[dict, float]:
     """The guards' minima and the VP focus residual on the dense stance of ``step`` (``vp``:
     the problem's VP section); each failure appended to ``failures`` in physical terms."""
     p = step.params
     mg = p["mass"] * p["gravity"]
-    ts = dense_stance(step)
-    S = step.state(ts).T  # (6, n): the simulator's functions broadcast over samples
+    ts, S, values = dense_samples(step)  # (6, n): the simulator's functions broadcast
     decomp = ts > step.t_midstance
     leg = leg_state(S, p)  # shared by the torque law and the GRF
     grfs = sim_grf(S, law(ts, S, p, leg), p, law.damper, leg).T
     # exact VP: the GRF guard without its root shared with the leg-length guard, as in the NLP
-    guards = scaled_guards(ts, S, p, law)
+    guards = scaled_guards(ts, S, p, law, values)
     minima = {"leg_length": float(guards[0, 1:].min()), "apex": float(guards[1, decomp].min()),
               "grf": float(guards[2].min())}
     for name, value in minima.items():
@@ -172,10 +184,10 @@ def sample_trajectory(step: Step, law, frame: str, flight_points: int = 100) -> 
     if not step.ok:
         return {}
     p = step.params
-    ts = np.r_[
-        dense_stance(step), np.linspace(step.t_takeoff, step.t_touchdown, flight_points + 1)[1:]
-    ]
-    states = step.state(ts)
+    stance_ts, stance_states, _ = dense_samples(step)
+    flight_ts = np.linspace(step.t_takeoff, step.t_touchdown, flight_points + 1)[1:]
+    ts = np.r_[stance_ts, flight_ts]
+    states = np.r_[stance_states.T, step.state(flight_ts)]  # (n, 6), as Step.state gives
     phase = np.where(ts <= step.t_midstance, 0, np.where(ts <= step.t_takeoff, 1, 2))
     stance = phase < 2
     S = states.T
