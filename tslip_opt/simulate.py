@@ -213,13 +213,6 @@ def flight_state(X, t, p):
     )
 
 
-def foot_height(X, p):
-    """Height of the foot with the leg held at the touch-down angle (m)."""
-    return (
-        X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
-    )
-
-
 @dataclass
 class Step:
     """One simulated step; times in s since touch-down; ``status`` says how it ended."""
@@ -407,6 +400,16 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     return _flight(step, X_to, p) if touchdown else step
 
 
+def _flight_foot_height(X, p):
+    """The height of the foot with the leg held at the touch-down angle (m) in the ballistic
+    flight from ``X`` (``flight_state``'s height and pitch), as a function of the time since
+    ``X`` (a float, as a root finder's steps ask it, or an array)."""
+    y, pitch, vy, pitch_rate = X[1], X[2], X[4], X[5]
+    g, r = p["gravity"], p["hip_to_com"]
+    offset = p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+    return lambda t: y + vy * t - g * t**2 / 2 - r * np.sin(pitch + pitch_rate * t) - offset
+
+
 def flight_to_touchdown(X, p, alpha=None):
     """The first touch-down after the flight state ``X`` with the leg held at ``alpha`` (default:
     the parameters' touch-down angle): (flight time s, touch-down state in the new foot's frame,
@@ -414,7 +417,7 @@ def flight_to_touchdown(X, p, alpha=None):
     saying why there is none."""
     alpha = p["touchdown_alpha"] if alpha is None else alpha
     p = {**p, "touchdown_alpha": alpha}
-    h = lambda t: foot_height(flight_state(X, t, p), p)  # noqa: E731
+    h = _flight_foot_height(X, p)
     g = p["gravity"]
     # upper bound: the CoM term alone (hip term bounded by r_HC) is below the ground offset
     c = X[1] + p["hip_to_com"] - p["leg_rest_length"] * np.sin(alpha)

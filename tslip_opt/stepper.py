@@ -85,10 +85,12 @@ class DenseOutput:
         """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``: the
         operations of ``_horner`` in place (no temporary arrays a row)."""
         t = np.asarray(t, dtype=float)
-        seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
+        # the segment of each time (np.clip's bounds by ufuncs: its wrapper costs more than the
+        # clipping at the few times of a root finder's steps)
+        seg = np.minimum(np.maximum(self.ts.searchsorted(t, side="left") - 1, 0), len(self.h) - 1)
         x = (t - self.t_old[seg]) / self.h[seg]
         factors = (x, 1 - x)
-        rows = np.take(self._rows, seg, axis=-1)
+        rows = self._rows.take(seg, axis=-1)
         y = rows[-1] * x  # (0 + row) x: the sum with zero is the row itself
         for i in range(1, len(rows)):
             y += rows[-1 - i]
