@@ -13,6 +13,7 @@ from scipy.integrate import DOP853, solve_ivp
 from tslip_opt import dop853 as dop
 from tslip_opt import simulate as sim
 from tslip_opt import solver as sv
+from tslip_opt import stepper
 from tslip_opt.model import PARAM_INDEX, parameter_vector
 from tslip_opt.spec import SpecError, load_problem
 from tslip_opt.transcription import state_scale
@@ -238,6 +239,22 @@ def test_steps_events_and_dense_output_are_those_of_scipy_dop853(solved):
         p = sim._params(P)
         scale = state_scale(p["leg_rest_length"], p["gravity"], 0.0)[:, None]
         assert np.max(np.abs(new.sol(ts) - ref.sol(ts)) / scale) < 1e-12
+
+
+def test_dense_output_at_times_in_order_and_in_any_order_is_the_same(solved, rng):
+    """Times in order (a grid: segments gathered as blocks) and the same times shuffled or
+    one at a time (gathered by index) give the same states, bit for bit."""
+    sol = solved["vpa_4"]
+    phase = sim._vp_stepper(torque_law(sol)).integrate(
+        0.0, sol.touchdown_state, 2.0, sol.params, sim.COMPRESSION_EVENTS
+    )
+    dense = phase.sol
+    ts = np.linspace(dense.ts[0], dense.ts[-1], 4 * stepper.BLOCK_MIN_TIMES)
+    order = rng.permutation(len(ts))
+    grid = dense(ts)
+    assert np.array_equal(grid[:, order], dense(ts[order]))
+    assert np.array_equal(grid[:, 7], dense(ts[7]))
+    assert np.array_equal(grid[:, :9], dense(ts[:9]))
 
 
 @pytest.mark.parametrize("structure", STRUCTURES, ids=str)

@@ -31,6 +31,9 @@ from . import dop853 as dop
 from .dop853 import MAX_FACTOR, MIN_FACTOR, SAFETY
 
 EPS = np.finfo(float).eps
+#: from this many times on, a dense output evaluated at times in order gathers its segments'
+#: coefficients as blocks (below it the check costs more than it saves)
+BLOCK_MIN_TIMES = 64
 ROOT_TOL = 4 * EPS  # solve_ivp's brentq tolerances (xtol and rtol) for event times
 ERROR_EXPONENT = -1 / (dop.ERROR_ESTIMATOR_ORDER + 1)
 
@@ -90,13 +93,22 @@ class DenseOutput:
         seg = np.minimum(np.maximum(self.ts.searchsorted(t, side="left") - 1, 0), len(self.h) - 1)
         x = (t - self.t_old[seg]) / self.h[seg]
         factors = (x, 1 - x)
-        rows = self._rows.take(seg, axis=-1)
+        rows, y_old = self._gathered(seg)
         y = rows[-1] * x  # (0 + row) x: the sum with zero is the row itself
         for i in range(1, len(rows)):
             y += rows[-1 - i]
             y *= factors[i % 2]
-        y += self.y_old[seg].T
+        y += y_old
         return y
+
+    def _gathered(self, seg) -> tuple:
+        """The coefficient rows (7, states, times) and start states (states, times) of the
+        segments ``seg``: for many times in order (samples on a grid), each segment's repeated
+        as a block (half the time of a gather by index), else gathered by index."""
+        if seg.ndim == 1 and len(seg) > BLOCK_MIN_TIMES and (seg[1:] >= seg[:-1]).all():
+            counts = np.bincount(seg, minlength=len(self.h))
+            return np.repeat(self._rows, counts, axis=-1), np.repeat(self.y_old.T, counts, axis=1)
+        return self._rows.take(seg, axis=-1), self.y_old[seg].T
 
 
 @dataclass(frozen=True, eq=False)
