@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .model import GUARD_NAMES, PARAM_NAMES
-from .stepper import DenseOutput, Phase, Stepper
+from .stepper import BLOCK_MIN_TIMES, DenseOutput, Phase, Stepper
 
 RTOL, ATOL = 1e-11, 1e-12
 SCAN_POINTS = 400  # dense-output samples per stance phase for hidden guard crossings
@@ -238,22 +238,33 @@ class Step:
     def ok(self) -> bool:
         return self.status == "ok"
 
-    def state(self, t):
-        """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty((len(t), 6))
-        comp, dec, fl = (
+    def _phases(self, t) -> tuple:
+        """Which of the times ``t`` are in compression, decompression and flight: slices for
+        many times in order (a grid), else masks."""
+        if len(t) > BLOCK_MIN_TIMES and self.t_midstance <= self.t_takeoff and (
+            t[1:] >= t[:-1]
+        ).all():
+            ends = t.searchsorted([self.t_midstance, self.t_takeoff], side="right")
+            return slice(0, ends[0]), slice(ends[0], ends[1]), slice(ends[1], None)
+        return (
             t <= self.t_midstance,
             (t > self.t_midstance) & (t <= self.t_takeoff),
             t > self.t_takeoff,
         )
-        if comp.any():
-            out[comp] = self.segments[0](t[comp]).T
-        if dec.any():
-            out[dec] = self.segments[1](t[dec]).T
-        if fl.any():
+
+    def state(self, t):
+        """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((len(t), 6))
+        comp, dec, fl = self._phases(t)
+        for k, part in enumerate((comp, dec)):
+            times = t[part]
+            if len(times):
+                out[part] = self.segments[k](times).T
+        times = t[fl]
+        if len(times):
             X_to = self.segments[1](self.t_takeoff)
-            out[fl] = flight_state(X_to[:, None], t[fl] - self.t_takeoff, self.params).T
+            out[fl] = flight_state(X_to[:, None], times - self.t_takeoff, self.params).T
         return out
 
 
