@@ -145,6 +145,7 @@ _LOCAL = struct.Struct("<4s5H3L2H")
 _CENTRAL = struct.Struct("<4s6H3L5H2L")
 _END = struct.Struct("<4s4H2LH")
 _DOS_DATE = 33
+_UNIX_20 = 3 << 8 | 20  # "version made by": Unix (3), version 2.0 (as zipfile writes it)
 
 
 def _npy_bytes(array: np.ndarray, headers: dict) -> bytes:
@@ -174,8 +175,9 @@ def npz_bytes(arrays: dict) -> bytes:
         # version 2.0 needed, no flags, stored, time 00:00, the date, CRC, sizes, name, no extra
         common = (20, 0, 0, 0, _DOS_DATE, zlib.crc32(data), len(data), len(data), len(name), 0)
         members += [_LOCAL.pack(b"PK\x03\x04", *common), name, data]
-        # made by version 2.0, no comment, disk 0, no internal attributes, mode rw-------
-        central += [_CENTRAL.pack(b"PK\x01\x02", 20, *common, 0, 0, 0, 0o600 << 16, offset), name]
+        # made by version 2.0 on Unix, no comment, disk 0, no internal attributes, mode rw-------
+        central += [_CENTRAL.pack(b"PK\x01\x02", _UNIX_20, *common, 0, 0, 0, 0o600 << 16, offset)]
+        central.append(name)
         offset += _LOCAL.size + len(name) + len(data)
     directory = b"".join(central)
     end = _END.pack(b"PK\x05\x06", 0, 0, len(arrays), len(arrays), len(directory), offset, 0)
