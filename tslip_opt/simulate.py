@@ -241,9 +241,11 @@ class Step:
     def _phases(self, t) -> tuple:
         """Which of the times ``t`` are in compression, decompression and flight: slices for
         many times in order (a grid), else masks."""
-        if len(t) > BLOCK_MIN_TIMES and self.t_midstance <= self.t_takeoff and (
-            t[1:] >= t[:-1]
-        ).all():
+        if (
+            len(t) > BLOCK_MIN_TIMES
+            and self.t_midstance <= self.t_takeoff
+            and (t[1:] >= t[:-1]).all()
+        ):
             ends = t.searchsorted([self.t_midstance, self.t_takeoff], side="right")
             return slice(0, ends[0]), slice(ends[0], ends[1]), slice(ends[1], None)
         return (
