@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 
+from tslip_opt import dop853 as dop
 from tslip_opt import simulate as sim
 from tslip_opt import solver as sv
+from tslip_opt import stepper
 from tslip_opt.model import PARAM_INDEX, parameter_vector
 from tslip_opt.spec import SpecError, load_problem
 from tslip_opt.transcription import state_scale
@@ -204,6 +206,21 @@ def scipy_compression(X0, P, law):
     )
 
 
+def test_the_method_coefficients_are_those_of_scipys_public_dop853_class():
+    """``dop853`` holds scipy's coefficients digit for digit (its public ``DOP853`` class's), so
+    the stepper needs no private scipy module and a scipy that changed them would show here."""
+    n = dop.N_STAGES
+    a = np.zeros((dop.N_STAGES_EXTENDED, dop.N_STAGES_EXTENDED))
+    for s, row in enumerate(dop.A):
+        a[s, :s] = row
+    assert (n, dop.ERROR_ESTIMATOR_ORDER) == (DOP853.n_stages, DOP853.error_estimator_order)
+    assert np.array_equal(a[:n, :n], DOP853.A) and np.array_equal(a[n + 1 :], DOP853.A_EXTRA)
+    assert np.array_equal(dop.C[:n], DOP853.C) and np.array_equal(dop.C[n + 1 :], DOP853.C_EXTRA)
+    for name in ("B", "E3", "E5", "D"):
+        assert np.array_equal(getattr(dop, name), getattr(DOP853, name)), name
+    assert dop.INTERPOLATOR_POWER == len(dop.D) + 3
+
+
 def test_steps_events_and_dense_output_are_those_of_scipy_dop853(solved):
     """One phase on the traced step against ``solve_ivp`` itself (compression of the solved
     gaits): the same number of accepted steps of the same sizes (to 1e-6: scipy's error
@@ -222,6 +239,22 @@ def test_steps_events_and_dense_output_are_those_of_scipy_dop853(solved):
         p = sim._params(P)
         scale = state_scale(p["leg_rest_length"], p["gravity"], 0.0)[:, None]
         assert np.max(np.abs(new.sol(ts) - ref.sol(ts)) / scale) < 1e-12
+
+
+def test_dense_output_at_times_in_order_and_in_any_order_is_the_same(solved, rng):
+    """Times in order (a grid: segments gathered as blocks) and the same times shuffled or
+    one at a time (gathered by index) give the same states, bit for bit."""
+    sol = solved["vpa_4"]
+    phase = sim._vp_stepper(torque_law(sol)).integrate(
+        0.0, sol.touchdown_state, 2.0, sol.params, sim.COMPRESSION_EVENTS
+    )
+    dense = phase.sol
+    ts = np.linspace(dense.ts[0], dense.ts[-1], 4 * stepper.BLOCK_MIN_TIMES)
+    order = rng.permutation(len(ts))
+    grid = dense(ts)
+    assert np.array_equal(grid[:, order], dense(ts[order]))
+    assert np.array_equal(grid[:, 7], dense(ts[7]))
+    assert np.array_equal(grid[:, :9], dense(ts[:9]))
 
 
 @pytest.mark.parametrize("structure", STRUCTURES, ids=str)

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .model import GUARD_NAMES, PARAM_NAMES
-from .stepper import DenseOutput, Phase, Stepper
+from .stepper import BLOCK_MIN_TIMES, DenseOutput, Phase, Stepper
 
 RTOL, ATOL = 1e-11, 1e-12
 SCAN_POINTS = 400  # dense-output samples per stance phase for hidden guard crossings
@@ -188,13 +188,19 @@ def _guard_values(t, X, p, law):
     return np.array(guard_list(t, X.tolist() if X.ndim == 1 else X, p, law))
 
 
-def scaled_guards(t, X, p, law):
-    """The take-off guards divided by their characteristic sizes (m, m/s, and N/m for the exact
-    VP's GRF factor or N for GRF_y), as the NLP scales them."""
+def guard_scales(p, law) -> np.ndarray:
+    """The take-off guards' characteristic sizes (m, m/s, and N/m for the exact VP's GRF factor
+    or N for GRF_y), as the NLP scales them."""
     l0, g = p["leg_rest_length"], p["gravity"]
     grf_scale = p["leg_stiffness"] if isinstance(law, VPTorque) else p["mass"] * g
-    scales = np.array([l0, np.sqrt(g * l0), grf_scale])
-    values = _guard_values(t, X, p, law)
+    return np.array([l0, np.sqrt(g * l0), grf_scale])
+
+
+def scaled_guards(t, X, p, law, values=None):
+    """The take-off guards divided by ``guard_scales`` (``values``: the guards, if already
+    evaluated at (t, X))."""
+    scales = guard_scales(p, law)
+    values = _guard_values(t, X, p, law) if values is None else values
     return values / (scales if values.ndim == 1 else scales[:, None])
 
 
@@ -204,13 +210,6 @@ def flight_state(X, t, p):
     g = p["gravity"]
     return np.array(
         np.broadcast_arrays(x + vx * t, y + vy * t - g * t**2 / 2, phi + om * t, vx, vy - g * t, om)
-    )
-
-
-def foot_height(X, p):
-    """Height of the foot with the leg held at the touch-down angle (m)."""
-    return (
-        X[1] - p["hip_to_com"] * np.sin(X[2]) - p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
     )
 
 
@@ -232,34 +231,58 @@ class Step:
     step_length: float = np.nan
     flight_clearance_min: float = np.nan  # lowest foot height strictly inside flight (m)
     segments: list = field(default_factory=list)  # dense stance solutions (DenseOutput)
+    # each stance phase's scan for hidden guard crossings: (times, states (6, n), guards (3, n))
+    scans: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
 
-    def state(self, t):
-        """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty((len(t), 6))
-        comp, dec, fl = (
+    def _phases(self, t) -> tuple:
+        """Which of the times ``t`` are in compression, decompression and flight: slices for
+        many times in order (a grid), else masks."""
+        if (
+            len(t) > BLOCK_MIN_TIMES
+            and self.t_midstance <= self.t_takeoff
+            and (t[1:] >= t[:-1]).all()
+        ):
+            ends = t.searchsorted([self.t_midstance, self.t_takeoff], side="right")
+            return slice(0, ends[0]), slice(ends[0], ends[1]), slice(ends[1], None)
+        return (
             t <= self.t_midstance,
             (t > self.t_midstance) & (t <= self.t_takeoff),
             t > self.t_takeoff,
         )
-        if comp.any():
-            out[comp] = self.segments[0](t[comp]).T
-        if dec.any():
-            out[dec] = self.segments[1](t[dec]).T
-        if fl.any():
+
+    def state(self, t):
+        """States (len(t), 6) at times ``t`` over the step: dense stance, analytic flight."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((len(t), 6))
+        comp, dec, fl = self._phases(t)
+        for k, part in enumerate((comp, dec)):
+            times = t[part]
+            if len(times):
+                out[part] = self.segments[k](times).T
+        times = t[fl]
+        if len(times):
             X_to = self.segments[1](self.t_takeoff)
-            out[fl] = flight_state(X_to[:, None], t[fl] - self.t_takeoff, self.params).T
+            out[fl] = flight_state(X_to[:, None], times - self.t_takeoff, self.params).T
         return out
 
 
-def _first_hidden_crossing(sol, t0, t1, guard_fn, active):
-    """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over."""
+def guard_scan(sol, t0, t1, guard_fn) -> tuple:
+    """(times, states (6, n), guards (3, n)) at ``SCAN_POINTS`` even times on [t0, t1] of the
+    dense solution ``sol``, all samples at once."""
     ts = np.linspace(t0, t1, SCAN_POINTS)
-    values = guard_fn(ts, sol(ts)).T  # (SCAN_POINTS, 3), all samples at once
+    states = sol(ts)
+    return ts, states, guard_fn(ts, states)
+
+
+def _first_hidden_crossing(sol, t0, t1, guard_fn, active, scan=None):
+    """First root in (t0, t1) of any guard in ``active`` that the event finder stepped over
+    (``scan``: ``guard_scan`` of the interval, if already made)."""
+    ts, _, values = scan or guard_scan(sol, t0, t1, guard_fn)
+    values = values.T  # (SCAN_POINTS, 3)
     best = None
     for j in active:
         neg = np.nonzero(values[1:-1, j] < 0)[0]
@@ -360,7 +383,8 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
             "early_takeoff",
             f"a take-off guard reached zero before midstance at t = {t_ms:.6f} s",
         )
-    hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2))
+    step.scans.append(guard_scan(comp_sol, 0.0, t_ms, guards))
+    hidden = _first_hidden_crossing(comp_sol, 0.0, t_ms, guards, (0, 2), step.scans[-1])
     if hidden is not None:
         return _fail(
             step,
@@ -376,7 +400,8 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     if dec.event is None:
         return _fail(step, "no_takeoff", "no take-off guard reached zero in decompression")
     t_to, j_to = dec.event[0], DECOMPRESSION_EVENTS[dec.event[1]][0]
-    hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2))
+    step.scans.append(guard_scan(dec_sol, t_ms, t_to, guards))
+    hidden = _first_hidden_crossing(dec_sol, t_ms, t_to, guards, (0, 1, 2), step.scans[-1])
     if hidden is not None and hidden[0] < t_to:
         t_to, j_to = hidden
     step.t_takeoff, step.takeoff_condition = t_to, GUARD_NAMES[j_to]
@@ -388,6 +413,16 @@ def simulate_step(td_state, P, law, t_max: float = 2.0, touchdown: bool = True) 
     return _flight(step, X_to, p) if touchdown else step
 
 
+def _flight_foot_height(X, p):
+    """The height of the foot with the leg held at the touch-down angle (m) in the ballistic
+    flight from ``X`` (``flight_state``'s height and pitch), as a function of the time since
+    ``X`` (a float, as a root finder's steps ask it, or an array)."""
+    y, pitch, vy, pitch_rate = X[1], X[2], X[4], X[5]
+    g, r = p["gravity"], p["hip_to_com"]
+    offset = p["leg_rest_length"] * np.sin(p["touchdown_alpha"])
+    return lambda t: y + vy * t - g * t**2 / 2 - r * np.sin(pitch + pitch_rate * t) - offset
+
+
 def flight_to_touchdown(X, p, alpha=None):
     """The first touch-down after the flight state ``X`` with the leg held at ``alpha`` (default:
     the parameters' touch-down angle): (flight time s, touch-down state in the new foot's frame,
@@ -395,7 +430,7 @@ def flight_to_touchdown(X, p, alpha=None):
     saying why there is none."""
     alpha = p["touchdown_alpha"] if alpha is None else alpha
     p = {**p, "touchdown_alpha": alpha}
-    h = lambda t: foot_height(flight_state(X, t, p), p)  # noqa: E731
+    h = _flight_foot_height(X, p)
     g = p["gravity"]
     # upper bound: the CoM term alone (hip term bounded by r_HC) is below the ground offset
     c = X[1] + p["hip_to_com"] - p["leg_rest_length"] * np.sin(alpha)

@@ -9,10 +9,10 @@ scipy's ``DOP853`` does), the 3 extra stages of the 7-row dense output and the g
 step's end; two small functions give the right-hand side and guards at a point and the guards
 on a dense segment (event location). A small Python driver does what ``solve_ivp`` does between
 steps (the same step-size control, initial step and event rules; the coefficients and control
-constants imported from scipy's ``_ivp`` modules, so a scipy that changes them changes both
-paths alike), through ``Function.buffer`` (no conversion per call) with buffers per thread. The
-events, the dense output and the results agree with scipy's to rounding, the step sizes to
-~1e-7 (scipy's error estimate is a difference of stages: tests/test_stepper.py).
+constants scipy's, written out in ``dop853``: no private scipy module), through
+``Function.buffer`` (no conversion per call) with buffers per thread. The events, the dense
+output and the results agree with scipy's to rounding, the step sizes to ~1e-7
+(scipy's error estimate is a difference of stages: tests/test_stepper.py).
 """
 
 from __future__ import annotations
@@ -25,14 +25,17 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import DOP853
-from scipy.integrate._ivp import dop853_coefficients as dop
-from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
 from scipy.optimize import brentq
 
+from . import dop853 as dop
+from .dop853 import MAX_FACTOR, MIN_FACTOR, SAFETY
+
 EPS = np.finfo(float).eps
+#: from this many times on, a dense output evaluated at times in order gathers its segments'
+#: coefficients as blocks (below it the check costs more than it saves)
+BLOCK_MIN_TIMES = 64
 ROOT_TOL = 4 * EPS  # solve_ivp's brentq tolerances (xtol and rtol) for event times
-ERROR_EXPONENT = -1 / (DOP853.error_estimator_order + 1)
+ERROR_EXPONENT = -1 / (dop.ERROR_ESTIMATOR_ORDER + 1)
 
 
 def _horner(x, rows):
@@ -82,11 +85,30 @@ class DenseOutput:
         return np.ascontiguousarray(np.moveaxis(self.F, 0, -1))
 
     def __call__(self, t):
-        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``."""
+        """States (states,) at a time or (states, len(t)) at times, as ``OdeSolution``: the
+        operations of ``_horner`` in place (no temporary arrays a row)."""
         t = np.asarray(t, dtype=float)
-        seg = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
+        # the segment of each time (np.clip's bounds by ufuncs: its wrapper costs more than the
+        # clipping at the few times of a root finder's steps)
+        seg = np.minimum(np.maximum(self.ts.searchsorted(t, side="left") - 1, 0), len(self.h) - 1)
         x = (t - self.t_old[seg]) / self.h[seg]
-        return _horner(x, np.take(self._rows, seg, axis=-1)) + self.y_old[seg].T
+        factors = (x, 1 - x)
+        rows, y_old = self._gathered(seg)
+        y = rows[-1] * x  # (0 + row) x: the sum with zero is the row itself
+        for i in range(1, len(rows)):
+            y += rows[-1 - i]
+            y *= factors[i % 2]
+        y += y_old
+        return y
+
+    def _gathered(self, seg) -> tuple:
+        """The coefficient rows (7, states, times) and start states (states, times) of the
+        segments ``seg``: for many times in order (samples on a grid), each segment's repeated
+        as a block (half the time of a gather by index), else gathered by index."""
+        if seg.ndim == 1 and len(seg) > BLOCK_MIN_TIMES and (seg[1:] >= seg[:-1]).all():
+            counts = np.bincount(seg, minlength=len(self.h))
+            return np.repeat(self._rows, counts, axis=-1), np.repeat(self.y_old.T, counts, axis=1)
+        return self._rows.take(seg, axis=-1), self.y_old[seg].T
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,11 +131,11 @@ def _stages(rhs, t, h, y, f, P):
     the derivative at the step's end, then the 3 dense-output stages (from ``y_old``)."""
     K = [f]
     for s in range(1, dop.N_STAGES):
-        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s, :s], h), P))
+        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s], h), P))
     y_new = y + h * _combine(K, dop.B)
     K.append(rhs(t + h, y_new, P))
     for s in range(dop.N_STAGES + 1, dop.N_STAGES_EXTENDED):
-        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s, :s], h), P))
+        K.append(rhs(t + dop.C[s] * h, y + _combine(K, dop.A[s], h), P))
     return y_new, K
 
 
@@ -322,7 +344,7 @@ class Stepper:
         if d1 <= 1e-15 and d2 <= 1e-15:
             h1 = max(1e-6, h0 * 1e-3)
         else:
-            h1 = (0.01 / max(d1, d2)) ** (1 / (DOP853.error_estimator_order + 1))
+            h1 = (0.01 / max(d1, d2)) ** (1 / (dop.ERROR_ESTIMATOR_ORDER + 1))
         return min(100 * h0, h1, interval)
 
     def _advance(self, run: _Run, t, h_abs, t_bound):
