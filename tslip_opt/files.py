@@ -9,9 +9,7 @@ import itertools
 import json
 import math
 import os
-import struct
 import threading
-import zlib
 from contextlib import contextmanager
 from json.encoder import encode_basestring_ascii
 from pathlib import Path
@@ -139,53 +137,9 @@ def jsonable(obj):
     return obj
 
 
-#: the zip records of ``npz_bytes`` (PKWARE's APPNOTE 4.3.7, 4.3.12, 4.3.16): stored members
-#: (no compression, version 2.0), dated 1980-01-01 00:00 (DOS date 33)
-_LOCAL = struct.Struct("<4s5H3L2H")
-_CENTRAL = struct.Struct("<4s6H3L5H2L")
-_END = struct.Struct("<4s4H2LH")
-_DOS_DATE = 33
-_UNIX_20 = 3 << 8 | 20  # "version made by": Unix (3), version 2.0 (as zipfile writes it)
-
-
-def _npy_bytes(array: np.ndarray, headers: dict) -> bytes:
-    """The ``.npy`` file of ``array`` (format 1.0), as ``np.save`` writes it; ``headers``: the
-    headers made so far, by array kind and shape (many arrays share one)."""
-    fortran = array.flags.f_contiguous and not array.flags.c_contiguous
-    key = (array.dtype.str, fortran, array.shape)
-    if key not in headers:
-        head = io.BytesIO()
-        np.lib.format.write_array_header_1_0(head, np.lib.format.header_data_from_array_1_0(array))
-        headers[key] = head.getvalue()
-    return headers[key] + array.tobytes("F" if fortran else "C")
-
-
 def npz_bytes(arrays: dict) -> bytes:
-    """The bytes of ``np.savez(file, **arrays)`` (an uncompressed zip of one ``.npy`` a key; its
-    members byte for byte), for ``atomic_write``: written here directly, 3x faster than through
-    ``zipfile``, which makes each member's records in Python; through ``np.savez`` where a
-    record would need more than this writer makes (object arrays, non-ASCII keys, 4 GB)."""
-    members, central, offset, headers = [], [], 0, {}
-    for key, value in arrays.items():
-        array = np.asanyarray(value)
-        name = f"{key}.npy".encode("ascii", "replace")
-        if array.dtype.hasobject or not key.isascii() or offset + array.nbytes >= 1 << 31:
-            return _savez_bytes(arrays)
-        data = _npy_bytes(array, headers)
-        # version 2.0 needed, no flags, stored, time 00:00, the date, CRC, sizes, name, no extra
-        common = (20, 0, 0, 0, _DOS_DATE, zlib.crc32(data), len(data), len(data), len(name), 0)
-        members += [_LOCAL.pack(b"PK\x03\x04", *common), name, data]
-        # made by version 2.0 on Unix, no comment, disk 0, no internal attributes, mode rw-------
-        central += [_CENTRAL.pack(b"PK\x01\x02", _UNIX_20, *common, 0, 0, 0, 0o600 << 16, offset)]
-        central.append(name)
-        offset += _LOCAL.size + len(name) + len(data)
-    directory = b"".join(central)
-    end = _END.pack(b"PK\x05\x06", 0, 0, len(arrays), len(arrays), len(directory), offset, 0)
-    return b"".join([*members, directory, end])
-
-
-def _savez_bytes(arrays: dict) -> bytes:
-    """The bytes of ``np.savez(file, **arrays)``, through ``zipfile``."""
+    """The bytes of ``np.savez(file, **arrays)`` (an uncompressed zip of one ``.npy`` a key), for
+    ``atomic_write``."""
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     return buffer.getvalue()
