@@ -332,3 +332,33 @@ def test_a_step_whose_end_derivative_is_not_finite_is_rejected_as_scipys_is():
     assert norm == pytest.approx(0.01 * 4e-6 / np.sqrt((4e-6 + 0.01 * 9e-6) * n))
     out[n + 2] = np.nan
     assert np.isnan(stepper._error_norm(out, 0.01))
+
+
+def test_the_certificates_dense_checks_reuse_the_simulators_scans_unchanged(solved):
+    """On every solved gait the dense checks take the simulator's scans (states and guards at
+    the very dense times: no second evaluation), and those are what evaluating the step's dense
+    output and guards there gives, bit for bit."""
+    from tslip_opt.verify import dense_samples
+
+    for sol in solved.values():
+        law = torque_law(sol)
+        step = sim.simulate_step(sol.touchdown_state, sol.params, law)
+        ts, states, guards = dense_samples(step)
+        assert guards is not None, "the scans were not reused"
+        assert np.array_equal(states, step.state(ts).T)
+        assert np.array_equal(guards, sim._guard_values(ts, states, step.params, law))
+
+
+def test_the_flights_foot_height_is_the_models_at_the_ballistic_state(solved, rng):
+    """The touch-down search's foot height at time t of the flight is the model's foot height
+    (CasADi's formula) of ``flight_state`` at t: the two written-out formulas agree."""
+    from tslip_opt.model import build_model, structure_of
+
+    for sol in solved.values():
+        p = sim._params(sol.params)
+        X = sol.touchdown_state + rng.normal(scale=0.05, size=6)
+        model = build_model(structure_of(sol.problem))
+        height = sim._flight_foot_height(X, p)
+        for t in rng.uniform(0.0, 0.3, size=5):
+            expected = float(model.foot_height(sim.flight_state(X, t, p), sol.params))
+            assert height(t) == pytest.approx(expected, abs=1e-12)

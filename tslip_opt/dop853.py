@@ -2,8 +2,9 @@
 (Hairer, Norsett and Wanner, Solving ODEs I, and their DOP853 code), and the step-size control
 constants, as scipy's ``DOP853`` uses them (``scipy.integrate._ivp.dop853_coefficients`` and
 ``rk``, scipy 1.17.1, written out digit for digit), held here so that the certificate's stepper
-(``stepper``) depends on no private scipy module. ``tests/test_stepper.py`` checks them against
-the public ``scipy.integrate.DOP853`` class and its steps against ``solve_ivp``."""
+(``stepper``) depends on no private scipy module. ``tests/test_stepper.py`` checks the
+coefficients against the public ``scipy.integrate.DOP853`` class (which does not expose the
+step-size constants) and the steps taken against ``solve_ivp``'s."""
 
 N_STAGES = 12  # stages of a step
 N_STAGES_EXTENDED = 16  # and the derivative at its end and 3 dense-output stages

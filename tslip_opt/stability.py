@@ -395,7 +395,7 @@ def stability(solution, law) -> dict:
         }
     out = touchdown_fd(solution, law)
     if solution.problem.control is None:
-        return {**out, "open_loop": out, "closed_loop": None}
+        return {**out, "closed_loop": None}
     return {**out, **loops(solution, law)}
 
 

@@ -87,10 +87,11 @@ def dense_samples(step: Step, n: int = DENSE_POINTS) -> tuple:
     return ts, step.state(ts).T, None
 
 
-def dense_checks(step: Step, law, vp, failures: list) -> tuple[dict, float]:
-    """The guards' minima and the VP focus residual on the dense stance of ``step`` (``vp``:
-    the problem's VP section); each failure appended to ``failures`` in physical terms."""
-    p = step.params
+def dense_checks(step: Step, vp, failures: list) -> tuple[dict, float]:
+    """The guards' minima and the VP focus residual on the dense stance of ``step`` under the
+    torque law it was simulated with (``step.law``, whose guards its scans hold; ``vp``: the
+    problem's VP section); each failure appended to ``failures`` in physical terms."""
+    p, law = step.params, step.law
     mg = p["mass"] * p["gravity"]
     ts, S, values = dense_samples(step)  # (6, n): the simulator's functions broadcast
     decomp = ts > step.t_midstance
@@ -161,7 +162,7 @@ def certify(solution, next_touchdown=None) -> tuple[Certificate, Step]:
             f"take-off by {step.takeoff_condition} in simulation, by {nlp_guard} in the NLP"
         )
 
-    minima, focus = dense_checks(step, law, solution.problem.vp, failures)
+    minima, focus = dense_checks(step, solution.problem.vp, failures)
     if step.flight_clearance_min < -1e-9:
         failures.append(f"foot below ground in flight ({step.flight_clearance_min:.2e} m)")
     cert = Certificate(

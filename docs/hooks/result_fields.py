@@ -241,8 +241,8 @@ SOLUTION_FIELDS: list[Field] = [
         "stability.open_loop.*",
         "-",
         "the apex map's open loop (the fields above) where the top level is not it: other "
-        "torques than the exact VP's, and after `tslip-opt stabilize`",
-        False,
+        "torques than the exact VP's with a `control:` law, and after `tslip-opt stabilize`",
+        True,
     ),
     (
         "stability.closed_loop",
