@@ -110,7 +110,7 @@ def _run(sweep, out):
 def test_cases_beyond_the_edge_are_skipped_by_their_local_verdict(tmp_path):
     """Seed 0 draws -0.502 for the audit (of 0.5), not -0.551 and -0.6: those are skipped on
     the fits' verdicts (every guard at a point of local infeasibility, from their neighbour's
-    points), in a fraction of the audited full solve's time; -0.502 is solved and confirmed
+    points and from the default guess); -0.502 is solved and confirmed
     without a gait; the edge -0.4531 and every case with a solved neighbour are solved."""
     results, rows, lines = _run(
         line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.5, "seed": 0}, *SIX),
@@ -128,12 +128,14 @@ def test_cases_beyond_the_edge_are_skipped_by_their_local_verdict(tmp_path):
         fits = record["inference"]["fits"]
         assert record["inference"]["failed_neighbours"] == [ids[before]]
         assert set(fits) == {"leg_length", "grf", "apex"}
-        for guard, fit in fits.items():
-            assert fit["start"] == f"neighbour {ids[before]} ({guard})"
+        for guard, guard_fits in fits.items():
+            starts = [fit["start"] for fit in guard_fits]
+            assert starts == [f"neighbour {ids[before]} ({guard})", "default guess"]
+            fit = guard_fits[0]  # (from the guess: locally infeasible or undecided, no root)
             assert fit["verdict"] == lv.INFEASIBLE
             assert fit["largest_violation"] >= lv.VIOLATION_FLOOR
             assert fit["stationarity"] <= lv.STATIONARITY * fit["largest_violation"]
-        assert record["inference"]["verdict_time_s"] < 0.5 * results[ids["-0.502"]]["wall_time_s"]
+            assert guard_fits[1]["verdict"] in (lv.INFEASIBLE, lv.UNDECIDED)
     assert lines == [
         "inferred skips: 2 cases skipped (inferred), 1 more audited by a full solve: "
         "1 confirmed without a gait, 0 wrong inferences"
@@ -170,15 +172,34 @@ def test_a_fit_that_reaches_a_root_is_solved_from_it(tmp_path):
     assert lines == []  # nothing skipped
 
 
+def test_the_verdict_fits_from_the_default_guess_too(tmp_path):
+    """An atlas line (problems/atlas.yaml's problem) whose -0.3796 borders only the edge
+    -0.4531 (no gait): the fits from the edge's points end at points of local infeasibility,
+    yet the case has a gait IPOPT finds from the built-in guess; the fit from the guess
+    reaches it, so the case is certified, not skipped (the review's wrong skip)."""
+    data = yaml.safe_load((ROOT / "problems" / "atlas.yaml").read_text())
+    data["base"]["analysis"] = {"stability": False}
+    radii = [-0.3796, -0.4531, -0.3061, -0.2082, -0.1102]  # -0.3796: next to -0.4531 only
+    data["grid"] = {**data["grid"], "product": {"gait.speed": [6.4615], "vp.radius": radii}}
+    data["output"] = {"table": "npz", "case_files": "all"}
+    data["skips"] = {"infer": True, "audit_fraction": 0.0}
+    (tmp_path / "line.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    results, rows, lines = _run(load_sweep(tmp_path / "line.yaml"), tmp_path / "o")
+    assert rows["speed=6.4615_radius=-0.4531"]["status"] == Status.NOT_CONVERGED
+    assert rows["speed=6.4615_radius=-0.3796"]["status"] == Status.SUCCESS
+    assert results["speed=6.4615_radius=-0.3796"]["start"] == "root of the least-violation fit"
+    assert lines == []
+
+
 def test_an_audit_catches_a_wrong_inference_and_the_sweep_goes_on(tmp_path, monkeypatch):
     """A verdict made wrong on purpose (every guard "infeasible" at the gait of -0.551): the
     audit (fraction 1) certifies the gait, counts and prints a wrong inference, and -0.6 is
     solved from it (certified: a solved neighbour)."""
     from tslip_opt import strategy
 
-    def wrong(problem, guards, points):
+    def wrong(problem, guards, points, guess):
         fit = {"verdict": lv.INFEASIBLE, "largest_violation": 1.0, "stationarity": 0.0}
-        return strategy.Verdict({g: ("made up", fit) for g in guards}, {})
+        return strategy.Verdict({g: [("made up", fit)] for g in guards}, {})
 
     monkeypatch.setattr(strategy, "local_verdict", wrong)
     results, rows, lines = _run(

@@ -18,6 +18,7 @@ the first certified gait):
 Several starts (a sweep case: its solved neighbours, then the built-in guess): a neighbour
 whose constraint violation is far above the guess's is skipped (``too_far``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -147,9 +148,11 @@ VERDICT_STARTS = 2
 
 @dataclass(frozen=True)
 class Verdict:
-    """The least-violation fits of a case from its neighbours' points of local infeasibility:
-    per guard (in the order fitted) the start's label and the last fit's ``summary``; the
-    points of local infeasibility found (one a guard); the first root found, if any."""
+    """The least-violation fits of a case: per guard (in the order fitted) the (start label,
+    ``summary``) of each fit, from its neighbours' points of local infeasibility
+    (``verdict_starts``) then from the built-in guess, the one start a full solve would have;
+    the fits' last points (one a guard, where the case's own neighbours' fits start); the first
+    root found, if any."""
 
     fits: dict
     points: dict
@@ -157,9 +160,10 @@ class Verdict:
 
     @property
     def infeasible(self) -> bool:
-        """Did every guard's fit end at a point of local infeasibility?"""
-        return bool(self.fits) and all(
-            f["verdict"] == least_violation.INFEASIBLE for _, f in self.fits.values()
+        """Did no fit reach a root, and every guard's end at a point of local infeasibility?"""
+        verdicts = [{f["verdict"] for _, f in fits} for fits in self.fits.values()]
+        return bool(verdicts) and all(
+            least_violation.INFEASIBLE in v and least_violation.FEASIBLE not in v for v in verdicts
         )
 
 
@@ -181,17 +185,35 @@ def _fit(problem, guard: str, points: list) -> tuple:
     return label, fit, end
 
 
-def local_verdict(problem, guards: list[str], points: list) -> Verdict:
+def _guard_fits(problem, guard: str, points: list, guess) -> tuple[list, sv.Iterate, str]:
+    """((label, fit summary) of each fit of ``guard``, a last point, the guard's verdict): the
+    fit from the neighbours' points (``_fit``), then, unless it reached a root, from ``guess``.
+    ``FEASIBLE`` with a root's point if a fit reached one, else ``INFEASIBLE`` if one ended at
+    a point of local infeasibility (a fit from the guess may also stall: 60 steps in a valley
+    of the violation), else ``UNDECIDED``."""
+    label, fit, end = _fit(problem, guard, points)
+    fits = [(label, fit.summary())]
+    if fit.verdict == least_violation.FEASIBLE:
+        return fits, end, fit.verdict
+    at_guess, at_end = sv.solve_least_violation(problem, guard, guess[1])
+    fits.append((guess[0], at_guess.summary()))
+    if at_guess.verdict == least_violation.FEASIBLE:
+        return fits, at_end, least_violation.FEASIBLE
+    if fit.verdict == least_violation.INFEASIBLE:
+        return fits, end, least_violation.INFEASIBLE
+    return fits, at_end, at_guess.verdict
+
+
+def local_verdict(problem, guards: list[str], points: list, guess) -> Verdict:
     """Fit each of ``guards`` in turn (``solver.solve_least_violation``) from the neighbours'
-    points (``verdict_starts``, which must not be empty) until a fit gives a verdict, and stop
-    at the first guard whose verdict is no local infeasibility (a root: ``Verdict.root``; or
-    none)."""
+    points (``verdict_starts``, which must not be empty) until a fit gives a verdict, and from
+    ``guess`` ((label, iterate): the built-in guess), and stop at the first guard not judged
+    locally infeasible from every start (a root: ``Verdict.root``; or none)."""
     fits, found, root = {}, {}, None
     for guard in guards:
-        label, fit, end = _fit(problem, guard, points)
-        fits[guard] = (label, fit.summary())
-        if fit.verdict != least_violation.INFEASIBLE:
-            root = end if fit.verdict == least_violation.FEASIBLE else None
+        fits[guard], end, verdict = _guard_fits(problem, guard, points, guess)
+        if verdict != least_violation.INFEASIBLE:
+            root = end if verdict == least_violation.FEASIBLE else None
             break
         found[guard] = end
     return Verdict(fits, found, root)

@@ -220,12 +220,15 @@ EDGE = "edge"
 
 
 def _verdict(case: Case, guess, points: list):
-    """The case's ``strategy.local_verdict`` from its neighbours' points, None without one
+    """The case's ``strategy.local_verdict`` from its neighbours' points and the built-in
+    ``guess``, None without one
     (no points, no square NLP, or an error: the full solve records what fails)."""
     from . import strategy
     try:
         guards = strategy.verdict_guards(case.problem, guess[1])
-        return strategy.local_verdict(case.problem, guards, points) if guards and points else None
+        if not (guards and points):
+            return None
+        return strategy.local_verdict(case.problem, guards, points, guess)
     except Exception:  # noqa: BLE001 - no verdict: the full solve records what fails
         return None
 

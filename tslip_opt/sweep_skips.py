@@ -56,28 +56,34 @@ def skips_of(sweep) -> Skips:
 
 def skip_record(case, failed_neighbours: list, fits: dict, verdict_time_s: float) -> dict:
     """The ``skipped.json`` of a case skipped by inference: what the inference rests on (the
-    edge neighbours, and per take-off guard the least-violation fit: its start, the largest
+    edge neighbours, and per take-off guard each least-violation fit: its start, the largest
     constraint violation and projected gradient at its last point, its steps)."""
     said = "; ".join(
         f"{guard} from {start}: largest violation {fit['largest_violation']:.2e}"
-        for guard, (start, fit) in fits.items()
+        for guard, guard_fits in fits.items()
+        for start, fit in guard_fits
     )
     return {
         "status": Status.SKIPPED.value,
         "message": (
             f"not solved: inferred from grid neighbours without a gait "
-            f"({', '.join(failed_neighbours)}) and from a least-squares fit of the gait "
-            f"constraints with each take-off guard, started at a neighbour's point of local "
-            f"infeasibility, which ended at a point of local infeasibility (a stationary point "
-            f"of the constraint violation, not a gait) ({said}); "
+            f"({', '.join(failed_neighbours)}) and from least-squares fits of the gait "
+            f"constraints with each take-off guard, started at a neighbour's last iterate and "
+            f"at the default guess (which was tried): none reached a gait, and each guard's "
+            f"ended at a point of local infeasibility (a stationary point of the constraint "
+            f"violation, not a gait) ({said}); "
             f"`skips: {{infer: false}}` solves every case"
         ),
         "problem_digest": case.digest,
         "tslip_opt_version": __version__,
         "inference": {
             "failed_neighbours": list(failed_neighbours),
-            "verdict": "local infeasibility (least-violation fit, every take-off guard)",
-            "fits": {guard: {"start": start, **fit} for guard, (start, fit) in fits.items()},
+            "verdict": "local infeasibility (least-violation fits, every take-off guard, from "
+            "a neighbour's last iterate and from the default guess)",
+            "fits": {
+                guard: [{"start": start, **fit} for start, fit in guard_fits]
+                for guard, guard_fits in fits.items()
+            },
             "verdict_time_s": verdict_time_s,
         },
     }
