@@ -454,17 +454,19 @@ def test_a_case_is_taken_early_only_beyond_a_finished_neighbour(tmp_path):
     assert taken in neighbours(order[0], cases)
 
 
-def _fake_grid_run(seed: int, directory, interrupt_after=None, n=6, jobs=3):
+def _fake_grid_run(seed: int, directory, interrupt_after=None, n=6, jobs=3, skip=False):
     """``_schedule`` on a random n x n grid with a thread pool and a fake task: a case
     certifies from the guess (15 %), or (60 %) from a certified neighbour; ``interrupt_after``
-    results, a Ctrl-C. Returns (results, solves per case, certified, the rules)."""
+    results, a Ctrl-C; ``skip``: a case without a gait and without a certified neighbour is
+    "skipped (inferred)" (``LONE``, as ``solve_or_skip`` says). Returns (results, solves per
+    case, certified, the rules)."""
     import random
     import threading
     from concurrent.futures import ThreadPoolExecutor
     from types import SimpleNamespace
 
     from tslip_opt.statuses import Status
-    from tslip_opt.sweep_run import _schedule
+    from tslip_opt.sweep_run import LONE, _schedule
     from tslip_opt.sweep_spec import neighbour_map
 
     rng = random.Random(seed)
@@ -482,10 +484,13 @@ def _fake_grid_run(seed: int, directory, interrupt_after=None, n=6, jobs=3):
                 if interrupt_after is not None and sum(solves.values()) > interrupt_after:
                     raise KeyboardInterrupt
                 guess, from_neighbour = rules[c.case_id]
-                ok = guess or (from_neighbour and any(
-                    nb.case_id in certified for nb in around[c.case_id]))
+                started = any(nb.case_id in certified for nb in around[c.case_id])
+                ok = guess or (from_neighbour and started)
                 certified.update([c.case_id] if ok else [])
-            out.append({"case_id": c.case_id, "status": Status.SUCCESS if ok else "infeasible"})
+            lone = not ok and not started
+            failed = Status.SKIPPED if skip and lone else "infeasible"
+            out.append({"case_id": c.case_id, "status": Status.SUCCESS if ok else failed,
+                        LONE: lone})
         return out
 
     results = []
@@ -514,6 +519,26 @@ def test_the_scheduler_gives_every_case_one_final_result(tmp_path):
         twice += sum(v == 2 for v in solves.values())
         assert not (tmp_path / PROVISIONAL_NAME).exists(), seed
     assert twice  # early cases were solved again
+
+
+def test_the_scheduler_leaves_no_skip_next_to_a_certified_gait(tmp_path):
+    """A case skipped (or failed) without a certified neighbour to start from is solved again
+    once one certifies (``LONE``), also when it was no early case: in the final results no
+    skipped case has a certified grid neighbour, each case has one result, none more than two
+    solves."""
+    from tslip_opt.statuses import Status
+
+    again = 0
+    for seed in range(30):
+        results, solves, certified, rules, around = _fake_grid_run(seed, tmp_path, skip=True)
+        final = {r["case_id"]: r["status"] for r in results}
+        assert sorted(final) == sorted(rules) and len(results) == len(rules), seed
+        assert {k for k, v in final.items() if v == Status.SUCCESS} == certified, seed
+        skipped = [c for c, v in final.items() if v == Status.SKIPPED]
+        assert not [c for c in skipped if any(nb.case_id in certified for nb in around[c])]
+        assert max(solves.values()) <= 2, seed
+        again += sum(v == 2 for v in solves.values())
+    assert again
 
 
 def test_an_interrupted_sweep_records_its_early_failures_as_provisional(tmp_path):

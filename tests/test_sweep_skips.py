@@ -15,7 +15,7 @@ from tslip_opt.ranking import compare, format_comparison
 from tslip_opt.results import case_directory, read_sweep_rows
 from tslip_opt.statuses import Status
 from tslip_opt.sweep_skips import Skips, skips_of
-from tslip_opt.sweep_spec import load_sweep
+from tslip_opt.sweep_spec import load_sweep, neighbour_map
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,9 +67,18 @@ def test_a_nearly_feasible_stationary_point_is_no_verdict():
     assert fit.verdict == lv.UNDECIDED and abs(fit.violation - 1e-8) < 1e-12
 
 
-def test_gauss_newton_matrix_by_blocks_is_the_product():
-    A = np.random.default_rng(0).normal(size=(90, 83))
-    assert np.allclose(lv._gauss_newton_matrix(A), A.T @ A)
+def test_a_sweep_chain_runs_blas_on_one_thread(monkeypatch):
+    """``run_chain`` (the task of every engine: --jobs 1, local workers, Dask) limits BLAS to
+    one thread while it solves, whatever numpy's OpenBLAS was started with."""
+    from threadpoolctl import threadpool_info
+
+    from tslip_opt import sweep_run
+
+    def threads(*args):
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    monkeypatch.setattr(sweep_run, "_solve_chain", threads)
+    assert set(sweep_run.run_chain([], [], "unused")) == {1}
 
 
 # -- sweeps --
@@ -189,6 +198,35 @@ def test_the_verdict_fits_from_the_default_guess_too(tmp_path):
     assert rows["speed=6.4615_radius=-0.3796"]["status"] == Status.SUCCESS
     assert results["speed=6.4615_radius=-0.3796"]["start"] == "root of the least-violation fit"
     assert lines == []
+
+
+def test_no_case_without_a_gait_is_left_unstarted_from_a_certified_neighbour(tmp_path):
+    """An atlas corner (5 x 5 cases, skips inferred, --jobs 1) where the continuation reaches
+    the cases below the VPB region's edge at 8.5 m/s before their neighbours certify: each
+    case ending without a gait (or skipped) next to a certified case was solved again from that
+    gait (its record lists the neighbour as a start); the re-solves certify cases the first
+    pass left without a gait (8.5385 m/s at -0.6 m, among others)."""
+    data = yaml.safe_load((ROOT / "problems" / "atlas.yaml").read_text())
+    data["base"]["analysis"] = {"stability": False}
+    product = {"gait.speed": [6.4615, 7.1538, 7.8462, 8.5385, 9.2308],
+               "vp.radius": [-0.6, -0.5265, -0.4531, -0.3796, -0.3061]}
+    data["grid"] = {**data["grid"], "product": product}
+    data["output"] = {"table": "npz", "case_files": "all"}
+    data["skips"] = {"infer": True, "audit_fraction": 0.0}
+    (tmp_path / "corner.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    sweep = load_sweep(tmp_path / "corner.yaml")
+    _, rows, _ = _run(sweep, tmp_path / "o")
+    certified = {c for c, r in rows.items() if r["status"] == Status.SUCCESS}
+    assert "speed=8.5385_radius=-0.6" in certified
+    around = neighbour_map(list(sweep.cases))
+    for case_id in set(rows) - certified:
+        near = [nb.case_id for nb in around[case_id] if nb.case_id in certified]
+        if not near:
+            continue
+        assert rows[case_id]["status"] != Status.SKIPPED, case_id
+        record = json.loads((case_directory(tmp_path / "o", case_id) / "solution.json").read_text())
+        starts = [s["start"] for s in record["solver"]["starts"]]
+        assert any(s.startswith(f"neighbour {nb}") for s in starts for nb in near), case_id
 
 
 def test_an_audit_catches_a_wrong_inference_and_the_sweep_goes_on(tmp_path, monkeypatch):

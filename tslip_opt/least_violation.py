@@ -62,26 +62,11 @@ def _violation(jac_g, x, p, lbg, ubg):
     return r, J, 0.5 * float(r @ r)
 
 
-def _gauss_newton_matrix(A) -> np.ndarray:
-    """A^T A, by blocks of columns: each product stays below the size at which OpenBLAS runs a
-    product on threads, which on a loaded machine made a whole product ten times slower (4.5
-    against 0.5 ms a step on the atlas)."""
-    H = np.empty((A.shape[1], A.shape[1]))
-    for start in range(0, A.shape[1], GRAM_BLOCK):
-        H[:, start : start + GRAM_BLOCK] = A.T @ A[:, start : start + GRAM_BLOCK]
-    return H
-
-
-#: columns a block of ``_gauss_newton_matrix`` (rows x columns x block below OpenBLAS's
-#: threading threshold of 2^18 multiply-adds for the atlas's 83 variables)
-GRAM_BLOCK = 24
-
-
 def _step(x, grad, A, damping, lbx, ubx):
     """The damped Gauss-Newton step from x on the variables not held at a bound by the
     gradient (Marquardt's scaling), projected into the box."""
     free = ~(((x <= lbx) & (grad > 0)) | ((x >= ubx) & (grad < 0)))
-    H = _gauss_newton_matrix(A[:, free])
+    H = A[:, free].T @ A[:, free]  # (one BLAS thread in sweeps: sweep_run.run_chain)
     H[np.diag_indices_from(H)] += damping * np.maximum(np.diag(H), 1e-12)
     d = np.zeros_like(x)
     d[free] = -np.linalg.solve(H, grad[free])

@@ -207,8 +207,17 @@ def solve_or_skip(case: Case, directory: Path, starts: list, guess, edges: list,
     result says whether the case is an edge (``EDGE``). Never raises."""
     if not (skips.infer and edges and not starts):
         result, it = solve_case(case, directory, [*starts, guess])
-        return {**result, EDGE: bool(starts) and result["status"] == Status.NOT_CONVERGED}, it
-    return _infer(case, directory, guess, edges, skips, list(points))
+        result = {**result, EDGE: bool(starts) and result["status"] == Status.NOT_CONVERGED}
+    else:
+        result, it = _infer(case, directory, guess, edges, skips, list(points))
+    return {**result, LONE: not starts and it is None}, it
+
+
+#: a result's flag: the case ended without a gait (skipped, or not certified) with no solved
+#: grid neighbour to start from; it is solved again from a neighbour's gait once one certifies
+#: (``_solve_chain``, ``_schedule``), as if it had waited for it, so that no skip or failure
+#: stands next to a certified gait it was never started from
+LONE = "lone"
 
 
 #: a result's flag: a case without a gait whose grid neighbours may be inferred to have none
@@ -290,47 +299,64 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
     mapping of them to their ``POINTS``, which the inferences start from). A case without a
     gait's result carries its ``POINTS``, for the chains that run later.
     Chains run one at a time per process (``solver.SOLVER_LOCK``, also in a Dask worker that
-    runs several tasks on threads); the case files are written ``files.unsynced``."""
+    runs several tasks on threads); the case files are written ``files.unsynced``; BLAS runs
+    on one thread (``threadpoolctl``: the workers already fill the cores, and BLAS threads
+    spinning on the small products of the solves and fits took them from each other: a
+    least-violation fit step 1.1-1.2 ms on 2 threads against 0.6-0.7 ms on one)."""
+    from threadpoolctl import threadpool_limits
+
     from .files import unsynced
     from .solver import SOLVER_LOCK  # here: the sweep's own process never imports CasADi
     points = {c: pts for c, pts in edges.items() if pts} if isinstance(edges, dict) else {}
-    with SOLVER_LOCK, unsynced():
+    with SOLVER_LOCK, unsynced(), threadpool_limits(1, user_api="blas"):
         return _solve_chain(chain, all_cases, Path(directory), events, finished, set(edges),
                             skips, points)
 
 
 def _solve_chain(chain: list, all_cases: list, directory: Path, events, finished, edges: set,
                  skips: Skips, points: dict) -> list[dict]:
-    from .solver import default_iterate
-    results, solved, around = [], {}, neighbour_map(all_cases)
-    for case in chain:
-        cached = _certified_iterate(directory, case)
-        if cached is not None:
-            solved[case.case_id] = cached
-            result = {
-                "case_id": case.case_id,
-                "status": Status.SUCCESS,
-                "start": "resumed",
-                "wall_time_s": 0.0,
-            }
-        else:
-            near = around[case.case_id]
-            starts = neighbour_starts(case, all_cases, solved, directory, finished, near)
-            beyond = [nb.case_id for nb in near if nb.case_id in edges]
-            guess = ("default guess", default_iterate(case.problem))
-            found = [(f"neighbour {c}", points[c]) for c in beyond if c in points]
-            result, it = solve_or_skip(case, directory, starts, guess, beyond, skips, found)
-            if it is not None:
-                solved[case.case_id] = it
-            if result.get(EDGE):
-                edges.add(case.case_id)
-            if result.get(POINTS):
-                points[case.case_id] = result[POINTS]
+    """``run_chain``: the chain's cases in order, and each ``LONE`` case of it again, from the
+    new gait, as soon as a neighbour certifies (until none is left)."""
+    results, solved, around, queue = {}, {}, neighbour_map(all_cases), list(chain)
+    while queue:
+        case = queue.pop(0)
+        result = _chain_case(case, all_cases, directory, finished, edges, skips, points, solved,
+                             around)
+        if case.case_id in solved:  # its LONE neighbours of this chain are solved next
+            queued = {c.case_id for c in queue}
+            queue[:0] = [nb for nb in around[case.case_id] if nb.case_id not in queued
+                         and results.get(nb.case_id, {}).get(LONE)]
         if events is not None:
             events.put(result)
         result.pop(RECORD, None)
-        results.append(result)
-    return results
+        results[case.case_id] = result
+    return list(results.values())
+
+
+def _chain_case(case, all_cases, directory, finished, edges: set, skips, points: dict, solved,
+                around) -> dict:
+    """One case of ``_solve_chain``: resumed if certified on disk, else ``solve_or_skip``;
+    ``solved``, ``edges`` and ``points`` updated with what it gave."""
+    from .solver import default_iterate
+    cached = _certified_iterate(directory, case)
+    if cached is not None:
+        solved[case.case_id] = cached
+        return {"case_id": case.case_id, "status": Status.SUCCESS, "start": "resumed",
+                "wall_time_s": 0.0}
+    near = around[case.case_id]
+    starts = neighbour_starts(case, all_cases, solved, directory, finished, near)
+    beyond = [nb.case_id for nb in near if nb.case_id in edges]
+    guess = ("default guess", default_iterate(case.problem))
+    found = [(f"neighbour {c}", points[c]) for c in beyond if c in points]
+    result, it = solve_or_skip(case, directory, starts, guess, beyond, skips, found)
+    if it is not None:
+        solved[case.case_id] = it
+    (edges.add if result.get(EDGE) else edges.discard)(case.case_id)
+    if result.get(POINTS):
+        points[case.case_id] = result[POINTS]
+    else:
+        points.pop(case.case_id, None)
+    return result
 
 
 @dataclass
@@ -453,9 +479,15 @@ def _advance(bar, result, counts):
 def _run_serial(sweep, directory, progress, task, sink=None):
     class _Events:
         def __init__(self, bar):
-            self.bar, self.counts = bar, {True: 0, False: 0}
+            self.bar, self.counts, self.seen = bar, {True: 0, False: 0}, {}
 
         def put(self, result):
+            if result["case_id"] in self.seen:  # a LONE case solved again: its new result
+                self.counts[False] -= 1
+                self.bar.total += 1
+                if sink is not None:
+                    sink.remove(self.seen[result["case_id"]])
+            self.seen[result["case_id"]] = result
             _advance(self.bar, result, self.counts)
             if sink is not None:
                 sink.append(result)
@@ -525,6 +557,7 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
     done_ids, edges = set(), {}  # the ids in ``finished``; EDGE case id -> its POINTS or None
     results, counts, early = ([] if sink is None else sink), {True: 0, False: 0}, Early()
     requeued, provisional = set(), set()  # early failures solved again; those not final yet
+    latest = {}  # case id -> its result in ``results``
     with _progress_bar(len(cases), progress) as bar:
         while waiting or running:
             while waiting and len(running) < jobs:
@@ -552,12 +585,15 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                     else:  # (an early case solved again, certified now)
                         edges.pop(result["case_id"], None)
                     requeued.discard(result["case_id"])
+                    latest[result["case_id"]] = result
+                    lone = _lone_neighbours(result["case_id"], around, latest, early, success)
                     again, ended = early.settle(result["case_id"], success)
+                    again += [c for c in lone if c not in again]
                     finished.extend(ended)
                     done_ids.update(ended)
                     for case_id in again:  # its failure is replaced by the new solve's result
-                        results.remove(result if case_id == result["case_id"] else next(
-                            r for r in results if r["case_id"] == case_id))
+                        results.remove(latest.pop(case_id))
+                        edges.pop(case_id, None)
                         counts[False] -= 1
                         bar.total += 1
                         waiting.insert(0, by_id[case_id])
@@ -565,6 +601,16 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                     provisional = _provisional(directory, provisional, early.failed | requeued)
     _provisional(directory, provisional, set())  # every case ran: each failure is final
     return results
+
+
+def _lone_neighbours(case_id: str, around: dict, latest: dict, early, success) -> list[str]:
+    """The grid neighbours of a case just certified (``success``) whose results are ``LONE``,
+    other than the early cases ``early`` solves again for this one: each is solved again from
+    the new gait, and is no early case any more."""
+    lone = [nb.case_id for nb in around[case_id] if success
+            and latest.get(nb.case_id, {}).get(LONE)
+            and case_id not in early.pending.get(nb.case_id, ())]
+    return [early.drop(c) for c in lone]
 
 
 def _next_chain(waiting, around, certified, finished: set, running, jobs, early) -> list | None:
@@ -614,9 +660,9 @@ class Early:
         if case_id not in self.pending:
             again, ended = [], [case_id]
         elif not success and case_id in self.gained:
-            again, ended = [self._drop(case_id)], []
+            again, ended = [self.drop(case_id)], []
         elif success or not self.pending[case_id]:
-            again, ended = [], [self._drop(case_id)]
+            again, ended = [], [self.drop(case_id)]
         else:
             self.failed.add(case_id)
             again, ended = [], []
@@ -631,14 +677,14 @@ class Early:
         for early in [c for c, ids in self.pending.items() if case_id in ids]:
             self.pending[early].discard(case_id)
             if success and early in self.failed:
-                again.append(self._drop(early))
+                again.append(self.drop(early))
             elif success:
                 self.gained.add(early)
             elif early in self.failed and not self.pending[early]:
-                ended.append(self._drop(early))
+                ended.append(self.drop(early))
         return again, ended
 
-    def _drop(self, case_id: str) -> str:
+    def drop(self, case_id: str) -> str:
         self.pending.pop(case_id, None)
         self.failed.discard(case_id)
         self.gained.discard(case_id)
@@ -679,17 +725,15 @@ def _start_method() -> str:
 
 def _worker_start(parent: int) -> None:
     """Set up a new worker: it ends with the sweep's process (Linux: a forked worker would
-    otherwise wait for tasks forever once a killed parent is gone); one BLAS thread (the workers
-    already fill the cores, and BLAS threads spinning on the small IPOPT systems only take them
-    from each other); SIGINT ignored (the parent handles a Ctrl-C and ends the workers); the
-    solver stack imported now, so that the first case only solves."""
+    otherwise wait for tasks forever once a killed parent is gone); SIGINT ignored (the parent
+    handles a Ctrl-C and ends the workers); the solver stack imported now, so that the first
+    case only solves (one BLAS thread: ``run_chain``)."""
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     if os.getppid() != parent:  # the sweep's process died before that
         os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's (_run_processes)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from . import api  # noqa: F401
 
 
