@@ -1,7 +1,8 @@
 """Inferred skips of regions without gaits (``sweep_skips``): the least-violation fit's verdicts
 on analytic systems (``least_violation``), a line of atlas cases where the cases beyond the edge
 of the VPB region without gaits are skipped by that verdict and every would-be skip's audit
-confirms it, an audit that catches a wrong inference, and the paper grid, which loses no gait."""
+confirms it, an audit that catches a wrong inference, the default guess's fit and the re-solves
+next to certified gaits, and the paper grid, where nothing is inferred."""
 
 import json
 from pathlib import Path
@@ -254,9 +255,9 @@ def test_an_audit_catches_a_wrong_inference_and_the_sweep_goes_on(tmp_path, monk
     )
 
 
-def test_skipping_loses_no_gait_of_the_paper_grid(tmp_path):
-    """The paper grid with skips inferred (no audit) certifies every case it certifies without
-    (its cases without a gait all border one: solved, never inferred)."""
+def test_the_paper_grid_infers_no_skip(tmp_path):
+    """The paper grid with skips inferred (no audit) skips no case (its cases without a gait
+    all border a gait: solved, never inferred) and certifies the same cases as without."""
     data = yaml.safe_load((ROOT / "problems" / "paper_sweep.yaml").read_text())
     data["base"]["analysis"] = {"stability": False}
     certified = {}
@@ -264,9 +265,10 @@ def test_skipping_loses_no_gait_of_the_paper_grid(tmp_path):
         data["skips"] = {"infer": infer, "audit_fraction": 0.0}
         (tmp_path / f"{infer}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
         sweep = load_sweep(tmp_path / f"{infer}.yaml")
-        _, rows, _ = _run(sweep, tmp_path / str(infer))
+        _, rows, lines = _run(sweep, tmp_path / str(infer))
+        assert not [c for c, r in rows.items() if r["status"] == Status.SKIPPED] and not lines
         certified[infer] = {c for c, r in rows.items() if r["status"] == Status.SUCCESS}
-    assert len(certified[False]) >= 24 and certified[True] >= certified[False]
+    assert len(certified[False]) >= 24 and certified[True] == certified[False]
 
 
 @pytest.mark.parametrize("name", ["atlas.yaml", "paper_sweep.yaml"])
@@ -276,6 +278,8 @@ def test_skips_are_inferred_in_large_sweeps_and_the_audit_draw_is_seeded(name):
     the cases, others with another seed."""
     sweep = load_sweep(ROOT / "problems" / name)
     assert sweep.infer_skips == (name == "atlas.yaml")
+    note = "(skips.infer: auto, >= 200 cases; `skips: {infer: false}` solves every case)"
+    assert sweep.auto_skips_note() == (f" {note}" if name == "atlas.yaml" else "")
     assert skips_of(sweep).audit_fraction == 0.1
     draws = [Skips(True, 0.1, seed=0).audited(c.case_id) for c in sweep.cases]
     if name == "atlas.yaml":

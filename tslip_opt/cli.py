@@ -599,7 +599,7 @@ def _cmd_sweep(args) -> int:
         if sweep.spec.output.table
         else f"summary in {directory}/summary.csv"
     )
-    print(f"{ok} of {len(rows)} cases certified; {where}")
+    print(f"{ok} of {len(rows)} cases certified{sweep.auto_skips_note()}; {where}")
     failed = [r for r in rows if r["status"] != Status.SUCCESS]
     for r in failed[:MAX_LISTED]:
         print(f"  {r['case_id']}: {r['status']}: {r.get('message') or ''}")

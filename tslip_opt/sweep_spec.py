@@ -137,6 +137,14 @@ class Sweep:
         infer = self.spec.skips.infer
         return len(self.cases) >= INFER_SKIPS_FROM if infer == "auto" else infer
 
+    def auto_skips_note(self) -> str:
+        """For the sweep's summary line: that ``skips.infer: auto`` switched skips on, and how
+        to switch them off ("" when it did not)."""
+        if self.spec.skips.infer != "auto" or not self.infer_skips:
+            return ""
+        return (f" (skips.infer: auto, >= {INFER_SKIPS_FROM} cases; `skips: {{infer: false}}` "
+                f"solves every case)")
+
     def output_directory(self) -> Path:
         if self.spec.output.directory:
             return Path(self.spec.output.directory)
