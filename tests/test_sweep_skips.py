@@ -230,6 +230,25 @@ def test_no_case_without_a_gait_is_left_unstarted_from_a_certified_neighbour(tmp
         assert any(s.startswith(f"neighbour {nb}") for s in starts for nb in near), case_id
 
 
+def test_a_resumed_sweep_keeps_its_skips_unless_told(tmp_path):
+    """A finished sweep run again keeps its skips (identical problem, this version), as it keeps
+    its failures; ``retry_failed`` plans them again (``retry``), and a
+    sweep that no longer infers skips (``infer: false``) solves them."""
+    from tslip_opt.sweep_run import resume_plan
+
+    sweep = line_sweep(tmp_path, {"infer": True, "audit_fraction": 0.0}, *SIX)
+    _, rows, _ = _run(sweep, tmp_path / "o")
+    skipped = {c for c, r in rows.items() if r["status"] == Status.SKIPPED}
+    assert skipped
+    plan = resume_plan(sweep, tmp_path / "o")
+    assert {c for c, kind in plan.items() if kind == "failed"} >= skipped
+    assert all(resume_plan(sweep, tmp_path / "o", retry_failed=True)[c] == "retry" for c in skipped)
+    results, rows, _ = _run(sweep, tmp_path / "o")
+    assert not skipped & set(results) and all(rows[c]["status"] == Status.SKIPPED for c in skipped)
+    off = line_sweep(tmp_path, {"infer": False}, *SIX)
+    assert all(resume_plan(off, tmp_path / "o")[c] == "retry" for c in skipped)
+
+
 def test_an_audit_catches_a_wrong_inference_and_the_sweep_goes_on(tmp_path, monkeypatch):
     """A verdict made wrong on purpose (every guard "infeasible" at the gait of -0.551): the
     audit (fraction 1) certifies the gait, counts and prints a wrong inference, and -0.6 is

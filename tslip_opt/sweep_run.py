@@ -59,12 +59,25 @@ def _certified_iterate(directory: Path, case: Case):
         return None
 
 
+def _kept_skip(folder: Path, case: Case) -> bool:
+    """Is the case folder's skipped.json of the identical problem and this tslip-opt version?"""
+    import json
+
+    try:
+        record = json.loads((folder / SKIP_NAME).read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(record, dict) and record.get("problem_digest") == case.digest
+            and record.get("tslip_opt_version") == __version__)
+
+
 def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> dict[str, str]:
     """What a run does with each case (case id -> ``certified``: kept; ``failed``: an earlier
     failure of the identical problem under this tslip-opt version, kept unless
     ``retry_failed``; ``retry``: an earlier result solved again (another problem or version,
     a time-out or a crash, which say nothing of the problem, or ``retry_failed``); ``new``:
-    never run). A kept failure would only repeat (the paper grid's infeasible cases)."""
+    never run). A kept failure would only repeat (the paper grid's infeasible cases); so would
+    a skip, kept as a failure while the sweep infers skips (``_kept_skip``)."""
     plan, provisional = {}, provisional_cases(directory)
     for case in sweep.cases:
         data, folder = _earlier(directory, case), case_directory(directory, case.case_id)
@@ -75,6 +88,8 @@ def resume_plan(sweep: Sweep, directory: Path, retry_failed: bool = False) -> di
         elif (data is not None and not retry_failed and data["status"] != Status.TIMEOUT
               and data.get("tslip_opt_version") == __version__):
             plan[case.case_id] = "failed"
+        elif not retry_failed and sweep.infer_skips and _kept_skip(folder, case):
+            plan[case.case_id] = "failed"  # (a skip: kept as a failure is, no start for others)
         elif any((folder / name).exists() for name in ("solution.json", "error.json", SKIP_NAME)):
             plan[case.case_id] = "retry"
         else:

@@ -59,7 +59,8 @@ def skip_record(case, failed_neighbours: list, fits: dict, verdict_time_s: float
     edge neighbours, and per take-off guard each least-violation fit: its start, the largest
     constraint violation and projected gradient at its last point, its steps)."""
     said = "; ".join(
-        f"{guard} from {start}: largest violation {fit['largest_violation']:.2e}"
+        f"{guard} from {start}: {fit['verdict']}, "
+        f"largest violation {fit['largest_violation']:.2e}"
         for guard, guard_fits in fits.items()
         for start, fit in guard_fits
     )
