@@ -2,9 +2,10 @@
 reaches only from grid neighbours without a gait (no solved neighbour to start from, at least one
 that failed or was skipped), and whose own local verdict says it has none, is not solved but
 labelled ``skipped (inferred)``. The verdict (``strategy.local_verdict``): with every take-off
-guard, a least-squares fit of the gait constraints (``least_violation``: projected
+guard, least-squares fits of the gait constraints (``least_violation``: projected
 Levenberg-Marquardt on the constraint violation, a few Jacobians) started at a failed
-neighbour's point of local infeasibility ends at a point of local infeasibility of this case (a
+neighbour's last iterate and at the built-in guess reach no root, and one ends at a point of
+local infeasibility of this case (a
 stationary point of the violation, the violation well above the solver's tolerance), the kind of
 verdict IPOPT's restoration phase gives, at a tenth of its cost. A fit that reaches a root has
 the case solved from it; one without a verdict, the case solved in full. Infeasibility verdicts
@@ -13,7 +14,7 @@ are local and branches can be disconnected, so a seeded random sample of the ski
 counted and printed as a wrong inference (the continuation then goes on from its gait). A case
 with a solved neighbour is always solved: the edge of a region without gaits is never inferred.
 On by default in sweeps of 200 cases or more (``skips.infer: auto``): on the whole atlas every
-one of the 118 would-be skips, each audited, had no gait (benchmarks/README.md). The records and
+one of the 113 would-be skips, each audited, had no gait (benchmarks/README.md). The records and
 the line on a run; CasADi-free."""
 
 from __future__ import annotations

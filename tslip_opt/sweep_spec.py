@@ -93,7 +93,7 @@ class SkipSpec(Frozen):
     """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``, the default:
     for sweeps of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases
     fully solved as an audit, drawn with ``seed``. On the whole atlas with every would-be skip
-    audited, each of the 118 had no gait (benchmarks/README.md)."""
+    audited, each of the 113 had no gait (benchmarks/README.md)."""
 
     infer: Literal["auto"] | bool = "auto"
     audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
