@@ -207,8 +207,9 @@ def _guard_fits(problem, guard: str, points: list, guess) -> tuple[list, sv.Iter
 def local_verdict(problem, guards: list[str], points: list, guess) -> Verdict:
     """Fit each of ``guards`` in turn (``solver.solve_least_violation``) from the neighbours'
     points (``verdict_starts``, which must not be empty) until a fit gives a verdict, and from
-    ``guess`` ((label, iterate): the built-in guess), and stop at the first guard not judged
-    locally infeasible from every start (a root: ``Verdict.root``; or none)."""
+    ``guess`` ((label, iterate): the built-in guess; ``_guard_fits``), and stop at the first
+    guard whose verdict is no local infeasibility (a root from either: ``Verdict.root``; or
+    none)."""
     fits, found, root = {}, {}, None
     for guard in guards:
         fits[guard], end, verdict = _guard_fits(problem, guard, points, guess)

@@ -317,7 +317,7 @@ def run_chain(chain: list, all_cases: list, directory: str, events=None, finishe
     runs several tasks on threads); the case files are written ``files.unsynced``; BLAS runs
     on one thread (``threadpoolctl``: the workers already fill the cores, and BLAS threads
     spinning on the small products of the solves and fits took them from each other: a
-    least-violation fit step 1.1-1.2 ms on 2 threads against 0.6-0.7 ms on one)."""
+    least-violation fit step 1.0-1.2 ms on 2 threads against 0.6-0.7 ms on one)."""
     from threadpoolctl import threadpool_limits
 
     from .files import unsynced
