@@ -2,9 +2,10 @@
 reaches only from grid neighbours without a gait (no solved neighbour to start from, at least one
 that failed or was skipped), and whose own local verdict says it has none, is not solved but
 labelled ``skipped (inferred)``. The verdict (``strategy.local_verdict``): with every take-off
-guard, a least-squares fit of the gait constraints (``least_violation``: projected
+guard, least-squares fits of the gait constraints (``least_violation``: projected
 Levenberg-Marquardt on the constraint violation, a few Jacobians) started at a failed
-neighbour's point of local infeasibility ends at a point of local infeasibility of this case (a
+neighbour's last iterate and at the built-in guess reach no root, and one ends at a point of
+local infeasibility of this case (a
 stationary point of the violation, the violation well above the solver's tolerance), the kind of
 verdict IPOPT's restoration phase gives, at a tenth of its cost. A fit that reaches a root has
 the case solved from it; one without a verdict, the case solved in full. Infeasibility verdicts
@@ -13,7 +14,7 @@ are local and branches can be disconnected, so a seeded random sample of the ski
 counted and printed as a wrong inference (the continuation then goes on from its gait). A case
 with a solved neighbour is always solved: the edge of a region without gaits is never inferred.
 On by default in sweeps of 200 cases or more (``skips.infer: auto``): on the whole atlas every
-one of the 118 would-be skips, each audited, had no gait (benchmarks/README.md). The records and
+one of the 113 would-be skips, each audited, had no gait (benchmarks/README.md). The records and
 the line on a run; CasADi-free."""
 
 from __future__ import annotations
@@ -56,28 +57,35 @@ def skips_of(sweep) -> Skips:
 
 def skip_record(case, failed_neighbours: list, fits: dict, verdict_time_s: float) -> dict:
     """The ``skipped.json`` of a case skipped by inference: what the inference rests on (the
-    edge neighbours, and per take-off guard the least-violation fit: its start, the largest
+    edge neighbours, and per take-off guard each least-violation fit: its start, the largest
     constraint violation and projected gradient at its last point, its steps)."""
     said = "; ".join(
-        f"{guard} from {start}: largest violation {fit['largest_violation']:.2e}"
-        for guard, (start, fit) in fits.items()
+        f"{guard} from {start}: {fit['verdict']}, "
+        f"largest violation {fit['largest_violation']:.2e}"
+        for guard, guard_fits in fits.items()
+        for start, fit in guard_fits
     )
     return {
         "status": Status.SKIPPED.value,
         "message": (
             f"not solved: inferred from grid neighbours without a gait "
-            f"({', '.join(failed_neighbours)}) and from a least-squares fit of the gait "
-            f"constraints with each take-off guard, started at a neighbour's point of local "
-            f"infeasibility, which ended at a point of local infeasibility (a stationary point "
-            f"of the constraint violation, not a gait) ({said}); "
+            f"({', '.join(failed_neighbours)}) and from least-squares fits of the gait "
+            f"constraints with each take-off guard, started at a neighbour's last iterate and "
+            f"at the default guess (which was tried): none reached a gait, and each guard's "
+            f"ended at a point of local infeasibility (a stationary point of the constraint "
+            f"violation, not a gait) ({said}); "
             f"`skips: {{infer: false}}` solves every case"
         ),
         "problem_digest": case.digest,
         "tslip_opt_version": __version__,
         "inference": {
             "failed_neighbours": list(failed_neighbours),
-            "verdict": "local infeasibility (least-violation fit, every take-off guard)",
-            "fits": {guard: {"start": start, **fit} for guard, (start, fit) in fits.items()},
+            "verdict": "local infeasibility (least-violation fits, every take-off guard, from "
+            "a neighbour's last iterate and from the default guess)",
+            "fits": {
+                guard: [{"start": start, **fit} for start, fit in guard_fits]
+                for guard, guard_fits in fits.items()
+            },
             "verdict_time_s": verdict_time_s,
         },
     }

@@ -93,7 +93,7 @@ class SkipSpec(Frozen):
     """Inferred skips of infeasible regions (``sweep_skips``): ``infer`` (``auto``, the default:
     for sweeps of at least ``INFER_SKIPS_FROM`` cases), and the fraction of the skipped cases
     fully solved as an audit, drawn with ``seed``. On the whole atlas with every would-be skip
-    audited, each of the 118 had no gait (benchmarks/README.md)."""
+    audited, each of the 113 had no gait (benchmarks/README.md)."""
 
     infer: Literal["auto"] | bool = "auto"
     audit_fraction: float = Field(0.1, ge=0.0, le=1.0)
@@ -136,6 +136,14 @@ class Sweep:
         """Are skips inferred (``skips.infer``, ``auto``: a sweep of ``INFER_SKIPS_FROM`` cases)?"""
         infer = self.spec.skips.infer
         return len(self.cases) >= INFER_SKIPS_FROM if infer == "auto" else infer
+
+    def auto_skips_note(self) -> str:
+        """For the sweep's summary line: that ``skips.infer: auto`` switched skips on, and how
+        to switch them off ("" when it did not)."""
+        if self.spec.skips.infer != "auto" or not self.infer_skips:
+            return ""
+        return (f" (skips.infer: auto, >= {INFER_SKIPS_FROM} cases; `skips: {{infer: false}}` "
+                f"solves every case)")
 
     def output_directory(self) -> Path:
         if self.spec.output.directory:
