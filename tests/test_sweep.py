@@ -529,7 +529,7 @@ def test_the_scheduler_leaves_no_skip_next_to_a_certified_gait(tmp_path):
     from tslip_opt.statuses import Status
 
     again = 0
-    for seed in range(30):
+    for seed in range(100):  # a neighbour certifying while a case runs: a race, seen 1 in 60
         results, solves, certified, rules, around = _fake_grid_run(seed, tmp_path, skip=True)
         final = {r["case_id"]: r["status"] for r in results}
         assert sorted(final) == sorted(rules) and len(results) == len(rules), seed

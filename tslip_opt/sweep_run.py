@@ -604,6 +604,7 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                     lone = _lone_neighbours(result["case_id"], around, latest, early, success)
                     again, ended = early.settle(result["case_id"], success)
                     again += [c for c in lone if c not in again]
+                    again += _started_too_soon(result, around, certified, early, again)
                     finished.extend(ended)
                     done_ids.update(ended)
                     for case_id in again:  # its failure is replaced by the new solve's result
@@ -616,6 +617,14 @@ def _schedule(executor, sweep, directory, jobs, progress, task=run_chain, sink=N
                     provisional = _provisional(directory, provisional, early.failed | requeued)
     _provisional(directory, provisional, set())  # every case ran: each failure is final
     return results
+
+
+def _started_too_soon(result: dict, around: dict, certified: set, early, again: list) -> list:
+    """[the case] when its result is ``LONE`` although a neighbour has certified meanwhile
+    (in another task while this case's chain ran): it is solved again from that gait."""
+    case_id = result["case_id"]
+    late = result.get(LONE) and any(nb.case_id in certified for nb in around[case_id])
+    return [early.drop(case_id)] if late and case_id not in again else []
 
 
 def _lone_neighbours(case_id: str, around: dict, latest: dict, early, success) -> list[str]:
