@@ -292,3 +292,21 @@ def test_a_wandering_restoration_phase_ends_early_and_says_so():
         f"successive iterations)"
     )
     assert sv.MAX_RESTORATION_ITERATIONS < raw.iterations < 2 * sv.MAX_RESTORATION_ITERATIONS
+
+
+def test_the_parents_rows_share_one_string_per_column():
+    """Rows reaching the sweep's process (unpickled from workers: each with its own column
+    names) keep one string per column (``RowSink``), with the rows' contents unchanged."""
+    import pickle
+
+    from tslip_opt.sweep_table import RowSink
+
+    row = {"case_id": "a", "metrics.duty_factor": 0.5, "status": "success"}
+    sink = RowSink()
+    for _ in range(2):
+        sink.append(pickle.loads(pickle.dumps({"case_id": "a", "row": row})))
+    first, second = (list(r["row"]) for r in sink)
+    assert all(a is b for a, b in zip(first, second))
+    assert sink[0]["row"] == sink[1]["row"] == row
+    sink.append({"case_id": "b", "status": "error"})  # a result without a row is kept as it is
+    assert sink[-1] == {"case_id": "b", "status": "error"}

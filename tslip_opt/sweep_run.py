@@ -465,8 +465,8 @@ def _table_hooks(sweep: Sweep) -> tuple:
     table."""
     if sweep.spec.output.table is None:
         return partial(run_chain, skips=skips_of(sweep)), []
-    from .sweep_table import table_task
-    return table_task(sweep), []
+    from .sweep_table import RowSink, table_task
+    return table_task(sweep), RowSink()
 
 
 def _remove_partial_writes(directory: Path) -> None:

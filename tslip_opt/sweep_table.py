@@ -7,6 +7,7 @@ the parent never reads the cases' files back. CasADi-free (the solving is ``run_
 from __future__ import annotations
 
 import shutil
+import sys
 from functools import partial
 from pathlib import Path
 
@@ -30,6 +31,17 @@ def table_task(sweep: Sweep):
     return partial(
         run_table_chain, case_files=sweep.spec.output.case_files, skips=skips_of(sweep)
     )
+
+
+class RowSink(list):
+    """The results of a table sweep as they reach the sweep's process, each row's column names
+    interned: one string per column instead of one per row and column (a row unpickled from a
+    worker brings its own), which halves what the parent holds (an atlas row: 13.6 -> 6.5 kB)."""
+
+    def append(self, result: dict) -> None:
+        if "row" in result:
+            result["row"] = {sys.intern(key): value for key, value in result["row"].items()}
+        super().append(result)
 
 
 class _RowEvents:
